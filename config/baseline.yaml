@@ -1,0 +1,47 @@
+# nlg-sim baseline parameters: Table 1 of the paper (Sura & Suryanarayan, "Lateral Response of
+# Nose-Wheel Landing Gear System to Ground-Induced Excitation") plus documented assumptions for
+# what the paper leaves out. SI units throughout (angles in rad). Every key is required; unknown
+# keys are refused. Why each assumed value was chosen: docs/parameters.md.
+#
+# source: T1 = Table 1 as printed, T1* = Table 1 converted to SI, A = assumption (docs/parameters.md)
+
+gear:
+  # --- inertia -------------------------------------------------------------------------------
+  m: 22.0             # kg        T1   mass of the wheel-strut assembly
+  I_cg: 0.198         # kg m^2    T1   yaw inertia of the wheel-strut assembly about its c.g.
+  I_P: 0.12           # kg m^2    A    polar inertia of both wheels+tyres about the axle
+  I_alpha: 0.24       # kg m^2    A    roll inertia of the wheel assembly about the fore-aft axis at the hub
+  # --- geometry ------------------------------------------------------------------------------
+  L: 0.075            # m         T1   trail: axle to gear vertical axis
+  L_cg: 0.0675        # m         T1   c.g. of the wheel-strut assembly to gear vertical axis
+  R: 0.175            # m         T1   rolling radius
+  L_aw: 0.15          # m         A    wheel plane to gear vertical axis (half the dual-wheel track)
+  gamma: 0.0          # rad       T1   gear attitude angle, positive wheel forward (0 deg)
+  theta_fp: 0.0005    # rad       T1   torsional free play (half gap, Eq. 24)
+  # --- loads ---------------------------------------------------------------------------------
+  N: 10000.0          # N         T1   gear vertical reaction (static)
+  # --- stiffness -----------------------------------------------------------------------------
+  K_S: 542830.0       # N/m       T1*  lateral stiffness of the strut (542.83 kN/m)
+  Omega: 3.0          # -         T1   omega_theta / omega_S, sets K_theta = I (Omega omega_S)^2
+  K_alpha: 400000.0   # N m/rad   T1*  roll stiffness (printed as 400 kN/m; used as N m/rad)
+  # --- damping (fractions of critical of the uncoupled modes; docs/parameters.md) -------------
+  zeta_S: 0.01        # -         T1   C_S = 1 %  -> C_S = 2 zeta_S sqrt(K_S m)
+  zeta_theta: 0.02    # -         T1   C_theta = 2 % -> C_theta = 2 zeta_theta sqrt(K_theta I)
+  zeta_alpha: 0.02    # -         A    C_alpha = 2 zeta_alpha sqrt(K_alpha I_alpha)
+  C_Sh: 0.0           # N m s/rad T1   shimmy damper (equivalent viscous, torsion)
+  # --- tyre (Moreland point contact, Eqs 7-9) -------------------------------------------------
+  K_Delta: 238750.0   # N/m       T1*  tyre lateral stiffness
+  C_Delta: 205.0      # N s/m     T1   tyre lateral damping
+  K_psi: 665.0        # N m/rad   T1   tyre torsional stiffness
+  C_psi: 0.7          # N m s/rad T1   tyre torsional damping
+  C1: 0.0010886       # s         T1   tyre yaw time constant
+  C: 2.356e-5         # rad/N     T1   tyre yaw coefficient
+  K_Zt: 250000.0      # N/m       T1*  tyre vertical stiffness (each tyre)
+  mu_r: 0.02          # -         T1   rolling friction coefficient
+
+runway:
+  S_y: 0.30           # m         A    lateral distance between the two tyre contact points (2 L_aw)
+  omega_o: 2.0        # cycle/m   A    spatial cut-off of the PSD, Eq. 1
+  N_ng: 10000.0       # N         A    nose load in Eq. 4 (taken equal to N)
+  eta_rc: 1.0e-6      # m         T1   roughness constant (0.01e-4)
+  nu: 0.5             # cycle/m   T1   correlation constant

@@ -1,0 +1,255 @@
+"""Gear and runway parameters: loading, validation and resolution to SI coefficients.
+
+The input file (``config/baseline.yaml``) holds Table 1 of the paper as printed (damping as
+fractions of critical, torsional stiffness through Omega = omega_theta/omega_S, the c.g. yaw
+inertia I_cg) plus documented assumptions (docs/parameters.md). :func:`resolve` turns it into
+the coefficients the equations of motion use (Eqs 7-25), keyed by the paper's symbols.
+
+Every key is required and every unknown key is refused, so that a typo never silently falls
+back to a default. A refused value raises :class:`ParameterError` with one line naming the key,
+its unit and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+
+class ParameterError(ValueError):
+    """A parameter set was refused: the message names the key, its unit and its range."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    """Unit, allowed range and meaning of one input parameter."""
+
+    unit: str
+    low: float
+    high: float
+    description: str
+    low_open: bool = False  # True: value must be > low (not >=)
+
+    def check(self, section: str, key: str, value: Any) -> float:
+        where = f"{section}.{key}"
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(
+                f"{where} must be a number in {self.unit} ({self.range_text()}), got {value!r}"
+            )
+        number = float(value)
+        too_low = number <= self.low if self.low_open else number < self.low
+        if not math.isfinite(number) or too_low or number > self.high:
+            raise ParameterError(
+                f"{where} = {value!r} {self.unit} is outside {self.range_text()} ({self.description})"
+            )
+        return number
+
+    def range_text(self) -> str:
+        left = "(" if self.low_open else "["
+        return f"{left}{self.low:g}, {self.high:g}] {self.unit}"
+
+
+# Input keys of the `gear:` section (Table 1 + assumptions). Ranges are physical plausibility
+# bounds for a nose gear, wide enough for parameter studies, narrow enough to catch unit slips.
+GEAR_SPECS: dict[str, Spec] = {
+    "m": Spec("kg", 0.0, 1e4, "mass of the wheel-strut assembly", low_open=True),
+    "I_cg": Spec("kg m^2", 0.0, 1e3, "yaw inertia about the assembly c.g.", low_open=True),
+    "I_P": Spec("kg m^2", 0.0, 1e2, "polar inertia of the wheels (gyroscopic term)"),
+    "I_alpha": Spec("kg m^2", 0.0, 1e3, "roll inertia of the wheel assembly", low_open=True),
+    "L": Spec("m", -1.0, 1.0, "mechanical trail"),
+    "L_cg": Spec("m", -1.0, 1.0, "c.g. offset from the gear vertical axis"),
+    "R": Spec("m", 0.0, 2.0, "rolling radius", low_open=True),
+    "L_aw": Spec("m", 0.0, 2.0, "wheel plane to gear axis (dual wheel)"),
+    "gamma": Spec("rad", -0.8, 0.8, "gear attitude angle"),
+    "theta_fp": Spec("rad", 0.0, 0.1, "torsional free play (half gap)"),
+    "N": Spec("N", 0.0, 1e7, "static gear vertical reaction", low_open=True),
+    "K_S": Spec("N/m", 0.0, 1e10, "strut lateral stiffness", low_open=True),
+    "Omega": Spec("-", 0.0, 100.0, "omega_theta / omega_S", low_open=True),
+    "K_alpha": Spec("N m/rad", 0.0, 1e10, "roll stiffness", low_open=True),
+    "zeta_S": Spec("-", 0.0, 1.0, "lateral damping ratio"),
+    "zeta_theta": Spec("-", 0.0, 1.0, "torsional damping ratio"),
+    "zeta_alpha": Spec("-", 0.0, 1.0, "roll damping ratio"),
+    "C_Sh": Spec("N m s/rad", 0.0, 1e7, "shimmy damper coefficient"),
+    "K_Delta": Spec("N/m", 0.0, 1e10, "tyre lateral stiffness", low_open=True),
+    "C_Delta": Spec("N s/m", 0.0, 1e7, "tyre lateral damping"),
+    "K_psi": Spec("N m/rad", 0.0, 1e8, "tyre torsional stiffness"),
+    "C_psi": Spec("N m s/rad", 0.0, 1e6, "tyre torsional damping"),
+    "C1": Spec("s", 0.0, 1.0, "tyre yaw time constant", low_open=True),
+    "C": Spec("rad/N", 0.0, 1.0, "tyre yaw coefficient"),
+    "K_Zt": Spec("N/m", 0.0, 1e10, "tyre vertical stiffness"),
+    "mu_r": Spec("-", 0.0, 1.0, "rolling friction coefficient"),
+}
+
+RUNWAY_SPECS: dict[str, Spec] = {
+    "S_y": Spec("m", 0.0, 5.0, "distance between the two tyre contact points", low_open=True),
+    "omega_o": Spec("cycle/m", 0.0, 1e3, "PSD spatial cut-off (Eq. 1)", low_open=True),
+    "N_ng": Spec("N", 0.0, 1e7, "nose load of Eq. 4"),
+    "eta_rc": Spec("m", 0.0, 1.0, "roughness constant (Eq. 1)"),
+    "nu": Spec("cycle/m", 0.0, 100.0, "correlation constant (Eq. 1)"),
+}
+
+SECTIONS: dict[str, dict[str, Spec]] = {"gear": GEAR_SPECS, "runway": RUNWAY_SPECS}
+
+
+@dataclass(frozen=True)
+class GearParameters:
+    """Resolved coefficients of Eqs 7-25 in SI units, named by the paper's symbols."""
+
+    m: float  # kg
+    N: float  # N, static vertical reaction (N' = N - F_zex in Eq. 25)
+    I: float  # kg m^2, yaw inertia about the gear vertical axis = I_cg + m L_cg^2
+    I_P: float  # kg m^2
+    I_alpha: float  # kg m^2
+    K_S: float  # N/m
+    K_theta: float  # N m/rad = I (Omega omega_S)^2
+    C_S: float  # N s/m
+    C_theta: float  # N m s/rad
+    C_Sh: float  # N m s/rad
+    C_alpha: float  # N m s/rad
+    K_alpha: float  # N m/rad
+    L: float  # m
+    L_cg: float  # m
+    R: float  # m
+    gamma: float  # rad
+    mu_r: float  # -
+    K_Delta: float  # N/m
+    C_Delta: float  # N s/m
+    K_psi: float  # N m/rad
+    C_psi: float  # N m s/rad
+    C1: float  # s
+    C: float  # rad/N
+    K_Zt: float  # N/m
+    L_aw: float  # m
+    S_y: float  # m
+    theta_fp: float  # rad
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def with_changes(self, **changes: float) -> "GearParameters":
+        """A copy with some coefficients replaced (for studies and calibrated presets)."""
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise ParameterError(f"unknown resolved parameter(s): {', '.join(sorted(unknown))}")
+        return replace(self, **changes)
+
+    @property
+    def lateral_frequency(self) -> float:
+        """omega_S = sqrt(K_S/m) [rad/s], uncoupled strut lateral frequency (Nomenclature)."""
+        return math.sqrt(self.K_S / self.m)
+
+    @property
+    def torsional_frequency(self) -> float:
+        """omega_theta = sqrt(K_theta/I) [rad/s], uncoupled torsional frequency (Nomenclature)."""
+        return math.sqrt(self.K_theta / self.I)
+
+
+@dataclass(frozen=True)
+class RunwayParameters:
+    """Runway-side parameters: track spacing, PSD constants (Eq. 1) and the Eq. 4 nose load."""
+
+    S_y: float  # m
+    omega_o: float  # cycle/m
+    N_ng: float  # N
+    eta_rc: float  # m
+    nu: float  # cycle/m
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    gear: GearParameters
+    runway: RunwayParameters
+    source: str  # where it was loaded from
+
+
+def validate(document: Any, source: str = "<mapping>") -> dict[str, dict[str, float]]:
+    """Check a parsed parameter document: exact key sets, numbers, finite, within range."""
+    if not isinstance(document, Mapping):
+        raise ParameterError(f"{source}: expected a mapping with sections {sorted(SECTIONS)}")
+    extra = set(document) - set(SECTIONS)
+    if extra:
+        raise ParameterError(f"{source}: unknown section(s) {sorted(extra)}; allowed {sorted(SECTIONS)}")
+    checked: dict[str, dict[str, float]] = {}
+    for section, specs in SECTIONS.items():
+        values = document.get(section)
+        if not isinstance(values, Mapping):
+            raise ParameterError(f"{source}: missing section '{section}:'")
+        unknown = set(values) - set(specs)
+        if unknown:
+            key = sorted(unknown)[0]
+            raise ParameterError(
+                f"{source}: unknown key {section}.{key}; allowed keys: {', '.join(specs)}"
+            )
+        missing = [k for k in specs if k not in values]
+        if missing:
+            key = missing[0]
+            spec = specs[key]
+            raise ParameterError(
+                f"{source}: missing key {section}.{key} ({spec.description}, {spec.range_text()})"
+            )
+        checked[section] = {k: spec.check(section, k, values[k]) for k, spec in specs.items()}
+    return checked
+
+
+def resolve(document: Any, source: str = "<mapping>") -> ParameterSet:
+    """Validate and convert the input document to resolved coefficients (docs/parameters.md).
+
+    Damping ratios become coefficients of the uncoupled modes: C = 2 zeta sqrt(K J), with J the
+    mass or inertia of that mode. I = I_cg + m L_cg^2 (parallel axes), K_theta = I (Omega
+    omega_S)^2 with omega_S = sqrt(K_S/m).
+    """
+    values = validate(document, source)
+    g, r = values["gear"], values["runway"]
+    inertia = g["I_cg"] + g["m"] * g["L_cg"] ** 2
+    omega_s = math.sqrt(g["K_S"] / g["m"])
+    k_theta = inertia * (g["Omega"] * omega_s) ** 2
+    gear = GearParameters(
+        m=g["m"],
+        N=g["N"],
+        I=inertia,
+        I_P=g["I_P"],
+        I_alpha=g["I_alpha"],
+        K_S=g["K_S"],
+        K_theta=k_theta,
+        C_S=2.0 * g["zeta_S"] * math.sqrt(g["K_S"] * g["m"]),
+        C_theta=2.0 * g["zeta_theta"] * math.sqrt(k_theta * inertia),
+        C_Sh=g["C_Sh"],
+        C_alpha=2.0 * g["zeta_alpha"] * math.sqrt(g["K_alpha"] * g["I_alpha"]),
+        K_alpha=g["K_alpha"],
+        L=g["L"],
+        L_cg=g["L_cg"],
+        R=g["R"],
+        gamma=g["gamma"],
+        mu_r=g["mu_r"],
+        K_Delta=g["K_Delta"],
+        C_Delta=g["C_Delta"],
+        K_psi=g["K_psi"],
+        C_psi=g["C_psi"],
+        C1=g["C1"],
+        C=g["C"],
+        K_Zt=g["K_Zt"],
+        L_aw=g["L_aw"],
+        S_y=r["S_y"],
+        theta_fp=g["theta_fp"],
+    )
+    return ParameterSet(gear=gear, runway=RunwayParameters(**r), source=source)
+
+
+def load(path: str | Path) -> ParameterSet:
+    """Read, validate and resolve a parameter file; every failure is a one-line ParameterError."""
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {file}: {exc.strerror}") from None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise ParameterError(f"{file}:{where} is not valid YAML") from None
+    return resolve(document, source=str(file))

@@ -1,0 +1,197 @@
+"""The steppable simulator: ``GearSimulator.step(inputs) -> GearSample`` with a fixed dt.
+
+This is the one object both front ends drive: the gear-dynamics node calls :meth:`step` once
+per physics tick with the latest excitation and steering torque, and :func:`simulate` (offline
+analysis) calls it in a loop with the runway sampled at the same instants — so the live and
+offline runs give the same numbers.
+
+Inputs are the values at the END of the step (t_{n+1}), as the implicit scheme needs them.
+The simulator refuses to go on from a state that has left the model's domain: non-finite, or
+past a physical bound (:data:`STATE_BOUNDS`); :meth:`step` then raises
+:class:`SimulationDiverged` and keeps the last good sample, and :meth:`reset` starts over.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .gear_model import N_STATES, GearModel, Torsion
+from .integrators import NewmarkParameters, NewmarkStepper
+
+# |value| past which the small-angle, small-deflection model (Eqs 10-18) is meaningless and the
+# run is declared diverged: 0.3 m strut deflection, 0.5 rad (29 deg) yaw/roll/twist, 0.3 m tyre.
+STATE_BOUNDS = {"y": 0.3, "theta": 0.5, "alpha": 0.5, "Delta": 0.3, "psi": 0.5}
+
+
+class SimulationDiverged(RuntimeError):
+    """The state left the model's domain; the message says which DOF, where and when."""
+
+
+@dataclass(frozen=True)
+class StepInputs:
+    """Inputs at the end of a step (t_{n+1})."""
+
+    speed: float  # V [m/s]
+    roll_moment: float = 0.0  # M_alpha_ex [N m] (Eq. 5)
+    vertical_force: float = 0.0  # F_zex [N] (Eq. 4): N' = N - F_zex
+    steering_torque: float = 0.0  # external torque about the strut axis [N m], +theta
+
+
+@dataclass(frozen=True)
+class GearSample:
+    """State and outputs at one instant."""
+
+    time: float  # s
+    step: int
+    x: np.ndarray  # (y, theta, alpha, Delta, psi): m, rad, rad, m, rad
+    v: np.ndarray  # their rates
+    qdd: np.ndarray  # (y'', theta'', alpha'')
+    speed: float  # m/s
+    torsional_moment: float  # M_theta [N m] of the strut torsion spring (Eq. 24 or K theta)
+    side_force: float  # F_N [N] (Eq. 8)
+    vertical_load: float  # N' [N]
+    steering_torque: float  # N m
+    free_play_contact: bool  # |theta| >= theta_fp (torsion spring engaged); always True if linear
+    wheel_unloaded: bool  # N' <= 0: outside the model's validity
+
+    @property
+    def lateral_acceleration(self) -> float:
+        """y'' of the strut [m/s^2], the quantity of Figs 13, 16, 17."""
+        return float(self.qdd[0])
+
+    def hub_lateral_acceleration(self, trail: float) -> float:
+        """y'' + L theta'' [m/s^2]: lateral acceleration of the wheel hub."""
+        return float(self.qdd[0] + trail * self.qdd[1])
+
+    def state_vector(self) -> np.ndarray:
+        """z = (y, theta, alpha, y', theta', alpha', Delta, psi) of the first-order form."""
+        return np.concatenate([self.x[:3], self.v[:3], self.x[3:]])
+
+
+@dataclass
+class ValidityLog:
+    """Where the runway unloaded the wheel (N' <= 0): flagged in every output, never hidden."""
+
+    unloaded_steps: int = 0
+    first_unloaded_time: float | None = None
+    events: list[float] = field(default_factory=list)  # start times of unloaded spells
+
+    def record(self, time: float, unloaded: bool, previously: bool) -> None:
+        if unloaded:
+            self.unloaded_steps += 1
+            if self.first_unloaded_time is None:
+                self.first_unloaded_time = time
+            if not previously:
+                self.events.append(time)
+
+
+class GearSimulator:
+    """Fixed-step simulator of one gear model (Newmark-beta, the paper's scheme)."""
+
+    def __init__(
+        self,
+        model: GearModel,
+        dt: float,
+        scheme: NewmarkParameters | None = None,
+        initial_state: np.ndarray | None = None,
+        initial_inputs: StepInputs | None = None,
+    ) -> None:
+        self.model = model
+        self.dt = float(dt)
+        self._stepper = NewmarkStepper(model, dt, scheme)
+        self.validity = ValidityLog()
+        self.reset(initial_state, initial_inputs)
+
+    # ------------------------------------------------------------------------------------
+    def reset(self, initial_state: np.ndarray | None = None, inputs: StepInputs | None = None) -> GearSample:
+        """Start over at t = 0 from z0 (8-state vector, default rest) with consistent accelerations."""
+        z0 = np.zeros(N_STATES) if initial_state is None else np.asarray(initial_state, dtype=float)
+        if z0.shape != (N_STATES,) or not np.all(np.isfinite(z0)):
+            raise ValueError(f"initial state must be 8 finite values (y, theta, alpha, rates, Delta, psi), got {z0}")
+        inputs = inputs or StepInputs(speed=0.0)
+        self._check_inputs(inputs)
+        x = np.concatenate([z0[:3], z0[6:8]])
+        load = self.model.params.N - inputs.vertical_force
+        system = self.model.first_order(inputs.speed, load)
+        theta = z0[1]
+        force = self.model.forcing(theta, inputs.roll_moment, inputs.steering_torque)
+        rate = system.state_matrix @ z0 + system.force_matrix @ force
+        v = np.concatenate([z0[3:6], rate[6:8]])
+        qdd = rate[3:6]
+        self._stepper.start(x, v, qdd)
+        self.validity = ValidityLog()
+        self.diverged: str | None = None
+        self.sample = self._make_sample(0.0, 0, inputs)
+        return self.sample
+
+    @property
+    def time(self) -> float:
+        return self.sample.time
+
+    def step(self, inputs: StepInputs) -> GearSample:
+        """Advance one dt with the inputs at the end of the step; returns the new sample."""
+        if self.diverged is not None:
+            raise SimulationDiverged(f"simulation stopped earlier ({self.diverged}); reset() to start over")
+        self._check_inputs(inputs)
+        previous = self.sample
+        load = self.model.params.N - inputs.vertical_force
+        saved = (self._stepper.x, self._stepper.v, self._stepper.qdd)
+        self._stepper.step(inputs.speed, load, inputs.roll_moment, inputs.steering_torque)
+        n = previous.step + 1
+        time = n * self.dt
+        reason = self._divergence(time)
+        if reason is not None:
+            self._stepper.x, self._stepper.v, self._stepper.qdd = saved
+            self.diverged = reason
+            raise SimulationDiverged(reason)
+        self.sample = self._make_sample(time, n, inputs)
+        self.validity.record(time, self.sample.wheel_unloaded, previous.wheel_unloaded)
+        return self.sample
+
+    # ------------------------------------------------------------------------------------
+    @staticmethod
+    def _check_inputs(inputs: StepInputs) -> None:
+        for name in ("speed", "roll_moment", "vertical_force", "steering_torque"):
+            value = getattr(inputs, name)
+            if not math.isfinite(value):
+                raise ValueError(f"input {name} must be finite, got {value}")
+        if inputs.speed < 0.0:
+            raise ValueError(f"input speed must be >= 0 m/s, got {inputs.speed}")
+
+    def _divergence(self, time: float) -> str | None:
+        s = self._stepper
+        values = np.concatenate([s.x, s.v, s.qdd])
+        if not np.all(np.isfinite(values)):
+            return f"non-finite state at t = {time:.6g} s"
+        for index, (name, bound) in enumerate(STATE_BOUNDS.items()):
+            if abs(s.x[index]) > bound:
+                return f"{name} = {s.x[index]:.4g} beyond +/-{bound} at t = {time:.6g} s"
+        return None
+
+    def _make_sample(self, time: float, step: int, inputs: StepInputs) -> GearSample:
+        s, p = self._stepper, self.model.params
+        theta = float(s.x[1])
+        load = p.N - inputs.vertical_force
+        if self.model.torsion is Torsion.IN_GAP:
+            moment, contact = 0.0, False
+        else:
+            spring = self.model.torsional_moment(theta) if self.model.torsion is Torsion.FREE_PLAY else p.K_theta * theta
+            moment = float(spring)
+            contact = self.model.torsion is Torsion.LINEAR or abs(theta) >= p.theta_fp
+        return GearSample(
+            time=time,
+            step=step,
+            x=s.x.copy(),
+            v=s.v.copy(),
+            qdd=s.qdd.copy(),
+            speed=inputs.speed,
+            torsional_moment=moment,
+            side_force=float(p.K_Delta * s.x[3] + p.C_Delta * s.v[3]),
+            vertical_load=load,
+            steering_torque=inputs.steering_torque,
+            free_play_contact=bool(contact),
+            wheel_unloaded=bool(load <= 0.0),
+        )

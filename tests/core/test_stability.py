@@ -1,0 +1,50 @@
+"""Critical shimmy speeds from the tracked eigenvalues."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nlg_sim_pkg.core.gear_model import GearModel, Torsion
+from nlg_sim_pkg.core.parameters import GearParameters
+from nlg_sim_pkg.core.stability import critical_speeds, eigenvalues, tracked_eigenvalues
+
+
+def test_in_gap_system_crossing_is_a_real_boundary(gear: GearParameters) -> None:
+    model = GearModel(gear, torsion=Torsion.IN_GAP)
+    crossings = critical_speeds(model, max_speed=600 / 3.6)
+    onsets = [c for c in crossings if c.onset]
+    assert onsets, "the system without torsional spring must shimmy at some speed"
+    first = onsets[0]
+    below = eigenvalues(model, first.speed - 0.01).real.max()
+    above = eigenvalues(model, first.speed + 0.01).real.max()
+    assert below < 0 < above
+    at = eigenvalues(model, first.speed)
+    nearest = at[np.argmin(np.abs(at.real))]
+    assert abs(nearest.real) < 1e-6
+    assert first.frequency == pytest.approx(abs(nearest.imag) / (2 * np.pi), rel=1e-6)
+
+
+def test_onset_and_restabilisation_are_both_found(gear: GearParameters) -> None:
+    # A soft torsional spring (Omega = 0.7) gives a bounded unstable band: check that every
+    # reported crossing separates stable from unstable speeds of the same mode.
+    soft = gear.with_changes(K_theta=gear.I * (0.7 * gear.lateral_frequency) ** 2, C1=0.02)
+    model = GearModel(soft)
+    crossings = critical_speeds(model, max_speed=600 / 3.6)
+    assert crossings
+    speeds = np.array([c.speed for c in crossings])
+    assert np.all(np.diff(speeds) > 0)
+    grid = np.linspace(0.0, 600 / 3.6, 2401)
+    tracked = tracked_eigenvalues(model, grid)
+    for c in crossings:
+        i = np.searchsorted(grid, c.speed)
+        before, after = tracked[max(i - 2, 0), c.mode].real, tracked[min(i + 2, grid.size - 1), c.mode].real
+        assert (before < 0 < after) if c.onset else (after < 0 < before)
+
+
+def test_baseline_linear_result_is_reported_not_tuned(gear: GearParameters) -> None:
+    # With Table 1 and the documented assumptions the linear model is stable to 600 km/h
+    # (docs/reproduction.md discusses why the paper's 280 km/h does not follow). This test
+    # pins the finding so that a silent parameter change cannot move it unnoticed.
+    crossings = critical_speeds(GearModel(gear), max_speed=600 / 3.6)
+    assert [c for c in crossings if c.onset] == []
