@@ -1,0 +1,119 @@
+"""One offline run: a speed schedule over a runway realisation, stepped by GearSimulator.
+
+The runway is sampled at the distance travelled x(t_n) of every step (runway.excitation), the
+simulator advances with those inputs at t_{n+1}: exactly what the live nodes do per tick, so a
+lockstep run of the nodes reproduces these arrays. The validity of Eq. 4 (wheel unloaded,
+N' <= 0) is counted and timed, never hidden; a divergence ends the run with its reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .gear_model import GearModel
+from .integrators import NewmarkParameters
+from .runway import RunwayRealisation, SpeedRamp, excitation
+from .simulation import GearSimulator, SimulationDiverged, StepInputs
+
+
+@dataclass(frozen=True)
+class Scenario:
+    model: GearModel
+    ramp: SpeedRamp
+    duration: float  # s
+    dt: float  # s, fixed physics step
+    runway: RunwayRealisation | None = None  # None: no runway excitation
+    nose_load: float | None = None  # N_ng of Eq. 4 (default: the gear's N)
+    initial_state: np.ndarray | None = None  # 8-state z0 (default: rest)
+    scheme: NewmarkParameters = field(default_factory=NewmarkParameters)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration must be > 0 s, got {self.duration}")
+        if not (np.isfinite(self.dt) and 0 < self.dt <= self.duration):
+            raise ValueError(f"dt must be in (0, duration] s, got {self.dt}")
+
+    def times(self) -> np.ndarray:
+        return np.arange(int(round(self.duration / self.dt)) + 1) * self.dt
+
+    def inputs(self) -> dict[str, np.ndarray]:
+        """Speed, distance and runway excitation at every step time (arrays of n+1)."""
+        t = self.times()
+        speed = self.ramp.speed(t)
+        distance = self.ramp.distance(t)
+        zeros = np.zeros_like(t)
+        if self.runway is None:
+            return {"time": t, "speed": speed, "distance": distance, "left_elevation": zeros,
+                    "right_elevation": zeros, "roll_excitation_angle": zeros, "roll_moment": zeros,
+                    "vertical_force": zeros}
+        p = self.model.params
+        e = excitation(self.runway, distance, speed, self.ramp.acceleration(t),
+                       roll_stiffness=p.K_alpha, static_load=p.N, nose_load=self.nose_load)
+        return {"time": t, "speed": speed, "distance": distance,
+                "left_elevation": e.left_elevation, "right_elevation": e.right_elevation,
+                "roll_excitation_angle": e.roll_excitation_angle, "roll_moment": e.roll_moment,
+                "vertical_force": e.vertical_force}
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """Time histories (n+1 rows up to the last good step) and validity of one run."""
+
+    series: dict[str, np.ndarray]
+    unloaded_steps: int
+    first_unloaded_time: float | None
+    diverged: str | None  # reason, or None when the run completed
+
+    @property
+    def completed(self) -> bool:
+        return self.diverged is None
+
+    def peak_lateral_acceleration(self) -> float:
+        return float(np.max(np.abs(self.series["lateral_acceleration"])))
+
+
+SERIES = ("y", "theta", "alpha", "y_dot", "theta_dot", "alpha_dot", "Delta", "psi",
+          "Delta_dot", "psi_dot", "lateral_acceleration", "yaw_acceleration", "roll_acceleration",
+          "torsional_moment", "side_force", "vertical_load", "wheel_unloaded", "free_play_contact")
+
+
+def run(scenario: Scenario) -> ScenarioResult:
+    """Step the scenario with GearSimulator; stop at a divergence (reported, not raised)."""
+    inputs = scenario.inputs()
+    n = inputs["time"].size
+
+    def step_inputs(k: int) -> StepInputs:
+        return StepInputs(speed=float(inputs["speed"][k]), roll_moment=float(inputs["roll_moment"][k]),
+                          vertical_force=float(inputs["vertical_force"][k]))
+
+    sim = GearSimulator(scenario.model, scenario.dt, scenario.scheme, scenario.initial_state, step_inputs(0))
+    out = {name: np.zeros(n, dtype=bool if name in ("wheel_unloaded", "free_play_contact") else float)
+           for name in SERIES}
+    diverged = None
+    last = n - 1
+    sample = sim.sample
+    for k in range(n):
+        if k > 0:
+            try:
+                sample = sim.step(step_inputs(k))
+            except SimulationDiverged as exc:
+                diverged, last = str(exc), k - 1
+                break
+        z = sample.state_vector()
+        for i, name in enumerate(SERIES[:8]):
+            out[name][k] = z[i]
+        out["Delta_dot"][k], out["psi_dot"][k] = sample.v[3], sample.v[4]
+        out["lateral_acceleration"][k], out["yaw_acceleration"][k], out["roll_acceleration"][k] = sample.qdd
+        out["torsional_moment"][k] = sample.torsional_moment
+        out["side_force"][k] = sample.side_force
+        out["vertical_load"][k] = sample.vertical_load
+        out["wheel_unloaded"][k] = sample.wheel_unloaded
+        out["free_play_contact"][k] = sample.free_play_contact
+    series = {name: values[: last + 1] for name, values in {**inputs, **out}.items()}
+    series["hub_lateral_acceleration"] = series["lateral_acceleration"] + scenario.model.params.L * series["yaw_acceleration"]
+    unloaded = series["wheel_unloaded"]
+    first = float(series["time"][np.argmax(unloaded)]) if unloaded.any() else None
+    return ScenarioResult(series=series, unloaded_steps=int(unloaded.sum()), first_unloaded_time=first,
+                          diverged=diverged)

@@ -1,0 +1,120 @@
+"""Newmark-beta (the paper's scheme) against analytic solutions and the DOP853 reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nlg_sim_pkg.core.gear_model import GearModel, Torsion
+from nlg_sim_pkg.core.integrators import solve_free_play
+from nlg_sim_pkg.core.parameters import GearParameters
+from nlg_sim_pkg.core.reference import reference_solution
+from nlg_sim_pkg.core.simulation import GearSimulator, SimulationDiverged, StepInputs
+
+SPEED = 150 / 3.6
+
+
+def forced(t: float) -> StepInputs:
+    """Smooth roll-moment forcing at two frequencies (between and above the gear modes)."""
+    return StepInputs(speed=SPEED, roll_moment=300 * np.sin(2 * np.pi * 20 * t) + 100 * np.sin(2 * np.pi * 63 * t))
+
+
+def run(model: GearModel, dt: float, duration: float, z0: np.ndarray, inputs=forced) -> np.ndarray:
+    sim = GearSimulator(model, dt, initial_state=z0, initial_inputs=inputs(0.0))
+    n = int(round(duration / dt))
+    states = np.empty((n + 1, 8))
+    states[0] = sim.sample.state_vector()
+    for k in range(1, n + 1):
+        states[k] = sim.step(inputs(k * dt)).state_vector()
+    return states
+
+
+@pytest.mark.parametrize("torsion", [Torsion.LINEAR, Torsion.FREE_PLAY])
+def test_newmark_converges_at_second_order(gear: GearParameters, torsion: Torsion) -> None:
+    model = GearModel(gear, torsion=torsion)
+    z0 = np.zeros(8)
+    z0[1] = 2e-3  # 4 x theta_fp: crosses the free-play gap many times
+    duration = 0.2
+    t_ref = np.linspace(0.0, duration, 401)
+    ref = reference_solution(model, t_ref, forced, z0).state
+    errors = []
+    for dt in (2.5e-4, 1.25e-4, 6.25e-5):
+        states = run(model, dt, duration, z0)
+        stride = int(round(0.0005 / dt))
+        errors.append(np.max(np.abs(states[::stride] - ref), axis=0) / np.max(np.abs(ref), axis=0))
+    errors = np.max(np.array(errors), axis=1)
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all(orders > 1.8) and np.all(orders < 2.4), (errors, orders)
+
+
+def test_free_decay_of_a_mode_matches_its_eigenvalue(gear: GearParameters) -> None:
+    model = GearModel(gear)
+    speed = 100 / 3.6
+    values, vectors = np.linalg.eig(model.first_order(speed).state_matrix)
+    mode = np.argmin(np.abs(values - complex(-20.34, 172.58)))  # strut lateral mode
+    lam, vec = values[mode], vectors[:, mode] * (1e-3 / abs(vectors[0, mode]))
+    z0 = vec.real
+    dt, duration = 5e-5, 0.25
+    t = np.arange(int(round(duration / dt)) + 1) * dt
+    analytic = np.real(vec[None, :] * np.exp(lam * t)[:, None])
+    states = run(model, dt, duration, z0, inputs=lambda _t: StepInputs(speed=speed))
+    scale = np.max(np.abs(analytic), axis=0)
+    assert np.max(np.abs(states - analytic) / scale) < 2e-3
+    # the amplitude decays at Re(lambda): log envelope ratio between two times
+    late = np.max(np.abs(states[t > 0.2, 0]))
+    early = np.max(np.abs(states[(t > 0.0) & (t < 0.05), 0]))
+    measured = np.log(late / early) / 0.2
+    assert measured == pytest.approx(lam.real, rel=0.08)
+
+
+def test_trapezoidal_newmark_conserves_energy_with_gyroscopic_coupling(gear: GearParameters) -> None:
+    # Undamped, tyre forces and normal load off (N enters with Delta, Eq. 19), no rolling
+    # friction: M q'' + G(V) q' + K q = 0 with G skew, so
+    # E = q'M q'/2 + q K q/2 is invariant, and the average-acceleration scheme keeps it exactly.
+    p = gear.with_changes(C_S=0.0, C_theta=0.0, C_alpha=0.0, C_Sh=0.0, K_Delta=0.0, C_Delta=0.0,
+                          K_psi=0.0, C_psi=0.0, mu_r=0.0, I_P=0.5, N=0.0)
+    model = GearModel(p)
+    s = model.second_order(SPEED)
+    z0 = np.array([1e-3, 2e-3, -1e-3, 0.1, -0.5, 0.3, 0.0, 0.0])
+    states = run(model, 2e-4, 0.5, z0, inputs=lambda _t: StepInputs(speed=SPEED))
+    q, qd = states[:, :3], states[:, 3:6]
+    m, k = s.mass[:3, :3], s.stiffness[:3, :3]
+    energy = 0.5 * np.einsum("ni,ij,nj->n", qd, m, qd) + 0.5 * np.einsum("ni,ij,nj->n", q, k, q)
+    assert np.ptp(energy) / energy[0] < 1e-10
+    assert np.abs(s.damping[1, 2]) > 0  # the gyroscopic coupling is really there
+
+
+def test_free_play_step_is_the_exact_root() -> None:
+    k, gap = 5e4, 5e-4
+    for theta0, h in ((1e-4, 1e-6), (2e-3, 1e-6), (-3e-3, 2e-5), (6e-4, 0.0)):
+        force = solve_free_play(theta0, h, k, gap)
+        theta = theta0 + h * force
+        assert force == pytest.approx(-k * (theta - np.clip(theta, -gap, gap)), abs=1e-12)
+
+
+def test_unstable_run_is_stopped_before_a_non_finite_state(gear: GearParameters) -> None:
+    model = GearModel(gear, torsion=Torsion.IN_GAP)  # unstable above 10.8 km/h
+    z0 = np.zeros(8)
+    z0[1] = 1e-3
+    sim = GearSimulator(model, 5e-4, initial_state=z0, initial_inputs=StepInputs(speed=SPEED))
+    with pytest.raises(SimulationDiverged, match="beyond"):
+        for _ in range(200_000):
+            sample = sim.step(StepInputs(speed=SPEED))
+            assert np.all(np.isfinite(sample.state_vector()))
+    last = sim.sample
+    assert np.all(np.isfinite(last.state_vector()))
+    with pytest.raises(SimulationDiverged):
+        sim.step(StepInputs(speed=SPEED))
+    assert sim.reset().time == 0.0
+    sim.step(StepInputs(speed=SPEED))  # runs again after reset
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_inputs_are_refused_without_touching_the_state(gear: GearParameters, bad: float) -> None:
+    sim = GearSimulator(GearModel(gear), 1e-3, initial_inputs=StepInputs(speed=SPEED))
+    before = sim.step(StepInputs(speed=SPEED, roll_moment=10.0))
+    with pytest.raises(ValueError, match="roll_moment"):
+        sim.step(StepInputs(speed=SPEED, roll_moment=bad))
+    with pytest.raises(ValueError, match="speed"):
+        sim.step(StepInputs(speed=-1.0))
+    assert sim.sample is before
