@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -81,3 +82,44 @@ def test_bad_parameter_files_exit_non_zero_with_one_line(tmp_path: Path, change:
     result = analyze("critical-speed", "--config", _bad_config(tmp_path, change))
     assert result.returncode != 0
     assert result.stderr.count("\n") == 1 and fragment in result.stderr
+
+
+def test_simulate_writes_csv_npz_and_png_and_reports_validity(tmp_path: Path) -> None:
+    npz, csv, png = tmp_path / "run.npz", tmp_path / "run.csv", tmp_path / "run.png"
+    args = ["simulate", "--ramp", "50,120,50", "--runway", "rough-correlated", "--model", "free-play",
+            "--duration", "0.5", "--dt", "5e-4", "--json"]
+    result = analyze(*args, "--out", str(npz), "--png", str(png))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["steps"] == 1000 and summary["completed"]
+    data = np.load(npz)
+    assert summary["wheel_unloaded_steps"] == int(data["wheel_unloaded"].sum()) > 0
+    assert summary["peak_lateral_acceleration_mps2"] == pytest.approx(np.max(np.abs(data["lateral_acceleration"])))
+    assert data["speed"][-1] == pytest.approx(120 / 3.6)
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    result = analyze(*args, "--out", str(csv))
+    header = csv.read_text().splitlines()[0].split(",")
+    table = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert table.shape == (1001, len(header))
+    assert np.allclose(table[:, header.index("y")], data["y"], rtol=1e-9, atol=1e-15)
+
+
+def test_profile_variance_matches_eq1() -> None:
+    result = analyze("profile", "--runway", "rough-correlated", "--length", "5000", "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["variance_measured_m2"] == pytest.approx(data["variance_eq1_m2"], rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [(["simulate", "--speed-kmh", "100", "--out", "/tmp/x.txt", "--duration", "0.01"], "--out must end in .csv or .npz"),
+     (["simulate", "--ramp", "10,20", "--duration", "0.01"], "ramp is START_KMH,END_KMH"),
+     (["simulate", "--ramp", "50,10,2", "--duration", "0.01"], "rate"),
+     (["simulate", "--speed-kmh", "100", "--runway", "bumpy"], "invalid choice"),
+     (["simulate", "--speed-kmh", "100", "--dt", "nan"], "expected a finite number")],
+)
+def test_simulate_errors_exit_non_zero_with_one_line(args: list[str], fragment: str) -> None:
+    result = analyze(*args)
+    assert result.returncode != 0
+    assert result.stderr.count("\n") == 1 and fragment in result.stderr, result.stderr

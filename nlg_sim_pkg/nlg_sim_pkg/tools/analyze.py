@@ -12,12 +12,19 @@ import math
 import sys
 from typing import Any, Callable, Sequence
 
+from pathlib import Path
+
 import numpy as np
+from scipy.signal import welch
 
 from ..config_files import config_file
 from ..core import parameters
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
+from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_class
+from ..core.scenario import Scenario
+from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
+from . import plots
 
 KMH = 1.0 / 3.6  # m/s per km/h
 
@@ -81,6 +88,79 @@ def cmd_critical_speed(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def _runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> RunwayRealisation | None:
+    if args.runway == "none":
+        return None
+    psd = psd_for_class(args.runway, ps.runway.omega_o)
+    return RunwayRealisation.from_seed(psd, ps.runway.S_y, seed=args.seed)
+
+
+def _ramp(args: argparse.Namespace) -> SpeedRamp:
+    if args.ramp is not None:
+        start, end, rate, *hold = args.ramp
+        return SpeedRamp(start_speed=start * KMH, end_speed=end * KMH, rate=rate, hold_before=hold[0] if hold else 0.0)
+    return SpeedRamp.constant(args.speed_kmh * KMH)
+
+
+def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
+    ps = _load(args)
+    model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
+    scenario = Scenario(model, _ramp(args), duration=args.duration, dt=args.dt, runway=_runway(args, ps),
+                        nose_load=ps.runway.N_ng)
+    result = run_scenario(scenario)
+    series = result.series
+    if args.out:
+        out = Path(args.out)
+        if out.suffix == ".npz":
+            np.savez_compressed(out, **series)
+        elif out.suffix == ".csv":
+            names = list(series)
+            table = np.column_stack([series[n].astype(float) for n in names])
+            np.savetxt(out, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        else:
+            raise UsageError(f"--out must end in .csv or .npz, got {out.name}")
+    if args.png:
+        plots.time_histories(series, Path(args.png), f"{args.model}, {args.runway}, seed {args.seed}")
+    return {
+        "model": args.model,
+        "runway": args.runway,
+        "seed": args.seed,
+        "dt_s": args.dt,
+        "steps": int(series["time"].size - 1),
+        "completed": result.completed,
+        "diverged": result.diverged,
+        "peak_lateral_acceleration_mps2": result.peak_lateral_acceleration(),
+        "peak_hub_lateral_acceleration_mps2": float(np.max(np.abs(series["hub_lateral_acceleration"]))),
+        "wheel_unloaded_steps": result.unloaded_steps,
+        "first_wheel_unloaded_s": result.first_unloaded_time,
+    }
+
+
+def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
+    ps = _load(args)
+    if args.runway == "none":
+        raise UsageError("profile needs a runway class other than 'none'")
+    runway = _runway(args, ps)
+    assert runway is not None
+    psd = psd_for_class(args.runway, ps.runway.omega_o)
+    spacing = 0.25 / psd.cutoff  # 8 samples per shortest wavelength
+    x = np.arange(int(args.length / spacing)) * spacing
+    left, right = runway.left.elevation(x), runway.right.elevation(x)
+    freq, measured = welch(left, fs=1.0 / spacing, nperseg=min(x.size, 2**14))
+    if args.png:
+        view = x < min(args.length, 200.0)
+        plots.profile_and_psd(x[view], left[view], right[view], freq, measured, psd.density(freq), Path(args.png),
+                              f"{args.runway}: η_rc = {psd.roughness:g} m, ν = {psd.correlation:g} cycle/m")
+    return {
+        "runway": args.runway,
+        "seed": args.seed,
+        "length_m": float(x[-1]),
+        "variance_eq1_m2": psd.variance(),
+        "variance_measured_m2": float(np.var(left)),
+        "rms_m": float(np.std(left)),
+    }
+
+
 def _print_text(result: dict[str, Any]) -> None:
     for key, value in result.items():
         if isinstance(value, dict):
@@ -124,7 +204,59 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("critical-speed", cmd_critical_speed, "critical shimmy speeds (onsets of instability)")
     p.add_argument("--model", choices=["linear", "in-gap"], default="linear")
     p.add_argument("--max-kmh", type=_positive, default=600.0)
+    p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
+    speed = p.add_mutually_exclusive_group(required=True)
+    speed.add_argument("--speed-kmh", type=_non_negative, help="constant speed")
+    speed.add_argument("--ramp", type=_ramp_spec, help="START_KMH,END_KMH,RATE_MPS2[,HOLD_S]")
+    p.add_argument("--model", choices=[t.value for t in Torsion], default="linear")
+    _runway_args(p)
+    p.add_argument("--duration", type=_positive, default=15.0, help="s")
+    p.add_argument("--dt", type=_positive, default=1e-4, help="fixed step, s")
+    p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")
+    p.add_argument("--png", help="plot of y, theta, Delta, lateral acceleration, speed")
+    p = add("profile", cmd_profile, "a runway realisation and its periodogram against Eq. 1")
+    _runway_args(p, default="smooth-correlated")
+    p.add_argument("--length", type=_positive, default=5000.0, help="m of track")
+    p.add_argument("--png", help="plot of the tracks and the PSD")
     return parser
+
+
+def _runway_args(p: argparse.ArgumentParser, default: str = "none") -> None:
+    p.add_argument("--runway", choices=sorted(RUNWAY_CLASSES), default=default)
+    p.add_argument("--seed", type=_seed, default=1)
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, got {text!r}")
+    return int(text)
+
+
+def _ramp_spec(text: str) -> list[float]:
+    parts = text.split(",")
+    if len(parts) not in (3, 4):
+        raise argparse.ArgumentTypeError(f"ramp is START_KMH,END_KMH,RATE_MPS2[,HOLD_S], got {text!r}")
+    return [_non_negative(p) if i != 2 else _finite(p) for i, p in enumerate(parts)]
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
 
 
 
@@ -137,7 +269,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         result = args.func(args)
-    except (parameters.ParameterError, UsageError, ValueError, FileNotFoundError) as exc:
+    except (parameters.ParameterError, UsageError, ValueError, OSError) as exc:
         print(f"nlg-analyze {args.command}: error: {exc}", file=sys.stderr)
         return 2
     if args.json:
