@@ -1,0 +1,49 @@
+"""ament_python package of nlg-sim.
+
+Installs like any ROS 2 Python package: executables to lib/nlg_sim_pkg (see setup.cfg) so that
+`ros2 run nlg_sim_pkg <executable>` works after `colcon build`, the package marker for the ament
+index, package.xml, the top-level config/*.yaml and launch/*.launch.py under share/nlg_sim_pkg.
+"""
+import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'nlg_sim_pkg'
+HERE = os.path.dirname(os.path.abspath(__file__))
+# data_files paths below are relative to this directory (the repo's config/ is one level up).
+os.chdir(HERE)
+
+# One entry per executable, as `name = module:function`.  Kept as a plain literal: the colcon
+# test (tests/integration/test_colcon_build.py) reads this list and checks every executable.
+CONSOLE_SCRIPTS = [
+    'nlg-analyze = nlg_sim_pkg.tools.analyze:main',
+]
+
+
+def _files(pattern):
+    return sorted(glob.glob(pattern))
+
+
+DATA_FILES = [
+    ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+    ('share/' + PACKAGE, ['package.xml']),
+    ('share/' + PACKAGE + '/config', _files('../config/*.yaml')),
+    ('share/' + PACKAGE + '/launch', _files('launch/*.launch.py')),
+]
+DATA_FILES = [(dest, files) for dest, files in DATA_FILES if files]  # no launch files yet
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(include=[PACKAGE, PACKAGE + '.*']),
+    data_files=DATA_FILES,
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='nlg-sim maintainers',
+    maintainer_email='maintainers@nlg-sim.dev',
+    description='5-DOF nose landing gear shimmy simulator with ROS 2 nodes',
+    license='Apache-2.0',
+    entry_points={'console_scripts': CONSOLE_SCRIPTS},
+)
