@@ -1,0 +1,42 @@
+"""Session-wide rules of the nlg-sim test suite.
+
+DDS must stay on this machine: the session fails at once unless ROS_AUTOMATIC_DISCOVERY_RANGE is
+LOCALHOST (`make test` sets it).  Each session uses a ROS_DOMAIN_ID of its own (1..101, from the
+pid unless one is set), exported so that every node a test starts in a subprocess inherits it.
+"""
+import os
+import pathlib
+import sys
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+
+def pytest_configure(config):
+    if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
+        raise pytest.UsageError(
+            'ROS_AUTOMATIC_DISCOVERY_RANGE must be LOCALHOST (got %r): DDS discovery would leave this '
+            'machine. Run `make test`, or export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.'
+            % os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'))
+    domain = os.environ.get('ROS_DOMAIN_ID', '')
+    if not domain.isdigit() or not 1 <= int(domain) <= 101:
+        os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 101 + 1)
+
+
+def pytest_report_header(config):
+    return 'ros: ROS_DOMAIN_ID=%s, ROS_AUTOMATIC_DISCOVERY_RANGE=%s, python %s' % (
+        os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], sys.executable)
+
+
+@pytest.fixture(scope='session')
+def repo_root() -> pathlib.Path:
+    return REPO
+
+
+@pytest.fixture(scope='session')
+def venv_prefix() -> pathlib.Path:
+    """The venv the suite runs in (where set-up installed the ROS wheels and nlg_msgs)."""
+    if sys.prefix == sys.base_prefix:
+        pytest.fail('the tests must run with the project venv (.venv/bin/python); run `make test`')
+    return pathlib.Path(sys.prefix)
