@@ -41,7 +41,8 @@ if stamp_ok req "$KEY_REQ" && stamp_ok msg "$KEY_MSG" && stamp_ok pkg "$KEY_PKG"
   say "up to date ($VENV)"
   exit 0
 fi
-START=$(date +%s)
+START=$(date +%s) TIMES=""
+took() { TIMES="$TIMES${TIMES:+, }$1 $(( $(date +%s) - $2 )) s"; }  # for the closing line
 
 # --- checks before anything is written -------------------------------------------------------
 check_python() {  # $1: interpreter; prints its version, or stops
@@ -79,7 +80,7 @@ mark_ignored() { mkdir -p "$1" && touch "$1/COLCON_IGNORE"; }
 
 # --- 1 + 2: venv and pinned dependencies -----------------------------------------------------
 if ! stamp_ok req "$KEY_REQ"; then
-  log=$LOGS/pip.log
+  log=$LOGS/pip.log t0=$(date +%s)
   if [ ! -x "$VPY" ]; then
     say "creating $VENV (Python $PY_VER)"
     "$PYTHON" -m venv "$VENV" >"$LOGS/venv.log" 2>&1 \
@@ -94,11 +95,12 @@ if ! stamp_ok req "$KEY_REQ"; then
   # Rerun's viewer would report usage analytics; nothing leaves this machine.
   "$VENV/bin/rerun" analytics disable >>"$log" 2>&1 || true
   echo "$KEY_REQ" >"$VENV/.nlg-stamp-req"
+  took "venv+pip" "$t0"
 fi
 
 # --- 3: nlg_msgs ------------------------------------------------------------------------------
 if ! stamp_ok msg "$KEY_MSG"; then
-  log=$LOGS/nlg_msgs.log build=$WORK/build/nlg_msgs
+  log=$LOGS/nlg_msgs.log build=$WORK/build/nlg_msgs t0=$(date +%s)
   mark_ignored "$WORK"
   say "building msg_defs (nlg_msgs) with cmake into $VENV (log: $log)"
   export PATH="$VENV/bin:$PATH"
@@ -111,15 +113,17 @@ if ! stamp_ok msg "$KEY_MSG"; then
   "$VPY" -c 'from nlg_msgs.msg import GearState; GearState()' >>"$log" 2>&1 \
     || die "nlg_msgs was built but does not import in $VPY: $(cause "$log" 'Error') (log: $log)"
   echo "$KEY_MSG" >"$VENV/.nlg-stamp-msg"
+  took "nlg_msgs" "$t0"
 fi
 
 # --- 4: nlg_sim_pkg ---------------------------------------------------------------------------
 if ! stamp_ok pkg "$KEY_PKG"; then
-  log=$LOGS/nlg_sim_pkg.log
+  log=$LOGS/nlg_sim_pkg.log t0=$(date +%s)
   say "installing nlg_sim_pkg (editable) into $VENV (log: $log)"
   "$VPY" -m pip install --use-pep517 --no-build-isolation --no-deps -e "$ROOT/nlg_sim_pkg" >"$log" 2>&1 \
     || die "pip install -e nlg_sim_pkg failed: $(cause "$log" '^ERROR|Error') (log: $log)"
   echo "$KEY_PKG" >"$VENV/.nlg-stamp-pkg"
+  took "nlg_sim_pkg" "$t0"
 fi
 
-say "done in $(( $(date +%s) - START )) s: $VENV ready (Python $PY_VER, nlg_msgs, nlg_sim_pkg; run 'make test')"
+say "done in $(( $(date +%s) - START )) s ($TIMES): $VENV ready (Python $PY_VER, nlg_msgs, nlg_sim_pkg; run 'make test')"
