@@ -18,6 +18,9 @@ os.chdir(HERE)
 # test (tests/integration/test_colcon_build.py) reads this list and checks every executable.
 CONSOLE_SCRIPTS = [
     'nlg-analyze = nlg_sim_pkg.tools.analyze:main',
+    'runway = nlg_sim_pkg.nodes.runway:main',
+    'gear_dynamics = nlg_sim_pkg.nodes.gear_dynamics:main',
+    'speed_ramp = nlg_sim_pkg.nodes.speed_ramp:main',
 ]
 
 

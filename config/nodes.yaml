@@ -1,0 +1,32 @@
+# ROS 2 parameters of the live nodes (--ros-args --params-file config/nodes.yaml).
+# Units in brackets; every parameter's range is in its descriptor (`ros2 param describe`, or
+# `<executable> --help`). Values are as the nodes default to; edit a copy for a run.
+# Doubles must be written with a decimal point (1.0, not 1): ROS parameters are typed.
+
+speed_ramp:
+  ros__parameters:
+    start_speed: 0.0      # [m/s]   speed held before the ramp
+    end_speed: 30.0       # [m/s]   speed at the end of the ramp, then held
+    rate: 2.0             # [m/s^2] with the sign of end_speed - start_speed (0 if they are equal)
+    hold_before: 0.0      # [s]     time at start_speed before the ramp
+    publish_rate: 100.0   # [Hz]    of /nlg/speed_command
+    on_end: hold          # hold | exit
+
+runway:
+  ros__parameters:
+    runway_class: smooth-correlated  # smooth-correlated | smooth-uncorrelated | moderately-rough-correlated | rough-correlated | rough-uncorrelated | none
+    seed: 1               # same seed, same runway realisation
+    config_file: ""       # gear/runway parameter YAML; empty: the shipped baseline.yaml
+    rate: 500.0           # [Hz]    of /runway/excitation
+    max_speed: 150.0      # [m/s]   speed commands above are rejected
+
+gear_dynamics:
+  ros__parameters:
+    config_file: ""       # gear/runway parameter YAML; empty: the shipped baseline.yaml
+    torsion: linear       # linear | free-play
+    wheels: dual          # dual | single
+    dt: 0.001             # [s]     fixed physics step
+    publish_every: 10     # [steps] per /gear/state message (10 at dt 1 ms: 100 Hz)
+    clock_mode: realtime  # realtime | fast
+    steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)
+    max_steering_torque: 5000.0  # [N m] larger |torque| is rejected

@@ -1,0 +1,49 @@
+"""The main() every node executable shares: --help, init, spin, clean exit, exit codes.
+
+Jazzy's ``rclpy.init()`` returns None (no context manager, see tests/integration/dds_peer.py),
+so init/shutdown are a try/finally here. Exit codes: 0 on a normal end (Ctrl-C, external
+shutdown, or a node that finishes, e.g. speed_ramp with on_end: exit), 2 when the node refuses
+its parameters or files (:class:`StartupError`, one line on stderr).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from .ros_params import StartupError
+
+
+def user_args(argv: Sequence[str]) -> list[str]:
+    """The arguments before --ros-args (after the program name)."""
+    args = list(argv[1:])
+    return args[: args.index("--ros-args")] if "--ros-args" in args else args
+
+
+def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    if any(a in ("-h", "--help") for a in user_args(argv)):
+        print(help_text)
+        return 0
+    rclpy.init(args=argv)
+    node: Node | None = None
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, "finished", False):
+            executor.spin_once(timeout_sec=0.1)
+        return 0
+    except StartupError as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

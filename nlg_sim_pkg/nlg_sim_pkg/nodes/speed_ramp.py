@@ -1,0 +1,87 @@
+"""speed_ramp node: publishes the forward-speed command of a ramp profile (core.runway.SpeedRamp).
+
+Holds start_speed for hold_before, ramps at rate to end_speed, then holds end_speed
+(on_end: hold) or publishes the final command and exits (on_end: exit). Publishes
+``nlg_msgs/SpeedCommand`` (speed, acceleration feed-forward) on /nlg/speed_command at
+publish_rate, stamped with the node clock (ROS time, or /clock with use_sim_time); the ramp's
+time starts at the first tick after a subscriber (the runway node) has matched, so a ramp is
+not half over before anyone listens.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from nlg_msgs.msg import SpeedCommand
+from rclpy.node import Node
+
+from ..core.runway import SpeedRamp
+from .entry_point import run
+from .ros_params import Spec, declare, help_text
+
+NAME = "speed_ramp"
+TOPIC = "/nlg/speed_command"
+SPECS = (
+    Spec("start_speed", 0.0, "speed held before the ramp", "m/s", 0.0, 150.0),
+    Spec("end_speed", 30.0, "speed at the end of the ramp, then held", "m/s", 0.0, 150.0),
+    Spec("rate", 2.0, "ramp acceleration, with the sign of end_speed - start_speed (0 if equal)",
+         "m/s^2", -50.0, 50.0),
+    Spec("hold_before", 0.0, "time at start_speed before the ramp starts", "s", 0.0, 3600.0),
+    Spec("publish_rate", 100.0, "rate of the speed command", "Hz", 0.1, 1000.0),
+    Spec("on_end", "hold", "after the ramp: keep publishing end_speed, or exit", choices=("hold", "exit")),
+)
+
+
+def ramp_of(values: dict[str, Any]) -> SpeedRamp:
+    return SpeedRamp(start_speed=values["start_speed"], end_speed=values["end_speed"],
+                     rate=values["rate"], hold_before=values["hold_before"])
+
+
+def _ramp_refusal(values: dict[str, Any]) -> str | None:
+    try:
+        ramp_of(values)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+class SpeedRampNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self.params = declare(self, SPECS, extra_check=_ramp_refusal)
+        self.ramp = ramp_of(self.params)
+        self.end_time = self.ramp.hold_before + self.ramp.ramp_duration()
+        self.finished = False
+        self._start: int | None = None  # ns, node clock, at the first tick
+        self._pub = self.create_publisher(SpeedCommand, TOPIC, 10)
+        self.create_timer(1.0 / self.params["publish_rate"], self._tick)
+        self.get_logger().info(
+            f"ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
+            f"after {self.ramp.hold_before:g} s, then {self.params['on_end']}")
+
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        if self._start is None:
+            if self._pub.get_subscription_count() == 0:
+                return
+            self._start = now.nanoseconds
+            self.get_logger().info(f"{TOPIC} has a subscriber: ramp time starts")
+        t = max(0.0, (now.nanoseconds - self._start) * 1e-9)
+        msg = SpeedCommand()
+        msg.header.stamp = now.to_msg()
+        msg.speed = float(self.ramp.speed(t))
+        msg.acceleration = float(self.ramp.acceleration(t))
+        self._pub.publish(msg)
+        if t >= self.end_time and self.params["on_end"] == "exit":
+            self.get_logger().info(f"ramp finished at t = {t:.3f} s, exiting (on_end: exit)")
+            self.finished = True
+
+
+def main(args: list[str] | None = None) -> int:
+    summary = __doc__.strip().splitlines()[0]
+    return run(NAME, SpeedRampNode, help_text(NAME, summary, SPECS), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,248 @@
+"""The live nodes (speed_ramp, runway, gear_dynamics) as real processes over DDS on loopback.
+
+Each node runs as ``python -m nlg_sim_pkg.nodes.<name>`` (the same main() as the console
+script), from a scratch directory so that the repository's nlg_sim_pkg/ directory cannot shadow
+the installed package; the domain is the session's ROS_DOMAIN_ID (tests/conftest.py). A
+test-side rclpy node, in its own context, subscribes to /gear/state and /diagnostics and
+publishes the bad inputs.
+"""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nlg_msgs.msg import GearState, SpeedCommand, SteeringTorque
+
+GEAR_FLOATS = ('speed', 'distance', 'lateral_deflection', 'yaw_angle', 'roll_angle',
+               'tire_lateral_deflection', 'tire_twist', 'lateral_velocity', 'yaw_rate', 'roll_rate',
+               'lateral_acceleration', 'hub_lateral_acceleration', 'torsional_moment', 'steering_torque',
+               'tire_side_force', 'vertical_load')
+
+
+def start_node(name, tmp_path, params_file=None, **params):
+    args = [sys.executable, '-m', f'nlg_sim_pkg.nodes.{name}', '--ros-args']
+    if params_file is not None:
+        args += ['--params-file', str(params_file)]
+    for key, value in params.items():
+        args += ['-p', f'{key}:={value}']
+    log = open(tmp_path / f'{name}.log', 'w')
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE='1', PYTHONUNBUFFERED='1')
+    proc = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=log, stderr=subprocess.STDOUT)
+    proc.log_path = tmp_path / f'{name}.log'
+    return proc
+
+
+def stop(procs):
+    """SIGINT, then kill what is still running after 5 s; the exit codes."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+    return [p.returncode for p in procs]
+
+
+class Probe:
+    """Test-side node: records GearState and the gear node's diagnostics."""
+
+    def __init__(self):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f'nlg_test_probe_{os.getpid()}', context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.states, self.diagnostics = [], []
+        self.node.create_subscription(GearState, '/gear/state', self._on_state, 100)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+
+    def _on_state(self, msg):
+        self.states.append((time.monotonic(), msg))
+
+    def _on_diag(self, msg):
+        for status in msg.status:
+            if status.name.startswith('gear_dynamics'):
+                self.diagnostics.append((time.monotonic(), status, {kv.key: kv.value for kv in status.values}))
+
+    def spin_until(self, condition, timeout, procs=()):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+            if condition():
+                return True
+            for p in procs:
+                assert p.poll() is None, f'{p.args[2]} exited with {p.returncode}:\n{p.log_path.read_text()[-3000:]}'
+        return False
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe():
+    p = Probe()
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+def set_parameters(probe, node_name, pairs, procs):
+    """Set each (name, value) on node_name, one request each; the SetParametersResult list."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = probe.node.create_client(SetParameters, f'{node_name}/set_parameters')
+    assert probe.spin_until(lambda: client.service_is_ready(), 10, procs), 'no set_parameters service'
+    results = []
+    for name, value in pairs:
+        future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        assert probe.spin_until(future.done, 10, procs), f'set_parameters {name} timed out'
+        results.append(future.result().results[0])
+    return results
+
+
+def assert_finite(states):
+    for _, s in states:
+        for name in GEAR_FLOATS:
+            assert math.isfinite(getattr(s, name)), (name, s)
+
+
+@pytest.mark.timeout(60)
+def test_speed_ramp_drives_runway_and_gear_in_realtime(tmp_path, probe, repo_root):
+    nodes_yaml = repo_root / 'config' / 'nodes.yaml'
+    procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10, clock_mode='realtime'),
+             start_node('runway', tmp_path, nodes_yaml, rate=200.0, runway_class='smooth-correlated', seed=3),
+             start_node('speed_ramp', tmp_path, nodes_yaml, start_speed=0.0, end_speed=20.0, rate=10.0,
+                        hold_before=1.5, publish_rate=100.0, on_end='hold')]
+    codes = None
+    try:
+        assert probe.spin_until(lambda: len(probe.states) > 0, 30, procs), 'no GearState within 30 s'
+        first = probe.states[0][0]
+        probe.spin_until(lambda: time.monotonic() - first > 4.5, 10, procs)
+        probe.spin_until(lambda: probe.diagnostics and probe.diagnostics[-1][0] > first + 2.0, 3, procs)
+    finally:
+        codes = stop(procs)
+    assert codes == [0, 0, 0], 'SIGINT must end every node cleanly'
+    states = probe.states
+    assert len(states) > 250, len(states)  # 100 Hz for 4 s
+    assert_finite(states)
+    steps = [s.step for _, s in states]
+    assert steps == sorted(steps) and all(k % 10 == 0 for k in steps)
+    speeds = [s.speed for _, s in states]
+    assert min(speeds) >= 0.0 and max(speeds) == pytest.approx(20.0)
+    assert all(b >= a - 1e-12 for a, b in zip(speeds, speeds[1:])), 'speed must not decrease on a ramp up'
+    # slope of the ramp, from the state stamps (sim time k dt): 10 m/s^2
+    ramping = [(s.step * 0.001, s.speed) for _, s in states if 2.0 < s.speed < 18.0]
+    assert len(ramping) > 50
+    (t0, v0), (t1, v1) = ramping[0], ramping[-1]
+    assert (v1 - v0) / (t1 - t0) == pytest.approx(10.0, rel=0.15)
+    distances = [s.distance for _, s in states]
+    assert distances[-1] > 30.0 and all(b >= a for a, b in zip(distances, distances[1:]))
+    _, status, values = probe.diagnostics[-1]
+    assert status.level == DiagnosticStatus.OK, (status.message, values)
+    assert 0.8 < float(values['real_time_factor']) < 1.2, values
+    assert int(values['steps']) > 3000
+
+
+@pytest.mark.timeout(60)
+def test_bad_speed_and_torque_are_rejected_and_state_stays_finite(tmp_path, probe):
+    procs = [start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, steering_timeout=0.0),
+             start_node('runway', tmp_path, rate=200.0)]
+    speed_pub = probe.node.create_publisher(SpeedCommand, '/nlg/speed_command', 10)
+    torque_pub = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
+
+    def send(speed=None, torque=None):
+        if speed is not None:
+            speed_pub.publish(SpeedCommand(speed=speed, acceleration=0.0))
+        if torque is not None:
+            torque_pub.publish(SteeringTorque(torque=torque))
+
+    try:
+        ok = probe.spin_until(lambda: (send(speed=10.0, torque=5.0), len(probe.states) > 20)[1], 30, procs)
+        assert ok, 'no GearState within 30 s'
+        for _ in range(20):  # bad commands, interleaved with nothing valid
+            send(speed=float('nan'), torque=float('nan'))
+            send(speed=-5.0, torque=float('inf'))
+            send(speed=float('inf'), torque=1e9)
+            probe.spin_until(lambda: False, 0.05, procs)
+        count = len(probe.states)
+        assert probe.spin_until(lambda: len(probe.states) > count + 50, 10, procs), 'states stopped after bad input'
+        probe.spin_until(lambda: any(int(v['rejected_torques']) >= 60 for _, _, v in probe.diagnostics), 3, procs)
+        refused = set_parameters(probe, '/gear_dynamics', [('steering_timeout', -1.0), ('dt', 0.002),
+                                                           ('torsion', 'in-gap'), ('steering_timeout', 0.5)], procs)
+        for p in procs:
+            assert p.poll() is None
+    finally:
+        stop(procs)
+    (r_range, r_fixed, r_choice, r_ok) = refused
+    # the descriptor's range is checked by rclpy before the node's callback: its wording
+    assert not r_range.successful and 'steering_timeout' in r_range.reason and 'Max: 60.0' in r_range.reason
+    assert not r_fixed.successful and 'dt' in r_fixed.reason
+    assert not r_choice.successful and 'torsion' in r_choice.reason  # fixed at start
+    assert r_ok.successful, r_ok.reason
+    assert_finite(probe.states)
+    later = [s for t, s in probe.states[count:]]
+    assert {s.speed for s in later} == {10.0}
+    assert {s.steering_torque for s in later} == {5.0}
+    _, status, values = probe.diagnostics[-1]
+    assert int(values['rejected_torques']) >= 60, values
+    assert status.level == DiagnosticStatus.OK, (status.message, values)
+    assert 'speed command rejected' in procs[1].log_path.read_text()
+
+
+@pytest.mark.timeout(60)
+def test_diverging_configuration_is_reported_and_no_non_finite_state_published(tmp_path, probe, repo_root):
+    # Omega = 0.5: the linear model is unstable above 7.8 km/h (nlg-analyze critical-speed)
+    config = tmp_path / 'omega05.yaml'
+    text = (repo_root / 'config' / 'baseline.yaml').read_text()
+    assert 'Omega: 3.0 ' in text
+    config.write_text(text.replace('Omega: 3.0 ', 'Omega: 0.5 '))
+    procs = [start_node('gear_dynamics', tmp_path, config_file=str(config), torsion='linear', dt=0.001,
+                        publish_every=5),
+             start_node('runway', tmp_path, rate=200.0, config_file=str(config)),
+             start_node('speed_ramp', tmp_path, start_speed=30.0, end_speed=30.0, rate=0.0)]
+    errors = lambda: [d for d in probe.diagnostics if d[1].level == DiagnosticStatus.ERROR]  # noqa: E731
+    try:
+        assert probe.spin_until(lambda: errors(), 40, procs), 'no ERROR on /diagnostics'
+        count = len(probe.states)
+        probe.spin_until(lambda: False, 1.5, procs)  # nothing more may arrive
+        after = len(probe.states)
+        for p in procs:
+            assert p.poll() is None, 'the gear node must keep running after a divergence'
+        from std_srvs.srv import Trigger
+        client = probe.node.create_client(Trigger, '/gear_dynamics/reset')
+        assert probe.spin_until(lambda: client.service_is_ready(), 10, procs)
+        future = client.call_async(Trigger.Request())
+        assert probe.spin_until(future.done, 10, procs)
+        reset = future.result()
+        restarted = probe.spin_until(lambda: len(probe.states) > after + 5, 10, procs)
+    finally:
+        stop(procs)
+    assert reset.success and 'diverged' in reset.message, reset.message
+    assert restarted, 'no states after ~/reset'
+    assert probe.states[after][1].step == 0, 'reset starts over at step 0'
+    
+    assert probe.states, 'states before the divergence'
+    assert after == count, 'state published after the divergence'
+    assert_finite(probe.states)
+    _, status, values = errors()[0]
+    assert 'diverged' in status.message and values['diverged']
+    assert max(abs(s.yaw_angle) for _, s in probe.states) <= 0.5
+
+
+def test_out_of_range_parameter_is_refused_at_start(tmp_path):
+    proc = subprocess.run([sys.executable, '-m', 'nlg_sim_pkg.nodes.gear_dynamics', '--ros-args',
+                           '-p', 'dt:=0.5'], cwd=tmp_path, capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2, proc.stderr
+    assert 'dt [s]' in proc.stderr and '[1e-05, 0.01] s' in proc.stderr, proc.stderr
