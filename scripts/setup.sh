@@ -11,6 +11,7 @@
 # Overrides (the tests use them to run against a throw-away venv):
 #   NLG_VENV (default .venv)  NLG_WORK_DIR (default .setup: msg_defs build tree and logs)
 #   NLG_PYTHON (default python3)  NLG_CMAKE (default cmake)  CC / CXX (as cmake uses them)
+# `scripts/setup.sh --check` only says whether the venv is up to date (exit 0) or not (exit 1).
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -40,6 +41,14 @@ stamp_ok() { [ -x "$VPY" ] && [ "$(cat "$VENV/.nlg-stamp-$1" 2>/dev/null)" = "$2
 if stamp_ok req "$KEY_REQ" && stamp_ok msg "$KEY_MSG" && stamp_ok pkg "$KEY_PKG"; then
   say "up to date ($VENV)"
   exit 0
+fi
+if [ "${1:-}" = --check ]; then
+  stale=""
+  stamp_ok req "$KEY_REQ" || stale="$stale requirements"
+  stamp_ok msg "$KEY_MSG" || stale="$stale nlg_msgs"
+  stamp_ok pkg "$KEY_PKG" || stale="$stale nlg_sim_pkg"
+  say "not up to date ($VENV):$stale; run 'make setup'"
+  exit 1
 fi
 START=$(date +%s) TIMES=""
 took() { TIMES="$TIMES${TIMES:+, }$1 $(( $(date +%s) - $2 )) s"; }  # for the closing line
@@ -87,7 +96,7 @@ if ! stamp_ok req "$KEY_REQ"; then
       || die "could not create $VENV with '$PYTHON' (apt-get install python$PY_VER-venv); log: $LOGS/venv.log"
   fi
   mark_ignored "$VENV"
-  say "installing requirements.txt into $VENV (first time: about a minute; log: $log)"
+  say "installing requirements.txt into $VENV (about a minute from scratch; log: $log)"
   "$VPY" -m pip install -r "$ROOT/requirements.txt" >"$log" 2>&1 \
     || die "pip install -r requirements.txt failed: $(cause "$log" '^ERROR') (is PyPI reachable? log: $log)"
   "$VPY" "$ROOT/scripts/fix_cmake_exports.py" >>"$log" 2>&1 \

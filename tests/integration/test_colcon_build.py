@@ -2,27 +2,15 @@
 setup.py), as on a real ROS 2 install, and every executable that nlg_sim_pkg/setup.py declares
 lands in install/nlg_sim_pkg/lib/nlg_sim_pkg/ (where `ros2 run nlg_sim_pkg <exe>` looks) and
 answers --help."""
-import ast
 import os
-import pathlib
 import subprocess
 import sys
 
 import pytest
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
+from package_meta import REPO, console_scripts
+
 PYVER = f'python{sys.version_info.major}.{sys.version_info.minor}'
-
-
-def console_scripts():
-    """The CONSOLE_SCRIPTS literal of nlg_sim_pkg/setup.py, as {executable: 'module:function'}."""
-    tree = ast.parse((REPO / 'nlg_sim_pkg' / 'setup.py').read_text())
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and any(
-                isinstance(t, ast.Name) and t.id == 'CONSOLE_SCRIPTS' for t in node.targets):
-            entries = ast.literal_eval(node.value)
-            return dict((part.strip() for part in e.split('=', 1)) for e in entries)
-    raise AssertionError('nlg_sim_pkg/setup.py has no CONSOLE_SCRIPTS list')
 
 
 @pytest.fixture(scope='module')
