@@ -1,0 +1,61 @@
+"""A track profile sampled once on a uniform distance grid, read back by Hermite interpolation.
+
+A sweep needs the profile at x = V t_k for hundreds of speeds; evaluating Eq. 2 (about a
+thousand sinusoids) at every one of those points costs 25 ns per sample and component. Instead
+Z, Z' and Z'' are evaluated once on a grid of spacing h (runway.TrackProfile.evaluate, exact),
+and Z(x), Z'(x) between grid points come from cubic Hermite interpolation of (Z, Z') and of
+(Z', Z''). Its error is about (2 pi w_o h)^4 / 384 of the amplitude of the shortest wave: with
+the default 32 points per cut-off wavelength, below 2e-6 (tests measure it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .runway import TrackProfile
+
+POINTS_PER_CUTOFF_WAVELENGTH = 32
+
+
+@dataclass(frozen=True, eq=False)
+class TrackGrid:
+    spacing: float  # h [m]
+    elevation: np.ndarray  # Z at x = i h [m]
+    slope: np.ndarray  # Z' [-]
+    curvature: np.ndarray  # Z'' [1/m]
+
+    @classmethod
+    def sample(cls, track: TrackProfile, length: float, cutoff: float,
+               points_per_wavelength: int = POINTS_PER_CUTOFF_WAVELENGTH) -> "TrackGrid":
+        """Evaluate the track exactly on [0, length] (plus one spacing) with h = 1/(w_o n)."""
+        if not (np.isfinite(length) and length >= 0):
+            raise ValueError(f"length must be finite and >= 0 m, got {length}")
+        spacing = 1.0 / (cutoff * points_per_wavelength)
+        count = int(np.ceil(length / spacing)) + 2
+        x = np.arange(count) * spacing
+        z, dz, d2z = track.evaluate(x)
+        return cls(spacing=spacing, elevation=z, slope=dz, curvature=d2z)
+
+    @property
+    def length(self) -> float:
+        return (self.elevation.size - 1) * self.spacing
+
+    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Z, Z') at distances x in [0, length] by cubic Hermite interpolation."""
+        x = np.asarray(x, dtype=float)
+        if x.size and (x.min() < 0 or x.max() > self.length):
+            raise ValueError(f"x outside the sampled track [0, {self.length:g}] m")
+        h = self.spacing
+        index = np.minimum((x / h).astype(np.int64), self.elevation.size - 2)
+        s = x / h - index
+        s2, s3 = s * s, s * s * s
+        h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+        # derivative basis (d/ds of the above) for Z' from the Z Hermite cubic is less accurate
+        # than interpolating Z' itself with Z'' as its derivative, so do the latter.
+        z = (h00 * self.elevation[index] + h10 * h * self.slope[index]
+             + h01 * self.elevation[index + 1] + h11 * h * self.slope[index + 1])
+        dz = (h00 * self.slope[index] + h10 * h * self.curvature[index]
+              + h01 * self.slope[index + 1] + h11 * h * self.curvature[index + 1])
+        return z, dz

@@ -1,0 +1,73 @@
+"""Batched sweeps against the DOP853 reference: peaks within 0.1 % (issue 3), 1 ms Newmark is not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nlg_sim_pkg.core.gear_model import GearModel, Torsion
+from nlg_sim_pkg.core.parameters import GearParameters
+from nlg_sim_pkg.core.reference import reference_solution
+from nlg_sim_pkg.core.runway import RunwayRealisation, excitation, psd_for_class
+from nlg_sim_pkg.core.simulation import GearSimulator, StepInputs
+from nlg_sim_pkg.core.sweeps import linear_peak_sweep, refined_peak
+from nlg_sim_pkg.core.track_grid import TrackGrid
+
+DURATION = 0.3
+
+
+@pytest.fixture(scope="module")
+def runways() -> dict[str, RunwayRealisation]:
+    return {name: RunwayRealisation.from_seed(psd_for_class(name, 2.0), 0.3, seed=3, n_components=200)
+            for name in ("smooth-correlated", "rough-uncorrelated")}
+
+
+def exact_inputs(runway: RunwayRealisation, gear: GearParameters, speed: float):
+    def inputs(t: float) -> StepInputs:
+        e = excitation(runway, np.array([speed * t]), np.array([speed]), np.array([0.0]), gear.K_alpha, gear.N)
+        return StepInputs(speed=speed, roll_moment=float(e.roll_moment[0]))
+    return inputs
+
+
+def test_track_grid_interpolation_is_accurate(runways: dict[str, RunwayRealisation]) -> None:
+    track = runways["rough-uncorrelated"].left
+    grid = TrackGrid.sample(track, 100.0, cutoff=2.0)
+    x = np.random.default_rng(0).uniform(0, 100.0, 5000)
+    z, dz = grid.evaluate(x)
+    z_exact, dz_exact, _ = track.evaluate(x)
+    assert np.max(np.abs(z - z_exact)) < 2e-6 * np.std(z_exact)
+    assert np.max(np.abs(dz - dz_exact)) < 1e-4 * np.std(dz_exact)
+
+
+@pytest.mark.parametrize(("name", "speed_kmh"), [("smooth-correlated", 50.0), ("rough-uncorrelated", 280.0)])
+def test_linear_sweep_peaks_within_0p1_percent_of_reference_and_1ms_newmark_is_not(
+    gear: GearParameters, runways: dict[str, RunwayRealisation], name: str, speed_kmh: float
+) -> None:
+    model = GearModel(gear)
+    speeds = np.array([speed_kmh / 3.6, 150 / 3.6])
+    sweep = linear_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=2e-4, chunk_steps=400)
+    speed = speeds[0]
+    inputs = exact_inputs(runways[name], gear, speed)
+    t = np.linspace(0.0, DURATION, int(round(DURATION / 2e-5)) + 1)
+    reference = reference_solution(model, t, inputs, np.zeros(8), rtol=1e-10, atol=1e-13)
+    peak = refined_peak(reference.rate[None, :, 3])[0]
+    assert sweep.peak_lateral_acceleration[0, 0] == pytest.approx(peak, rel=1e-3)
+    sim = GearSimulator(model, 1e-3, initial_inputs=inputs(0.0))
+    coarse = max(abs(sim.step(inputs(k * 1e-3)).lateral_acceleration) for k in range(1, int(DURATION / 1e-3) + 1))
+    assert abs(coarse / peak - 1) > 0.01  # the issue's point: 1 ms is far too coarse
+
+
+def test_chunking_does_not_change_the_result(gear: GearParameters, runways: dict[str, RunwayRealisation]) -> None:
+    speeds = np.linspace(20, 300, 5) / 3.6
+    one = linear_peak_sweep(GearModel(gear), speeds, runways, 0.2, step=2e-4, chunk_steps=5000)
+    many = linear_peak_sweep(GearModel(gear), speeds, runways, 0.2, step=2e-4, chunk_steps=37)
+    assert np.allclose(one.peak_lateral_acceleration, many.peak_lateral_acceleration, rtol=1e-10)
+    assert one.peak_lateral_acceleration.shape == (2, 5)
+    assert np.all(one.unloaded_fraction >= 0) and np.all(one.unloaded_fraction <= 1)
+
+
+def test_bad_sweep_input_is_refused(gear: GearParameters, runways: dict[str, RunwayRealisation]) -> None:
+    with pytest.raises(ValueError, match="linear torsion"):
+        linear_peak_sweep(GearModel(gear, torsion=Torsion.FREE_PLAY), np.array([10.0]), runways, 0.1)
+    with pytest.raises(ValueError, match="speeds"):
+        linear_peak_sweep(GearModel(gear), np.array([np.nan]), runways, 0.1)
