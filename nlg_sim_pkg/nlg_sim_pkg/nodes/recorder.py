@@ -1,0 +1,335 @@
+"""recorder node: records topics, raw, into a rosbag2-compatible MCAP bag (bags/<name>/).
+
+Writes ``<output_dir>/<name>_0.mcap`` and ``metadata.yaml`` as rosbag2 (Jazzy) does, so
+``ros2 bag info`` and ``ros2 bag play`` work on a ROS 2 install: profile ``ros2``, schemas
+``ros2msg`` (the .msg text with its dependencies concatenated as rosbag2 does), messages ``cdr``
+exactly as received (``raw=True`` subscriptions: no decode/encode), log time = receive time on
+the node clock (the sim clock from /clock with ``use_sim_time:=true``), publish time = the
+publisher's send time. Chunked (zstd, lz4 or none); a received message is in the file within
+``flush_interval`` s, so SIGKILL loses at most that; SIGINT/SIGTERM finish the file (summary,
+index) and metadata.yaml. See nlg_sim_pkg.recording for the file formats.
+
+A topic is subscribed once a publisher of it appears in the graph (its type and QoS come from
+the publishers: reliable if all of them are, transient-local if all of them are), or at once
+with the type given in ``topic_types`` (``/topic=pkg/msg/Type``). Reports on /diagnostics at 1 Hz:
+messages written, bytes, drops (gaps in the publishers' sequence numbers), topics waiting or
+refused. Bad input (one line, exit 2): an existing output directory without ``overwrite``, one
+that cannot be created or written, a malformed or unknown type in ``topic_types``. A type found
+in the graph with no installed definition is refused with one error and the other topics go on.
+A write that fails (disk full) ends the recording with one error (exit 1) and leaves the file
+cut at its last complete chunk: everything written before stays readable.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..recording import bag_metadata
+from ..recording.bag_writer import BagError, BagWriter
+from ..recording.message_definitions import DefinitionSource, UnknownMessageType, split_type, type_hash
+from .entry_point import run
+from .ros_params import Spec, StartupError, declare, help_text
+
+NAME = "recorder"
+DEFAULT_TOPICS = ["/nlg/speed_command", "/runway/excitation", "/gear/state", "/gear/steering_torque",
+                  "/diagnostics", "/clock"]
+SPECS = (
+    Spec("output_dir", "", "bag directory; empty: bags/nlg_<YYYY_MM_DD-HH_MM_SS> under the working directory"),
+    Spec("topics", DEFAULT_TOPICS, "topics to record (each once a publisher appears, or at once with topic_types)"),
+    Spec("overwrite", False, "replace an existing output directory (only one holding nothing but a bag)"),
+    Spec("compression", "zstd", "MCAP chunk compression", choices=("zstd", "lz4", "none")),
+    Spec("chunk_size", 1048576, "chunk size (uncompressed) at which a chunk is closed", "bytes", 1024, 1 << 30),
+    Spec("flush_interval", 1.0, "longest wait of a received message before it is in the file "
+         "(what SIGKILL can lose)", "s", 0.01, 60.0),
+    Spec("queue_depth", 1000, "history depth of each subscription", "messages", 1, 100000),
+    Spec("discovery_period", 0.2, "period of the graph check for publishers of topics not yet subscribed",
+         "s", 0.01, 10.0),
+)
+TOPIC_TYPES_DESCRIPTION = ("/topic=pkg/msg/Type entries: subscribe at once with that type instead of waiting "
+                           "for a publisher [-], any string array")
+DIAGNOSTICS_PERIOD = 1.0  # s
+
+
+def default_output_dir(now: datetime | None = None) -> str:
+    return str(Path("bags") / f"nlg_{(now or datetime.now()).strftime('%Y_%m_%d-%H_%M_%S')}")
+
+
+def parse_topic_types(entries: list[str]) -> dict[str, str]:
+    """``['/a=pkg/msg/T', ...]`` -> {'/a': 'pkg/msg/T'}; ValueError naming a bad entry."""
+    mapping: dict[str, str] = {}
+    for entry in entries:
+        topic, sep, type_name = entry.partition("=")
+        topic, type_name = topic.strip(), type_name.strip()
+        if not sep or not topic.startswith("/") or not type_name:
+            raise ValueError(f"topic_types entry {entry!r} is not /topic=pkg/msg/Type")
+        mapping[topic] = type_name
+    return mapping
+
+
+def message_class(type_name: str) -> Any:
+    """The Python class of a message type, or UnknownMessageType."""
+    package, kind, name = split_type(type_name)
+    try:
+        return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    except (ImportError, AttributeError):
+        raise UnknownMessageType(f"message type {type_name} is not installed (no Python module {package}.{kind} "
+                                 f"with {name}); install or source the package {package}") from None
+
+
+def _ns(duration: Any) -> int:
+    return int(getattr(duration, "nanoseconds", 0))
+
+
+def offered_qos(profile: QoSProfile) -> dict[str, Any]:
+    """A publisher's QoS as rosbag2 stores it in metadata.yaml (version 9)."""
+    def name(policy: Any) -> str:
+        return str(policy.name).lower()
+
+    return bag_metadata.qos_entry(
+        history=name(profile.history), depth=profile.depth, reliability=name(profile.reliability),
+        durability=name(profile.durability), deadline_ns=_ns(profile.deadline), lifespan_ns=_ns(profile.lifespan),
+        liveliness=name(profile.liveliness), liveliness_lease_duration_ns=_ns(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+
+
+class _Topic:
+    def __init__(self, name: str, type_name: str) -> None:
+        self.name, self.type_name = name, type_name
+        self.received = 0
+        self.drops = 0
+        self.last_sequence: int | None = None
+        self.lost_events = 0
+        self.publishers = 0  # from the graph, every discovery_period
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self.params = declare(self, SPECS)
+        raw_types = self.declare_parameter(
+            "topic_types", Parameter.Type.STRING_ARRAY,
+            ParameterDescriptor(type=ParameterType.PARAMETER_STRING_ARRAY, description=TOPIC_TYPES_DESCRIPTION,
+                                read_only=True)).value
+        try:
+            self.topic_types = parse_topic_types(list(raw_types or []))
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        self.wanted = list(dict.fromkeys(self.params["topics"]))
+        if not self.wanted or any(not t.startswith("/") for t in self.wanted):
+            raise StartupError(f"topics must be a non-empty list of absolute topic names, got {self.wanted!r}")
+        self.definitions = DefinitionSource()
+        for topic, type_name in self.topic_types.items():  # refuse an unknown given type before creating the bag
+            try:
+                message_class(type_name)
+                self.definitions.full_text(type_name)
+            except UnknownMessageType as exc:
+                raise StartupError(f"topic_types {topic}: {exc}") from None
+        output = self.params["output_dir"] or default_output_dir()
+        use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        try:
+            self.bag = BagWriter(output, overwrite=self.params["overwrite"], compression=self.params["compression"],
+                                 chunk_size=self.params["chunk_size"], flush_interval=self.params["flush_interval"],
+                                 custom_data={"recorder": "nlg_sim_pkg recorder",
+                                              "log_time": "sim (/clock)" if use_sim_time else "ros (system)"})
+        except BagError as exc:
+            raise StartupError(str(exc)) from None
+        self.finished = False
+        self.failed: str | None = None
+        self.topics: dict[str, _Topic] = {}
+        self.refused: dict[str, str] = {}  # topic -> why
+        self._raw_subscriptions: list[Any] = []
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)  # not the sim clock: flushes go on if /clock stops
+        self._flush_period = max(0.005, self.params["flush_interval"] / 4.0)
+        self.create_timer(self._flush_period, self._poll_flush, clock=steady)
+        self.create_timer(self.params["discovery_period"], self._discover, clock=steady)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=steady)
+        self._started = time.monotonic()
+        for topic, type_name in self.topic_types.items():
+            if topic in self.wanted:
+                self._subscribe(topic, type_name, [])
+        self.get_logger().info(
+            f"recording {len(self.wanted)} topics to {self.bag.path} ({self.params['compression']}, flush every "
+            f"{self.params['flush_interval']:g} s, log time {'sim' if use_sim_time else 'system'})")
+        self._discover()
+
+    # --- graph ------------------------------------------------------------------------------
+    def _discover(self) -> None:
+        if self.finished:
+            return
+        for state in self.topics.values():
+            state.publishers = self.count_publishers(state.name)
+        pending = [t for t in self.wanted if t not in self.topics and t not in self.refused]
+        if not pending:
+            return
+        graph = dict(self.get_topic_names_and_types())
+        for topic in pending:
+            if topic not in graph:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # type known from a subscriber only: wait for a publisher (its QoS)
+            types = sorted({p.topic_type for p in publishers})
+            if len(types) != 1:
+                self._refuse(topic, f"publishers of {topic} disagree on its type ({', '.join(types)})")
+                continue
+            self._subscribe(topic, types[0], publishers)
+
+    def _refuse(self, topic: str, reason: str) -> None:
+        self.refused[topic] = reason
+        self.get_logger().error(f"not recording {topic}: {reason}")
+
+    def _subscribe(self, topic: str, type_name: str, publishers: list[Any]) -> None:
+        try:
+            cls = message_class(type_name)
+            definition = self.definitions.full_text(type_name)
+        except UnknownMessageType as exc:
+            self._refuse(topic, str(exc))
+            return
+        offered = [offered_qos(p.qos_profile) for p in publishers]
+        reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
+        transient = bool(publishers) and all(
+            p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.params["queue_depth"],
+                         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+        hashes = {str(p.topic_type_hash) for p in publishers if getattr(p, "topic_type_hash", None) is not None}
+        hashes.discard("INVALID")
+        digest = hashes.pop() if len(hashes) == 1 else type_hash(type_name)
+        try:
+            self.bag.add_topic(topic, type_name, definition, offered_qos_profiles=offered, type_hash=digest)
+        except BagError as exc:
+            self._fail(str(exc))
+            return
+        state = _Topic(topic, type_name)
+        state.publishers = len(publishers)
+        self.topics[topic] = state
+
+        def on_lost(info: Any, state: _Topic = state) -> None:
+            state.lost_events += int(getattr(info, "total_count_change", 1))
+
+        try:
+            events = SubscriptionEventCallbacks(message_lost=on_lost)
+            sub = self.create_subscription(cls, topic, lambda data, info: self._on_message(state, data, info), qos,
+                                           raw=True, event_callbacks=events)
+        except Exception:  # message-lost events not supported by this RMW: sequence gaps still count drops
+            sub = self.create_subscription(cls, topic, lambda data, info: self._on_message(state, data, info), qos,
+                                           raw=True)
+        self._raw_subscriptions.append(sub)
+        self.get_logger().info(f"recording {topic} [{type_name}] ({'reliable' if reliable else 'best effort'}, "
+                               f"{len(publishers)} publisher(s))")
+
+    # --- messages ---------------------------------------------------------------------------
+    def _on_message(self, state: _Topic, data: bytes, info: dict[str, Any]) -> None:
+        if self.finished:
+            return
+        log_time = self.get_clock().now().nanoseconds
+        sequence = int(info.get("publication_sequence_number") or 0)
+        state.received += 1
+        if sequence:
+            last = state.last_sequence
+            if last is not None and sequence > last + 1 and state.publishers == 1:
+                state.drops += sequence - last - 1
+            state.last_sequence = sequence
+        try:
+            self.bag.write(state.name, data, log_time, int(info.get("source_timestamp") or log_time), sequence)
+        except BagError as exc:
+            self._fail(str(exc))
+
+    def _poll_flush(self) -> None:
+        try:
+            self.bag.poll(slack=self._flush_period)
+        except BagError as exc:
+            self._fail(str(exc))
+
+    def _fail(self, reason: str) -> None:
+        if self.failed is None:
+            self.failed = reason
+            self.get_logger().error(reason)
+            self._publish_diagnostics()
+        self.finished = True
+
+    # --- reports ----------------------------------------------------------------------------
+    def drops(self) -> int:
+        return sum(t.drops + t.lost_events for t in self.topics.values())
+
+    def _publish_diagnostics(self) -> None:
+        totals = self.bag.totals
+        waiting = [t for t in self.wanted if t not in self.topics and t not in self.refused]
+        status = DiagnosticStatus(name=f"{NAME}: bag", hardware_id="nlg_sim")
+        drops = self.drops()
+        if self.failed is not None:
+            status.level, status.message = DiagnosticStatus.ERROR, self.failed
+        elif self.refused:
+            status.level, status.message = DiagnosticStatus.WARN, f"not recording {', '.join(sorted(self.refused))}"
+        elif drops:
+            status.level, status.message = DiagnosticStatus.WARN, f"{drops} messages dropped before the recorder"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "recording"
+        values = {
+            "output": str(self.bag.path), "messages_written": str(totals.flushed_messages),
+            "messages_received": str(totals.messages), "bytes_written": str(totals.file_bytes),
+            "payload_bytes": str(totals.payload_bytes), "chunks": str(totals.chunks), "drops": str(drops),
+            "elapsed_s": f"{time.monotonic() - self._started:.3f}",
+            "topics_recording": ",".join(self.topics), "topics_waiting": ",".join(waiting),
+            "topics_refused": ",".join(sorted(self.refused)),
+            **{f"count {t.name}": str(totals.per_topic.get(t.name, 0)) for t in self.topics.values()},
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        try:
+            self._diag_pub.publish(msg)
+        except Exception:  # context already shut down (final report at exit)
+            pass
+
+    def close_bag(self) -> None:
+        """Finish the file and metadata.yaml (SIGINT/SIGTERM/end), and say what is in it."""
+        if self.bag.closed:
+            return
+        try:
+            totals = self.bag.close()
+        except BagError as exc:
+            self.failed = self.failed or str(exc)
+            print(f"{NAME}: error: {exc}", file=sys.stderr)
+            totals = self.bag.totals
+        line = (f"{NAME}: {totals.flushed_messages} messages on {len(self.topics)} topics, "
+                f"{totals.file_bytes / 1e6:.3f} MB in {self.bag.path} ({self.drops()} dropped before the recorder)")
+        print(line, file=sys.stderr, flush=True)
+
+    def destroy_node(self) -> None:
+        self.close_bag()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    summary = __doc__.strip().splitlines()[0]
+    holder: list[RecorderNode] = []
+
+    def factory() -> RecorderNode:
+        node = RecorderNode()
+        holder.append(node)
+        return node
+
+    extra = f"\n  topic_types (default []): {TOPIC_TYPES_DESCRIPTION}"
+    code = run(NAME, factory, help_text(NAME, summary, SPECS) + extra, args)
+    if code == 0 and holder and holder[0].failed is not None:
+        return 1
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,11 @@
+"""Recording to rosbag2-compatible MCAP bags, without rosbag2 (not on PyPI).
+
+* :mod:`.message_definitions`: the ``ros2msg`` schema text of a type with its dependencies,
+  concatenated as rosbag2's ``LocalMessageDefinitionSource`` does, and its RIHS01 type hash.
+* :mod:`.bag_metadata`: the ``metadata.yaml`` rosbag2 Jazzy writes (version 9).
+* :mod:`.bag_writer`: a bag directory: ``<name>_0.mcap`` (profile ``ros2``, chunked, flushed at a
+  bounded interval) and its ``metadata.yaml``; no ROS needed.
+
+The ROS side (raw subscriptions, graph discovery, clock, diagnostics) is
+:mod:`nlg_sim_pkg.nodes.recorder`.
+"""
