@@ -55,7 +55,10 @@ def refined_peak(values: np.ndarray) -> np.ndarray:
 def roll_moment_input(grids: tuple[TrackGrid, TrackGrid], distance: np.ndarray, speed: np.ndarray,
                       roll_stiffness: float, track_spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """M_alpha_ex (Eqs 5-6) and its time derivative at distances x for constant speeds V."""
-    (z_left, dz_left), (z_right, dz_right) = grids[0].evaluate(distance), grids[1].evaluate(distance)
+    basis = grids[0].basis(distance)
+    if grids[1].spacing != grids[0].spacing or grids[1].elevation.size != grids[0].elevation.size:
+        raise ValueError("both tracks must be sampled on the same grid")
+    (z_left, dz_left), (z_right, dz_right) = grids[0].evaluate(distance, basis), grids[1].evaluate(distance, basis)
     ratio = (z_left - z_right) / track_spacing
     moment = roll_stiffness * np.arctan(ratio)
     rate = roll_stiffness * speed * (dz_left - dz_right) / track_spacing / (1.0 + ratio**2)

@@ -19,6 +19,24 @@ from .runway import TrackProfile
 POINTS_PER_CUTOFF_WAVELENGTH = 32
 
 
+def _uniform_evaluate(track: TrackProfile, spacing: float, count: int, block: int = 512) -> tuple[np.ndarray, ...]:
+    """Z, Z', Z'' of Eq. 2 at x = i h, i < count, as complex matrix products.
+
+    On a uniform grid e^{j(k x_{b+m} + phi)} = e^{j(k x_b + phi)} e^{j k h m}: the phasor of each
+    block start is evaluated exactly (no accumulated rounding) and the in-block rotations form
+    one fixed (components x block) matrix, so the whole grid costs one zgemm per block.
+    """
+    k = 2 * np.pi * track.spatial_frequency
+    weights = np.stack([track.amplitude, 1j * k * track.amplitude, -(k**2) * track.amplitude])  # Z, Z', Z''
+    rotation = np.exp(1j * np.multiply.outer(k * spacing, np.arange(block)))  # (N, block)
+    out = np.empty((3, count))
+    for start in range(0, count, block):
+        n = min(block, count - start)
+        phasor = np.exp(1j * (k * (start * spacing) + track.phase))
+        out[:, start : start + n] = ((weights * phasor) @ rotation[:, :n]).real
+    return out[0], out[1], out[2]
+
+
 @dataclass(frozen=True, eq=False)
 class TrackGrid:
     spacing: float  # h [m]
@@ -34,26 +52,29 @@ class TrackGrid:
             raise ValueError(f"length must be finite and >= 0 m, got {length}")
         spacing = 1.0 / (cutoff * points_per_wavelength)
         count = int(np.ceil(length / spacing)) + 2
-        x = np.arange(count) * spacing
-        z, dz, d2z = track.evaluate(x)
+        z, dz, d2z = _uniform_evaluate(track, spacing, count)
         return cls(spacing=spacing, elevation=z, slope=dz, curvature=d2z)
 
     @property
     def length(self) -> float:
         return (self.elevation.size - 1) * self.spacing
 
-    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Z, Z') at distances x in [0, length] by cubic Hermite interpolation."""
+    def basis(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Grid index and cubic Hermite basis at x in [0, length]: reusable for tracks on one grid."""
         x = np.asarray(x, dtype=float)
         if x.size and (x.min() < 0 or x.max() > self.length):
             raise ValueError(f"x outside the sampled track [0, {self.length:g}] m")
+        position = x / self.spacing
+        index = np.minimum(position.astype(np.int64), self.elevation.size - 2)
+        s = position - index
+        s2 = s * s
+        s3 = s2 * s
+        return index, 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+
+    def evaluate(self, x: np.ndarray, basis: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(Z, Z') at distances x by cubic Hermite interpolation of (Z, Z') and of (Z', Z'')."""
+        index, h00, h10, h01, h11 = self.basis(x) if basis is None else basis
         h = self.spacing
-        index = np.minimum((x / h).astype(np.int64), self.elevation.size - 2)
-        s = x / h - index
-        s2, s3 = s * s, s * s * s
-        h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
-        # derivative basis (d/ds of the above) for Z' from the Z Hermite cubic is less accurate
-        # than interpolating Z' itself with Z'' as its derivative, so do the latter.
         z = (h00 * self.elevation[index] + h10 * h * self.slope[index]
              + h01 * self.elevation[index + 1] + h11 * h * self.slope[index + 1])
         dz = (h00 * self.slope[index] + h10 * h * self.curvature[index]
