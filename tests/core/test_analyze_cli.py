@@ -123,3 +123,17 @@ def test_simulate_errors_exit_non_zero_with_one_line(args: list[str], fragment: 
     result = analyze(*args)
     assert result.returncode != 0
     assert result.stderr.count("\n") == 1 and fragment in result.stderr, result.stderr
+
+
+def test_sweep_json_and_png(tmp_path: Path) -> None:
+    png = tmp_path / "sweep.png"
+    result = analyze("sweep", "--runways", "smooth-correlated,rough-correlated", "--speeds-kmh-range", "50,150,3",
+                     "--duration", "0.2", "--json", "--png", str(png))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    peaks = np.array(data["peak_lateral_acceleration_mps2"])
+    assert data["speeds_kmh"] == [50.0, 100.0, 150.0] and peaks.shape == (2, 3)
+    assert np.all(peaks[1] > peaks[0])  # rougher runway, larger peaks (same seed, same phases)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    bad = analyze("sweep", "--runways", "none")
+    assert bad.returncode != 0 and bad.stderr.count("\n") == 1 and "--runways" in bad.stderr

@@ -24,6 +24,7 @@ from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
+from ..core.sweeps import linear_peak_sweep
 from . import plots
 
 KMH = 1.0 / 3.6  # m/s per km/h
@@ -161,16 +162,74 @@ def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
+    ps = _load(args)
+    model = GearModel(ps.gear, wheels=args.wheels, torsion="linear")
+    runways = {}
+    for name in args.runways:
+        if name == "none" or name not in RUNWAY_CLASSES:
+            raise UsageError(f"--runways takes runway classes other than 'none' ({', '.join(sorted(RUNWAY_CLASSES))}), got {name!r}")
+        runways[name] = RunwayRealisation.from_seed(psd_for_class(name, ps.runway.omega_o), ps.runway.S_y, seed=args.seed)
+    low, high, count = args.speeds_kmh_range
+    speeds_kmh = np.linspace(low, high, int(count))
+    bar = _ProgressBar("sweep") if not args.json else None
+    sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step,
+                              nose_load=ps.runway.N_ng, progress=bar)
+    if bar is not None:
+        bar.close()
+    if args.png:
+        plots.peak_sweep(speeds_kmh, sweep.runways, sweep.peak_lateral_acceleration, sweep.unloaded_fraction,
+                         Path(args.png), f"linear model, N' = N, {args.duration:g} s per run, seed {args.seed}")
+    return {
+        "model": "linear",
+        "speeds_kmh": speeds_kmh.tolist(),
+        "runways": list(sweep.runways),
+        "peak_lateral_acceleration_mps2": sweep.peak_lateral_acceleration.tolist(),
+        "wheel_unloaded_fraction": sweep.unloaded_fraction.tolist(),
+        "duration_s": sweep.duration,
+        "step_s": sweep.step,
+    }
+
+
+class _ProgressBar:
+    """A one-line progress bar on stderr (the core reports fractions, the CLI draws them)."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.shown = -1
+
+    def __call__(self, fraction: float) -> None:
+        percent = int(fraction * 100)
+        if percent != self.shown:
+            self.shown = percent
+            filled = percent // 4
+            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (25 - filled)}] {percent:3d}%")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        sys.stderr.write("\n")
+
+
 def _print_text(result: dict[str, Any]) -> None:
     for key, value in result.items():
         if isinstance(value, dict):
             print(f"{key}:")
             for k, v in value.items():
                 print(f"  {k:10s} {v:.6g}" if isinstance(v, float) else f"  {k:10s} {v}")
+        elif key == "peak_lateral_acceleration_mps2":
+            print("V [km/h]  " + "  ".join(f"{name:>28s}" for name in result["runways"]))
+            for i, speed in enumerate(result["speeds_kmh"]):
+                cells = [f"{value[r][i]:12.5g} m/s2 ({result['wheel_unloaded_fraction'][r][i]:4.0%} unl.)"
+                         for r in range(len(value))]
+                print(f"{speed:8.1f}  " + "  ".join(f"{c:>28s}" for c in cells))
+        elif key in ("speeds_kmh", "wheel_unloaded_fraction") and "peak_lateral_acceleration_mps2" in result:
+            continue
         elif key == "eigenvalues":
             for speed, spectrum in zip(result["speeds_kmh"], value):
                 text = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in spectrum)
                 print(f"V = {speed:g} km/h: {text}")
+        elif isinstance(value, list) and all(isinstance(v, str) for v in value):
+            print(f"{key}: {', '.join(value)}")
         elif isinstance(value, list):
             print(f"{key}: {', '.join(f'{v:.6g}' for v in value) if value else '(none)'}")
         else:
@@ -214,6 +273,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=_positive, default=1e-4, help="fixed step, s")
     p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")
     p.add_argument("--png", help="plot of y, theta, Delta, lateral acceleration, speed")
+    p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes (Figs 13/16, linear)")
+    p.add_argument("--runways", type=lambda t: [x for x in t.split(",") if x], default=["smooth-correlated"],
+                   help="comma-separated runway classes")
+    p.add_argument("--speeds-kmh-range", type=_range_spec, default=[0.0, 300.0, 61.0], help="LOW,HIGH,COUNT")
+    p.add_argument("--seed", type=_seed, default=1)
+    p.add_argument("--duration", type=_positive, default=15.0, help="s per run")
+    p.add_argument("--step", type=_positive, default=2e-4, help="s (exact stepping: sets the resolution only)")
+    p.add_argument("--png", help="plot of the peaks against speed")
     p = add("profile", cmd_profile, "a runway realisation and its periodogram against Eq. 1")
     _runway_args(p, default="smooth-correlated")
     p.add_argument("--length", type=_positive, default=5000.0, help="m of track")
@@ -247,6 +314,16 @@ def _ramp_spec(text: str) -> list[float]:
     if len(parts) not in (3, 4):
         raise argparse.ArgumentTypeError(f"ramp is START_KMH,END_KMH,RATE_MPS2[,HOLD_S], got {text!r}")
     return [_non_negative(p) if i != 2 else _finite(p) for i, p in enumerate(parts)]
+
+
+def _range_spec(text: str) -> list[float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"speed range is LOW_KMH,HIGH_KMH,COUNT, got {text!r}")
+    low, high, count = (_non_negative(p) for p in parts)
+    if not (high >= low and count >= 1 and count == int(count)):
+        raise argparse.ArgumentTypeError(f"speed range needs HIGH >= LOW and a whole COUNT >= 1, got {text!r}")
+    return [low, high, count]
 
 
 def _finite(text: str) -> float:

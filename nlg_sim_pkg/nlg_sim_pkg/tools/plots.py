@@ -53,3 +53,22 @@ def profile_and_psd(x: np.ndarray, left: np.ndarray, right: np.ndarray, freq: np
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def peak_sweep(speeds_kmh: np.ndarray, runways: tuple[str, ...], peaks: np.ndarray, unloaded: np.ndarray,
+               path: Path, title: str) -> None:
+    """Peak lateral acceleration against speed per runway (Figs 13/16), with Eq. 4 validity."""
+    fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(9, 7), gridspec_kw={"height_ratios": [3, 1]})
+    for name, row, frac in zip(runways, peaks, unloaded):
+        a.semilogy(speeds_kmh, row, lw=1.0, label=name)
+        b.plot(speeds_kmh, frac * 100, lw=1.0)
+    a.set_ylabel("peak |ÿ| [m/s²]")
+    a.legend(fontsize=8)
+    a.grid(alpha=0.3, which="both")
+    b.set_ylabel("wheel unloaded [%]")
+    b.set_xlabel("V [km/h]")
+    b.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
