@@ -48,3 +48,14 @@ def test_baseline_linear_result_is_reported_not_tuned(gear: GearParameters) -> N
     # pins the finding so that a silent parameter change cannot move it unnoticed.
     crossings = critical_speeds(GearModel(gear), max_speed=600 / 3.6)
     assert [c for c in crossings if c.onset] == []
+
+
+def test_printed_eq25_slips_alone_create_an_instability(gear: GearParameters) -> None:
+    # The printed matrix (K_Delta missing in row 1, a spurious R in row 4) goes unstable at
+    # 153.35 km/h, 92.47 Hz, as an independent derivation found; the scalar equations do not.
+    from nlg_sim_pkg.core.gear_model import Equations
+
+    printed = GearModel(gear, equations=Equations.PRINTED_EQ25)
+    onsets = [c for c in critical_speeds(printed, max_speed=600 / 3.6) if c.onset]
+    assert onsets[0].speed_kmh == pytest.approx(153.35, abs=0.02)
+    assert onsets[0].frequency == pytest.approx(92.47, abs=0.02)

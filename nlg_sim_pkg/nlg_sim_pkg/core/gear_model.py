@@ -57,6 +57,11 @@ class WheelConfiguration(str, Enum):
     SINGLE = "single"  # Eqs 11-16
 
 
+class Equations(str, Enum):
+    SCALAR = "scalar"  # Eqs 14-24 as derived (default)
+    PRINTED_EQ25 = "printed-eq25"  # the printed matrix with its two slips, for comparison only
+
+
 class Torsion(str, Enum):
     LINEAR = "linear"  # M_theta = K_theta theta
     FREE_PLAY = "free-play"  # Eq. 24
@@ -94,10 +99,12 @@ class GearModel:
         params: GearParameters,
         wheels: WheelConfiguration | str = WheelConfiguration.DUAL,
         torsion: Torsion | str = Torsion.LINEAR,
+        equations: Equations | str = Equations.SCALAR,
     ) -> None:
         self.params = params
         self.wheels = WheelConfiguration(wheels)
         self.torsion = Torsion(torsion)
+        self.equations = Equations(equations)
         self._mass = self._mass_matrix()
         self._damping_0, self._damping_v = self._damping_parts()
         self._stiffness_0, self._stiffness_v, self._stiffness_n = self._stiffness_parts()
@@ -140,6 +147,8 @@ class GearModel:
         cv[2, 1] = p.I_P / p.R
         # Eq. 17: C C_Delta Delta' - C1 psi'   (C F_N - C1 psi' - psi = 0)
         c0[3, 3], c0[3, 4] = p.C * p.C_Delta, -p.C1
+        if self.equations is Equations.PRINTED_EQ25:
+            c0[3, 2] = -p.R  # the printed row 4 (= -Eq. 17) carries +R under alpha'
         # Eq. 18: y' + trail theta' + R alpha' - Delta'
         c0[4, 0], c0[4, 1], c0[4, 2], c0[4, 3] = 1.0, trail, p.R, -1.0
         return c0, cv
@@ -154,6 +163,8 @@ class GearModel:
         dual = 2.0 * p.K_Zt * p.L_aw**2 if self.wheels is WheelConfiguration.DUAL else 0.0
         # Eq. 14: K_S y + K_Delta Delta
         k0[0, 0], k0[0, 3] = p.K_S, p.K_Delta
+        if self.equations is Equations.PRINTED_EQ25:
+            k0[0, 3] = 0.0  # the printed row 1 drops K_Delta of F_N
         # Eq. 22: K_theta theta (linear only) + M_dw_theta + K_psi psi + K_Delta Delta trail
         if self.torsion is Torsion.LINEAR:
             k0[1, 1] = p.K_theta
