@@ -137,3 +137,28 @@ def test_sweep_json_and_png(tmp_path: Path) -> None:
     assert png.read_bytes()[:4] == b"\x89PNG"
     bad = analyze("sweep", "--runways", "none")
     assert bad.returncode != 0 and bad.stderr.count("\n") == 1 and "--runways" in bad.stderr
+
+
+def test_reproduce_quick_writes_every_claim_and_a_named_calibrated_preset(tmp_path: Path) -> None:
+    baseline = tmp_path / "baseline.yaml"
+    baseline.write_text(config_file("baseline.yaml").read_text())
+    out = tmp_path / "reproduction.md"
+    result = analyze("reproduce", "--quick", "--config", str(baseline), "--out", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    report = out.read_text()
+    rows = [line for line in report.splitlines() if line.startswith("| ") and "**" in line]
+    assert len(rows) == 5 and all("**" in r for r in rows)
+    for claim in ("280 km/h", "270 km/h", "60 km/h", "183 km/h", "Roughness"):
+        assert claim in report
+    for figure in ("repro_fig12.png", "repro_fig13.png", "repro_fig17.png"):
+        assert (tmp_path / "img" / figure).read_bytes()[:4] == b"\x89PNG"
+    preset = tmp_path / "calibrated-vcr280.yaml"
+    assert "CALIBRATED PRESET" in preset.read_text()
+    original, calibrated = (yaml.safe_load(p.read_text()) for p in (baseline, preset))
+    changed = [(s, k) for s in original for k in original[s] if original[s][k] != calibrated[s][k]]
+    assert changed == [("gear", "C1")]
+
+
+def test_shipped_calibrated_preset_puts_vcr_at_280_kmh() -> None:
+    data = json.loads(analyze("critical-speed", "--config", str(config_file("calibrated-vcr280.yaml")), "--json").stdout)
+    assert data["critical_speeds_kmh"][0] == pytest.approx(280.0, abs=0.5)

@@ -210,6 +210,17 @@ class _ProgressBar:
         sys.stderr.write("\n")
 
 
+def cmd_reproduce(args: argparse.Namespace) -> dict[str, Any]:
+    from .reproduce import reproduce
+
+    baseline = Path(args.config) if args.config else config_file("baseline.yaml")
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise UsageError(f"--out directory {out.parent} does not exist")
+    claims = reproduce(parameters.load(baseline), baseline, out, quick=args.quick)
+    return {"report": str(out), "claims": [f"{c.claim}: {c.verdict}" for c in claims]}
+
+
 def _print_text(result: dict[str, Any]) -> None:
     for key, value in result.items():
         if isinstance(value, dict):
@@ -281,6 +292,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_positive, default=15.0, help="s per run")
     p.add_argument("--step", type=_positive, default=2e-4, help="s (exact stepping: sets the resolution only)")
     p.add_argument("--png", help="plot of the peaks against speed")
+    p = add("reproduce", cmd_reproduce, "regenerate docs/reproduction.md: each claim of the paper vs this model")
+    p.add_argument("--out", default=str(Path(__file__).resolve().parents[3] / "docs" / "reproduction.md"))
+    p.add_argument("--quick", action="store_true", help="shorter simulations (for tests)")
     p = add("profile", cmd_profile, "a runway realisation and its periodogram against Eq. 1")
     _runway_args(p, default="smooth-correlated")
     p.add_argument("--length", type=_positive, default=5000.0, help="m of track")

@@ -72,3 +72,43 @@ def peak_sweep(speeds_kmh: np.ndarray, runways: tuple[str, ...], peaks: np.ndarr
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def fig12(series: dict[tuple[str, float], dict[str, np.ndarray]], path: Path) -> None:
+    """y, theta, Delta after a yaw disturbance at 270 and 288 km/h, Table 1 and calibrated."""
+    labels = sorted({k[0] for k in series})
+    speeds = sorted({k[1] for k in series})
+    fig, axes = plt.subplots(3, len(labels), sharex=True, figsize=(10, 7), squeeze=False)
+    for j, label in enumerate(labels):
+        for v in speeds:
+            s = series[(label, v)]
+            for i, (key, unit) in enumerate((("y", "y [mm]"), ("theta", "θ [mrad]"), ("Delta", "Δ [mm]"))):
+                axes[i, j].plot(s["time"], s[key] * 1e3, lw=0.7, label=f"{v:g} km/h")
+                axes[i, j].set_ylabel(unit)
+                axes[i, j].grid(alpha=0.3)
+        axes[0, j].set_title(label, fontsize=9)
+        axes[0, j].legend(fontsize=8)
+        axes[-1, j].set_xlabel("t [s]")
+    fig.suptitle("Linear model after a 1 mrad yaw disturbance (Fig. 12 analogue)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig17(speeds_kmh: np.ndarray, amplitude: np.ndarray, diverged: np.ndarray, path: Path,
+          in_gap_onset_kmh: float | None) -> None:
+    """Steady-state lateral-acceleration amplitude with free play, no runway (Fig. 17 analogue)."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.plot(speeds_kmh, amplitude, "o-", lw=1.0, label="limit-cycle amplitude of ÿ")
+    if diverged.any():
+        ax.plot(speeds_kmh[diverged], np.zeros(int(diverged.sum())), "rx", label="diverged")
+    if in_gap_onset_kmh is not None:
+        ax.axvline(in_gap_onset_kmh, color="k", ls="--", lw=0.8, label=f"in-gap onset {in_gap_onset_kmh:.1f} km/h")
+    ax.set_xlabel("V [km/h]")
+    ax.set_ylabel("|ÿ| [m/s²]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Free play θ_fp, no runway (Fig. 17 analogue)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
