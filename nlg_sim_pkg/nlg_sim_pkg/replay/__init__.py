@@ -1,0 +1,12 @@
+"""Bag -> Rerun replay (``nlg-replay``), one concept a module, no ROS runtime needed.
+
+- ``bag``: open a rosbag2 directory or an ``.mcap`` file and decode every message
+  (profile ``ros2``, ``ros2msg`` schemas, ``cdr``) with ``mcap`` + ``mcap_ros2``.
+- ``columns``: flatten the decoded messages of each topic into numeric columns (one numpy array
+  per field) and put them on the sim-time and log-time timelines.
+- ``send``: turn the columns into Rerun entities with ``rr.send_columns`` (one call per field),
+  plus the derived views (engineering units, phase plane, runway profile).
+- ``blueprint``: the saved layout (``.rbl``) a landing-gear engineer reads at a glance.
+- ``msgdefs``: ``ros2msg`` schema text (definition + dependencies, concatenated as rosbag2 does).
+- ``synthetic``: bags with known values, for the tests and the benchmark.
+"""

@@ -1,0 +1,83 @@
+"""The derived views of a replay, in the units a landing-gear engineer reads: which fields of which
+topic, scaled how, named and coloured how; the phase plane of y against ẏ; the runway profile.
+
+The raw fields stay untouched under their topic (``/gear/state/lateral_deflection`` in m); the
+views below live under ``/plots`` and are what the blueprint shows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+GEAR, EXCITATION = "/gear/state", "/runway/excitation"
+DEG = 180.0 / np.pi
+
+
+@dataclass(frozen=True)
+class Derived:
+    entity: str  # under /plots
+    topic: str
+    field: str
+    scale: float
+    label: str  # series name with its unit, as the legend shows it
+    color: tuple[int, int, int]
+    panel: str  # views sharing a panel name share a time-series panel
+
+
+# The five DOFs (one panel each: their magnitudes differ), lateral acceleration, speed, excitation.
+DERIVED = (
+    Derived("/plots/dof/y", GEAR, "lateral_deflection", 1e3, "y strut lateral deflection [mm]", (31, 119, 180), "y [mm]"),
+    Derived("/plots/dof/theta", GEAR, "yaw_angle", DEG, "θ yaw (swivel) angle [deg]", (214, 39, 40), "θ [deg]"),
+    Derived("/plots/dof/alpha", GEAR, "roll_angle", DEG, "α wheel roll [deg]", (44, 160, 44), "α [deg]"),
+    Derived("/plots/dof/Delta", GEAR, "tire_lateral_deflection", 1e3, "Δ tire lateral deflection [mm]", (148, 103, 189), "Δ [mm]"),
+    Derived("/plots/dof/psi", GEAR, "tire_twist", DEG, "ψ tire twist [deg]", (140, 86, 75), "ψ [deg]"),
+    Derived("/plots/lateral_acceleration/strut", GEAR, "lateral_acceleration", 1.0, "ÿ strut [m/s²]", (255, 127, 14), "lateral acceleration [m/s²]"),
+    Derived("/plots/lateral_acceleration/hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (127, 127, 127), "lateral acceleration [m/s²]"),
+    Derived("/plots/speed", GEAR, "speed", 3.6, "V taxi speed [km/h]", (23, 190, 207), "speed [km/h]"),
+    Derived("/plots/excitation/roll_moment", EXCITATION, "roll_moment", 1e-3, "M_αex roll moment [kN·m]", (188, 189, 34), "runway excitation"),
+    Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "runway excitation"),
+)
+
+PHASE = "/plots/phase_plane"
+PROFILE = "/plots/runway_profile"
+PROFILE_HALF_WINDOW = 10.0  # m: the profile is shown from 10 m behind to 10 m ahead of the wheels
+PROFILE_WINDOW_POINTS = 400  # points per track and window
+MARKER_UPDATES = 1000  # window positions over the run (the view shows the latest at the time cursor)  # positions of the "wheels are here" marker over the whole run
+LEFT_COLOR, RIGHT_COLOR, WHEEL_COLOR = (31, 119, 180), (255, 127, 14), (214, 39, 40)
+
+
+def dominant_angular_frequency(t: np.ndarray, y: np.ndarray) -> float:
+    """ω [rad/s] of the strongest spectral line of y (the shimmy mode), for a round phase plane."""
+    if y.size < 8 or not np.any(y != y[0]):
+        return 1.0
+    dt = float(np.median(np.diff(t)))
+    spectrum = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(y.size)))
+    freqs = np.fft.rfftfreq(y.size, dt)
+    spectrum[0] = 0.0
+    f = float(freqs[int(np.argmax(spectrum))])
+    return 2 * np.pi * f if f > 0 else 1.0
+
+
+def decimate(n: int, target: int) -> np.ndarray:
+    """Indices of about ``target`` evenly spaced rows of ``n`` (all of them when fewer)."""
+    step = max(1, int(np.ceil(n / max(target, 1))))
+    return np.arange(0, n, step)
+
+
+def nice_step(x: float) -> float:
+    """The 1-2-5 step not larger than ``x`` (tick spacing)."""
+    if not np.isfinite(x) or x <= 0:
+        return 1.0
+    e = 10.0 ** np.floor(np.log10(x))
+    for m in (5.0, 2.0, 1.0):
+        if m * e <= x:
+            return float(m * e)
+    return float(e)
+
+
+def ticks(extent: float, step: float) -> list[tuple[float, str]]:
+    """Tick positions k·step within ±extent (0 excluded), with their labels."""
+    n = int(np.floor(extent / step + 1e-9))
+    return [(k * step, f"{k * step:g}") for k in range(-n, n + 1) if k != 0]

@@ -1,0 +1,109 @@
+"""A PNG of what the viewer shows for a replay, without a display: the real Rerun viewer under
+Xvfb with Mesa's software Vulkan (llvmpipe), ``rerun --screenshot-to shot.png file.rrd file.rbl``.
+
+Needs the Debian packages ``xvfb mesa-vulkan-drivers libgl1-mesa-dri``: ``ensure_packages``
+installs them with apt-get when they are missing and we are root (the test suite's set-up does),
+else says which command to run.  ``--renderer gl`` fails on this path; software Vulkan works.
+A shot takes 15-55 s on 2 cores.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+PACKAGES = ("xvfb", "mesa-vulkan-drivers", "libgl1-mesa-dri", "xauth")
+VULKAN_ICD_GLOB = "/usr/share/vulkan/icd.d/lvp_icd*.json"
+# The X screen is far larger than the window so that the pointer (at the screen's centre) is
+# outside the window: no hover tooltip in the shot.
+SCREEN = "6800x4000x24"
+
+
+class ScreenshotError(RuntimeError):
+    """The headless viewer could not produce a screenshot; the message says why and what to do."""
+
+
+def missing_packages() -> list[str]:
+    missing = []
+    if shutil.which("Xvfb") is None:
+        missing.append("xvfb")
+    if not list(Path("/usr/share/vulkan/icd.d").glob("lvp_icd*.json")):
+        missing.append("mesa-vulkan-drivers")
+    if not list(Path("/usr/lib").glob("*/dri/swrast_dri.so")) and not Path("/usr/lib/dri/swrast_dri.so").exists():
+        missing.append("libgl1-mesa-dri")
+    return missing
+
+
+def ensure_packages(install: bool) -> None:
+    """Install the headless-viewer packages with apt-get when missing (``install`` and root)."""
+    missing = missing_packages()
+    if not missing:
+        return
+    command = "apt-get update && apt-get install -y " + " ".join(PACKAGES)
+    if not install or os.geteuid() != 0 or shutil.which("apt-get") is None:
+        raise ScreenshotError(f"the headless viewer needs {', '.join(missing)}: run `{command}` as root")
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", *PACKAGES]):
+        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+        if proc.returncode != 0:
+            raise ScreenshotError(f"`{' '.join(cmd)}` failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
+    still = missing_packages()
+    if still:
+        raise ScreenshotError(f"still missing after apt-get install: {', '.join(still)}")
+
+
+def _start_xvfb() -> tuple[subprocess.Popen, str]:
+    read_fd, write_fd = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-screen", "0", SCREEN, "-nolisten", "tcp"],
+                            pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    os.close(write_fd)
+    with os.fdopen(read_fd) as pipe:
+        display = pipe.readline().strip()
+    if not display:
+        proc.kill()
+        raise ScreenshotError(f"Xvfb did not start: {proc.stderr.read().decode(errors='replace')[-500:] if proc.stderr else ''}")
+    return proc, f":{display}"
+
+
+def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x900", timeout: float = 85.0) -> float:
+    """Run ``viewer --screenshot-to png rrd rbl`` under a private Xvfb; returns the seconds taken."""
+    import time
+
+    missing = missing_packages()
+    if missing:
+        raise ScreenshotError(f"the headless viewer needs {', '.join(missing)}: "
+                              f"apt-get install -y {' '.join(PACKAGES)}")
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    if png.exists():
+        png.unlink()
+    xvfb, display = _start_xvfb()
+    start = time.perf_counter()
+    try:
+        with tempfile.TemporaryDirectory(prefix="nlg-replay-shot-") as home:
+            env = dict(os.environ, DISPLAY=display, XDG_RUNTIME_DIR=home,
+                       WGPU_BACKEND="vulkan")
+            env.pop("WAYLAND_DISPLAY", None)
+            viewer_proc = subprocess.Popen([str(viewer), "--window-size", window, "--screenshot-to", str(png),
+                                            str(rrd), str(rbl)], env=env, stdin=subprocess.DEVNULL,
+                                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+            try:
+                out, _ = viewer_proc.communicate(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                viewer_proc.kill()
+                out, _ = viewer_proc.communicate()
+                raise ScreenshotError(f"the viewer took more than {timeout:.0f} s; last output: "
+                                      f"{out.decode(errors='replace')[-800:]}") from None
+        if viewer_proc.returncode != 0 or not png.is_file():
+            raise ScreenshotError(f"the viewer exited {viewer_proc.returncode} without {png}: "
+                                  f"{out.decode(errors='replace')[-800:]}")
+    finally:
+        xvfb.terminate()
+        try:
+            xvfb.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            xvfb.kill()
+    return time.perf_counter() - start
