@@ -19,6 +19,10 @@ runway:
     config_file: ""       # gear/runway parameter YAML; empty: the shipped baseline.yaml
     rate: 500.0           # [Hz]    of /runway/excitation
     max_speed: 150.0      # [m/s]   speed commands above are rejected
+    clock_mode: realtime  # realtime | fast (stream at rate) | lockstep (ahead of /clock; set use_sim_time: true)
+    lookahead: 50         # [samples] lockstep: excitation published ahead of /clock
+    ramp_node: speed_ramp # lockstep: the ramp is read from this node's parameters
+    gear_node: gear_dynamics  # lockstep: dt (the sample spacing) is read from this node's parameters
 
 gear_dynamics:
   ros__parameters:
@@ -27,6 +31,9 @@ gear_dynamics:
     wheels: dual          # dual | single
     dt: 0.001             # [s]     fixed physics step
     publish_every: 10     # [steps] per /gear/state message (10 at dt 1 ms: 100 Hz)
-    clock_mode: realtime  # realtime | fast
+    clock_mode: realtime  # realtime | fast | lockstep (owns /clock; see README "Lockstep")
+    controller_in_loop: false  # lockstep: wait for the torque answering each published state
+    min_subscribers: 0    # lockstep: step 0 waits for this many /gear/state subscribers
+    initial_yaw_angle: 0.0  # [rad] theta at t = 0 (a disturbance to start from)
     steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)
     max_steering_torque: 5000.0  # [N m] larger |torque| is rejected

@@ -54,14 +54,14 @@ def stop(procs):
 class Probe:
     """Test-side node: records GearState and the gear node's diagnostics."""
 
-    def __init__(self):
+    def __init__(self, depth=100):
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(f'nlg_test_probe_{os.getpid()}', context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.states, self.diagnostics = [], []
-        self.node.create_subscription(GearState, '/gear/state', self._on_state, 100)
+        self.node.create_subscription(GearState, '/gear/state', self._on_state, depth)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
 
     def _on_state(self, msg):
@@ -160,7 +160,7 @@ def test_bad_speed_and_torque_are_rejected_and_state_stays_finite(tmp_path, prob
     procs = [start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, steering_timeout=0.0),
              start_node('runway', tmp_path, rate=200.0)]
     speed_pub = probe.node.create_publisher(SpeedCommand, '/nlg/speed_command', 10)
-    torque_pub = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
+    torque_pub = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 100)
 
     def send(speed=None, torque=None):
         if speed is not None:

@@ -2,7 +2,7 @@
 
 Jazzy's ``rclpy.init()`` returns None (no context manager, see tests/integration/dds_peer.py),
 so init/shutdown are a try/finally here. Exit codes: 0 on a normal end (Ctrl-C, external
-shutdown, or a node that finishes, e.g. speed_ramp with on_end: exit), 2 when the node refuses
+shutdown (also when the executor reports the shut-down context as an RCLError), or a node that finishes, e.g. speed_ramp with on_end: exit), 2 when the node refuses
 its parameters or files (:class:`StartupError`, one line on stderr).
 """
 
@@ -43,7 +43,23 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
+    except Exception:  # noqa: BLE001
+        # SIGINT shuts the context down from rclpy's signal handler; the executor can then fail
+        # with RCLError ("context is not valid") instead of ExternalShutdownException. That is
+        # still a clean Ctrl-C; anything with the context alive is a real error.
+        if not rclpy.ok():
+            return 0
+        raise
     finally:
+        _close(node)
+
+
+def _close(node: Node | None) -> None:
+    """destroy_node and shutdown; after a Ctrl-C either may fail on the dead context (ignored then)."""
+    try:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    except (KeyboardInterrupt, Exception):  # noqa: BLE001
+        if rclpy.ok():
+            raise

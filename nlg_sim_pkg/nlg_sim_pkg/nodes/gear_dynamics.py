@@ -13,14 +13,41 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
   period late) are counted; a lag beyond ``MAX_CATCH_UP`` s is dropped (steps skipped, counted).
   States are stamped with the ROS time at the start plus k dt.
 * ``fast``: steps as fast as the CPU allows in bounded slices, publishes /clock (k dt) with each
-  state; other nodes then want use_sim_time. (``lockstep`` comes next: advance step k only when
-  the inputs stamped for step k have arrived.)
+  state; other nodes then want use_sim_time.
+* ``lockstep``: deterministic; the node publishes /clock and advances from step k to k+1 only
+  when the inputs of step k+1 have arrived. The protocol (t_k = k dt, stamps in integer ns,
+  k dt_ns):
+
+  1. Excitation: a ``RunwayExcitation`` stamped exactly t_{k+1} is needed for step k+1 (the
+     core's input at the end of the step; step 0 starts from the one stamped 0). The runway
+     node in lockstep publishes them *ahead* of /clock (``lookahead`` samples; QoS reliable,
+     transient-local, depth ``LOCKSTEP_DEPTH``), so this input is normally already buffered
+     and costs no wait: the runway is known ahead of time for a given ramp.
+  2. Steering torque, only when ``controller_in_loop`` is true: every published GearState
+     (steps k = 0, n, 2n, ... with n = ``publish_every``) is a request. The controller answers
+     the state stamped t_k with one ``SteeringTorque`` carrying the *same* stamp t_k (so it
+     needs neither dt nor a clock of its own); the gear node applies that torque to steps
+     k+1 .. k+n (the input at t_{k+1} .. t_{k+n}) and does not advance past k until it arrived.
+     A torque stamped with a state not yet published is kept until it is due; one for an
+     already-answered state is ignored (counted ``unexpected_torques``). A rejected torque
+     (non-finite, too large) still answers its state, with the last valid torque kept, so a
+     bad controller cannot stall the run. ``steering_timeout`` does not apply (the node waits;
+     /diagnostics says what for).
+  3. Start: step 0 is taken once the excitation stamped 0 is there and /gear/state has
+     ``min_subscribers`` subscribers (a recorder or test that must see every state).
+  4. /clock (rosgraph_msgs/Clock) = t_k is published after each published state and whenever
+     the node has to wait (so the runway's look-ahead always moves on); a /clock of 0 after
+     ``~/reset`` tells the runway to start over. Other nodes set use_sim_time.
+
+  Per step, the only DDS hops on the critical path are those of the controller (state out,
+  torque in); with ``controller_in_loop`` false, none (the excitation is pipelined).
 
 Bad input: a non-finite or out-of-range torque, or a non-finite excitation, is rejected with a
 throttled warning and the last valid value kept; a steering torque older than
-``steering_timeout`` falls back to zero and is counted. A divergence (core: non-finite or past a
-physical bound) stops the integration, is reported as ERROR on /diagnostics, and no further state
-is published; the ``~/reset`` service (std_srvs/Trigger) starts over.
+``steering_timeout`` falls back to zero and is counted (realtime, fast). A divergence (core:
+non-finite or past a physical bound) stops the integration, is reported as ERROR on
+/diagnostics, and no further state is published; the ``~/reset`` service (std_srvs/Trigger)
+starts over.
 """
 
 from __future__ import annotations
@@ -35,10 +62,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
-from ..core.gear_model import GearModel
+from ..core.gear_model import N_STATES, GearModel
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
 from .entry_point import run
 from .ros_params import Spec, declare, help_text, load_parameter_set
@@ -49,13 +77,19 @@ EXCITATION_TOPIC = "/runway/excitation"
 TORQUE_TOPIC = "/gear/steering_torque"
 MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped and counted
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
+LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep excitation/state QoS (> the runway's look-ahead)
+LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
 SPECS = (
     Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
     Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
     Spec("wheels", "dual", "wheel configuration", choices=("dual", "single")),
     Spec("dt", 0.001, "fixed physics step", "s", 1e-5, 0.01),
     Spec("publish_every", 10, "physics steps per published GearState", "steps", 1, 100000),
-    Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast")),
+    Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast", "lockstep")),
+    Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
+    Spec("min_subscribers", 0, "lockstep: step 0 waits until /gear/state has this many subscribers",
+         "-", 0, 100),
+    Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
     Spec("steering_timeout", 0.1, "a steering torque older than this falls back to 0 (0: never)", "s",
          0.0, 60.0, read_only=False),
     Spec("max_steering_torque", 5000.0, "largest |steering torque| accepted", "N m", 0.0, 1e6,
@@ -67,6 +101,16 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+def _ns(stamp: Time) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def lockstep_qos() -> QoSProfile:
+    """QoS of the pipelined lockstep excitation: nothing lost, a late subscriber still gets it."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 class GearDynamicsNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
@@ -74,58 +118,109 @@ class GearDynamicsNode(Node):
         pset = load_parameter_set(self.params["config_file"])
         self.model = GearModel(pset.gear, wheels=self.params["wheels"], torsion=self.params["torsion"])
         self.dt = float(self.params["dt"])
+        self.dt_ns = round(self.dt * 1e9)
         self.publish_every = int(self.params["publish_every"])
-        self.fast = self.params["clock_mode"] == "fast"
-        self.sim = GearSimulator(self.model, self.dt)
+        self.mode = self.params["clock_mode"]
+        self.fast = self.mode == "fast"
+        self.lockstep = self.mode == "lockstep"
+        self.controller_in_loop = bool(self.params["controller_in_loop"]) and self.lockstep
+        self.z0 = np.zeros(N_STATES)
+        self.z0[1] = self.params["initial_yaw_angle"]
+        self.sim = GearSimulator(self.model, self.dt, initial_state=self.z0)
         self.excitation: RunwayExcitation | None = None
         self.torque = 0.0
         self._torque_received: float | None = None  # monotonic s of the latest valid torque
         self.started = False
         self.diverged: str | None = None
         self.counts = dict(rejected_torques=0, rejected_excitations=0, stale_torque_steps=0,
-                           late_ticks=0, dropped_steps=0, published=0, resets=0)
+                           late_ticks=0, dropped_steps=0, published=0, resets=0, unexpected_torques=0)
         self.torque_stale = False
         self._lateness: list[float] = []  # s, this diagnostics window
         self._t0 = 0.0  # monotonic s at step 0
         self._epoch_ns = 0  # ROS time of step 0 (realtime stamps)
         self._window = (time.monotonic(), 0)  # (wall, step) at the last diagnostics
-        self._state_pub = self.create_publisher(GearState, STATE_TOPIC, 10)
+        # lockstep buffers: excitation by its stamp [ns]; torque by the stamp of the state it answers
+        self._excitations: dict[int, RunwayExcitation] = {}
+        self._torques: dict[int, float] = {}
+        self._answered_ns = -1  # stamp of the last state whose torque was applied
+        self._clock_ns = -1  # last /clock published
+        self.waiting_for = ""
+        depth = LOCKSTEP_DEPTH if self.lockstep else 10
+        self._state_pub = self.create_publisher(GearState, STATE_TOPIC, depth)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if self.fast else None
-        self.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation, 10)
-        self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque, 10)
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if (self.fast or self.lockstep) else None
+        self.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation,
+                                 lockstep_qos() if self.lockstep else 10)
+        # deep in every mode: a burst of torques (bad ones included) must be seen, not dropped by the queue
+        self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque, LOCKSTEP_DEPTH)
         self.create_service(Trigger, "~/reset", self._on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        period = 0.001 if self.fast else self.dt * self.publish_every
-        self.create_timer(period, self._tick, clock=steady)
+        if not self.lockstep:
+            period = 0.001 if self.fast else self.dt * self.publish_every
+            self.create_timer(period, self._tick, clock=steady)
+        else:  # start (and restart after ~/reset) does not wait for a message that may never come
+            self.create_timer(0.05, lambda: None if self.started else self._advance(), clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        if self.lockstep:
+            self._publish_clock(0)  # t = 0: the runway starts (over) from sample 0
+        loop = ", controller in the loop" if self.controller_in_loop else ""
         self.get_logger().info(
             f"{self.params['wheels']} wheel, {self.params['torsion']} torsion, dt {self.dt:g} s, state every "
-            f"{self.publish_every} steps ({1.0 / (self.dt * self.publish_every):g} Hz), {self.params['clock_mode']}; "
+            f"{self.publish_every} steps ({1.0 / (self.dt * self.publish_every):g} Hz), {self.mode}{loop}; "
             f"waiting for {EXCITATION_TOPIC}")
 
     # --- inputs -------------------------------------------------------------------------
-    def _on_excitation(self, msg: RunwayExcitation) -> None:
-        if not (_finite(msg.speed, msg.acceleration, msg.distance, msg.roll_moment, msg.vertical_force)
+    def _valid_excitation(self, msg: RunwayExcitation) -> bool:
+        if (_finite(msg.speed, msg.acceleration, msg.distance, msg.roll_moment, msg.vertical_force)
                 and msg.speed >= 0.0):
-            self.counts["rejected_excitations"] += 1
-            self.get_logger().warning(
-                f"runway excitation rejected (speed {msg.speed!r} m/s, roll moment {msg.roll_moment!r} N m, "
-                f"vertical force {msg.vertical_force!r} N must be finite, speed >= 0); keeping the last valid one",
-                throttle_duration_sec=1.0)
+            return True
+        self.counts["rejected_excitations"] += 1
+        self.get_logger().warning(
+            f"runway excitation rejected (speed {msg.speed!r} m/s, roll moment {msg.roll_moment!r} N m, "
+            f"vertical force {msg.vertical_force!r} N must be finite, speed >= 0); keeping the last valid one",
+            throttle_duration_sec=1.0)
+        return False
+
+    def _on_excitation(self, msg: RunwayExcitation) -> None:
+        valid = self._valid_excitation(msg)
+        if self.lockstep:
+            stamp = _ns(msg.header.stamp)
+            if stamp > self.sim.sample.step * self.dt_ns or not self.started:
+                if valid:
+                    self._excitations[stamp] = msg
+                elif self.excitation is not None:  # still answers t_k, with the last valid values
+                    self._excitations[stamp] = self.excitation
+            self._advance()
+            return
+        if not valid:
             return
         self.excitation = msg
         if not self.started:
             self._start()
 
-    def _on_torque(self, msg: SteeringTorque) -> None:
+    def _valid_torque(self, msg: SteeringTorque) -> bool:
         limit = self.params["max_steering_torque"]
-        if not (math.isfinite(msg.torque) and abs(msg.torque) <= limit):
-            self.counts["rejected_torques"] += 1
-            self.get_logger().warning(
-                f"steering torque {msg.torque!r} N m rejected (must be finite, |T| <= {limit:g} N m); "
-                f"keeping the last valid one ({self.counts['rejected_torques']} rejected)",
-                throttle_duration_sec=1.0)
+        if math.isfinite(msg.torque) and abs(msg.torque) <= limit:
+            return True
+        self.counts["rejected_torques"] += 1
+        self.get_logger().warning(
+            f"steering torque {msg.torque!r} N m rejected (must be finite, |T| <= {limit:g} N m); "
+            f"keeping the last valid one ({self.counts['rejected_torques']} rejected)",
+            throttle_duration_sec=1.0)
+        return False
+
+    def _on_torque(self, msg: SteeringTorque) -> None:
+        valid = self._valid_torque(msg)
+        if self.lockstep:
+            stamp = _ns(msg.header.stamp)
+            if stamp <= self._answered_ns or stamp in self._torques:
+                self.counts["unexpected_torques"] += 1
+                return
+            self._torques[stamp] = float(msg.torque) if valid else math.nan  # nan: keep the last valid
+            if self.controller_in_loop:
+                self._advance()
+            return
+        if not valid:
             return
         self.torque = float(msg.torque)
         self._torque_received = time.monotonic()
@@ -135,7 +230,7 @@ class GearDynamicsNode(Node):
         assert e is not None
         torque = self.torque
         timeout = self.params["steering_timeout"]
-        stale = (self._torque_received is not None and timeout > 0.0
+        stale = (not self.lockstep and self._torque_received is not None and timeout > 0.0
                  and time.monotonic() - self._torque_received > timeout)
         if stale:
             torque = 0.0
@@ -147,12 +242,50 @@ class GearDynamicsNode(Node):
 
     # --- time -----------------------------------------------------------------------------
     def _start(self) -> None:
-        self.sim.reset(inputs=self._inputs())
+        self.sim.reset(self.z0, inputs=self._inputs())
         self.started, self.diverged = True, None
         self._t0 = time.monotonic()
         self._epoch_ns = self.get_clock().now().nanoseconds
         self._window = (self._t0, 0)
         self._publish(self.sim.sample)
+
+    def _advance(self) -> None:
+        """Lockstep: take every step whose inputs are all there (see the module docstring)."""
+        if not self.started:
+            wanted = self.params["min_subscribers"]
+            if self._state_pub.get_subscription_count() < wanted:
+                self.waiting_for = f"{wanted} subscriber(s) of {STATE_TOPIC}"
+                return
+            first = self._excitations.pop(0, None)
+            if first is None:
+                self.waiting_for = "excitation stamped 0"
+                return
+            self.excitation, self.torque, self._answered_ns = first, 0.0, -1
+            self._torques = {s: v for s, v in self._torques.items() if s >= 0}
+            self._start()
+        for _ in range(LOCKSTEP_SLICE):
+            if self.diverged is not None:
+                self.waiting_for = "reset (diverged)"
+                return
+            k = self.sim.sample.step
+            now_ns = k * self.dt_ns
+            if self.controller_in_loop and k % self.publish_every == 0 and self._answered_ns < now_ns:
+                if now_ns not in self._torques:
+                    self.waiting_for = f"steering torque stamped {now_ns * 1e-9:.6f} s (step {k})"
+                    self._publish_clock(now_ns)
+                    return
+                torque = self._torques.pop(now_ns)
+                if not math.isnan(torque):
+                    self.torque = torque
+                self._answered_ns = now_ns
+            e = self._excitations.pop(now_ns + self.dt_ns, None)
+            if e is None:
+                self.waiting_for = f"excitation stamped {(now_ns + self.dt_ns) * 1e-9:.6f} s (step {k + 1})"
+                self._publish_clock(now_ns)
+                return
+            self.excitation = e
+            self._step(self._inputs(), 1)
+        self.waiting_for = ""
 
     def _tick(self) -> None:
         if not self.started or self.diverged is not None:
@@ -199,8 +332,13 @@ class GearDynamicsNode(Node):
 
     # --- outputs --------------------------------------------------------------------------
     def _stamp(self, step: int) -> Time:
-        ns = step * round(self.dt * 1e9) + (0 if self.fast else self._epoch_ns)
+        ns = step * self.dt_ns + (0 if (self.fast or self.lockstep) else self._epoch_ns)
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _publish_clock(self, ns: int) -> None:
+        if self._clock_pub is not None and ns != self._clock_ns:
+            self._clock_pub.publish(ClockMsg(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+            self._clock_ns = ns
 
     def _publish(self, s: GearSample) -> bool:
         e = self.excitation
@@ -225,7 +363,7 @@ class GearDynamicsNode(Node):
         self._state_pub.publish(msg)
         self.counts["published"] += 1
         if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=msg.header.stamp))
+            self._publish_clock(_ns(msg.header.stamp))
         return True
 
     def _publish_diagnostics(self) -> None:
@@ -246,7 +384,7 @@ class GearDynamicsNode(Node):
         else:
             status.level, status.message = DiagnosticStatus.OK, "running"
         values = {
-            "clock_mode": self.params["clock_mode"], "sim_time_s": f"{step * self.dt:.6f}", "steps": str(step),
+            "clock_mode": self.mode, "sim_time_s": f"{step * self.dt:.6f}", "steps": str(step),
             "real_time_factor": f"{rtf:.4f}", "late_ticks": str(self.counts["late_ticks"]),
             "tick_lateness_p50_ms": f"{np.percentile(late, 50):.4f}" if late.size else "nan",
             "tick_lateness_p99_ms": f"{np.percentile(late, 99):.4f}" if late.size else "nan",
@@ -255,6 +393,9 @@ class GearDynamicsNode(Node):
             **{k: str(v) for k, v in self.counts.items() if k != "late_ticks"},
             "steering_torque_stale": str(self.torque_stale),
         }
+        if self.lockstep:
+            values["waiting_for"] = self.waiting_for
+            values["controller_in_loop"] = str(self.controller_in_loop)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -263,8 +404,20 @@ class GearDynamicsNode(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         was = self.diverged
         self.counts["resets"] += 1
+        if self.lockstep:
+            self.started, self.diverged = False, None
+            self.sim.reset(self.z0)
+            self._excitations.clear()
+            self._torques.clear()
+            self._answered_ns, self._clock_ns = -1, -1
+            self._publish_clock(0)  # the runway starts over from sample 0
+            response.success = True
+            response.message = "reset to t = 0; waiting for the excitation stamped 0" + (
+                f" (was diverged: {was})" if was else "")
+            self.get_logger().info(response.message)
+            return response
         if self.excitation is None:
-            self.sim.reset()
+            self.sim.reset(self.z0)
             response.success, response.message = True, f"reset; waiting for {EXCITATION_TOPIC}"
             return response
         self._start()

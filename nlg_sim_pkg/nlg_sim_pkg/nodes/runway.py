@@ -1,11 +1,22 @@
 """runway node: one seeded runway realisation sampled at the distance travelled (Eqs. 1-6).
 
-Subscribes the speed command (/nlg/speed_command), integrates the distance travelled with the
-trapezoid rule on the commanded speed between its own samples (a ramp changes speed, so the
-profile is sampled at x(t), not at V t), and publishes ``nlg_msgs/RunwayExcitation`` on
-/runway/excitation at ``rate``, stamped with the sample's time (node clock). Nothing is published
-before the first valid speed command. A non-finite, negative or too-large speed (or non-finite
-acceleration) is rejected with a throttled warning and the last valid command is kept.
+Publishes ``nlg_msgs/RunwayExcitation`` on /runway/excitation, stamped with the sample's time.
+
+* ``clock_mode`` realtime or fast (streaming): subscribes the speed command
+  (/nlg/speed_command), integrates the distance travelled with the trapezoid rule on the
+  commanded speed between its own samples (a ramp changes speed, so the profile is sampled at
+  x(t), not at V t), and publishes at ``rate`` on the node clock. Nothing is published before the
+  first valid speed command. A non-finite, negative or too-large speed (or non-finite
+  acceleration) is rejected with a throttled warning and the last valid command is kept.
+* ``clock_mode`` lockstep (deterministic, ahead of time): the runway is known ahead of time for
+  a given ramp, so nothing about it needs to cross DDS per step on the critical path. At start
+  the node reads the ramp (start_speed, end_speed, rate, hold_before) from the speed-ramp
+  node's parameters and dt from the gear node's (``ramp_node``, ``gear_node``; one service call
+  each), then publishes the samples j = 0, 1, 2, ... stamped exactly t_j = j dt, with
+  x(t_j) = SpeedRamp.distance(t_j) (exact, as core.scenario does), evaluated in vectorised
+  batches, up to ``lookahead`` samples ahead of the last /clock it saw (QoS reliable,
+  transient-local). A /clock that goes back to 0 (the gear node was reset or restarted) starts
+  the samples over from 0. Ramp time is sim time: t = 0 is the gear node's step 0.
 """
 
 from __future__ import annotations
@@ -13,24 +24,41 @@ from __future__ import annotations
 import math
 import sys
 
+import numpy as np
+from builtin_interfaces.msg import Time
 from nlg_msgs.msg import RunwayExcitation, SpeedCommand
+from rcl_interfaces.srv import GetParameters
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rosgraph_msgs.msg import Clock as ClockMsg
 
-from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, excitation, psd_for_class
+from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, excitation, psd_for_class
 from .entry_point import run
+from .gear_dynamics import lockstep_qos
 from .ros_params import Spec, declare, help_text, load_parameter_set
 
 NAME = "runway"
 SPEED_TOPIC = "/nlg/speed_command"
 TOPIC = "/runway/excitation"
+RAMP_PARAMETERS = ("start_speed", "end_speed", "rate", "hold_before")
 SPECS = (
     Spec("runway_class", "smooth-correlated", "runway roughness class of the paper (Eq. 1)",
          choices=tuple(RUNWAY_CLASSES)),
     Spec("seed", 1, "seed of the runway realisation (same seed, same runway)", "-", 0, 2**31 - 1),
     Spec("config_file", "", "parameter YAML (S_y, omega_o, N_ng, K_alpha, N); empty: shipped baseline.yaml"),
-    Spec("rate", 500.0, "rate of the excitation samples", "Hz", 1.0, 5000.0),
+    Spec("rate", 500.0, "rate of the excitation samples (realtime, fast)", "Hz", 1.0, 5000.0),
     Spec("max_speed", 150.0, "largest speed command accepted", "m/s", 0.0, 1000.0, read_only=False),
+    Spec("clock_mode", "realtime", "streaming (realtime, fast) or ahead of /clock (lockstep)",
+         choices=("realtime", "fast", "lockstep")),
+    Spec("lookahead", 50, "lockstep: samples published ahead of /clock", "samples", 1, 500),
+    Spec("ramp_node", "speed_ramp", "lockstep: node whose ramp parameters define the speed"),
+    Spec("gear_node", "gear_dynamics", "lockstep: node whose dt is the sample spacing"),
 )
+
+
+def _stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class RunwayNode(Node):
@@ -48,12 +76,31 @@ class RunwayNode(Node):
         self._last_time: int | None = None  # ns of the previous sample
         self._last_speed = 0.0
         self.distance = 0.0
-        self._pub = self.create_publisher(RunwayExcitation, TOPIC, 10)
+        self.lockstep = self.params["clock_mode"] == "lockstep"
+        self._pub = self.create_publisher(RunwayExcitation, TOPIC, lockstep_qos() if self.lockstep else 10)
+        if self.lockstep:
+            self.ramp: SpeedRamp | None = None
+            self.dt: float | None = None
+            self.dt_ns = 0
+            self._next = 0  # next sample index to publish
+            self._clock_ns = 0  # last /clock seen
+            self._pending: dict[str, object] = {}
+            self._param_clients = {
+                "ramp": self.create_client(GetParameters, f"/{self.params['ramp_node'].lstrip('/')}/get_parameters"),
+                "dt": self.create_client(GetParameters, f"/{self.params['gear_node'].lstrip('/')}/get_parameters"),
+            }
+            self.create_subscription(ClockMsg, "/clock", self._on_clock, 10)
+            self._setup_timer = self.create_timer(0.05, self._setup, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info(
+                f"runway {self.params['runway_class']!r}, seed {self.params['seed']}, lockstep: reading the ramp "
+                f"from /{self.params['ramp_node']} and dt from /{self.params['gear_node']}")
+            return
         self.create_subscription(SpeedCommand, SPEED_TOPIC, self._on_speed, 10)
         self.create_timer(1.0 / self.params["rate"], self._tick)
         self.get_logger().info(f"runway {self.params['runway_class']!r}, seed {self.params['seed']}, "
                                f"{self.params['rate']:g} Hz")
 
+    # --- streaming (realtime, fast) ------------------------------------------------------
     def _on_speed(self, msg: SpeedCommand) -> None:
         v, a = msg.speed, msg.acceleration
         if not (math.isfinite(v) and 0.0 <= v <= self.params["max_speed"] and math.isfinite(a)):
@@ -84,6 +131,67 @@ class RunwayNode(Node):
         msg.roll_moment = float(e.roll_moment)
         msg.vertical_force = float(e.vertical_force)
         self._pub.publish(msg)
+
+    # --- lockstep ---------------------------------------------------------------------------
+    def _setup(self) -> None:
+        """Fetch the ramp and dt (once), then start publishing ahead."""
+        names = {"ramp": list(RAMP_PARAMETERS), "dt": ["dt"]}
+        for key, client in self._param_clients.items():
+            if key in self._pending or not client.service_is_ready():
+                continue
+            self._pending[key] = client.call_async(GetParameters.Request(names=names[key]))
+        futures = [self._pending.get(k) for k in self._param_clients]
+        if not all(f is not None and f.done() for f in futures):  # type: ignore[union-attr]
+            return
+        self._setup_timer.cancel()
+        ramp_values = [parameter_value_to_python(v) for v in self._pending["ramp"].result().values]  # type: ignore[union-attr]
+        (dt,) = [parameter_value_to_python(v) for v in self._pending["dt"].result().values]  # type: ignore[union-attr]
+        try:
+            self.ramp = SpeedRamp(**dict(zip(RAMP_PARAMETERS, (float(v) for v in ramp_values))))
+        except (TypeError, ValueError) as exc:
+            self.get_logger().error(f"ramp parameters {ramp_values} of /{self.params['ramp_node']} unusable: {exc}")
+            return
+        self.dt = float(dt)
+        self.dt_ns = round(self.dt * 1e9)
+        self.get_logger().info(
+            f"lockstep: ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
+            f"after {self.ramp.hold_before:g} s, samples every dt = {self.dt:g} s, {self.params['lookahead']} ahead")
+        self._publish_ahead()
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if ns < self._clock_ns and ns == 0:
+            self._next = 0  # the gear node starts over
+        self._clock_ns = ns
+        self._publish_ahead()
+
+    def _publish_ahead(self) -> None:
+        if self.ramp is None or self.dt is None:
+            return
+        last = self._clock_ns // self.dt_ns + int(self.params["lookahead"])
+        if last < self._next:
+            return
+        index = np.arange(self._next, last + 1)
+        t = index * self.dt  # as core.scenario: k * dt
+        speed, acceleration = self.ramp.speed(t), self.ramp.acceleration(t)
+        distance = self.ramp.distance(t)
+        if np.any(speed > self.params["max_speed"]):
+            self.get_logger().warning(f"ramp speed above max_speed {self.params['max_speed']:g} m/s",
+                                      throttle_duration_sec=5.0)
+        e = excitation(self.runway, distance, speed, acceleration, roll_stiffness=self.gear.K_alpha,
+                       static_load=self.gear.N, nose_load=self.nose_load)
+        for i, j in enumerate(index):
+            msg = RunwayExcitation()
+            msg.header.stamp = _stamp(int(j) * self.dt_ns)
+            msg.wheel_unloaded = bool(e.wheel_unloaded[i])
+            msg.speed, msg.acceleration, msg.distance = float(speed[i]), float(acceleration[i]), float(distance[i])
+            msg.left_elevation = float(e.left_elevation[i])
+            msg.right_elevation = float(e.right_elevation[i])
+            msg.roll_excitation_angle = float(e.roll_excitation_angle[i])
+            msg.roll_moment = float(e.roll_moment[i])
+            msg.vertical_force = float(e.vertical_force[i])
+            self._pub.publish(msg)
+        self._next = last + 1
 
 
 def main(args: list[str] | None = None) -> int:

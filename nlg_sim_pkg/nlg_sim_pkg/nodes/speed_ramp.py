@@ -3,9 +3,12 @@
 Holds start_speed for hold_before, ramps at rate to end_speed, then holds end_speed
 (on_end: hold) or publishes the final command and exits (on_end: exit). Publishes
 ``nlg_msgs/SpeedCommand`` (speed, acceleration feed-forward) on /nlg/speed_command at
-publish_rate, stamped with the node clock (ROS time, or /clock with use_sim_time); the ramp's
-time starts at the first tick after a subscriber (the runway node) has matched, so a ramp is
-not half over before anyone listens.
+publish_rate, stamped with the node clock (ROS time, or /clock with use_sim_time). On the ROS
+clock the ramp's time starts at the first tick after a subscriber (the runway node) has matched,
+so a ramp is not half over before anyone listens. With use_sim_time (fast and lockstep modes)
+the ramp's time *is* the sim time (t = 0 at the gear node's step 0) and the node follows /clock;
+in lockstep the runway node reads this node's ramp parameters and evaluates the same ramp
+ahead of time, so these commands are for observers (recorder, plots) and are not in the loop.
 """
 
 from __future__ import annotations
@@ -54,11 +57,15 @@ class SpeedRampNode(Node):
         self.end_time = self.ramp.hold_before + self.ramp.ramp_duration()
         self.finished = False
         self._start: int | None = None  # ns, node clock, at the first tick
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        if self.sim_time:
+            self._start = 0  # sim time: t = 0 is step 0 of the gear node
         self._pub = self.create_publisher(SpeedCommand, TOPIC, 10)
         self.create_timer(1.0 / self.params["publish_rate"], self._tick)
         self.get_logger().info(
             f"ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
-            f"after {self.ramp.hold_before:g} s, then {self.params['on_end']}")
+            f"after {self.ramp.hold_before:g} s, then {self.params['on_end']}"
+            + (" (sim time)" if self.sim_time else ""))
 
     def _tick(self) -> None:
         now = self.get_clock().now()
