@@ -10,7 +10,7 @@ from nlg_sim_pkg.core.parameters import GearParameters
 from nlg_sim_pkg.core.reference import reference_solution
 from nlg_sim_pkg.core.runway import RunwayRealisation, excitation, psd_for_class
 from nlg_sim_pkg.core.simulation import GearSimulator, StepInputs
-from nlg_sim_pkg.core.sweeps import linear_peak_sweep, refined_peak
+from nlg_sim_pkg.core.sweeps import free_play_peak_sweep, linear_peak_sweep, refined_peak
 from nlg_sim_pkg.core.track_grid import TrackGrid
 
 DURATION = 0.3
@@ -71,3 +71,44 @@ def test_bad_sweep_input_is_refused(gear: GearParameters, runways: dict[str, Run
         linear_peak_sweep(GearModel(gear, torsion=Torsion.FREE_PLAY), np.array([10.0]), runways, 0.1)
     with pytest.raises(ValueError, match="speeds"):
         linear_peak_sweep(GearModel(gear), np.array([np.nan]), runways, 0.1)
+
+
+@pytest.mark.parametrize(("name", "speed_kmh"), [("smooth-correlated", 101.0)])
+def test_free_play_sweep_peaks_within_0p1_percent_of_reference(
+    gear: GearParameters, runways: dict[str, RunwayRealisation], name: str, speed_kmh: float
+) -> None:
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    speeds = np.array([speed_kmh / 3.6, 200 / 3.6])
+    sweep = free_play_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=2e-4, chunk_steps=500)
+    inputs = exact_inputs(runways[name], gear, speeds[0])
+    t = np.linspace(0.0, DURATION, int(round(DURATION / 2e-5)) + 1)
+    reference = reference_solution(model, t, inputs, np.zeros(8), rtol=1e-10, atol=1e-13)
+    crossings = np.count_nonzero(np.diff(np.abs(reference.state[:, 1]) > gear.theta_fp))
+    assert crossings > 10  # the run really goes in and out of the gap
+    assert sweep.peak_lateral_acceleration[0, 0] == pytest.approx(refined_peak(reference.rate[None, :, 3])[0], rel=1e-3)
+
+
+def test_free_play_limit_cycle_amplitude_matches_reference(gear: GearParameters) -> None:
+    # Fig. 17: no runway, start at 2 theta_fp, amplitude of y'' over the second half of 1 s
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    speed = 54 / 3.6
+    sweep = free_play_peak_sweep(model, np.array([speed]), {"none": None}, 1.0, step=2e-4,
+                                 initial_yaw=2 * gear.theta_fp, settle_fraction=0.5)
+    z0 = np.zeros(8)
+    z0[1] = 2 * gear.theta_fp
+    t = np.linspace(0.0, 1.0, 50001)
+    reference = reference_solution(model, t, lambda _t: StepInputs(speed=speed), z0, rtol=1e-10, atol=1e-13)
+    amplitude = refined_peak(reference.rate[None, t >= 0.5, 3])[0]
+    assert sweep.peak_lateral_acceleration[0, 0] == pytest.approx(amplitude, rel=1e-3)
+    assert amplitude > 0.1  # a sustained limit cycle, not a decayed transient
+
+
+def test_phi_functions_match_their_definition() -> None:
+    from nlg_sim_pkg.core.piecewise import phi_functions
+
+    x = np.array([1e-8, 0.3 - 0.2j, -0.9, 2.5 + 1j, -7.0])
+    phis = phi_functions(x, 4)
+    assert np.allclose(phis[:, 0], np.expm1(x) / x, rtol=1e-12)
+    for n in range(2, 5):
+        from math import factorial
+        assert np.allclose(phis[:, n - 1] * x, phis[:, n - 2] - 1 / factorial(n - 1), rtol=1e-9, atol=1e-15)

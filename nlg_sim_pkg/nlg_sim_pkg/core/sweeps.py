@@ -20,7 +20,9 @@ from typing import Callable, Mapping
 import numpy as np
 
 from .gear_model import GearModel, Torsion
+from .gear_model import THETA
 from .lti import ModalStepper
+from .piecewise import FreePlayStepper
 from .runway import RunwayRealisation
 from .track_grid import TrackGrid
 
@@ -139,3 +141,91 @@ def _tile(stepper: ModalStepper, repeats: int) -> ModalStepper:
                         output_weights=np.tile(stepper.output_weights, (repeats, 1)),
                         feedthrough=np.tile(stepper.feedthrough, repeats),
                         to_modal=np.tile(stepper.to_modal, (repeats, 1, 1)), max_decay=stepper.max_decay)
+
+
+def free_play_peak_sweep(
+    model: GearModel,
+    speeds: np.ndarray,
+    runways: Mapping[str, RunwayRealisation | None],
+    duration: float,
+    step: float = 1e-4,
+    initial_yaw: float = 0.0,
+    settle_fraction: float = 0.0,
+    progress: Progress | None = None,
+    chunk_steps: int = 2000,
+) -> PeakSweep:
+    """Peak |y''| of the free-play model (N' = N) for every runway x speed, exact piecewise stepping.
+
+    A runway of None means no excitation (Fig. 17: free vibration from initial_yaw [rad]). With
+    settle_fraction > 0 only the last (1 - settle_fraction) of each run counts: the steady-state
+    (limit-cycle) amplitude instead of the peak over the whole run.
+    """
+    if model.torsion is not Torsion.FREE_PLAY:
+        raise ValueError("free_play_peak_sweep needs the free-play torsion model")
+    speeds = _checked_speeds(speeds)
+    names = tuple(runways)
+    p = model.params
+    steps = int(round(duration / step))
+    stepper = FreePlayStepper.build(model, speeds, len(names), step)
+    grids = _grids(runways, float(speeds.max()) * steps * step)
+    count = len(names) * speeds.size
+    z = np.zeros((count, 8))
+    z[:, THETA] = initial_yaw
+    first_counted = int(round(settle_fraction * steps))
+    peaks = np.zeros(count)
+    values = np.empty((count, 0))
+    for start in range(0, steps, chunk_steps):
+        stop = min(start + chunk_steps, steps)
+        t = np.arange(start, stop + 1) * step
+        u, du = _roll_inputs(grids, runways, names, speeds, t, p.K_alpha)
+        acceleration = np.empty((count, t.size))
+        acceleration[:, 0] = stepper.lateral_acceleration(z, u[:, 0])
+        for k in range(1, t.size):
+            d0, d1 = du[:, k - 1] * step, du[:, k] * step
+            u0, u1 = u[:, k - 1], u[:, k]
+            a = np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
+            z = stepper.advance(z, a)
+            acceleration[:, k] = stepper.lateral_acceleration(z, u1)
+        counted = slice(max(first_counted - start, 0), None)
+        window = np.concatenate([values, acceleration[:, counted]], axis=1)
+        if window.shape[1] >= 3:
+            peaks = np.maximum(peaks, refined_peak(window))
+        values = window[:, -2:]
+        if progress is not None:
+            progress(stop / steps)
+    shape = (len(names), speeds.size)
+    return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
+                     unloaded_fraction=np.full(shape, np.nan), duration=steps * step, step=step)
+
+
+def _checked_speeds(speeds: np.ndarray) -> np.ndarray:
+    speeds = np.asarray(speeds, dtype=float)
+    if speeds.ndim != 1 or speeds.size == 0 or np.any(~np.isfinite(speeds)) or np.any(speeds < 0):
+        raise ValueError("speeds must be a non-empty 1-D array of finite values >= 0 m/s")
+    return speeds
+
+
+def _grids(runways: Mapping[str, RunwayRealisation | None], length: float) -> dict[str, tuple[TrackGrid, TrackGrid]]:
+    grids = {}
+    for name, runway in runways.items():
+        if runway is None:
+            continue
+        cutoff = float(max(runway.left.spatial_frequency.max(), runway.right.spatial_frequency.max()))
+        grids[name] = (TrackGrid.sample(runway.left, length, cutoff), TrackGrid.sample(runway.right, length, cutoff))
+    return grids
+
+
+def _roll_inputs(grids: dict[str, tuple[TrackGrid, TrackGrid]], runways: Mapping[str, RunwayRealisation | None],
+                 names: tuple[str, ...], speeds: np.ndarray, t: np.ndarray, roll_stiffness: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """M_alpha_ex and its rate for every (runway, speed) row at times t (zeros without a runway)."""
+    u = np.zeros((len(names) * speeds.size, t.size))
+    du = np.zeros_like(u)
+    for r, name in enumerate(names):
+        runway = runways[name]
+        if runway is None:
+            continue
+        rows = slice(r * speeds.size, (r + 1) * speeds.size)
+        x = speeds[:, None] * t[None, :]
+        u[rows], du[rows] = roll_moment_input(grids[name], x, speeds[:, None], roll_stiffness, runway.track_spacing)
+    return u, du
