@@ -37,3 +37,8 @@ gear_dynamics:
     initial_yaw_angle: 0.0  # [rad] theta at t = 0 (a disturbance to start from)
     steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)
     max_steering_torque: 5000.0  # [N m] larger |torque| is rejected
+
+shimmy_damper:
+  ros__parameters:
+    gain: 50.0            # [N m s/rad] T = -gain * yaw_rate (the model's C_Sh, applied from outside)
+    torque_limit: 2000.0  # [N m]   saturation of |T|

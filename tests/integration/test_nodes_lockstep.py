@@ -1,4 +1,4 @@
-"""Lockstep clock over DDS: equivalence with the offline core.
+"""Lockstep clock over DDS: equivalence with the offline core, and a damper closing the loop.
 
 Real node processes on loopback (helpers of test_nodes_live.py). In lockstep the gear node owns
 /clock and advances step k -> k+1 only when the excitation stamped t_{k+1} (and, with
@@ -7,11 +7,13 @@ deterministic: the states equal the offline core's (core.scenario) to rounding.
 """
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
 from nlg_sim_pkg.core import parameters
 from nlg_sim_pkg.core.gear_model import GearModel
 from nlg_sim_pkg.core.runway import RunwayRealisation, SpeedRamp, psd_for_class
 from nlg_sim_pkg.core.scenario import Scenario, run
-from test_nodes_live import Probe, start_node, stop
+from nlg_sim_pkg.core.stability import eigenvalues
+from test_nodes_live import Probe, assert_finite, start_node, stop
 
 # GearState field -> core.scenario series
 FIELDS = {'lateral_deflection': 'y', 'yaw_angle': 'theta', 'roll_angle': 'alpha', 'tire_lateral_deflection': 'Delta',
@@ -74,3 +76,74 @@ def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root):
     print('lockstep vs offline, max relative difference:', max(worst.values()))
     assert max(worst.values()) < 1e-9, worst
     assert float(np.max(np.abs(offline['theta']))) > 1e-5  # the runway really excited the gear
+
+
+def damper_case(repo_root, tmp_path):
+    """Omega = 0.5 (linear model unstable above 7.85 km/h): at 10 m/s the worst mode grows
+    without a damper and a rate damper of 50 N m s/rad (C_Sh in the model) makes it decay."""
+    config = tmp_path / 'omega05.yaml'
+    text = (repo_root / 'config' / 'baseline.yaml').read_text()
+    assert 'Omega: 3.0 ' in text
+    config.write_text(text.replace('Omega: 3.0 ', 'Omega: 0.5 '))
+    gear = parameters.load(config).gear
+    return config, gear
+
+
+def test_damper_case_is_chosen_from_the_stability_analysis(repo_root, tmp_path):
+    _, gear = damper_case(repo_root, tmp_path)
+    undamped = eigenvalues(GearModel(gear), 10.0)[0].real
+    damped = eigenvalues(GearModel(gear.with_changes(C_Sh=50.0)), 10.0)[0].real
+    assert undamped > 5.0, undamped  # 1/s: grows e-fold in < 0.2 s
+    assert damped < -20.0, damped  # decays e-fold in < 0.05 s
+
+
+@pytest.mark.timeout(120)
+def test_shimmy_damper_in_the_loop_settles_an_unstable_case(tmp_path, deep_probe, repo_root):
+    config, _ = damper_case(repo_root, tmp_path)
+    ramp = dict(start_speed=10.0, end_speed=10.0, rate=0.0)
+    gear = dict(config_file=str(config), initial_yaw_angle=0.01, publish_every=1)
+    runway = dict(config_file=str(config), runway_class='none')
+    errors = lambda: [d for d in deep_probe.diagnostics if d[1].level == DiagnosticStatus.ERROR]  # noqa: E731
+    # without the damper: diverges, reported on /diagnostics
+    procs = lockstep_nodes(tmp_path, ramp, gear=gear, runway=runway)
+    try:
+        assert deep_probe.spin_until(errors, 40, procs), 'no divergence reported without the damper'
+        deep_probe.spin_until(lambda: False, 1.0, procs)  # the states before the divergence still in flight
+    finally:
+        stop(procs)
+    undamped = [s for _, s in deep_probe.states]
+    _, status, values = errors()[0]
+    assert 'theta' in status.message, status.message
+    assert undamped and max(abs(s.yaw_angle) for s in undamped) > 0.3, (len(undamped), undamped[-1:])
+    assert_finite(deep_probe.states)
+
+    deep_probe.states.clear()
+    deep_probe.diagnostics.clear()
+    steps = 1500
+    procs = lockstep_nodes(tmp_path, ramp, gear=dict(gear, controller_in_loop='true', min_subscribers=2),
+                           runway=runway)
+    procs.append(start_node('shimmy_damper', tmp_path, gain=50.0))
+    try:
+        done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= steps, 80, procs)
+    finally:
+        codes = stop(procs)
+    assert done, f'damped run did not reach step {steps}'
+    assert codes == [0, 0, 0, 0], tails(procs)
+    damped = {s.step: s for _, s in deep_probe.states}
+    assert sorted(damped)[: steps + 1] == list(range(steps + 1)), 'one state per step, none lost'
+    assert not errors()
+    late = max(abs(damped[k].yaw_angle) for k in range(1000, steps + 1))
+    assert late < 1e-3 * 0.01, f'|theta| after 1 s: {late} rad (started at 0.01 rad)'
+    # state 0 is at rest in rate (yaw_rate 0), so the first non-zero torque acts on step 2
+    assert damped[1].steering_torque == 0.0
+    assert all(damped[k].steering_torque != 0.0 for k in range(2, 50)), 'the damper torque is applied'
+    # deterministic: the torque at step k+1 is the damper's answer to the state at step k
+    for k in range(0, 200):
+        assert damped[k + 1].steering_torque == pytest.approx(-50.0 * damped[k].yaw_rate, rel=1e-12, abs=1e-12)
+
+
+def test_damper_law_is_rate_feedback_with_saturation():
+    from nlg_sim_pkg.nodes.shimmy_damper import damper_torque
+    assert damper_torque(2.0, 50.0, 1000.0) == -100.0
+    assert damper_torque(-100.0, 50.0, 1000.0) == 1000.0  # clipped
+    assert damper_torque(float('nan'), 50.0, 1000.0) == 0.0

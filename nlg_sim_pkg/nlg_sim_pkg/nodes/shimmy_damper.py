@@ -1,0 +1,67 @@
+"""shimmy_damper node: an example controller in the loop, a rate-feedback damper about the strut axis.
+
+Reads ``nlg_msgs/GearState`` (/gear/state) and answers each state with one
+``nlg_msgs/SteeringTorque`` on /gear/steering_torque:
+
+    T = -gain * yaw_rate, clipped to +/- torque_limit
+
+which is the shimmy damper C_Sh of the model (docs/physics.md, theta row: (C_theta + C_Sh) theta')
+applied from outside, one control period late (it acts on the state published at t_k over the
+steps after it). The torque carries the stamp of the state it answers (t_k): that is the lockstep
+protocol of gear_dynamics (see its docstring), and in realtime/fast modes it is simply the time
+of the measurement. ``gain`` and ``torque_limit`` can be changed while running (refused out of
+range, with the reason).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from nlg_msgs.msg import GearState, SteeringTorque
+from rclpy.node import Node
+
+from .entry_point import run
+from .gear_dynamics import LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC
+from .ros_params import Spec, declare, help_text
+
+NAME = "shimmy_damper"
+SPECS = (
+    Spec("gain", 50.0, "damping coefficient c: T = -c * yaw_rate", "N m s/rad", 0.0, 1e5, read_only=False),
+    Spec("torque_limit", 2000.0, "largest |torque| commanded (saturation)", "N m", 0.0, 1e5, read_only=False),
+)
+
+
+def damper_torque(yaw_rate: float, gain: float, limit: float) -> float:
+    """-gain * yaw_rate clipped to [-limit, limit]; 0 for a non-finite rate."""
+    if not math.isfinite(yaw_rate):
+        return 0.0
+    return max(-limit, min(limit, -gain * yaw_rate))
+
+
+class ShimmyDamperNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self.params = declare(self, SPECS)
+        self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, LOCKSTEP_DEPTH)
+        self.create_subscription(GearState, STATE_TOPIC, self._on_state, LOCKSTEP_DEPTH)
+        self.answered = 0
+        self.get_logger().info(f"T = -{self.params['gain']:g} N m s/rad * yaw_rate, "
+                               f"|T| <= {self.params['torque_limit']:g} N m")
+
+    def _on_state(self, msg: GearState) -> None:
+        out = SteeringTorque()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = msg.header.frame_id
+        out.torque = damper_torque(msg.yaw_rate, self.params["gain"], self.params["torque_limit"])
+        self._pub.publish(out)
+        self.answered += 1
+
+
+def main(args: list[str] | None = None) -> int:
+    summary = __doc__.strip().splitlines()[0]
+    return run(NAME, ShimmyDamperNode, help_text(NAME, summary, SPECS), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
