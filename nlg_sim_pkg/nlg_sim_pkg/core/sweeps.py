@@ -21,6 +21,7 @@ import numpy as np
 
 from .gear_model import GearModel, Torsion
 from .gear_model import THETA
+from .simulation import STATE_BOUNDS
 from .lti import ModalStepper
 from .piecewise import FreePlayStepper
 from .runway import RunwayRealisation
@@ -38,6 +39,7 @@ class PeakSweep:
     unloaded_fraction: np.ndarray  # (R, S) share of samples with N - F_zex <= 0 (Eq. 4 validity)
     duration: float
     step: float
+    diverged: np.ndarray | None = None  # (R, S) bool: the run left the model's domain (peak is nan)
 
 
 def refined_peak(values: np.ndarray) -> np.ndarray:
@@ -172,6 +174,7 @@ def free_play_peak_sweep(
     z = np.zeros((count, 8))
     z[:, THETA] = initial_yaw
     first_counted = int(round(settle_fraction * steps))
+    diverged = np.zeros(count, dtype=bool)
     peaks = np.zeros(count)
     values = np.empty((count, 0))
     for start in range(0, steps, chunk_steps):
@@ -191,11 +194,18 @@ def free_play_peak_sweep(
         if window.shape[1] >= 3:
             peaks = np.maximum(peaks, refined_peak(window))
         values = window[:, -2:]
+        bounds = np.array([STATE_BOUNDS[k] for k in ("y", "theta", "alpha", "Delta", "psi")])
+        escaped = ~np.all(np.isfinite(z), axis=1) | np.any(np.abs(z[:, [0, 1, 2, 6, 7]]) > bounds, axis=1)
+        if escaped.any():
+            diverged |= escaped
+            z[escaped] = 0.0  # frozen at rest; the row is reported as diverged
         if progress is not None:
             progress(stop / steps)
     shape = (len(names), speeds.size)
+    peaks[diverged] = np.nan
     return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
-                     unloaded_fraction=np.full(shape, np.nan), duration=steps * step, step=step)
+                     unloaded_fraction=np.full(shape, np.nan), duration=steps * step, step=step,
+                     diverged=diverged.reshape(shape))
 
 
 def _checked_speeds(speeds: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
-from ..core.sweeps import linear_peak_sweep
+from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
 from . import plots
 
 KMH = 1.0 / 3.6  # m/s per km/h
@@ -164,28 +164,34 @@ def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
     ps = _load(args)
-    model = GearModel(ps.gear, wheels=args.wheels, torsion="linear")
-    runways = {}
+    model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
+    runways: dict[str, RunwayRealisation | None] = {}
     for name in args.runways:
-        if name == "none" or name not in RUNWAY_CLASSES:
-            raise UsageError(f"--runways takes runway classes other than 'none' ({', '.join(sorted(RUNWAY_CLASSES))}), got {name!r}")
-        runways[name] = RunwayRealisation.from_seed(psd_for_class(name, ps.runway.omega_o), ps.runway.S_y, seed=args.seed)
+        if name not in RUNWAY_CLASSES or (name == "none" and args.model == "linear"):
+            raise UsageError(f"--runways takes runway classes ({', '.join(sorted(RUNWAY_CLASSES))}; 'none' only "
+                             f"with --model free-play), got {name!r}")
+        runways[name] = None if name == "none" else RunwayRealisation.from_seed(
+            psd_for_class(name, ps.runway.omega_o), ps.runway.S_y, seed=args.seed)
     low, high, count = args.speeds_kmh_range
     speeds_kmh = np.linspace(low, high, int(count))
     bar = _ProgressBar("sweep") if not args.json else None
-    sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step,
-                              nose_load=ps.runway.N_ng, progress=bar)
+    if args.model == "linear":
+        sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step,  # type: ignore[arg-type]
+                                  nose_load=ps.runway.N_ng, progress=bar)
+    else:
+        sweep = free_play_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step,
+                                     initial_yaw=args.initial_yaw, settle_fraction=args.settle, progress=bar)
     if bar is not None:
         bar.close()
     if args.png:
         plots.peak_sweep(speeds_kmh, sweep.runways, sweep.peak_lateral_acceleration, sweep.unloaded_fraction,
-                         Path(args.png), f"linear model, N' = N, {args.duration:g} s per run, seed {args.seed}")
+                         Path(args.png), f"{args.model} model, N' = N, {args.duration:g} s per run, seed {args.seed}")
     return {
-        "model": "linear",
+        "model": args.model,
         "speeds_kmh": speeds_kmh.tolist(),
         "runways": list(sweep.runways),
         "peak_lateral_acceleration_mps2": sweep.peak_lateral_acceleration.tolist(),
-        "wheel_unloaded_fraction": sweep.unloaded_fraction.tolist(),
+        "wheel_unloaded_fraction": [[None if np.isnan(v) else v for v in row] for row in sweep.unloaded_fraction.tolist()],
         "duration_s": sweep.duration,
         "step_s": sweep.step,
     }
@@ -230,8 +236,8 @@ def _print_text(result: dict[str, Any]) -> None:
         elif key == "peak_lateral_acceleration_mps2":
             print("V [km/h]  " + "  ".join(f"{name:>28s}" for name in result["runways"]))
             for i, speed in enumerate(result["speeds_kmh"]):
-                cells = [f"{value[r][i]:12.5g} m/s2 ({result['wheel_unloaded_fraction'][r][i]:4.0%} unl.)"
-                         for r in range(len(value))]
+                cells = [f"{value[r][i]:12.5g} m/s2" + ("" if result["wheel_unloaded_fraction"][r][i] is None else
+                         f" ({result['wheel_unloaded_fraction'][r][i]:4.0%} unl.)") for r in range(len(value))]
                 print(f"{speed:8.1f}  " + "  ".join(f"{c:>28s}" for c in cells))
         elif key in ("speeds_kmh", "wheel_unloaded_fraction") and "peak_lateral_acceleration_mps2" in result:
             continue
@@ -291,6 +297,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_seed, default=1)
     p.add_argument("--duration", type=_positive, default=15.0, help="s per run")
     p.add_argument("--step", type=_positive, default=2e-4, help="s (exact stepping: sets the resolution only)")
+    p.add_argument("--model", choices=["linear", "free-play"], default="linear")
+    p.add_argument("--initial-yaw", type=_finite, default=0.0, help="rad, free-play runs (Fig. 17: e.g. 1e-3)")
+    p.add_argument("--settle", type=_fraction, default=0.0,
+                   help="share of each run ignored before the peak (0.5: steady-state amplitude)")
     p.add_argument("--png", help="plot of the peaks against speed")
     p = add("reproduce", cmd_reproduce, "regenerate docs/reproduction.md: each claim of the paper vs this model")
     p.add_argument("--out", default=str(Path(__file__).resolve().parents[3] / "docs" / "reproduction.md"))
@@ -338,6 +348,13 @@ def _range_spec(text: str) -> list[float]:
     if not (high >= low and count >= 1 and count == int(count)):
         raise argparse.ArgumentTypeError(f"speed range needs HIGH >= LOW and a whole COUNT >= 1, got {text!r}")
     return [low, high, count]
+
+
+def _fraction(text: str) -> float:
+    value = _finite(text)
+    if not 0.0 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1), got {text!r}")
+    return value
 
 
 def _finite(text: str) -> float:

@@ -61,7 +61,8 @@ def peak_sweep(speeds_kmh: np.ndarray, runways: tuple[str, ...], peaks: np.ndarr
     fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(9, 7), gridspec_kw={"height_ratios": [3, 1]})
     for name, row, frac in zip(runways, peaks, unloaded):
         a.semilogy(speeds_kmh, row, lw=1.0, label=name)
-        b.plot(speeds_kmh, frac * 100, lw=1.0)
+        if not np.all(np.isnan(frac)):
+            b.plot(speeds_kmh, frac * 100, lw=1.0)
     a.set_ylabel("peak |ÿ| [m/s²]")
     a.legend(fontsize=8)
     a.grid(alpha=0.3, which="both")
@@ -109,6 +110,23 @@ def fig17(speeds_kmh: np.ndarray, amplitude: np.ndarray, diverged: np.ndarray, p
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Free play θ_fp, no runway (Fig. 17 analogue)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, free_play: np.ndarray,
+          path: Path) -> None:
+    """Peak lateral acceleration, linear vs free play, per runway (Fig. 16 analogue)."""
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for r, name in enumerate(runways):
+        line, = ax.semilogy(speeds_kmh, linear[r], lw=1.0, label=f"linear, {name}")
+        ax.semilogy(speeds_kmh, free_play[r], "--", color=line.get_color(), lw=1.0, label=f"free play, {name}")
+    ax.set_xlabel("V [km/h]")
+    ax.set_ylabel("peak |ÿ| [m/s²]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    ax.set_title("Linear vs free play with runway excitation (Fig. 16 analogue), N' = N", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

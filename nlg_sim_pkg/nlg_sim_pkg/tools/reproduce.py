@@ -23,7 +23,7 @@ from ..core.runway import RunwayRealisation, SpeedRamp, psd_for_class
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
-from ..core.sweeps import linear_peak_sweep
+from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
 from . import plots
 
 KMH = 1 / 3.6
@@ -84,18 +84,12 @@ def growth_rate(series: dict[str, np.ndarray]) -> float:
     return math.log(late / early) / (t[-1] - quarter)
 
 
-def limit_cycles(gear: GearParameters, speeds_kmh: np.ndarray, duration: float, dt: float) -> dict[str, Any]:
-    """Steady-state amplitude of y'' with free play and no runway (Fig. 17)."""
-    amplitude, diverged = [], []
-    z0 = np.zeros(8)
-    z0[1] = 2 * gear.theta_fp
-    for v in speeds_kmh:
-        result = run_scenario(Scenario(GearModel(gear, torsion=Torsion.FREE_PLAY), SpeedRamp.constant(v * KMH),
-                                       duration, dt, initial_state=z0))
-        acc = result.series["lateral_acceleration"]
-        diverged.append(not result.completed)
-        amplitude.append(float(np.max(np.abs(acc[acc.size * 2 // 3 :]))) if result.completed else math.nan)
-    return {"speeds_kmh": speeds_kmh, "amplitude": np.array(amplitude), "diverged": np.array(diverged)}
+def limit_cycles(gear: GearParameters, speeds_kmh: np.ndarray, duration: float) -> dict[str, Any]:
+    """Steady-state amplitude of y'' with free play and no runway (Fig. 17), exact stepping."""
+    sweep = free_play_peak_sweep(GearModel(gear, torsion=Torsion.FREE_PLAY), speeds_kmh * KMH, {"none": None},
+                                 duration, step=2e-4, initial_yaw=2 * gear.theta_fp, settle_fraction=2 / 3)
+    assert sweep.diverged is not None
+    return {"speeds_kmh": speeds_kmh, "amplitude": sweep.peak_lateral_acceleration[0], "diverged": sweep.diverged[0]}
 
 
 def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = False) -> list[Claim]:
@@ -148,7 +142,7 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
     in_gap = onsets_kmh(GearModel(gear, torsion=Torsion.IN_GAP))
     speeds = np.array([5.0, 20.0, 60.0, 120.0, 180.0, 240.0]) if quick else np.arange(0.0, 301.0, 20.0)
     speeds[0] = max(speeds[0], 1.0)
-    cycles = limit_cycles(gear, speeds, 0.6 if quick else 3.0, 1e-4)
+    cycles = limit_cycles(gear, speeds, 0.6 if quick else 3.0)
     plots.fig17(cycles["speeds_kmh"], cycles["amplitude"], cycles["diverged"], img / "repro_fig17.png",
                 in_gap[0][0] if in_gap else None)
     onset_text = f"{in_gap[0][0]:.1f} km/h at {in_gap[0][1]:.1f} Hz" if in_gap else "none"
@@ -189,6 +183,22 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
         "cut-off ω_o (not in the paper), and Eq. 4 unloads the wheel "
         f"{100 * sweep.unloaded_fraction.max():.0f} % of the time at the top speed (docs/runway.md).",
     ))
+    # 6. free play and roughness together (Fig. 16)
+    fig16_speeds = np.linspace(20.0, 180.0, 5 if quick else 17)
+    both = free_play_peak_sweep(GearModel(gear, torsion=Torsion.FREE_PLAY), fig16_speeds * KMH, runways,
+                                0.5 if quick else 3.0, step=2e-4)
+    linear = linear_peak_sweep(GearModel(gear), fig16_speeds * KMH, runways, 0.5 if quick else 3.0, step=2e-4)
+    plots.fig16(fig16_speeds, linear.runways, linear.peak_lateral_acceleration, both.peak_lateral_acceleration,
+                img / "repro_fig16.png")
+    excess = both.peak_lateral_acceleration / linear.peak_lateral_acceleration
+    claims.append(Claim(
+        "Free play and roughness together are worse than either (Fig. 16)", "qualitative",
+        "free-play/linear peak ratio per runway: " + "; ".join(
+            f"{name} {excess[r].min():.2f}-{excess[r].max():.2f}" for r, name in enumerate(linear.runways)),
+        "reproduced" if np.nanmin(excess) >= 1.0 else "partly reproduced",
+        "Inside the gap the swivel is unrestrained and the in-gap system is unstable, so free play adds its limit "
+        "cycle to the forced response; the effect is largest on the smooth runway, where the forced part is small.",
+    ))
     out.write_text(render(claims, ps, c1, quick))
     return claims
 
@@ -212,6 +222,7 @@ def render(claims: list[Claim], ps: ParameterSet, c1: float, quick: bool) -> str
         "Figures: ![Fig. 12 analogue](img/repro_fig12.png)",
         "![Fig. 17 analogue](img/repro_fig17.png)",
         "![Fig. 13 analogue](img/repro_fig13.png)",
+        "![Fig. 16 analogue](img/repro_fig16.png)",
         "",
     ]
     return "\n".join(lines)
