@@ -52,3 +52,14 @@ def test_divergence_ends_the_run_with_a_reason_and_finite_arrays(baseline: param
     assert not result.completed and "beyond" in (result.diverged or "")
     assert result.series["time"].size < scenario.times().size
     assert all(np.all(np.isfinite(v)) for v in result.series.values())
+
+
+def test_vertical_coupling_switch_changes_only_the_stiffness_load(baseline: parameters.ParameterSet) -> None:
+    model = GearModel(baseline.gear)
+    runway = _runway(baseline, "rough-correlated")
+    coupled = run(Scenario(model, SpeedRamp.constant(40.0), 0.3, 1e-3, runway=runway))
+    plain = run(Scenario(model, SpeedRamp.constant(40.0), 0.3, 1e-3, runway=runway, vertical_coupling=False))
+    assert np.array_equal(coupled.series["vertical_force"], plain.series["vertical_force"])
+    assert np.array_equal(coupled.series["wheel_unloaded"], plain.series["wheel_unloaded"])  # still flagged
+    assert np.all(plain.series["vertical_load"] == baseline.gear.N)
+    assert not np.allclose(coupled.series["y"], plain.series["y"])

@@ -28,6 +28,10 @@ class Scenario:
     nose_load: float | None = None  # N_ng of Eq. 4 (default: the gear's N)
     initial_state: np.ndarray | None = None  # 8-state z0 (default: rest)
     scheme: NewmarkParameters = field(default_factory=NewmarkParameters)
+    # True: N' = N - F_zex in the stiffness (Eq. 25 as printed). False: N' = N; F_zex and the
+    # wheel-unloaded flag are still computed and reported (docs/runway.md: Eq. 4 with the rigid
+    # nose-load assumption unloads the wheel often, so a user may want the roll excitation alone).
+    vertical_coupling: bool = True
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.duration) and self.duration > 0):
@@ -85,8 +89,9 @@ def run(scenario: Scenario) -> ScenarioResult:
     n = inputs["time"].size
 
     def step_inputs(k: int) -> StepInputs:
+        vertical = float(inputs["vertical_force"][k]) if scenario.vertical_coupling else 0.0
         return StepInputs(speed=float(inputs["speed"][k]), roll_moment=float(inputs["roll_moment"][k]),
-                          vertical_force=float(inputs["vertical_force"][k]))
+                          vertical_force=vertical)
 
     sim = GearSimulator(scenario.model, scenario.dt, scenario.scheme, scenario.initial_state, step_inputs(0))
     out = {name: np.zeros(n, dtype=bool if name in ("wheel_unloaded", "free_play_contact") else float)
@@ -113,6 +118,8 @@ def run(scenario: Scenario) -> ScenarioResult:
         out["free_play_contact"][k] = sample.free_play_contact
     series = {name: values[: last + 1] for name, values in {**inputs, **out}.items()}
     series["hub_lateral_acceleration"] = series["lateral_acceleration"] + scenario.model.params.L * series["yaw_acceleration"]
+    if not scenario.vertical_coupling:  # validity of Eq. 4 judged on F_zex even when it is not fed back
+        series["wheel_unloaded"] = scenario.model.params.N - series["vertical_force"] <= 0
     unloaded = series["wheel_unloaded"]
     first = float(series["time"][np.argmax(unloaded)]) if unloaded.any() else None
     return ScenarioResult(series=series, unloaded_steps=int(unloaded.sum()), first_unloaded_time=first,

@@ -107,7 +107,7 @@ def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
     ps = _load(args)
     model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
     scenario = Scenario(model, _ramp(args), duration=args.duration, dt=args.dt, runway=_runway(args, ps),
-                        nose_load=ps.runway.N_ng)
+                        nose_load=ps.runway.N_ng, vertical_coupling=not args.no_vertical_coupling)
     result = run_scenario(scenario)
     series = result.series
     if args.out:
@@ -288,6 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     _runway_args(p)
     p.add_argument("--duration", type=_positive, default=15.0, help="s")
     p.add_argument("--dt", type=_positive, default=1e-4, help="fixed step, s")
+    p.add_argument("--no-vertical-coupling", action="store_true",
+                   help="keep N' = N in the stiffness (F_zex still reported, Eq. 4 validity still flagged)")
     p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")
     p.add_argument("--png", help="plot of y, theta, Delta, lateral acceleration, speed")
     p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes (Figs 13/16, linear)")
