@@ -172,3 +172,51 @@ def test_the_recorders_example_bag_replays_when_present(repo_root, tmp_path):
     proc = replay(bag, '--save', tmp_path / 'example.rrd')
     _, _, data, _ = read_rrd(tmp_path / 'example.rrd')
     assert field_entity('/gear/state', 'lateral_deflection') in data, proc.stdout
+    # topics stamped a little before the first state (runway samples) still start at >= 0
+    assert min(int(d[0].min()) for d in data.values()) == 0
+
+
+def _free_port():
+    import socket
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def _listeners(port):
+    """Local addresses listening on TCP ``port`` (from /proc/net/tcp and tcp6)."""
+    found = []
+    for table in ('/proc/net/tcp', '/proc/net/tcp6'):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            addr, p = local.rsplit(':', 1)
+            if state == '0A' and int(p, 16) == port:  # 0A: LISTEN
+                found.append(addr)
+    return found
+
+
+@pytest.mark.timeout(90)
+def test_serve_web_binds_127_0_0_1_only(converted):
+    import time
+    tmp, _, _ = converted
+    web, grpc = _free_port(), _free_port()
+    proc = subprocess.Popen([str(NLG_REPLAY), str(tmp / 'run'), '--save', str(tmp / 'web.rrd'), '--serve-web',
+                             '--web-port', str(web), '--grpc-port', str(grpc), '--quiet'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (_listeners(web) and _listeners(grpc)):
+            time.sleep(0.3)
+        for port in (web, grpc):
+            addrs = _listeners(port)
+            assert addrs, f'nothing listens on {port}'
+            assert all(a == '0100007F' for a in addrs), f'port {port} bound to {addrs}, want 127.0.0.1 only'
+    finally:
+        import os
+        import signal
+        os.killpg(proc.pid, signal.SIGINT)  # the group of this one nlg-replay: it and its viewer child
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()

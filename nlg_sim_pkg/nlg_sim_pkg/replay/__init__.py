@@ -7,6 +7,6 @@
 - ``send``: turn the columns into Rerun entities with ``rr.send_columns`` (one call per field),
   plus the derived views (engineering units, phase plane, runway profile).
 - ``blueprint``: the saved layout (``.rbl``) a landing-gear engineer reads at a glance.
-- ``msgdefs``: ``ros2msg`` schema text (definition + dependencies, concatenated as rosbag2 does).
+- ``screenshot``: the real viewer, headless (Xvfb + Mesa software Vulkan), to a PNG.
 - ``synthetic``: bags with known values, for the tests and the benchmark.
 """

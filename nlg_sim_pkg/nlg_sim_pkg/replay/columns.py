@@ -12,7 +12,7 @@ the stamp clock of the topic with the most stamped messages (the reference); a t
 are on another clock (e.g. ``/diagnostics`` stamped with the wall clock while the simulation
 stamps from 0) is mapped the same way.  The mapping interpolates the reference's (log time,
 stamp) pairs, so it holds when the simulation runs faster than real time.  Sim time is relative
-to the first reference stamp, so it starts at 0 and is a duration, not a 1970 date.
+to the earliest of these times over all topics, so it starts at 0 and is a duration, not a 1970 date.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from .bag import Decoded
 TIME_TYPES = ("builtin_interfaces/Time", "builtin_interfaces/Duration",
               "builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration")
 DIAGNOSTICS_TYPES = ("diagnostic_msgs/msg/DiagnosticArray", "diagnostic_msgs/DiagnosticArray")
+BLOCK_ROWS = 16384  # rows of a fixed-layout topic gathered before packing into a float64 block
 OTHER_CLOCK_S = 3600.0  # stamps this far from the reference clock are on another clock
 
 
@@ -137,7 +138,8 @@ class _TopicBuilder:
         if not self.diagnostics and _fixed_layout(first):
             paths, fn, skipped = _compile(first)
             self.compiled = (paths, fn)
-            self.rows: list[tuple[float, ...]] = []
+            self.rows: list[tuple[float, ...]] = []  # the latest rows, packed into blocks as they come
+            self.blocks: list[np.ndarray] = []
             self.skipped |= skipped
         else:
             self.sparse: dict[str, Series] = {}
@@ -150,6 +152,9 @@ class _TopicBuilder:
             self.stamps.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
         if self.compiled is not None:
             self.rows.append(self.compiled[1](message))
+            if len(self.rows) >= BLOCK_ROWS:  # bounded memory: float64 blocks, not Python tuples
+                self.blocks.append(np.array(self.rows, dtype=np.float64))
+                self.rows = []
             return
         out: dict[str, float] = {}
         if self.diagnostics:
@@ -167,7 +172,8 @@ class _TopicBuilder:
         n = len(self.log)
         fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         if self.compiled is not None:
-            table = np.array(self.rows, dtype=np.float64).reshape(n, len(self.compiled[0]))
+            width = len(self.compiled[0])
+            table = np.concatenate(self.blocks + [np.array(self.rows, dtype=np.float64).reshape(-1, width)])
             every = np.arange(n, dtype=np.int64)
             for j, path in enumerate(self.compiled[0]):
                 fields[path] = (every, np.ascontiguousarray(table[:, j]))
@@ -214,10 +220,16 @@ def assign_sim_time(topics: dict[str, TopicColumns]) -> None:
         mapped[after] = log_ns[after] - (ref_log[-1] - ref_stamp[-1])
         return np.round(mapped).astype(np.int64)
 
-    for t in topics.values():
+    absolute: dict[str, np.ndarray] = {}
+    for name, t in topics.items():
         if t is ref:
-            t.sim_time_ns = t.stamp_ns - origin
+            absolute[name] = t.stamp_ns
         elif t.stamp_ns is not None and t.count and abs(float(np.median(t.log_time_ns - t.stamp_ns)) - ref_offset) < OTHER_CLOCK_S * 1e9:
-            t.sim_time_ns = t.stamp_ns - origin
+            absolute[name] = t.stamp_ns
         else:
-            t.sim_time_ns = from_log(t.log_time_ns) - origin
+            absolute[name] = from_log(t.log_time_ns)
+    # relative to the first message of any topic (a runway sample stamped just before the first
+    # state must not land at a negative time)
+    origin = min([origin] + [int(a.min()) for a in absolute.values() if a.size])
+    for name, t in topics.items():
+        t.sim_time_ns = absolute[name] - origin

@@ -36,8 +36,8 @@ DERIVED = (
     Derived("/plots/lateral_acceleration/strut", GEAR, "lateral_acceleration", 1.0, "ÿ strut [m/s²]", (255, 127, 14), "lateral acceleration [m/s²]"),
     Derived("/plots/lateral_acceleration/hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (127, 127, 127), "lateral acceleration [m/s²]"),
     Derived("/plots/speed", GEAR, "speed", 3.6, "V taxi speed [km/h]", (23, 190, 207), "speed [km/h]"),
-    Derived("/plots/excitation/roll_moment", EXCITATION, "roll_moment", 1e-3, "M_αex roll moment [kN·m]", (188, 189, 34), "runway excitation"),
-    Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "runway excitation"),
+    Derived("/plots/excitation/roll_moment", EXCITATION, "roll_moment", 1e-3, "M_αex roll moment [kN·m]", (188, 189, 34), "roll excitation M_αex [kN·m]"),
+    Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "vertical excitation F_zex [kN]"),
 )
 
 PHASE = "/plots/phase_plane"

@@ -8,8 +8,8 @@ run instead.  ``write_bag`` writes them as ``nlg_msgs/msg/GearState`` and
 step each) plus ``diagnostic_msgs/msg/DiagnosticArray`` on ``/diagnostics`` at 1 Hz, in a
 rosbag2-style directory (``<name>_0.mcap`` + ``metadata.yaml``) or a bare ``.mcap`` file.
 
-Messages are encoded by ``mcap_ros2``'s CDR encoder from the concatenated ``ros2msg`` schema text
-(``msgdefs.schema_text``), as a recorder that uses the ``.msg`` files would.
+Messages are encoded by ``mcap_ros2``'s CDR encoder from the ``ros2msg`` schema text the recorder
+writes (``recording.message_definitions``: the ``.msg`` files concatenated as rosbag2 does).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
-from .msgdefs import schema_text
+from ..recording.message_definitions import DefinitionSource
 
 GEAR_TYPE = "nlg_msgs/msg/GearState"
 EXCITATION_TYPE = "nlg_msgs/msg/RunwayExcitation"
@@ -118,9 +118,10 @@ def write_bag(path: Path, series: dict[str, np.ndarray], *, epoch_ns: int = 0, l
     comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[compression]
     with open(mcap_path, "wb") as stream:
         writer = Writer(stream, compression=comp)
-        gear = writer.register_msgdef(GEAR_TYPE, schema_text(GEAR_TYPE))
-        exc = writer.register_msgdef(EXCITATION_TYPE, schema_text(EXCITATION_TYPE))
-        diag = writer.register_msgdef(DIAG_TYPE, schema_text(DIAG_TYPE))
+        defs = DefinitionSource()
+        gear = writer.register_msgdef(GEAR_TYPE, defs.full_text(GEAR_TYPE))
+        exc = writer.register_msgdef(EXCITATION_TYPE, defs.full_text(EXCITATION_TYPE))
+        diag = writer.register_msgdef(DIAG_TYPE, defs.full_text(DIAG_TYPE))
         for k in range(n):
             ns = int(t_ns[k])
             header = {"stamp": _stamp(ns), "frame_id": "nose_gear"}
