@@ -45,7 +45,7 @@ def test_linear_sweep_peaks_within_0p1_percent_of_reference_and_1ms_newmark_is_n
 ) -> None:
     model = GearModel(gear)
     speeds = np.array([speed_kmh / 3.6, 150 / 3.6])
-    sweep = linear_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=2e-4, chunk_steps=400)
+    sweep = linear_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=5e-4, chunk_steps=100)
     speed = speeds[0]
     inputs = exact_inputs(runways[name], gear, speed)
     t = np.linspace(0.0, DURATION, int(round(DURATION / 2e-5)) + 1)

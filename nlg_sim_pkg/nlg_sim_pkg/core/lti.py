@@ -18,6 +18,7 @@ as a few array operations per block for all systems of the batch together.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import factorial
 
 import numpy as np
 from scipy.linalg import expm
@@ -26,6 +27,14 @@ from .gear_model import Y_DOT, GearModel
 
 # |Re(lambda)| h T <= this bounds the dynamic range of p^(+/-t) inside a block.
 BLOCK_GROWTH_EXPONENT = 3.0
+
+
+def hermite_coefficients(u: np.ndarray, du: np.ndarray, step: float) -> np.ndarray:
+    """(B, 4, K) coefficients a_j of u(s) = sum_j a_j (s/h)^j on each of the K steps spanned by
+    samples u, du (B, K+1): the cubic through both ends with the given time derivatives."""
+    u0, u1 = u[:, :-1], u[:, 1:]
+    d0, d1 = du[:, :-1] * step, du[:, 1:] * step
+    return np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +48,8 @@ class ModalStepper:
     feedthrough: np.ndarray  # (B,)
     to_modal: np.ndarray  # (B, M, 8) rows of V^-1 for the kept modes
     max_decay: float  # max |Re lambda| over the batch [1/s]
+    eigenvalues: np.ndarray  # (B, M) lambda of the kept modes (0 for padding)
+    input_modal: np.ndarray  # (B, M) V^-1 b of the kept modes
 
     @classmethod
     def build(cls, model: GearModel, speeds: np.ndarray, step: float) -> "ModalStepper":
@@ -64,18 +75,57 @@ class ModalStepper:
             weight = np.where(np.abs(values.imag) > 1e-9 * np.maximum(1.0, np.abs(values)), 2.0, 1.0)
             rows.append((np.exp(values[keep] * step), inverse[keep] @ chain,
                          weight[keep] * (a[Y_DOT] @ vectors[:, keep]), -e[Y_DOT, 2], inverse[keep],
-                         float(np.max(-values.real))))
+                         float(np.max(-values.real)), values[keep], inverse[keep] @ b))
         width = max(r[0].size for r in rows)
         count = len(rows)
         poles = np.zeros((count, width), complex)
         gains = np.zeros((count, width, 4), complex)
         weights = np.zeros((count, width), complex)
         to_modal = np.zeros((count, width, rows[0][4].shape[1]), complex)
-        for i, (p, g, w, _, inv, _) in enumerate(rows):
-            poles[i, : p.size], gains[i, : p.size], weights[i, : p.size], to_modal[i, : p.size] = p, g, w, inv
+        lambdas = np.zeros((count, width), complex)
+        input_modal = np.zeros((count, width), complex)
+        for i, (p, g, w, _, inv, _, lam, bm) in enumerate(rows):
+            n = p.size
+            poles[i, :n], gains[i, :n], weights[i, :n], to_modal[i, :n] = p, g, w, inv
+            lambdas[i, :n], input_modal[i, :n] = lam, bm
         return cls(step=step, poles=poles, input_gains=gains, output_weights=weights,
                    feedthrough=np.array([r[3] for r in rows]), to_modal=to_modal,
-                   max_decay=max(abs(r[5]) for r in rows))
+                   max_decay=max(abs(r[5]) for r in rows), eigenvalues=lambdas, input_modal=input_modal)
+
+    def tiled(self, repeats: int) -> "ModalStepper":
+        """The same systems repeated (one copy per runway): batch index r S + s."""
+        return ModalStepper(step=self.step, poles=np.tile(self.poles, (repeats, 1)),
+                            input_gains=np.tile(self.input_gains, (repeats, 1, 1)),
+                            output_weights=np.tile(self.output_weights, (repeats, 1)),
+                            feedthrough=np.tile(self.feedthrough, repeats),
+                            to_modal=np.tile(self.to_modal, (repeats, 1, 1)), max_decay=self.max_decay,
+                            eigenvalues=np.tile(self.eigenvalues, (repeats, 1)),
+                            input_modal=np.tile(self.input_modal, (repeats, 1)))
+
+    def highest_frequency(self) -> float:
+        """Largest modal frequency |Im lambda| / 2 pi of the batch [Hz]."""
+        return float(np.max(np.abs(self.eigenvalues.imag)) / (2 * np.pi))
+
+    def within_step(self, rows: np.ndarray, eta: np.ndarray, coefficients: np.ndarray,
+                    sigma: np.ndarray) -> np.ndarray:
+        """Exact y'' at offsets sigma (S,) in [0, h] into a step, for selected rows.
+
+        eta (n, M): modal state at the step start; coefficients (n, 4): the step's Hermite input
+        coefficients. eta(sigma) = e^{lambda sigma} eta + (V^-1 b) sum_j a_j J_j(sigma) / h^j,
+        J_j(sigma) = int_0^sigma e^{lambda (sigma - s)} s^j ds = j! sigma^(j+1) phi_{j+1}(lambda sigma).
+        """
+        from .piecewise import phi_functions  # the same phi-functions as the free-play steps
+
+        h = self.step
+        lam = self.eigenvalues[rows][:, :, None]  # (n, M, 1)
+        x = lam * sigma[None, None, :]
+        phis = phi_functions(x, 4)  # (n, M, S, 4)
+        forced = np.zeros(x.shape, complex)
+        for j in range(4):
+            forced += (coefficients[:, j, None, None] / h**j) * (factorial(j) * sigma ** (j + 1) * phis[..., j])
+        states = np.exp(x) * eta[:, :, None] + self.input_modal[rows][:, :, None] * forced
+        u = sum(coefficients[:, j, None] * (sigma[None, :] / h) ** j for j in range(4))
+        return np.einsum("nm,nms->ns", self.output_weights[rows], states).real + self.feedthrough[rows, None] * u
 
     def block_length(self) -> int:
         return max(1, int(BLOCK_GROWTH_EXPONENT / max(self.max_decay * self.step, 1e-12)))
@@ -86,16 +136,20 @@ class ModalStepper:
             return np.zeros(self.poles.shape, complex)
         return np.einsum("bmn,bn->bm", self.to_modal, z0)
 
-    def advance(self, eta: np.ndarray, u: np.ndarray, du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def advance(self, eta: np.ndarray, u: np.ndarray, du: np.ndarray,
+                states_out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Step all systems over the K steps spanned by input samples u, du of shape (B, K+1).
 
         eta is the modal state at the time of u[:, 0]. Returns y'' at the K+1 sample times and
-        the modal state at the last one.
+        the modal state at the last one; states_out (B, M, K+1), when given, receives the modal
+        state at every sample.
         """
         h = self.step
         steps = u.shape[1] - 1
         out = np.empty(u.shape)
         out[:, 0] = np.einsum("bm,bm->b", self.output_weights, eta).real + self.feedthrough * u[:, 0]
+        if states_out is not None:
+            states_out[:, :, 0] = eta
         length = self.block_length()
         powers = self.poles[:, :, None] ** np.arange(length + 1)  # (B, M, T+1)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -103,13 +157,14 @@ class ModalStepper:
         for start in range(0, steps, length):
             stop = min(start + length, steps)
             n = stop - start
-            u0, u1 = u[:, start:stop], u[:, start + 1 : stop + 1]
-            d0, d1 = du[:, start:stop] * h, du[:, start + 1 : stop + 1] * h
-            coefficients = np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
+            coefficients = hermite_coefficients(u[:, start : stop + 1], du[:, start : stop + 1], h)
+            u1 = u[:, start + 1 : stop + 1]
             forcing = np.einsum("bmj,bjt->bmt", self.input_gains, coefficients)  # (B, M, n)
             accumulated = np.cumsum(forcing * inverse_powers[:, :, 1 : n + 1], axis=2)
             states = powers[:, :, 1 : n + 1] * (eta[:, :, None] + accumulated)
             out[:, start + 1 : stop + 1] = (np.einsum("bm,bmt->bt", self.output_weights, states).real
                                            + self.feedthrough[:, None] * u1)
+            if states_out is not None:
+                states_out[:, :, start + 1 : stop + 1] = states
             eta = states[:, :, -1]
         return out, eta

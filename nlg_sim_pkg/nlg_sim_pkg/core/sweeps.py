@@ -14,6 +14,7 @@ crest.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Mapping
 
@@ -22,7 +23,7 @@ import numpy as np
 from .gear_model import GearModel, Torsion
 from .gear_model import THETA
 from .simulation import STATE_BOUNDS
-from .lti import ModalStepper
+from .lti import ModalStepper, hermite_coefficients
 from .piecewise import FreePlayStepper
 from .runway import RunwayRealisation
 from .track_grid import TrackGrid
@@ -74,59 +75,81 @@ def linear_peak_sweep(
     speeds: np.ndarray,
     runways: Mapping[str, RunwayRealisation],
     duration: float,
-    step: float = 1e-4,
+    step: float = 5e-4,
     nose_load: float | None = None,
     progress: Progress | None = None,
-    chunk_steps: int = 2000,
+    chunk_steps: int = 1000,
 ) -> PeakSweep:
-    """Peak |y''| of the linear model (N' = N) for every runway x speed, exactly integrated."""
+    """Peak |y''| of the linear model (N' = N) for every runway x speed, exactly integrated.
+
+    The exact step lets h be large; the peak between samples is found by evaluating the exact
+    solution densely inside the steps next to every sampled local maximum that could hide it:
+    a band-limited signal (highest frequency f: the fastest mode or the input band V w_o) has a
+    sample within cos(pi f h) of every crest, so only local maxima above that share of the
+    running maximum are refined.
+    """
     if model.torsion is not Torsion.LINEAR:
-        raise ValueError("linear_peak_sweep needs the linear torsion model (free play: time-stepping sweep)")
-    speeds = np.asarray(speeds, dtype=float)
-    if speeds.ndim != 1 or speeds.size == 0 or np.any(~np.isfinite(speeds)) or np.any(speeds < 0):
-        raise ValueError("speeds must be a non-empty 1-D array of finite values >= 0 m/s")
+        raise ValueError("linear_peak_sweep needs the linear torsion model (free play: free_play_peak_sweep)")
+    speeds = _checked_speeds(speeds)
     names = tuple(runways)
     p = model.params
     load = p.N if nose_load is None else nose_load
     steps = int(round(duration / step))
-    length = float(speeds.max()) * steps * step
-    stepper = ModalStepper.build(model, speeds, step)
-    grids = []
-    for name in names:
-        runway = runways[name]
-        cutoff = float(max(runway.left.spatial_frequency.max(), runway.right.spatial_frequency.max()))
-        grids.append((TrackGrid.sample(runway.left, length, cutoff), TrackGrid.sample(runway.right, length, cutoff)))
-    count = len(names) * speeds.size
-    batch = _tile(stepper, len(names))
-    eta = batch.initial_modal_state()
+    grids = _grids(runways, float(speeds.max()) * steps * step)
+    cutoff = max((float(max(r.left.spatial_frequency.max(), r.right.spatial_frequency.max()))
+                  for r in runways.values()), default=0.0)
+    stepper = ModalStepper.build(model, speeds, step).tiled(len(names))
+    highest = max(stepper.highest_frequency(), float(speeds.max()) * cutoff)
+    threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
+    sigma = np.linspace(0.0, step, 17)
+    count, width = stepper.poles.shape
+    eta = stepper.initial_modal_state()
     peaks = np.zeros(count)
     unloaded = np.zeros(count)
     speed_rows = np.tile(speeds, len(names))
-    before: np.ndarray | None = None  # y'' two samples before the chunk (peak refinement)
     for start in range(0, steps, chunk_steps):
         stop = min(start + chunk_steps, steps)
-        k = np.arange(start, stop + 1)  # sample `start` is the end of the previous chunk
-        t = k * step
-        u = np.empty((count, k.size))
-        du = np.empty_like(u)
+        t = np.arange(start, stop + 1) * step  # sample `start` is the end of the previous chunk
+        u, du = _roll_inputs(grids, runways, names, speeds, t, p.K_alpha)
         curvature_mean = np.empty_like(u)
-        for r, (left, right) in enumerate(grids):
+        for r, name in enumerate(names):
             rows = slice(r * speeds.size, (r + 1) * speeds.size)
             x = speeds[:, None] * t[None, :]
-            u[rows], du[rows] = roll_moment_input((left, right), x, speeds[:, None], p.K_alpha, runways[names[r]].track_spacing)
-            curvature_mean[rows] = 0.5 * (_linear(left, x) + _linear(right, x))
-        acceleration, eta = batch.advance(eta, u, du)
+            curvature_mean[rows] = 0.5 * (_linear(grids[name][0], x) + _linear(grids[name][1], x))
+        states = np.empty((count, width, t.size), complex)
+        acceleration, eta = stepper.advance(eta, u, du, states_out=states)
         vertical_force = load / G_STANDARD * speed_rows[:, None] ** 2 * curvature_mean
         fresh = slice(0 if start == 0 else 1, None)
         unloaded += np.sum(p.N - vertical_force[:, fresh] <= 0, axis=1)
-        window = acceleration if before is None else np.concatenate([before[:, None], acceleration], axis=1)
-        peaks = np.maximum(peaks, refined_peak(window))
-        before = acceleration[:, -2]
+        magnitude = np.abs(acceleration)
+        peaks = np.maximum(peaks, magnitude.max(axis=1))
+        peaks = _refine_between_samples(stepper, peaks, magnitude, states, u, du, threshold, sigma)
         if progress is not None:
             progress(stop / steps)
     shape = (len(names), speeds.size)
     return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
-                     unloaded_fraction=(unloaded / (steps + 1)).reshape(shape), duration=steps * step, step=step)
+                     unloaded_fraction=(unloaded / (steps + 1)).reshape(shape), duration=steps * step, step=step,
+                     diverged=~np.isfinite(peaks).reshape(shape))
+
+
+def _refine_between_samples(stepper: ModalStepper, peaks: np.ndarray, magnitude: np.ndarray, states: np.ndarray,
+                            u: np.ndarray, du: np.ndarray, threshold: float, sigma: np.ndarray) -> np.ndarray:
+    """Raise each row's peak to the exact maximum inside the steps beside its candidate samples."""
+    inner = np.zeros(magnitude.shape, dtype=bool)
+    inner[:, 1:-1] = (magnitude[:, 1:-1] >= magnitude[:, :-2]) & (magnitude[:, 1:-1] >= magnitude[:, 2:])
+    inner[:, [0, -1]] = True  # chunk edges: no neighbour on one side, always a candidate
+    rows, samples = np.nonzero(inner & (magnitude >= threshold * peaks[:, None]))
+    last = magnitude.shape[1] - 1
+    interval_rows = np.concatenate([rows[samples > 0], rows[samples < last]])
+    interval_start = np.concatenate([samples[samples > 0] - 1, samples[samples < last]])
+    if interval_rows.size == 0:
+        return peaks
+    coefficients = hermite_coefficients(u, du, stepper.step)[interval_rows, :, interval_start]  # (n, 4)
+    eta = states[interval_rows, :, interval_start]
+    refined = refined_peak(stepper.within_step(interval_rows, eta, coefficients, sigma))
+    out = peaks.copy()
+    np.maximum.at(out, interval_rows, refined)
+    return out
 
 
 def _linear(grid: TrackGrid, x: np.ndarray) -> np.ndarray:
