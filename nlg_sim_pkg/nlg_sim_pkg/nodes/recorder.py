@@ -171,7 +171,9 @@ class RecorderNode(Node):
         if self.finished:
             return
         for state in self.topics.values():
-            state.publishers = self.count_publishers(state.name)
+            count = self.count_publishers(state.name)
+            if count != state.publishers:  # sequence numbers are per publisher: start over
+                state.publishers, state.last_sequence = count, None
         pending = [t for t in self.wanted if t not in self.topics and t not in self.refused]
         if not pending:
             return
@@ -239,9 +241,9 @@ class RecorderNode(Node):
         log_time = self.get_clock().now().nanoseconds
         sequence = int(info.get("publication_sequence_number") or 0)
         state.received += 1
-        if sequence:
+        if sequence and state.publishers == 1:  # with several publishers the numbers interleave
             last = state.last_sequence
-            if last is not None and sequence > last + 1 and state.publishers == 1:
+            if last is not None and sequence > last + 1:
                 state.drops += sequence - last - 1
             state.last_sequence = sequence
         try:
@@ -287,6 +289,8 @@ class RecorderNode(Node):
             "topics_recording": ",".join(self.topics), "topics_waiting": ",".join(waiting),
             "topics_refused": ",".join(sorted(self.refused)),
             **{f"count {t.name}": str(totals.per_topic.get(t.name, 0)) for t in self.topics.values()},
+            **{f"drops {t.name}": f"{t.drops} (sequence gaps), {t.lost_events} (lost events)"
+               for t in self.topics.values() if t.drops or t.lost_events},
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
@@ -300,6 +304,7 @@ class RecorderNode(Node):
         """Finish the file and metadata.yaml (SIGINT/SIGTERM/end), and say what is in it."""
         if self.bag.closed:
             return
+        self.bag.custom_data["messages_dropped"] = str(self.drops())  # before the recorder (sequence gaps)
         try:
             totals = self.bag.close()
         except BagError as exc:

@@ -1,0 +1,487 @@
+"""The recorder as a real process over DDS on loopback, and its bags read back by three readers.
+
+The nodes run as their console scripts (``.venv/bin/<name>``) from a scratch directory, like
+tests/integration/test_nodes_live.py; a test-side rclpy node (typed subscriptions, in its own
+context) receives the same topics, so that what the bag holds is compared with what was
+published. The three readers are independent implementations: ``mcap`` + ``mcap_ros2`` (Foxglove's
+Python reader and CDR decoder), ``rosbags`` (``AnyReader``, its typestore built from the bag's own
+``ros2msg`` schemas) and ``rerun mcap convert`` (Rerun's Rust MCAP loader, ROS 2 reflection decoder,
+raw fallback disabled). A crashed recorder (SIGKILL) leaves a file without summary; it is read
+with a lenient scan of its records (as ``mcap recover`` does).
+
+NLG_TEST_ROS_DOMAIN_ID, if set, puts these tests on a domain of their own (the suite's domain
+is otherwise the session's, tests/conftest.py).
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import resource
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from nlg_msgs.msg import GearState, RunwayExcitation, SpeedCommand, SteeringTorque
+
+REPO = Path(__file__).resolve().parents[2]
+EXAMPLE = REPO / 'bags' / 'example'
+TOPIC_TYPES = {'/nlg/speed_command': 'nlg_msgs/msg/SpeedCommand', '/runway/excitation': 'nlg_msgs/msg/RunwayExcitation',
+               '/gear/state': 'nlg_msgs/msg/GearState', '/gear/steering_torque': 'nlg_msgs/msg/SteeringTorque',
+               '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+CLASSES = {'/nlg/speed_command': SpeedCommand, '/runway/excitation': RunwayExcitation, '/gear/state': GearState,
+           '/gear/steering_torque': SteeringTorque}
+FIELDS = {  # the fields compared between what was published and what each reader decodes
+    '/nlg/speed_command': ('speed', 'acceleration'),
+    '/runway/excitation': ('wheel_unloaded', 'speed', 'acceleration', 'distance', 'left_elevation', 'right_elevation',
+                           'roll_excitation_angle', 'roll_moment', 'vertical_force'),
+    '/gear/state': ('free_play_contact', 'wheel_unloaded', 'speed', 'distance', 'lateral_deflection', 'yaw_angle',
+                    'roll_angle', 'tire_lateral_deflection', 'tire_twist', 'lateral_velocity', 'yaw_rate', 'roll_rate',
+                    'lateral_acceleration', 'hub_lateral_acceleration', 'torsional_moment', 'steering_torque',
+                    'tire_side_force', 'vertical_load', 'step'),
+    '/gear/steering_torque': ('torque',),
+}
+
+
+@pytest.fixture(autouse=True)
+def _own_domain(monkeypatch):
+    domain = os.environ.get('NLG_TEST_ROS_DOMAIN_ID')
+    if domain:
+        monkeypatch.setenv('ROS_DOMAIN_ID', domain)
+
+
+# --- processes ------------------------------------------------------------------------------------
+def start(name, cwd, *ros_args, limit_file_size=None):
+    exe = Path(sys.prefix) / 'bin' / name
+    args = [str(exe), '--ros-args', *ros_args]
+    log_path = Path(cwd) / f'{name}.log'
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE='1', PYTHONUNBUFFERED='1')
+
+    def limit():
+        if limit_file_size is not None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit_file_size, limit_file_size))
+
+    with open(log_path, 'w') as log:
+        proc = subprocess.Popen(args, cwd=cwd, env=env, stdout=log, stderr=subprocess.STDOUT, preexec_fn=limit)
+    proc.log_path = log_path
+    proc.name = name
+    return proc
+
+
+def params(**values):
+    out = []
+    for key, value in values.items():
+        if isinstance(value, (list, tuple)):
+            value = '[' + ','.join(f"'{v}'" for v in value) + ']'
+        elif isinstance(value, bool):
+            value = str(value).lower()
+        out += ['-p', f'{key}:={value}']
+    return out
+
+
+def stop(procs, sig=signal.SIGINT, timeout=15):
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(sig)
+    codes = []
+    for p in procs:
+        try:
+            codes.append(p.wait(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            codes.append(('killed', p.wait(timeout=5)))
+    return codes
+
+
+def log_of(proc):
+    return proc.log_path.read_text()
+
+
+class Probe:
+    """Test-side node: typed subscriptions (with the publishers' sequence numbers) and a torque publisher."""
+
+    def __init__(self, topics=tuple(CLASSES)):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f'nlg_recorder_probe_{os.getpid()}', context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.received = {t: [] for t in topics}
+        self.gaps = {t: 0 for t in topics}
+        self._last_seq = {}
+        self.recorder_status = []
+        for topic in topics:
+            self.node.create_subscription(CLASSES[topic], topic, lambda m, info, t=topic: self._on(t, m, info), 1000)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+        self.torque_pub = self.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
+        self.sent_torques = []
+
+    def _on(self, topic, msg, info):
+        seq = info.get('publication_sequence_number')
+        last = self._last_seq.get(topic)
+        if seq and last is not None and seq > last + 1:
+            self.gaps[topic] += seq - last - 1
+        if seq:
+            self._last_seq[topic] = seq
+        self.received[topic].append((time.monotonic(), msg))
+
+    def _on_diag(self, msg):
+        for status in msg.status:
+            if status.name.startswith('recorder'):
+                self.recorder_status.append((time.monotonic(), status, {kv.key: kv.value for kv in status.values}))
+
+    def publish_torque(self, k):
+        msg = SteeringTorque(torque=round(math.sin(0.1 * k) * 50.0, 6))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 1000 + k // 100, (k % 100) * 10_000_000
+        self.torque_pub.publish(msg)
+        self.sent_torques.append(msg)
+
+    def spin_until(self, condition, timeout, procs=()):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+            if condition():
+                return True
+            for p in procs:
+                assert p.poll() is None, f'{p.name} exited with {p.returncode}:\n{log_of(p)[-3000:]}'
+        return False
+
+    def recording(self):
+        """Topics the recorder says it has subscribed (from its latest diagnostics)."""
+        if not self.recorder_status:
+            return set()
+        return set(filter(None, self.recorder_status[-1][2]['topics_recording'].split(',')))
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe():
+    p = Probe()
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+# --- readers --------------------------------------------------------------------------------------
+def key(topic, msg):
+    """Identity of one message: its header stamp (unique per message on every topic here)."""
+    return (msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+def values(topic, msg):
+    return tuple(getattr(msg, f) for f in FIELDS[topic])
+
+
+def read_mcap(bag_dir):
+    """mcap + mcap_ros2: {topic: [decoded message]}, the summary and the header."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    path = next(Path(bag_dir).glob('*.mcap'))
+    out = {}
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        header, summary = reader.get_header(), reader.get_summary()
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr', (schema, channel)
+            out.setdefault(channel.topic, []).append(decoded)
+    return out, summary, header
+
+
+def read_mcap_lenient(path):
+    """Every message of a file that may lack its end (crash): scan records until they stop.
+
+    Returns ({topic: [decoded]}, whether the scan ended cleanly at a record boundary).
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from mcap_ros2.decoder import DecoderFactory
+
+    factory = DecoderFactory()
+    schemas, channels, decoders, out = {}, {}, {}, {}
+    clean = True
+    with open(path, 'rb') as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    if channel.id not in decoders:
+                        decoders[channel.id] = factory.decoder_for('cdr', schemas[channel.schema_id])
+                    out.setdefault(channel.topic, []).append(decoders[channel.id](record.data))
+        except (McapError, EOFError, ValueError, OSError) as exc:  # the truncated tail
+            clean = 'EndOfFile' in type(exc).__name__ and f.tell() == os.path.getsize(path)
+    return out, clean
+
+
+def read_rosbags(bag_dir):
+    """rosbags AnyReader (metadata.yaml + the MCAP, types from the bag's schemas): {topic: [msg]}."""
+    from rosbags.highlevel import AnyReader
+
+    out = {}
+    with AnyReader([Path(bag_dir)]) as reader:
+        for connection, _timestamp, raw in reader.messages():
+            out.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))  # size check
+        topics = {c.topic: c.msgtype for c in reader.connections}
+    return out, topics
+
+
+def convert_with_rerun(bag_dir, tmp_path):
+    """`rerun mcap convert` (raw fallback off); the .rrd read back: {entity: [struct rows]}, output."""
+    import rerun.chunk as rc
+
+    mcap_file = next(Path(bag_dir).glob('*.mcap'))
+    rrd = tmp_path / 'converted.rrd'
+    proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'rerun'), 'mcap', 'convert', '--disable-raw-fallback',
+                           '--application-id', 'nlg_sim_recorder_test', str(mcap_file), '-o', str(rrd)],
+                          capture_output=True, text=True, timeout=120)
+    output = proc.stdout + proc.stderr
+    assert proc.returncode == 0, output
+    rows = {}
+    for chunk in rc.RrdReader(rrd).stream():
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name.endswith(':message'):
+                for row in batch.column(name).to_pylist():  # one list of one struct per message
+                    rows.setdefault((str(chunk.entity_path), name.split(':')[0]), []).extend(row)
+    return rows, output
+
+
+def check_three_readers(bag_dir, tmp_path, published):
+    """The three readers give the same messages, all of them, decoded to the published values.
+
+    published: {topic: [(key, values)]} in publish order as a test-side subscriber received them;
+    DDS matches a new publisher with each subscriber in its own time (volatile: what is published
+    before is not resent), so the bag and the test node may each miss the first few messages:
+    the shorter of the two must be the tail of the longer.
+    Returns the metadata.yaml information and {topic: [(key, values)]} as read.
+    """
+    info = yaml.safe_load((Path(bag_dir) / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap' and info['ros_distro'] == 'jazzy'
+    assert info['relative_file_paths'] == [f'{Path(bag_dir).name}_0.mcap']
+    listed = {t['topic_metadata']['name']: t for t in info['topics_with_message_count']}
+    assert info['message_count'] == sum(t['message_count'] for t in listed.values())
+    for topic in published:
+        assert listed[topic]['topic_metadata']['type'] == TOPIC_TYPES[topic]
+        assert listed[topic]['topic_metadata']['type_description_hash'].startswith('RIHS01_')
+
+    decoded, summary, header = read_mcap(bag_dir)
+    assert header.profile == 'ros2'
+    assert summary.statistics.message_count == info['message_count']
+    assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
+    by_mcap = {t: [(key(t, m), values(t, m)) for m in decoded.get(t, [])] for t in published}
+    for topic, items in published.items():
+        got = by_mcap[topic]
+        assert len(got) == listed[topic]['message_count'], topic
+        common = min(len(got), len(items))  # who matched the publisher first got more of its start
+        assert common >= min(30, len(items)), (topic, len(got), len(items))
+        assert got[len(got) - common:] == items[len(items) - common:], f'mcap reader: {topic}'
+
+    by_rosbags, types = read_rosbags(bag_dir)
+    assert sum(len(v) for v in by_rosbags.values()) == info['message_count']
+    for topic in published:
+        assert types[topic] == TOPIC_TYPES[topic]
+        assert [(key(topic, m), values(topic, m)) for m in by_rosbags.get(topic, [])] == by_mcap[topic], \
+            f'rosbags: {topic}'
+
+    rows, output = convert_with_rerun(bag_dir, tmp_path)
+    assert 'cannot be resolved' not in output and not re.search(r'\braw\b|fallback', output, re.I), output
+    for topic in listed:
+        type_column = listed[topic]['topic_metadata']['type'].replace('/', '.')
+        assert len(rows.get((topic, type_column), [])) == listed[topic]['message_count'], (topic, sorted(rows))
+    for topic in published:
+        got = rows[(topic, TOPIC_TYPES[topic].replace('/', '.'))]
+        by_stamp = sorted(((r['header']['stamp']['sec'], r['header']['stamp']['nanosec']),
+                           tuple(r[f] for f in FIELDS[topic])) for r in got)  # chunk order in the .rrd is Rerun's
+        assert by_stamp == sorted(by_mcap[topic]), f'rerun: {topic}'
+    return info, by_mcap
+
+
+# --- tests ----------------------------------------------------------------------------------------
+@pytest.mark.timeout(150)
+def test_a_recorded_run_reads_back_completely_with_three_readers(tmp_path, probe):
+    types = [f'{t}={ty}' for t, ty in TOPIC_TYPES.items()]
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/run', flush_interval=0.5, topic_types=types))
+    procs = [recorder]
+    try:
+        assert probe.spin_until(lambda: probe.recording() >= set(TOPIC_TYPES), 30, procs), \
+            f'recorder not subscribed: {probe.recording()}'
+        procs += [start('gear_dynamics', tmp_path, *params(dt=0.001, publish_every=10, clock_mode='realtime')),
+                  start('runway', tmp_path, *params(rate=200.0, seed=3)),
+                  start('speed_ramp', tmp_path, *params(start_speed=0.0, end_speed=20.0, rate=10.0, hold_before=0.5,
+                                                        publish_rate=100.0))]
+        chain = ('/nlg/speed_command', '/runway/excitation', '/gear/state')
+        flowing = lambda: all(len(probe.received[t]) > 50 for t in chain)  # noqa: E731
+        assert probe.spin_until(flowing, 60, procs), {t: len(v) for t, v in probe.received.items()}
+        # torques only once both the recorder and the gear node listen (volatile: nothing is resent)
+        assert probe.spin_until(lambda: probe.torque_pub.get_subscription_count() >= 2, 20, procs)
+        k, t_next = 0, time.monotonic()
+        first = time.monotonic()
+        while time.monotonic() - first < 2.0:  # 2 s more of the running chain, with a torque at 50 Hz
+            if time.monotonic() >= t_next:
+                probe.publish_torque(k)
+                k, t_next = k + 1, t_next + 0.02
+            probe.spin_until(lambda: False, 0.005, procs)
+        stop(procs[1:])
+        probe.spin_until(lambda: False, 1.5, [recorder])  # in-flight messages reach both sides
+    finally:
+        codes = stop(procs)
+    assert codes[0] == 0, log_of(recorder)
+    bag = tmp_path / 'bags' / 'run'
+    assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', 'run_0.mcap']
+    # what the probe received (and sent), in publish order
+    expected = {t: [(key(t, m), values(t, m)) for _, m in probe.received[t]] for t in CLASSES if t != '/gear/steering_torque'}
+    expected['/gear/steering_torque'] = [(key('/gear/steering_torque', m), values('/gear/steering_torque', m))
+                                         for m in probe.sent_torques]
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    dropped = int(info['custom_data']['messages_dropped'])
+    assert dropped == 0 and not any(probe.gaps.values()), (dropped, probe.gaps, probe.recorder_status[-1][2])
+    assert len(expected['/gear/state']) > 100 and len(expected['/gear/steering_torque']) > 50
+    info, by_mcap = check_three_readers(bag, tmp_path, expected)
+    assert by_mcap['/gear/steering_torque'] == expected['/gear/steering_torque'], 'every torque sent, none else'
+    diagnostics = {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']}
+    assert diagnostics['/diagnostics'] >= 3  # the gear node's and the recorder's own reports
+    last = probe.recorder_status[-1][2]
+    assert int(last['messages_written']) > 0 and int(last['bytes_written']) > 0 and last['drops'] == '0', last
+    assert re.search(r'recorder: \d+ messages on 5 topics, [\d.]+ MB in .*run_0\.mcap \(0 dropped', log_of(recorder))
+
+
+@pytest.mark.timeout(150)
+def test_sigkill_loses_at_most_the_flush_interval(tmp_path, probe):
+    flush_interval = 0.5
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/killed', flush_interval=flush_interval,
+                                                   chunk_size=64 * 1024 * 1024, discovery_period=0.05))
+    procs = [recorder, start('gear_dynamics', tmp_path, *params(dt=0.001, publish_every=5, clock_mode='realtime')),
+             start('runway', tmp_path, *params(rate=200.0)),
+             start('speed_ramp', tmp_path, *params(start_speed=10.0, end_speed=20.0, rate=2.0))]
+    try:
+        assert probe.spin_until(lambda: '/gear/state' in probe.recording(), 40, procs), 'recorder never subscribed'
+        assert probe.spin_until(lambda: len(probe.received['/gear/state']) > 300, 40, procs), 'no GearState'
+        probe.spin_until(lambda: False, 1.3, procs)  # mid-chunk: 1.3 s is not a multiple of the interval
+        recorder.kill()
+        t_kill = time.monotonic()
+        recorder.wait(timeout=10)
+        probe.spin_until(lambda: False, 0.3, procs[1:])
+    finally:
+        stop(procs)
+    bag = tmp_path / 'bags' / 'killed'
+    assert not (bag / 'metadata.yaml').exists(), 'SIGKILL leaves no time to write metadata.yaml'
+    decoded, clean = read_mcap_lenient(bag / 'killed_0.mcap')
+    saved = {m.step for m in decoded.get('/gear/state', [])}
+    assert saved, 'nothing survived the kill'
+    assert sorted(saved) == list(range(min(saved), max(saved) + 1, 5)), 'a crash may only cut the end'
+    states = [(t, m.step) for t, m in probe.received['/gear/state']]
+    # states both sides had (after each matched the publisher), received by the probe before the kill
+    first = max(min(saved), states[0][1])
+    candidates = [(t, s) for t, s in states if s >= first and t <= t_kill]
+    slack = 0.3  # s: receive-time skew between probe and recorder, executor latency under load
+    must_survive = [s for t, s in candidates if t <= t_kill - flush_interval - slack]
+    lost = [s for t, s in candidates if s not in saved]
+    rate = 200.0  # GearState every 5 steps of 1 ms
+    print(f'SIGKILL: {len(saved)} of {len(candidates)} states survived, {len(lost)} lost '
+          f'({len(lost) / rate:.3f} s of data; bound {flush_interval} s), clean end: {clean}')
+    assert set(must_survive) <= saved, f'lost states older than the flush interval: {sorted(set(must_survive) - saved)[:10]}'
+    assert len(lost) <= rate * (flush_interval + slack), len(lost)
+
+
+@pytest.mark.timeout(90)
+def test_a_full_disk_is_one_error_and_what_was_written_stays_readable(tmp_path, probe):
+    limit = 96 * 1024  # RLIMIT_FSIZE on the recorder: writes past it fail (EFBIG), as on a full disk
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/full', flush_interval=0.2, compression='none',
+                                                   topic_types=['/gear/state=nlg_msgs/msg/GearState'],
+                                                   topics=['/gear/state']), limit_file_size=limit)
+    pub = probe.node.create_publisher(GearState, '/gear/state', 100)
+    try:
+        assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, 30, [recorder])
+        k = 0
+        deadline = time.monotonic() + 40
+        while recorder.poll() is None and time.monotonic() < deadline:
+            for _ in range(20):
+                msg = GearState(step=k, speed=k * 1e-3)
+                msg.header.stamp.sec, msg.header.stamp.nanosec = k // 1000, (k % 1000) * 1_000_000
+                pub.publish(msg)
+                k += 1
+            probe.spin_until(lambda: False, 0.01)
+        code = recorder.wait(timeout=10)
+    finally:
+        stop([recorder])
+    text = log_of(recorder)
+    assert code == 1, text
+    errors = [line for line in text.splitlines() if 'failed' in line and 'full_0.mcap' in line]
+    assert len(errors) == 1 and 'File too large' in errors[0], text
+    path = tmp_path / 'bags' / 'full' / 'full_0.mcap'
+    assert path.stat().st_size <= limit
+    decoded, clean = read_mcap_lenient(path)
+    assert clean, 'the file must end on a complete record (cut back to the last chunk)'
+    steps = [m.step for m in decoded['/gear/state']]
+    assert steps and steps == list(range(steps[0], steps[0] + len(steps))), 'a gap-free run of what was written'
+    info = yaml.safe_load((path.parent / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == len(steps), (info['message_count'], len(steps))
+
+
+def test_bad_output_and_types_are_refused_in_one_line(tmp_path):
+    (tmp_path / 'bags' / 'old').mkdir(parents=True)
+    (tmp_path / 'bags' / 'old' / 'notes.txt').write_text('keep me')
+    (tmp_path / 'afile').write_text('')
+    cases = [
+        (params(output_dir='bags/old'), 'already exists; choose another output_dir or set overwrite:=true'),
+        (params(output_dir='bags/old', overwrite=True), 'holds more than a bag (notes.txt)'),
+        (params(output_dir='afile/bag'), 'cannot create output directory'),
+        (params(output_dir='bags/x', topic_types=['/gear/state=nlg_msgs/msg/NoSuchType']),
+         'message type nlg_msgs/msg/NoSuchType is not installed'),
+        (params(output_dir='bags/x', topic_types=['gear_state']), "topic_types entry 'gear_state' is not /topic=pkg/msg/Type"),
+        (params(output_dir='bags/x', compression='gzip'), "must be one of 'zstd', 'lz4', 'none'"),
+    ]
+    for args, expected in cases:
+        proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'recorder'), '--ros-args', *args], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=60)
+        lines = [line for line in proc.stderr.splitlines() if line.startswith('recorder: error:')]
+        assert proc.returncode == 2 and len(lines) == 1 and expected in lines[0], (args, proc.stderr)
+    assert (tmp_path / 'bags' / 'old' / 'notes.txt').read_text() == 'keep me'
+    assert not (tmp_path / 'bags' / 'x').exists(), 'nothing created for a refused start'
+
+
+@pytest.mark.timeout(60)
+def test_overwrite_replaces_an_old_bag_and_sigterm_finishes_the_file(tmp_path):
+    old = tmp_path / 'bags' / 'again'
+    old.mkdir(parents=True)
+    (old / 'again_0.mcap').write_bytes(b'old')
+    (old / 'metadata.yaml').write_text('old')
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/again', overwrite=True, compression='lz4',
+                                                   topics=['/diagnostics']))
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and 'recording /diagnostics' not in log_of(recorder):
+        time.sleep(0.1)
+    time.sleep(1.5)  # its own 1 Hz report on /diagnostics
+    assert stop([recorder], signal.SIGTERM) == [0], log_of(recorder)
+    decoded, summary, _ = read_mcap(old)
+    assert summary is not None and len(decoded['/diagnostics']) >= 1
+    assert {c.compression for c in summary.chunk_indexes} == {'lz4'}
+    assert decoded['/diagnostics'][0].status[0].name == 'recorder: bag'
+
+
+def test_the_example_bag_reads_back_with_three_readers(tmp_path):
+    assert EXAMPLE.is_dir(), 'bags/example/ is missing'
+    size = sum(p.stat().st_size for p in EXAMPLE.iterdir())
+    assert size < 1_000_000, size
+    decoded, summary, _ = read_mcap(EXAMPLE)
+    published = {}
+    for topic in ('/nlg/speed_command', '/runway/excitation', '/gear/state'):
+        assert len(decoded[topic]) > 100, topic
+        published[topic] = [(key(topic, m), values(topic, m)) for m in decoded[topic]]
+    check_three_readers(EXAMPLE, tmp_path, published)
