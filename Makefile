@@ -8,7 +8,7 @@ SHELL := /bin/bash
 PY := .venv/bin/python
 ROS_ENV = export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( $$$$ % 101 + 1 ))} PYTHONDONTWRITEBYTECODE=1
 
-.PHONY: setup test bench
+.PHONY: setup test bench demo
 
 ## setup: .venv with the pinned dependencies, nlg_msgs and nlg_sim_pkg (quick when up to date)
 setup:
@@ -18,6 +18,10 @@ setup:
 test: setup
 	@$(ROS_ENV); echo "test: ROS_DOMAIN_ID=$$ROS_DOMAIN_ID, discovery LOCALHOST"; \
 	  .venv/bin/pytest tests $(PYTEST_ARGS)
+
+## demo: set-up, then nlg-demo (free-play gear, smooth runway, 20 -> 300 km/h; Ctrl-C stops it; extra: DEMO_ARGS=...)
+demo: setup
+	@$(ROS_ENV); .venv/bin/nlg-demo $(DEMO_ARGS)
 
 ## bench: set-up, then every bench/*.py
 bench: setup

@@ -22,6 +22,7 @@ CONSOLE_SCRIPTS = [
     'gear_dynamics = nlg_sim_pkg.nodes.gear_dynamics:main',
     'speed_ramp = nlg_sim_pkg.nodes.speed_ramp:main',
     'shimmy_damper = nlg_sim_pkg.nodes.shimmy_damper:main',
+    'nlg-demo = nlg_sim_pkg.tools.demo:main',
     'nlg-replay = nlg_sim_pkg.tools.replay:main',
     'recorder = nlg_sim_pkg.nodes.recorder:main',
 ]

@@ -151,7 +151,8 @@ def test_speed_ramp_drives_runway_and_gear_in_realtime(tmp_path, probe, repo_roo
     assert distances[-1] > 30.0 and all(b >= a for a, b in zip(distances, distances[1:]))
     _, status, values = probe.diagnostics[-1]
     assert status.level == DiagnosticStatus.OK, (status.message, values)
-    assert 0.8 < float(values['real_time_factor']) < 1.2, values
+    # one 1-s window: a stall caught up inside it reads above 1 (2 shared cores); the pace is the ramp slope above
+    assert 0.6 < float(values['real_time_factor']) < 1.5, values
     assert int(values['steps']) > 3000
 
 

@@ -8,6 +8,7 @@ its parameters or files (:class:`StartupError`, one line on stderr).
 
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Callable, Sequence
 
@@ -29,13 +30,21 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     if any(a in ("-h", "--help") for a in user_args(argv)):
         print(help_text)
         return 0
+    interrupted = []
+
+    def on_sigint(signum: int, frame: object) -> None:
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    # before rclpy.init, so that rclpy's own handler chains to it
+    signal.signal(signal.SIGINT, on_sigint)
     rclpy.init(args=argv)
     node: Node | None = None
     try:
         node = factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "finished", False):
+        while rclpy.ok() and not interrupted and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
         return 0
     except StartupError as exc:
@@ -45,21 +54,22 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         return 0
     except Exception:  # noqa: BLE001
         # SIGINT shuts the context down from rclpy's signal handler; the executor can then fail
-        # with RCLError ("context is not valid") instead of ExternalShutdownException. That is
-        # still a clean Ctrl-C; anything with the context alive is a real error.
-        if not rclpy.ok():
+        # with RCLError ("context is not valid") instead of ExternalShutdownException, or the
+        # KeyboardInterrupt lands inside a pybind11 call and comes out as RuntimeError. That is
+        # still a clean Ctrl-C; anything else is a real error.
+        if interrupted or not rclpy.ok():
             return 0
         raise
     finally:
-        _close(node)
+        _close(node, bool(interrupted))
 
 
-def _close(node: Node | None) -> None:
+def _close(node: Node | None, interrupted: bool) -> None:
     """destroy_node and shutdown; after a Ctrl-C either may fail on the dead context (ignored then)."""
     try:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     except (KeyboardInterrupt, Exception):  # noqa: BLE001
-        if rclpy.ok():
+        if rclpy.ok() and not interrupted:
             raise
