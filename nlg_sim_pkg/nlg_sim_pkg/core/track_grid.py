@@ -20,21 +20,24 @@ POINTS_PER_CUTOFF_WAVELENGTH = 32
 
 
 def _uniform_evaluate(track: TrackProfile, spacing: float, count: int, block: int = 512) -> tuple[np.ndarray, ...]:
-    """Z, Z', Z'' of Eq. 2 at x = i h, i < count, as complex matrix products.
+    """Z, Z', Z'' of Eq. 2 at x = i h, i < count, as one real matrix product.
 
-    On a uniform grid e^{j(k x_{b+m} + phi)} = e^{j(k x_b + phi)} e^{j k h m}: the phasor of each
+    On a uniform grid e^{j(k x_{b+m} + phi)} = e^{j(k x_b + phi)} e^{j k h m}: the phasor of every
     block start is evaluated exactly (no accumulated rounding) and the in-block rotations form
-    one fixed (components x block) matrix, so the whole grid costs one zgemm per block.
+    one fixed (components x block) matrix shared by all blocks, so the grid is a single GEMM
+    (real and imaginary parts stacked) instead of count x components cosines.
     """
     k = 2 * np.pi * track.spatial_frequency
     weights = np.stack([track.amplitude, 1j * k * track.amplitude, -(k**2) * track.amplitude])  # Z, Z', Z''
     rotation = np.exp(1j * np.multiply.outer(k * spacing, np.arange(block)))  # (N, block)
-    out = np.empty((3, count))
-    for start in range(0, count, block):
-        n = min(block, count - start)
-        phasor = np.exp(1j * (k * (start * spacing) + track.phase))
-        out[:, start : start + n] = ((weights * phasor) @ rotation[:, :n]).real
-    return out[0], out[1], out[2]
+    blocks = -(-count // block)
+    starts = np.arange(blocks) * (block * spacing)
+    phasors = np.exp(1j * (np.multiply.outer(starts, k) + track.phase))  # (blocks, N)
+    left = (phasors[:, None, :] * weights[None, :, :]).reshape(blocks * 3, -1)
+    # Re(L R) = Re(L) Re(R) - Im(L) Im(R)
+    product = np.hstack([left.real, -left.imag]) @ np.vstack([rotation.real, rotation.imag])
+    values = product.reshape(blocks, 3, block).transpose(1, 0, 2).reshape(3, blocks * block)[:, :count]
+    return values[0].copy(), values[1].copy(), values[2].copy()
 
 
 @dataclass(frozen=True, eq=False)
