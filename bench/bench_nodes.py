@@ -1,0 +1,313 @@
+"""Benchmark of the live nodes (issue 4), side by side in one run on this machine.
+
+1. gear_dynamics in realtime at 1 kHz physics and 1 kHz publishing (fed by runway at 500 Hz and
+   a constant speed_ramp): achieved state rate at a subscriber, tick lateness p50/p99/max (the
+   node's own /diagnostics, 1-s windows), CPU of one core (/proc/<pid>/stat), RSS; and the
+   latency from a SteeringTorque published here to the first GearState that carries it.
+2. A bare rclpy node that only publishes the same GearState from a 1 kHz timer with the
+   SingleThreadedExecutor (this file with --bare): the same figures; the ratios gear / bare.
+3. lockstep with shimmy_damper in the loop (publish_every 1: one state -> torque round trip per
+   step): steps per second, per-step loop time p50/p99 at the subscriber, CPU and RSS of each
+   node; and lockstep without a controller for comparison.
+
+The phases run one after the other (each alone on the 2 cores, apart from other users' load,
+which is printed); about 90 s in all. Options: --seconds N per measured phase (default 15).
+RSS growth over a 10-minute realtime run: --seconds 600 (not the default: too long for make bench).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+TICKS = os.sysconf("SC_CLK_TCK")
+PAGE = os.sysconf("SC_PAGE_SIZE")
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS  # utime + stime
+
+
+def rss_mb(pid: int) -> float:
+    return int(Path(f"/proc/{pid}/statm").read_text().split()[1]) * PAGE / 1e6
+
+
+# --- the bare baseline -------------------------------------------------------------------
+def bare_main() -> int:
+    import rclpy
+    from nlg_msgs.msg import GearState
+    from rclpy.clock import Clock, ClockType
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init()
+    node = rclpy.create_node("bare_gear_state_publisher")
+    pub = node.create_publisher(GearState, "/gear/state", 10)
+    lateness: list[float] = []
+    state = {"t0": None, "n": 0, "missed": 0}
+    period = 0.001
+
+    def tick() -> None:
+        # rcl's timer keeps a fixed grid and skips the periods it missed (it does not catch up):
+        # lateness = now - the grid point this call was due at (< 1 period); missed periods counted
+        now = time.monotonic()
+        if state["t0"] is None:
+            state["t0"] = now
+        else:
+            state["n"] += 1
+            due = int((now - state["t0"]) / period)
+            lateness.append(now - (state["t0"] + due * period))
+            state["missed"] = due - state["n"]
+        msg = GearState()
+        msg.step = state["n"]
+        msg.yaw_angle = 1e-3 * state["n"]
+        pub.publish(msg)
+
+    node.create_timer(period, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    late = np.asarray(lateness) * 1e3
+    print(json.dumps({"ticks": len(lateness), "missed": state["missed"], "p50_ms": float(np.percentile(late, 50)),
+                      "p99_ms": float(np.percentile(late, 99)), "max_ms": float(late.max())}), flush=True)
+    rclpy.try_shutdown()
+    return 0
+
+
+# --- the harness ------------------------------------------------------------------------
+class Nodes:
+    def __init__(self, work: Path) -> None:
+        self.work = work
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+
+    def start(self, name: str, module: str | None = None, **params: object) -> None:
+        cmd = ([sys.executable, "-m", module] if module else [sys.executable, str(Path(__file__).resolve()), "--bare"])
+        if params:
+            cmd.append("--ros-args")
+            for k, v in params.items():
+                cmd += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+        log = open(self.work / f"{name}.log", "w")
+        self.procs[name] = subprocess.Popen(cmd, cwd=self.work, stdout=subprocess.PIPE if not module else log,
+                                            stderr=log, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+
+    def pid(self, name: str) -> int:
+        return self.procs[name].pid
+
+    def stop(self) -> dict[str, str]:
+        out = {}
+        for p in self.procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for name, p in self.procs.items():
+            try:
+                stdout, _ = p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                stdout, _ = p.communicate()
+            out[name] = stdout or ""
+        self.procs.clear()
+        return out
+
+
+class Probe:
+    def __init__(self) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from nlg_msgs.msg import GearState, SteeringTorque
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f"bench_probe_{os.getpid()}", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.arrivals: list[tuple[float, int, float]] = []  # (monotonic, step, steering_torque)
+        self.diag: list[dict[str, str]] = []
+        self.node.create_subscription(GearState, "/gear/state", self._on_state, 1000)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        self.torque_pub = self.node.create_publisher(SteeringTorque, "/gear/steering_torque", 10)
+        self.SteeringTorque = SteeringTorque
+        self.sent: dict[float, float] = {}  # torque value -> monotonic time sent
+        self.seen: dict[float, float] = {}
+
+    def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
+        now = time.monotonic()
+        self.arrivals.append((now, msg.step, msg.steering_torque))
+        if msg.steering_torque in self.sent and msg.steering_torque not in self.seen:
+            self.seen[msg.steering_torque] = now
+
+    def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
+        for s in msg.status:
+            if s.name.startswith("gear_dynamics"):
+                self.diag.append({kv.key: kv.value for kv in s.values})
+
+    def spin(self, seconds: float, torque_every: float = 0.0) -> None:
+        deadline = time.monotonic() + seconds
+        next_torque = time.monotonic() + torque_every
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.002)
+            if torque_every and time.monotonic() >= next_torque:
+                value = round(1e-3 * (len(self.sent) + 1), 6)
+                self.torque_pub.publish(self.SteeringTorque(torque=value))
+                self.sent[value] = time.monotonic()
+                next_torque = time.monotonic() + torque_every * (0.5 + np.random.rand())
+
+    def wait_states(self, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and len(self.arrivals) < 10:
+            self.executor.spin_once(timeout_sec=0.05)
+        return len(self.arrivals) >= 10
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def measure(nodes: Nodes, probe: Probe, names: list[str], seconds: float, torque_every: float = 0.0) -> dict:
+    cpu0 = {n: cpu_seconds(nodes.pid(n)) for n in names}
+    rss0 = {n: rss_mb(nodes.pid(n)) for n in names}
+    first = len(probe.arrivals)
+    probe.diag.clear()
+    wall0 = time.monotonic()
+    probe.spin(seconds, torque_every)
+    wall = time.monotonic() - wall0
+    cpu = {n: 100.0 * (cpu_seconds(nodes.pid(n)) - cpu0[n]) / wall for n in names}
+    rss1 = {n: rss_mb(nodes.pid(n)) for n in names}
+    arrivals = probe.arrivals[first:]
+    return {"wall": wall, "states": len(arrivals), "arrivals": arrivals, "cpu": cpu, "rss0": rss0, "rss1": rss1,
+            "diag": list(probe.diag)}
+
+
+def pct(values: list[float] | np.ndarray, q: float) -> float:
+    return float(np.percentile(np.asarray(values), q)) if len(values) else float("nan")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--seconds", type=float, default=15.0, help="measured time per realtime phase [s]")
+    args = parser.parse_args()
+    if args.bare:
+        return bare_main()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 101 + 1))
+    work = Path(tempfile.mkdtemp(prefix="bench-nodes-"))
+    started = time.monotonic()
+    print(f"bench_nodes: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, load average before "
+          f"{os.getloadavg()[0]:.2f} (2 cores, shared)")
+    results: dict[str, dict] = {}
+    nodes = Nodes(work)
+
+    # 1. gear_dynamics realtime, 1 kHz physics / 1 kHz publishing
+    probe = Probe()
+    try:
+        nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
+                    clock_mode="realtime", steering_timeout=0.0)
+        nodes.start("runway", "nlg_sim_pkg.nodes.runway", rate=500.0)
+        nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", start_speed=30.0, end_speed=30.0, rate=0.0)
+        assert probe.wait_states(60), "realtime: no GearState within 60 s"
+        probe.spin(2.0)  # settle
+        r = measure(nodes, probe, ["gear_dynamics", "runway", "speed_ramp"], args.seconds, torque_every=0.07)
+        latency = [1e3 * (probe.seen[v] - t) for v, t in probe.sent.items() if v in probe.seen]
+        r["torque_latency_ms"] = latency
+        r["torques_sent"] = len(probe.sent)
+        results["realtime"] = r
+    finally:
+        nodes.stop()
+        probe.close()
+
+    # 2. bare rclpy publisher, 1 kHz timer, SingleThreadedExecutor
+    probe = Probe()
+    try:
+        nodes.start("bare")
+        assert probe.wait_states(60), "bare: no GearState within 60 s"
+        probe.spin(2.0)
+        results["bare"] = measure(nodes, probe, ["bare"], args.seconds)
+    finally:
+        out = nodes.stop()
+        probe.close()
+    lines = [line for line in out["bare"].splitlines() if line.startswith("{")]
+    results["bare"]["self"] = json.loads(lines[-1]) if lines else {}
+
+    # 3. lockstep with the damper in the loop, then without a controller
+    for label, loop in (("lockstep+damper", True), ("lockstep", False)):
+        probe = Probe()
+        try:
+            nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
+                        clock_mode="lockstep", controller_in_loop=loop, min_subscribers=2 if loop else 1)
+            nodes.start("runway", "nlg_sim_pkg.nodes.runway", clock_mode="lockstep", use_sim_time=True)
+            nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", use_sim_time=True, start_speed=30.0,
+                        end_speed=30.0, rate=0.0)
+            names = ["gear_dynamics", "runway", "speed_ramp"]
+            if loop:
+                nodes.start("shimmy_damper", "nlg_sim_pkg.nodes.shimmy_damper", gain=50.0)
+                names.append("shimmy_damper")
+            assert probe.wait_states(60), f"{label}: no GearState within 60 s"
+            probe.spin(1.0)
+            results[label] = measure(nodes, probe, names, 10.0)
+        finally:
+            nodes.stop()
+            probe.close()
+
+    # --- report ---------------------------------------------------------------------------
+    rt, bare = results["realtime"], results["bare"]
+    windows = [d for d in rt["diag"] if d.get("tick_lateness_p99_ms", "nan") != "nan"]
+    rt_p50 = pct([float(d["tick_lateness_p50_ms"]) for d in windows], 50)
+    rt_p99 = pct([float(d["tick_lateness_p99_ms"]) for d in windows], 50)
+    rt_p99_worst = max((float(d["tick_lateness_p99_ms"]) for d in windows), default=float("nan"))
+    rt_max = max((float(d["tick_lateness_max_ms"]) for d in windows), default=float("nan"))
+    late = windows[-1]["late_ticks"] if windows else "?"
+    b = bare.get("self", {})
+    print(f"\n1 kHz GearState publishing, {args.seconds:g} s each, realtime:")
+    print(f"{'':34s}{'gear_dynamics':>16s}{'bare rclpy':>14s}{'ratio':>8s}")
+    rate_rt, rate_bare = rt["states"] / rt["wall"], bare["states"] / bare["wall"]
+    print(f"{'states/s at a subscriber':34s}{rate_rt:16.1f}{rate_bare:14.1f}{rate_rt / rate_bare:8.2f}")
+    cpu_rt, cpu_bare = rt["cpu"]["gear_dynamics"], bare["cpu"]["bare"]
+    print(f"{'CPU [% of one core]':34s}{cpu_rt:16.1f}{cpu_bare:14.1f}{cpu_rt / cpu_bare:8.2f}")
+    print(f"{'tick lateness p50 [ms]':34s}{rt_p50:16.3f}{b.get('p50_ms', float('nan')):14.3f}")
+    print(f"{'tick lateness p99 [ms]':34s}{rt_p99:16.3f}{b.get('p99_ms', float('nan')):14.3f}"
+          f"{rt_p99 / b.get('p99_ms', float('nan')):8.2f}")
+    print(f"{'tick lateness max [ms]':34s}{rt_max:16.3f}{b.get('max_ms', float('nan')):14.3f}")
+    print(f"{'RSS start -> end [MB]':34s}{rt['rss0']['gear_dynamics']:8.1f} -> {rt['rss1']['gear_dynamics']:5.1f}"
+          f"{bare['rss0']['bare']:6.1f} -> {bare['rss1']['bare']:5.1f}")
+    print(f"  bare: lateness from the rcl timer grid point each call was due at (rcl skips missed periods "
+          f"instead of catching up: {b.get('missed', '?')} of {b.get('ticks', 0) + b.get('missed', 0)} missed); "
+          f"gear: lateness from its publication grid, a late tick catches up (so it can exceed 1 ms)")
+    print(f"  gear: p50/p99 are medians of the node's 1-s windows (worst window p99 {rt_p99_worst:.3f} ms), "
+          f"late ticks (> 1 period) {late}; the gear node also takes 500 excitations/s from the runway "
+          f"(CPU {rt['cpu']['runway']:.1f}%), the bare node takes nothing")
+    lat = rt["torque_latency_ms"]
+    print(f"steering torque published -> first GearState carrying it (realtime, 1 kHz ticks): "
+          f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms, max {max(lat, default=float('nan')):.2f} ms "
+          f"({len(lat)} of {rt['torques_sent']} seen)")
+    for label in ("lockstep+damper", "lockstep"):
+        r = results[label]
+        steps = [a[1] for a in r["arrivals"]]
+        times = np.array([a[0] for a in r["arrivals"]])
+        rate = (steps[-1] - steps[0]) / (times[-1] - times[0]) if len(steps) > 1 else float("nan")
+        gaps = np.diff(times) * 1e3
+        cpus = ", ".join(f"{n} {c:.0f}%" for n, c in r["cpu"].items())
+        rss = ", ".join(f"{n} {r['rss1'][n]:.0f}" for n in r["cpu"])
+        print(f"{label} (dt 1 ms, a state every step): {rate:.0f} steps/s = {rate / 1000:.2f} x real time; "
+              f"state-to-state p50 {pct(gaps, 50):.2f} ms, p99 {pct(gaps, 99):.2f} ms; CPU {cpus}; RSS [MB] {rss}")
+    print(f"RSS [MB] realtime phase: " + ", ".join(
+        f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
+    print(f"bench_nodes: {time.monotonic() - started:.0f} s, load average after {os.getloadavg()[0]:.2f}; logs in {work}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
