@@ -24,27 +24,38 @@ from scipy.linalg import expm
 from .gear_model import THETA, THETA_DOT, Y_DOT, GearModel, Torsion
 
 GAP, PLUS, MINUS = 0, 1, 2  # regions; PLUS and MINUS share A_lin
-_SERIES_TERMS = 24
 
 
 def phi_functions(x: np.ndarray, orders: int) -> np.ndarray:
-    """phi_n(x) = sum_i x^i / (i + n)!, n = 1..orders, stacked on a new last axis (complex x)."""
+    """phi_n(x) = sum_i x^i / (i + n)!, n = 1..orders, stacked on a new last axis (complex x).
+
+    The highest order comes from its Taylor series (terms added until they fall below 1e-17 of
+    the first, at most 60, so |x| up to about 10); the lower ones from the exact, division-free
+    recurrence phi_{n-1}(x) = 1/(n-1)! + x phi_n(x). Larger |x| uses phi_1 = (e^x - 1)/x and
+    the upward recurrence phi_{n+1} = (phi_n - 1/n!)/x, which is then well conditioned.
+    """
     x = np.asarray(x, dtype=complex)
     out = np.empty(x.shape + (orders,), dtype=complex)
-    small = np.abs(x) < 1.0
-    for n in range(1, orders + 1):
-        series = np.zeros(x.shape, dtype=complex)
-        term = np.full(x.shape, 1.0 / factorial(n), dtype=complex)
-        for i in range(_SERIES_TERMS):
+    largest = float(np.max(np.abs(x), initial=0.0))
+    if largest <= 10.0:
+        term = np.full(x.shape, 1.0 / factorial(orders), dtype=complex)
+        series = term.copy()
+        for i in range(1, 61):
+            term = term * x / (i + orders)
             series += term
-            term = term * x / (i + n + 1)
-        if n == 1:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                big = (np.exp(x) - 1.0) / x
-        else:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                big = (out[..., n - 2] - 1.0 / factorial(n - 1)) / x
-        out[..., n - 1] = np.where(small, series, big)
+            if float(np.max(np.abs(term), initial=0.0)) < 1e-17 / factorial(orders):
+                break
+        out[..., orders - 1] = series
+        for n in range(orders, 1, -1):
+            out[..., n - 2] = 1.0 / factorial(n - 1) + x * out[..., n - 1]
+        return out
+    small = np.abs(x) <= 10.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[..., 0] = np.where(x != 0, np.expm1(x) / x, 1.0)
+        for n in range(2, orders + 1):
+            out[..., n - 1] = (out[..., n - 2] - 1.0 / factorial(n - 1)) / x
+    if small.any():
+        out[small] = phi_functions(x[small], orders)
     return out
 
 
@@ -149,7 +160,7 @@ class FreePlayStepper:
         m0, m1 = z0[:, THETA_DOT] * span, z1[:, THETA_DOT] * span
         with np.errstate(divide="ignore", invalid="ignore"):
             s = np.clip(np.where(p1 != p0, (edge - p0) / (p1 - p0), 0.5), 0.0, 1.0)
-        for _ in range(8):
+        for _ in range(5):
             s2, s3 = s * s, s * s * s
             value = (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1 - edge
             slope = (6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * m0 + (-6 * s2 + 6 * s) * p1 + (3 * s2 - 2 * s) * m1
