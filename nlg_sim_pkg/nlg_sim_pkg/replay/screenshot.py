@@ -87,8 +87,10 @@ def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x9
             env = dict(os.environ, DISPLAY=display, XDG_RUNTIME_DIR=home,
                        WGPU_BACKEND="vulkan")
             env.pop("WAYLAND_DISPLAY", None)
-            viewer_proc = subprocess.Popen([str(viewer), "--window-size", window, "--screenshot-to", str(png),
-                                            str(rrd), str(rbl)], env=env, stdin=subprocess.DEVNULL,
+            # the viewer always starts a local gRPC server: keep it on loopback (its default bind
+            # is 0.0.0.0) and on a free port of its own (--new), never joining another viewer
+            viewer_proc = subprocess.Popen([str(viewer), "--bind", "127.0.0.1", "--new", "--window-size", window,
+                                            "--screenshot-to", str(png), str(rrd), str(rbl)], env=env, stdin=subprocess.DEVNULL,
                                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
             try:
                 out, _ = viewer_proc.communicate(timeout=timeout)

@@ -86,7 +86,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not args.quiet:
                 print(f"nlg-replay: screenshot {args.screenshot} ({seconds:.1f} s)")
         if args.spawn:
-            viewer = subprocess.Popen([str(viewer_binary()), str(report.rrd), str(report.rbl)],
+            # the native viewer's own gRPC server binds 0.0.0.0 unless told: loopback, free port
+            viewer = subprocess.Popen([str(viewer_binary()), "--bind", LOCALHOST, "--new", str(report.rrd), str(report.rbl)],
                                       start_new_session=True, stdin=subprocess.DEVNULL)
             if not args.quiet:
                 print(f"nlg-replay: viewer started (pid {viewer.pid}) on {report.rrd}")
