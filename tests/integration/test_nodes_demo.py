@@ -44,6 +44,28 @@ def test_demo_runs_a_lockstep_ramp_with_the_damper_and_stops_every_node(tmp_path
     assert not leftover(logs)
 
 
+@pytest.mark.timeout(150)
+def test_demo_records_a_bag_and_leaves_a_rerun_recording_to_view(tmp_path):
+    from mcap.reader import make_reader
+
+    logs, bag = tmp_path / 'logs', tmp_path / 'bag'
+    proc = subprocess.run(demo('--clock', 'lockstep', '--duration', '1.0', '--start-kmh', '20', '--end-kmh', '40',
+                               '--record', str(bag), '--log-dir', str(logs)),
+                          cwd=tmp_path, capture_output=True, text=True, timeout=140)
+    out = proc.stdout
+    assert proc.returncode == 0, out + proc.stderr
+    assert 'recorder 0' in out, out
+    mcaps = list(bag.glob('*.mcap'))
+    assert (bag / 'metadata.yaml').is_file() and len(mcaps) == 1
+    with mcaps[0].open('rb') as f:
+        topics = {channel.topic for channel in make_reader(f).get_summary().channels.values()}
+    assert {'/gear/state', '/runway/excitation', '/nlg/speed_command'} <= topics
+    rrd = bag / f'{bag.name}.rrd'
+    assert rrd.stat().st_size > 10_000 and (bag / f'{bag.name}.rbl').is_file()
+    assert f'nlg-replay {bag} --spawn' in out
+    assert not leftover(logs)
+
+
 @pytest.mark.timeout(120)
 def test_demo_ctrl_c_stops_the_nodes_cleanly(tmp_path):
     logs = tmp_path / 'logs'

@@ -289,7 +289,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     bad = {n: c for n, c in codes.items() if c != 0}
     how = "interrupted" if interrupted else ("stopped: " + failure if failure else "done")
     print(f"nlg-demo: {how}; nodes stopped ({', '.join(f'{n} {c}' for n, c in codes.items())}); logs in {log_dir}")
+    if recorder is not None and codes.get("recorder") == 0:
+        _replay_file(bag)
     return 1 if (failure or bad) else 0
+
+
+def _replay_file(bag: Path) -> None:
+    """Turn the recorded bag into a Rerun recording beside it, and say how to look at it."""
+    from ..replay.convert import convert
+
+    rrd = bag / f"{bag.name}.rrd"
+    try:
+        report = convert(bag, rrd)
+    except Exception as exc:  # the bag stays; the replay can be redone with nlg-replay
+        print(f"nlg-demo: the bag is recorded, but its replay failed ({exc}); try: nlg-replay {bag} --save {rrd}")
+        return
+    print(f"nlg-demo: replay {report.rrd} (blueprint {report.rbl}); view it with: "
+          f".venv/bin/nlg-replay {bag} --spawn   (or --serve-web for a browser on 127.0.0.1)")
 
 
 if __name__ == "__main__":
