@@ -173,7 +173,7 @@ def free_play_peak_sweep(
     speeds: np.ndarray,
     runways: Mapping[str, RunwayRealisation | None],
     duration: float,
-    step: float = 1e-4,
+    step: float = 2e-4,
     initial_yaw: float = 0.0,
     settle_fraction: float = 0.0,
     progress: Progress | None = None,

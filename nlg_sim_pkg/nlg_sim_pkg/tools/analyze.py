@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any, Callable, Sequence
 
@@ -25,33 +24,13 @@ from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
-from . import plots
+from . import cli_types, plots
 
 KMH = 1.0 / 3.6  # m/s per km/h
 
 
 class UsageError(Exception):
     """A bad argument value: reported in one line."""
-
-
-def _speed_list(text: str) -> list[float]:
-    try:
-        values = [float(part) for part in text.split(",") if part.strip() != ""]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated speeds in km/h, got {text!r}") from None
-    if not values or any(not math.isfinite(v) or v < 0 for v in values):
-        raise argparse.ArgumentTypeError(f"speeds must be finite and >= 0 km/h, got {text!r}")
-    return values
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return value
 
 
 def _load(args: argparse.Namespace) -> parameters.ParameterSet:
@@ -176,10 +155,10 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
     speeds_kmh = np.linspace(low, high, int(count))
     bar = _ProgressBar("sweep") if not args.json else None
     if args.model == "linear":
-        sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step,  # type: ignore[arg-type]
+        sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 5e-4,  # type: ignore[arg-type]
                                   nose_load=ps.runway.N_ng, progress=bar)
     else:
-        sweep = free_play_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step,
+        sweep = free_play_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 2e-4,
                                      initial_yaw=args.initial_yaw, settle_fraction=args.settle, progress=bar)
     if bar is not None:
         bar.close()
@@ -276,18 +255,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     add("params", cmd_params, "the resolved parameter set in SI units, keyed by the paper's symbols")
     p = add("eigen", cmd_eigen, "eigenvalues of the linear first-order system at given speeds")
-    p.add_argument("--speeds-kmh", type=_speed_list, required=True, help="e.g. 50,100,200")
+    p.add_argument("--speeds-kmh", type=cli_types.speed_list, required=True, help="e.g. 50,100,200")
     p = add("critical-speed", cmd_critical_speed, "critical shimmy speeds (onsets of instability)")
     p.add_argument("--model", choices=["linear", "in-gap"], default="linear")
-    p.add_argument("--max-kmh", type=_positive, default=600.0)
+    p.add_argument("--max-kmh", type=cli_types.positive, default=600.0)
     p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)
-    speed.add_argument("--speed-kmh", type=_non_negative, help="constant speed")
-    speed.add_argument("--ramp", type=_ramp_spec, help="START_KMH,END_KMH,RATE_MPS2[,HOLD_S]")
+    speed.add_argument("--speed-kmh", type=cli_types.non_negative, help="constant speed")
+    speed.add_argument("--ramp", type=cli_types.ramp_spec, help="START_KMH,END_KMH,RATE_MPS2[,HOLD_S]")
     p.add_argument("--model", choices=[t.value for t in Torsion], default="linear")
     _runway_args(p)
-    p.add_argument("--duration", type=_positive, default=15.0, help="s")
-    p.add_argument("--dt", type=_positive, default=1e-4, help="fixed step, s")
+    p.add_argument("--duration", type=cli_types.positive, default=15.0, help="s")
+    p.add_argument("--dt", type=cli_types.positive, default=1e-4, help="fixed step, s")
     p.add_argument("--no-vertical-coupling", action="store_true",
                    help="keep N' = N in the stiffness (F_zex still reported, Eq. 4 validity still flagged)")
     p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")
@@ -295,13 +274,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes (Figs 13/16, linear)")
     p.add_argument("--runways", type=lambda t: [x for x in t.split(",") if x], default=["smooth-correlated"],
                    help="comma-separated runway classes")
-    p.add_argument("--speeds-kmh-range", type=_range_spec, default=[0.0, 300.0, 61.0], help="LOW,HIGH,COUNT")
-    p.add_argument("--seed", type=_seed, default=1)
-    p.add_argument("--duration", type=_positive, default=15.0, help="s per run")
-    p.add_argument("--step", type=_positive, default=2e-4, help="s (exact stepping: sets the resolution only)")
+    p.add_argument("--speeds-kmh-range", type=cli_types.range_spec, default=[0.0, 300.0, 61.0], help="LOW,HIGH,COUNT")
+    p.add_argument("--seed", type=cli_types.seed, default=1)
+    p.add_argument("--duration", type=cli_types.positive, default=15.0, help="s per run")
+    p.add_argument("--step", type=cli_types.positive, default=None,
+                   help="s (exact stepping: sets the resolution only; default 5e-4 linear, 2e-4 free play)")
     p.add_argument("--model", choices=["linear", "free-play"], default="linear")
-    p.add_argument("--initial-yaw", type=_finite, default=0.0, help="rad, free-play runs (Fig. 17: e.g. 1e-3)")
-    p.add_argument("--settle", type=_fraction, default=0.0,
+    p.add_argument("--initial-yaw", type=cli_types.finite, default=0.0, help="rad, free-play runs (Fig. 17: e.g. 1e-3)")
+    p.add_argument("--settle", type=cli_types.fraction, default=0.0,
                    help="share of each run ignored before the peak (0.5: steady-state amplitude)")
     p.add_argument("--png", help="plot of the peaks against speed")
     p = add("reproduce", cmd_reproduce, "regenerate docs/reproduction.md: each claim of the paper vs this model")
@@ -309,64 +289,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="shorter simulations (for tests)")
     p = add("profile", cmd_profile, "a runway realisation and its periodogram against Eq. 1")
     _runway_args(p, default="smooth-correlated")
-    p.add_argument("--length", type=_positive, default=5000.0, help="m of track")
+    p.add_argument("--length", type=cli_types.positive, default=5000.0, help="m of track")
     p.add_argument("--png", help="plot of the tracks and the PSD")
     return parser
 
 
 def _runway_args(p: argparse.ArgumentParser, default: str = "none") -> None:
     p.add_argument("--runway", choices=sorted(RUNWAY_CLASSES), default=default)
-    p.add_argument("--seed", type=_seed, default=1)
-
-
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
-    return value
-
-
-def _seed(text: str) -> int:
-    if not text.isdigit():
-        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, got {text!r}")
-    return int(text)
-
-
-def _ramp_spec(text: str) -> list[float]:
-    parts = text.split(",")
-    if len(parts) not in (3, 4):
-        raise argparse.ArgumentTypeError(f"ramp is START_KMH,END_KMH,RATE_MPS2[,HOLD_S], got {text!r}")
-    return [_non_negative(p) if i != 2 else _finite(p) for i, p in enumerate(parts)]
-
-
-def _range_spec(text: str) -> list[float]:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"speed range is LOW_KMH,HIGH_KMH,COUNT, got {text!r}")
-    low, high, count = (_non_negative(p) for p in parts)
-    if not (high >= low and count >= 1 and count == int(count)):
-        raise argparse.ArgumentTypeError(f"speed range needs HIGH >= LOW and a whole COUNT >= 1, got {text!r}")
-    return [low, high, count]
-
-
-def _fraction(text: str) -> float:
-    value = _finite(text)
-    if not 0.0 <= value < 1.0:
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1), got {text!r}")
-    return value
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
+    p.add_argument("--seed", type=cli_types.seed, default=1)
 
 
 

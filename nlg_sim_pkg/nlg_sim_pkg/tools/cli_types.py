@@ -1,0 +1,73 @@
+"""argparse value types of nlg-analyze: each refuses a bad value with one line naming the rule."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+
+def finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def positive(text: str) -> float:
+    value = finite(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def non_negative(text: str) -> float:
+    value = finite(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def fraction(text: str) -> float:
+    value = finite(text)
+    if not 0.0 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1), got {text!r}")
+    return value
+
+
+def seed(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, got {text!r}")
+    return int(text)
+
+
+def speed_list(text: str) -> list[float]:
+    """Comma-separated speeds in km/h, each finite and >= 0."""
+    try:
+        values = [float(part) for part in text.split(",") if part.strip() != ""]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated speeds in km/h, got {text!r}") from None
+    if not values or any(not math.isfinite(v) or v < 0 for v in values):
+        raise argparse.ArgumentTypeError(f"speeds must be finite and >= 0 km/h, got {text!r}")
+    return values
+
+
+def ramp_spec(text: str) -> list[float]:
+    """START_KMH,END_KMH,RATE_MPS2[,HOLD_S]."""
+    parts = text.split(",")
+    if len(parts) not in (3, 4):
+        raise argparse.ArgumentTypeError(f"ramp is START_KMH,END_KMH,RATE_MPS2[,HOLD_S], got {text!r}")
+    return [non_negative(p) if i != 2 else finite(p) for i, p in enumerate(parts)]
+
+
+def range_spec(text: str) -> list[float]:
+    """LOW_KMH,HIGH_KMH,COUNT."""
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"speed range is LOW_KMH,HIGH_KMH,COUNT, got {text!r}")
+    low, high, count = (non_negative(p) for p in parts)
+    if not (high >= low and count >= 1 and count == int(count)):
+        raise argparse.ArgumentTypeError(f"speed range needs HIGH >= LOW and a whole COUNT >= 1, got {text!r}")
+    return [low, high, count]
