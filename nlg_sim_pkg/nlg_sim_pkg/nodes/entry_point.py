@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from .ros_params import StartupError
@@ -25,7 +26,10 @@ def user_args(argv: Sequence[str]) -> list[str]:
     return args[: args.index("--ros-args")] if "--ros-args" in args else args
 
 
-def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[str] | None = None) -> int:
+def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[str] | None = None,
+        events_executor: bool = True) -> int:
+    """Spin the node until shutdown; events_executor=False for nodes with raw subscriptions
+    (rclpy's EventsExecutor fails on them here: "SystemError: null argument to internal routine")."""
     argv = list(sys.argv if args is None else args)
     if any(a in ("-h", "--help") for a in user_args(argv)):
         print(help_text)
@@ -42,7 +46,10 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     node: Node | None = None
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        # rclpy's EventsExecutor (C++ event queue) costs far less CPU per callback than the
+        # SingleThreadedExecutor's wait-set rebuild at 1 kHz (bench/bench_nodes.py); spin_once
+        # is always given a timeout (without one, a future-based spin never returns with it).
+        executor = EventsExecutor() if events_executor else SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok() and not interrupted and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)

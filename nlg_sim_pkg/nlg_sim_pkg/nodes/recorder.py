@@ -330,7 +330,7 @@ def main(args: list[str] | None = None) -> int:
         return node
 
     extra = f"\n  topic_types (default []): {TOPIC_TYPES_DESCRIPTION}"
-    code = run(NAME, factory, help_text(NAME, summary, SPECS) + extra, args)
+    code = run(NAME, factory, help_text(NAME, summary, SPECS) + extra, args, events_executor=False)
     if code == 0 and holder and holder[0].failed is not None:
         return 1
     return code
