@@ -150,21 +150,31 @@ class ModalStepper:
         out[:, 0] = np.einsum("bm,bm->b", self.output_weights, eta).real + self.feedthrough * u[:, 0]
         if states_out is not None:
             states_out[:, :, 0] = eta
-        length = self.block_length()
+        length = self.block_length()  # segment: |p|^(+/-T) within e^3
+        group = max(1, 128 // length)  # segments solved together per numpy pass
         powers = self.poles[:, :, None] ** np.arange(length + 1)  # (B, M, T+1)
         with np.errstate(divide="ignore", invalid="ignore"):
             inverse_powers = np.where(powers != 0, 1.0 / powers, 0.0)
-        for start in range(0, steps, length):
-            stop = min(start + length, steps)
-            n = stop - start
-            coefficients = hermite_coefficients(u[:, start : stop + 1], du[:, start : stop + 1], h)
-            u1 = u[:, start + 1 : stop + 1]
-            forcing = np.einsum("bmj,bjt->bmt", self.input_gains, coefficients)  # (B, M, n)
-            accumulated = np.cumsum(forcing * inverse_powers[:, :, 1 : n + 1], axis=2)
-            states = powers[:, :, 1 : n + 1] * (eta[:, :, None] + accumulated)
-            out[:, start + 1 : stop + 1] = (np.einsum("bm,bmt->bt", self.output_weights, states).real
-                                           + self.feedthrough[:, None] * u1)
+        rise, fall, across = powers[:, :, None, 1:], inverse_powers[:, :, None, 1:], powers[:, :, length]
+        count, width = self.poles.shape
+        for start in range(0, steps, length * group):
+            n = min(length * group, steps - start)
+            segments = -(-n // length)
+            coefficients = hermite_coefficients(u[:, start : start + n + 1], du[:, start : start + n + 1], h)
+            forcing = np.zeros((count, width, segments * length), complex)
+            forcing[:, :, :n] = np.einsum("bmj,bjt->bmt", self.input_gains, coefficients)
+            forcing = forcing.reshape(count, width, segments, length)
+            # each segment from a zero state (cumulative sums), then the segment start states one
+            # cheap update per segment, then their free responses superposed
+            local = rise * np.cumsum(forcing * fall, axis=3)
+            starts = np.empty((count, width, segments), complex)
+            for i in range(segments):
+                starts[:, :, i] = eta
+                eta = across * eta + local[:, :, i, -1]
+            states = (local + rise * starts[:, :, :, None]).reshape(count, width, segments * length)[:, :, :n]
+            out[:, start + 1 : start + n + 1] = (np.einsum("bm,bmt->bt", self.output_weights, states).real
+                                                 + self.feedthrough[:, None] * u[:, start + 1 : start + n + 1])
             if states_out is not None:
-                states_out[:, :, start + 1 : stop + 1] = states
-            eta = states[:, :, -1]
+                states_out[:, :, start + 1 : start + n + 1] = states
+            eta = states[:, :, -1].copy()
         return out, eta
