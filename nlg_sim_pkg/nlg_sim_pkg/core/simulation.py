@@ -14,7 +14,7 @@ past a physical bound (:data:`STATE_BOUNDS`); :meth:`step` then raises
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -71,23 +71,6 @@ class GearSample:
         return np.concatenate([self.x[:3], self.v[:3], self.x[3:]])
 
 
-@dataclass
-class ValidityLog:
-    """Where the runway unloaded the wheel (N' <= 0): flagged in every output, never hidden."""
-
-    unloaded_steps: int = 0
-    first_unloaded_time: float | None = None
-    events: list[float] = field(default_factory=list)  # start times of unloaded spells
-
-    def record(self, time: float, unloaded: bool, previously: bool) -> None:
-        if unloaded:
-            self.unloaded_steps += 1
-            if self.first_unloaded_time is None:
-                self.first_unloaded_time = time
-            if not previously:
-                self.events.append(time)
-
-
 class GearSimulator:
     """Fixed-step simulator of one gear model (Newmark-beta, the paper's scheme)."""
 
@@ -102,7 +85,6 @@ class GearSimulator:
         self.model = model
         self.dt = float(dt)
         self._stepper = NewmarkStepper(model, dt, scheme)
-        self.validity = ValidityLog()
         self.reset(initial_state, initial_inputs)
 
     # ------------------------------------------------------------------------------------
@@ -122,7 +104,6 @@ class GearSimulator:
         v = np.concatenate([z0[3:6], rate[6:8]])
         qdd = rate[3:6]
         self._stepper.start(x, v, qdd)
-        self.validity = ValidityLog()
         self.diverged: str | None = None
         self.sample = self._make_sample(0.0, 0, inputs)
         return self.sample
@@ -148,7 +129,6 @@ class GearSimulator:
             self.diverged = reason
             raise SimulationDiverged(reason)
         self.sample = self._make_sample(time, n, inputs)
-        self.validity.record(time, self.sample.wheel_unloaded, previous.wheel_unloaded)
         return self.sample
 
     # ------------------------------------------------------------------------------------
