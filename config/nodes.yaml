@@ -11,6 +11,7 @@ speed_ramp:
     hold_before: 0.0      # [s]     time at start_speed before the ramp
     publish_rate: 100.0   # [Hz]    of /nlg/speed_command
     on_end: hold          # hold | exit
+    min_subscribers: 1    # [-]     wall clock: ramp time starts with this many speed-command subscribers
 
 runway:
   ros__parameters:

@@ -33,6 +33,8 @@ SPECS = (
     Spec("hold_before", 0.0, "time at start_speed before the ramp starts", "s", 0.0, 3600.0),
     Spec("publish_rate", 100.0, "rate of the speed command", "Hz", 0.1, 1000.0),
     Spec("on_end", "hold", "after the ramp: keep publishing end_speed, or exit", choices=("hold", "exit")),
+    Spec("min_subscribers", 1, "wall clock: ramp time starts once the speed command has this many subscribers "
+         "(the runway, plus e.g. a recorder that also listens)", "-", 1, 64),
 )
 
 
@@ -70,7 +72,7 @@ class SpeedRampNode(Node):
     def _tick(self) -> None:
         now = self.get_clock().now()
         if self._start is None:
-            if self._pub.get_subscription_count() == 0:
+            if self._pub.get_subscription_count() < self.params["min_subscribers"]:
                 return
             self._start = now.nanoseconds
             self.get_logger().info(f"{TOPIC} has a subscriber: ramp time starts")

@@ -228,7 +228,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 min_subscribers=subscribers if lockstep else 0)
     runway = dict(config_file=config, runway_class=args.runway, seed=args.seed, clock_mode=args.clock,
                   use_sim_time=sim_time, rate=min(5000.0, 1.0 / args.dt))
-    ramp = dict(start_speed=start, end_speed=end, rate=rate, hold_before=args.hold, use_sim_time=sim_time)
+    # wall clock: the ramp starts when the runway AND the recorder listen (both subscribe to it)
+    ramp = dict(start_speed=start, end_speed=end, rate=rate, hold_before=args.hold, use_sim_time=sim_time,
+                min_subscribers=1 + (recorder is not None))
     print(f"nlg-demo: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, discovery LOCALHOST, {args.clock} clock, "
           f"{args.torsion} torsion on a {args.runway} runway (seed {args.seed}), ramp "
           f"{args.start_kmh:g} -> {args.end_kmh:g} km/h at {args.rate:g} m/s^2 after {args.hold:g} s; "
@@ -253,6 +255,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             orchestra.start("shimmy_damper", _executable("shimmy_damper", "nlg_sim_pkg.nodes.shimmy_damper")
                             + _ros_args(params, gain=args.damper, use_sim_time=sim_time))
         orchestra.start("runway", _executable("runway", "nlg_sim_pkg.nodes.runway") + _ros_args(params, **runway))
+        if not sim_time:  # wall clock: start the ramp only once the gear node listens to the runway
+            waited = time.monotonic()
+            while watcher.node.count_subscribers("/runway/excitation") < 1 and time.monotonic() - waited < 30.0:
+                watcher.spin(0.1)
         orchestra.start("speed_ramp", _executable("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp")
                         + _ros_args(params, **ramp))
         tty = sys.stdout.isatty()
