@@ -252,8 +252,3 @@ class GearModel:
         f[..., 1] = steering_torque - nonlinear
         f[..., 2] = -np.asarray(roll_moment, dtype=float)
         return f
-
-    def side_force(self, state: np.ndarray, state_rate: np.ndarray) -> np.ndarray:
-        """F_N = K_Delta Delta + C_Delta Delta' [N] (Eq. 8)."""
-        p = self.params
-        return p.K_Delta * state[..., DELTA] + p.C_Delta * state_rate[..., DELTA]

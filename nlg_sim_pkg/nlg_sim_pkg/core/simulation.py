@@ -155,12 +155,11 @@ class GearSimulator:
         s, p = self._stepper, self.model.params
         theta = float(s.x[1])
         load = p.N - inputs.vertical_force
-        if self.model.torsion is Torsion.IN_GAP:
-            moment, contact = 0.0, False
-        else:
-            spring = self.model.torsional_moment(theta) if self.model.torsion is Torsion.FREE_PLAY else p.K_theta * theta
-            moment = float(spring)
-            contact = self.model.torsion is Torsion.LINEAR or abs(theta) >= p.theta_fp
+        moment = float(self.model.torsional_moment(theta))  # K theta, Eq. 24, or 0 in the gap
+        if self.model.torsion is Torsion.FREE_PLAY:
+            contact = abs(theta) >= p.theta_fp
+        else:  # the linear spring is always engaged; the in-gap system never is
+            contact = self.model.torsion is Torsion.LINEAR
         return GearSample(
             time=time,
             step=step,

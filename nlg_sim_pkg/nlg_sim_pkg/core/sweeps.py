@@ -20,8 +20,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from .gear_model import GearModel, Torsion
-from .gear_model import THETA
+from .gear_model import THETA, GearModel, Torsion
 from .simulation import STATE_BOUNDS
 from .lti import ModalStepper, hermite_coefficients
 from .piecewise import FreePlayStepper
@@ -158,14 +157,6 @@ def _linear(grid: TrackGrid, x: np.ndarray) -> np.ndarray:
     index = np.minimum(position.astype(np.int64), grid.curvature.size - 2)
     s = position - index
     return (1 - s) * grid.curvature[index] + s * grid.curvature[index + 1]
-
-
-def _tile(stepper: ModalStepper, repeats: int) -> ModalStepper:
-    return ModalStepper(step=stepper.step, poles=np.tile(stepper.poles, (repeats, 1)),
-                        input_gains=np.tile(stepper.input_gains, (repeats, 1, 1)),
-                        output_weights=np.tile(stepper.output_weights, (repeats, 1)),
-                        feedthrough=np.tile(stepper.feedthrough, repeats),
-                        to_modal=np.tile(stepper.to_modal, (repeats, 1, 1)), max_decay=stepper.max_decay)
 
 
 def free_play_peak_sweep(
