@@ -14,7 +14,7 @@ import sys
 import time
 
 import pytest
-import rclpy
+from graph_probe import GraphProbe
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nlg_msgs.msg import GearState, SpeedCommand, SteeringTorque
 
@@ -51,15 +51,11 @@ def stop(procs):
     return [p.returncode for p in procs]
 
 
-class Probe:
+class Probe(GraphProbe):
     """Test-side node: records GearState and the gear node's diagnostics."""
 
     def __init__(self, depth=100):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node(f'nlg_test_probe_{os.getpid()}', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('nlg_test_probe')
         self.states, self.diagnostics = [], []
         self.node.create_subscription(GearState, '/gear/state', self._on_state, depth)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
@@ -71,21 +67,6 @@ class Probe:
         for status in msg.status:
             if status.name.startswith('gear_dynamics'):
                 self.diagnostics.append((time.monotonic(), status, {kv.key: kv.value for kv in status.values}))
-
-    def spin_until(self, condition, timeout, procs=()):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.05)
-            if condition():
-                return True
-            for p in procs:
-                assert p.poll() is None, f'{p.args[2]} exited with {p.returncode}:\n{p.log_path.read_text()[-3000:]}'
-        return False
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture

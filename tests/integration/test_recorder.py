@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 import pytest
-import rclpy
+from graph_probe import GraphProbe
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nlg_msgs.msg import GearState, RunwayExcitation, SpeedCommand, SteeringTorque
@@ -103,15 +103,11 @@ def log_of(proc):
     return proc.log_path.read_text()
 
 
-class Probe:
+class Probe(GraphProbe):
     """Test-side node: typed subscriptions (with the publishers' sequence numbers) and a torque publisher."""
 
     def __init__(self, topics=tuple(CLASSES)):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node(f'nlg_recorder_probe_{os.getpid()}', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('nlg_recorder_probe')
         self.received = {t: [] for t in topics}
         self.gaps = {t: 0 for t in topics}
         self._last_seq = {}
@@ -142,26 +138,11 @@ class Probe:
         self.torque_pub.publish(msg)
         self.sent_torques.append(msg)
 
-    def spin_until(self, condition, timeout, procs=()):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-            if condition():
-                return True
-            for p in procs:
-                assert p.poll() is None, f'{p.name} exited with {p.returncode}:\n{log_of(p)[-3000:]}'
-        return False
-
     def recording(self):
         """Topics the recorder says it has subscribed (from its latest diagnostics)."""
         if not self.recorder_status:
             return set()
         return set(filter(None, self.recorder_status[-1][2]['topics_recording'].split(',')))
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture
