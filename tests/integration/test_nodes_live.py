@@ -228,3 +228,22 @@ def test_out_of_range_parameter_is_refused_at_start(tmp_path):
                            '-p', 'dt:=0.5'], cwd=tmp_path, capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2, proc.stderr
     assert 'dt [s]' in proc.stderr and '[1e-05, 0.01] s' in proc.stderr, proc.stderr
+
+
+@pytest.mark.timeout(60)
+def test_speed_ramp_waits_for_min_subscribers_before_its_ramp_time_starts(tmp_path, probe):
+    # With a recorder also listening, the ramp must not start on the first subscriber alone
+    from nlg_msgs.msg import SpeedCommand
+
+    first, second = [], []
+    probe.node.create_subscription(SpeedCommand, '/nlg/speed_command', first.append, 100)
+    procs = [start_node('speed_ramp', tmp_path, start_speed=0.0, end_speed=10.0, rate=5.0, min_subscribers=2)]
+    try:
+        probe.spin_until(lambda: False, 4.0, procs)  # one subscriber only: nothing is published
+        assert first == []
+        probe.node.create_subscription(SpeedCommand, '/nlg/speed_command', second.append, 100)
+        assert probe.spin_until(lambda: len(second) >= 20, 20, procs), 'no command after the 2nd subscriber'
+        # the ramp time started at the second subscriber: the first commands are near start_speed
+        assert first[0].speed < 1.0 and first[0].acceleration == pytest.approx(5.0)
+    finally:
+        assert stop(procs) == [0]
