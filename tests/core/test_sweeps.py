@@ -39,13 +39,29 @@ def test_track_grid_interpolation_is_accurate(runways: dict[str, RunwayRealisati
     assert np.max(np.abs(dz - dz_exact)) < 1e-4 * np.std(dz_exact)
 
 
+def test_roll_moment_grid_matches_eqs_5_6_on_the_exact_tracks(gear: GearParameters,
+                                                               runways: dict[str, RunwayRealisation]) -> None:
+    from nlg_sim_pkg.core.roll_moment_grid import RollMomentGrid
+
+    runway = runways["rough-uncorrelated"]
+    table = RollMomentGrid.build(runway, 100.0, gear.K_alpha)
+    x = np.random.default_rng(1).uniform(0, 100.0, 4000)
+    speed = 70.0
+    u, du = table.roll_input(x, speed)
+    exact = excitation(runway, x, np.full_like(x, speed), np.zeros_like(x), gear.K_alpha, gear.N)
+    left, right = runway.left.evaluate(x), runway.right.evaluate(x)
+    q, dq = (left[0] - right[0]) / runway.track_spacing, (left[1] - right[1]) / runway.track_spacing
+    assert np.max(np.abs(u - exact.roll_moment)) < 1e-5 * np.std(exact.roll_moment)
+    assert np.max(np.abs(du - gear.K_alpha * speed * dq / (1 + q * q))) < 1e-4 * np.std(du)
+
+
 @pytest.mark.parametrize(("name", "speed_kmh"), [("smooth-correlated", 50.0), ("rough-uncorrelated", 280.0)])
 def test_linear_sweep_peaks_within_0p1_percent_of_reference_and_1ms_newmark_is_not(
     gear: GearParameters, runways: dict[str, RunwayRealisation], name: str, speed_kmh: float
 ) -> None:
     model = GearModel(gear)
     speeds = np.array([speed_kmh / 3.6, 150 / 3.6])
-    sweep = linear_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=5e-4, chunk_steps=100)
+    sweep = linear_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=5e-4)
     speed = speeds[0]
     inputs = exact_inputs(runways[name], gear, speed)
     t = np.linspace(0.0, DURATION, int(round(DURATION / 2e-5)) + 1)
@@ -57,13 +73,41 @@ def test_linear_sweep_peaks_within_0p1_percent_of_reference_and_1ms_newmark_is_n
     assert abs(coarse / peak - 1) > 0.01  # the point: 1 ms is far too coarse
 
 
-def test_chunking_does_not_change_the_result(gear: GearParameters, runways: dict[str, RunwayRealisation]) -> None:
+def test_each_runway_speed_pair_equals_its_own_run(gear: GearParameters, runways: dict[str, RunwayRealisation]) -> None:
     speeds = np.linspace(20, 300, 5) / 3.6
-    one = linear_peak_sweep(GearModel(gear), speeds, runways, 0.2, step=2e-4, chunk_steps=5000)
-    many = linear_peak_sweep(GearModel(gear), speeds, runways, 0.2, step=2e-4, chunk_steps=37)
-    assert np.allclose(one.peak_lateral_acceleration, many.peak_lateral_acceleration, rtol=1e-10)
-    assert one.peak_lateral_acceleration.shape == (2, 5)
-    assert np.all(one.unloaded_fraction >= 0) and np.all(one.unloaded_fraction <= 1)
+    both = linear_peak_sweep(GearModel(gear), speeds, runways, 0.2, step=2e-4)
+    assert both.peak_lateral_acceleration.shape == (2, 5)
+    for r, name in enumerate(runways):
+        for s in (0, 3):
+            # the runway tables span the fastest run: a lone run's shorter table must agree
+            alone = linear_peak_sweep(GearModel(gear), speeds[s : s + 1], {name: runways[name]}, 0.2, step=2e-4)
+            assert alone.peak_lateral_acceleration[0, 0] == pytest.approx(both.peak_lateral_acceleration[r, s], rel=1e-5)
+    assert np.all(both.unloaded_fraction >= 0) and np.all(both.unloaded_fraction <= 1)
+    assert np.any(both.unloaded_fraction[1] > 0)  # rough runway at 300 km/h unloads the wheel (Eq. 4)
+
+
+def test_real_filter_response_and_block_states_equal_the_modal_recursion(gear: GearParameters) -> None:
+    from nlg_sim_pkg.core.lti import ModalStepper
+
+    h = 5e-4
+    stepper = ModalStepper.build(GearModel(gear), np.array([0.0, 40.0, 83.0]), h)
+    rng = np.random.default_rng(5)
+    u, du = rng.normal(size=1201), rng.normal(size=1201) / h
+    for index in range(3):
+        response = stepper.response(index, u, du)
+        eta = np.zeros(stepper.poles.shape[1], complex)
+        states = [eta]
+        for k in range(1200):  # the plain recursion eta <- p eta + G a_k with the Hermite coefficients a_k
+            d0, d1 = h * du[k], h * du[k + 1]
+            a = np.array([u[k], d0, 3 * (u[k + 1] - u[k]) - 2 * d0 - d1, 2 * (u[k] - u[k + 1]) + d0 + d1])
+            eta = stepper.poles[index] * eta + stepper.input_gains[index] @ a
+            states.append(eta)
+        states = np.array(states)
+        direct = (states @ stepper.output_weights[index]).real + stepper.feedthrough[index] * u
+        scale = np.max(np.abs(direct))
+        assert np.max(np.abs(response.acceleration - direct)) < 1e-10 * scale
+        picks = np.array([0, 1, 255, 256, 257, 700, 1200])
+        assert np.allclose(response.modal_states(picks), states[picks], rtol=1e-10, atol=1e-12 * np.abs(states).max())
 
 
 def test_bad_sweep_input_is_refused(gear: GearParameters, runways: dict[str, RunwayRealisation]) -> None:

@@ -9,10 +9,11 @@ No stability limit and no phase error: h only sets how finely the input and the 
 resolved (input interpolation error ~ (omega h)^4 / 384 at the highest input frequency).
 
 In modal coordinates (A = V Lambda V^-1) every mode is a scalar first-order recursion
-eta_{k+1} = p eta_k + g . a_k with p = e^{lambda h}; complex-conjugate pairs are carried once.
-A block of T steps is solved at once with cumulative sums, eta_t = p^t (eta_0 + sum_j p^-(j+1)
-F_j), choosing T so that |p|^(+/-T) stays within e^3 (no loss of precision): the recursion runs
-as a few array operations per block for all systems of the batch together.
+eta_{k+1} = p eta_k + g_k with p = e^{lambda h}; complex-conjugate pairs are carried once. For
+one system (one speed) that recursion is a first-order IIR filter whose input g_k is a fixed
+linear combination of u_k, u_{k+1}, h u'_k, h u'_{k+1}: response() runs it as
+scipy.signal.lfilter, one compiled pass per mode over the whole run, so the cost is a few
+nanoseconds per mode and sample, with every modal state kept for the exact peak refinement.
 """
 
 from __future__ import annotations
@@ -22,11 +23,13 @@ from math import factorial
 
 import numpy as np
 from scipy.linalg import expm
+from scipy.signal import lfilter
 
 from .gear_model import Y_DOT, GearModel
 
-# |Re(lambda)| h T <= this bounds the dynamic range of p^(+/-t) inside a block.
-BLOCK_GROWTH_EXPONENT = 3.0
+#: Hermite coefficients (a0, a1, a2, a3) of a step from its end samples (u0, u1, h u'0, h u'1).
+HERMITE_FROM_SAMPLES = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+                                 [-3.0, 3.0, -2.0, -1.0], [2.0, -2.0, 1.0, 1.0]])
 
 
 def hermite_coefficients(u: np.ndarray, du: np.ndarray, step: float) -> np.ndarray:
@@ -39,15 +42,15 @@ def hermite_coefficients(u: np.ndarray, du: np.ndarray, step: float) -> np.ndarr
 
 @dataclass(frozen=True, eq=False)
 class ModalStepper:
-    """Exact step of B linear systems with cubic-Hermite input, in reduced modal coordinates."""
+    """Exact steps of B linear systems (one per speed) with cubic-Hermite input, in reduced modal coordinates."""
 
     step: float  # h [s]
     poles: np.ndarray  # (B, M) e^{lambda h}; padded modes have pole 0 and zero weights
     input_gains: np.ndarray  # (B, M, 4) gains of the Hermite coefficients (a0, a1, a2, a3)
     output_weights: np.ndarray  # (B, M): y'' = Re(sum_m w_m eta_m) + feedthrough u
     feedthrough: np.ndarray  # (B,)
-    to_modal: np.ndarray  # (B, M, 8) rows of V^-1 for the kept modes
-    max_decay: float  # max |Re lambda| over the batch [1/s]
+    filter_numerators: np.ndarray  # (B, M, 8) v = N . (e[n-1], e[n-2]) of response(); zero rows for padding
+    filter_denominators: np.ndarray  # (B, M, 3) D(q) coefficients (1, d1, d2); zero rows for padding
     eigenvalues: np.ndarray  # (B, M) lambda of the kept modes (0 for padding)
     input_modal: np.ndarray  # (B, M) V^-1 b of the kept modes
 
@@ -74,33 +77,31 @@ class ModalStepper:
             keep = values.imag >= -1e-9 * np.maximum(1.0, np.abs(values))
             weight = np.where(np.abs(values.imag) > 1e-9 * np.maximum(1.0, np.abs(values)), 2.0, 1.0)
             rows.append((np.exp(values[keep] * step), inverse[keep] @ chain,
-                         weight[keep] * (a[Y_DOT] @ vectors[:, keep]), -e[Y_DOT, 2], inverse[keep],
-                         float(np.max(-values.real)), values[keep], inverse[keep] @ b))
+                         weight[keep] * (a[Y_DOT] @ vectors[:, keep]), -e[Y_DOT, 2], None,
+                         values[keep], inverse[keep] @ b))
         width = max(r[0].size for r in rows)
         count = len(rows)
         poles = np.zeros((count, width), complex)
         gains = np.zeros((count, width, 4), complex)
         weights = np.zeros((count, width), complex)
-        to_modal = np.zeros((count, width, rows[0][4].shape[1]), complex)
+        numerators = np.zeros((count, width, 8))
+        denominators = np.zeros((count, width, 3))
         lambdas = np.zeros((count, width), complex)
         input_modal = np.zeros((count, width), complex)
-        for i, (p, g, w, _, inv, _, lam, bm) in enumerate(rows):
+        for i, (p, g, w, _, inv, lam, bm) in enumerate(rows):
             n = p.size
-            poles[i, :n], gains[i, :n], weights[i, :n], to_modal[i, :n] = p, g, w, inv
+            poles[i, :n], gains[i, :n], weights[i, :n] = p, g, w
             lambdas[i, :n], input_modal[i, :n] = lam, bm
+            kicks = w[:, None] * (g @ HERMITE_FROM_SAMPLES)  # (n, 4): w G
+            oscillating = np.abs(lam.imag) > 1e-9 * np.maximum(1.0, np.abs(lam))
+            numerators[i, :n, :4] = kicks.real
+            numerators[i, :n, 4:] = np.where(oscillating[:, None], -(np.conj(p)[:, None] * kicks).real, 0.0)
+            denominators[i, :n] = np.stack([np.ones(n), np.where(oscillating, -2 * p.real, -p.real),
+                                            np.where(oscillating, np.abs(p) ** 2, 0.0)], axis=1)
         return cls(step=step, poles=poles, input_gains=gains, output_weights=weights,
-                   feedthrough=np.array([r[3] for r in rows]), to_modal=to_modal,
-                   max_decay=max(abs(r[5]) for r in rows), eigenvalues=lambdas, input_modal=input_modal)
-
-    def tiled(self, repeats: int) -> "ModalStepper":
-        """The same systems repeated (one copy per runway): batch index r S + s."""
-        return ModalStepper(step=self.step, poles=np.tile(self.poles, (repeats, 1)),
-                            input_gains=np.tile(self.input_gains, (repeats, 1, 1)),
-                            output_weights=np.tile(self.output_weights, (repeats, 1)),
-                            feedthrough=np.tile(self.feedthrough, repeats),
-                            to_modal=np.tile(self.to_modal, (repeats, 1, 1)), max_decay=self.max_decay,
-                            eigenvalues=np.tile(self.eigenvalues, (repeats, 1)),
-                            input_modal=np.tile(self.input_modal, (repeats, 1)))
+                   feedthrough=np.array([r[3] for r in rows]), filter_numerators=numerators,
+                   filter_denominators=denominators,
+                   eigenvalues=lambdas, input_modal=input_modal)
 
     def highest_frequency(self) -> float:
         """Largest modal frequency |Im lambda| / 2 pi of the batch [Hz]."""
@@ -127,54 +128,67 @@ class ModalStepper:
         u = sum(coefficients[:, j, None] * (sigma[None, :] / h) ** j for j in range(4))
         return np.einsum("nm,nms->ns", self.output_weights[rows], states).real + self.feedthrough[rows, None] * u
 
-    def block_length(self) -> int:
-        return max(1, int(BLOCK_GROWTH_EXPONENT / max(self.max_decay * self.step, 1e-12)))
+    def response(self, index: int, u: np.ndarray, du: np.ndarray) -> "Response":
+        """System `index` from rest, driven by the samples u, du (K+1,) at t_k = k h.
 
-    def initial_modal_state(self, z0: np.ndarray | None = None) -> np.ndarray:
-        """Modal state (B, M) of the 8-state vectors z0 (B, 8); rest when None."""
-        if z0 is None:
-            return np.zeros(self.poles.shape, complex)
-        return np.einsum("bmn,bn->bm", self.to_modal, z0)
-
-    def advance(self, eta: np.ndarray, u: np.ndarray, du: np.ndarray,
-                states_out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Step all systems over the K steps spanned by input samples u, du of shape (B, K+1).
-
-        eta is the modal state at the time of u[:, 0]. Returns y'' at the K+1 sample times and
-        the modal state at the last one; states_out (B, M, K+1), when given, receives the modal
-        state at every sample.
+        Mode m obeys eta_m[n+1] = p eta_m[n] + G_m . e[n], e[n] = (u_n, u_{n+1}, h u'_n, h u'_{n+1}),
+        eta[0] = 0, and adds Re(w_m eta_m) to y''. Multiplying through by (1 - conj(p) q^-1) makes
+        that contribution a REAL filter, Re(w eta) = v / D(q) with D = (1 - p q^-1)(1 - conj(p) q^-1)
+        and v[n] = Re(w G) . e[n-1] - Re(w conj(p) G) . e[n-2] (for a real pole: D = 1 - p q^-1 and
+        no second term). One real GEMM forms every mode's v; one compiled all-pole lfilter per mode
+        runs its recursion.
         """
         h = self.step
-        steps = u.shape[1] - 1
-        out = np.empty(u.shape)
-        out[:, 0] = np.einsum("bm,bm->b", self.output_weights, eta).real + self.feedthrough * u[:, 0]
-        if states_out is not None:
-            states_out[:, :, 0] = eta
-        length = self.block_length()  # segment: |p|^(+/-T) within e^3
-        group = max(1, 128 // length)  # segments solved together per numpy pass
-        powers = self.poles[:, :, None] ** np.arange(length + 1)  # (B, M, T+1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inverse_powers = np.where(powers != 0, 1.0 / powers, 0.0)
-        rise, fall, across = powers[:, :, None, 1:], inverse_powers[:, :, None, 1:], powers[:, :, length]
-        count, width = self.poles.shape
-        for start in range(0, steps, length * group):
-            n = min(length * group, steps - start)
-            segments = -(-n // length)
-            coefficients = hermite_coefficients(u[:, start : start + n + 1], du[:, start : start + n + 1], h)
-            forcing = np.zeros((count, width, segments * length), complex)
-            forcing[:, :, :n] = np.einsum("bmj,bjt->bmt", self.input_gains, coefficients)
-            forcing = forcing.reshape(count, width, segments, length)
-            # each segment from a zero state (cumulative sums), then the segment start states one
-            # cheap update per segment, then their free responses superposed
-            local = rise * np.cumsum(forcing * fall, axis=3)
-            starts = np.empty((count, width, segments), complex)
-            for i in range(segments):
-                starts[:, :, i] = eta
-                eta = across * eta + local[:, :, i, -1]
-            states = (local + rise * starts[:, :, :, None]).reshape(count, width, segments * length)[:, :, :n]
-            out[:, start + 1 : start + n + 1] = (np.einsum("bm,bmt->bt", self.output_weights, states).real
-                                                 + self.feedthrough[:, None] * u[:, start + 1 : start + n + 1])
-            if states_out is not None:
-                states_out[:, :, start + 1 : start + n + 1] = states
-            eta = states[:, :, -1].copy()
-        return out, eta
+        steps = u.size - 1
+        ends = np.zeros((8, steps + 1))  # rows 0-3: e[n-1] at column n; rows 4-7: e[n-2]
+        ends[0, 1:], ends[1, 1:], ends[2, 1:], ends[3, 1:] = u[:-1], u[1:], h * du[:-1], h * du[1:]
+        ends[4:, 2:] = ends[:4, 1:-1]
+        numerators = self.filter_numerators[index] @ ends  # (M, K+1), v[0] = 0: the run starts at rest
+        acceleration = self.feedthrough[index] * u
+        for m, denominator in enumerate(self.filter_denominators[index]):
+            if denominator[0] != 0:  # padded modes have a zero row
+                acceleration = acceleration + lfilter([1.0], denominator, numerators[m])
+        return Response(stepper=self, index=index, acceleration=acceleration, ends=ends[:4, 1:])
+
+
+
+@dataclass(frozen=True, eq=False)
+class Response:
+    """One system's response from rest: y'' at every sample, modal states on demand (exact)."""
+
+    stepper: ModalStepper
+    index: int
+    acceleration: np.ndarray  # (K+1,) y'' [m/s^2] at t_k
+    ends: np.ndarray  # (4, K): e[n] = (u_n, u_{n+1}, h u'_n, h u'_{n+1}) of step n
+
+    def modal_states(self, samples: np.ndarray, block: int = 256) -> np.ndarray:
+        """Exact modal state eta (len(samples), M) at the given sample indices.
+
+        The state at every block start comes from one real GEMM of the inputs against the pole
+        powers p^(L-1-i) and a short recursion over the blocks; the state at a sample adds the
+        weighted inputs since its block start (at most L of them).
+        """
+        st = self.stepper
+        poles, gains = st.poles[self.index], st.input_gains[self.index] @ HERMITE_FROM_SAMPLES  # (M,), (M, 4)
+        width, steps = poles.size, self.ends.shape[1]
+        blocks = -(-steps // block)
+        padded = np.zeros((4, blocks * block))
+        padded[:, :steps] = self.ends
+        table = np.exp(np.arange(block + 1)[:, None] * (st.eigenvalues[self.index] * st.step)[None, :])  # p^k
+        table[:, poles == 0] = 0.0
+        powers = table[block - 1 :: -1]  # (L, M): p^(L-1-i)
+        sums = padded.reshape(4 * blocks, block) @ np.hstack([powers.real, powers.imag])  # (4 nb, 2M)
+        sums = (sums[:, :width] + 1j * sums[:, width:]).reshape(4, blocks, width)
+        kicks = np.einsum("mj,jbm->bm", gains, sums)  # (nb, M): block b's forced part at its end
+        starts = np.zeros((blocks + 1, width), complex)  # starts[b + 1] = p^L starts[b] + kicks[b]
+        for m in np.flatnonzero(poles):
+            starts[1:, m] = lfilter([1.0], [1.0, -table[block, m]], kicks[:, m])
+        samples = np.asarray(samples)
+        first, offset = samples // block, samples % block
+        local = np.arange(block)
+        # inputs of the steps first*L .. sample-1, weighted p^(offset-1-i) (zero beyond the sample)
+        taken = padded[:, first[:, None] * block + local[None, :]]  # (4, C, L)
+        exponent = offset[:, None] - 1 - local[None, :]  # (C, L)
+        weights = table[np.maximum(exponent, 0)] * (exponent >= 0)[:, :, None]  # (C, L, M)
+        forced = np.einsum("mj,jcl,clm->cm", gains, taken, weights, optimize=True)
+        return table[offset] * starts[first] + forced

@@ -22,8 +22,9 @@ import numpy as np
 
 from .gear_model import THETA, GearModel, Torsion
 from .simulation import STATE_BOUNDS
-from .lti import ModalStepper, hermite_coefficients
+from .lti import ModalStepper, Response
 from .piecewise import FreePlayStepper
+from .roll_moment_grid import RollMomentGrid
 from .runway import RunwayRealisation
 from .track_grid import TrackGrid
 
@@ -77,15 +78,16 @@ def linear_peak_sweep(
     step: float = 5e-4,
     nose_load: float | None = None,
     progress: Progress | None = None,
-    chunk_steps: int = 1000,
 ) -> PeakSweep:
     """Peak |y''| of the linear model (N' = N) for every runway x speed, exactly integrated.
 
-    The exact step lets h be large; the peak between samples is found by evaluating the exact
-    solution densely inside the steps next to every sampled local maximum that could hide it:
-    a band-limited signal (highest frequency f: the fastest mode or the input band V w_o) has a
-    sample within cos(pi f h) of every crest, so only local maxima above that share of the
-    running maximum are refined.
+    Each (runway, speed) pair is one LTI system driven from rest: its roll input is read from the
+    runway's RollMomentGrid at x = V t_k and its modal recursions run as compiled IIR filters
+    (ModalStepper.response). The exact step lets h be large; the peak between samples is found by
+    evaluating the exact solution densely inside the steps next to every sampled local maximum
+    that could hide it: a band-limited signal (highest frequency f: the fastest mode or the input
+    band V w_o) has a sample within cos(pi f h) of every crest, so only local maxima above that
+    share of the run's sampled maximum are refined.
     """
     if model.torsion is not Torsion.LINEAR:
         raise ValueError("linear_peak_sweep needs the linear torsion model (free play: free_play_peak_sweep)")
@@ -94,69 +96,51 @@ def linear_peak_sweep(
     p = model.params
     load = p.N if nose_load is None else nose_load
     steps = int(round(duration / step))
-    grids = _grids(runways, float(speeds.max()) * steps * step)
-    cutoff = max((float(max(r.left.spatial_frequency.max(), r.right.spatial_frequency.max()))
-                  for r in runways.values()), default=0.0)
-    stepper = ModalStepper.build(model, speeds, step).tiled(len(names))
-    highest = max(stepper.highest_frequency(), float(speeds.max()) * cutoff)
-    threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
+    t = np.arange(steps + 1) * step
+    tables = {name: RollMomentGrid.build(runway, float(speeds.max()) * t[-1], p.K_alpha)
+              for name, runway in runways.items()}
+    stepper = ModalStepper.build(model, speeds, step)
     sigma = np.linspace(0.0, step, 17)
-    count, width = stepper.poles.shape
-    eta = stepper.initial_modal_state()
-    peaks = np.zeros(count)
-    unloaded = np.zeros(count)
-    speed_rows = np.tile(speeds, len(names))
-    for start in range(0, steps, chunk_steps):
-        stop = min(start + chunk_steps, steps)
-        t = np.arange(start, stop + 1) * step  # sample `start` is the end of the previous chunk
-        u, du = _roll_inputs(grids, runways, names, speeds, t, p.K_alpha)
-        curvature_mean = np.empty_like(u)
-        for r, name in enumerate(names):
-            rows = slice(r * speeds.size, (r + 1) * speeds.size)
-            x = speeds[:, None] * t[None, :]
-            curvature_mean[rows] = 0.5 * (_linear(grids[name][0], x) + _linear(grids[name][1], x))
-        states = np.empty((count, width, t.size), complex)
-        acceleration, eta = stepper.advance(eta, u, du, states_out=states)
-        vertical_force = load / G_STANDARD * speed_rows[:, None] ** 2 * curvature_mean
-        fresh = slice(0 if start == 0 else 1, None)
-        unloaded += np.sum(p.N - vertical_force[:, fresh] <= 0, axis=1)
-        magnitude = np.abs(acceleration)
-        peaks = np.maximum(peaks, magnitude.max(axis=1))
-        peaks = _refine_between_samples(stepper, peaks, magnitude, states, u, du, threshold, sigma)
-        if progress is not None:
-            progress(stop / steps)
-    shape = (len(names), speeds.size)
-    return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
-                     unloaded_fraction=(unloaded / (steps + 1)).reshape(shape), duration=steps * step, step=step,
-                     diverged=~np.isfinite(peaks).reshape(shape))
+    peaks = np.zeros((len(names), speeds.size))
+    unloaded = np.zeros_like(peaks)
+    for r, name in enumerate(names):
+        table = tables[name]
+        cutoff = float(max(runways[name].left.spatial_frequency.max(), runways[name].right.spatial_frequency.max()))
+        for s, speed in enumerate(speeds):
+            x = speed * t
+            u, du = table.roll_input(x, float(speed))
+            response = stepper.response(s, u, du)
+            highest = max(float(np.max(np.abs(stepper.eigenvalues[s].imag))) / (2 * np.pi), float(speed) * cutoff)
+            threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
+            peaks[r, s] = _exact_peak(response, u, du, threshold, sigma)
+            unloaded[r, s] = table.unloaded_count(x, float(speed), p.N, load, G_STANDARD) / t.size
+            if progress is not None:
+                progress((r * speeds.size + s + 1) / (len(names) * speeds.size))
+    return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks, unloaded_fraction=unloaded,
+                     duration=steps * step, step=step, diverged=~np.isfinite(peaks))
 
 
-def _refine_between_samples(stepper: ModalStepper, peaks: np.ndarray, magnitude: np.ndarray, states: np.ndarray,
-                            u: np.ndarray, du: np.ndarray, threshold: float, sigma: np.ndarray) -> np.ndarray:
-    """Raise each row's peak to the exact maximum inside the steps beside its candidate samples."""
-    inner = np.zeros(magnitude.shape, dtype=bool)
-    inner[:, 1:-1] = (magnitude[:, 1:-1] >= magnitude[:, :-2]) & (magnitude[:, 1:-1] >= magnitude[:, 2:])
-    inner[:, [0, -1]] = True  # chunk edges: no neighbour on one side, always a candidate
-    rows, samples = np.nonzero(inner & (magnitude >= threshold * peaks[:, None]))
-    last = magnitude.shape[1] - 1
-    interval_rows = np.concatenate([rows[samples > 0], rows[samples < last]])
-    interval_start = np.concatenate([samples[samples > 0] - 1, samples[samples < last]])
-    if interval_rows.size == 0:
-        return peaks
-    coefficients = hermite_coefficients(u, du, stepper.step)[interval_rows, :, interval_start]  # (n, 4)
-    eta = states[interval_rows, :, interval_start]
-    refined = refined_peak(stepper.within_step(interval_rows, eta, coefficients, sigma))
-    out = peaks.copy()
-    np.maximum.at(out, interval_rows, refined)
-    return out
-
-
-def _linear(grid: TrackGrid, x: np.ndarray) -> np.ndarray:
-    """Z'' at x by linear interpolation (only used for the validity flag of Eq. 4)."""
-    position = x / grid.spacing
-    index = np.minimum(position.astype(np.int64), grid.curvature.size - 2)
-    s = position - index
-    return (1 - s) * grid.curvature[index] + s * grid.curvature[index + 1]
+def _exact_peak(response: Response, u: np.ndarray, du: np.ndarray, threshold: float, sigma: np.ndarray) -> float:
+    """max |y''| of one run: the samples, raised to the exact maximum inside the steps beside every
+    sampled local maximum above `threshold` of the sampled maximum (and beside both ends)."""
+    magnitude = np.abs(response.acceleration)
+    top = float(magnitude.max())
+    if not math.isfinite(top):
+        return math.inf
+    crest = np.zeros(magnitude.size, dtype=bool)
+    crest[1:-1] = (magnitude[1:-1] >= magnitude[:-2]) & (magnitude[1:-1] >= magnitude[2:])
+    crest[[0, -1]] = True
+    samples = np.flatnonzero(crest & (magnitude >= threshold * top))
+    last = magnitude.size - 1
+    starts = np.unique(np.concatenate([samples[samples > 0] - 1, samples[samples < last]]))
+    if starts.size == 0:
+        return top
+    stepper = response.stepper
+    h = stepper.step
+    u0, u1, d0, d1 = u[starts], u[starts + 1], h * du[starts], h * du[starts + 1]
+    coefficients = np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
+    dense = stepper.within_step(np.full(starts.size, response.index), response.modal_states(starts), coefficients, sigma)
+    return max(top, float(np.max(refined_peak(dense))))
 
 
 def free_play_peak_sweep(

@@ -64,22 +64,33 @@ class TrackGrid:
 
     def basis(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """Grid index and cubic Hermite basis at x in [0, length]: reusable for tracks on one grid."""
-        x = np.asarray(x, dtype=float)
-        if x.size and (x.min() < 0 or x.max() > self.length):
-            raise ValueError(f"x outside the sampled track [0, {self.length:g}] m")
-        position = x / self.spacing
-        index = np.minimum(position.astype(np.int64), self.elevation.size - 2)
-        s = position - index
-        s2 = s * s
-        s3 = s2 * s
-        return index, 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+        return hermite_basis(self.spacing, self.elevation.size, x)
 
     def evaluate(self, x: np.ndarray, basis: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(Z, Z') at distances x by cubic Hermite interpolation of (Z, Z') and of (Z', Z'')."""
-        index, h00, h10, h01, h11 = self.basis(x) if basis is None else basis
-        h = self.spacing
-        z = (h00 * self.elevation[index] + h10 * h * self.slope[index]
-             + h01 * self.elevation[index + 1] + h11 * h * self.slope[index + 1])
-        dz = (h00 * self.slope[index] + h10 * h * self.curvature[index]
-              + h01 * self.slope[index + 1] + h11 * h * self.curvature[index + 1])
-        return z, dz
+        return hermite_read(self.spacing, self.elevation, self.slope, self.curvature,
+                            self.basis(x) if basis is None else basis)
+
+
+def hermite_basis(spacing: float, count: int, x: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Index and cubic Hermite basis (h00, h10, h01, h11) at x on the grid i * spacing, i < count."""
+    x = np.asarray(x, dtype=float)
+    length = (count - 1) * spacing
+    if x.size and (x.min() < 0 or x.max() > length):
+        raise ValueError(f"x outside the sampled track [0, {length:g}] m")
+    position = x / spacing
+    index = np.minimum(position.astype(np.int64), count - 2)
+    s = position - index
+    s2 = s * s
+    s3 = s2 * s
+    return index, 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+
+
+def hermite_read(spacing: float, f: np.ndarray, df: np.ndarray, d2f: np.ndarray,
+                 basis: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(f, f') between grid points: cubic Hermite of (f, f') and of (f', f'') with a shared basis."""
+    index, h00, h10, h01, h11 = basis
+    h = spacing
+    value = h00 * f[index] + h10 * h * df[index] + h01 * f[index + 1] + h11 * h * df[index + 1]
+    rate = h00 * df[index] + h10 * h * d2f[index] + h01 * df[index + 1] + h11 * h * d2f[index + 1]
+    return value, rate
