@@ -14,7 +14,8 @@ Publishes ``nlg_msgs/RunwayExcitation`` on /runway/excitation, stamped with the 
   node's parameters and dt from the gear node's (``ramp_node``, ``gear_node``; one service call
   each), then publishes the samples j = 0, 1, 2, ... stamped exactly t_j = j dt, with
   x(t_j) = SpeedRamp.distance(t_j) (exact, as core.scenario does), evaluated in vectorised
-  batches, up to ``lookahead`` samples ahead of the last /clock it saw (QoS reliable,
+  batches, up to ``lookahead`` samples ahead of the last /clock it saw (topped up once half of
+  the look-ahead is used, so a batch is about lookahead/2 samples; QoS reliable,
   transient-local). A /clock that goes back to 0 (the gear node was reset or restarted) starts
   the samples over from 0. Ramp time is sim time: t = 0 is the gear node's step 0.
 """
@@ -25,7 +26,6 @@ import math
 import sys
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from nlg_msgs.msg import RunwayExcitation, SpeedCommand
 from rcl_interfaces.srv import GetParameters
 from rclpy.clock import Clock, ClockType
@@ -55,10 +55,6 @@ SPECS = (
     Spec("ramp_node", "speed_ramp", "lockstep: node whose ramp parameters define the speed"),
     Spec("gear_node", "gear_dynamics", "lockstep: node whose dt is the sample spacing"),
 )
-
-
-def _stamp(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class RunwayNode(Node):
@@ -166,10 +162,17 @@ class RunwayNode(Node):
         self._publish_ahead()
 
     def _publish_ahead(self) -> None:
+        """Top the samples up to ``lookahead`` ahead of /clock, in batches of half of it.
+
+        A batch is evaluated in one vectorised call and published from one reused message
+        (publish serialises it at once); topping up only once half of the look-ahead is used
+        keeps the numpy call overhead off every step (the values do not depend on the batch:
+        every sample is evaluated at its own t_j = j dt)."""
         if self.ramp is None or self.dt is None:
             return
-        last = self._clock_ns // self.dt_ns + int(self.params["lookahead"])
-        if last < self._next:
+        lookahead = int(self.params["lookahead"])
+        last = self._clock_ns // self.dt_ns + lookahead
+        if last - self._next + 1 < max(1, lookahead // 2):
             return
         index = np.arange(self._next, last + 1)
         t = index * self.dt  # as core.scenario: k * dt
@@ -180,19 +183,21 @@ class RunwayNode(Node):
                                       throttle_duration_sec=5.0)
         e = excitation(self.runway, distance, speed, acceleration, roll_stiffness=self.gear.K_alpha,
                        static_load=self.gear.N, nose_load=self.nose_load)
-        for i, j in enumerate(index):
-            msg = RunwayExcitation()
-            msg.header.stamp = _stamp(int(j) * self.dt_ns)
-            msg.wheel_unloaded = bool(e.wheel_unloaded[i])
-            msg.speed, msg.acceleration, msg.distance = float(speed[i]), float(acceleration[i]), float(distance[i])
-            msg.left_elevation = float(e.left_elevation[i])
-            msg.right_elevation = float(e.right_elevation[i])
-            msg.roll_excitation_angle = float(e.roll_excitation_angle[i])
-            msg.roll_moment = float(e.roll_moment[i])
-            msg.vertical_force = float(e.vertical_force[i])
-            self._pub.publish(msg)
+        columns = zip(index.tolist(), np.asarray(e.wheel_unloaded, dtype=bool).tolist(), speed.tolist(),
+                      acceleration.tolist(), distance.tolist(), *(np.asarray(a, dtype=float).tolist() for a in (
+                          e.left_elevation, e.right_elevation, e.roll_excitation_angle, e.roll_moment,
+                          e.vertical_force)))
+        msg, publish, dt_ns = RunwayExcitation(), self._pub.publish, self.dt_ns
+        stamp = msg.header.stamp
+        for j, unloaded, v, a, x, left, right, angle, moment, force in columns:
+            ns = j * dt_ns
+            stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            msg.wheel_unloaded = unloaded
+            msg.speed, msg.acceleration, msg.distance = v, a, x
+            msg.left_elevation, msg.right_elevation, msg.roll_excitation_angle = left, right, angle
+            msg.roll_moment, msg.vertical_force = moment, force
+            publish(msg)
         self._next = last + 1
-
 
 def main(args: list[str] | None = None) -> int:
     summary = __doc__.strip().splitlines()[0]
