@@ -33,9 +33,11 @@ gear_dynamics:
     dt: 0.001             # [s]     fixed physics step
     publish_every: 10     # [steps] per /gear/state message (10 at dt 1 ms: 100 Hz)
     clock_mode: realtime  # realtime | fast | lockstep (owns /clock; see README "Lockstep")
+    clock_every: 1        # [states] fast, lockstep: /clock after every clock_every-th published state (and on excitation waits)
     controller_in_loop: false  # lockstep: wait for the torque answering each published state
     min_subscribers: 0    # lockstep: step 0 waits for this many /gear/state subscribers
     initial_yaw_angle: 0.0  # [rad] theta at t = 0 (a disturbance to start from)
+    realtime_slice: 0.0001  # [s] realtime: scheduler slice of the pacing thread (Linux >= 6.12; 0: kernel default)
     steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)
     max_steering_torque: 5000.0  # [N m] larger |torque| is rejected
 

@@ -7,11 +7,18 @@ steps and ``diagnostic_msgs/DiagnosticArray`` on /diagnostics at about 1 Hz.
 
 Clock modes (the gear node owns simulated time; the simulation starts at the first excitation):
 
-* ``realtime``: a steady-clock timer at the publish rate; each tick performs the number of
-  physics steps that are due by the wall clock, so dt does not depend on the timer period.
-  Tick lateness (p50/p99/max per diagnostics window) and late ticks (more than one publish
-  period late) are counted; a lag beyond ``MAX_CATCH_UP`` s is dropped (steps skipped, counted).
-  States are stamped with the ROS time at the start plus k dt.
+* ``realtime``: a pacing thread of the node's own (not an rclpy timer through the executor,
+  whose dispatch and the other callbacks would sit between the deadline and the step) sleeps
+  to the absolute deadlines of the publication grid t0 + j n dt (n = ``publish_every``,
+  monotonic clock, small timer slack, a short scheduler slice: ``realtime_slice``). Each
+  wake-up takes the runway excitations queued since the last one (the latest valid one is
+  held; that subscription is not dispatched by the executor, which saves a thread wake-up per
+  sample), performs the number of physics steps that are due by the wall clock, so dt does not
+  depend on the wake-ups, and publishes. The executor thread serves the torque, ``~/reset``,
+  parameters and diagnostics (a lock guards start, reset and stepping). Tick lateness
+  (wake-up minus its deadline; p50/p99/max per diagnostics window) and late ticks (more than
+  one publish period late) are counted; a lag beyond ``MAX_CATCH_UP`` s is dropped (steps
+  skipped, counted). States are stamped with the ROS time at the start plus k dt.
 * ``fast``: steps as fast as the CPU allows in bounded slices, publishes /clock (k dt) with each
   state; other nodes then want use_sim_time.
 * ``lockstep``: deterministic; the node publishes /clock and advances from step k to k+1 only
@@ -35,9 +42,14 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
      /diagnostics says what for).
   3. Start: step 0 is taken once the excitation stamped 0 is there and /gear/state has
      ``min_subscribers`` subscribers (a recorder or test that must see every state).
-  4. /clock (rosgraph_msgs/Clock) = t_k is published after each published state and whenever
-     the node has to wait (so the runway's look-ahead always moves on); a /clock of 0 after
-     ``~/reset`` tells the runway to start over. Other nodes set use_sim_time.
+  4. /clock (rosgraph_msgs/Clock) = t_k is published after every ``clock_every``-th published
+     state (default: each one) and whenever the node has to wait for an excitation (so the
+     runway's look-ahead always moves on; keep the runway's ``lookahead`` at least twice
+     clock_every x publish_every steps, or the gear waits for it); a /clock of 0 after
+     ``~/reset`` tells the runway to start over. Other nodes set use_sim_time. Each /clock
+     costs every use_sim_time node (runway, speed_ramp, a recorder) a callback: at a state
+     every 1 ms step, ``clock_every: 10`` (a 10 ms sim clock) frees much of the CPU that
+     the loop needs (bench/bench_nodes.py).
 
   Per step, the only DDS hops on the critical path are those of the controller (state out,
   torque in); with ``controller_in_loop`` false, none (the excitation is pipelined).
@@ -52,16 +64,23 @@ starts over.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
 import sys
+import threading
 import time
+from itertools import chain
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
+import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.type_support import check_is_valid_msg_type
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
@@ -79,17 +98,26 @@ MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped 
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
 LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep excitation/state QoS (> the runway's look-ahead)
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
+PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
+PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
+PACER_MAX_SLEEP = 0.1  # s: the pacing thread looks at its stop flag at least this often
+PACER_IDLE_POLL = 0.01  # s: before the first excitation (and once diverged) the pacer looks this often
 SPECS = (
     Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
     Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
     Spec("wheels", "dual", "wheel configuration", choices=("dual", "single")),
     Spec("dt", 0.001, "fixed physics step", "s", 1e-5, 0.01),
     Spec("publish_every", 10, "physics steps per published GearState", "steps", 1, 100000),
+    Spec("clock_every", 1, "fast, lockstep: /clock after every clock_every-th published state (and whenever "
+         "the node waits for an excitation); each /clock costs every use_sim_time node a callback", "states",
+         1, 1000),
     Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast", "lockstep")),
     Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
     Spec("min_subscribers", 0, "lockstep: step 0 waits until /gear/state has this many subscribers",
          "-", 0, 100),
     Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
+    Spec("realtime_slice", 1e-4, "realtime: scheduler slice asked for the pacing thread (Linux >= 6.12 EEVDF, "
+         "no privilege needed; a short slice lets it preempt on wake-up; 0: the kernel default)", "s", 0.0, 0.1),
     Spec("steering_timeout", 0.1, "a steering torque older than this falls back to 0 (0: never)", "s",
          0.0, 60.0, read_only=False),
     Spec("max_steering_torque", 5000.0, "largest |steering torque| accepted", "N m", 0.0, 1e6,
@@ -103,6 +131,40 @@ def _finite(*values: float) -> bool:
 
 def _ns(stamp: Time) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _set_timer_slack(ns: int) -> None:
+    """prctl(PR_SET_TIMERSLACK) for the calling thread (Linux; elsewhere a no-op)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(29, ctypes.c_ulong(ns), 0, 0, 0)  # PR_SET_TIMERSLACK
+    except (OSError, AttributeError):
+        pass
+
+
+class _SchedAttr(ctypes.Structure):
+    _fields_ = [("size", ctypes.c_uint32), ("sched_policy", ctypes.c_uint32), ("sched_flags", ctypes.c_uint64),
+                ("sched_nice", ctypes.c_int32), ("sched_priority", ctypes.c_uint32),
+                ("sched_runtime", ctypes.c_uint64), ("sched_deadline", ctypes.c_uint64),
+                ("sched_period", ctypes.c_uint64)]
+
+
+_SYS_SCHED_SETATTR = {"x86_64": 314, "aarch64": 274}
+
+
+def _set_slice(ns: int) -> str | None:
+    """sched_setattr: SCHED_OTHER with a custom EEVDF slice (sched_runtime; the kernel clamps it to
+    0.1-100 ms) for the calling thread (Linux >= 6.12, no privilege needed). On a busy machine a
+    waking thread with a short slice gets the CPU at once instead of after the running task's
+    slice (about 3 ms): this is what keeps the realtime tick lateness low (bench/bench_nodes.py).
+    None when done, else why not."""
+    number = _SYS_SCHED_SETATTR.get(os.uname().machine)
+    if number is None:
+        return f"no sched_setattr number for {os.uname().machine}"
+    attr = _SchedAttr(size=ctypes.sizeof(_SchedAttr), sched_policy=0, sched_runtime=ns)
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.syscall(number, 0, ctypes.byref(attr), 0) != 0:
+        return os.strerror(ctypes.get_errno())
+    return None
 
 
 def lockstep_qos() -> QoSProfile:
@@ -120,6 +182,7 @@ class GearDynamicsNode(Node):
         self.dt = float(self.params["dt"])
         self.dt_ns = round(self.dt * 1e9)
         self.publish_every = int(self.params["publish_every"])
+        self.clock_every = int(self.params["clock_every"])
         self.mode = self.params["clock_mode"]
         self.fast = self.mode == "fast"
         self.lockstep = self.mode == "lockstep"
@@ -145,19 +208,38 @@ class GearDynamicsNode(Node):
         self._answered_ns = -1  # stamp of the last state whose torque was applied
         self._clock_ns = -1  # last /clock published
         self.waiting_for = ""
+        # preallocated outputs: publish() serialises at once, so one message each is refilled
+        self._state_msg = GearState(check_fields=False)  # fields are set as float/int/bool below
+        self._state_msg.header.frame_id = "nose_gear"
+        self._clock_msg = ClockMsg()
+        self._inputs_key: tuple[RunwayExcitation, float] | None = None
+        self._inputs_cached: StepInputs | None = None
+        self._lock = threading.RLock()  # realtime: start/reset/stepping between executor and pacer
+        self._stop = threading.Event()
+        self._pacer: threading.Thread | None = None
         depth = LOCKSTEP_DEPTH if self.lockstep else 10
         self._state_pub = self.create_publisher(GearState, STATE_TOPIC, depth)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if (self.fast or self.lockstep) else None
-        self.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation,
-                                 lockstep_qos() if self.lockstep else 10)
+        self._intake = None
+        if self.fast or self.lockstep:
+            self.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation,
+                                     lockstep_qos() if self.lockstep else 10)
+        else:  # realtime: taken by the pacing thread at each tick, not dispatched by the executor
+            check_is_valid_msg_type(RunwayExcitation)  # imports its type support
+            with self.handle:
+                self._intake = _rclpy.Subscription(self.handle, RunwayExcitation, EXCITATION_TOPIC,
+                                                   QoSProfile(depth=10).get_c_qos_profile())
         # deep in every mode: a burst of torques (bad ones included) must be seen, not dropped by the queue
         self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque, LOCKSTEP_DEPTH)
         self.create_service(Trigger, "~/reset", self._on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        if not self.lockstep:
-            period = 0.001 if self.fast else self.dt * self.publish_every
-            self.create_timer(period, self._tick, clock=steady)
+        if self.fast:
+            self.create_timer(0.001, self._tick, clock=steady)
+        elif not self.lockstep:
+            sys.setswitchinterval(PACER_SWITCH_INTERVAL)
+            self._pacer = threading.Thread(target=self._pace, name="gear_pacer", daemon=True)
+            self._pacer.start()
         else:  # start (and restart after ~/reset) does not wait for a message that may never come
             self.create_timer(0.05, lambda: None if self.started else self._advance(), clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -196,7 +278,9 @@ class GearDynamicsNode(Node):
             return
         self.excitation = msg
         if not self.started:
-            self._start()
+            with self._lock:
+                if not self.started:
+                    self._start()
 
     def _valid_torque(self, msg: SteeringTorque) -> bool:
         limit = self.params["max_steering_torque"]
@@ -225,6 +309,18 @@ class GearDynamicsNode(Node):
         self.torque = float(msg.torque)
         self._torque_received = time.monotonic()
 
+    def _take_excitations(self) -> None:
+        """Realtime: the latest valid excitation of those queued since the last tick."""
+        intake = self._intake
+        assert intake is not None
+        while True:
+            with intake:
+                taken = intake.take_message(RunwayExcitation, False)
+            if taken is None:
+                return
+            if self._valid_excitation(taken[0]):
+                self.excitation = taken[0]
+
     def _inputs(self) -> StepInputs:
         e = self.excitation
         assert e is not None
@@ -237,8 +333,12 @@ class GearDynamicsNode(Node):
             if not self.torque_stale:
                 self.get_logger().warning(f"steering torque older than {timeout:g} s: using 0 N m")
         self.torque_stale = stale
-        return StepInputs(speed=e.speed, roll_moment=e.roll_moment, vertical_force=e.vertical_force,
-                          steering_torque=torque)
+        key = (e, torque)
+        if self._inputs_key is None or self._inputs_key[0] is not e or self._inputs_key[1] != torque:
+            self._inputs_key = key  # a frozen StepInputs is reused while excitation and torque are unchanged
+            self._inputs_cached = StepInputs(speed=e.speed, roll_moment=e.roll_moment,
+                                             vertical_force=e.vertical_force, steering_torque=torque)
+        return self._inputs_cached
 
     # --- time -----------------------------------------------------------------------------
     def _start(self) -> None:
@@ -270,9 +370,8 @@ class GearDynamicsNode(Node):
             k = self.sim.sample.step
             now_ns = k * self.dt_ns
             if self.controller_in_loop and k % self.publish_every == 0 and self._answered_ns < now_ns:
-                if now_ns not in self._torques:
+                if now_ns not in self._torques:  # no /clock here: the controller answers states, not time
                     self.waiting_for = f"steering torque stamped {now_ns * 1e-9:.6f} s (step {k})"
-                    self._publish_clock(now_ns)
                     return
                 torque = self._torques.pop(now_ns)
                 if not math.isnan(torque):
@@ -287,11 +386,58 @@ class GearDynamicsNode(Node):
             self._step(self._inputs(), 1)
         self.waiting_for = ""
 
+    def _pace(self) -> None:
+        """Realtime: sleep to each publication deadline t0 + j n dt, then step what is due."""
+        _set_timer_slack(PACER_TIMER_SLACK_NS)
+        slice_s = self.params["realtime_slice"]
+        if slice_s > 0.0:
+            why_not = _set_slice(round(slice_s * 1e9))
+            if why_not is not None:
+                self.get_logger().warning(f"realtime_slice {slice_s:g} s not applied ({why_not}); "
+                                          "the pacing thread keeps the kernel's default slice")
+        period = self.dt * self.publish_every
+        try:
+            while not self._stop.is_set():
+                with self._lock:
+                    if not self.started:
+                        self._take_excitations()
+                        if self.excitation is not None:
+                            self._start()
+                    running = self.started and self.diverged is None
+                    if running:
+                        k = self.sim.sample.step
+                        deadline = self._t0 + (k // self.publish_every + 1) * self.publish_every * self.dt
+                if not running:
+                    self._stop.wait(min(period, PACER_IDLE_POLL))
+                    continue
+                delay = deadline - time.monotonic()
+                if delay > PACER_MAX_SLEEP:
+                    self._stop.wait(PACER_MAX_SLEEP)
+                    continue
+                if delay > 0.0:
+                    time.sleep(delay)
+                with self._lock:
+                    self._tick()
+        except Exception as exc:  # noqa: BLE001
+            if self._stop.is_set() or not rclpy.ok(context=self.context):
+                return  # shutting down: the context went first
+            self.get_logger().error(f"realtime pacing thread failed: {exc!r}")
+            raise
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        if self._pacer is not None and self._pacer is not threading.current_thread():
+            self._pacer.join(timeout=2.0)
+        if self._intake is not None:
+            self._intake.destroy_when_not_in_use()
+            self._intake = None
+        super().destroy_node()
+
     def _tick(self) -> None:
         if not self.started or self.diverged is not None:
             return
-        inputs = self._inputs()
         if self.fast:
+            inputs = self._inputs()
             deadline = time.monotonic() + FAST_SLICE
             while time.monotonic() < deadline and self._step(inputs, 1):
                 pass
@@ -303,6 +449,8 @@ class GearDynamicsNode(Node):
         self._lateness.append(max(0.0, lateness))
         if lateness > self.publish_every * self.dt:
             self.counts["late_ticks"] += 1
+        self._take_excitations()
+        inputs = self._inputs()
         due = int(math.floor((now - self._t0) / self.dt + 1e-9)) - k
         limit = max(1, int(MAX_CATCH_UP / self.dt))
         if due > limit:
@@ -331,49 +479,51 @@ class GearDynamicsNode(Node):
         self._publish_diagnostics()
 
     # --- outputs --------------------------------------------------------------------------
-    def _stamp(self, step: int) -> Time:
-        ns = step * self.dt_ns + (0 if (self.fast or self.lockstep) else self._epoch_ns)
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
     def _publish_clock(self, ns: int) -> None:
         if self._clock_pub is not None and ns != self._clock_ns:
-            self._clock_pub.publish(ClockMsg(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+            clock = self._clock_msg.clock
+            clock.sec, clock.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            self._clock_pub.publish(self._clock_msg)
             self._clock_ns = ns
 
     def _publish(self, s: GearSample) -> bool:
         e = self.excitation
-        msg = GearState()
-        msg.header.stamp = self._stamp(s.step)
-        msg.header.frame_id = "nose_gear"
-        msg.free_play_contact, msg.wheel_unloaded = s.free_play_contact, s.wheel_unloaded
-        msg.speed, msg.distance = float(s.speed), float(e.distance if e is not None else 0.0)
-        (msg.lateral_deflection, msg.yaw_angle, msg.roll_angle, msg.tire_lateral_deflection,
-         msg.tire_twist) = (float(v) for v in s.x)
-        msg.lateral_velocity, msg.yaw_rate, msg.roll_rate = (float(v) for v in s.v[:3])
-        msg.lateral_acceleration = s.lateral_acceleration
-        msg.hub_lateral_acceleration = s.hub_lateral_acceleration(self.model.params.L)
-        msg.torsional_moment, msg.steering_torque = float(s.torsional_moment), float(s.steering_torque)
-        msg.tire_side_force, msg.vertical_load = float(s.side_force), float(s.vertical_load)
-        msg.step = s.step
-        values = np.concatenate([s.x, s.v, s.qdd, [msg.hub_lateral_acceleration, msg.torsional_moment,
-                                                   msg.tire_side_force, msg.vertical_load]])
-        if not np.all(np.isfinite(values)):  # the core stops first; never publish NaN/inf anyway
+        x, v, qdd = s.x.tolist(), s.v.tolist(), s.qdd.tolist()
+        hub = s.hub_lateral_acceleration(self.model.params.L)
+        moment, side_force, load = float(s.torsional_moment), float(s.side_force), float(s.vertical_load)
+        # the core stops first; never publish NaN/inf anyway
+        if not all(map(math.isfinite, chain(x, v, qdd, (hub, moment, side_force, load)))):
             self._diverge(f"non-finite output at step {s.step}")
             return False
+        msg = self._state_msg  # check_fields=False: every value below is a Python float/int/bool
+        ns = s.step * self.dt_ns + (0 if (self.fast or self.lockstep) else self._epoch_ns)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+        msg.free_play_contact, msg.wheel_unloaded = bool(s.free_play_contact), bool(s.wheel_unloaded)
+        msg.speed, msg.distance = float(s.speed), float(e.distance if e is not None else 0.0)
+        (msg.lateral_deflection, msg.yaw_angle, msg.roll_angle, msg.tire_lateral_deflection,
+         msg.tire_twist) = x
+        msg.lateral_velocity, msg.yaw_rate, msg.roll_rate = v[:3]
+        msg.lateral_acceleration = qdd[0]
+        msg.hub_lateral_acceleration = hub
+        msg.torsional_moment, msg.steering_torque = moment, float(s.steering_torque)
+        msg.tire_side_force, msg.vertical_load = side_force, load
+        msg.step = s.step
         self._state_pub.publish(msg)
         self.counts["published"] += 1
-        if self._clock_pub is not None:
-            self._publish_clock(_ns(msg.header.stamp))
+        if self._clock_pub is not None and (s.step // self.publish_every) % self.clock_every == 0:
+            self._publish_clock(ns)
         return True
 
     def _publish_diagnostics(self) -> None:
-        now = time.monotonic()
-        step = self.sim.sample.step
-        wall0, step0 = self._window
-        rtf = (step - step0) * self.dt / (now - wall0) if self.started and now > wall0 else 0.0
-        self._window = (now, step)
-        late = np.asarray(self._lateness) * 1e3
-        self._lateness = []
+        with self._lock:  # a consistent snapshot; the work below is done outside the lock
+            now = time.monotonic()
+            step = self.sim.sample.step
+            wall0, step0 = self._window
+            rtf = (step - step0) * self.dt / (now - wall0) if self.started and now > wall0 else 0.0
+            self._window = (now, step)
+            lateness, self._lateness = self._lateness, []
+            counts = dict(self.counts)
+        late = np.asarray(lateness) * 1e3
         status = DiagnosticStatus(name=f"{NAME}: simulation", hardware_id="nlg_sim")
         if self.diverged is not None:
             status.level, status.message = DiagnosticStatus.ERROR, f"diverged: {self.diverged}"
@@ -385,12 +535,12 @@ class GearDynamicsNode(Node):
             status.level, status.message = DiagnosticStatus.OK, "running"
         values = {
             "clock_mode": self.mode, "sim_time_s": f"{step * self.dt:.6f}", "steps": str(step),
-            "real_time_factor": f"{rtf:.4f}", "late_ticks": str(self.counts["late_ticks"]),
+            "real_time_factor": f"{rtf:.4f}", "late_ticks": str(counts["late_ticks"]),
             "tick_lateness_p50_ms": f"{np.percentile(late, 50):.4f}" if late.size else "nan",
             "tick_lateness_p99_ms": f"{np.percentile(late, 99):.4f}" if late.size else "nan",
             "tick_lateness_max_ms": f"{late.max():.4f}" if late.size else "nan",
             "diverged": self.diverged or "",
-            **{k: str(v) for k, v in self.counts.items() if k != "late_ticks"},
+            **{k: str(v) for k, v in counts.items() if k != "late_ticks"},
             "steering_torque_stale": str(self.torque_stale),
         }
         if self.lockstep:
@@ -402,6 +552,10 @@ class GearDynamicsNode(Node):
         self._diag_pub.publish(msg)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            return self._reset(response)
+
+    def _reset(self, response: Trigger.Response) -> Trigger.Response:
         was = self.diverged
         self.counts["resets"] += 1
         if self.lockstep:
