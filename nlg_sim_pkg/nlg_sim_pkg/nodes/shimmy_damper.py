@@ -46,11 +46,13 @@ class ShimmyDamperNode(Node):
         self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, LOCKSTEP_DEPTH)
         self.create_subscription(GearState, STATE_TOPIC, self._on_state, LOCKSTEP_DEPTH)
         self.answered = 0
+        self._out = SteeringTorque()
         self.get_logger().info(f"T = -{self.params['gain']:g} N m s/rad * yaw_rate, "
                                f"|T| <= {self.params['torque_limit']:g} N m")
 
     def _on_state(self, msg: GearState) -> None:
-        out = SteeringTorque()
+        # on the lockstep critical path: one preallocated reply (publish serialises it at once)
+        out = self._out
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id
         out.torque = damper_torque(msg.yaw_rate, self.params["gain"], self.params["torque_limit"])
