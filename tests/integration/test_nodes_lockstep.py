@@ -46,11 +46,14 @@ def lockstep_nodes(tmp_path, ramp, gear=None, runway=None):
 
 
 @pytest.mark.timeout(90)
-def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root):
-    # a ramp with both breakpoints off the publish grid, on a seeded smooth runway
+@pytest.mark.parametrize('clock_every', [1, 10])
+def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, clock_every):
+    # a ramp with both breakpoints off the publish grid, on a seeded smooth runway; with
+    # clock_every 10 /clock moves every 50 steps, beyond the runway's look-ahead of 50 samples,
+    # so the gear also waits for excitations (and publishes /clock then): same states
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
     steps, every = 1500, 5
-    procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every),
+    procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, clock_every=clock_every),
                            runway=dict(runway_class='smooth-correlated', seed=7))
     try:
         done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= steps, 60, procs)
