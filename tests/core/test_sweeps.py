@@ -117,13 +117,13 @@ def test_bad_sweep_input_is_refused(gear: GearParameters, runways: dict[str, Run
         linear_peak_sweep(GearModel(gear), np.array([np.nan]), runways, 0.1)
 
 
-@pytest.mark.parametrize(("name", "speed_kmh"), [("smooth-correlated", 101.0)])
+@pytest.mark.parametrize(("name", "speed_kmh"), [("smooth-correlated", 101.0), ("rough-uncorrelated", 250.0)])
 def test_free_play_sweep_peaks_within_0p1_percent_of_reference(
     gear: GearParameters, runways: dict[str, RunwayRealisation], name: str, speed_kmh: float
 ) -> None:
     model = GearModel(gear, torsion=Torsion.FREE_PLAY)
     speeds = np.array([speed_kmh / 3.6, 200 / 3.6])
-    sweep = free_play_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=2e-4, chunk_steps=500)
+    sweep = free_play_peak_sweep(model, speeds, {name: runways[name]}, DURATION, step=5e-4)
     inputs = exact_inputs(runways[name], gear, speeds[0])
     t = np.linspace(0.0, DURATION, int(round(DURATION / 2e-5)) + 1)
     reference = reference_solution(model, t, inputs, np.zeros(8), rtol=1e-10, atol=1e-13)

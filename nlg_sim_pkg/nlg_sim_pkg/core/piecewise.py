@@ -5,12 +5,21 @@ With free play (Eq. 24) and N' = N at constant speed the gear is linear inside e
     contact  theta >= theta_fp:   z' = A_lin z + b u + f K_theta theta_fp
              theta <= -theta_fp:  z' = A_lin z + b u - f K_theta theta_fp
 with b = -E[:, 2] (roll excitation M_alpha_ex, Eq. 25) and f = E[:, 1] (torque about the strut).
-Every step is integrated exactly for the cubic-Hermite input of lti.py in the region where it
-starts; when theta ends the step in another region, the crossing time tau is located on the
-Hermite cubic of theta through both ends of the step (accurate to O(h^4)), the step is redone
-as two exact partial steps in modal coordinates (phi-functions of lambda tau), and repeated if
-the second part crosses again. No Newton iteration on the state, no smoothing of the kink.
-All (runway, speed) systems advance together; events are handled for the systems that have one.
+
+Every system is carried in the modal coordinates of its current region (one scalar recursion
+per mode, conjugate pairs once), driven by the cubic-Hermite input of lti.py, so a step without
+a region change is a few array operations for the whole batch. The in-step response is known
+exactly at SUBSTEPS sub-points sigma_i = i h / SUBSTEPS from tables built once per speed
+(e^{lambda sigma_i} and the input integrals, phi-functions). When theta ends a step in another
+region, theta is evaluated on that sub-grid, the first sub-interval where it leaves is found,
+the crossing is located on the cubic through theta and theta' at both sub-points (error about
+(omega h / SUBSTEPS)^4 / 384, below 1e-10 of the amplitude here), the state there comes from
+the same cubic interpolation of the modal state and its exact derivative, theta is set on the
+edge, the state is projected onto the new region's modes and carried to the next sub-point with
+a 3-point Gauss-Legendre rule, and the step goes on from that sub-point in the new region
+(repeatedly, if theta crosses again). A region left and re-entered between two step ends is not
+seen (the excursion then lasts less than h). The same sub-grid gives the exact lateral
+acceleration inside a step for the peak refinement.
 """
 
 from __future__ import annotations
@@ -19,11 +28,13 @@ from dataclasses import dataclass
 from math import comb, factorial
 
 import numpy as np
-from scipy.linalg import expm
 
 from .gear_model import THETA, THETA_DOT, Y_DOT, GearModel, Torsion
 
 GAP, PLUS, MINUS = 0, 1, 2  # regions; PLUS and MINUS share A_lin
+SUBSTEPS = 32
+_GAUSS_NODES = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
+_GAUSS_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 9.0
 
 
 def phi_functions(x: np.ndarray, orders: int) -> np.ndarray:
@@ -59,145 +70,252 @@ def phi_functions(x: np.ndarray, orders: int) -> np.ndarray:
     return out
 
 
+def shifted_coefficients(a: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Coefficients of u(sigma_0 + r) = sum_k a'_k (r/h)^k from u(s) = sum_j a_j (s/h)^j, start = sigma_0/h."""
+    out = np.zeros_like(a)
+    for j in range(4):
+        for k in range(j + 1):
+            out[:, k] += a[:, j] * comb(j, k) * start ** (j - k)
+    return out
+
+
+def _polynomial(a: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """sum_j a_j r^j for a (n, 4) and r (n, ...) in units of h."""
+    shape = (slice(None),) + (None,) * (r.ndim - 1)
+    return a[:, 0][shape] + r * (a[:, 1][shape] + r * (a[:, 2][shape] + r * a[:, 3][shape]))
+
+
 @dataclass(frozen=True, eq=False)
 class FreePlayStepper:
-    """Exact steps of S speeds x R runways of the free-play model (batch index b = r S + s)."""
+    """Exact steps of S speeds x R runways of the free-play model (batch row b = r S + s).
+
+    Tables are per speed and per kind (0: gap, 1: contact), modes padded to a common width W
+    (padded modes have lambda = 0 and zero couplings, so they stay zero).
+    """
 
     step: float
     gap: float  # theta_fp [rad]
     moment: float  # K_theta theta_fp [N m]
     speed_index: np.ndarray  # (B,) into the per-speed tables
-    transition: np.ndarray  # (S, 2, 8, 8) Phi of gap and contact
-    input_gain: np.ndarray  # (S, 2, 8, 4) Hermite-coefficient gains
-    force_gain: np.ndarray  # (S, 2, 8) response to the constant free-play moment over h (per N m)
-    rate_row: np.ndarray  # (S, 2, 8) row Y_DOT of A
+    eigenvalues: np.ndarray  # (S, 2, W)
+    to_state: np.ndarray  # (S, 2, 8, W): z = Re(to_state @ eta) (conjugate pairs weighted 2)
+    to_modal: np.ndarray  # (S, 2, W, 8): eta = to_modal @ z
+    input_modal: np.ndarray  # (S, 2, W) b in modal coordinates
+    force_modal: np.ndarray  # (S, 2, W) f in modal coordinates (per N m of strut torque)
+    acceleration_weights: np.ndarray  # (S, 2, W): (A z)[Y_DOT] = Re(weights . eta)
     input_row: np.ndarray  # (S,) b[Y_DOT]
     force_row: np.ndarray  # (S,) f[Y_DOT]
-    eigenvalues: np.ndarray  # (S, 2, 8)
-    vectors: np.ndarray  # (S, 2, 8, 8)
-    inverse: np.ndarray  # (S, 2, 8, 8)
-    input_vector: np.ndarray  # (S, 8) b
-    force_vector: np.ndarray  # (S, 8) f
+    decay: np.ndarray  # (S, 2, I+1, W) e^{lambda sigma_i}
+    input_response: np.ndarray  # (S, 2, I+1, W, 4) b_m int_0^sigma_i e^{lambda (sigma_i - s)} (s/h)^j ds
+    force_response: np.ndarray  # (S, 2, I+1, W) f_m int_0^sigma_i e^{lambda (sigma_i - s)} ds
+    # the same three tables projected on (theta, y''): value = Re(decay . eta) + input . a + force * torque
+    projected_decay: np.ndarray  # (S, 2, I+1, 2, W)
+    projected_input: np.ndarray  # (S, 2, I+1, 2, 4), y'' row with the feedthrough b[Y_DOT] (sigma/h)^j
+    projected_force: np.ndarray  # (S, 2, I+1, 2), y'' row with f[Y_DOT]
 
     @classmethod
-    def build(cls, model: GearModel, speeds: np.ndarray, runways: int, step: float) -> "FreePlayStepper":
+    def build(cls, model: GearModel, speeds: np.ndarray, runways: int, step: float,
+              substeps: int = SUBSTEPS) -> "FreePlayStepper":
         if model.torsion is not Torsion.FREE_PLAY:
             raise ValueError("FreePlayStepper needs the free-play torsion model")
         p = model.params
-        gap_model = GearModel(p, model.wheels, Torsion.IN_GAP, model.equations)
-        linear_model = GearModel(p, model.wheels, Torsion.LINEAR, model.equations)
-        s_count = len(speeds)
-        shapes = {"transition": (s_count, 2, 8, 8), "input_gain": (s_count, 2, 8, 4), "force_gain": (s_count, 2, 8),
-                  "rate_row": (s_count, 2, 8), "eigenvalues": (s_count, 2, 8), "vectors": (s_count, 2, 8, 8),
-                  "inverse": (s_count, 2, 8, 8)}
-        tables = {k: np.zeros(v, complex if k in ("eigenvalues", "vectors", "inverse") else float) for k, v in shapes.items()}
-        input_vector = np.zeros((s_count, 8))
-        force_vector = np.zeros((s_count, 8))
-        for i, speed in enumerate(speeds):
-            for r, m in enumerate((gap_model, linear_model)):
-                system = m.first_order(float(speed))
+        kinds = (GearModel(p, model.wheels, Torsion.IN_GAP, model.equations),
+                 GearModel(p, model.wheels, Torsion.LINEAR, model.equations))
+        rows = []
+        for speed in speeds:
+            for kind in kinds:
+                system = kind.first_order(float(speed))
                 a, e = system.state_matrix, system.force_matrix
                 b, f = -e[:, 2], e[:, 1]
-                augmented = np.zeros((13, 13))
-                augmented[:8, :8], augmented[:8, 8], augmented[:8, 12] = a, b, f
-                augmented[8, 9] = augmented[9, 10] = augmented[10, 11] = 1.0
-                block = expm(augmented * step)
-                tables["transition"][i, r] = block[:8, :8]
-                tables["input_gain"][i, r] = block[:8, 8:12] * np.array([1.0, 1 / step, 2 / step**2, 6 / step**3])
-                tables["force_gain"][i, r] = block[:8, 12]
-                tables["rate_row"][i, r] = a[Y_DOT]
                 values, vectors = np.linalg.eig(a)
-                tables["eigenvalues"][i, r], tables["vectors"][i, r] = values, vectors
-                tables["inverse"][i, r] = np.linalg.inv(vectors)
-                input_vector[i], force_vector[i] = b, f
+                inverse = np.linalg.inv(vectors)
+                scale = 1e-9 * np.maximum(1.0, np.abs(values))
+                keep = values.imag >= -scale
+                weight = np.where(np.abs(values.imag) > scale, 2.0, 1.0)[keep]
+                rows.append((values[keep], vectors[:, keep] * weight, inverse[keep], inverse[keep] @ b,
+                             inverse[keep] @ f, a[Y_DOT] @ (vectors[:, keep] * weight), b[Y_DOT], f[Y_DOT]))
+        width = max(r[0].size for r in rows)
+        count = len(speeds)
+
+        def table(i: int, shape: tuple[int, ...]) -> np.ndarray:
+            out = np.zeros((count * 2,) + shape, complex)
+            for n, r in enumerate(rows):
+                out[n][(..., slice(0, r[i].shape[-1]))] = r[i]
+            return out.reshape((count, 2) + shape)
+
+        eigenvalues = table(0, (width,))
+        to_state, input_modal, force_modal = table(1, (8, width)), table(3, (width,)), table(4, (width,))
+        to_modal = np.zeros((count * 2, width, 8), complex)
+        for n, r in enumerate(rows):
+            to_modal[n, : r[2].shape[0]] = r[2]
+        sigma = np.arange(substeps + 1) * (step / substeps)  # (I+1,)
+        x = eigenvalues[:, :, None, :] * sigma[None, None, :, None]  # (S, 2, I+1, W)
+        phis = phi_functions(x, 4)
+        s_pow = sigma[None, None, :, None]
+        integrals = np.stack([factorial(j) * s_pow ** (j + 1) * phis[..., j] / step**j for j in range(4)], axis=-1)
+        decay = np.exp(x)
+        input_response = input_modal[:, :, None, :, None] * integrals
+        force_response = force_modal[:, :, None, :] * integrals[..., 0]
+        acceleration_weights = table(5, (width,))
+        input_row, force_row = np.array([r[6] for r in rows[::2]]), np.array([r[7] for r in rows[::2]])
+        rows_tq = np.stack([to_state[:, :, THETA], acceleration_weights], axis=2)  # (S, 2, 2, W)
+        projected_input = np.einsum("skimj,skqm->skiqj", input_response, rows_tq).real
+        projected_input[:, :, :, 1, :] += input_row[:, None, None, None] * (sigma / step)[None, None, :, None] ** np.arange(4)
+        projected_force = np.einsum("skim,skqm->skiq", force_response, rows_tq).real
+        projected_force[:, :, :, 1] += force_row[:, None, None]
         return cls(step=step, gap=p.theta_fp, moment=p.K_theta * p.theta_fp,
-                   speed_index=np.tile(np.arange(s_count), runways), input_row=input_vector[:, Y_DOT].copy(),
-                   force_row=force_vector[:, Y_DOT].copy(), input_vector=input_vector, force_vector=force_vector,
-                   **tables)
+                   speed_index=np.tile(np.arange(count), runways), eigenvalues=eigenvalues, to_state=to_state,
+                   to_modal=to_modal.reshape(count, 2, width, 8), input_modal=input_modal, force_modal=force_modal,
+                   acceleration_weights=acceleration_weights, input_row=input_row, force_row=force_row,
+                   decay=decay, input_response=input_response, force_response=force_response,
+                   projected_decay=decay[:, :, :, None, :] * rows_tq[:, :, None, :, :],
+                   projected_input=projected_input, projected_force=projected_force)
 
     # ------------------------------------------------------------------------------------
+    @property
+    def substeps(self) -> int:
+        return self.decay.shape[2] - 1
+
     def region(self, theta: np.ndarray) -> np.ndarray:
         return np.where(theta >= self.gap, PLUS, np.where(theta <= -self.gap, MINUS, GAP))
 
-    def _sign(self, region: np.ndarray) -> np.ndarray:
-        return np.where(region == PLUS, 1.0, np.where(region == MINUS, -1.0, 0.0))
+    def torque(self, region: np.ndarray) -> np.ndarray:
+        """The free-play law's constant part: +/- K_theta theta_fp in contact, 0 in the gap [N m]."""
+        return np.where(region == PLUS, self.moment, np.where(region == MINUS, -self.moment, 0.0))
 
-    def _full_step(self, z: np.ndarray, region: np.ndarray, a: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        s = self.speed_index[rows]
+    def highest_frequency(self) -> float:
+        return float(np.max(np.abs(self.eigenvalues.imag)) / (2 * np.pi))
+
+    def modal(self, z: np.ndarray, rows: np.ndarray, region: np.ndarray) -> np.ndarray:
+        """Modal state (n, W) of the 8-state vectors z (n, 8) in the region's coordinates."""
         kind = (region != GAP).astype(int)
-        out = np.einsum("bij,bj->bi", self.transition[s, kind], z) + np.einsum("bij,bj->bi", self.input_gain[s, kind], a)
-        return out + self.force_gain[s, kind] * (self._sign(region) * self.moment)[:, None]
+        return np.einsum("bmj,bj->bm", self.to_modal[self.speed_index[rows], kind], z)
 
-    def _partial(self, z: np.ndarray, region: np.ndarray, a: np.ndarray, rows: np.ndarray,
-                 t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
-        """Exact advance from local time t0 to t1 (0 <= t0 <= t1 <= h) of the step, in modal form."""
-        h = self.step
-        s = self.speed_index[rows]
+    def state(self, eta: np.ndarray, rows: np.ndarray, region: np.ndarray) -> np.ndarray:
         kind = (region != GAP).astype(int)
-        span = t1 - t0
-        # input polynomial sum_j a_j (t/h)^j re-expanded in sigma = t - t0: sum_k c_k sigma^k
-        c = np.zeros((rows.size, 4))
-        for j in range(4):
-            for k in range(j + 1):
-                c[:, k] += a[:, j] / h**j * comb(j, k) * t0 ** (j - k)
-        lam = self.eigenvalues[s, kind]  # (n, 8)
-        x = lam * span[:, None]
-        phis = phi_functions(x, 4)  # (n, 8, 4)
-        # J_k = int_0^T e^{lam (T - sigma)} sigma^k d sigma = k! T^(k+1) phi_{k+1}(lam T)
-        j_int = np.stack([factorial(k) * span[:, None] ** (k + 1) * phis[..., k] for k in range(4)], axis=-1)
-        inverse = self.inverse[s, kind]
-        eta = np.einsum("bij,bj->bi", inverse, z)
-        b_modal = np.einsum("bij,bj->bi", inverse, self.input_vector[s])
-        f_modal = np.einsum("bij,bj->bi", inverse, self.force_vector[s])
-        eta = (np.exp(x) * eta + b_modal * np.einsum("bmk,bk->bm", j_int, c)
-               + f_modal * j_int[..., 0] * (self._sign(region) * self.moment)[:, None])
-        return np.einsum("bij,bj->bi", self.vectors[s, kind], eta).real
+        return np.einsum("bjm,bm->bj", self.to_state[self.speed_index[rows], kind], eta).real
 
-    def _crossing_time(self, z0: np.ndarray, z1: np.ndarray, edge: np.ndarray, t0: np.ndarray) -> np.ndarray:
-        """tau in [t0, h] where the Hermite cubic of theta through both ends meets `edge`."""
-        span = self.step - t0
-        p0, p1 = z0[:, THETA], z1[:, THETA]
-        m0, m1 = z0[:, THETA_DOT] * span, z1[:, THETA_DOT] * span
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = np.clip(np.where(p1 != p0, (edge - p0) / (p1 - p0), 0.5), 0.0, 1.0)
-        for _ in range(5):
-            s2, s3 = s * s, s * s * s
-            value = (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1 - edge
-            slope = (6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * m0 + (-6 * s2 + 6 * s) * p1 + (3 * s2 - 2 * s) * m1
-            with np.errstate(divide="ignore", invalid="ignore"):
-                s = np.clip(np.where(slope != 0, s - value / slope, s), 0.0, 1.0)
-        return t0 + s * span
+    def acceleration(self, eta: np.ndarray, rows: np.ndarray, region: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """y'' = (A_r z + b u + f F_r)[Y_DOT] [m/s^2]."""
+        s, kind = self.speed_index[rows], (region != GAP).astype(int)
+        return (np.einsum("bm,bm->b", self.acceleration_weights[s, kind], eta).real
+                + self.input_row[s] * u + self.force_row[s] * self.torque(region))
 
-    def advance(self, z: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """One exact step h of every system: z (B, 8) at t_k, a (B, 4) Hermite coefficients."""
-        region = self.region(z[:, THETA])
-        rows = np.arange(z.shape[0])
-        out = self._full_step(z, region, a, rows)
-        pending = np.flatnonzero(self.region(out[:, THETA]) != region)
-        start_state, start_time, start_region = z[pending], np.zeros(pending.size), region[pending]
-        for _ in range(8):  # crossings within one step; more than a few means h is far too large
-            if pending.size == 0:
+    def step_tables(self, rows: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Per-row full-step tables (pole, input gains, torque gain, theta row) for the region."""
+        s, kind, last = self.speed_index[rows], (region != GAP).astype(int), self.substeps
+        return (self.decay[s, kind, last], self.input_response[s, kind, last], self.force_response[s, kind, last],
+                self.to_state[s, kind, THETA])
+
+    # ------------------------------------------------------------------------------------
+    def projected(self, rows: np.ndarray, region: np.ndarray, start: np.ndarray, eta: np.ndarray,
+                  shifted: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exact (theta, y'') on the sub-points start..I of a step, staying in `region`.
+
+        eta (n, W): modal state at sub-point `start` (n,); shifted (n, 4): the input coefficients
+        re-expanded there. Returns theta and y'' (n, I+1) at sub-points start + k (k beyond I
+        repeat the last) and the valid mask (n, I+1).
+        """
+        count = self.substeps
+        s, kind = self.speed_index[rows][:, None], (region != GAP).astype(int)[:, None]
+        kk = np.minimum(np.arange(count + 1)[None, :], (count - start)[:, None])
+        values = (np.einsum("nkqm,nm->nkq", self.projected_decay[s, kind, kk], eta).real
+                  + np.einsum("nkqj,nj->nkq", self.projected_input[s, kind, kk], shifted)
+                  + self.projected_force[s, kind, kk] * self.torque(region)[:, None, None])
+        return values[..., 0], values[..., 1], np.arange(count + 1)[None, :] <= (count - start)[:, None]
+
+    def dense_acceleration(self, rows: np.ndarray, region: np.ndarray, eta: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Exact y'' at the I+1 sub-points of steps that stay in `region` (n, I+1)."""
+        return self.projected(rows, region, np.zeros(rows.size, dtype=int), eta, a)[1]
+
+    def _states(self, rows: np.ndarray, region: np.ndarray, offsets: np.ndarray, eta: np.ndarray,
+                shifted: np.ndarray) -> np.ndarray:
+        """Full modal states (n, P, W) at sub-point offsets (n, P) from a segment start."""
+        s, kind = self.speed_index[rows][:, None], (region != GAP).astype(int)[:, None]
+        return (self.decay[s, kind, offsets] * eta[:, None, :]
+                + np.einsum("npmj,nj->npm", self.input_response[s, kind, offsets], shifted)
+                + self.force_response[s, kind, offsets] * self.torque(region)[:, None, None])
+
+    def resolve(self, rows: np.ndarray, region: np.ndarray, eta: np.ndarray, a: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Steps that change region: the exact end state, its region and max |y''| inside the step.
+
+        eta (n, W): state at the step start in `region`; a (n, 4) the step's Hermite coefficients.
+        """
+        count, delta = self.substeps, 1.0 / self.substeps
+        span = self.step * delta
+        eta, region, shifted = eta.copy(), region.copy(), a.copy()
+        start = np.zeros(rows.size, dtype=int)
+        peak = np.zeros(rows.size)
+        todo = np.arange(rows.size)
+        for _ in range(16):  # crossings within one step; more than a few means h is far too large
+            r_rows, reg, first_index = rows[todo], region[todo], start[todo]
+            theta, y, valid = self.projected(r_rows, reg, first_index, eta[todo], shifted[todo])
+            leaving = valid & (self.region(theta) != reg[:, None])
+            leaving[:, 0] = False  # a segment starts inside its region (on its edge after a crossing)
+            exits = leaving.any(axis=1)
+            k1 = np.where(exits, np.argmax(leaving, axis=1), count + 1)
+            before = np.arange(count + 1)[None, :] < np.minimum(k1, count + 1 - first_index)[:, None]
+            peak[todo] = np.maximum(peak[todo], np.max(np.where(before, np.abs(y), 0.0), axis=1))
+            done = todo[~exits]
+            if done.size:  # no crossing left: the state at the step end
+                offset = (count - start[done])[:, None]
+                eta[done] = self._states(rows[done], region[done], offset, eta[done], shifted[done])[:, 0]
+            if not exits.any():
                 break
-            end = out[pending]
-            end_region = self.region(end[:, THETA])
-            # the edge crossed first: leaving the gap towards the end region, or leaving contact
-            edge = np.where(start_region == GAP, np.where(end_region == PLUS, self.gap, -self.gap),
-                            np.where(start_region == PLUS, self.gap, -self.gap))
-            tau = self._crossing_time(start_state, end, edge, start_time)
-            at_edge = self._partial(start_state, start_region, a[pending], pending, start_time, tau)
-            at_edge[:, THETA] = edge
-            new_region = np.where(start_region == GAP, np.where(edge > 0, PLUS, MINUS), GAP)
-            finished = self._partial(at_edge, new_region, a[pending], pending, tau, np.full(tau.size, self.step))
-            out[pending] = finished
-            again = self.region(finished[:, THETA]) != new_region
-            pending, start_state, start_time, start_region = (pending[again], at_edge[again], tau[again],
-                                                              new_region[again])
-        return out
+            e = np.flatnonzero(exits)
+            idx, k_hi, reg_e, rows_e = todo[e], k1[e], reg[e], r_rows[e]
+            s, kind = self.speed_index[rows_e], (reg_e != GAP).astype(int)
+            ends = self._states(rows_e, reg_e, np.stack([k_hi - 1, k_hi], axis=1), eta[idx], shifted[idx])
+            u_ends = _polynomial(shifted[idx], np.stack([k_hi - 1, k_hi], axis=1) * delta)
+            torque = self.torque(reg_e)
+            slopes = (self.eigenvalues[s, kind][:, None, :] * ends + self.input_modal[s, kind][:, None, :] * u_ends[..., None]
+                      + self.force_modal[s, kind][:, None, :] * torque[:, None, None]) * span
+            theta_ends = theta[e[:, None], np.stack([k_hi - 1, k_hi], axis=1)]
+            rates = np.einsum("npm,nm->np", slopes, self.to_state[s, kind, THETA]).real
+            edge = np.where(reg_e == GAP, np.where(theta_ends[:, 1] > 0, self.gap, -self.gap),
+                            np.where(reg_e == PLUS, self.gap, -self.gap))
+            frac = _cubic_root(theta_ends[:, 0], rates[:, 0], theta_ends[:, 1], rates[:, 1], edge)
+            f2, f3 = frac * frac, frac * frac * frac
+            at_edge = ((2 * f3 - 3 * f2 + 1)[:, None] * ends[:, 0] + (f3 - 2 * f2 + frac)[:, None] * slopes[:, 0]
+                       + (-2 * f3 + 3 * f2)[:, None] * ends[:, 1] + (f3 - f2)[:, None] * slopes[:, 1])
+            local = k_hi - 1 + frac  # the crossing, in sub-intervals from the segment start
+            u_edge = _polynomial(shifted[idx], local * delta)
+            y_edge = (np.einsum("nm,nm->n", at_edge, self.acceleration_weights[s, kind]).real
+                      + self.input_row[s] * u_edge + self.force_row[s] * torque)
+            peak[idx] = np.maximum(peak[idx], np.abs(y_edge))  # y'' is continuous across the edge
+            z = self.state(at_edge, rows_e, reg_e)
+            z[:, THETA] = edge
+            new_region = np.where(reg_e == GAP, np.where(edge > 0, PLUS, MINUS), GAP)
+            new_kind = (new_region != GAP).astype(int)
+            carried = self.modal(z, rows_e, new_region)
+            # carry the new region's state from the crossing to sub-point k_hi (3-point Gauss-Legendre)
+            lam, b_new, f_new = (t[s, new_kind] for t in (self.eigenvalues, self.input_modal, self.force_modal))
+            length = (1.0 - frac) * span
+            nodes = local[:, None] + (1.0 - frac)[:, None] * (1.0 + _GAUSS_NODES[None, :]) / 2.0  # (n, 3)
+            u_nodes = _polynomial(shifted[idx], nodes * delta)
+            lag = (k_hi[:, None] - nodes) * span  # (n, 3)
+            integrand = np.exp(lam[:, None, :] * lag[..., None]) * (
+                b_new[:, None, :] * u_nodes[..., None] + f_new[:, None, :] * self.torque(new_region)[:, None, None])
+            carried = (np.exp(lam * length[:, None]) * carried
+                       + 0.5 * length[:, None] * np.einsum("q,nqm->nm", _GAUSS_WEIGHTS, integrand))
+            eta[idx], region[idx] = carried, new_region
+            start[idx] = first_index[e] + k_hi
+            shifted[idx] = shifted_coefficients(shifted[idx], k_hi * delta)
+            todo = idx
+        else:
+            raise RuntimeError("free play: more than 16 region changes within one step; use a smaller step")
+        return eta, region, peak
 
-    def lateral_acceleration(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """y'' = (A_r z + b u + f F_r)[Y_DOT] with r the region of z."""
-        region = self.region(z[:, THETA])
-        s = self.speed_index
-        kind = (region != GAP).astype(int)
-        rate = np.einsum("bi,bi->b", self.rate_row[s, kind], z)
-        return rate + self.input_row[s] * u + self.force_row[s] * self._sign(region) * self.moment
+
+def _cubic_root(p0: np.ndarray, m0: np.ndarray, p1: np.ndarray, m1: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    """s in [0, 1] where the Hermite cubic through (p0, m0), (p1, m1) meets edge (Newton from the chord)."""
+    c0, c1 = p0 - edge, m0
+    c2, c3 = 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.clip(np.where(p1 != p0, (edge - p0) / (p1 - p0), 0.5), 0.0, 1.0)
+        for _ in range(3):  # on a sub-interval the cubic is nearly its chord: quadratic convergence
+            slope = (3 * c3 * s + 2 * c2) * s + c1
+            step = (((c3 * s + c2) * s + c1) * s + c0) / slope
+            s = np.clip(np.where(slope != 0, s - step, s), 0.0, 1.0)
+    return s

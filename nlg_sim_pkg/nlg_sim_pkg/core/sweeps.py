@@ -1,15 +1,18 @@
-"""Sweeps over speeds and runways: peak lateral acceleration (Figs 13, 16) in one batched run.
+"""Sweeps over speeds and runways: peak lateral acceleration (Figs 13, 16, 17).
 
-Each (runway, speed) pair is one constant-speed run of `duration` seconds from rest. The linear
-model goes through the exact modal stepper (lti.ModalStepper): every pair of the batch advances
-together, the runway is sampled once per track on a distance grid (track_grid.TrackGrid) and
-read at x = V t_k. This path uses N' = N in the stiffness (no vertical-load coupling of Eq. 25,
-which would make the system time-varying); F_zex of Eq. 4 is still evaluated and the fraction of
-time it unloads the wheel (N' <= 0) is reported beside every peak.
+Each (runway, speed) pair is one constant-speed run of `duration` seconds from rest. The runway
+is tabulated once (roll_moment_grid.RollMomentGrid) and read at x = V t_k. Both paths use
+N' = N in the stiffness (the vertical-load coupling of Eq. 25 would make the system
+time-varying); the linear path still evaluates F_zex of Eq. 4 and reports the fraction of time
+it unloads the wheel (N' <= 0) beside every peak.
 
-Peaks are the largest |y''| over the step grid, refined by a parabola through the largest
-sample and its neighbours, so that the step only has to resolve the response, not hit its
-crest.
+* linear: every pair is an LTI system; lti.ModalStepper runs it as compiled IIR filters.
+* free play: all pairs advance together through piecewise.FreePlayStepper, exact in each region,
+  with the region changes located inside the step.
+
+Peaks are exact: the largest |y''| over the samples, raised to the exact maximum inside the
+steps that could hide a higher crest (evaluated on a sub-grid of the exact solution), so that
+the step only has to resolve the input, not hit the crest.
 """
 
 from __future__ import annotations
@@ -22,11 +25,10 @@ import numpy as np
 
 from .gear_model import THETA, GearModel, Torsion
 from .simulation import STATE_BOUNDS
-from .lti import ModalStepper, Response
-from .piecewise import FreePlayStepper
+from .lti import ModalStepper, Response, hermite_coefficients
+from .piecewise import GAP, FreePlayStepper
 from .roll_moment_grid import RollMomentGrid
 from .runway import RunwayRealisation
-from .track_grid import TrackGrid
 
 Progress = Callable[[float], None]
 G_STANDARD = 9.80665
@@ -55,19 +57,6 @@ def refined_peak(values: np.ndarray) -> np.ndarray:
         refined = mid - (right - left) ** 2 / (8 * curvature)
     ok = (top == inner) & (curvature < 0)
     return np.where(ok, np.maximum(refined, mid), magnitude[rows, top])
-
-
-def roll_moment_input(grids: tuple[TrackGrid, TrackGrid], distance: np.ndarray, speed: np.ndarray,
-                      roll_stiffness: float, track_spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """M_alpha_ex (Eqs 5-6) and its time derivative at distances x for constant speeds V."""
-    basis = grids[0].basis(distance)
-    if grids[1].spacing != grids[0].spacing or grids[1].elevation.size != grids[0].elevation.size:
-        raise ValueError("both tracks must be sampled on the same grid")
-    (z_left, dz_left), (z_right, dz_right) = grids[0].evaluate(distance, basis), grids[1].evaluate(distance, basis)
-    ratio = (z_left - z_right) / track_spacing
-    moment = roll_stiffness * np.arctan(ratio)
-    rate = roll_stiffness * speed * (dz_left - dz_right) / track_spacing / (1.0 + ratio**2)
-    return moment, rate
 
 
 def linear_peak_sweep(
@@ -148,17 +137,20 @@ def free_play_peak_sweep(
     speeds: np.ndarray,
     runways: Mapping[str, RunwayRealisation | None],
     duration: float,
-    step: float = 2e-4,
+    step: float = 5e-4,
     initial_yaw: float = 0.0,
     settle_fraction: float = 0.0,
     progress: Progress | None = None,
-    chunk_steps: int = 2000,
+    chunk_steps: int = 500,
 ) -> PeakSweep:
     """Peak |y''| of the free-play model (N' = N) for every runway x speed, exact piecewise stepping.
 
     A runway of None means no excitation (Fig. 17: free vibration from initial_yaw [rad]). With
     settle_fraction > 0 only the last (1 - settle_fraction) of each run counts: the steady-state
-    (limit-cycle) amplitude instead of the peak over the whole run.
+    (limit-cycle) amplitude instead of the peak over the whole run. Peaks between samples: inside
+    every step that changes region the exact y'' on the stepper's sub-grid (and at the crossing)
+    counts; the other steps beside a sampled local maximum above cos(pi f h) of the running peak
+    are evaluated on the same sub-grid.
     """
     if model.torsion is not Torsion.FREE_PLAY:
         raise ValueError("free_play_peak_sweep needs the free-play torsion model")
@@ -167,36 +159,65 @@ def free_play_peak_sweep(
     p = model.params
     steps = int(round(duration / step))
     stepper = FreePlayStepper.build(model, speeds, len(names), step)
-    grids = _grids(runways, float(speeds.max()) * steps * step)
+    length = float(speeds.max()) * steps * step
+    tables = {name: RollMomentGrid.build(runway, length, p.K_alpha) for name, runway in runways.items()
+              if runway is not None}
+    cutoff = max((float(max(r.left.spatial_frequency.max(), r.right.spatial_frequency.max()))
+                  for r in runways.values() if r is not None), default=0.0)
+    highest = max(stepper.highest_frequency(), float(speeds.max()) * cutoff)
+    threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
     count = len(names) * speeds.size
+    rows = np.arange(count)
     z = np.zeros((count, 8))
     z[:, THETA] = initial_yaw
+    region = stepper.region(z[:, THETA])
+    eta = stepper.modal(z, rows, region)
+    current = _RowTables(stepper, rows, region)
     first_counted = int(round(settle_fraction * steps))
     diverged = np.zeros(count, dtype=bool)
     peaks = np.zeros(count)
-    values = np.empty((count, 0))
+    bounds = np.array([STATE_BOUNDS[k] for k in ("y", "theta", "alpha", "Delta", "psi")])
     for start in range(0, steps, chunk_steps):
         stop = min(start + chunk_steps, steps)
         t = np.arange(start, stop + 1) * step
-        u, du = _roll_inputs(grids, runways, names, speeds, t, p.K_alpha)
-        acceleration = np.empty((count, t.size))
-        acceleration[:, 0] = stepper.lateral_acceleration(z, u[:, 0])
-        for k in range(1, t.size):
-            d0, d1 = du[:, k - 1] * step, du[:, k] * step
-            u0, u1 = u[:, k - 1], u[:, k]
-            a = np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
-            z = stepper.advance(z, a)
-            acceleration[:, k] = stepper.lateral_acceleration(z, u1)
-        counted = slice(max(first_counted - start, 0), None)
-        window = np.concatenate([values, acceleration[:, counted]], axis=1)
-        if window.shape[1] >= 3:
-            peaks = np.maximum(peaks, refined_peak(window))
-        values = window[:, -2:]
-        bounds = np.array([STATE_BOUNDS[k] for k in ("y", "theta", "alpha", "Delta", "psi")])
-        escaped = ~np.all(np.isfinite(z), axis=1) | np.any(np.abs(z[:, [0, 1, 2, 6, 7]]) > bounds, axis=1)
-        if escaped.any():
+        u, du = _roll_inputs(tables, names, speeds, t)
+        coefficients = hermite_coefficients(u, du, step)  # (B, 4, K)
+        span = stop - start
+        history = np.empty((count, eta.shape[1], span + 1), complex)
+        regions = np.empty((count, span + 1), dtype=np.int8)
+        event = np.zeros((count, span), dtype=bool)
+        acceleration = np.empty((count, span + 1))
+        history[:, :, 0], regions[:, 0] = eta, region
+        acceleration[:, 0] = current.acceleration(eta, u[:, 0])
+        for k in range(span):
+            a = coefficients[:, :, k]
+            new = current.pole * eta + np.einsum("bmj,bj->bm", current.gains, a) + current.kick
+            theta = (current.theta_row * new).real.sum(axis=1)
+            changed = np.flatnonzero(stepper.region(theta) != region)
+            if changed.size:
+                end, end_region, inside = stepper.resolve(changed, region[changed], eta[changed], a[changed])
+                new[changed] = end
+                region[changed] = end_region
+                current.update(changed, end_region)
+                event[changed, k] = True
+                if start + k >= first_counted:
+                    peaks[changed] = np.maximum(peaks[changed], inside)
+            eta = new
+            history[:, :, k + 1], regions[:, k + 1] = eta, region
+            acceleration[:, k + 1] = current.acceleration(eta, u[:, k + 1])
+        first = max(first_counted - start, 0)
+        if first <= span:
+            magnitude = np.abs(acceleration[:, first:])
+            peaks = np.maximum(peaks, magnitude.max(axis=1))
+            peaks = _refine_free_play(stepper, peaks, magnitude, first, history, regions, event, coefficients,
+                                      threshold)
+        state = stepper.state(eta, rows, region)
+        escaped = ~np.all(np.isfinite(state), axis=1) | np.any(np.abs(state[:, [0, 1, 2, 6, 7]]) > bounds, axis=1)
+        if escaped.any():  # frozen at rest; the row is reported as diverged
             diverged |= escaped
-            z[escaped] = 0.0  # frozen at rest; the row is reported as diverged
+            bad = np.flatnonzero(escaped)
+            eta[bad], region[bad] = 0.0, GAP
+            current.update(bad, region[bad])
         if progress is not None:
             progress(stop / steps)
     shape = (len(names), speeds.size)
@@ -206,6 +227,55 @@ def free_play_peak_sweep(
                      diverged=diverged.reshape(shape))
 
 
+class _RowTables:
+    """The full-step tables of every row for the region it is in (re-gathered when it changes)."""
+
+    def __init__(self, stepper: FreePlayStepper, rows: np.ndarray, region: np.ndarray) -> None:
+        self.stepper = stepper
+        s = stepper.speed_index[rows]
+        self.input_row, self.force_row = stepper.input_row[s], stepper.force_row[s]
+        self.pole, self.gains, self.kick, self.theta_row, self.weights, self.torque = self._gather(rows, region)
+
+    def _gather(self, rows: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, ...]:
+        st = self.stepper
+        s, kind = st.speed_index[rows], (region != GAP).astype(int)
+        pole, gains, force, theta_row = st.step_tables(rows, region)
+        torque = st.torque(region)
+        return pole, gains, force * torque[:, None], theta_row, st.acceleration_weights[s, kind], torque
+
+    def update(self, rows: np.ndarray, region: np.ndarray) -> None:
+        for target, value in zip((self.pole, self.gains, self.kick, self.theta_row, self.weights, self.torque),
+                                 self._gather(rows, region)):
+            target[rows] = value
+
+    def acceleration(self, eta: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return (self.weights * eta).real.sum(axis=1) + self.input_row * u + self.force_row * self.torque
+
+
+def _refine_free_play(stepper: FreePlayStepper, peaks: np.ndarray, magnitude: np.ndarray, first: int,
+                      history: np.ndarray, regions: np.ndarray, event: np.ndarray, coefficients: np.ndarray,
+                      threshold: float) -> np.ndarray:
+    """Raise each row's peak to the exact sub-grid maximum of the steps (without a region change:
+    those were evaluated while stepping) beside its candidate samples; magnitude starts at sample `first`."""
+    crest = np.zeros(magnitude.shape, dtype=bool)
+    crest[:, 1:-1] = (magnitude[:, 1:-1] >= magnitude[:, :-2]) & (magnitude[:, 1:-1] >= magnitude[:, 2:])
+    crest[:, [0, -1]] = True
+    rows, samples = np.nonzero(crest & (magnitude >= threshold * peaks[:, None]))
+    samples = samples + first
+    last = event.shape[1]
+    interval_rows = np.concatenate([rows[samples > first], rows[samples < last]])
+    interval = np.concatenate([samples[samples > first] - 1, samples[samples < last]])
+    keep = ~event[interval_rows, interval]
+    interval_rows, interval = interval_rows[keep], interval[keep]
+    if interval_rows.size == 0:
+        return peaks
+    dense = stepper.dense_acceleration(interval_rows, regions[interval_rows, interval].astype(int),
+                                       history[interval_rows, :, interval], coefficients[interval_rows, :, interval])
+    out = peaks.copy()
+    np.maximum.at(out, interval_rows, refined_peak(dense))
+    return out
+
+
 def _checked_speeds(speeds: np.ndarray) -> np.ndarray:
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or speeds.size == 0 or np.any(~np.isfinite(speeds)) or np.any(speeds < 0):
@@ -213,27 +283,13 @@ def _checked_speeds(speeds: np.ndarray) -> np.ndarray:
     return speeds
 
 
-def _grids(runways: Mapping[str, RunwayRealisation | None], length: float) -> dict[str, tuple[TrackGrid, TrackGrid]]:
-    grids = {}
-    for name, runway in runways.items():
-        if runway is None:
-            continue
-        cutoff = float(max(runway.left.spatial_frequency.max(), runway.right.spatial_frequency.max()))
-        grids[name] = (TrackGrid.sample(runway.left, length, cutoff), TrackGrid.sample(runway.right, length, cutoff))
-    return grids
-
-
-def _roll_inputs(grids: dict[str, tuple[TrackGrid, TrackGrid]], runways: Mapping[str, RunwayRealisation | None],
-                 names: tuple[str, ...], speeds: np.ndarray, t: np.ndarray, roll_stiffness: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def _roll_inputs(tables: Mapping[str, RollMomentGrid], names: tuple[str, ...], speeds: np.ndarray,
+                 t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """M_alpha_ex and its rate for every (runway, speed) row at times t (zeros without a runway)."""
     u = np.zeros((len(names) * speeds.size, t.size))
     du = np.zeros_like(u)
     for r, name in enumerate(names):
-        runway = runways[name]
-        if runway is None:
-            continue
-        rows = slice(r * speeds.size, (r + 1) * speeds.size)
-        x = speeds[:, None] * t[None, :]
-        u[rows], du[rows] = roll_moment_input(grids[name], x, speeds[:, None], roll_stiffness, runway.track_spacing)
+        if name in tables:
+            rows = slice(r * speeds.size, (r + 1) * speeds.size)
+            u[rows], du[rows] = tables[name].roll_input(speeds[:, None] * t[None, :], speeds[:, None])
     return u, du

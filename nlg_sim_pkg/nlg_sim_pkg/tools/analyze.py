@@ -158,7 +158,7 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
         sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 5e-4,  # type: ignore[arg-type]
                                   nose_load=ps.runway.N_ng, progress=bar)
     else:
-        sweep = free_play_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 2e-4,
+        sweep = free_play_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 5e-4,
                                      initial_yaw=args.initial_yaw, settle_fraction=args.settle, progress=bar)
     if bar is not None:
         bar.close()
@@ -278,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=cli_types.seed, default=1)
     p.add_argument("--duration", type=cli_types.positive, default=15.0, help="s per run")
     p.add_argument("--step", type=cli_types.positive, default=None,
-                   help="s (exact stepping: sets the resolution only; default 5e-4 linear, 2e-4 free play)")
+                   help="s (exact stepping: sets the resolution only; default 5e-4)")
     p.add_argument("--model", choices=["linear", "free-play"], default="linear")
     p.add_argument("--initial-yaw", type=cli_types.finite, default=0.0, help="rad, free-play runs (Fig. 17: e.g. 1e-3)")
     p.add_argument("--settle", type=cli_types.fraction, default=0.0,
