@@ -67,10 +67,12 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import struct
 import sys
 import threading
 import time
 from itertools import chain
+from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -80,6 +82,7 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.type_support import check_is_valid_msg_type
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -92,6 +95,7 @@ from .ros_params import Spec, declare, help_text, load_parameter_set
 
 NAME = "gear_dynamics"
 STATE_TOPIC = "/gear/state"
+FRAME_ID = "nose_gear"
 EXCITATION_TOPIC = "/runway/excitation"
 TORQUE_TOPIC = "/gear/steering_torque"
 MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped and counted
@@ -167,6 +171,94 @@ def _set_slice(ns: int) -> str | None:
     return None
 
 
+# --- wire format ----------------------------------------------------------------------------
+# At a state every 1 ms the generated Python message classes cost more than the physics: filling
+# a GearState (a property setter per field) and rclpy's conversion to C before serialising, and on
+# the way in the conversion of each RunwayExcitation to Python objects (Header, Time, ...). The
+# node therefore writes GearState as CDR bytes itself (publish() of bytes is rclpy's raw path)
+# and, in realtime, reads the few excitation fields it uses straight from the received bytes.
+# Both are checked against rclpy's own serialisation when the node starts (layout, endianness,
+# a changed .msg): on any mismatch the node uses the typed messages instead, and says so.
+CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian (Fast DDS on x86-64/aarch64)
+STATE_DOUBLES = ("speed", "distance", "lateral_deflection", "yaw_angle", "roll_angle", "tire_lateral_deflection",
+                 "tire_twist", "lateral_velocity", "yaw_rate", "roll_rate", "lateral_acceleration",
+                 "hub_lateral_acceleration", "torsional_moment", "steering_torque", "tire_side_force",
+                 "vertical_load")
+
+
+class StateWire:
+    """GearState as little-endian CDR: header (stamp, frame_id), two bools, 16 float64, uint64 step."""
+
+    def __init__(self, frame_id: str) -> None:
+        self.frame_id = frame_id
+        frame = frame_id.encode() + b"\x00"
+        pad = (-(12 + len(frame) + 2)) % 8  # the float64 are 8-aligned (offsets after the encapsulation)
+        self._struct = struct.Struct(f"<4siII{len(frame)}s??{pad}x16dQ")
+        self._frame = (len(frame), frame)
+
+    def pack(self, ns: int, contact: bool, unloaded: bool, doubles: tuple[float, ...] | list[float],
+             step: int) -> bytes:
+        return self._struct.pack(CDR_LE, ns // 1_000_000_000, ns % 1_000_000_000, *self._frame, contact, unloaded,
+                                 *doubles, step)
+
+    def agrees_with_rclpy(self) -> bool:
+        """The bytes decode (rclpy) to the message they were packed from, at rclpy's length."""
+        msg = GearState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345_678_901, self.frame_id
+        msg.free_play_contact, msg.wheel_unloaded, msg.step = True, False, 2**40 + 3
+        doubles = tuple(-1.5 ** i for i in range(len(STATE_DOUBLES)))
+        for name, value in zip(STATE_DOUBLES, doubles):
+            setattr(msg, name, value)
+        try:
+            data = self.pack(12 * 1_000_000_000 + 345_678_901, True, False, doubles, 2**40 + 3)
+            return (len(data) == len(serialize_message(msg))
+                    and deserialize_message(data, GearState) == msg)
+        except Exception:  # noqa: BLE001 - any failure means: do not use it
+            return False
+
+
+class Excitation(NamedTuple):
+    """The RunwayExcitation fields the gear node uses (realtime intake, read from the CDR bytes)."""
+
+    wheel_unloaded: bool
+    speed: float
+    acceleration: float
+    distance: float
+    left_elevation: float
+    right_elevation: float
+    roll_excitation_angle: float
+    roll_moment: float
+    vertical_force: float
+
+
+_EXCITATION_DOUBLES = struct.Struct("<8d")
+
+
+def parse_excitation(data: bytes) -> Excitation | None:
+    """A RunwayExcitation from its CDR bytes (little endian); None if it is not that encoding."""
+    if data[:2] != CDR_LE[:2]:
+        return None
+    end = 16 + int.from_bytes(data[12:16], "little")  # after frame_id (its length includes the NUL)
+    doubles = 4 + (end - 4 + 1 + 7) // 8 * 8  # the bool, then 8-aligned float64
+    return Excitation(bool(data[end]), *_EXCITATION_DOUBLES.unpack_from(data, doubles))
+
+
+def excitation_parser_agrees_with_rclpy() -> bool:
+    for frame_id in ("", "a", "runway_frame"):
+        msg = RunwayExcitation()
+        msg.header.frame_id, msg.wheel_unloaded = frame_id, True
+        values = [0.5 + i * 1.25 for i in range(8)]
+        for name, value in zip(Excitation._fields[1:], values):
+            setattr(msg, name, value)
+        try:
+            parsed = parse_excitation(serialize_message(msg))
+        except Exception:  # noqa: BLE001
+            return False
+        if parsed is None or parsed != Excitation(True, *values):
+            return False
+    return True
+
+
 def lockstep_qos() -> QoSProfile:
     """QoS of the pipelined lockstep excitation: nothing lost, a late subscriber still gets it."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_DEPTH,
@@ -208,9 +300,17 @@ class GearDynamicsNode(Node):
         self._answered_ns = -1  # stamp of the last state whose torque was applied
         self._clock_ns = -1  # last /clock published
         self.waiting_for = ""
-        # preallocated outputs: publish() serialises at once, so one message each is refilled
+        # outputs: GearState as CDR bytes packed here (see "wire format"), else one preallocated
+        # message refilled (publish() serialises at once)
+        self._wire: StateWire | None = StateWire(FRAME_ID)
         self._state_msg = GearState(check_fields=False)  # fields are set as float/int/bool below
-        self._state_msg.header.frame_id = "nose_gear"
+        self._state_msg.header.frame_id = FRAME_ID
+        self._raw_intake = not (self.fast or self.lockstep) and excitation_parser_agrees_with_rclpy()
+        if not self._wire.agrees_with_rclpy():
+            self._wire = None
+            self.get_logger().warning("GearState CDR packing disagrees with rclpy here: publishing typed messages")
+        if not (self.fast or self.lockstep or self._raw_intake):
+            self.get_logger().warning("RunwayExcitation CDR reading disagrees with rclpy here: taking typed messages")
         self._clock_msg = ClockMsg()
         self._inputs_key: tuple[RunwayExcitation, float] | None = None
         self._inputs_cached: StepInputs | None = None
@@ -311,15 +411,18 @@ class GearDynamicsNode(Node):
 
     def _take_excitations(self) -> None:
         """Realtime: the latest valid excitation of those queued since the last tick."""
-        intake = self._intake
+        intake, raw = self._intake, self._raw_intake
         assert intake is not None
         while True:
             with intake:
-                taken = intake.take_message(RunwayExcitation, False)
+                taken = intake.take_message(RunwayExcitation, raw)
             if taken is None:
                 return
-            if self._valid_excitation(taken[0]):
-                self.excitation = taken[0]
+            msg = taken[0]
+            if raw:
+                msg = parse_excitation(msg) or deserialize_message(msg, RunwayExcitation)
+            if self._valid_excitation(msg):
+                self.excitation = msg
 
     def _inputs(self) -> StepInputs:
         e = self.excitation
@@ -495,20 +598,21 @@ class GearDynamicsNode(Node):
         if not all(map(math.isfinite, chain(x, v, qdd, (hub, moment, side_force, load)))):
             self._diverge(f"non-finite output at step {s.step}")
             return False
-        msg = self._state_msg  # check_fields=False: every value below is a Python float/int/bool
         ns = s.step * self.dt_ns + (0 if (self.fast or self.lockstep) else self._epoch_ns)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
-        msg.free_play_contact, msg.wheel_unloaded = bool(s.free_play_contact), bool(s.wheel_unloaded)
-        msg.speed, msg.distance = float(s.speed), float(e.distance if e is not None else 0.0)
-        (msg.lateral_deflection, msg.yaw_angle, msg.roll_angle, msg.tire_lateral_deflection,
-         msg.tire_twist) = x
-        msg.lateral_velocity, msg.yaw_rate, msg.roll_rate = v[:3]
-        msg.lateral_acceleration = qdd[0]
-        msg.hub_lateral_acceleration = hub
-        msg.torsional_moment, msg.steering_torque = moment, float(s.steering_torque)
-        msg.tire_side_force, msg.vertical_load = side_force, load
-        msg.step = s.step
-        self._state_pub.publish(msg)
+        # in the order of STATE_DOUBLES (GearState.msg)
+        doubles = (float(s.speed), float(e.distance if e is not None else 0.0), *x, *v[:3], qdd[0], hub, moment,
+                   float(s.steering_torque), side_force, load)
+        if self._wire is not None:
+            self._state_pub.publish(self._wire.pack(ns, bool(s.free_play_contact), bool(s.wheel_unloaded), doubles,
+                                                    s.step))
+        else:
+            msg = self._state_msg  # check_fields=False: every value below is a Python float/int/bool
+            msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            msg.free_play_contact, msg.wheel_unloaded = bool(s.free_play_contact), bool(s.wheel_unloaded)
+            for name, value in zip(STATE_DOUBLES, doubles):
+                setattr(msg, name, value)
+            msg.step = s.step
+            self._state_pub.publish(msg)
         self.counts["published"] += 1
         if self._clock_pub is not None and (s.step // self.publish_every) % self.clock_every == 0:
             self._publish_clock(ns)
