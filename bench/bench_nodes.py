@@ -8,10 +8,12 @@
    SingleThreadedExecutor (this file with --bare): the same figures; the ratios gear / bare.
 3. lockstep with shimmy_damper in the loop (publish_every 1: one state -> torque round trip per
    step): steps per second, per-step loop time p50/p99 at the subscriber, CPU and RSS of each
-   node; and lockstep without a controller for comparison.
+   node; with /clock after every state (the default) and with clock_every 10 (a 10 ms sim
+   clock: fewer callbacks in the use_sim_time nodes); and lockstep without a controller.
 
-The phases run one after the other (each alone on the 2 cores, apart from other users' load,
-which is printed); about 90 s in all. Options: --seconds N per measured phase (default 15).
+The measuring node (the probe here) spins rclpy's EventsExecutor, the same in every phase. The
+phases run one after the other (each alone on the 2 cores, apart from other users' load, which
+is printed, and the probe's own CPU); about 80 s in all. Options: --seconds N per measured phase (default 15).
 RSS growth over a 10-minute realtime run: --seconds 600 (not the default: too long for make bench).
 """
 
@@ -30,6 +32,10 @@ from pathlib import Path
 import numpy as np
 
 TICKS = os.sysconf("SC_CLK_TCK")
+# (label, controller_in_loop, clock_every): /clock with every state (the default) costs every
+# use_sim_time node (runway, speed_ramp) a callback per step; clock_every 10 is a 10 ms sim clock
+LOCKSTEP_PHASES = (("lockstep+damper", True, 1), ("lockstep+damper, clock_every 10", True, 10),
+                   ("lockstep", False, 1))
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
@@ -126,12 +132,15 @@ class Probe:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from nlg_msgs.msg import GearState, SteeringTorque
+        from rclpy.experimental import EventsExecutor
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(f"bench_probe_{os.getpid()}", context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        # the measuring node: rclpy's EventsExecutor, which costs far less CPU per message than the
+        # SingleThreadedExecutor, so that the probe perturbs the nodes it measures less (same probe in every phase)
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.arrivals: list[tuple[float, int, float]] = []  # (monotonic, step, steering_torque)
         self.diag: list[dict[str, str]] = []
@@ -177,6 +186,7 @@ class Probe:
 
 
 def measure(nodes: Nodes, probe: Probe, names: list[str], seconds: float, torque_every: float = 0.0) -> dict:
+    probe0 = time.process_time()
     cpu0 = {n: cpu_seconds(nodes.pid(n)) for n in names}
     rss0 = {n: rss_mb(nodes.pid(n)) for n in names}
     first = len(probe.arrivals)
@@ -185,6 +195,7 @@ def measure(nodes: Nodes, probe: Probe, names: list[str], seconds: float, torque
     probe.spin(seconds, torque_every)
     wall = time.monotonic() - wall0
     cpu = {n: 100.0 * (cpu_seconds(nodes.pid(n)) - cpu0[n]) / wall for n in names}
+    cpu["probe"] = 100.0 * (time.process_time() - probe0) / wall
     rss1 = {n: rss_mb(nodes.pid(n)) for n in names}
     arrivals = probe.arrivals[first:]
     return {"wall": wall, "states": len(arrivals), "arrivals": arrivals, "cpu": cpu, "rss0": rss0, "rss1": rss1,
@@ -242,12 +253,14 @@ def main() -> int:
     lines = [line for line in out["bare"].splitlines() if line.startswith("{")]
     results["bare"]["self"] = json.loads(lines[-1]) if lines else {}
 
-    # 3. lockstep with the damper in the loop, then without a controller
-    for label, loop in (("lockstep+damper", True), ("lockstep", False)):
+    # 3. lockstep with the damper in the loop (default /clock with every state, then a 10 ms /clock),
+    #    then without a controller
+    for label, loop, clock_every in LOCKSTEP_PHASES:
         probe = Probe()
         try:
             nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
-                        clock_mode="lockstep", controller_in_loop=loop, min_subscribers=2 if loop else 1)
+                        clock_mode="lockstep", controller_in_loop=loop, min_subscribers=2 if loop else 1,
+                        clock_every=clock_every)
             nodes.start("runway", "nlg_sim_pkg.nodes.runway", clock_mode="lockstep", use_sim_time=True)
             nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", use_sim_time=True, start_speed=30.0,
                         end_speed=30.0, rate=0.0)
@@ -285,22 +298,24 @@ def main() -> int:
           f"{bare['rss0']['bare']:6.1f} -> {bare['rss1']['bare']:5.1f}")
     print(f"  bare: lateness from the rcl timer grid point each call was due at (rcl skips missed periods "
           f"instead of catching up: {b.get('missed', '?')} of {b.get('ticks', 0) + b.get('missed', 0)} missed); "
-          f"gear: lateness from its publication grid, a late tick catches up (so it can exceed 1 ms)")
+          f"gear: wake-up of its pacing thread minus the publication deadline, a late tick catches up "
+          f"(so it can exceed 1 ms)")
     print(f"  gear: p50/p99 are medians of the node's 1-s windows (worst window p99 {rt_p99_worst:.3f} ms), "
           f"late ticks (> 1 period) {late}; the gear node also takes 500 excitations/s from the runway "
-          f"(CPU {rt['cpu']['runway']:.1f}%), the bare node takes nothing")
+          f"(CPU {rt['cpu']['runway']:.1f}%), the bare node takes nothing; the probe (this process) "
+          f"{rt['cpu']['probe']:.1f}% / {bare['cpu']['probe']:.1f}%")
     lat = rt["torque_latency_ms"]
     print(f"steering torque published -> first GearState carrying it (realtime, 1 kHz ticks): "
           f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms, max {max(lat, default=float('nan')):.2f} ms "
           f"({len(lat)} of {rt['torques_sent']} seen)")
-    for label in ("lockstep+damper", "lockstep"):
+    for label, _, _ in LOCKSTEP_PHASES:
         r = results[label]
         steps = [a[1] for a in r["arrivals"]]
         times = np.array([a[0] for a in r["arrivals"]])
         rate = (steps[-1] - steps[0]) / (times[-1] - times[0]) if len(steps) > 1 else float("nan")
         gaps = np.diff(times) * 1e3
         cpus = ", ".join(f"{n} {c:.0f}%" for n, c in r["cpu"].items())
-        rss = ", ".join(f"{n} {r['rss1'][n]:.0f}" for n in r["cpu"])
+        rss = ", ".join(f"{n} {r['rss1'][n]:.0f}" for n in r["rss1"])
         print(f"{label} (dt 1 ms, a state every step): {rate:.0f} steps/s = {rate / 1000:.2f} x real time; "
               f"state-to-state p50 {pct(gaps, 50):.2f} ms, p99 {pct(gaps, 99):.2f} ms; CPU {cpus}; RSS [MB] {rss}")
     print(f"RSS [MB] realtime phase: " + ", ".join(
