@@ -1,12 +1,17 @@
-"""Fig. 16-style sweep benchmark (issue 3): 3 runways x 301 speeds x 15 s, linear model.
+"""Fig. 16-style sweep benchmark (issue 3): 3 runways x 301 speeds x 15 s, linear and free play.
 
-Side by side in one run, same scenario, same accuracy (peaks within 0.1 % of DOP853):
-  core    core.sweeps.linear_peak_sweep (exact modal stepping, batched), everything included
-  C loop  a plain compiled loop of the same fixed-step update z <- Phi z + Gamma a (built here
-          with gcc -O2), fed the same precomputed inputs (input generation NOT included)
+Side by side in one run, on the same scenario, compared at EQUAL ACCURACY:
+  core    core.sweeps (exact modal filters / exact piecewise stepping), everything included
+  C loop  a plain compiled loop of the same fixed-step update z <- Phi z + Gamma a (gcc -O2), fed
+          precomputed inputs (input generation NOT included in its time); peak by a parabola
+          through the top sample (linear), or the largest sample (free play: the region is chosen
+          per step, no crossing refinement: a lower bound on the cost of that update in C)
   scipy   solve_ivp(DOP853) runs on a sample of speeds, scaled to the whole sweep
-Prints both ratios and the single-run step cost. Free play: the batched free-play sweep is not
-built yet; its line says so.
+Accuracy is the largest relative peak difference over all 903 runs against a reference run of
+the core at a finer step (exact stepping converges to the model; the core itself is checked
+against DOP853 in tests/core/test_sweeps.py). Each implementation runs on a ladder of steps,
+coarsest first; the ratio is taken at equal accuracy: each at its coarsest step within the
+issue's 0.1 %. The ratio at the C loop's coarsest step, whatever its accuracy, is printed too.
 """
 
 from __future__ import annotations
@@ -20,30 +25,31 @@ from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 from nlg_sim_pkg.config_files import config_file
 from nlg_sim_pkg.core import parameters
-from nlg_sim_pkg.core.gear_model import GearModel
-from nlg_sim_pkg.core.lti import ModalStepper
+from nlg_sim_pkg.core.gear_model import Y_DOT, GearModel, Torsion
+from nlg_sim_pkg.core.roll_moment_grid import RollMomentGrid
 from nlg_sim_pkg.core.runway import RunwayRealisation, psd_for_class
 from nlg_sim_pkg.core.simulation import GearSimulator, StepInputs
-from nlg_sim_pkg.core.sweeps import linear_peak_sweep, refined_peak, roll_moment_input
-from nlg_sim_pkg.core.track_grid import TrackGrid
-from scipy.linalg import expm
+from nlg_sim_pkg.core.sweeps import free_play_peak_sweep, linear_peak_sweep
 
 RUNWAYS = ("smooth-correlated", "moderately-rough-correlated", "rough-correlated")
 SPEEDS_KMH = np.linspace(0.0, 300.0, 301)
 DURATION = 15.0
-STEP = 5e-4  # core linear: exact steps + dense peak refinement, peaks within ~3e-5 of DOP853
-C_STEP = 2e-4  # the C loop refines its peak with a parabola: ~2e-4 at this step (0.1 % needs <= ~3e-4)
-FREE_PLAY_STEP = 2e-4  # core free play: exact piecewise steps, ~1e-5
+STEP = 5e-4  # the core's default step (exact stepping: it sets the resolution only)
+LINEAR_STEPS = (1e-3, 5e-4)  # the core's linear ladder, coarsest first
+ACCURACY = 1e-3  # the issue's bound on peaks
+C_STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5)
+PREDICTABLE_WINDOW = 0.5  # s: free-play accuracy is measured on the first half second (chaos, see below)
 
 C_SOURCE = r"""
-/* z <- Phi z + G a_k ; y'' = c.z + d u ; peak |y''| over the run, refined by a parabola. */
 #include <math.h>
+/* z <- Phi z + G a_k ; y'' = c.z + d u ; peak |y''| over the run, refined by a parabola. */
 double run(int steps, const double *phi, const double *gam, const double *c, double d,
            const double *u, const double *du, double h) {
-  double z[8] = {0}, zn[8], peak = 0.0, y1 = 0.0, y2 = 0.0;
+  double z[8] = {0}, zn[8], peak = fabs(d * u[0]), y1 = d * u[0], y2 = 0.0;
   for (int k = 0; k < steps; ++k) {
     double u0 = u[k], u1 = u[k + 1], d0 = du[k] * h, d1 = du[k + 1] * h;
     double a[4] = {u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1};
@@ -56,7 +62,7 @@ double run(int steps, const double *phi, const double *gam, const double *c, dou
     double y = d * u1;
     for (int i = 0; i < 8; ++i) { z[i] = zn[i]; y += c[i] * z[i]; }
     double a0 = fabs(y2), a1 = fabs(y1), a2 = fabs(y);
-    if (a1 >= a0 && a1 >= a2 && a1 > peak) {          /* parabola through the top sample */
+    if (k > 0 && a1 >= a0 && a1 >= a2 && a1 >= peak) {   /* parabola through the running top sample */
       double curv = a0 - 2 * a1 + a2, top = a1;
       if (curv < 0) top = a1 - (a2 - a0) * (a2 - a0) / (8 * curv);
       if (top > peak) peak = top;
@@ -67,12 +73,11 @@ double run(int steps, const double *phi, const double *gam, const double *c, dou
   return peak;
 }
 
-/* free play: region chosen at each step start (no crossing-time refinement: a lower bound on
-   the cost of the same piecewise update in C) */
+/* free play: region chosen at each step start from theta (no crossing-time refinement) */
 double run_free_play(int steps, const double *phi, const double *gam, const double *force,
-                     const double *c, const double *dd, double d, double fy, double gap, double moment,
+                     const double *c, double d, double fy, double gap, double moment,
                      const double *u, const double *du, double h) {
-  double z[8] = {0}, zn[8], peak = 0.0;
+  double z[8] = {0}, zn[8], peak = fabs(d * u[0]);
   for (int k = 0; k < steps; ++k) {
     int r = fabs(z[1]) < gap ? 0 : 1;
     double sign = z[1] >= gap ? 1.0 : (z[1] <= -gap ? -1.0 : 0.0);
@@ -90,10 +95,11 @@ double run_free_play(int steps, const double *phi, const double *gam, const doub
     for (int i = 0; i < 8; ++i) { z[i] = zn[i]; y += c[8 * r + i] * z[i]; }
     if (fabs(y) > peak) peak = fabs(y);
   }
-  (void)dd;
   return peak;
 }
 """
+
+POINTER = ctypes.POINTER(ctypes.c_double)
 
 
 def build_c_loop(directory: Path) -> ctypes.CDLL:
@@ -101,58 +107,88 @@ def build_c_loop(directory: Path) -> ctypes.CDLL:
     source.write_text(C_SOURCE)
     subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(source), "-o", str(library), "-lm"], check=True)
     lib = ctypes.CDLL(str(library))
-    pointer = ctypes.POINTER(ctypes.c_double)
     lib.run.restype = ctypes.c_double
-    lib.run.argtypes = [ctypes.c_int, pointer, pointer, pointer, ctypes.c_double, pointer, pointer, ctypes.c_double]
+    lib.run.argtypes = [ctypes.c_int, POINTER, POINTER, POINTER, ctypes.c_double, POINTER, POINTER, ctypes.c_double]
     lib.run_free_play.restype = ctypes.c_double
-    lib.run_free_play.argtypes = [ctypes.c_int, pointer, pointer, pointer, pointer, pointer, ctypes.c_double,
-                                  ctypes.c_double, ctypes.c_double, ctypes.c_double, pointer, pointer, ctypes.c_double]
+    lib.run_free_play.argtypes = [ctypes.c_int, POINTER, POINTER, POINTER, POINTER, ctypes.c_double, ctypes.c_double,
+                                  ctypes.c_double, ctypes.c_double, POINTER, POINTER, ctypes.c_double]
     return lib
 
 
-def real_discretisation(model: GearModel, speed: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def discretisation(model: GearModel, speed: float, h: float) -> dict[str, np.ndarray | float]:
+    """Phi, Gamma (Hermite coefficients), free-play torque gain, y'' row: the exact real step."""
     system = model.first_order(speed)
     a, e = system.state_matrix, system.force_matrix
-    aug = np.zeros((12, 12))
-    aug[:8, :8], aug[:8, 8] = a, -e[:, 2]
+    aug = np.zeros((13, 13))
+    aug[:8, :8], aug[:8, 8], aug[:8, 12] = a, -e[:, 2], e[:, 1]
     aug[8, 9] = aug[9, 10] = aug[10, 11] = 1.0
     block = expm(aug * h)
-    gamma = block[:8, 8:] * np.array([1.0, 1.0 / h, 2.0 / h**2, 6.0 / h**3])
-    return block[:8, :8].copy(), gamma, a[3].copy(), float(-e[3, 2])
+    return {"phi": block[:8, :8].copy(), "gamma": block[:8, 8:12] * np.array([1.0, 1.0 / h, 2.0 / h**2, 6.0 / h**3]),
+            "force": block[:8, 12].copy(), "row": a[Y_DOT].copy(), "d": float(-e[Y_DOT, 2]), "fy": float(e[Y_DOT, 1])}
 
 
-def free_play(ps: parameters.ParameterSet, runways: dict, grids: dict, speeds: np.ndarray, lib_path: None) -> None:
-    """The same sweep with free play: core exact piecewise stepping vs a C loop of the region-per-step update."""
-    from nlg_sim_pkg.core.gear_model import Torsion
-    from nlg_sim_pkg.core.piecewise import FreePlayStepper
-    from nlg_sim_pkg.core.sweeps import free_play_peak_sweep
+def c_args(keep: list, *arrays: np.ndarray) -> list:
+    """ctypes pointers to contiguous copies of arrays; the copies are kept alive in `keep`."""
+    contiguous = [np.ascontiguousarray(x, dtype=float) for x in arrays]
+    keep.extend(contiguous)
+    return [x.ctypes.data_as(POINTER) for x in contiguous]
 
-    model = GearModel(ps.gear, torsion=Torsion.FREE_PLAY)
-    start = time.perf_counter()
-    sweep = free_play_peak_sweep(model, speeds, runways, DURATION, step=FREE_PLAY_STEP)
-    core_time = time.perf_counter() - start
-    steps = int(round(DURATION / FREE_PLAY_STEP))
-    stepper = FreePlayStepper.build(model, speeds, 1, FREE_PLAY_STEP)
-    t = np.arange(steps + 1) * FREE_PLAY_STEP
-    pointer = ctypes.POINTER(ctypes.c_double)
-    c_time = 0.0
-    with tempfile.TemporaryDirectory() as tmp:
-        lib = build_c_loop(Path(tmp))
-        for s, speed in enumerate(speeds):
-            tables = [np.ascontiguousarray(a) for a in (stepper.transition[s], stepper.input_gain[s], stepper.force_gain[s],
-                                                         stepper.rate_row[s])]
-            for name in RUNWAYS:
-                u, du = roll_moment_input(grids[name], speed * t, np.full_like(t, speed), ps.gear.K_alpha, ps.runway.S_y)
-                u, du = np.ascontiguousarray(u), np.ascontiguousarray(du)
+
+def c_sweep(lib: ctypes.CDLL, ps: parameters.ParameterSet, tables: dict[str, RollMomentGrid], speeds: np.ndarray,
+            h: float, free_play: bool, duration: float = DURATION) -> tuple[float, np.ndarray]:
+    """Time (C loop only) and peaks of the C loop at step h over the whole sweep."""
+    steps = int(round(duration / h))
+    t = np.arange(steps + 1) * h
+    peaks = np.zeros((len(RUNWAYS), speeds.size))
+    elapsed = 0.0
+    kinds = (GearModel(ps.gear, torsion=Torsion.IN_GAP), GearModel(ps.gear)) if free_play else (GearModel(ps.gear),)
+    for s, speed in enumerate(speeds):
+        parts = [discretisation(m, float(speed), h) for m in kinds]
+        for r, name in enumerate(RUNWAYS):
+            keep: list = []  # the arrays must outlive the call
+            u, du = tables[name].roll_input(speed * t, float(speed))
+            if free_play:
+                tables_c = c_args(keep, *(np.stack([p[k] for p in parts]) for k in ("phi", "gamma", "force", "row")))
+                inputs = c_args(keep, u, du)
                 begin = time.perf_counter()
-                lib.run_free_play(steps, *(a.ctypes.data_as(pointer) for a in tables), tables[3].ctypes.data_as(pointer),
-                                  float(stepper.input_row[s]), float(stepper.force_row[s]), stepper.gap, stepper.moment,
-                                  u.ctypes.data_as(pointer), du.ctypes.data_as(pointer), FREE_PLAY_STEP)
-                c_time += time.perf_counter() - begin
-    print(f"  free play, core exact piecewise sweep at {FREE_PLAY_STEP:g} s: {core_time:8.2f} s "
-          f"({np.count_nonzero(sweep.diverged)} runs diverged)")
-    print(f"  free play, C loop of the region-per-step update (no crossing refinement, a lower bound): {c_time:8.2f} s")
-    print(f"  free play ratio core / C loop: {core_time / c_time:6.2f} (goal: within 3)")
+                peaks[r, s] = lib.run_free_play(steps, *tables_c, parts[0]["d"], parts[0]["fy"], ps.gear.theta_fp,
+                                                ps.gear.K_theta * ps.gear.theta_fp, *inputs, h)
+            else:
+                tables_c = c_args(keep, parts[0]["phi"], parts[0]["gamma"], parts[0]["row"])
+                inputs = c_args(keep, u, du)
+                begin = time.perf_counter()
+                peaks[r, s] = lib.run(steps, *tables_c, parts[0]["d"], *inputs, h)
+            elapsed += time.perf_counter() - begin
+    return elapsed, peaks
+
+
+def error(peaks: np.ndarray, reference: np.ndarray) -> float:
+    return float(np.max(np.abs(peaks / reference - 1)))
+
+
+def coarsest(runs: list[tuple[float, float, float]], bound: float) -> tuple[float, float, float] | None:
+    """The first (coarsest) (step, time, error) of runs whose error is within bound."""
+    return next((run for run in runs if run[2] <= bound), None)
+
+
+def compare(label: str, core_runs: list[tuple[float, float, float]], c_runs: list[tuple[float, float, float]]) -> None:
+    """Print every run and the ratio C / core at equal accuracy (each at its coarsest step within 0.1 %)."""
+    for name, runs in (("core", core_runs), ("C loop", c_runs)):
+        for h, elapsed, err in runs:
+            print(f"  {label}, {name} at {h:g} s: {elapsed:7.2f} s, peak error {err:.1e}")
+    core, c = coarsest(core_runs, ACCURACY), coarsest(c_runs, ACCURACY)
+    if core is None:
+        print(f"  {label}: the core does not reach {ACCURACY:.0e} on its step ladder")
+        return
+    if c is None:
+        h, elapsed, err = c_runs[-1]
+        print(f"  {label}: the C loop does not reach {ACCURACY:.0e} by {h:g} s (error {err:.1e}); ratio C loop / core "
+              f"there: {elapsed / core[1]:6.2f} (a lower bound of the ratio at equal accuracy)")
+    else:
+        print(f"  {label}: ratio C loop / core at equal accuracy (<= {ACCURACY:.0e}: core at {core[0]:g} s, C at "
+              f"{c[0]:g} s): {c[1] / core[1]:6.2f}  (> 1: the core is faster)")
+    print(f"  {label}: ratio C loop at {c_runs[0][0]:g} s / core at {core[0]:g} s, whatever their accuracy: "
+          f"{c_runs[0][1] / core[1]:6.2f}")
 
 
 def main() -> None:
@@ -160,73 +196,85 @@ def main() -> None:
     model = GearModel(ps.gear)
     runways = {n: RunwayRealisation.from_seed(psd_for_class(n, ps.runway.omega_o), ps.runway.S_y, seed=1) for n in RUNWAYS}
     speeds = SPEEDS_KMH / 3.6
-    steps = int(round(DURATION / STEP))
-    print(f"bench_sweep: {len(RUNWAYS)} runways x {speeds.size} speeds x {DURATION:g} s, step {STEP:g} s, "
-          f"{len(RUNWAYS) * speeds.size * steps:.3g} system-steps")
+    steps = int(round(DURATION / STEP))  # for the per-step cost at the default step
+    systems = len(RUNWAYS) * speeds.size
+    print(f"bench_sweep: {len(RUNWAYS)} runways x {speeds.size} speeds x {DURATION:g} s, core step {STEP:g} s, "
+          f"{systems * steps:.3g} system-steps")
+    tables = {n: RollMomentGrid.build(r, speeds.max() * DURATION, ps.gear.K_alpha) for n, r in runways.items()}
 
-    t0 = time.perf_counter()
-    sweep = linear_peak_sweep(model, speeds, runways, DURATION, step=STEP)
-    core_time = time.perf_counter() - t0
-    print(f"  core linear sweep (all included):       {core_time:8.2f} s")
-
-    # C loop on the same update, inputs precomputed per system (excluded from its time)
-    length = speeds.max() * DURATION
-    grids = {n: (TrackGrid.sample(r.left, length, ps.runway.omega_o), TrackGrid.sample(r.right, length, ps.runway.omega_o))
-             for n, r in runways.items()}
-    c_steps = int(round(DURATION / C_STEP))
-    t = np.arange(c_steps + 1) * C_STEP
-    pointer = ctypes.POINTER(ctypes.c_double)
+    # --- linear ---------------------------------------------------------------------------
+    reference = linear_peak_sweep(model, speeds, runways, DURATION, step=LINEAR_STEPS[-1] / 4).peak_lateral_acceleration
+    print(f"  linear reference: the core at {LINEAR_STEPS[-1] / 4:g} s")
+    core_runs = []
+    for h in LINEAR_STEPS:
+        t0 = time.perf_counter()
+        sweep = linear_peak_sweep(model, speeds, runways, DURATION, step=h)
+        core_runs.append((h, time.perf_counter() - t0, error(sweep.peak_lateral_acceleration, reference)))
+    core_time = core_runs[-1][1]
     with tempfile.TemporaryDirectory() as tmp:
         lib = build_c_loop(Path(tmp))
-        c_time = 0.0
-        c_peaks = np.zeros((len(RUNWAYS), speeds.size))
-        for s, speed in enumerate(speeds):
-            phi, gamma, c_row, d = real_discretisation(model, float(speed), C_STEP)
-            for r, name in enumerate(RUNWAYS):
-                u, du = roll_moment_input(grids[name], speed * t, np.full_like(t, speed), ps.gear.K_alpha, ps.runway.S_y)
-                args = [np.ascontiguousarray(a, dtype=float) for a in (phi, gamma, c_row, u, du)]
-                start = time.perf_counter()
-                c_peaks[r, s] = lib.run(c_steps, args[0].ctypes.data_as(pointer), args[1].ctypes.data_as(pointer),
-                                        args[2].ctypes.data_as(pointer), d, args[3].ctypes.data_as(pointer),
-                                        args[4].ctypes.data_as(pointer), C_STEP)
-                c_time += time.perf_counter() - start
-    agreement = np.max(np.abs(c_peaks / sweep.peak_lateral_acceleration - 1))
-    print(f"  plain C loop, same update at {C_STEP:g} s (inputs given): {c_time:8.2f} s   "
-          f"(peaks agree with the core to {agreement:.1e})")
+        c_runs = []
+        for h in C_STEPS:
+            elapsed, peaks = c_sweep(lib, ps, tables, speeds, h, free_play=False)
+            c_runs.append((h, elapsed, error(peaks, reference)))
+            if c_runs[-1][2] <= ACCURACY:
+                break
+        compare("linear", core_runs, c_runs)
+        linear_c = c_runs
 
-    # scipy solve_ivp on a sample of speeds, scaled to the whole sweep
-    sample_speeds = speeds[[60, 150, 280]]
-    sample_duration = 1.0
-    grid = grids[RUNWAYS[0]]
-    start = time.perf_counter()
-    for speed in sample_speeds:
-        system = model.first_order(float(speed))
-        a, b = system.state_matrix, -system.force_matrix[:, 2]
+        # scipy solve_ivp on a sample of speeds, scaled to the whole sweep
+        sample_speeds = speeds[[60, 150, 280]]
+        sample_duration = 1.0
+        table = tables[RUNWAYS[0]]
+        start = time.perf_counter()
+        for speed in sample_speeds:
+            system = model.first_order(float(speed))
+            a, b = system.state_matrix, -system.force_matrix[:, 2]
 
-        def rate(time_s: float, z: np.ndarray, speed: float = float(speed)) -> np.ndarray:
-            u, _ = roll_moment_input(grid, np.array([speed * time_s]), np.array([speed]), ps.gear.K_alpha, ps.runway.S_y)
-            return a @ z + b * u[0]
+            def rate(time_s: float, z: np.ndarray, speed: float = float(speed)) -> np.ndarray:
+                u, _ = table.roll_input(np.array([speed * time_s]), speed)
+                return a @ z + b * u[0]
 
-        solve_ivp(rate, (0.0, sample_duration), np.zeros(8), method="DOP853", rtol=1e-8, atol=1e-12,
-                  t_eval=np.arange(0, sample_duration, STEP))
-    scipy_sample = time.perf_counter() - start
-    scipy_time = scipy_sample * (len(RUNWAYS) * speeds.size / sample_speeds.size) * (DURATION / sample_duration)
-    print(f"  scipy solve_ivp DOP853 (scaled from {sample_speeds.size} x {sample_duration:g} s): {scipy_time:8.1f} s")
-    print(f"  ratio C loop / core: {c_time / core_time:6.2f}   ratio scipy / core: {scipy_time / core_time:8.1f}")
+            solve_ivp(rate, (0.0, sample_duration), np.zeros(8), method="DOP853", rtol=1e-8, atol=1e-12,
+                      t_eval=np.arange(0, sample_duration, STEP))
+        scipy_time = (time.perf_counter() - start) * (systems / sample_speeds.size) * (DURATION / sample_duration)
+        print(f"  linear, scipy solve_ivp DOP853 (scaled from {sample_speeds.size} x {sample_duration:g} s): "
+              f"{scipy_time:8.1f} s; ratio scipy / core: {scipy_time / core_time:8.1f}")
+        sim = GearSimulator(model, 1e-3, initial_inputs=StepInputs(speed=30.0))
+        n = 20000
+        start = time.perf_counter()
+        for _ in range(n):
+            sim.step(StepInputs(speed=30.0, roll_moment=10.0))
+        newmark_us = (time.perf_counter() - start) / n * 1e6
+        print(f"  step cost: core linear {core_time / (systems * steps) * 1e9:.0f} ns per system-step; C loop "
+              f"{linear_c[0][1] / (systems * int(round(DURATION / linear_c[0][0]))) * 1e9:.0f} ns; GearSimulator "
+              f"(Newmark, one run, the node's stepper) {newmark_us:.1f} us per step")
 
-    # single-run step costs
-    stepper = ModalStepper.build(model, speeds[:1], STEP)
-    per_system_step = core_time / (len(RUNWAYS) * speeds.size * steps) * 1e9
-    sim = GearSimulator(model, 1e-3, initial_inputs=StepInputs(speed=30.0))
-    n = 20000
-    start = time.perf_counter()
-    for _ in range(n):
-        sim.step(StepInputs(speed=30.0, roll_moment=10.0))
-    newmark_us = (time.perf_counter() - start) / n * 1e6
-    print(f"  step cost: core sweep {per_system_step:.0f} ns per system-step (batched, modes {stepper.poles.shape[1]}); "
-          f"C loop {c_time / (len(RUNWAYS) * speeds.size * c_steps) * 1e9:.0f} ns; "
-          f"GearSimulator (Newmark, one run, the node's stepper) {newmark_us:.1f} us per step")
-    free_play(ps, runways, grids, speeds, lib_path=None)
+        # --- free play --------------------------------------------------------------------
+        # Over 15 s many free-play runs are chaotic: a 1e-12 rad change of the initial yaw moves
+        # their peak by several % (docs/physics.md), so no step converges the 15-s peaks. The
+        # accuracy ladder therefore uses the first PREDICTABLE_WINDOW seconds of every run; the
+        # timings are of the full 15-s sweep at the steps chosen there.
+        free = GearModel(ps.gear, torsion=Torsion.FREE_PLAY)
+        window = PREDICTABLE_WINDOW
+        reference = free_play_peak_sweep(free, speeds, runways, window, step=STEP / 2).peak_lateral_acceleration
+        short = free_play_peak_sweep(free, speeds, runways, window, step=STEP).peak_lateral_acceleration
+        t0 = time.perf_counter()
+        sweep = free_play_peak_sweep(free, speeds, runways, DURATION, step=STEP)
+        core_runs = [(STEP, time.perf_counter() - t0, error(short, reference))]
+        print(f"  free play: accuracy over the first {window:g} s (reference: the core at {STEP / 2:g} s), "
+              f"times over {DURATION:g} s; {np.count_nonzero(sweep.diverged)} runs diverged")
+        c_runs = []
+        for h in C_STEPS:
+            _, peaks = c_sweep(lib, ps, tables, speeds, h, free_play=True, duration=window)
+            err = error(peaks, reference)
+            if err <= ACCURACY or h == C_STEPS[0] or h == C_STEPS[-1]:
+                elapsed, _ = c_sweep(lib, ps, tables, speeds, h, free_play=True)
+                c_runs.append((h, elapsed, err))
+            if err <= ACCURACY:
+                break
+        compare("free play", core_runs, c_runs)
+        print("  free play goal: the core within 3x of the C loop at equal accuracy (ratio C / core >= 0.33)")
     sys.stdout.flush()
 
 

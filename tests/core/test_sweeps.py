@@ -156,3 +156,16 @@ def test_phi_functions_match_their_definition() -> None:
     for n in range(2, 5):
         from math import factorial
         assert np.allclose(phis[:, n - 1] * x, phis[:, n - 2] - 1 / factorial(n - 1), rtol=1e-9, atol=1e-15)
+
+
+def test_a_grazing_excursion_inside_one_step_is_flagged(gear: GearParameters) -> None:
+    from nlg_sim_pkg.core.piecewise import GAP, FreePlayStepper
+
+    h = 5e-4
+    stepper = FreePlayStepper.build(GearModel(gear, torsion=Torsion.FREE_PLAY), np.array([10.0]), 1, h)
+    gap = stepper.gap
+    region = np.full(2, GAP)
+    start = np.array([[0.9 * gap, 0.6 * gap / h], [0.9 * gap, 0.2 * gap / h]])
+    end = np.array([[0.9 * gap, -0.6 * gap / h], [0.9 * gap, -0.2 * gap / h]])
+    # the cubic through both ends peaks at 0.9 + 1.2 / 8 = 1.05 gap (out) and 0.95 gap (stays in)
+    assert stepper.may_leave(region, start, end).tolist() == [True, False]

@@ -32,7 +32,7 @@ import numpy as np
 from .gear_model import THETA, THETA_DOT, Y_DOT, GearModel, Torsion
 
 GAP, PLUS, MINUS = 0, 1, 2  # regions; PLUS and MINUS share A_lin
-SUBSTEPS = 32
+SUBSTEPS = 64
 _GAUSS_NODES = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GAUSS_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 9.0
 
@@ -202,10 +202,25 @@ class FreePlayStepper:
                 + self.input_row[s] * u + self.force_row[s] * self.torque(region))
 
     def step_tables(self, rows: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Per-row full-step tables (pole, input gains, torque gain, theta row) for the region."""
+        """Per-row full-step tables (pole, input gains, torque gain, (theta, theta') rows) for the region."""
         s, kind, last = self.speed_index[rows], (region != GAP).astype(int), self.substeps
         return (self.decay[s, kind, last], self.input_response[s, kind, last], self.force_response[s, kind, last],
-                self.to_state[s, kind, THETA])
+                self.to_state[s, kind][:, [THETA, THETA_DOT]])
+
+    def may_leave(self, region: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """Steps that may leave `region`: theta ends outside it, or the cubic through (theta, theta')
+        at both ends (start, end: (B, 2)) has an extremum outside it (a grazing excursion)."""
+        p0, p1 = start[:, 0], end[:, 0]
+        m0, m1 = start[:, 1] * self.step, end[:, 1] * self.step
+        c1, c2, c3 = m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1
+        leave = self.region(p1) != region
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = np.sqrt(np.maximum(c2 * c2 - 3 * c1 * c3, 0.0))
+            for sign in (1.0, -1.0):
+                s = np.where(c3 != 0, (-c2 + sign * root) / (3 * c3), np.where(c2 != 0, -c1 / (2 * c2), 0.0))
+                s = np.where((s > 0) & (s < 1), s, 0.0)
+                leave |= self.region(p0 + s * (c1 + s * (c2 + s * c3))) != region
+        return leave
 
     # ------------------------------------------------------------------------------------
     def projected(self, rows: np.ndarray, region: np.ndarray, start: np.ndarray, eta: np.ndarray,

@@ -173,6 +173,7 @@ def free_play_peak_sweep(
     region = stepper.region(z[:, THETA])
     eta = stepper.modal(z, rows, region)
     current = _RowTables(stepper, rows, region)
+    previous = (current.angle_rows * eta[:, None, :]).real.sum(axis=-1)  # theta, theta' at the step start
     first_counted = int(round(settle_fraction * steps))
     diverged = np.zeros(count, dtype=bool)
     peaks = np.zeros(count)
@@ -192,17 +193,18 @@ def free_play_peak_sweep(
         for k in range(span):
             a = coefficients[:, :, k]
             new = current.pole * eta + np.einsum("bmj,bj->bm", current.gains, a) + current.kick
-            theta = (current.theta_row * new).real.sum(axis=1)
-            changed = np.flatnonzero(stepper.region(theta) != region)
+            angles = (current.angle_rows * new[:, None, :]).real.sum(axis=-1)  # (B, 2): theta, theta'
+            changed = np.flatnonzero(stepper.may_leave(region, previous, angles))
             if changed.size:
                 end, end_region, inside = stepper.resolve(changed, region[changed], eta[changed], a[changed])
                 new[changed] = end
                 region[changed] = end_region
                 current.update(changed, end_region)
+                angles[changed] = (current.angle_rows[changed] * end[:, None, :]).real.sum(axis=-1)
                 event[changed, k] = True
                 if start + k >= first_counted:
                     peaks[changed] = np.maximum(peaks[changed], inside)
-            eta = new
+            eta, previous = new, angles
             history[:, :, k + 1], regions[:, k + 1] = eta, region
             acceleration[:, k + 1] = current.acceleration(eta, u[:, k + 1])
         first = max(first_counted - start, 0)
@@ -218,6 +220,7 @@ def free_play_peak_sweep(
             bad = np.flatnonzero(escaped)
             eta[bad], region[bad] = 0.0, GAP
             current.update(bad, region[bad])
+            previous[bad] = 0.0
         if progress is not None:
             progress(stop / steps)
     shape = (len(names), speeds.size)
@@ -234,17 +237,17 @@ class _RowTables:
         self.stepper = stepper
         s = stepper.speed_index[rows]
         self.input_row, self.force_row = stepper.input_row[s], stepper.force_row[s]
-        self.pole, self.gains, self.kick, self.theta_row, self.weights, self.torque = self._gather(rows, region)
+        self.pole, self.gains, self.kick, self.angle_rows, self.weights, self.torque = self._gather(rows, region)
 
     def _gather(self, rows: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, ...]:
         st = self.stepper
         s, kind = st.speed_index[rows], (region != GAP).astype(int)
-        pole, gains, force, theta_row = st.step_tables(rows, region)
+        pole, gains, force, angle_rows = st.step_tables(rows, region)
         torque = st.torque(region)
-        return pole, gains, force * torque[:, None], theta_row, st.acceleration_weights[s, kind], torque
+        return pole, gains, force * torque[:, None], angle_rows, st.acceleration_weights[s, kind], torque
 
     def update(self, rows: np.ndarray, region: np.ndarray) -> None:
-        for target, value in zip((self.pole, self.gains, self.kick, self.theta_row, self.weights, self.torque),
+        for target, value in zip((self.pole, self.gains, self.kick, self.angle_rows, self.weights, self.torque),
                                  self._gather(rows, region)):
             target[rows] = value
 
