@@ -148,7 +148,7 @@ def test_free_play_limit_cycle_amplitude_matches_reference(gear: GearParameters)
 
 
 def test_phi_functions_match_their_definition() -> None:
-    from nlg_sim_pkg.core.piecewise import phi_functions
+    from nlg_sim_pkg.core.phi_functions import phi_functions
 
     x = np.array([1e-8, 0.3 - 0.2j, -0.9, 2.5 + 1j, -7.0])
     phis = phi_functions(x, 4)

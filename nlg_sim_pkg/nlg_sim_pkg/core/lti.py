@@ -19,13 +19,15 @@ nanoseconds per mode and sample, with every modal state kept for the exact peak 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import factorial
-
 import numpy as np
 from scipy.linalg import expm
 from scipy.signal import lfilter
 
 from .gear_model import Y_DOT, GearModel
+from .phi_functions import input_integrals
+
+#: Sub-points per step (ends included) where the peak refinement evaluates the exact y''.
+DENSE_POINTS = 17
 
 #: Hermite coefficients (a0, a1, a2, a3) of a step from its end samples (u0, u1, h u'0, h u'1).
 HERMITE_FROM_SAMPLES = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
@@ -52,7 +54,8 @@ class ModalStepper:
     filter_numerators: np.ndarray  # (B, M, 8) v = N . (e[n-1], e[n-2]) of response(); zero rows for padding
     filter_denominators: np.ndarray  # (B, M, 3) D(q) coefficients (1, d1, d2); zero rows for padding
     eigenvalues: np.ndarray  # (B, M) lambda of the kept modes (0 for padding)
-    input_modal: np.ndarray  # (B, M) V^-1 b of the kept modes
+    dense_decay: np.ndarray  # (B, P, M) w_m e^{lambda_m sigma_i}: y'' at sub-point i from the step-start state
+    dense_input: np.ndarray  # (B, P, 4) Re sum_m w_m b_m J_j(sigma_i) + feedthrough (sigma_i/h)^j
 
     @classmethod
     def build(cls, model: GearModel, speeds: np.ndarray, step: float) -> "ModalStepper":
@@ -98,35 +101,28 @@ class ModalStepper:
             numerators[i, :n, 4:] = np.where(oscillating[:, None], -(np.conj(p)[:, None] * kicks).real, 0.0)
             denominators[i, :n] = np.stack([np.ones(n), np.where(oscillating, -2 * p.real, -p.real),
                                             np.where(oscillating, np.abs(p) ** 2, 0.0)], axis=1)
-        return cls(step=step, poles=poles, input_gains=gains, output_weights=weights,
-                   feedthrough=np.array([r[3] for r in rows]), filter_numerators=numerators,
-                   filter_denominators=denominators,
-                   eigenvalues=lambdas, input_modal=input_modal)
+        feedthrough = np.array([r[3] for r in rows])
+        sigma = np.linspace(0.0, step, DENSE_POINTS)
+        x = lambdas[:, None, :] * sigma[None, :, None]  # (B, P, M)
+        integrals = input_integrals(x, sigma[None, :, None], step)  # (B, P, M, 4)
+        dense_input = np.einsum("bm,bpmj->bpj", weights * input_modal, integrals).real
+        dense_input += feedthrough[:, None, None] * (sigma / step)[None, :, None] ** np.arange(4)
+        return cls(step=step, poles=poles, input_gains=gains, output_weights=weights, feedthrough=feedthrough,
+                   filter_numerators=numerators, filter_denominators=denominators, eigenvalues=lambdas,
+                   dense_decay=weights[:, None, :] * np.exp(x), dense_input=dense_input)
 
     def highest_frequency(self) -> float:
         """Largest modal frequency |Im lambda| / 2 pi of the batch [Hz]."""
         return float(np.max(np.abs(self.eigenvalues.imag)) / (2 * np.pi))
 
-    def within_step(self, rows: np.ndarray, eta: np.ndarray, coefficients: np.ndarray,
-                    sigma: np.ndarray) -> np.ndarray:
-        """Exact y'' at offsets sigma (S,) in [0, h] into a step, for selected rows.
+    def within_step(self, index: int, eta: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+        """Exact y'' at the DENSE_POINTS sub-points sigma_i = i h / (DENSE_POINTS - 1) of steps of system `index`.
 
-        eta (n, M): modal state at the step start; coefficients (n, 4): the step's Hermite input
-        coefficients. eta(sigma) = e^{lambda sigma} eta + (V^-1 b) sum_j a_j J_j(sigma) / h^j,
-        J_j(sigma) = int_0^sigma e^{lambda (sigma - s)} s^j ds = j! sigma^(j+1) phi_{j+1}(lambda sigma).
+        eta (n, M): modal state at each step start; coefficients (n, 4): the steps' Hermite input
+        coefficients. eta(sigma) = e^{lambda sigma} eta + (V^-1 b) sum_j a_j J_j(sigma)
+        (phi_functions.py); both parts are tabulated per speed, projected on y''.
         """
-        from .piecewise import phi_functions  # the same phi-functions as the free-play steps
-
-        h = self.step
-        lam = self.eigenvalues[rows][:, :, None]  # (n, M, 1)
-        x = lam * sigma[None, None, :]
-        phis = phi_functions(x, 4)  # (n, M, S, 4)
-        forced = np.zeros(x.shape, complex)
-        for j in range(4):
-            forced += (coefficients[:, j, None, None] / h**j) * (factorial(j) * sigma ** (j + 1) * phis[..., j])
-        states = np.exp(x) * eta[:, :, None] + self.input_modal[rows][:, :, None] * forced
-        u = sum(coefficients[:, j, None] * (sigma[None, :] / h) ** j for j in range(4))
-        return np.einsum("nm,nms->ns", self.output_weights[rows], states).real + self.feedthrough[rows, None] * u
+        return (eta @ self.dense_decay[index].T).real + coefficients @ self.dense_input[index].T
 
     def response(self, index: int, u: np.ndarray, du: np.ndarray) -> "Response":
         """System `index` from rest, driven by the samples u, du (K+1,) at t_k = k h.
@@ -161,7 +157,7 @@ class Response:
     acceleration: np.ndarray  # (K+1,) y'' [m/s^2] at t_k
     ends: np.ndarray  # (4, K): e[n] = (u_n, u_{n+1}, h u'_n, h u'_{n+1}) of step n
 
-    def modal_states(self, samples: np.ndarray, block: int = 256) -> np.ndarray:
+    def modal_states(self, samples: np.ndarray, block: int = 64) -> np.ndarray:
         """Exact modal state eta (len(samples), M) at the given sample indices.
 
         The state at every block start comes from one real GEMM of the inputs against the pole
@@ -190,5 +186,6 @@ class Response:
         taken = padded[:, first[:, None] * block + local[None, :]]  # (4, C, L)
         exponent = offset[:, None] - 1 - local[None, :]  # (C, L)
         weights = table[np.maximum(exponent, 0)] * (exponent >= 0)[:, :, None]  # (C, L, M)
-        forced = np.einsum("mj,jcl,clm->cm", gains, taken, weights, optimize=True)
+        kicks_taken = np.einsum("mj,jcl->clm", gains, taken)  # (C, L, M): the modal kick of each step
+        forced = np.einsum("clm,clm->cm", kicks_taken, weights)
         return table[offset] * starts[first] + forced

@@ -25,49 +25,17 @@ acceleration inside a step for the peak refinement.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import comb, factorial
+from math import comb
 
 import numpy as np
 
 from .gear_model import THETA, THETA_DOT, Y_DOT, GearModel, Torsion
+from .phi_functions import input_integrals
 
 GAP, PLUS, MINUS = 0, 1, 2  # regions; PLUS and MINUS share A_lin
 SUBSTEPS = 64
 _GAUSS_NODES = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GAUSS_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 9.0
-
-
-def phi_functions(x: np.ndarray, orders: int) -> np.ndarray:
-    """phi_n(x) = sum_i x^i / (i + n)!, n = 1..orders, stacked on a new last axis (complex x).
-
-    The highest order comes from its Taylor series (terms added until they fall below 1e-17 of
-    the first, at most 60, so |x| up to about 10); the lower ones from the exact, division-free
-    recurrence phi_{n-1}(x) = 1/(n-1)! + x phi_n(x). Larger |x| uses phi_1 = (e^x - 1)/x and
-    the upward recurrence phi_{n+1} = (phi_n - 1/n!)/x, which is then well conditioned.
-    """
-    x = np.asarray(x, dtype=complex)
-    out = np.empty(x.shape + (orders,), dtype=complex)
-    largest = float(np.max(np.abs(x), initial=0.0))
-    if largest <= 10.0:
-        term = np.full(x.shape, 1.0 / factorial(orders), dtype=complex)
-        series = term.copy()
-        for i in range(1, 61):
-            term = term * x / (i + orders)
-            series += term
-            if float(np.max(np.abs(term), initial=0.0)) < 1e-17 / factorial(orders):
-                break
-        out[..., orders - 1] = series
-        for n in range(orders, 1, -1):
-            out[..., n - 2] = 1.0 / factorial(n - 1) + x * out[..., n - 1]
-        return out
-    small = np.abs(x) <= 10.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out[..., 0] = np.where(x != 0, np.expm1(x) / x, 1.0)
-        for n in range(2, orders + 1):
-            out[..., n - 1] = (out[..., n - 2] - 1.0 / factorial(n - 1)) / x
-    if small.any():
-        out[small] = phi_functions(x[small], orders)
-    return out
 
 
 def shifted_coefficients(a: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -150,9 +118,7 @@ class FreePlayStepper:
             to_modal[n, : r[2].shape[0]] = r[2]
         sigma = np.arange(substeps + 1) * (step / substeps)  # (I+1,)
         x = eigenvalues[:, :, None, :] * sigma[None, None, :, None]  # (S, 2, I+1, W)
-        phis = phi_functions(x, 4)
-        s_pow = sigma[None, None, :, None]
-        integrals = np.stack([factorial(j) * s_pow ** (j + 1) * phis[..., j] / step**j for j in range(4)], axis=-1)
+        integrals = input_integrals(x, sigma[None, None, :, None], step)
         decay = np.exp(x)
         input_response = input_modal[:, :, None, :, None] * integrals
         force_response = force_modal[:, :, None, :] * integrals[..., 0]

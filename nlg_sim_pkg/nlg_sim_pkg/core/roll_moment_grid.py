@@ -44,7 +44,7 @@ class RollMomentGrid:
                    moment_curvature=roll_stiffness * (d2q * one - 2 * q * dq * dq) / (one * one),
                    mean_curvature=0.5 * (left.curvature + right.curvature))
 
-    def roll_input(self, x: np.ndarray, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    def roll_input(self, x: np.ndarray, speed: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(M_alpha_ex [N m], dM_alpha_ex/dt [N m/s]) at distances x [m] passed at `speed` [m/s]."""
         basis = hermite_basis(self.spacing, self.moment.size, x)
         value, slope = hermite_read(self.spacing, self.moment, self.moment_slope, self.moment_curvature, basis)
@@ -52,11 +52,9 @@ class RollMomentGrid:
 
     def unloaded_count(self, x: np.ndarray, speed: float, static_load: float, nose_load: float,
                        gravity: float) -> int:
-        """How many of the distances x have N' = N - (N_ng/g) V^2 Z''(x) <= 0 (Eq. 4, linear read-back)."""
+        """How many of the distances x have N' = N - (N_ng/g) V^2 Z''(x) <= 0 (Eq. 4, at the grid point below x)."""
         if speed == 0:
             return 0 if static_load > 0 else int(np.size(x))
-        position = np.asarray(x) / self.spacing
-        index = np.minimum(position.astype(np.int64), self.mean_curvature.size - 2)
-        frac = position - index
-        curvature = (1 - frac) * self.mean_curvature[index] + frac * self.mean_curvature[index + 1]
-        return int(np.count_nonzero(curvature >= static_load * gravity / (nose_load * speed * speed)))
+        threshold = static_load * gravity / (nose_load * speed * speed)
+        index = np.minimum((np.asarray(x) / self.spacing).astype(np.int64), self.mean_curvature.size - 1)
+        return int(np.count_nonzero(self.mean_curvature[index] >= threshold))

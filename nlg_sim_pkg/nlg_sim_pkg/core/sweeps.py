@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Callable, Mapping
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .gear_model import THETA, GearModel, Torsion
 from .simulation import STATE_BOUNDS
@@ -59,6 +60,17 @@ def refined_peak(values: np.ndarray) -> np.ndarray:
     return np.where(ok, np.maximum(refined, mid), magnitude[rows, top])
 
 
+def _single_blas_thread(sweep: Callable[..., PeakSweep]) -> Callable[..., PeakSweep]:
+    """Run a sweep with one BLAS thread: its GEMMs are small (a few modes x one run) and
+    OpenBLAS threads on 2 cores made the linear sweep 2.3x slower (8.0 s against 3.5 s, bench)."""
+    def wrapped(*args: object, **kwargs: object) -> PeakSweep:
+        with threadpool_limits(limits=1, user_api="blas"):
+            return sweep(*args, **kwargs)
+    wrapped.__doc__, wrapped.__name__ = sweep.__doc__, sweep.__name__
+    return wrapped
+
+
+@_single_blas_thread
 def linear_peak_sweep(
     model: GearModel,
     speeds: np.ndarray,
@@ -89,7 +101,6 @@ def linear_peak_sweep(
     tables = {name: RollMomentGrid.build(runway, float(speeds.max()) * t[-1], p.K_alpha)
               for name, runway in runways.items()}
     stepper = ModalStepper.build(model, speeds, step)
-    sigma = np.linspace(0.0, step, 17)
     peaks = np.zeros((len(names), speeds.size))
     unloaded = np.zeros_like(peaks)
     for r, name in enumerate(names):
@@ -101,7 +112,7 @@ def linear_peak_sweep(
             response = stepper.response(s, u, du)
             highest = max(float(np.max(np.abs(stepper.eigenvalues[s].imag))) / (2 * np.pi), float(speed) * cutoff)
             threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
-            peaks[r, s] = _exact_peak(response, u, du, threshold, sigma)
+            peaks[r, s] = _exact_peak(response, u, du, threshold)
             unloaded[r, s] = table.unloaded_count(x, float(speed), p.N, load, G_STANDARD) / t.size
             if progress is not None:
                 progress((r * speeds.size + s + 1) / (len(names) * speeds.size))
@@ -109,7 +120,7 @@ def linear_peak_sweep(
                      duration=steps * step, step=step, diverged=~np.isfinite(peaks))
 
 
-def _exact_peak(response: Response, u: np.ndarray, du: np.ndarray, threshold: float, sigma: np.ndarray) -> float:
+def _exact_peak(response: Response, u: np.ndarray, du: np.ndarray, threshold: float) -> float:
     """max |y''| of one run: the samples, raised to the exact maximum inside the steps beside every
     sampled local maximum above `threshold` of the sampled maximum (and beside both ends)."""
     magnitude = np.abs(response.acceleration)
@@ -128,10 +139,11 @@ def _exact_peak(response: Response, u: np.ndarray, du: np.ndarray, threshold: fl
     h = stepper.step
     u0, u1, d0, d1 = u[starts], u[starts + 1], h * du[starts], h * du[starts + 1]
     coefficients = np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
-    dense = stepper.within_step(np.full(starts.size, response.index), response.modal_states(starts), coefficients, sigma)
+    dense = stepper.within_step(response.index, response.modal_states(starts), coefficients)
     return max(top, float(np.max(refined_peak(dense))))
 
 
+@_single_blas_thread
 def free_play_peak_sweep(
     model: GearModel,
     speeds: np.ndarray,
