@@ -17,6 +17,7 @@ issue's 0.1 %. The ratio at the C loop's coarsest step, whatever its accuracy, i
 from __future__ import annotations
 
 import ctypes
+import math
 import subprocess
 import sys
 import tempfile
@@ -41,7 +42,8 @@ DURATION = 15.0
 STEP = 5e-4  # the core's default step (exact stepping: it sets the resolution only)
 LINEAR_STEPS = (1e-3, 5e-4)  # the core's linear ladder, coarsest first
 ACCURACY = 1e-3  # the issue's bound on peaks
-C_STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5)
+C_STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
+FREE_PLAY_STEPS = (1e-3, 5e-4)  # the core's free-play ladder, coarsest first
 PREDICTABLE_WINDOW = 0.5  # s: free-play accuracy is measured on the first half second (chaos, see below)
 
 C_SOURCE = r"""
@@ -162,8 +164,10 @@ def c_sweep(lib: ctypes.CDLL, ps: parameters.ParameterSet, tables: dict[str, Rol
     return elapsed, peaks
 
 
-def error(peaks: np.ndarray, reference: np.ndarray) -> float:
-    return float(np.max(np.abs(peaks / reference - 1)))
+def error(peaks: np.ndarray, reference: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Largest relative peak difference (over the runs in mask, all by default)."""
+    difference = np.abs(peaks / reference - 1)
+    return float(np.max(difference if mask is None else difference[mask]))
 
 
 def coarsest(runs: list[tuple[float, float, float]], bound: float) -> tuple[float, float, float] | None:
@@ -172,23 +176,26 @@ def coarsest(runs: list[tuple[float, float, float]], bound: float) -> tuple[floa
 
 
 def compare(label: str, core_runs: list[tuple[float, float, float]], c_runs: list[tuple[float, float, float]]) -> None:
-    """Print every run and the ratio C / core at equal accuracy (each at its coarsest step within 0.1 %)."""
+    """Print every run and the ratio C / core at equal accuracy: at the issue's 0.1 % bar (each at its
+    coarsest step within it) and at the core's own accuracy (the C loop's coarsest step as accurate)."""
     for name, runs in (("core", core_runs), ("C loop", c_runs)):
         for h, elapsed, err in runs:
             print(f"  {label}, {name} at {h:g} s: {elapsed:7.2f} s, peak error {err:.1e}")
-    core, c = coarsest(core_runs, ACCURACY), coarsest(c_runs, ACCURACY)
+    core = coarsest(core_runs, ACCURACY)
     if core is None:
         print(f"  {label}: the core does not reach {ACCURACY:.0e} on its step ladder")
         return
-    if c is None:
-        h, elapsed, err = c_runs[-1]
-        print(f"  {label}: the C loop does not reach {ACCURACY:.0e} by {h:g} s (error {err:.1e}); ratio C loop / core "
-              f"there: {elapsed / core[1]:6.2f} (a lower bound of the ratio at equal accuracy)")
-    else:
-        print(f"  {label}: ratio C loop / core at equal accuracy (<= {ACCURACY:.0e}: core at {core[0]:g} s, C at "
-              f"{c[0]:g} s): {c[1] / core[1]:6.2f}  (> 1: the core is faster)")
+    for bar, what in ((ACCURACY, f"the issue's {ACCURACY:.0e}"), (core[2], f"the core's own {core[2]:.1e}")):
+        c = coarsest(c_runs, bar)
+        if c is None:
+            h, elapsed, err = c_runs[-1]
+            print(f"  {label}, equal accuracy at {what}: the C loop does not reach it by {h:g} s (error {err:.1e}); "
+                  f"ratio C loop / core > {elapsed / core[1]:.2f} (its time there is a lower bound)")
+        else:
+            print(f"  {label}, equal accuracy at {what}: core at {core[0]:g} s, C loop at {c[0]:g} s: "
+                  f"ratio C loop / core {c[1] / core[1]:.2f}  (> 1: the core is faster)")
     print(f"  {label}: ratio C loop at {c_runs[0][0]:g} s / core at {core[0]:g} s, whatever their accuracy: "
-          f"{c_runs[0][1] / core[1]:6.2f}")
+          f"{c_runs[0][1] / core[1]:.2f}")
 
 
 def main() -> None:
@@ -213,11 +220,12 @@ def main() -> None:
     core_time = core_runs[-1][1]
     with tempfile.TemporaryDirectory() as tmp:
         lib = build_c_loop(Path(tmp))
+        target = min(ACCURACY, (coarsest(core_runs, ACCURACY) or core_runs[-1])[2])
         c_runs = []
         for h in C_STEPS:
             elapsed, peaks = c_sweep(lib, ps, tables, speeds, h, free_play=False)
             c_runs.append((h, elapsed, error(peaks, reference)))
-            if c_runs[-1][2] <= ACCURACY:
+            if c_runs[-1][2] <= target:
                 break
         compare("linear", core_runs, c_runs)
         linear_c = c_runs
@@ -258,23 +266,39 @@ def main() -> None:
         free = GearModel(ps.gear, torsion=Torsion.FREE_PLAY)
         window = PREDICTABLE_WINDOW
         reference = free_play_peak_sweep(free, speeds, runways, window, step=STEP / 2).peak_lateral_acceleration
-        short = free_play_peak_sweep(free, speeds, runways, window, step=STEP).peak_lateral_acceleration
-        t0 = time.perf_counter()
-        sweep = free_play_peak_sweep(free, speeds, runways, DURATION, step=STEP)
-        core_runs = [(STEP, time.perf_counter() - t0, error(short, reference))]
-        print(f"  free play: accuracy over the first {window:g} s (reference: the core at {STEP / 2:g} s), "
-              f"times over {DURATION:g} s; {np.count_nonzero(sweep.diverged)} runs diverged")
+        nudged = free_play_peak_sweep(free, speeds, runways, window, step=STEP / 2,
+                                      initial_yaw=1e-9).peak_lateral_acceleration
+        predictable = np.abs(nudged / reference - 1) < ACCURACY / 10
+        print(f"  free play: accuracy over the first {window:g} s (reference: the core at {STEP / 2:g} s) on the "
+              f"{np.count_nonzero(predictable)} of {predictable.size} runs whose peak moves by < {ACCURACY / 10:.0e} when "
+              f"the initial yaw moves by 1e-9 rad (the others are chaotic already); times over {DURATION:g} s")
+        core_runs = []
+        for h in FREE_PLAY_STEPS:
+            short = free_play_peak_sweep(free, speeds, runways, window, step=h).peak_lateral_acceleration
+            err = error(short, reference, predictable)
+            if err <= ACCURACY or h == FREE_PLAY_STEPS[-1]:
+                t0 = time.perf_counter()
+                sweep = free_play_peak_sweep(free, speeds, runways, DURATION, step=h)
+                core_runs.append((h, time.perf_counter() - t0, err))
+                print(f"  free play, core at {h:g} s: {np.count_nonzero(sweep.diverged)} runs diverged")
+                break
+        target, reached = min(ACCURACY, core_runs[-1][2]), False
         c_runs = []
         for h in C_STEPS:
             _, peaks = c_sweep(lib, ps, tables, speeds, h, free_play=True, duration=window)
-            err = error(peaks, reference)
-            if err <= ACCURACY or h == C_STEPS[0] or h == C_STEPS[-1]:
+            err = error(peaks, reference, predictable)
+            first_within = err <= ACCURACY and not reached
+            reached |= err <= ACCURACY
+            if first_within or err <= target or h in (C_STEPS[0], C_STEPS[-1]):
                 elapsed, _ = c_sweep(lib, ps, tables, speeds, h, free_play=True)
                 c_runs.append((h, elapsed, err))
-            if err <= ACCURACY:
+            else:
+                print(f"  free play, C loop at {h:g} s: peak error {err:.1e} over {window:g} s (not timed)")
+            if err <= target:
                 break
         compare("free play", core_runs, c_runs)
-        print("  free play goal: the core within 3x of the C loop at equal accuracy (ratio C / core >= 0.33)")
+        print("  free play goal: the core within 3x of the C loop at equal accuracy (ratio C / core >= 0.33); the C loop "
+              "here is a lower bound of the same update's cost (no crossing location), not the same exact update")
     sys.stdout.flush()
 
 

@@ -87,7 +87,7 @@ def growth_rate(series: dict[str, np.ndarray]) -> float:
 def limit_cycles(gear: GearParameters, speeds_kmh: np.ndarray, duration: float) -> dict[str, Any]:
     """Steady-state amplitude of y'' with free play and no runway (Fig. 17), exact stepping."""
     sweep = free_play_peak_sweep(GearModel(gear, torsion=Torsion.FREE_PLAY), speeds_kmh * KMH, {"none": None},
-                                 duration, step=2e-4, initial_yaw=2 * gear.theta_fp, settle_fraction=2 / 3)
+                                 duration, step=5e-4, initial_yaw=2 * gear.theta_fp, settle_fraction=2 / 3)
     assert sweep.diverged is not None
     return {"speeds_kmh": speeds_kmh, "amplitude": sweep.peak_lateral_acceleration[0], "diverged": sweep.diverged[0]}
 
@@ -168,7 +168,7 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
     runways = {n: RunwayRealisation.from_seed(psd_for_class(n, ps.runway.omega_o), ps.runway.S_y, seed=1)
                for n in ("smooth-correlated", "moderately-rough-correlated", "rough-correlated")}
     sweep_speeds = np.linspace(20.0, 300.0, 8 if quick else 29)
-    sweep = linear_peak_sweep(GearModel(gear), sweep_speeds * KMH, runways, 0.5 if quick else 3.0, step=2e-4,
+    sweep = linear_peak_sweep(GearModel(gear), sweep_speeds * KMH, runways, 0.5 if quick else 3.0, step=5e-4,
                               nose_load=ps.runway.N_ng)
     plots.peak_sweep(sweep_speeds, sweep.runways, sweep.peak_lateral_acceleration, sweep.unloaded_fraction,
                      img / "repro_fig13.png", "linear model, N' = N: peak lateral acceleration")
@@ -186,8 +186,8 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
     # 6. free play and roughness together (Fig. 16)
     fig16_speeds = np.linspace(20.0, 180.0, 5 if quick else 17)
     both = free_play_peak_sweep(GearModel(gear, torsion=Torsion.FREE_PLAY), fig16_speeds * KMH, runways,
-                                0.5 if quick else 3.0, step=2e-4)
-    linear = linear_peak_sweep(GearModel(gear), fig16_speeds * KMH, runways, 0.5 if quick else 3.0, step=2e-4)
+                                0.5 if quick else 3.0, step=5e-4)
+    linear = linear_peak_sweep(GearModel(gear), fig16_speeds * KMH, runways, 0.5 if quick else 3.0, step=5e-4)
     plots.fig16(fig16_speeds, linear.runways, linear.peak_lateral_acceleration, both.peak_lateral_acceleration,
                 img / "repro_fig16.png")
     excess = both.peak_lateral_acceleration / linear.peak_lateral_acceleration
@@ -197,7 +197,9 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
             f"{name} {excess[r].min():.2f}-{excess[r].max():.2f}" for r, name in enumerate(linear.runways)),
         "reproduced" if np.nanmin(excess) >= 1.0 else "partly reproduced",
         "Inside the gap the swivel is unrestrained and the in-gap system is unstable, so free play adds its limit "
-        "cycle to the forced response; the effect is largest on the smooth runway, where the forced part is small.",
+        "cycle to the forced response; the effect is largest on the smooth runway, where the forced part is small. "
+        "Many free-play runs are chaotic (a 1e-12 rad change of the initial yaw moves a 15-s peak by several %, "
+        "docs/physics.md), so the free-play curve scatters from speed to speed by physics, not by numerics.",
     ))
     out.write_text(render(claims, ps, c1, quick))
     return claims
