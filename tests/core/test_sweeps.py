@@ -169,3 +169,15 @@ def test_a_grazing_excursion_inside_one_step_is_flagged(gear: GearParameters) ->
     end = np.array([[0.9 * gap, -0.6 * gap / h], [0.9 * gap, -0.2 * gap / h]])
     # the cubic through both ends peaks at 0.9 + 1.2 / 8 = 1.05 gap (out) and 0.95 gap (stays in)
     assert stepper.may_leave(region, start, end).tolist() == [True, False]
+
+
+def test_a_diverging_free_play_run_is_reported_not_returned(gear: GearParameters) -> None:
+    from nlg_sim_pkg.core.gear_model import Equations
+
+    # the printed Eq. 25 (slips included) is unstable from 153 km/h: with free play the engaged
+    # system grows without bound there, while 100 km/h stays bounded
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY, equations=Equations.PRINTED_EQ25)
+    sweep = free_play_peak_sweep(model, np.array([100.0, 250.0]) / 3.6, {"none": None}, 3.0,
+                                 initial_yaw=2 * gear.theta_fp, chunk_steps=200)
+    assert sweep.diverged is not None and sweep.diverged[0].tolist() == [False, True]
+    assert np.isfinite(sweep.peak_lateral_acceleration[0, 0]) and np.isnan(sweep.peak_lateral_acceleration[0, 1])

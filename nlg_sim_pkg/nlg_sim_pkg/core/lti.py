@@ -175,7 +175,7 @@ class Response:
         powers = table[block - 1 :: -1]  # (L, M): p^(L-1-i)
         sums = padded.reshape(4 * blocks, block) @ np.hstack([powers.real, powers.imag])  # (4 nb, 2M)
         sums = (sums[:, :width] + 1j * sums[:, width:]).reshape(4, blocks, width)
-        kicks = np.einsum("mj,jbm->bm", gains, sums)  # (nb, M): block b's forced part at its end
+        kicks = (gains.T[:, None, :] * sums).sum(axis=0)  # (nb, M): block b's forced part at its end
         starts = np.zeros((blocks + 1, width), complex)  # starts[b + 1] = p^L starts[b] + kicks[b]
         for m in np.flatnonzero(poles):
             starts[1:, m] = lfilter([1.0], [1.0, -table[block, m]], kicks[:, m])
@@ -186,6 +186,6 @@ class Response:
         taken = padded[:, first[:, None] * block + local[None, :]]  # (4, C, L)
         exponent = offset[:, None] - 1 - local[None, :]  # (C, L)
         weights = table[np.maximum(exponent, 0)] * (exponent >= 0)[:, :, None]  # (C, L, M)
-        kicks_taken = np.einsum("mj,jcl->clm", gains, taken)  # (C, L, M): the modal kick of each step
-        forced = np.einsum("clm,clm->cm", kicks_taken, weights)
+        kicks_taken = np.tensordot(taken, gains, axes=([0], [1]))  # (C, L, M): the modal kick of each step
+        forced = (kicks_taken * weights).sum(axis=1)
         return table[offset] * starts[first] + forced
