@@ -94,7 +94,7 @@ def test_real_filter_response_and_block_states_equal_the_modal_recursion(gear: G
     rng = np.random.default_rng(5)
     u, du = rng.normal(size=1201), rng.normal(size=1201) / h
     for index in range(3):
-        response = stepper.response(index, u, du)
+        response = stepper.response(index, u[None], du[None])
         eta = np.zeros(stepper.poles.shape[1], complex)
         states = [eta]
         for k in range(1200):  # the plain recursion eta <- p eta + G a_k with the Hermite coefficients a_k
@@ -105,9 +105,10 @@ def test_real_filter_response_and_block_states_equal_the_modal_recursion(gear: G
         states = np.array(states)
         direct = (states @ stepper.output_weights[index]).real + stepper.feedthrough[index] * u
         scale = np.max(np.abs(direct))
-        assert np.max(np.abs(response.acceleration - direct)) < 1e-10 * scale
-        picks = np.array([0, 1, 255, 256, 257, 700, 1200])
-        assert np.allclose(response.modal_states(picks), states[picks], rtol=1e-10, atol=1e-12 * np.abs(states).max())
+        assert np.max(np.abs(response.acceleration[0] - direct)) < 1e-10 * scale
+        picks = np.array([0, 1, 63, 64, 65, 255, 256, 257, 700, 1200])
+        assert np.allclose(response.modal_states(np.zeros(picks.size, dtype=int), picks), states[picks], rtol=1e-10,
+                           atol=1e-12 * np.abs(states).max())
 
 
 def test_bad_sweep_input_is_refused(gear: GearParameters, runways: dict[str, RunwayRealisation]) -> None:

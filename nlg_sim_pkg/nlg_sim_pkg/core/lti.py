@@ -125,40 +125,41 @@ class ModalStepper:
         return (eta @ self.dense_decay[index].T).real + coefficients @ self.dense_input[index].T
 
     def response(self, index: int, u: np.ndarray, du: np.ndarray) -> "Response":
-        """System `index` from rest, driven by the samples u, du (K+1,) at t_k = k h.
+        """System `index` from rest, driven by the samples u, du (R, K+1) of R runs at t_k = k h
+        (the runs share the system, e.g. several runways at one speed).
 
         Mode m obeys eta_m[n+1] = p eta_m[n] + G_m . e[n], e[n] = (u_n, u_{n+1}, h u'_n, h u'_{n+1}),
         eta[0] = 0, and adds Re(w_m eta_m) to y''. Multiplying through by (1 - conj(p) q^-1) makes
         that contribution a REAL filter, Re(w eta) = v / D(q) with D = (1 - p q^-1)(1 - conj(p) q^-1)
         and v[n] = Re(w G) . e[n-1] - Re(w conj(p) G) . e[n-2] (for a real pole: D = 1 - p q^-1 and
         no second term). One real GEMM forms every mode's v; one compiled all-pole lfilter per mode
-        runs its recursion.
+        runs its recursion for all R runs.
         """
         h = self.step
-        steps = u.size - 1
-        ends = np.zeros((8, steps + 1))  # rows 0-3: e[n-1] at column n; rows 4-7: e[n-2]
-        ends[0, 1:], ends[1, 1:], ends[2, 1:], ends[3, 1:] = u[:-1], u[1:], h * du[:-1], h * du[1:]
-        ends[4:, 2:] = ends[:4, 1:-1]
-        numerators = self.filter_numerators[index] @ ends  # (M, K+1), v[0] = 0: the run starts at rest
+        u, du = np.atleast_2d(u), np.atleast_2d(du)
+        runs, steps = u.shape[0], u.shape[1] - 1
+        ends = np.zeros((runs, 8, steps + 1))  # rows 0-3: e[n-1] at column n; rows 4-7: e[n-2]
+        ends[:, 0, 1:], ends[:, 1, 1:], ends[:, 2, 1:], ends[:, 3, 1:] = u[:, :-1], u[:, 1:], h * du[:, :-1], h * du[:, 1:]
+        ends[:, 4:, 2:] = ends[:, :4, 1:-1]
+        numerators = self.filter_numerators[index] @ ends  # (R, M, K+1), v[0] = 0: the runs start at rest
         acceleration = self.feedthrough[index] * u
         for m, denominator in enumerate(self.filter_denominators[index]):
             if denominator[0] != 0:  # padded modes have a zero row
-                acceleration = acceleration + lfilter([1.0], denominator, numerators[m])
-        return Response(stepper=self, index=index, acceleration=acceleration, ends=ends[:4, 1:])
-
+                acceleration = acceleration + lfilter([1.0], denominator, numerators[:, m], axis=-1)
+        return Response(stepper=self, index=index, acceleration=acceleration, ends=ends[:, :4, 1:])
 
 
 @dataclass(frozen=True, eq=False)
 class Response:
-    """One system's response from rest: y'' at every sample, modal states on demand (exact)."""
+    """R runs of one system from rest: y'' at every sample, modal states on demand (exact)."""
 
     stepper: ModalStepper
     index: int
-    acceleration: np.ndarray  # (K+1,) y'' [m/s^2] at t_k
-    ends: np.ndarray  # (4, K): e[n] = (u_n, u_{n+1}, h u'_n, h u'_{n+1}) of step n
+    acceleration: np.ndarray  # (R, K+1) y'' [m/s^2] at t_k
+    ends: np.ndarray  # (R, 4, K): e[n] = (u_n, u_{n+1}, h u'_n, h u'_{n+1}) of step n
 
-    def modal_states(self, samples: np.ndarray, block: int = 64) -> np.ndarray:
-        """Exact modal state eta (len(samples), M) at the given sample indices.
+    def modal_states(self, runs: np.ndarray, samples: np.ndarray, block: int = 64) -> np.ndarray:
+        """Exact modal state eta (C, M) of run runs[c] at sample samples[c].
 
         The state at every block start comes from one real GEMM of the inputs against the pole
         powers p^(L-1-i) and a short recursion over the blocks; the state at a sample adds the
@@ -166,26 +167,25 @@ class Response:
         """
         st = self.stepper
         poles, gains = st.poles[self.index], st.input_gains[self.index] @ HERMITE_FROM_SAMPLES  # (M,), (M, 4)
-        width, steps = poles.size, self.ends.shape[1]
+        count, width, steps = self.ends.shape[0], poles.size, self.ends.shape[2]
         blocks = -(-steps // block)
-        padded = np.zeros((4, blocks * block))
-        padded[:, :steps] = self.ends
+        padded = np.zeros((count, 4, blocks * block))
+        padded[:, :, :steps] = self.ends
         table = np.exp(np.arange(block + 1)[:, None] * (st.eigenvalues[self.index] * st.step)[None, :])  # p^k
         table[:, poles == 0] = 0.0
         powers = table[block - 1 :: -1]  # (L, M): p^(L-1-i)
-        sums = padded.reshape(4 * blocks, block) @ np.hstack([powers.real, powers.imag])  # (4 nb, 2M)
-        sums = (sums[:, :width] + 1j * sums[:, width:]).reshape(4, blocks, width)
-        kicks = (gains.T[:, None, :] * sums).sum(axis=0)  # (nb, M): block b's forced part at its end
-        starts = np.zeros((blocks + 1, width), complex)  # starts[b + 1] = p^L starts[b] + kicks[b]
+        sums = padded.reshape(count * 4 * blocks, block) @ np.hstack([powers.real, powers.imag])  # (R 4 nb, 2M)
+        sums = (sums[:, :width] + 1j * sums[:, width:]).reshape(count, 4, blocks, width)
+        kicks = (gains.T[None, :, None, :] * sums).sum(axis=1)  # (R, nb, M): block b's forced part at its end
+        starts = np.zeros((count, blocks + 1, width), complex)  # starts[b + 1] = p^L starts[b] + kicks[b]
         for m in np.flatnonzero(poles):
-            starts[1:, m] = lfilter([1.0], [1.0, -table[block, m]], kicks[:, m])
-        samples = np.asarray(samples)
+            starts[:, 1:, m] = lfilter([1.0], [1.0, -table[block, m]], kicks[:, :, m], axis=-1)
+        runs, samples = np.asarray(runs), np.asarray(samples)
         first, offset = samples // block, samples % block
         local = np.arange(block)
         # inputs of the steps first*L .. sample-1, weighted p^(offset-1-i) (zero beyond the sample)
-        taken = padded[:, first[:, None] * block + local[None, :]]  # (4, C, L)
+        taken = padded[runs[:, None], :, first[:, None] * block + local[None, :]]  # (C, L, 4)
         exponent = offset[:, None] - 1 - local[None, :]  # (C, L)
         weights = table[np.maximum(exponent, 0)] * (exponent >= 0)[:, :, None]  # (C, L, M)
-        kicks_taken = np.tensordot(taken, gains, axes=([0], [1]))  # (C, L, M): the modal kick of each step
-        forced = (kicks_taken * weights).sum(axis=1)
-        return table[offset] * starts[first] + forced
+        forced = ((taken @ gains.T) * weights).sum(axis=1)  # the modal kick of each step, weighted
+        return table[offset] * starts[runs, first] + forced

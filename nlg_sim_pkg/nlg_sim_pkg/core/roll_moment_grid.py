@@ -44,9 +44,17 @@ class RollMomentGrid:
                    moment_curvature=roll_stiffness * (d2q * one - 2 * q * dq * dq) / (one * one),
                    mean_curvature=0.5 * (left.curvature + right.curvature))
 
-    def roll_input(self, x: np.ndarray, speed: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def basis(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The Hermite read-back basis at x: shareable by tables on the same grid (same_grid)."""
+        return hermite_basis(self.spacing, self.moment.size, x)
+
+    def same_grid(self, other: "RollMomentGrid") -> bool:
+        return self.spacing == other.spacing and self.moment.size == other.moment.size
+
+    def roll_input(self, x: np.ndarray, speed: float | np.ndarray,
+                   basis: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(M_alpha_ex [N m], dM_alpha_ex/dt [N m/s]) at distances x [m] passed at `speed` [m/s]."""
-        basis = hermite_basis(self.spacing, self.moment.size, x)
+        basis = self.basis(x) if basis is None else basis
         value, slope = hermite_read(self.spacing, self.moment, self.moment_slope, self.moment_curvature, basis)
         return value, speed * slope
 

@@ -103,44 +103,49 @@ def linear_peak_sweep(
     stepper = ModalStepper.build(model, speeds, step)
     peaks = np.zeros((len(names), speeds.size))
     unloaded = np.zeros_like(peaks)
-    for r, name in enumerate(names):
-        table = tables[name]
-        cutoff = float(max(runways[name].left.spatial_frequency.max(), runways[name].right.spatial_frequency.max()))
-        for s, speed in enumerate(speeds):
-            x = speed * t
-            u, du = table.roll_input(x, float(speed))
-            response = stepper.response(s, u, du)
-            highest = max(float(np.max(np.abs(stepper.eigenvalues[s].imag))) / (2 * np.pi), float(speed) * cutoff)
-            threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
-            peaks[r, s] = _exact_peak(response, u, du, threshold)
-            unloaded[r, s] = table.unloaded_count(x, float(speed), p.N, load, G_STANDARD) / t.size
-            if progress is not None:
-                progress((r * speeds.size + s + 1) / (len(names) * speeds.size))
+    cutoff = max(float(max(r.left.spatial_frequency.max(), r.right.spatial_frequency.max())) for r in runways.values())
+    for s, speed in enumerate(speeds):  # the runways at one speed share the system: one response
+        x = speed * t
+        first = tables[names[0]]
+        basis = first.basis(x) if all(first.same_grid(tables[n]) for n in names) else None
+        inputs = [tables[name].roll_input(x, float(speed), basis) for name in names]
+        u, du = np.array([i[0] for i in inputs]), np.array([i[1] for i in inputs])
+        response = stepper.response(s, u, du)
+        highest = max(float(np.max(np.abs(stepper.eigenvalues[s].imag))) / (2 * np.pi), float(speed) * cutoff)
+        threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
+        peaks[:, s] = _exact_peaks(response, u, du, threshold)
+        for r, name in enumerate(names):
+            unloaded[r, s] = tables[name].unloaded_count(x, float(speed), p.N, load, G_STANDARD) / t.size
+        if progress is not None:
+            progress((s + 1) / speeds.size)
     return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks, unloaded_fraction=unloaded,
                      duration=steps * step, step=step, diverged=~np.isfinite(peaks))
 
 
-def _exact_peak(response: Response, u: np.ndarray, du: np.ndarray, threshold: float) -> float:
-    """max |y''| of one run: the samples, raised to the exact maximum inside the steps beside every
-    sampled local maximum above `threshold` of the sampled maximum (and beside both ends)."""
-    magnitude = np.abs(response.acceleration)
-    top = float(magnitude.max())
-    if not math.isfinite(top):
-        return math.inf
-    crest = np.zeros(magnitude.size, dtype=bool)
-    crest[1:-1] = (magnitude[1:-1] >= magnitude[:-2]) & (magnitude[1:-1] >= magnitude[2:])
-    crest[[0, -1]] = True
-    samples = np.flatnonzero(crest & (magnitude >= threshold * top))
-    last = magnitude.size - 1
-    starts = np.unique(np.concatenate([samples[samples > 0] - 1, samples[samples < last]]))
-    if starts.size == 0:
-        return top
+def _exact_peaks(response: Response, u: np.ndarray, du: np.ndarray, threshold: float) -> np.ndarray:
+    """max |y''| of each run: the samples, raised to the exact maximum inside the steps beside every
+    sampled local maximum above `threshold` of the run's sampled maximum (and beside both ends)."""
+    magnitude = np.abs(response.acceleration)  # (R, K+1)
+    top = magnitude.max(axis=1)
+    crest = np.zeros(magnitude.shape, dtype=bool)
+    crest[:, 1:-1] = (magnitude[:, 1:-1] >= magnitude[:, :-2]) & (magnitude[:, 1:-1] >= magnitude[:, 2:])
+    crest[:, [0, -1]] = True
+    with np.errstate(invalid="ignore"):
+        runs, samples = np.nonzero(crest & (magnitude >= threshold * top[:, None]) & np.isfinite(top)[:, None])
+    last = magnitude.shape[1] - 1
+    pairs = np.unique(np.stack([np.concatenate([runs[samples > 0], runs[samples < last]]),
+                                np.concatenate([samples[samples > 0] - 1, samples[samples < last]])]), axis=1)
+    out = np.where(np.isfinite(top), top, np.inf)
+    if pairs.shape[1] == 0:
+        return out
+    runs, starts = pairs
     stepper = response.stepper
     h = stepper.step
-    u0, u1, d0, d1 = u[starts], u[starts + 1], h * du[starts], h * du[starts + 1]
+    u0, u1, d0, d1 = u[runs, starts], u[runs, starts + 1], h * du[runs, starts], h * du[runs, starts + 1]
     coefficients = np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
-    dense = stepper.within_step(response.index, response.modal_states(starts), coefficients)
-    return max(top, float(np.max(refined_peak(dense))))
+    dense = stepper.within_step(response.index, response.modal_states(runs, starts), coefficients)
+    np.maximum.at(out, runs, refined_peak(dense))
+    return out
 
 
 @_single_blas_thread
