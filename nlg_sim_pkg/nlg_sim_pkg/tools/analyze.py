@@ -18,6 +18,7 @@ from scipy.signal import welch
 
 from ..config_files import config_file
 from ..core import parameters
+from ..core.describing_function import limit_cycle
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_class
 from ..core.scenario import Scenario
@@ -65,6 +66,19 @@ def cmd_critical_speed(args: argparse.Namespace) -> dict[str, Any]:
         "critical_speeds_kmh": [c.speed_kmh for c in onsets],
         "frequencies_hz": [c.frequency for c in onsets],
         "restabilisation_speeds_kmh": [c.speed_kmh for c in crossings if not c.onset],
+    }
+
+
+def cmd_limit_cycle(args: argparse.Namespace) -> dict[str, Any]:
+    model = _model(args, torsion=Torsion.FREE_PLAY)
+    estimates = [limit_cycle(model, v * KMH) for v in args.speeds_kmh]
+    return {
+        "speeds_kmh": args.speeds_kmh,
+        "theta_fp_rad": model.params.theta_fp,
+        "yaw_amplitude_rad": [e.yaw_amplitude if e else None for e in estimates],
+        "frequencies_hz": [e.frequency if e else None for e in estimates],
+        "equivalent_stiffness_nm_per_rad": [e.equivalent_stiffness if e else None for e in estimates],
+        "fundamental_lateral_acceleration_mps2": [e.fundamental_lateral_acceleration if e else None for e in estimates],
     }
 
 
@@ -227,7 +241,7 @@ def _print_text(result: dict[str, Any]) -> None:
         elif isinstance(value, list) and all(isinstance(v, str) for v in value):
             print(f"{key}: {', '.join(value)}")
         elif isinstance(value, list):
-            print(f"{key}: {', '.join(f'{v:.6g}' for v in value) if value else '(none)'}")
+            print(f"{key}: {', '.join('-' if v is None else f'{v:.6g}' for v in value) if value else '(none)'}")
         else:
             print(f"{key}: {value}")
 
@@ -259,6 +273,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("critical-speed", cmd_critical_speed, "critical shimmy speeds (onsets of instability)")
     p.add_argument("--model", choices=["linear", "in-gap"], default="linear")
     p.add_argument("--max-kmh", type=cli_types.positive, default=600.0)
+    p = add("limit-cycle", cmd_limit_cycle,
+            "describing-function estimate of the free-play limit cycle (yaw amplitude, frequency) at given speeds")
+    p.add_argument("--speeds-kmh", type=cli_types.speed_list, required=True, help="e.g. 15,54,150")
     p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)
     speed.add_argument("--speed-kmh", type=cli_types.non_negative, help="constant speed")
