@@ -67,7 +67,8 @@ def test_demo_records_a_bag_and_leaves_a_rerun_recording_to_view(tmp_path):
 
 
 @pytest.mark.timeout(120)
-def test_demo_ctrl_c_stops_the_nodes_cleanly(tmp_path):
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['ctrl-c', 'sigterm'])
+def test_demo_ctrl_c_or_sigterm_stops_the_nodes_cleanly(tmp_path, signum):
     logs = tmp_path / 'logs'
     proc = subprocess.Popen(demo('--record', 'no', '--log-dir', str(logs)), cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -78,7 +79,7 @@ def test_demo_ctrl_c_stops_the_nodes_cleanly(tmp_path):
         lines.append(line)
         if line.startswith('t '):  # states arrive (progress every 2 s when not a terminal)
             break
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)  # SIGTERM: what `kill` and `timeout` send
     rest, _ = proc.communicate(timeout=30)
     out = ''.join(lines) + rest
     assert proc.returncode == 0, out

@@ -336,6 +336,9 @@ class GearDynamicsNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.fast:
             self.create_timer(0.001, self._tick, clock=steady)
+            # until the first excitation: t = 0 on /clock, so that the sim-time runway and ramp
+            # (which follow /clock) publish their first samples
+            self.create_timer(0.05, lambda: None if self.started else self._publish_clock(0, again=True), clock=steady)
         elif not self.lockstep:
             sys.setswitchinterval(PACER_SWITCH_INTERVAL)
             self._pacer = threading.Thread(target=self._pace, name="gear_pacer", daemon=True)
@@ -582,8 +585,8 @@ class GearDynamicsNode(Node):
         self._publish_diagnostics()
 
     # --- outputs --------------------------------------------------------------------------
-    def _publish_clock(self, ns: int) -> None:
-        if self._clock_pub is not None and ns != self._clock_ns:
+    def _publish_clock(self, ns: int, again: bool = False) -> None:
+        if self._clock_pub is not None and (ns != self._clock_ns or again):
             clock = self._clock_msg.clock
             clock.sec, clock.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
             self._clock_pub.publish(self._clock_msg)

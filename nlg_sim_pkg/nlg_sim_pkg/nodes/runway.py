@@ -5,7 +5,8 @@ Publishes ``nlg_msgs/RunwayExcitation`` on /runway/excitation, stamped with the 
 * ``clock_mode`` realtime or fast (streaming): subscribes the speed command
   (/nlg/speed_command), integrates the distance travelled with the trapezoid rule on the
   commanded speed between its own samples (a ramp changes speed, so the profile is sampled at
-  x(t), not at V t), and publishes at ``rate`` on the node clock. Nothing is published before the
+  x(t), not at V t), and publishes at ``rate`` on the node clock (with use_sim_time, in fast mode:
+  one sample per 1/rate of sim time as /clock moves, from t = 0). Nothing is published before the
   first valid speed command. A non-finite, negative or too-large speed (or non-finite
   acceleration) is rejected with a throttled warning and the last valid command is kept.
 * ``clock_mode`` lockstep (deterministic, ahead of time): the runway is known ahead of time for
@@ -31,6 +32,7 @@ from rcl_interfaces.srv import GetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, excitation, psd_for_class
@@ -92,7 +94,13 @@ class RunwayNode(Node):
                 f"from /{self.params['ramp_node']} and dt from /{self.params['gear_node']}")
             return
         self.create_subscription(SpeedCommand, SPEED_TOPIC, self._on_speed, 10)
-        self.create_timer(1.0 / self.params["rate"], self._tick)
+        if self.get_parameter("use_sim_time").value:
+            # fast mode: sim time only moves when the gear node steps, and a timer on a clock that
+            # stands still never fires: the samples follow /clock (one per 1/rate of sim time, from t = 0)
+            self._period_ns = int(round(1e9 / self.params["rate"]))
+            self.create_subscription(ClockMsg, "/clock", self._on_sim_clock, 10)
+        else:
+            self.create_timer(1.0 / self.params["rate"], self._tick)
         self.get_logger().info(f"runway {self.params['runway_class']!r}, seed {self.params['seed']}, "
                                f"{self.params['rate']:g} Hz")
 
@@ -108,10 +116,17 @@ class RunwayNode(Node):
             return
         self.speed, self.acceleration = float(v), float(a)
 
-    def _tick(self) -> None:
+    def _on_sim_clock(self, msg: ClockMsg) -> None:
+        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if self._last_time is not None and ns < self._last_time:  # the gear node was reset: start over
+            self._last_time, self.distance = None, 0.0
+        if self._last_time is None or ns - self._last_time >= self._period_ns:
+            self._tick(ns)
+
+    def _tick(self, now_ns: int | None = None) -> None:
         if self.speed is None:
             return
-        now = self.get_clock().now()
+        now = self.get_clock().now() if now_ns is None else Time(nanoseconds=now_ns)
         if self._last_time is not None:
             self.distance += 0.5 * (self._last_speed + self.speed) * (now.nanoseconds - self._last_time) * 1e-9
         self._last_time, self._last_speed = now.nanoseconds, self.speed

@@ -18,6 +18,8 @@ from typing import Any
 
 from nlg_msgs.msg import SpeedCommand
 from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..core.runway import SpeedRamp
 from .entry_point import run
@@ -63,14 +65,27 @@ class SpeedRampNode(Node):
         if self.sim_time:
             self._start = 0  # sim time: t = 0 is step 0 of the gear node
         self._pub = self.create_publisher(SpeedCommand, TOPIC, 10)
-        self.create_timer(1.0 / self.params["publish_rate"], self._tick)
+        if self.sim_time:
+            # sim time moves only when the gear node steps (a timer on a clock that stands still never
+            # fires): a command per 1/publish_rate of sim time, following /clock, from t = 0 on
+            self._period_ns = int(round(1e9 / self.params["publish_rate"]))
+            self._last_ns: int | None = None
+            self.create_subscription(ClockMsg, "/clock", self._on_clock, 10)
+        else:
+            self.create_timer(1.0 / self.params["publish_rate"], self._tick)
         self.get_logger().info(
             f"ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
             f"after {self.ramp.hold_before:g} s, then {self.params['on_end']}"
             + (" (sim time)" if self.sim_time else ""))
 
-    def _tick(self) -> None:
-        now = self.get_clock().now()
+    def _on_clock(self, msg: ClockMsg) -> None:
+        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if self._last_ns is None or ns < self._last_ns or ns - self._last_ns >= self._period_ns:
+            self._last_ns = ns
+            self._tick(Time(nanoseconds=ns))
+
+    def _tick(self, now: Time | None = None) -> None:
+        now = self.get_clock().now() if now is None else now
         if self._start is None:
             if self._pub.get_subscription_count() < self.params["min_subscribers"]:
                 return

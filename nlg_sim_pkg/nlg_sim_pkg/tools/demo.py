@@ -194,6 +194,10 @@ class Watcher:
         self.rclpy.try_shutdown(context=self.context)
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
@@ -236,6 +240,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{args.start_kmh:g} -> {args.end_kmh:g} km/h at {args.rate:g} m/s^2 after {args.hold:g} s; "
           f"logs in {log_dir}")
     orchestra = Orchestra(log_dir)
+    signal.signal(signal.SIGTERM, _terminate)  # `kill`/`timeout`: the same clean stop as Ctrl-C
     watcher: Watcher | None = None
     interrupted = False
     failure = ""
