@@ -142,7 +142,8 @@ def test_fast_clock_starts_from_sim_time_zero_and_follows_the_ramp_in_sim_time(t
     # fast: the gear node owns /clock; runway and speed_ramp run on sim time, which only moves when
     # the gear steps. The start must not deadlock (runway waiting for /clock, gear for an excitation).
     nodes_yaml = repo_root / 'config' / 'nodes.yaml'
-    procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10, clock_mode='fast'),
+    procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10, clock_mode='fast',
+                        min_subscribers=1),
              start_node('runway', tmp_path, nodes_yaml, rate=500.0, runway_class='smooth-correlated', seed=3,
                         clock_mode='fast', use_sim_time=True),
              start_node('speed_ramp', tmp_path, nodes_yaml, start_speed=0.0, end_speed=20.0, rate=10.0,
@@ -158,7 +159,7 @@ def test_fast_clock_starts_from_sim_time_zero_and_follows_the_ramp_in_sim_time(t
     assert [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in states] == [s.step * 10**6 for s in states]
     # the speed follows the ramp in sim time (within the command period and the DDS lag of streaming)
     ramping = [(s.step * 0.001, s.speed) for s in states if 2.0 < s.speed < 18.0]
-    assert len(ramping) > 20
+    assert len(ramping) > 20, [(s.step, round(s.speed, 2)) for s in states[::10]]
     (t0, v0), (t1, v1) = ramping[0], ramping[-1]
     assert (v1 - v0) / (t1 - t0) == pytest.approx(10.0, rel=0.2)
     assert max(s.speed for s in states) == pytest.approx(20.0)

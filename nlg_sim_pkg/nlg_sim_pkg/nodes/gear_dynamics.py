@@ -20,7 +20,9 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
   one publish period late) are counted; a lag beyond ``MAX_CATCH_UP`` s is dropped (steps
   skipped, counted). States are stamped with the ROS time at the start plus k dt.
 * ``fast``: steps as fast as the CPU allows in bounded slices, publishes /clock (k dt) with each
-  state; other nodes then want use_sim_time.
+  state; other nodes then want use_sim_time (the runway and speed_ramp follow /clock). It never
+  runs more than ``FAST_LEAD`` of sim time ahead of the newest excitation's stamp, so the
+  streamed inputs stay at most that stale; until the first one, /clock repeats t = 0.
 * ``lockstep``: deterministic; the node publishes /clock and advances from step k to k+1 only
   when the inputs of step k+1 have arrived. The protocol (t_k = k dt, stamps in integer ns,
   k dt_ns):
@@ -100,6 +102,7 @@ EXCITATION_TOPIC = "/runway/excitation"
 TORQUE_TOPIC = "/gear/steering_torque"
 MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped and counted
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
+FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
 LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep excitation/state QoS (> the runway's look-ahead)
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
 PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
@@ -117,7 +120,7 @@ SPECS = (
          1, 1000),
     Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast", "lockstep")),
     Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
-    Spec("min_subscribers", 0, "lockstep: step 0 waits until /gear/state has this many subscribers",
+    Spec("min_subscribers", 0, "fast, lockstep: step 0 waits until /gear/state has this many subscribers",
          "-", 0, 100),
     Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
     Spec("realtime_slice", 1e-4, "realtime: scheduler slice asked for the pacing thread (Linux >= 6.12 EEVDF, "
@@ -381,6 +384,9 @@ class GearDynamicsNode(Node):
             return
         self.excitation = msg
         if not self.started:
+            if self.fast and self._state_pub.get_subscription_count() < self.params["min_subscribers"]:
+                self.waiting_for = f"{self.params['min_subscribers']} subscriber(s) of {STATE_TOPIC}"
+                return  # a fast run could be over before its observers (a recorder) listen
             with self._lock:
                 if not self.started:
                     self._start()
@@ -545,8 +551,11 @@ class GearDynamicsNode(Node):
         if self.fast:
             inputs = self._inputs()
             deadline = time.monotonic() + FAST_SLICE
-            while time.monotonic() < deadline and self._step(inputs, 1):
+            limit = (_ns(self.excitation.header.stamp) + int(FAST_LEAD * 1e9)) // self.dt_ns
+            while self.sim.sample.step < limit and time.monotonic() < deadline and self._step(inputs, 1):
                 pass
+            if self.sim.sample.step >= limit:  # waiting for the runway: let it see where we are
+                self._publish_clock(self.sim.sample.step * self.dt_ns)
             return
         now = time.monotonic()
         k = self.sim.sample.step

@@ -120,7 +120,8 @@ class RunwayNode(Node):
         ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         if self._last_time is not None and ns < self._last_time:  # the gear node was reset: start over
             self._last_time, self.distance = None, 0.0
-        if self._last_time is None or ns - self._last_time >= self._period_ns:
+        # t = 0 repeats until the gear node starts: answer each (the first may precede the match)
+        if self._last_time is None or ns == 0 or ns - self._last_time >= self._period_ns:
             self._tick(ns)
 
     def _tick(self, now_ns: int | None = None) -> None:

@@ -80,7 +80,8 @@ class SpeedRampNode(Node):
 
     def _on_clock(self, msg: ClockMsg) -> None:
         ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        if self._last_ns is None or ns < self._last_ns or ns - self._last_ns >= self._period_ns:
+        # t = 0 repeats until the gear node starts: answer each (the first may precede the match)
+        if self._last_ns is None or ns == 0 or ns < self._last_ns or ns - self._last_ns >= self._period_ns:
             self._last_ns = ns
             self._tick(Time(nanoseconds=ns))
 
