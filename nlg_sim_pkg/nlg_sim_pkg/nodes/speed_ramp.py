@@ -17,9 +17,8 @@ import sys
 from typing import Any
 
 from nlg_msgs.msg import SpeedCommand
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.time import Time
-from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..core.runway import SpeedRamp
 from .entry_point import run
@@ -65,28 +64,23 @@ class SpeedRampNode(Node):
         if self.sim_time:
             self._start = 0  # sim time: t = 0 is step 0 of the gear node
         self._pub = self.create_publisher(SpeedCommand, TOPIC, 10)
+        self.create_timer(1.0 / self.params["publish_rate"], self._tick)
         if self.sim_time:
-            # sim time moves only when the gear node steps (a timer on a clock that stands still never
-            # fires): a command per 1/publish_rate of sim time, following /clock, from t = 0 on
-            self._period_ns = int(round(1e9 / self.params["publish_rate"]))
-            self._last_ns: int | None = None
-            self.create_subscription(ClockMsg, "/clock", self._on_clock, 10)
-        else:
-            self.create_timer(1.0 / self.params["publish_rate"], self._tick)
+            # a timer on sim time fires only once /clock moves, and in fast mode the runway needs the
+            # t = 0 command before the gear node starts stepping: send it from a wall-clock timer while
+            # sim time stands at 0 (no /clock subscription of our own: it would cost a callback per step)
+            self.create_timer(0.05, self._at_time_zero, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
             f"after {self.ramp.hold_before:g} s, then {self.params['on_end']}"
             + (" (sim time)" if self.sim_time else ""))
 
-    def _on_clock(self, msg: ClockMsg) -> None:
-        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        # t = 0 repeats until the gear node starts: answer each (the first may precede the match)
-        if self._last_ns is None or ns == 0 or ns < self._last_ns or ns - self._last_ns >= self._period_ns:
-            self._last_ns = ns
-            self._tick(Time(nanoseconds=ns))
+    def _at_time_zero(self) -> None:
+        if self.get_clock().now().nanoseconds == 0:
+            self._tick()
 
-    def _tick(self, now: Time | None = None) -> None:
-        now = self.get_clock().now() if now is None else now
+    def _tick(self) -> None:
+        now = self.get_clock().now()
         if self._start is None:
             if self._pub.get_subscription_count() < self.params["min_subscribers"]:
                 return
