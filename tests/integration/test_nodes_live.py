@@ -102,10 +102,13 @@ def assert_finite(states):
 @pytest.mark.timeout(60)
 def test_speed_ramp_drives_runway_and_gear_in_realtime(tmp_path, probe, repo_root):
     nodes_yaml = repo_root / 'config' / 'nodes.yaml'
+    # the probe listens to the speed command too, and the ramp waits for both listeners: under load,
+    # discovery can take seconds, and a ramp begun before the probe matched would be seen half over
+    probe.node.create_subscription(SpeedCommand, '/nlg/speed_command', lambda _msg: None, 10)
     procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10, clock_mode='realtime'),
              start_node('runway', tmp_path, nodes_yaml, rate=200.0, runway_class='smooth-correlated', seed=3),
              start_node('speed_ramp', tmp_path, nodes_yaml, start_speed=0.0, end_speed=20.0, rate=10.0,
-                        hold_before=1.5, publish_rate=100.0, on_end='hold')]
+                        hold_before=1.5, publish_rate=100.0, on_end='hold', min_subscribers=2)]
     codes = None
     try:
         assert probe.spin_until(lambda: len(probe.states) > 0, 30, procs), 'no GearState within 30 s'
