@@ -35,7 +35,7 @@ gear_dynamics:
     clock_mode: realtime  # realtime | fast | lockstep (owns /clock; see README "Lockstep")
     clock_every: 1        # [states] fast, lockstep: /clock after every clock_every-th published state (and on excitation waits)
     controller_in_loop: false  # lockstep: wait for the torque answering each published state
-    min_subscribers: 0    # fast, lockstep: step 0 waits for this many /gear/state subscribers
+    min_subscribers: 0    # step 0 waits for this many /gear/state subscribers (every clock mode)
     initial_yaw_angle: 0.0  # [rad] theta at t = 0 (a disturbance to start from)
     realtime_slice: 0.0001  # [s] realtime: scheduler slice of the pacing thread (Linux >= 6.12; 0: kernel default)
     steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)

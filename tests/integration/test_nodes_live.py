@@ -105,21 +105,27 @@ def test_speed_ramp_drives_runway_and_gear_in_realtime(tmp_path, probe, repo_roo
     # the probe listens to the speed command too, and the ramp waits for both listeners: under load,
     # discovery can take seconds, and a ramp begun before the probe matched would be seen half over
     probe.node.create_subscription(SpeedCommand, '/nlg/speed_command', lambda _msg: None, 10)
-    procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10, clock_mode='realtime'),
+    # the gear waits for the probe too (discovery of one pair can lag another's by a 3-s announcement
+    # period), and the hold at 0 covers such a lag between the ramp's start and the gear's
+    procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10, clock_mode='realtime',
+                        min_subscribers=1),
              start_node('runway', tmp_path, nodes_yaml, rate=200.0, runway_class='smooth-correlated', seed=3),
              start_node('speed_ramp', tmp_path, nodes_yaml, start_speed=0.0, end_speed=20.0, rate=10.0,
-                        hold_before=1.5, publish_rate=100.0, on_end='hold', min_subscribers=2)]
+                        hold_before=4.0, publish_rate=100.0, on_end='hold', min_subscribers=2)]
     codes = None
     try:
         assert probe.spin_until(lambda: len(probe.states) > 0, 30, procs), 'no GearState within 30 s'
         first = probe.states[0][0]
+        assert probe.spin_until(lambda: probe.states[-1][1].speed >= 20.0, 20, procs), 'the ramp did not end'
         probe.spin_until(lambda: time.monotonic() - first > 4.5, 10, procs)
+        probe.spin_until(lambda: False, 0.5, procs)
         probe.spin_until(lambda: probe.diagnostics and probe.diagnostics[-1][0] > first + 2.0, 3, procs)
     finally:
         codes = stop(procs)
     assert codes == [0, 0, 0], 'SIGINT must end every node cleanly'
     states = probe.states
-    assert len(states) > 250, len(states)  # 100 Hz for 4 s
+    assert len(states) > 250, len(states)  # 100 Hz for more than 4 s
+    assert states[0][1].speed == 0.0, 'the first state must come before the ramp leaves 0'
     assert_finite(states)
     steps = [s.step for _, s in states]
     assert steps == sorted(steps) and all(k % 10 == 0 for k in steps)

@@ -120,7 +120,7 @@ SPECS = (
          1, 1000),
     Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast", "lockstep")),
     Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
-    Spec("min_subscribers", 0, "fast, lockstep: step 0 waits until /gear/state has this many subscribers",
+    Spec("min_subscribers", 0, "step 0 waits until /gear/state has this many subscribers (every clock mode)",
          "-", 0, 100),
     Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
     Spec("realtime_slice", 1e-4, "realtime: scheduler slice asked for the pacing thread (Linux >= 6.12 EEVDF, "
@@ -383,10 +383,7 @@ class GearDynamicsNode(Node):
         if not valid:
             return
         self.excitation = msg
-        if not self.started:
-            if self.fast and self._state_pub.get_subscription_count() < self.params["min_subscribers"]:
-                self.waiting_for = f"{self.params['min_subscribers']} subscriber(s) of {STATE_TOPIC}"
-                return  # a fast run could be over before its observers (a recorder) listen
+        if not self.started and self._observers_ready():
             with self._lock:
                 if not self.started:
                     self._start()
@@ -453,6 +450,14 @@ class GearDynamicsNode(Node):
         return self._inputs_cached
 
     # --- time -----------------------------------------------------------------------------
+    def _observers_ready(self) -> bool:
+        """min_subscribers listen to the states (a run must not start before its observers match)."""
+        wanted = self.params["min_subscribers"]
+        if self._state_pub.get_subscription_count() < wanted:
+            self.waiting_for = f"{wanted} subscriber(s) of {STATE_TOPIC}"
+            return False
+        return True
+
     def _start(self) -> None:
         self.sim.reset(self.z0, inputs=self._inputs())
         self.started, self.diverged = True, None
@@ -464,9 +469,7 @@ class GearDynamicsNode(Node):
     def _advance(self) -> None:
         """Lockstep: take every step whose inputs are all there (see the module docstring)."""
         if not self.started:
-            wanted = self.params["min_subscribers"]
-            if self._state_pub.get_subscription_count() < wanted:
-                self.waiting_for = f"{wanted} subscriber(s) of {STATE_TOPIC}"
+            if not self._observers_ready():
                 return
             first = self._excitations.pop(0, None)
             if first is None:
@@ -513,7 +516,7 @@ class GearDynamicsNode(Node):
                 with self._lock:
                     if not self.started:
                         self._take_excitations()
-                        if self.excitation is not None:
+                        if self.excitation is not None and self._observers_ready():
                             self._start()
                     running = self.started and self.diverged is None
                     if running:

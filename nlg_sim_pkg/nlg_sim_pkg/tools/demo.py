@@ -229,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     subscribers = 1 + (recorder is not None) + (args.damper is not None)  # this demo, recorder, damper
     gear = dict(config_file=config, torsion=args.torsion, dt=args.dt, publish_every=args.publish_every,
                 clock_mode=args.clock, controller_in_loop=lockstep and args.damper is not None,
-                min_subscribers=subscribers if sim_time else 0)  # fast, lockstep: step 0 waits for them
+                min_subscribers=subscribers)  # step 0 waits for them (this demo's watcher, recorder, damper)
     runway = dict(config_file=config, runway_class=args.runway, seed=args.seed, clock_mode=args.clock,
                   use_sim_time=sim_time, rate=min(5000.0, 1.0 / args.dt))
     # wall clock: the ramp starts when the runway AND the recorder listen (both subscribe to it)
