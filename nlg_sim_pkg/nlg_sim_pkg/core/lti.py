@@ -111,10 +111,6 @@ class ModalStepper:
                    filter_numerators=numerators, filter_denominators=denominators, eigenvalues=lambdas,
                    dense_decay=weights[:, None, :] * np.exp(x), dense_input=dense_input)
 
-    def highest_frequency(self) -> float:
-        """Largest modal frequency |Im lambda| / 2 pi of the batch [Hz]."""
-        return float(np.max(np.abs(self.eigenvalues.imag)) / (2 * np.pi))
-
     def within_step(self, index: int, eta: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
         """Exact y'' at the DENSE_POINTS sub-points sigma_i = i h / (DENSE_POINTS - 1) of steps of system `index`.
 

@@ -141,8 +141,8 @@ def _exact_peaks(response: Response, u: np.ndarray, du: np.ndarray, threshold: f
     runs, starts = pairs
     stepper = response.stepper
     h = stepper.step
-    u0, u1, d0, d1 = u[runs, starts], u[runs, starts + 1], h * du[runs, starts], h * du[runs, starts + 1]
-    coefficients = np.stack([u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1], axis=1)
+    ends = np.stack([starts, starts + 1], axis=1)
+    coefficients = hermite_coefficients(u[runs[:, None], ends], du[runs[:, None], ends], h)[:, :, 0]
     dense = stepper.within_step(response.index, response.modal_states(runs, starts), coefficients)
     np.maximum.at(out, runs, refined_peak(dense))
     return out
