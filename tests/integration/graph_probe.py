@@ -27,6 +27,12 @@ class GraphProbe:
                 assert p.poll() is None, f'{name} exited with {p.returncode}:\n{p.log_path.read_text()[-3000:]}'
         return False
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()

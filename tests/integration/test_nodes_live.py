@@ -18,10 +18,9 @@ from graph_probe import GraphProbe
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nlg_msgs.msg import GearState, SpeedCommand, SteeringTorque
 
-GEAR_FLOATS = ('speed', 'distance', 'lateral_deflection', 'yaw_angle', 'roll_angle',
-               'tire_lateral_deflection', 'tire_twist', 'lateral_velocity', 'yaw_rate', 'roll_rate',
-               'lateral_acceleration', 'hub_lateral_acceleration', 'torsional_moment', 'steering_torque',
-               'tire_side_force', 'vertical_load')
+from nlg_sim_pkg.nodes.wire import STATE_DOUBLES
+
+GEAR_FLOATS = STATE_DOUBLES  # every float64 field of GearState
 
 
 def start_node(name, tmp_path, params_file=None, **params):
@@ -71,11 +70,8 @@ class Probe(GraphProbe):
 
 @pytest.fixture
 def probe():
-    p = Probe()
-    try:
+    with Probe() as p:
         yield p
-    finally:
-        p.close()
 
 
 def set_parameters(probe, node_name, pairs, procs):

@@ -25,11 +25,8 @@ FIELDS = {'lateral_deflection': 'y', 'yaw_angle': 'theta', 'roll_angle': 'alpha'
 
 @pytest.fixture
 def deep_probe():
-    p = Probe(depth=1000)
-    try:
+    with Probe(depth=1000) as p:
         yield p
-    finally:
-        p.close()
 
 
 def tails(procs):

@@ -147,11 +147,8 @@ class Probe(GraphProbe):
 
 @pytest.fixture
 def probe():
-    p = Probe()
-    try:
+    with Probe() as p:
         yield p
-    finally:
-        p.close()
 
 
 # --- readers --------------------------------------------------------------------------------------

@@ -66,25 +66,20 @@ starts over.
 
 from __future__ import annotations
 
-import ctypes
 import math
-import os
-import struct
 import sys
 import threading
 import time
 from itertools import chain
-from typing import NamedTuple
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_is_valid_msg_type
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -93,6 +88,8 @@ from std_srvs.srv import Trigger
 from ..core.gear_model import N_STATES, GearModel
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
 from .entry_point import run
+from .realtime_thread import set_slice, set_timer_slack
+from .wire import STATE_DOUBLES, StateWire, excitation_parser_agrees_with_rclpy, parse_excitation, stamp_ns
 from .ros_params import Spec, declare, help_text, load_parameter_set
 
 NAME = "gear_dynamics"
@@ -134,132 +131,6 @@ SPECS = (
 
 def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
-
-
-def _ns(stamp: Time) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def _set_timer_slack(ns: int) -> None:
-    """prctl(PR_SET_TIMERSLACK) for the calling thread (Linux; elsewhere a no-op)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(29, ctypes.c_ulong(ns), 0, 0, 0)  # PR_SET_TIMERSLACK
-    except (OSError, AttributeError):
-        pass
-
-
-class _SchedAttr(ctypes.Structure):
-    _fields_ = [("size", ctypes.c_uint32), ("sched_policy", ctypes.c_uint32), ("sched_flags", ctypes.c_uint64),
-                ("sched_nice", ctypes.c_int32), ("sched_priority", ctypes.c_uint32),
-                ("sched_runtime", ctypes.c_uint64), ("sched_deadline", ctypes.c_uint64),
-                ("sched_period", ctypes.c_uint64)]
-
-
-_SYS_SCHED_SETATTR = {"x86_64": 314, "aarch64": 274}
-
-
-def _set_slice(ns: int) -> str | None:
-    """sched_setattr: SCHED_OTHER with a custom EEVDF slice (sched_runtime; the kernel clamps it to
-    0.1-100 ms) for the calling thread (Linux >= 6.12, no privilege needed). On a busy machine a
-    waking thread with a short slice gets the CPU at once instead of after the running task's
-    slice (about 3 ms): this is what keeps the realtime tick lateness low (bench/bench_nodes.py).
-    None when done, else why not."""
-    number = _SYS_SCHED_SETATTR.get(os.uname().machine)
-    if number is None:
-        return f"no sched_setattr number for {os.uname().machine}"
-    attr = _SchedAttr(size=ctypes.sizeof(_SchedAttr), sched_policy=0, sched_runtime=ns)
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.syscall(number, 0, ctypes.byref(attr), 0) != 0:
-        return os.strerror(ctypes.get_errno())
-    return None
-
-
-# --- wire format ----------------------------------------------------------------------------
-# At a state every 1 ms the generated Python message classes cost more than the physics: filling
-# a GearState (a property setter per field) and rclpy's conversion to C before serialising, and on
-# the way in the conversion of each RunwayExcitation to Python objects (Header, Time, ...). The
-# node therefore writes GearState as CDR bytes itself (publish() of bytes is rclpy's raw path)
-# and, in realtime, reads the few excitation fields it uses straight from the received bytes.
-# Both are checked against rclpy's own serialisation when the node starts (layout, endianness,
-# a changed .msg): on any mismatch the node uses the typed messages instead, and says so.
-CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian (Fast DDS on x86-64/aarch64)
-STATE_DOUBLES = ("speed", "distance", "lateral_deflection", "yaw_angle", "roll_angle", "tire_lateral_deflection",
-                 "tire_twist", "lateral_velocity", "yaw_rate", "roll_rate", "lateral_acceleration",
-                 "hub_lateral_acceleration", "torsional_moment", "steering_torque", "tire_side_force",
-                 "vertical_load")
-
-
-class StateWire:
-    """GearState as little-endian CDR: header (stamp, frame_id), two bools, 16 float64, uint64 step."""
-
-    def __init__(self, frame_id: str) -> None:
-        self.frame_id = frame_id
-        frame = frame_id.encode() + b"\x00"
-        pad = (-(12 + len(frame) + 2)) % 8  # the float64 are 8-aligned (offsets after the encapsulation)
-        self._struct = struct.Struct(f"<4siII{len(frame)}s??{pad}x16dQ")
-        self._frame = (len(frame), frame)
-
-    def pack(self, ns: int, contact: bool, unloaded: bool, doubles: tuple[float, ...] | list[float],
-             step: int) -> bytes:
-        return self._struct.pack(CDR_LE, ns // 1_000_000_000, ns % 1_000_000_000, *self._frame, contact, unloaded,
-                                 *doubles, step)
-
-    def agrees_with_rclpy(self) -> bool:
-        """The bytes decode (rclpy) to the message they were packed from, at rclpy's length."""
-        msg = GearState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345_678_901, self.frame_id
-        msg.free_play_contact, msg.wheel_unloaded, msg.step = True, False, 2**40 + 3
-        doubles = tuple(-1.5 ** i for i in range(len(STATE_DOUBLES)))
-        for name, value in zip(STATE_DOUBLES, doubles):
-            setattr(msg, name, value)
-        try:
-            data = self.pack(12 * 1_000_000_000 + 345_678_901, True, False, doubles, 2**40 + 3)
-            return (len(data) == len(serialize_message(msg))
-                    and deserialize_message(data, GearState) == msg)
-        except Exception:  # noqa: BLE001 - any failure means: do not use it
-            return False
-
-
-class Excitation(NamedTuple):
-    """The RunwayExcitation fields the gear node uses (realtime intake, read from the CDR bytes)."""
-
-    wheel_unloaded: bool
-    speed: float
-    acceleration: float
-    distance: float
-    left_elevation: float
-    right_elevation: float
-    roll_excitation_angle: float
-    roll_moment: float
-    vertical_force: float
-
-
-_EXCITATION_DOUBLES = struct.Struct("<8d")
-
-
-def parse_excitation(data: bytes) -> Excitation | None:
-    """A RunwayExcitation from its CDR bytes (little endian); None if it is not that encoding."""
-    if data[:2] != CDR_LE[:2]:
-        return None
-    end = 16 + int.from_bytes(data[12:16], "little")  # after frame_id (its length includes the NUL)
-    doubles = 4 + (end - 4 + 1 + 7) // 8 * 8  # the bool, then 8-aligned float64
-    return Excitation(bool(data[end]), *_EXCITATION_DOUBLES.unpack_from(data, doubles))
-
-
-def excitation_parser_agrees_with_rclpy() -> bool:
-    for frame_id in ("", "a", "runway_frame"):
-        msg = RunwayExcitation()
-        msg.header.frame_id, msg.wheel_unloaded = frame_id, True
-        values = [0.5 + i * 1.25 for i in range(8)]
-        for name, value in zip(Excitation._fields[1:], values):
-            setattr(msg, name, value)
-        try:
-            parsed = parse_excitation(serialize_message(msg))
-        except Exception:  # noqa: BLE001
-            return False
-        if parsed is None or parsed != Excitation(True, *values):
-            return False
-    return True
 
 
 def lockstep_qos() -> QoSProfile:
@@ -372,7 +243,7 @@ class GearDynamicsNode(Node):
     def _on_excitation(self, msg: RunwayExcitation) -> None:
         valid = self._valid_excitation(msg)
         if self.lockstep:
-            stamp = _ns(msg.header.stamp)
+            stamp = stamp_ns(msg.header.stamp)
             if stamp > self.sim.sample.step * self.dt_ns or not self.started:
                 if valid:
                     self._excitations[stamp] = msg
@@ -402,7 +273,7 @@ class GearDynamicsNode(Node):
     def _on_torque(self, msg: SteeringTorque) -> None:
         valid = self._valid_torque(msg)
         if self.lockstep:
-            stamp = _ns(msg.header.stamp)
+            stamp = stamp_ns(msg.header.stamp)
             if stamp <= self._answered_ns or stamp in self._torques:
                 self.counts["unexpected_torques"] += 1
                 return
@@ -503,10 +374,10 @@ class GearDynamicsNode(Node):
 
     def _pace(self) -> None:
         """Realtime: sleep to each publication deadline t0 + j n dt, then step what is due."""
-        _set_timer_slack(PACER_TIMER_SLACK_NS)
+        set_timer_slack(PACER_TIMER_SLACK_NS)
         slice_s = self.params["realtime_slice"]
         if slice_s > 0.0:
-            why_not = _set_slice(round(slice_s * 1e9))
+            why_not = set_slice(round(slice_s * 1e9))
             if why_not is not None:
                 self.get_logger().warning(f"realtime_slice {slice_s:g} s not applied ({why_not}); "
                                           "the pacing thread keeps the kernel's default slice")
@@ -554,7 +425,7 @@ class GearDynamicsNode(Node):
         if self.fast:
             inputs = self._inputs()
             deadline = time.monotonic() + FAST_SLICE
-            limit = (_ns(self.excitation.header.stamp) + int(FAST_LEAD * 1e9)) // self.dt_ns
+            limit = (stamp_ns(self.excitation.header.stamp) + int(FAST_LEAD * 1e9)) // self.dt_ns
             while self.sim.sample.step < limit and time.monotonic() < deadline and self._step(inputs, 1):
                 pass
             if self.sim.sample.step >= limit:  # waiting for the runway: let it see where we are

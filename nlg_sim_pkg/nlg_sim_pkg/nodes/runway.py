@@ -39,6 +39,7 @@ from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, excitati
 from .entry_point import run
 from .gear_dynamics import lockstep_qos
 from .ros_params import Spec, declare, help_text, load_parameter_set
+from .wire import stamp_ns
 
 NAME = "runway"
 SPEED_TOPIC = "/nlg/speed_command"
@@ -117,7 +118,7 @@ class RunwayNode(Node):
         self.speed, self.acceleration = float(v), float(a)
 
     def _on_sim_clock(self, msg: ClockMsg) -> None:
-        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        ns = stamp_ns(msg.clock)
         if self._last_time is not None and ns < self._last_time:  # the gear node was reset: start over
             self._last_time, self.distance = None, 0.0
         # t = 0 repeats until the gear node starts: answer each (the first may precede the match)
@@ -171,7 +172,7 @@ class RunwayNode(Node):
         self._publish_ahead()
 
     def _on_clock(self, msg: ClockMsg) -> None:
-        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        ns = stamp_ns(msg.clock)
         if ns < self._clock_ns and ns == 0:
             self._next = 0  # the gear node starts over
         self._clock_ns = ns

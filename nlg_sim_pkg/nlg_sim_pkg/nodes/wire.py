@@ -1,0 +1,104 @@
+"""GearState and RunwayExcitation as CDR bytes: the gear node's fast path past the message classes.
+
+At a state every 1 ms the generated Python message classes cost more than the physics: filling
+a GearState (a property setter per field) and rclpy's conversion to C before serialising, and on
+the way in the conversion of each RunwayExcitation to Python objects (Header, Time, ...). The
+node therefore writes GearState as CDR bytes itself (publish() of bytes is rclpy's raw path)
+and, in realtime, reads the few excitation fields it uses straight from the received bytes.
+Both are checked against rclpy's own serialisation when the node starts (layout, endianness,
+a changed .msg): on any mismatch the node uses the typed messages instead, and says so.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple
+
+from builtin_interfaces.msg import Time
+from nlg_msgs.msg import GearState, RunwayExcitation
+from rclpy.serialization import deserialize_message, serialize_message
+
+
+def stamp_ns(stamp: Time) -> int:
+    """A builtin_interfaces/Time (a header stamp or /clock) in integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian (Fast DDS on x86-64/aarch64)
+STATE_DOUBLES = ("speed", "distance", "lateral_deflection", "yaw_angle", "roll_angle", "tire_lateral_deflection",
+                 "tire_twist", "lateral_velocity", "yaw_rate", "roll_rate", "lateral_acceleration",
+                 "hub_lateral_acceleration", "torsional_moment", "steering_torque", "tire_side_force",
+                 "vertical_load")
+
+
+class StateWire:
+    """GearState as little-endian CDR: header (stamp, frame_id), two bools, 16 float64, uint64 step."""
+
+    def __init__(self, frame_id: str) -> None:
+        self.frame_id = frame_id
+        frame = frame_id.encode() + b"\x00"
+        pad = (-(12 + len(frame) + 2)) % 8  # the float64 are 8-aligned (offsets after the encapsulation)
+        self._struct = struct.Struct(f"<4siII{len(frame)}s??{pad}x16dQ")
+        self._frame = (len(frame), frame)
+
+    def pack(self, ns: int, contact: bool, unloaded: bool, doubles: tuple[float, ...] | list[float],
+             step: int) -> bytes:
+        return self._struct.pack(CDR_LE, ns // 1_000_000_000, ns % 1_000_000_000, *self._frame, contact, unloaded,
+                                 *doubles, step)
+
+    def agrees_with_rclpy(self) -> bool:
+        """The bytes decode (rclpy) to the message they were packed from, at rclpy's length."""
+        msg = GearState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345_678_901, self.frame_id
+        msg.free_play_contact, msg.wheel_unloaded, msg.step = True, False, 2**40 + 3
+        doubles = tuple(-1.5 ** i for i in range(len(STATE_DOUBLES)))
+        for name, value in zip(STATE_DOUBLES, doubles):
+            setattr(msg, name, value)
+        try:
+            data = self.pack(12 * 1_000_000_000 + 345_678_901, True, False, doubles, 2**40 + 3)
+            return (len(data) == len(serialize_message(msg))
+                    and deserialize_message(data, GearState) == msg)
+        except Exception:  # noqa: BLE001 - any failure means: do not use it
+            return False
+
+
+class Excitation(NamedTuple):
+    """The RunwayExcitation fields the gear node uses (realtime intake, read from the CDR bytes)."""
+
+    wheel_unloaded: bool
+    speed: float
+    acceleration: float
+    distance: float
+    left_elevation: float
+    right_elevation: float
+    roll_excitation_angle: float
+    roll_moment: float
+    vertical_force: float
+
+
+_EXCITATION_DOUBLES = struct.Struct("<8d")
+
+
+def parse_excitation(data: bytes) -> Excitation | None:
+    """A RunwayExcitation from its CDR bytes (little endian); None if it is not that encoding."""
+    if data[:2] != CDR_LE[:2]:
+        return None
+    end = 16 + int.from_bytes(data[12:16], "little")  # after frame_id (its length includes the NUL)
+    doubles = 4 + (end - 4 + 1 + 7) // 8 * 8  # the bool, then 8-aligned float64
+    return Excitation(bool(data[end]), *_EXCITATION_DOUBLES.unpack_from(data, doubles))
+
+
+def excitation_parser_agrees_with_rclpy() -> bool:
+    for frame_id in ("", "a", "runway_frame"):
+        msg = RunwayExcitation()
+        msg.header.frame_id, msg.wheel_unloaded = frame_id, True
+        values = [0.5 + i * 1.25 for i in range(8)]
+        for name, value in zip(Excitation._fields[1:], values):
+            setattr(msg, name, value)
+        try:
+            parsed = parse_excitation(serialize_message(msg))
+        except Exception:  # noqa: BLE001
+            return False
+        if parsed is None or parsed != Excitation(True, *values):
+            return False
+    return True
