@@ -118,3 +118,72 @@ def test_non_finite_inputs_are_refused_without_touching_the_state(gear: GearPara
     with pytest.raises(ValueError, match="speed"):
         sim.step(StepInputs(speed=-1.0))
     assert sim.sample is before
+
+
+def textbook_newmark(model: GearModel, dt: float, x, v, qdd, speed, load, roll_moment, torque):
+    """One Newmark-beta step (beta 1/4, gamma 1/2) spelled out from M, C(V), K(V, N'), with the
+    free-play root of Eq. 24 found by trying its three linear pieces: the stepper's second derivation."""
+    beta, gamma = 0.25, 0.5
+    s = model.second_order(speed, load)
+    m, c, k = s.mass, s.damping, s.stiffness
+    x_pred = x + np.r_[dt * v[:3] + dt * dt * (0.5 - beta) * qdd, dt * (1 - gamma) * v[3:]]
+    v_pred = np.r_[v[:3] + dt * (1 - gamma) * qdd, 0.0, 0.0]
+    dx = np.r_[[dt * dt * beta] * 3, [dt * gamma] * 2]
+    dv = np.r_[[dt * gamma] * 3, [1.0] * 2]
+    effective = k * dx + c * dv
+    effective[:, :3] += m[:, :3]
+    p = model.params
+
+    def solution(moment: float) -> np.ndarray:
+        f = np.array([0.0, torque - moment, -roll_moment, 0.0, 0.0])
+        return np.linalg.solve(effective, f - c @ v_pred - k @ x_pred)
+
+    u = solution(0.0)
+    if model.torsion is Torsion.FREE_PLAY:
+        for edge in (p.theta_fp, -p.theta_fp):  # engaged on one side: M = K (theta - edge)
+            # theta is affine in M: theta(M) = theta(0) + M d theta/dM
+            theta0 = (x_pred + dx * u)[1]
+            slope = ((x_pred + dx * solution(1.0))[1] - theta0)
+            moment = p.K_theta * (theta0 - edge) / (1.0 - p.K_theta * slope)
+            theta = theta0 + slope * moment
+            if (edge > 0 and theta > edge) or (edge < 0 and theta < edge):
+                u = solution(moment)
+                break
+    return x_pred + dx * u, v_pred + dv * u, u[:3]
+
+
+@pytest.mark.parametrize("torsion", [Torsion.LINEAR, Torsion.FREE_PLAY])
+def test_stepper_equals_the_textbook_newmark_step_with_changing_speed_and_load(gear, torsion):
+    # the stepper precomputes the affine (1, V, N') matrices and solves with LAPACK gesv; the same
+    # step spelled out from second_order() must agree to round-off, through free-play crossings
+    model = GearModel(gear, torsion=torsion)
+    rng = np.random.default_rng(3)
+    dt = 1e-3
+    z0 = np.zeros(8)
+    z0[1] = 3e-3
+    sim = GearSimulator(model, dt, initial_state=z0, initial_inputs=StepInputs(speed=20.0))
+    crossings, engaged = 0, bool(sim.sample.free_play_contact)
+    for k in range(1, 801):
+        inputs = StepInputs(speed=20.0 + 0.05 * k, roll_moment=float(rng.normal(0, 200)),
+                            vertical_force=float(rng.normal(0, 2000)), steering_torque=float(rng.normal(0, 5)))
+        # step by step from the same state (the free-play run is chaotic: trajectories part at round-off)
+        x, v, qdd = sim.sample.x, sim.sample.v, sim.sample.qdd
+        sample = sim.step(inputs)
+        x, v, qdd = textbook_newmark(model, dt, x, v, qdd, inputs.speed, gear.N - inputs.vertical_force,
+                                     inputs.roll_moment, inputs.steering_torque)
+        scale = np.max(np.abs(np.r_[x, v, qdd]))
+        assert np.max(np.abs(np.r_[sample.x - x, sample.v - v, sample.qdd - qdd])) < 1e-11 * scale, k
+        crossings += engaged != sample.free_play_contact
+        engaged = sample.free_play_contact
+    if torsion is Torsion.FREE_PLAY:
+        assert crossings > 10  # the run really went in and out of the gap
+
+
+def test_sample_arrays_are_read_only_snapshots(gear):
+    sim = GearSimulator(GearModel(gear), 1e-3, initial_inputs=StepInputs(speed=30.0))
+    first = sim.step(StepInputs(speed=30.0, roll_moment=100.0))
+    kept = first.x.copy()
+    with pytest.raises(ValueError):
+        first.x[0] = 1.0
+    sim.step(StepInputs(speed=30.0, roll_moment=-100.0))
+    assert np.array_equal(first.x, kept)

@@ -185,6 +185,12 @@ class GearModel:
         return k0, kv, kn
 
     # --- public API ---------------------------------------------------------------------
+    def affine_parts(self) -> tuple[np.ndarray, ...]:
+        """(M, C_0, C_V, K_0, K_V, K_N): second_order(V, N') is M, C_0 + V C_V, K_0 + V K_V + N' K_N
+        (copies; what a stepper precomputes once for a fixed dt)."""
+        return tuple(a.copy() for a in (self._mass, self._damping_0, self._damping_v, self._stiffness_0,
+                                         self._stiffness_v, self._stiffness_n))
+
     def second_order(self, speed: float, vertical_load: float | None = None) -> SecondOrderSystem:
         """M, C(V), K(V, N') of the corrected Eq. 25; N' defaults to the static load N."""
         load = self.params.N if vertical_load is None else vertical_load

@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as gesv
 
 from .gear_model import GearModel, Torsion
 
@@ -49,8 +50,15 @@ def solve_free_play(theta0: float, compliance: float, stiffness: float, gap: flo
 class NewmarkStepper:
     """One fixed step dt of Newmark-beta for M x'' + C(V) x' + K(V, N') x = f(theta).
 
-    The state is held as x (5), x' (5) and q'' (3); call :meth:`start` with a consistent
-    initial state, then :meth:`step` with the inputs at t_{n+1}.
+    The state is one vector s = (x (5), x' (5), q'' (3)); call :meth:`start` with a consistent
+    initial state, then :meth:`step` with the inputs at t_{n+1}. Each step makes a new state
+    array (read-only), so earlier ones may be kept as they are.
+
+    For a fixed dt everything but the speed V and the load N' is known in advance: the
+    effective matrix d(residual)/du = M[:, q] + K dx + C dv and the predictor's residual matrix
+    [C K] are affine in (1, V, N') (:meth:`GearModel.affine_parts`), so a step is a few
+    fixed-size matrix products and one LAPACK solve (gesv, partial pivoting), about 10 us in
+    CPython instead of 40 us for the same arithmetic spelled out (the live node steps at 1 kHz).
     """
 
     def __init__(self, model: GearModel, dt: float, scheme: NewmarkParameters | None = None) -> None:
@@ -60,15 +68,50 @@ class NewmarkStepper:
         self.dt = float(dt)
         self.scheme = scheme or NewmarkParameters()
         beta, gamma = self.scheme.beta, self.scheme.gamma
-        self._dx = np.array([dt * dt * beta] * 3 + [dt * gamma] * 2)  # d x_{n+1} / d u
-        self._dv = np.array([dt * gamma] * 3 + [1.0] * 2)  # d x'_{n+1} / d u
+        dx = np.array([dt * dt * beta] * 3 + [dt * gamma] * 2)  # d x_{n+1} / d u
+        dv = np.array([dt * gamma] * 3 + [1.0] * 2)  # d x'_{n+1} / d u
+        self._dtheta = float(dx[1])
+        m, c0, cv, k0, kv, kn = model.affine_parts()
+        e0 = k0 * dx + c0 * dv
+        e0[:, :3] += m[:, :3]
+        # (1, V, N') @ these = the effective matrix (5x5) and the residual matrix [C K] (5x10)
+        self._effective = np.stack([e0, kv * dx + cv * dv, kn * dx]).reshape(3, 25)
+        self._residual = np.stack([np.hstack([c0, k0]), np.hstack([cv, kv]),
+                                   np.hstack([np.zeros((5, 5)), kn])]).reshape(3, 50)
+        # predictor w = (x'_pred, x_pred) = P s (Newmark's explicit part; x'_pred of the tyre DOFs is 0)
+        eye3 = np.eye(3)
+        predict = np.zeros((10, 13))
+        predict[0:3, 5:8], predict[0:3, 10:13] = eye3, dt * (1.0 - gamma) * eye3
+        predict[5:10, 0:5] = np.eye(5)
+        predict[5:8, 5:8], predict[5:8, 10:13] = dt * eye3, dt * dt * (0.5 - beta) * eye3
+        predict[8:10, 8:10] = dt * (1.0 - gamma) * np.eye(2)
+        self._predict = predict
+        # s_{n+1} = U (w, u): x = x_pred + dx u, x' = x'_pred + dv u, q'' = u[q]
+        update = np.zeros((13, 15))
+        update[0:5, 5:10], update[0:5, 10:15] = np.eye(5), np.diag(dx)
+        update[5:10, 0:5], update[5:10, 10:15] = np.eye(5), np.diag(dv)
+        update[10:13, 10:13] = eye3
+        self._update = update
         self._free_play = model.torsion is Torsion.FREE_PLAY
-        self.x = np.zeros(5)
-        self.v = np.zeros(5)
-        self.qdd = np.zeros(3)
+        self._two_sides = np.zeros((5, 2))
+        self._two_sides[1, 1] = 1.0  # unit free-play moment on the yaw row
+        self.start(np.zeros(5), np.zeros(5), np.zeros(3))
 
     def start(self, x: np.ndarray, v: np.ndarray, qdd: np.ndarray) -> None:
-        self.x, self.v, self.qdd = (np.array(a, dtype=float) for a in (x, v, qdd))
+        self.state = np.concatenate([np.asarray(a, dtype=float) for a in (x, v, qdd)])
+        self.state.flags.writeable = False
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.state[0:5]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.state[5:10]
+
+    @property
+    def qdd(self) -> np.ndarray:
+        return self.state[10:13]
 
     def step(
         self,
@@ -78,37 +121,32 @@ class NewmarkStepper:
         steering_torque: float,
     ) -> float:
         """Advance one step; returns the free-play generalised force at t_{n+1} (N m)."""
-        dt, beta, gamma = self.dt, self.scheme.beta, self.scheme.gamma
-        system = self.model.second_order(speed, vertical_load)
-        m, c, k = system.mass, system.damping, system.stiffness
-        q, r = slice(0, 3), slice(3, 5)
-        x_pred = self.x.copy()
-        x_pred[q] += dt * self.v[q] + dt * dt * (0.5 - beta) * self.qdd
-        x_pred[r] += dt * (1.0 - gamma) * self.v[r]
-        v_pred = np.zeros(5)
-        v_pred[q] = self.v[q] + dt * (1.0 - gamma) * self.qdd
-        effective = k * self._dx + c * self._dv
-        effective[:, q] += m[:, q]
-        force = np.zeros(5)
-        force[1] = steering_torque
-        force[2] = -roll_moment
-        rhs = force - c @ v_pred - k @ x_pred
+        coefficients = np.array((1.0, speed, vertical_load))
+        w = self._predict @ self.state
+        rhs = (coefficients @ self._residual).reshape(5, 10) @ w
+        np.negative(rhs, out=rhs)
+        rhs[1] += steering_torque
+        rhs[2] -= roll_moment
+        effective = (coefficients @ self._effective).reshape(5, 5)
         if self._free_play:
-            unit = np.zeros(5)
-            unit[1] = 1.0
-            solution = np.linalg.solve(effective, np.column_stack([rhs, unit]))
-            u0, w = solution[:, 0], solution[:, 1]
-            p = self.model.params
-            theta0 = x_pred[1] + self._dx[1] * u0[1]
-            compliance = self._dx[1] * w[1]
+            sides = self._two_sides.copy()
+            sides[:, 0] = rhs
+            _, _, solution, info = gesv(effective, sides)
+            u0, unit = solution[:, 0], solution[:, 1]
+            theta0 = w[6] + self._dtheta * u0[1]
+            compliance = self._dtheta * unit[1]
             if compliance < 0.0:
                 raise ArithmeticError(f"negative yaw compliance {compliance:g} rad/(N m): dt too large")
-            nonlinear = solve_free_play(theta0, compliance, p.K_theta, p.theta_fp)
-            u = u0 + w * nonlinear
+            p = self.model.params
+            nonlinear = solve_free_play(float(theta0), float(compliance), p.K_theta, p.theta_fp)
+            u = u0 + unit * nonlinear
         else:
             nonlinear = 0.0
-            u = np.linalg.solve(effective, rhs)
-        self.x = x_pred + self._dx * u
-        self.v = v_pred + self._dv * u
-        self.qdd = u[q].copy()
+            _, _, u, info = gesv(effective, rhs)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular Newmark effective matrix at V = {speed:g} m/s, N' = "
+                                        f"{vertical_load:g} N (LAPACK gesv info {info})")
+        state = self._update @ np.concatenate((w, u))
+        state.flags.writeable = False
+        self.state = state
         return nonlinear

@@ -24,6 +24,7 @@ from .integrators import NewmarkParameters, NewmarkStepper
 # |value| past which the small-angle, small-deflection model (Eqs 10-18) is meaningless and the
 # run is declared diverged: 0.3 m strut deflection, 0.5 rad (29 deg) yaw/roll/twist, 0.3 m tyre.
 STATE_BOUNDS = {"y": 0.3, "theta": 0.5, "alpha": 0.5, "Delta": 0.3, "psi": 0.5}
+_BOUNDS = np.array(list(STATE_BOUNDS.values()))
 
 
 class SimulationDiverged(RuntimeError):
@@ -46,7 +47,7 @@ class GearSample:
 
     time: float  # s
     step: int
-    x: np.ndarray  # (y, theta, alpha, Delta, psi): m, rad, rad, m, rad
+    x: np.ndarray  # (y, theta, alpha, Delta, psi): m, rad, rad, m, rad (arrays read-only)
     v: np.ndarray  # their rates
     qdd: np.ndarray  # (y'', theta'', alpha'')
     speed: float  # m/s
@@ -85,6 +86,7 @@ class GearSimulator:
         self.model = model
         self.dt = float(dt)
         self._stepper = NewmarkStepper(model, dt, scheme)
+        self._static_load = model.params.N
         self.reset(initial_state, initial_inputs)
 
     # ------------------------------------------------------------------------------------
@@ -118,14 +120,14 @@ class GearSimulator:
             raise SimulationDiverged(f"simulation stopped earlier ({self.diverged}); reset() to start over")
         self._check_inputs(inputs)
         previous = self.sample
-        load = self.model.params.N - inputs.vertical_force
-        saved = (self._stepper.x, self._stepper.v, self._stepper.qdd)
+        load = self._static_load - inputs.vertical_force
+        saved = self._stepper.state
         self._stepper.step(inputs.speed, load, inputs.roll_moment, inputs.steering_torque)
         n = previous.step + 1
         time = n * self.dt
         reason = self._divergence(time)
         if reason is not None:
-            self._stepper.x, self._stepper.v, self._stepper.qdd = saved
+            self._stepper.state = saved
             self.diverged = reason
             raise SimulationDiverged(reason)
         self.sample = self._make_sample(time, n, inputs)
@@ -134,41 +136,51 @@ class GearSimulator:
     # ------------------------------------------------------------------------------------
     @staticmethod
     def _check_inputs(inputs: StepInputs) -> None:
+        isfinite = math.isfinite
+        if (isfinite(inputs.speed) and isfinite(inputs.roll_moment) and isfinite(inputs.vertical_force)
+                and isfinite(inputs.steering_torque) and inputs.speed >= 0.0):
+            return
         for name in ("speed", "roll_moment", "vertical_force", "steering_torque"):
             value = getattr(inputs, name)
-            if not math.isfinite(value):
+            if not isfinite(value):
                 raise ValueError(f"input {name} must be finite, got {value}")
-        if inputs.speed < 0.0:
-            raise ValueError(f"input speed must be >= 0 m/s, got {inputs.speed}")
+        raise ValueError(f"input speed must be >= 0 m/s, got {inputs.speed}")
 
     def _divergence(self, time: float) -> str | None:
-        s = self._stepper
-        values = np.concatenate([s.x, s.v, s.qdd])
-        if not np.all(np.isfinite(values)):
+        state = self._stepper.state
+        # fast path: all finite (a nan/inf makes the sum non-finite) and within bounds (nan fails <=)
+        if math.isfinite(state.sum()) and (np.abs(state[:5]) <= _BOUNDS).all():
+            return None
+        if not np.all(np.isfinite(state)):
             return f"non-finite state at t = {time:.6g} s"
+        x = self._stepper.x
         for index, (name, bound) in enumerate(STATE_BOUNDS.items()):
-            if abs(s.x[index]) > bound:
-                return f"{name} = {s.x[index]:.4g} beyond +/-{bound} at t = {time:.6g} s"
-        return None
+            if abs(x[index]) > bound:
+                return f"{name} = {x[index]:.4g} beyond +/-{bound} at t = {time:.6g} s"
+        return f"state sum overflows at t = {time:.6g} s"  # finite values too large to add up
 
     def _make_sample(self, time: float, step: int, inputs: StepInputs) -> GearSample:
         s, p = self._stepper, self.model.params
-        theta = float(s.x[1])
-        load = p.N - inputs.vertical_force
-        moment = float(self.model.torsional_moment(theta))  # K theta, Eq. 24, or 0 in the gap
-        if self.model.torsion is Torsion.FREE_PLAY:
+        x, v = s.x, s.v  # read-only views of the stepper's state of this step (never written again)
+        theta = float(x[1])
+        load = self._static_load - inputs.vertical_force
+        torsion = self.model.torsion
+        if torsion is Torsion.FREE_PLAY:  # Eq. 24
             contact = abs(theta) >= p.theta_fp
-        else:  # the linear spring is always engaged; the in-gap system never is
-            contact = self.model.torsion is Torsion.LINEAR
+            moment = p.K_theta * (theta - min(max(theta, -p.theta_fp), p.theta_fp))
+        elif torsion is Torsion.LINEAR:  # the linear spring is always engaged
+            contact, moment = True, p.K_theta * theta
+        else:  # the in-gap system never is
+            contact, moment = False, 0.0
         return GearSample(
             time=time,
             step=step,
-            x=s.x.copy(),
-            v=s.v.copy(),
-            qdd=s.qdd.copy(),
+            x=x,
+            v=v,
+            qdd=s.qdd,
             speed=inputs.speed,
             torsional_moment=moment,
-            side_force=float(p.K_Delta * s.x[3] + p.C_Delta * s.v[3]),
+            side_force=float(p.K_Delta * x[3] + p.C_Delta * v[3]),
             vertical_load=load,
             steering_torque=inputs.steering_torque,
             free_play_contact=bool(contact),
