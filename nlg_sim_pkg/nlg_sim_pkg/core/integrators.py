@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as gesv
 
 from .gear_model import GearModel, Torsion
 
@@ -57,8 +56,10 @@ class NewmarkStepper:
     For a fixed dt everything but the speed V and the load N' is known in advance: the
     effective matrix d(residual)/du = M[:, q] + K dx + C dv and the predictor's residual matrix
     [C K] are affine in (1, V, N') (:meth:`GearModel.affine_parts`), so a step is a few
-    fixed-size matrix products and one LAPACK solve (gesv, partial pivoting), about 10 us in
-    CPython instead of 40 us for the same arithmetic spelled out (the live node steps at 1 kHz).
+    fixed-size matrix products and one LU solve (numpy's, partial pivoting): a whole
+    GearSimulator.step takes about 22 us in CPython instead of 40 us for the same arithmetic
+    spelled out (the live node steps at 1 kHz). scipy's gesv would save 5 us more, but importing
+    scipy.linalg costs every node 26 MB of memory and 0.17 s of start-up, so the live path stays numpy.
     """
 
     def __init__(self, model: GearModel, dt: float, scheme: NewmarkParameters | None = None) -> None:
@@ -131,7 +132,7 @@ class NewmarkStepper:
         if self._free_play:
             sides = self._two_sides.copy()
             sides[:, 0] = rhs
-            _, _, solution, info = gesv(effective, sides)
+            solution = np.linalg.solve(effective, sides)
             u0, unit = solution[:, 0], solution[:, 1]
             theta0 = w[6] + self._dtheta * u0[1]
             compliance = self._dtheta * unit[1]
@@ -142,10 +143,7 @@ class NewmarkStepper:
             u = u0 + unit * nonlinear
         else:
             nonlinear = 0.0
-            _, _, u, info = gesv(effective, rhs)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"singular Newmark effective matrix at V = {speed:g} m/s, N' = "
-                                        f"{vertical_load:g} N (LAPACK gesv info {info})")
+            u = np.linalg.solve(effective, rhs)
         state = self._update @ np.concatenate((w, u))
         state.flags.writeable = False
         self.state = state
