@@ -127,7 +127,8 @@ def test_shimmy_damper_in_the_loop_settles_an_unstable_case(tmp_path, deep_probe
         done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= steps, 80, procs)
     finally:
         codes = stop(procs)
-    assert done, f'damped run did not reach step {steps}'
+    waits = [d[2].get('waiting_for') for d in deep_probe.diagnostics[-3:]]
+    assert done, f'damped run did not reach step {steps}; the gear was waiting for: {waits}; {tails(procs)}'
     assert codes == [0, 0, 0, 0], tails(procs)
     damped = {s.step: s for _, s in deep_probe.states}
     assert sorted(damped)[: steps + 1] == list(range(steps + 1)), 'one state per step, none lost'
@@ -147,3 +148,27 @@ def test_damper_law_is_rate_feedback_with_saturation():
     assert damper_torque(2.0, 50.0, 1000.0) == -100.0
     assert damper_torque(-100.0, 50.0, 1000.0) == 1000.0  # clipped
     assert damper_torque(float('nan'), 50.0, 1000.0) == 0.0
+
+
+@pytest.mark.timeout(60)
+def test_damper_keeps_its_answers_until_its_torque_publisher_has_matched(tmp_path, deep_probe):
+    # DDS discovers the state pair and the torque pair separately; an answer published before the
+    # torque publisher matched the gear would be lost, and a lockstep run would stall on it
+    from nlg_msgs.msg import GearState, SteeringTorque
+    state_pub = deep_probe.node.create_publisher(GearState, '/gear/state', 1000)
+    procs = [start_node('shimmy_damper', tmp_path, gain=50.0)]
+    torques = []
+    try:
+        # the damper's state subscription (and the probe's own) matched; no torque subscriber yet
+        assert deep_probe.spin_until(lambda: state_pub.get_subscription_count() >= 2, 30, procs)
+        for k in range(1, 6):
+            msg = GearState(step=k, yaw_rate=0.1 * k)
+            msg.header.stamp.nanosec = k * 1_000_000
+            state_pub.publish(msg)
+        deep_probe.spin_until(lambda: False, 1.0, procs)  # answered, but nobody to send them to
+        deep_probe.node.create_subscription(SteeringTorque, '/gear/steering_torque', torques.append, 100)
+        assert deep_probe.spin_until(lambda: len(torques) >= 5, 20, procs), f'{len(torques)} answers arrived'
+    finally:
+        assert stop(procs) == [0]
+    assert [t.header.stamp.nanosec for t in torques] == [k * 1_000_000 for k in range(1, 6)]
+    assert [t.torque for t in torques] == pytest.approx([-50.0 * 0.1 * k for k in range(1, 6)])
