@@ -37,6 +37,9 @@ TICKS = os.sysconf("SC_CLK_TCK")
 LOCKSTEP_PHASES = (("lockstep+damper", True, 1), ("lockstep+damper, clock_every 10", True, 10),
                    ("lockstep", False, 1))
 PAGE = os.sysconf("SC_PAGE_SIZE")
+# (label, realtime_priority): None = the node's default (SCHED_FIFO 50, or its fallback where refused);
+# 0 = ordinary scheduling with the EEVDF slice, what an unprivileged user gets
+REALTIME_PHASES = (("realtime", None), ("realtime, realtime_priority 0", 0))
 
 
 def cpu_seconds(pid: int) -> float:
@@ -210,6 +213,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--seconds", type=float, default=15.0, help="measured time per realtime phase [s]")
+    parser.add_argument("--realtime-only", action="store_true",
+                        help="only the realtime phases and the bare baseline (no lockstep)")
     args = parser.parse_args()
     if args.bare:
         return bare_main()
@@ -222,23 +227,26 @@ def main() -> int:
     results: dict[str, dict] = {}
     nodes = Nodes(work)
 
-    # 1. gear_dynamics realtime, 1 kHz physics / 1 kHz publishing
-    probe = Probe()
-    try:
-        nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
-                    clock_mode="realtime", steering_timeout=0.0)
-        nodes.start("runway", "nlg_sim_pkg.nodes.runway", rate=500.0)
-        nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", start_speed=30.0, end_speed=30.0, rate=0.0)
-        assert probe.wait_states(60), "realtime: no GearState within 60 s"
-        probe.spin(2.0)  # settle
-        r = measure(nodes, probe, ["gear_dynamics", "runway", "speed_ramp"], args.seconds, torque_every=0.07)
-        latency = [1e3 * (probe.seen[v] - t) for v, t in probe.sent.items() if v in probe.seen]
-        r["torque_latency_ms"] = latency
-        r["torques_sent"] = len(probe.sent)
-        results["realtime"] = r
-    finally:
-        nodes.stop()
-        probe.close()
+    # 1. gear_dynamics realtime, 1 kHz physics / 1 kHz publishing: the default scheduling of its
+    #    pacing thread (SCHED_FIFO where allowed) and ordinary scheduling (realtime_priority 0)
+    for label, priority in REALTIME_PHASES:
+        probe = Probe()
+        try:
+            extra = {} if priority is None else {"realtime_priority": priority}
+            nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
+                        clock_mode="realtime", steering_timeout=0.0, **extra)
+            nodes.start("runway", "nlg_sim_pkg.nodes.runway", rate=500.0)
+            nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", start_speed=30.0, end_speed=30.0, rate=0.0)
+            assert probe.wait_states(60), f"{label}: no GearState within 60 s"
+            probe.spin(2.0)  # settle
+            r = measure(nodes, probe, ["gear_dynamics", "runway", "speed_ramp"], args.seconds, torque_every=0.07)
+            latency = [1e3 * (probe.seen[v] - t) for v, t in probe.sent.items() if v in probe.seen]
+            r["torque_latency_ms"] = latency
+            r["torques_sent"] = len(probe.sent)
+            results[label] = r
+        finally:
+            nodes.stop()
+            probe.close()
 
     # 2. bare rclpy publisher, 1 kHz timer, SingleThreadedExecutor
     probe = Probe()
@@ -255,7 +263,7 @@ def main() -> int:
 
     # 3. lockstep with the damper in the loop (default /clock with every state, then a 10 ms /clock),
     #    then without a controller
-    for label, loop, clock_every in LOCKSTEP_PHASES:
+    for label, loop, clock_every in () if args.realtime_only else LOCKSTEP_PHASES:
         probe = Probe()
         try:
             nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
@@ -276,15 +284,26 @@ def main() -> int:
             probe.close()
 
     # --- report ---------------------------------------------------------------------------
-    rt, bare = results["realtime"], results["bare"]
+    bare = results["bare"]
+    for label, _ in REALTIME_PHASES:
+        report_realtime(label, results[label], bare, args.seconds)
+    if not args.realtime_only:
+        report_lockstep(results)
+    print(f"bench_nodes: {time.monotonic() - started:.0f} s, load average after {os.getloadavg()[0]:.2f}; logs in {work}")
+    return 0
+
+
+def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
     windows = [d for d in rt["diag"] if d.get("tick_lateness_p99_ms", "nan") != "nan"]
     rt_p50 = pct([float(d["tick_lateness_p50_ms"]) for d in windows], 50)
     rt_p99 = pct([float(d["tick_lateness_p99_ms"]) for d in windows], 50)
     rt_p99_worst = max((float(d["tick_lateness_p99_ms"]) for d in windows), default=float("nan"))
     rt_max = max((float(d["tick_lateness_max_ms"]) for d in windows), default=float("nan"))
     late = windows[-1]["late_ticks"] if windows else "?"
+    scheduling = windows[-1].get("pacer_scheduling", "?") if windows else "?"
+    run_p99 = float(windows[-1].get("tick_lateness_run_p99_ms", "nan")) if windows else float("nan")
     b = bare.get("self", {})
-    print(f"\n1 kHz GearState publishing, {args.seconds:g} s each, realtime:")
+    print(f"\n1 kHz GearState publishing, {seconds:g} s each, {label} (pacing thread: {scheduling}):")
     print(f"{'':34s}{'gear_dynamics':>16s}{'bare rclpy':>14s}{'ratio':>8s}")
     rate_rt, rate_bare = rt["states"] / rt["wall"], bare["states"] / bare["wall"]
     print(f"{'states/s at a subscriber':34s}{rate_rt:16.1f}{rate_bare:14.1f}{rate_rt / rate_bare:8.2f}")
@@ -293,6 +312,8 @@ def main() -> int:
     print(f"{'tick lateness p50 [ms]':34s}{rt_p50:16.3f}{b.get('p50_ms', float('nan')):14.3f}")
     print(f"{'tick lateness p99 [ms]':34s}{rt_p99:16.3f}{b.get('p99_ms', float('nan')):14.3f}"
           f"{rt_p99 / b.get('p99_ms', float('nan')):8.2f}")
+    print(f"{'tick lateness p99, whole run [ms]':34s}{run_p99:16.3f}{b.get('p99_ms', float('nan')):14.3f}"
+          f"{run_p99 / b.get('p99_ms', float('nan')):8.2f}")
     print(f"{'tick lateness max [ms]':34s}{rt_max:16.3f}{b.get('max_ms', float('nan')):14.3f}")
     print(f"{'RSS start -> end [MB]':34s}{rt['rss0']['gear_dynamics']:8.1f} -> {rt['rss1']['gear_dynamics']:5.1f}"
           f"{bare['rss0']['bare']:6.1f} -> {bare['rss1']['bare']:5.1f}")
@@ -300,7 +321,8 @@ def main() -> int:
           f"instead of catching up: {b.get('missed', '?')} of {b.get('ticks', 0) + b.get('missed', 0)} missed); "
           f"gear: wake-up of its pacing thread minus the publication deadline, a late tick catches up "
           f"(so it can exceed 1 ms)")
-    print(f"  gear: p50/p99 are medians of the node's 1-s windows (worst window p99 {rt_p99_worst:.3f} ms), "
+    print(f"  gear: p50/p99 are medians of the node's 1-s windows (worst window p99 {rt_p99_worst:.3f} ms); "
+          f"whole run: every tick since the node started, start-up included (its 5-us histogram); "
           f"late ticks (> 1 period) {late}; the gear node also takes 500 excitations/s from the runway "
           f"(CPU {rt['cpu']['runway']:.1f}%), the bare node takes nothing; the probe (this process) "
           f"{rt['cpu']['probe']:.1f}% / {bare['cpu']['probe']:.1f}%")
@@ -308,6 +330,9 @@ def main() -> int:
     print(f"steering torque published -> first GearState carrying it (realtime, 1 kHz ticks): "
           f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms, max {max(lat, default=float('nan')):.2f} ms "
           f"({len(lat)} of {rt['torques_sent']} seen)")
+
+
+def report_lockstep(results: dict) -> None:
     for label, _, _ in LOCKSTEP_PHASES:
         r = results[label]
         steps = [a[1] for a in r["arrivals"]]
@@ -318,10 +343,9 @@ def main() -> int:
         rss = ", ".join(f"{n} {r['rss1'][n]:.0f}" for n in r["rss1"])
         print(f"{label} (dt 1 ms, a state every step): {rate:.0f} steps/s = {rate / 1000:.2f} x real time; "
               f"state-to-state p50 {pct(gaps, 50):.2f} ms, p99 {pct(gaps, 99):.2f} ms; CPU {cpus}; RSS [MB] {rss}")
+    rt = results["realtime"]
     print(f"RSS [MB] realtime phase: " + ", ".join(
         f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
-    print(f"bench_nodes: {time.monotonic() - started:.0f} s, load average after {os.getloadavg()[0]:.2f}; logs in {work}")
-    return 0
 
 
 if __name__ == "__main__":

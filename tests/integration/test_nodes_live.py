@@ -280,3 +280,56 @@ def test_speed_ramp_waits_for_min_subscribers_before_its_ramp_time_starts(tmp_pa
         assert first[0].speed < 1.0 and first[0].acceleration == pytest.approx(5.0)
     finally:
         assert stop(procs) == [0]
+
+
+def fifo_allowed():
+    """Whether this process may set SCHED_FIFO (tried on a throwaway thread)."""
+    import threading
+    result = []
+
+    def attempt():
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            result.append(True)
+        except OSError:
+            result.append(False)
+
+    thread = threading.Thread(target=attempt)
+    thread.start()
+    thread.join()
+    return result[0]
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize('privilege', ['as-is', 'without CAP_SYS_NICE'])
+def test_realtime_threads_get_sched_fifo_where_allowed_and_the_slice_otherwise(tmp_path, probe, privilege):
+    # the pacing thread asks for SCHED_FIFO realtime_priority, the executor thread one below; refused
+    # (no CAP_SYS_NICE, RLIMIT_RTPRIO 0), both fall back to the short EEVDF slice and the node says so
+    import shutil
+    prefix = []
+    if privilege != 'as-is':
+        capsh = shutil.which('capsh')
+        if capsh is None or os.geteuid() != 0:
+            pytest.skip('needs root and capsh to run the node without CAP_SYS_NICE')
+        prefix = [capsh, '--drop=cap_sys_nice', '--']
+    expect_fifo = privilege == 'as-is' and fifo_allowed()
+    command = [sys.executable, '-m', 'nlg_sim_pkg.nodes.gear_dynamics', '--ros-args', '-p', 'clock_mode:=realtime',
+               '-p', 'realtime_priority:=50', '-p', 'realtime_slice:=0.0002']
+    if prefix:
+        import shlex
+        command = prefix + ['-c', shlex.join(command)]
+    log = open(tmp_path / 'gear_dynamics.log', 'w')
+    procs = [subprocess.Popen(command, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
+                              env=dict(os.environ, PYTHONUNBUFFERED='1'))]
+    try:
+        assert probe.spin_until(lambda: probe.diagnostics, 30, procs), 'no diagnostics within 30 s'
+    finally:
+        assert stop(procs) == [0]
+    values = probe.diagnostics[-1][2]
+    text = (tmp_path / 'gear_dynamics.log').read_text()
+    if expect_fifo:
+        assert (values['pacer_scheduling'], values['executor_scheduling']) == ('SCHED_FIFO 50', 'SCHED_FIFO 49')
+        assert 'not applied' not in text
+    else:
+        assert values['pacer_scheduling'] == values['executor_scheduling'] == 'SCHED_OTHER, slice 200 us', values
+        assert 'realtime_priority 50 (SCHED_FIFO) not applied' in text, text

@@ -10,7 +10,9 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
 * ``realtime``: a pacing thread of the node's own (not an rclpy timer through the executor,
   whose dispatch and the other callbacks would sit between the deadline and the step) sleeps
   to the absolute deadlines of the publication grid t0 + j n dt (n = ``publish_every``,
-  monotonic clock, small timer slack, a short scheduler slice: ``realtime_slice``). Each
+  monotonic clock, small timer slack, SCHED_FIFO at ``realtime_priority`` where allowed, and the
+  executor thread one below it, else a short scheduler slice ``realtime_slice``; /diagnostics says
+  which: ``pacer_scheduling``, ``executor_scheduling``). Each
   wake-up takes the runway excitations queued since the last one (the latest valid one is
   held; that subscription is not dispatched by the executor, which saves a thread wake-up per
   sample), performs the number of physics steps that are due by the wall clock, so dt does not
@@ -42,8 +44,12 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
      (non-finite, too large) still answers its state, with the last valid torque kept, so a
      bad controller cannot stall the run. ``steering_timeout`` does not apply (the node waits;
      /diagnostics says what for).
-  3. Start: step 0 is taken once the excitation stamped 0 is there and /gear/state has
-     ``min_subscribers`` subscribers (a recorder or test that must see every state).
+  3. Start: step 0 is taken once the excitation stamped 0 is there, /gear/state has
+     ``min_subscribers`` subscribers (a recorder or test that must see every state) and, with
+     ``controller_in_loop``, /gear/steering_torque has a publisher. DDS discovers each
+     publisher/subscription pair on its own: a controller must also not answer before its torque
+     publisher has matched this node's subscription, or the answer is lost and the run stalls
+     (shimmy_damper keeps its early answers until then).
   4. /clock (rosgraph_msgs/Clock) = t_k is published after every ``clock_every``-th published
      state (default: each one) and whenever the node has to wait for an excitation (so the
      runway's look-ahead always moves on; keep the runway's ``lookahead`` at least twice
@@ -88,7 +94,8 @@ from std_srvs.srv import Trigger
 from ..core.gear_model import N_STATES, GearModel
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
 from .entry_point import run
-from .realtime_thread import set_slice, set_timer_slack
+from .realtime_thread import describe, set_fifo, set_slice, set_timer_slack
+from .tick_lateness import TickLateness
 from .wire import STATE_DOUBLES, StateWire, excitation_parser_agrees_with_rclpy, parse_excitation, stamp_ns
 from .ros_params import Spec, declare, help_text, load_parameter_set
 
@@ -120,8 +127,12 @@ SPECS = (
     Spec("min_subscribers", 0, "step 0 waits until /gear/state has this many subscribers (every clock mode)",
          "-", 0, 100),
     Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
-    Spec("realtime_slice", 1e-4, "realtime: scheduler slice asked for the pacing thread (Linux >= 6.12 EEVDF, "
-         "no privilege needed; a short slice lets it preempt on wake-up; 0: the kernel default)", "s", 0.0, 0.1),
+    Spec("realtime_priority", 50, "realtime: SCHED_FIFO priority of the pacing thread, the executor thread one "
+         "below (needs CAP_SYS_NICE or RLIMIT_RTPRIO; refused: falls back to realtime_slice; 0: ordinary "
+         "scheduling)", "-", 0, 99),
+    Spec("realtime_slice", 1e-4, "realtime, when not SCHED_FIFO: scheduler slice asked for the pacing thread "
+         "(Linux >= 6.12 EEVDF, no privilege needed; a short slice lets it preempt on wake-up; 0: the kernel "
+         "default)", "s", 0.0, 0.1),
     Spec("steering_timeout", 0.1, "a steering torque older than this falls back to 0 (0: never)", "s",
          0.0, 60.0, read_only=False),
     Spec("max_steering_torque", 5000.0, "largest |steering torque| accepted", "N m", 0.0, 1e6,
@@ -164,7 +175,7 @@ class GearDynamicsNode(Node):
         self.counts = dict(rejected_torques=0, rejected_excitations=0, stale_torque_steps=0,
                            late_ticks=0, dropped_steps=0, published=0, resets=0, unexpected_torques=0)
         self.torque_stale = False
-        self._lateness: list[float] = []  # s, this diagnostics window
+        self.lateness = TickLateness()  # realtime: this diagnostics window, and the run since start/reset
         self._t0 = 0.0  # monotonic s at step 0
         self._epoch_ns = 0  # ROS time of step 0 (realtime stamps)
         self._window = (time.monotonic(), 0)  # (wall, step) at the last diagnostics
@@ -191,6 +202,8 @@ class GearDynamicsNode(Node):
         self._lock = threading.RLock()  # realtime: start/reset/stepping between executor and pacer
         self._stop = threading.Event()
         self._pacer: threading.Thread | None = None
+        self.pacer_scheduling = "not started"  # realtime: what _schedule_pacer obtained
+        self.executor_scheduling = "not set"  # realtime: what _schedule_executor obtained
         depth = LOCKSTEP_DEPTH if self.lockstep else 10
         self._state_pub = self.create_publisher(GearState, STATE_TOPIC, depth)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -205,7 +218,7 @@ class GearDynamicsNode(Node):
                 self._intake = _rclpy.Subscription(self.handle, RunwayExcitation, EXCITATION_TOPIC,
                                                    QoSProfile(depth=10).get_c_qos_profile())
         # deep in every mode: a burst of torques (bad ones included) must be seen, not dropped by the queue
-        self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque, LOCKSTEP_DEPTH)
+        self._torque_sub = self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque, LOCKSTEP_DEPTH)
         self.create_service(Trigger, "~/reset", self._on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.fast:
@@ -220,6 +233,8 @@ class GearDynamicsNode(Node):
         else:  # start (and restart after ~/reset) does not wait for a message that may never come
             self.create_timer(0.05, lambda: None if self.started else self._advance(), clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        if self._pacer is not None:  # last: threads created from here on are ordinary ones
+            self.executor_scheduling = self._schedule_executor()
         if self.lockstep:
             self._publish_clock(0)  # t = 0: the runway starts (over) from sample 0
         loop = ", controller in the loop" if self.controller_in_loop else ""
@@ -335,12 +350,16 @@ class GearDynamicsNode(Node):
         self._t0 = time.monotonic()
         self._epoch_ns = self.get_clock().now().nanoseconds
         self._window = (self._t0, 0)
+        self.lateness.restart()
         self._publish(self.sim.sample)
 
     def _advance(self) -> None:
         """Lockstep: take every step whose inputs are all there (see the module docstring)."""
         if not self.started:
             if not self._observers_ready():
+                return
+            if self.controller_in_loop and self._torque_sub.get_publisher_count() == 0:
+                self.waiting_for = f"a publisher of {TORQUE_TOPIC} (controller_in_loop)"
                 return
             first = self._excitations.pop(0, None)
             if first is None:
@@ -374,13 +393,7 @@ class GearDynamicsNode(Node):
 
     def _pace(self) -> None:
         """Realtime: sleep to each publication deadline t0 + j n dt, then step what is due."""
-        set_timer_slack(PACER_TIMER_SLACK_NS)
-        slice_s = self.params["realtime_slice"]
-        if slice_s > 0.0:
-            why_not = set_slice(round(slice_s * 1e9))
-            if why_not is not None:
-                self.get_logger().warning(f"realtime_slice {slice_s:g} s not applied ({why_not}); "
-                                          "the pacing thread keeps the kernel's default slice")
+        self.pacer_scheduling = self._schedule_pacer()
         period = self.dt * self.publish_every
         try:
             while not self._stop.is_set():
@@ -410,6 +423,38 @@ class GearDynamicsNode(Node):
             self.get_logger().error(f"realtime pacing thread failed: {exc!r}")
             raise
 
+    def _schedule_pacer(self) -> str:
+        """Scheduling of the calling (pacing) thread: SCHED_FIFO, else a short EEVDF slice; says which."""
+        set_timer_slack(PACER_TIMER_SLACK_NS)
+        priority, slice_s = self.params["realtime_priority"], self.params["realtime_slice"]
+        if priority > 0:
+            why_not = set_fifo(priority)
+            if why_not is None:
+                return describe()
+            self.get_logger().warning(f"realtime_priority {priority} (SCHED_FIFO) not applied ({why_not}); "
+                                      f"falling back to realtime_slice {slice_s:g} s")
+        if slice_s > 0.0:
+            why_not = set_slice(round(slice_s * 1e9))
+            if why_not is None:
+                return f"{describe()}, slice {slice_s * 1e6:g} us"
+            self.get_logger().warning(f"realtime_slice {slice_s:g} s not applied ({why_not}); "
+                                      "the pacing thread keeps the kernel's default slice")
+        return describe()
+
+    def _schedule_executor(self) -> str:
+        """Realtime: the constructing thread (the one that spins the executor in nlg_sim_pkg's entry
+        point) at SCHED_FIFO one below the pacer, else the same short slice. It shares the GIL with
+        the pacer: preempted by other processes while it holds the GIL, it would keep the pacer
+        waiting however high the pacer's priority (a priority inversion: the max tick lateness
+        went from ~6 ms to ~1.3 ms with it, bench/bench_nodes.py). It sleeps in the executor's
+        wait but for the torque, reset, parameter and diagnostics callbacks."""
+        priority, slice_s = self.params["realtime_priority"], self.params["realtime_slice"]
+        if priority > 0 and set_fifo(max(1, priority - 1)) is None:
+            return describe()
+        if slice_s > 0.0 and set_slice(round(slice_s * 1e9)) is None:
+            return f"{describe()}, slice {slice_s * 1e6:g} us"
+        return describe()
+
     def destroy_node(self) -> None:
         self._stop.set()
         if self._pacer is not None and self._pacer is not threading.current_thread():
@@ -435,7 +480,7 @@ class GearDynamicsNode(Node):
         k = self.sim.sample.step
         next_publish = (k // self.publish_every + 1) * self.publish_every
         lateness = now - (self._t0 + next_publish * self.dt)
-        self._lateness.append(max(0.0, lateness))
+        self.lateness.add(lateness)
         if lateness > self.publish_every * self.dt:
             self.counts["late_ticks"] += 1
         self._take_excitations()
@@ -511,7 +556,8 @@ class GearDynamicsNode(Node):
             wall0, step0 = self._window
             rtf = (step - step0) * self.dt / (now - wall0) if self.started and now > wall0 else 0.0
             self._window = (now, step)
-            lateness, self._lateness = self._lateness, []
+            lateness = self.lateness.take_window()
+            run_p99, run_max = self.lateness.run_percentile(99.0), self.lateness.run_max
             counts = dict(self.counts)
         late = np.asarray(lateness) * 1e3
         status = DiagnosticStatus(name=f"{NAME}: simulation", hardware_id="nlg_sim")
@@ -529,10 +575,15 @@ class GearDynamicsNode(Node):
             "tick_lateness_p50_ms": f"{np.percentile(late, 50):.4f}" if late.size else "nan",
             "tick_lateness_p99_ms": f"{np.percentile(late, 99):.4f}" if late.size else "nan",
             "tick_lateness_max_ms": f"{late.max():.4f}" if late.size else "nan",
+            "tick_lateness_run_p99_ms": f"{run_p99 * 1e3:.3f}",  # since start/reset, to 5 us
+            "tick_lateness_run_max_ms": f"{run_max * 1e3:.4f}",
             "diverged": self.diverged or "",
             **{k: str(v) for k, v in counts.items() if k != "late_ticks"},
             "steering_torque_stale": str(self.torque_stale),
         }
+        if self._pacer is not None:
+            values["pacer_scheduling"] = self.pacer_scheduling
+            values["executor_scheduling"] = self.executor_scheduling
         if self.lockstep:
             values["waiting_for"] = self.waiting_for
             values["controller_in_loop"] = str(self.controller_in_loop)

@@ -1,6 +1,7 @@
-"""Linux scheduling of the realtime pacing thread: timer slack and a short EEVDF slice.
+"""Linux scheduling of the realtime gear node's threads: timer slack, SCHED_FIFO, a short EEVDF slice.
 
-Both act on the calling thread and need no privilege; elsewhere they do nothing (or say why not).
+Each acts on the calling thread; elsewhere they do nothing (or say why not). SCHED_FIFO needs
+CAP_SYS_NICE (root, or an RLIMIT_RTPRIO allowance); the slice and the timer slack need no privilege.
 """
 
 from __future__ import annotations
@@ -15,6 +16,34 @@ def set_timer_slack(ns: int) -> None:
         ctypes.CDLL(None, use_errno=True).prctl(29, ctypes.c_ulong(ns), 0, 0, 0)  # PR_SET_TIMERSLACK
     except (OSError, AttributeError):
         pass
+
+
+def set_fifo(priority: int) -> str | None:
+    """SCHED_FIFO at ``priority`` (1-99) for the calling thread: it preempts every ordinary
+    (SCHED_OTHER) task on its CPU the moment its timer fires, which is what a hardware-in-the-loop
+    tick wants on a machine busy with other work. The kernel's RT throttling
+    (/proc/sys/kernel/sched_rt_runtime_us, 95 % by default) still keeps the machine usable if it
+    ever spun. None when done, else why not (EPERM without CAP_SYS_NICE or RLIMIT_RTPRIO).
+    Threads the caller creates later start with ordinary scheduling (SCHED_RESET_ON_FORK), so
+    that only the threads asked for run at a realtime priority."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
+    except (OSError, AttributeError) as exc:
+        return str(exc)
+    return None
+
+
+def describe() -> str:
+    """The calling thread's scheduling policy, e.g. ``SCHED_FIFO 50`` or ``SCHED_OTHER``."""
+    try:
+        policy = os.sched_getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+        priority = os.sched_getparam(0).sched_priority
+    except (OSError, AttributeError):
+        return "unknown"
+    names = {getattr(os, n): n for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR", "SCHED_BATCH", "SCHED_IDLE")
+             if hasattr(os, n)}
+    name = names.get(policy, f"policy {policy}")
+    return f"{name} {priority}" if priority else name
 
 
 class _SchedAttr(ctypes.Structure):
