@@ -172,3 +172,26 @@ def test_damper_keeps_its_answers_until_its_torque_publisher_has_matched(tmp_pat
         assert stop(procs) == [0]
     assert [t.header.stamp.nanosec for t in torques] == [k * 1_000_000 for k in range(1, 6)]
     assert [t.torque for t in torques] == pytest.approx([-50.0 * 0.1 * k for k in range(1, 6)])
+
+
+@pytest.mark.timeout(60)
+def test_lockstep_with_a_controller_declared_waits_for_it_and_says_so(tmp_path, deep_probe):
+    # controller_in_loop and no controller: no state is taken or published, /diagnostics says why;
+    # a torque publisher appearing (here the probe's) lets step 0 go, then the run waits for its answer
+    from nlg_msgs.msg import SteeringTorque
+    procs = lockstep_nodes(tmp_path, dict(start_speed=10.0, end_speed=10.0, rate=0.0),
+                           gear=dict(controller_in_loop='true'))
+    waiting = lambda: deep_probe.diagnostics and deep_probe.diagnostics[-1][2].get('waiting_for')  # noqa: E731
+    try:
+        assert deep_probe.spin_until(lambda: waiting() == 'a publisher of /gear/steering_torque (controller_in_loop)',
+                                     30, procs), waiting()
+        assert deep_probe.states == []
+        torque_pub = deep_probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
+        assert deep_probe.spin_until(lambda: deep_probe.states, 20, procs), 'step 0 did not follow the publisher'
+        assert deep_probe.spin_until(lambda: waiting() == 'steering torque stamped 0.000000 s (step 0)', 10, procs)
+        msg = SteeringTorque(torque=5.0)  # answers the state stamped 0
+        torque_pub.publish(msg)
+        assert deep_probe.spin_until(lambda: len(deep_probe.states) >= 2, 10, procs), 'the answer was not taken'
+    finally:
+        assert stop(procs) == [0, 0, 0]
+    assert [s.step for _, s in deep_probe.states[:2]] == [0, 1] and deep_probe.states[1][1].steering_torque == 5.0
