@@ -20,6 +20,7 @@ RSS growth over a 10-minute realtime run: --seconds 600 (not the default: too lo
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import os
 import signal
@@ -152,13 +153,16 @@ class Probe:
         self.torque_pub = self.node.create_publisher(SteeringTorque, "/gear/steering_torque", 10)
         self.SteeringTorque = SteeringTorque
         self.sent: dict[float, float] = {}  # torque value -> monotonic time sent
+        self.sent_ros: dict[float, int] = {}  # torque value -> system time sent [ns] (the gear's stamps' clock)
         self.seen: dict[float, float] = {}
+        self.applied: dict[float, int] = {}  # torque value -> stamp [ns] of the first state carrying it
 
     def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
         now = time.monotonic()
         self.arrivals.append((now, msg.step, msg.steering_torque))
         if msg.steering_torque in self.sent and msg.steering_torque not in self.seen:
             self.seen[msg.steering_torque] = now
+            self.applied[msg.steering_torque] = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
     def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
         for s in msg.status:
@@ -174,6 +178,7 @@ class Probe:
                 value = round(1e-3 * (len(self.sent) + 1), 6)
                 self.torque_pub.publish(self.SteeringTorque(torque=value))
                 self.sent[value] = time.monotonic()
+                self.sent_ros[value] = time.time_ns()
                 next_torque = time.monotonic() + torque_every * (0.5 + np.random.rand())
 
     def wait_states(self, timeout: float) -> bool:
@@ -213,6 +218,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--seconds", type=float, default=15.0, help="measured time per realtime phase [s]")
+    parser.add_argument("--background-load", type=int, default=0, metavar="N",
+                        help="N CPU-bound processes (ordinary priority) run beside the realtime and bare phases, "
+                             "as other jobs on the machine would")
     parser.add_argument("--realtime-only", action="store_true",
                         help="only the realtime phases and the bare baseline (no lockstep)")
     args = parser.parse_args()
@@ -227,6 +235,10 @@ def main() -> int:
     results: dict[str, dict] = {}
     nodes = Nodes(work)
 
+    burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.background_load)]
+    atexit.register(lambda: [b.kill() for b in burners])  # also if a phase fails
+    if burners:
+        print(f"{len(burners)} CPU-bound processes run beside the realtime and bare phases")
     # 1. gear_dynamics realtime, 1 kHz physics / 1 kHz publishing: the default scheduling of its
     #    pacing thread (SCHED_FIFO where allowed) and ordinary scheduling (realtime_priority 0)
     for label, priority in REALTIME_PHASES:
@@ -242,6 +254,7 @@ def main() -> int:
             r = measure(nodes, probe, ["gear_dynamics", "runway", "speed_ramp"], args.seconds, torque_every=0.07)
             latency = [1e3 * (probe.seen[v] - t) for v, t in probe.sent.items() if v in probe.seen]
             r["torque_latency_ms"] = latency
+            r["torque_applied_ms"] = [1e-6 * (probe.applied[v] - probe.sent_ros[v]) for v in probe.applied]
             r["torques_sent"] = len(probe.sent)
             results[label] = r
         finally:
@@ -258,6 +271,9 @@ def main() -> int:
     finally:
         out = nodes.stop()
         probe.close()
+    for burner in burners:
+        burner.kill()
+        burner.wait()
     lines = [line for line in out["bare"].splitlines() if line.startswith("{")]
     results["bare"]["self"] = json.loads(lines[-1]) if lines else {}
 
@@ -330,6 +346,10 @@ def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
     print(f"steering torque published -> first GearState carrying it (realtime, 1 kHz ticks): "
           f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms, max {max(lat, default=float('nan')):.2f} ms "
           f"({len(lat)} of {rt['torques_sent']} seen)")
+    applied = rt["torque_applied_ms"]
+    print(f"steering torque published -> stamp of the first state carrying it (the step that applied it; "
+          f"system clock): p50 {pct(applied, 50):.2f} ms, p99 {pct(applied, 99):.2f} ms, "
+          f"max {max(applied, default=float('nan')):.2f} ms")
 
 
 def report_lockstep(results: dict) -> None:
