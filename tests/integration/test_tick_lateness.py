@@ -35,3 +35,14 @@ def test_ticks_past_the_histogram_report_the_exact_maximum_and_restart_forgets_t
     assert stats.run_percentile(99.5) == 3 * RANGE  # in the overflow bin: the exact maximum
     stats.restart()
     assert stats.ticks == 0 and math.isnan(stats.run_percentile(99.0)) and stats.take_window() == []
+
+
+def test_a_copy_keeps_the_run_as_it_was():
+    stats = TickLateness()
+    for v in (1e-4, 2e-4, 3e-4):
+        stats.add(v)
+    frozen = stats.copy()
+    stats.add(0.04)
+    assert frozen.ticks == 3 and frozen.run_max == 3e-4 and frozen.take_window() == []
+    assert frozen.run_percentile(100.0) == 3e-4  # capped at the exact maximum
+    assert stats.run_percentile(100.0) == 0.04

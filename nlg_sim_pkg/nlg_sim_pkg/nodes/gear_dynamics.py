@@ -556,10 +556,10 @@ class GearDynamicsNode(Node):
             wall0, step0 = self._window
             rtf = (step - step0) * self.dt / (now - wall0) if self.started and now > wall0 else 0.0
             self._window = (now, step)
-            lateness = self.lateness.take_window()
-            run_p99, run_max = self.lateness.run_percentile(99.0), self.lateness.run_max
+            lateness, run = self.lateness.take_window(), self.lateness.copy()  # percentiles outside the lock
             counts = dict(self.counts)
         late = np.asarray(lateness) * 1e3
+        run_p99, run_max = run.run_percentile(99.0), run.run_max
         status = DiagnosticStatus(name=f"{NAME}: simulation", hardware_id="nlg_sim")
         if self.diverged is not None:
             status.level, status.message = DiagnosticStatus.ERROR, f"diverged: {self.diverged}"

@@ -9,6 +9,8 @@ and its p99 is exact to one bin. Pure Python and numpy, no ROS.
 
 from __future__ import annotations
 
+from array import array
+
 import numpy as np
 
 BIN = 5e-6  # s, resolution of the run percentiles
@@ -23,7 +25,7 @@ class TickLateness:
     def restart(self) -> None:
         """Forget the run (a start or reset of the simulation) and the current window."""
         self._window: list[float] = []
-        self._counts = [0] * (self._bins + 1)
+        self._counts = array("q", bytes(8 * (self._bins + 1)))  # int64 zeros, read by numpy without a copy
         self._run_max = 0.0
         self.ticks = 0
 
@@ -34,6 +36,14 @@ class TickLateness:
         self.ticks += 1
         if late > self._run_max:
             self._run_max = late
+
+    def copy(self) -> TickLateness:
+        """The run statistics as they are now (a copy: cheap, for use outside the caller's lock;
+        its window is empty)."""
+        other = TickLateness.__new__(TickLateness)
+        other._bins, other._window, other._counts = self._bins, [], array("q", self._counts)
+        other._run_max, other.ticks = self._run_max, self.ticks
+        return other
 
     def take_window(self) -> list[float]:
         """The lateness values [s] of the ticks since the last call; starts a new window."""
@@ -47,7 +57,7 @@ class TickLateness:
         if self.ticks == 0:
             return float("nan")
         rank = max(1, int(np.ceil(q / 100.0 * self.ticks)))
-        index = int(np.searchsorted(np.cumsum(self._counts), rank))
+        index = int(np.searchsorted(np.cumsum(np.frombuffer(self._counts, dtype=np.int64)), rank))
         return self._run_max if index >= self._bins else min((index + 1) * BIN, self._run_max)
 
     @property
