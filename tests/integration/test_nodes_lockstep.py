@@ -177,7 +177,8 @@ def test_damper_keeps_its_answers_until_its_torque_publisher_has_matched(tmp_pat
 @pytest.mark.timeout(60)
 def test_lockstep_with_a_controller_declared_waits_for_it_and_says_so(tmp_path, deep_probe):
     # controller_in_loop and no controller: no state is taken or published, /diagnostics says why;
-    # a torque publisher appearing (here the probe's) lets step 0 go, then the run waits for its answer
+    # a torque publisher appearing (here the probe's) lets step 0 go, then the run waits for its
+    # answer; a torque stamped with a state not yet published (a stale run's) does not answer
     from nlg_msgs.msg import SteeringTorque
     procs = lockstep_nodes(tmp_path, dict(start_speed=10.0, end_speed=10.0, rate=0.0),
                            gear=dict(controller_in_loop='true'))
@@ -189,8 +190,12 @@ def test_lockstep_with_a_controller_declared_waits_for_it_and_says_so(tmp_path, 
         torque_pub = deep_probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
         assert deep_probe.spin_until(lambda: deep_probe.states, 20, procs), 'step 0 did not follow the publisher'
         assert deep_probe.spin_until(lambda: waiting() == 'steering torque stamped 0.000000 s (step 0)', 10, procs)
-        msg = SteeringTorque(torque=5.0)  # answers the state stamped 0
-        torque_pub.publish(msg)
+        stale = SteeringTorque(torque=7.0)  # stamped with a state not published: not an answer of this run
+        stale.header.stamp.nanosec = 500_000_000
+        torque_pub.publish(stale)
+        assert deep_probe.spin_until(lambda: deep_probe.diagnostics[-1][2].get('unexpected_torques') == '1', 10, procs)
+        assert len(deep_probe.states) == 1, 'a torque for an unpublished state must not answer'
+        torque_pub.publish(SteeringTorque(torque=5.0))  # answers the state stamped 0
         assert deep_probe.spin_until(lambda: len(deep_probe.states) >= 2, 10, procs), 'the answer was not taken'
     finally:
         assert stop(procs) == [0, 0, 0]

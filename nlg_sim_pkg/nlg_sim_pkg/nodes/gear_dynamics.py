@@ -39,8 +39,10 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
      the state stamped t_k with one ``SteeringTorque`` carrying the *same* stamp t_k (so it
      needs neither dt nor a clock of its own); the gear node applies that torque to steps
      k+1 .. k+n (the input at t_{k+1} .. t_{k+n}) and does not advance past k until it arrived.
-     A torque stamped with a state not yet published is kept until it is due; one for an
-     already-answered state is ignored (counted ``unexpected_torques``). A rejected torque
+     A torque stamped with a state not published (yet), or with an already-answered one, is
+     ignored and counted (``unexpected_torques``): it cannot be an answer of this run (a
+     controller may still be sending answers to a run before a reset or an earlier gear node).
+     A rejected torque
      (non-finite, too large) still answers its state, with the last valid torque kept, so a
      bad controller cannot stall the run. ``steering_timeout`` does not apply (the node waits;
      /diagnostics says what for).
@@ -183,6 +185,7 @@ class GearDynamicsNode(Node):
         self._excitations: dict[int, RunwayExcitation] = {}
         self._torques: dict[int, float] = {}
         self._answered_ns = -1  # stamp of the last state whose torque was applied
+        self._published_ns = -1  # stamp of the newest published state (lockstep: answers up to it are due)
         self._clock_ns = -1  # last /clock published
         self.waiting_for = ""
         # outputs: GearState as CDR bytes packed here (see "wire format"), else one preallocated
@@ -289,7 +292,7 @@ class GearDynamicsNode(Node):
         valid = self._valid_torque(msg)
         if self.lockstep:
             stamp = stamp_ns(msg.header.stamp)
-            if stamp <= self._answered_ns or stamp in self._torques:
+            if stamp <= self._answered_ns or stamp > self._published_ns or stamp in self._torques:
                 self.counts["unexpected_torques"] += 1
                 return
             self._torques[stamp] = float(msg.torque) if valid else math.nan  # nan: keep the last valid
@@ -545,6 +548,7 @@ class GearDynamicsNode(Node):
             msg.step = s.step
             self._state_pub.publish(msg)
         self.counts["published"] += 1
+        self._published_ns = ns
         if self._clock_pub is not None and (s.step // self.publish_every) % self.clock_every == 0:
             self._publish_clock(ns)
         return True
@@ -604,7 +608,7 @@ class GearDynamicsNode(Node):
             self.sim.reset(self.z0)
             self._excitations.clear()
             self._torques.clear()
-            self._answered_ns, self._clock_ns = -1, -1
+            self._answered_ns, self._clock_ns, self._published_ns = -1, -1, -1
             self._publish_clock(0)  # the runway starts over from sample 0
             response.success = True
             response.message = "reset to t = 0; waiting for the excitation stamped 0" + (
