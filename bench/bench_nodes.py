@@ -1,11 +1,16 @@
 """Benchmark of the live nodes (issue 4), side by side in one run on this machine.
 
 1. gear_dynamics in realtime at 1 kHz physics and 1 kHz publishing (fed by runway at 500 Hz and
-   a constant speed_ramp): achieved state rate at a subscriber, tick lateness p50/p99/max (the
-   node's own /diagnostics, 1-s windows), CPU of one core (/proc/<pid>/stat), RSS; and the
-   latency from a SteeringTorque published here to the first GearState that carries it.
+   a constant speed_ramp), at its default scheduling (SCHED_FIFO pacing where allowed): achieved
+   state rate at a subscriber, tick lateness p50/p99/max (the node's own /diagnostics: 1-s
+   windows, and the whole run from its histogram), CPU of one core (/proc/<pid>/stat), RSS; and
+   the latency from a SteeringTorque published here to the first GearState that carries it
+   (its arrival here, and its stamp: the step that applied it).
 2. A bare rclpy node that only publishes the same GearState from a 1 kHz timer with the
    SingleThreadedExecutor (this file with --bare): the same figures; the ratios gear / bare.
+   Phases 1 and 2 alternate for --rounds rounds (default 2; other users' load drifts, and each
+   pair sees about the same machine), then phase 1 once more with realtime_priority 0 (what a
+   user without CAP_SYS_NICE gets: the EEVDF slice).
 3. lockstep with shimmy_damper in the loop (publish_every 1: one state -> torque round trip per
    step): steps per second, per-step loop time p50/p99 at the subscriber, CPU and RSS of each
    node; with /clock after every state (the default) and with clock_every 10 (a 10 ms sim
@@ -13,7 +18,7 @@
 
 The measuring node (the probe here) spins rclpy's EventsExecutor, the same in every phase. The
 phases run one after the other (each alone on the 2 cores, apart from other users' load, which
-is printed, and the probe's own CPU); about 80 s in all. Options: --seconds N per measured phase (default 15).
+is printed, and the probe's own CPU); about 130 s in all. Options: --seconds N per measured phase (default 15).
 RSS growth over a 10-minute realtime run: --seconds 600 (not the default: too long for make bench).
 """
 
@@ -38,9 +43,6 @@ TICKS = os.sysconf("SC_CLK_TCK")
 LOCKSTEP_PHASES = (("lockstep+damper", True, 1), ("lockstep+damper, clock_every 10", True, 10),
                    ("lockstep", False, 1))
 PAGE = os.sysconf("SC_PAGE_SIZE")
-# (label, realtime_priority): None = the node's default (SCHED_FIFO 50, or its fallback where refused);
-# 0 = ordinary scheduling with the EEVDF slice, what an unprivileged user gets
-REALTIME_PHASES = (("realtime", None), ("realtime, realtime_priority 0", 0))
 
 
 def cpu_seconds(pid: int) -> float:
@@ -214,10 +216,50 @@ def pct(values: list[float] | np.ndarray, q: float) -> float:
     return float(np.percentile(np.asarray(values), q)) if len(values) else float("nan")
 
 
+def realtime_phase(nodes: Nodes, seconds: float, priority: int | None) -> dict:
+    """gear_dynamics in realtime at 1 kHz, fed by runway (500 Hz) and a constant speed_ramp;
+    priority None: the node's default scheduling (SCHED_FIFO where allowed)."""
+    probe = Probe()
+    try:
+        extra = {} if priority is None else {"realtime_priority": priority}
+        nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
+                    clock_mode="realtime", steering_timeout=0.0, **extra)
+        nodes.start("runway", "nlg_sim_pkg.nodes.runway", rate=500.0)
+        nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", start_speed=30.0, end_speed=30.0, rate=0.0)
+        assert probe.wait_states(60), "realtime: no GearState within 60 s"
+        probe.spin(2.0)  # settle
+        r = measure(nodes, probe, ["gear_dynamics", "runway", "speed_ramp"], seconds, torque_every=0.07)
+        r["torque_latency_ms"] = [1e3 * (probe.seen[v] - t) for v, t in probe.sent.items() if v in probe.seen]
+        r["torque_applied_ms"] = [1e-6 * (probe.applied[v] - probe.sent_ros[v]) for v in probe.applied]
+        r["torques_sent"] = len(probe.sent)
+        return r
+    finally:
+        nodes.stop()
+        probe.close()
+
+
+def bare_phase(nodes: Nodes, seconds: float) -> dict:
+    """The bare rclpy publisher: a 1 kHz timer on the SingleThreadedExecutor."""
+    probe = Probe()
+    try:
+        nodes.start("bare")
+        assert probe.wait_states(60), "bare: no GearState within 60 s"
+        probe.spin(2.0)
+        r = measure(nodes, probe, ["bare"], seconds)
+    finally:
+        out = nodes.stop()
+        probe.close()
+    lines = [line for line in out["bare"].splitlines() if line.startswith("{")]
+    r["self"] = json.loads(lines[-1]) if lines else {}
+    return r
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--seconds", type=float, default=15.0, help="measured time per realtime phase [s]")
+    parser.add_argument("--rounds", type=int, default=2,
+                        help="alternating rounds of (gear realtime, bare) phases (default 2)")
     parser.add_argument("--background-load", type=int, default=0, metavar="N",
                         help="N CPU-bound processes (ordinary priority) run beside the realtime and bare phases, "
                              "as other jobs on the machine would")
@@ -239,43 +281,16 @@ def main() -> int:
     atexit.register(lambda: [b.kill() for b in burners])  # also if a phase fails
     if burners:
         print(f"{len(burners)} CPU-bound processes run beside the realtime and bare phases")
-    # 1. gear_dynamics realtime, 1 kHz physics / 1 kHz publishing: the default scheduling of its
-    #    pacing thread (SCHED_FIFO where allowed) and ordinary scheduling (realtime_priority 0)
-    for label, priority in REALTIME_PHASES:
-        probe = Probe()
-        try:
-            extra = {} if priority is None else {"realtime_priority": priority}
-            nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
-                        clock_mode="realtime", steering_timeout=0.0, **extra)
-            nodes.start("runway", "nlg_sim_pkg.nodes.runway", rate=500.0)
-            nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", start_speed=30.0, end_speed=30.0, rate=0.0)
-            assert probe.wait_states(60), f"{label}: no GearState within 60 s"
-            probe.spin(2.0)  # settle
-            r = measure(nodes, probe, ["gear_dynamics", "runway", "speed_ramp"], args.seconds, torque_every=0.07)
-            latency = [1e3 * (probe.seen[v] - t) for v, t in probe.sent.items() if v in probe.seen]
-            r["torque_latency_ms"] = latency
-            r["torque_applied_ms"] = [1e-6 * (probe.applied[v] - probe.sent_ros[v]) for v in probe.applied]
-            r["torques_sent"] = len(probe.sent)
-            results[label] = r
-        finally:
-            nodes.stop()
-            probe.close()
-
-    # 2. bare rclpy publisher, 1 kHz timer, SingleThreadedExecutor
-    probe = Probe()
-    try:
-        nodes.start("bare")
-        assert probe.wait_states(60), "bare: no GearState within 60 s"
-        probe.spin(2.0)
-        results["bare"] = measure(nodes, probe, ["bare"], args.seconds)
-    finally:
-        out = nodes.stop()
-        probe.close()
+    # 1-2. gear_dynamics realtime (1 kHz physics / 1 kHz publishing) and the bare rclpy publisher,
+    #      in alternating rounds (other users' load drifts over a minute: each round's pair saw
+    #      about the same machine), then the gear with ordinary scheduling (realtime_priority 0)
+    for index in range(args.rounds):
+        results[f"realtime #{index + 1}"] = realtime_phase(nodes, args.seconds, None)
+        results[f"bare #{index + 1}"] = bare_phase(nodes, args.seconds)
+    results["realtime, realtime_priority 0"] = realtime_phase(nodes, args.seconds, 0)
     for burner in burners:
         burner.kill()
         burner.wait()
-    lines = [line for line in out["bare"].splitlines() if line.startswith("{")]
-    results["bare"]["self"] = json.loads(lines[-1]) if lines else {}
 
     # 3. lockstep with the damper in the loop (default /clock with every state, then a 10 ms /clock),
     #    then without a controller
@@ -300,13 +315,29 @@ def main() -> int:
             probe.close()
 
     # --- report ---------------------------------------------------------------------------
-    bare = results["bare"]
-    for label, _ in REALTIME_PHASES:
-        report_realtime(label, results[label], bare, args.seconds)
+    for index in range(args.rounds):
+        report_realtime(f"realtime #{index + 1}", results[f"realtime #{index + 1}"], results[f"bare #{index + 1}"],
+                        args.seconds)
+    report_realtime("realtime, realtime_priority 0", results["realtime, realtime_priority 0"],
+                    results[f"bare #{args.rounds}"], args.seconds)
+    cpu = [results[f"realtime #{i + 1}"]["cpu"]["gear_dynamics"] / results[f"bare #{i + 1}"]["cpu"]["bare"]
+           for i in range(args.rounds)]
+    p99 = [whole_run_p99(results[f"realtime #{i + 1}"]) for i in range(args.rounds)]
+    print(f"\nrealtime at the default scheduling, {args.rounds} rounds: CPU gear / bare "
+          f"{', '.join(f'{c:.2f}' for c in cpu)} (mean {np.mean(cpu):.2f}); whole-run tick lateness p99 "
+          f"{', '.join(f'{p:.3f}' for p in p99)} ms")
+    rt = results["realtime #1"]
+    print("RSS [MB] realtime phase: " + ", ".join(
+        f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
     if not args.realtime_only:
         report_lockstep(results)
     print(f"bench_nodes: {time.monotonic() - started:.0f} s, load average after {os.getloadavg()[0]:.2f}; logs in {work}")
     return 0
+
+
+def whole_run_p99(rt: dict) -> float:
+    windows = [d for d in rt["diag"] if d.get("tick_lateness_p99_ms", "nan") != "nan"]
+    return float(windows[-1].get("tick_lateness_run_p99_ms", "nan")) if windows else float("nan")
 
 
 def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
@@ -317,7 +348,7 @@ def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
     rt_max = max((float(d["tick_lateness_max_ms"]) for d in windows), default=float("nan"))
     late = windows[-1]["late_ticks"] if windows else "?"
     scheduling = windows[-1].get("pacer_scheduling", "?") if windows else "?"
-    run_p99 = float(windows[-1].get("tick_lateness_run_p99_ms", "nan")) if windows else float("nan")
+    run_p99 = whole_run_p99(rt)
     b = bare.get("self", {})
     print(f"\n1 kHz GearState publishing, {seconds:g} s each, {label} (pacing thread: {scheduling}):")
     print(f"{'':34s}{'gear_dynamics':>16s}{'bare rclpy':>14s}{'ratio':>8s}")
@@ -363,9 +394,6 @@ def report_lockstep(results: dict) -> None:
         rss = ", ".join(f"{n} {r['rss1'][n]:.0f}" for n in r["rss1"])
         print(f"{label} (dt 1 ms, a state every step): {rate:.0f} steps/s = {rate / 1000:.2f} x real time; "
               f"state-to-state p50 {pct(gaps, 50):.2f} ms, p99 {pct(gaps, 99):.2f} ms; CPU {cpus}; RSS [MB] {rss}")
-    rt = results["realtime"]
-    print(f"RSS [MB] realtime phase: " + ", ".join(
-        f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
 
 
 if __name__ == "__main__":
