@@ -151,22 +151,26 @@ def test_damper_law_is_rate_feedback_with_saturation():
 
 
 @pytest.mark.timeout(60)
-def test_damper_keeps_its_answers_until_its_torque_publisher_has_matched(tmp_path, deep_probe):
-    # DDS discovers the state pair and the torque pair separately; an answer published before the
-    # torque publisher matched the gear would be lost, and a lockstep run would stall on it
+def test_damper_answers_reach_a_gear_that_matches_after_them_even_with_a_recorder_matched_first(tmp_path,
+                                                                                                deep_probe):
+    # DDS discovers the state pair and the torque pair separately: the damper can answer state 0
+    # before its torque publisher has matched the gear; another subscriber (a recorder) may have
+    # matched already. The answers must still reach the gear (a lost one stalls a lockstep run).
     from nlg_msgs.msg import GearState, SteeringTorque
+    from nlg_sim_pkg.nodes.gear_dynamics import lockstep_qos
     state_pub = deep_probe.node.create_publisher(GearState, '/gear/state', 1000)
+    recorded, torques = [], []
+    deep_probe.node.create_subscription(SteeringTorque, '/gear/steering_torque', recorded.append, 100)  # volatile
     procs = [start_node('shimmy_damper', tmp_path, gain=50.0)]
-    torques = []
     try:
-        # the damper's state subscription (and the probe's own) matched; no torque subscriber yet
         assert deep_probe.spin_until(lambda: state_pub.get_subscription_count() >= 2, 30, procs)
         for k in range(1, 6):
             msg = GearState(step=k, yaw_rate=0.1 * k)
             msg.header.stamp.nanosec = k * 1_000_000
             state_pub.publish(msg)
-        deep_probe.spin_until(lambda: False, 1.0, procs)  # answered, but nobody to send them to
-        deep_probe.node.create_subscription(SteeringTorque, '/gear/steering_torque', torques.append, 100)
+        assert deep_probe.spin_until(lambda: len(recorded) >= 5, 20, procs), 'the recorder-like reader got nothing'
+        # the "gear" matches only now, with the lockstep QoS (reliable, transient-local)
+        deep_probe.node.create_subscription(SteeringTorque, '/gear/steering_torque', torques.append, lockstep_qos())
         assert deep_probe.spin_until(lambda: len(torques) >= 5, 20, procs), f'{len(torques)} answers arrived'
     finally:
         assert stop(procs) == [0]
@@ -177,17 +181,22 @@ def test_damper_keeps_its_answers_until_its_torque_publisher_has_matched(tmp_pat
 @pytest.mark.timeout(60)
 def test_lockstep_with_a_controller_declared_waits_for_it_and_says_so(tmp_path, deep_probe):
     # controller_in_loop and no controller: no state is taken or published, /diagnostics says why;
-    # a torque publisher appearing (here the probe's) lets step 0 go, then the run waits for its
+    # a volatile torque publisher does not match (an early answer could be lost); a transient-local
+    # one appearing (here the probe's) lets step 0 go, then the run waits for its
     # answer; a torque stamped with a state not yet published (a stale run's) does not answer
     from nlg_msgs.msg import SteeringTorque
+    from nlg_sim_pkg.nodes.gear_dynamics import lockstep_qos
     procs = lockstep_nodes(tmp_path, dict(start_speed=10.0, end_speed=10.0, rate=0.0),
                            gear=dict(controller_in_loop='true'))
     waiting = lambda: deep_probe.diagnostics and deep_probe.diagnostics[-1][2].get('waiting_for')  # noqa: E731
     try:
-        assert deep_probe.spin_until(lambda: waiting() == 'a publisher of /gear/steering_torque (controller_in_loop)',
-                                     30, procs), waiting()
-        assert deep_probe.states == []
-        torque_pub = deep_probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
+        expected = 'a publisher of /gear/steering_torque (controller_in_loop: reliable, transient-local)'
+        assert deep_probe.spin_until(lambda: waiting() == expected, 30, procs), waiting()
+        volatile = deep_probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
+        deep_probe.spin_until(lambda: False, 2.0, procs)  # a volatile publisher does not match: still waiting
+        assert deep_probe.states == [] and waiting() == expected
+        deep_probe.node.destroy_publisher(volatile)
+        torque_pub = deep_probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', lockstep_qos())
         assert deep_probe.spin_until(lambda: deep_probe.states, 20, procs), 'step 0 did not follow the publisher'
         assert deep_probe.spin_until(lambda: waiting() == 'steering torque stamped 0.000000 s (step 0)', 10, procs)
         stale = SteeringTorque(torque=7.0)  # stamped with a state not published: not an answer of this run

@@ -48,10 +48,12 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
      /diagnostics says what for).
   3. Start: step 0 is taken once the excitation stamped 0 is there, /gear/state has
      ``min_subscribers`` subscribers (a recorder or test that must see every state) and, with
-     ``controller_in_loop``, /gear/steering_torque has a publisher. DDS discovers each
-     publisher/subscription pair on its own: a controller must also not answer before its torque
-     publisher has matched this node's subscription, or the answer is lost and the run stalls
-     (shimmy_damper keeps its early answers until then).
+     ``controller_in_loop``, /gear/steering_torque has a matched publisher. The torque
+     subscription is then reliable and transient-local (``lockstep_qos``), and the controller's
+     publisher must be too (a volatile one does not match): DDS discovers each
+     publisher/subscription pair on its own, so a controller can get state 0 before its torque
+     publisher has matched this node's subscription, and only a transient-local publisher
+     still delivers an answer sent before the match; a lost answer would stall the run.
   4. /clock (rosgraph_msgs/Clock) = t_k is published after every ``clock_every``-th published
      state (default: each one) and whenever the node has to wait for an excitation (so the
      runway's look-ahead always moves on; keep the runway's ``lookahead`` at least twice
@@ -221,7 +223,10 @@ class GearDynamicsNode(Node):
                 self._intake = _rclpy.Subscription(self.handle, RunwayExcitation, EXCITATION_TOPIC,
                                                    QoSProfile(depth=10).get_c_qos_profile())
         # deep in every mode: a burst of torques (bad ones included) must be seen, not dropped by the queue
-        self._torque_sub = self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque, LOCKSTEP_DEPTH)
+        # with a controller in the lockstep loop: transient-local, so that an answer the controller
+        # sent before the two endpoints matched still arrives (a lost answer would stall the run)
+        self._torque_sub = self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque,
+                                                    lockstep_qos() if self.controller_in_loop else LOCKSTEP_DEPTH)
         self.create_service(Trigger, "~/reset", self._on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.fast:
@@ -362,7 +367,7 @@ class GearDynamicsNode(Node):
             if not self._observers_ready():
                 return
             if self.controller_in_loop and self._torque_sub.get_publisher_count() == 0:
-                self.waiting_for = f"a publisher of {TORQUE_TOPIC} (controller_in_loop)"
+                self.waiting_for = f"a publisher of {TORQUE_TOPIC} (controller_in_loop: reliable, transient-local)"
                 return
             first = self._excitations.pop(0, None)
             if first is None:

@@ -12,27 +12,24 @@ protocol of gear_dynamics (see its docstring), and in realtime/fast modes it is 
 of the measurement. ``gain`` and ``torque_limit`` can be changed while running (refused out of
 range, with the reason).
 
-A reply is only published once the torque publisher has matched a subscriber (the gear node):
-DDS discovers each publisher/subscription pair on its own, so the state subscription can match
-seconds before the torque publisher does, and a volatile publisher drops what it publishes to a
-reader it does not know yet; in lockstep that lost answer would stall the run. Replies to states
-that arrive before the match are kept (up to ``LOCKSTEP_DEPTH``) and sent, in order, when it
-comes. Any controller in the loop needs the same care.
+The torque publisher is reliable and transient-local (``lockstep_qos``), as a lockstep gear with
+``controller_in_loop`` requires: DDS discovers each publisher/subscription pair on its own, so
+this node can get the first state before its torque publisher has matched the gear's
+subscription; a volatile publisher would drop that first answer (and the run would stall on it),
+a transient-local one hands it to the gear when they match. Any controller in the loop needs
+the same QoS.
 """
 
 from __future__ import annotations
 
 import math
 import sys
-from collections import deque
 
 from nlg_msgs.msg import GearState, SteeringTorque
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.timer import Timer
 
 from .entry_point import run
-from .gear_dynamics import LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC
+from .gear_dynamics import LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
 from .ros_params import Spec, declare, help_text
 
 NAME = "shimmy_damper"
@@ -53,40 +50,21 @@ class ShimmyDamperNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         self.params = declare(self, SPECS)
-        self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, LOCKSTEP_DEPTH)
+        self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, lockstep_qos())
         self.create_subscription(GearState, STATE_TOPIC, self._on_state, LOCKSTEP_DEPTH)
         self.answered = 0
         self._out = SteeringTorque()
-        self._pending: deque[SteeringTorque] = deque(maxlen=LOCKSTEP_DEPTH)  # answers before the match
-        self._flusher: Timer | None = None  # polls for the match while answers are kept
         self.get_logger().info(f"T = -{self.params['gain']:g} N m s/rad * yaw_rate, "
                                f"|T| <= {self.params['torque_limit']:g} N m")
 
     def _on_state(self, msg: GearState) -> None:
         # on the lockstep critical path: one preallocated reply (publish serialises it at once)
-        torque = damper_torque(msg.yaw_rate, self.params["gain"], self.params["torque_limit"])
-        if self._pending or self._pub.get_subscription_count() == 0:  # no gear matched yet (1 us)
-            self._pending.append(SteeringTorque(header=msg.header, torque=torque))
-            if self._flusher is None:
-                self._flusher = self.create_timer(0.01, self._flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
-            return
         out = self._out
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id
-        out.torque = torque
+        out.torque = damper_torque(msg.yaw_rate, self.params["gain"], self.params["torque_limit"])
         self._pub.publish(out)
         self.answered += 1
-
-    def _flush(self) -> None:
-        """Once the torque publisher has matched a subscriber: send the kept answers, in order."""
-        if self._pub.get_subscription_count() == 0:
-            return
-        while self._pending:
-            self._pub.publish(self._pending.popleft())
-            self.answered += 1
-        if self._flusher is not None:
-            self.destroy_timer(self._flusher)
-            self._flusher = None
 
 
 def main(args: list[str] | None = None) -> int:
