@@ -37,7 +37,7 @@ gear_dynamics:
     controller_in_loop: false  # lockstep: wait for the torque answering each published state
     min_subscribers: 0    # step 0 waits for this many /gear/state subscribers (every clock mode)
     initial_yaw_angle: 0.0  # [rad] theta at t = 0 (a disturbance to start from)
-    realtime_priority: 50 # [-] realtime: SCHED_FIFO priority of the pacing thread, executor one below (refused without CAP_SYS_NICE: realtime_slice; 0: off)
+    realtime_priority: 50 # [-] realtime: SCHED_FIFO priority of the pacing thread (refused without CAP_SYS_NICE, or not keeping up: realtime_slice; 0: off)
     realtime_slice: 0.0001  # [s] realtime, not SCHED_FIFO: scheduler slice of the pacing thread (Linux >= 6.12; 0: kernel default)
     steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)
     max_steering_torque: 5000.0  # [N m] larger |torque| is rejected

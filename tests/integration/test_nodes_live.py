@@ -303,8 +303,8 @@ def fifo_allowed():
 @pytest.mark.timeout(60)
 @pytest.mark.parametrize('privilege', ['as-is', 'without CAP_SYS_NICE'])
 def test_realtime_threads_get_sched_fifo_where_allowed_and_the_slice_otherwise(tmp_path, probe, privilege):
-    # the pacing thread asks for SCHED_FIFO realtime_priority, the executor thread one below; refused
-    # (no CAP_SYS_NICE, RLIMIT_RTPRIO 0), both fall back to the short EEVDF slice and the node says so
+    # the pacing thread asks for SCHED_FIFO realtime_priority; refused (no CAP_SYS_NICE,
+    # RLIMIT_RTPRIO 0), it falls back to the short EEVDF slice, and the node says so
     import shutil
     prefix = []
     if privilege != 'as-is':
@@ -328,8 +328,29 @@ def test_realtime_threads_get_sched_fifo_where_allowed_and_the_slice_otherwise(t
     values = probe.diagnostics[-1][2]
     text = (tmp_path / 'gear_dynamics.log').read_text()
     if expect_fifo:
-        assert (values['pacer_scheduling'], values['executor_scheduling']) == ('SCHED_FIFO 50', 'SCHED_FIFO 49')
+        assert values['pacer_scheduling'] == 'SCHED_FIFO 50', values
         assert 'not applied' not in text
     else:
-        assert values['pacer_scheduling'] == values['executor_scheduling'] == 'SCHED_OTHER, slice 200 us', values
+        assert values['pacer_scheduling'] == 'SCHED_OTHER, slice 200 us', values
         assert 'realtime_priority 50 (SCHED_FIFO) not applied' in text, text
+
+
+@pytest.mark.timeout(60)
+def test_a_sched_fifo_pacer_that_cannot_keep_up_demotes_itself(tmp_path, probe):
+    # 100 kHz ticks (dt 1e-5 s, a state every step) are beyond this machine: a SCHED_FIFO pacer that
+    # never sleeps would hold a core; after PACER_OVERRUN_DEMOTE s it drops to ordinary scheduling
+    from nlg_msgs.msg import RunwayExcitation
+    if not fifo_allowed():
+        pytest.skip('SCHED_FIFO not allowed here')
+    excitation_pub = probe.node.create_publisher(RunwayExcitation, '/runway/excitation', 10)
+    procs = [start_node('gear_dynamics', tmp_path, dt=1e-5, publish_every=1, realtime_priority=50)]
+    scheduling = lambda: probe.diagnostics[-1][2].get('pacer_scheduling', '') if probe.diagnostics else ''  # noqa: E731
+    try:
+        assert probe.spin_until(lambda: excitation_pub.get_subscription_count() >= 1, 30, procs)
+        excitation_pub.publish(RunwayExcitation(speed=10.0))
+        assert probe.spin_until(lambda: 'demoted' in scheduling(), 20, procs), scheduling()
+        assert probe.states, 'it runs on, at ordinary scheduling'
+    finally:
+        assert stop(procs) == [0]
+    assert scheduling().startswith('SCHED_OTHER, slice 100 us (demoted from SCHED_FIFO 50'), scheduling()
+    assert 'dropped from SCHED_FIFO 50 to ordinary scheduling' in (tmp_path / 'gear_dynamics.log').read_text()

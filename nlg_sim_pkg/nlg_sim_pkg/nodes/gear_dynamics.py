@@ -10,14 +10,16 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
 * ``realtime``: a pacing thread of the node's own (not an rclpy timer through the executor,
   whose dispatch and the other callbacks would sit between the deadline and the step) sleeps
   to the absolute deadlines of the publication grid t0 + j n dt (n = ``publish_every``,
-  monotonic clock, small timer slack, SCHED_FIFO at ``realtime_priority`` where allowed, and the
-  executor thread one below it, else a short scheduler slice ``realtime_slice``; /diagnostics says
-  which: ``pacer_scheduling``, ``executor_scheduling``). Each
-  wake-up takes the runway excitations queued since the last one (the latest valid one is
-  held; that subscription is not dispatched by the executor, which saves a thread wake-up per
-  sample), performs the number of physics steps that are due by the wall clock, so dt does not
-  depend on the wake-ups, and publishes. The executor thread serves the torque, ``~/reset``,
-  parameters and diagnostics (a lock guards start, reset and stepping). Tick lateness
+  monotonic clock, small timer slack, SCHED_FIFO at ``realtime_priority`` where allowed, else a
+  short scheduler slice ``realtime_slice``; /diagnostics says which: ``pacer_scheduling``). Each
+  wake-up takes the runway excitations and steering torques queued since the last one (the
+  latest valid one of each is held; those subscriptions are not dispatched by the executor,
+  which saves a thread wake-up per message and leaves the executor thread, which shares the GIL,
+  little to hold it with), performs the number of physics steps that are due by the wall clock,
+  so dt does not depend on the wake-ups, and publishes. If the pacer overruns (no sleep) for
+  ``PACER_OVERRUN_DEMOTE`` s on end, it cannot keep up with dt x publish_every, and at SCHED_FIFO
+  it would hold a core: it drops to ordinary scheduling and says so. The executor thread serves
+  ``~/reset``, parameters and diagnostics (a lock guards start, reset and stepping). Tick lateness
   (wake-up minus its deadline; p50/p99/max per diagnostics window) and late ticks (more than
   one publish period late) are counted; a lag beyond ``MAX_CATCH_UP`` s is dropped (steps
   skipped, counted). States are stamped with the ROS time at the start plus k dt.
@@ -98,7 +100,7 @@ from std_srvs.srv import Trigger
 from ..core.gear_model import N_STATES, GearModel
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
 from .entry_point import run
-from .realtime_thread import describe, set_fifo, set_slice, set_timer_slack
+from .realtime_thread import describe, set_fifo, set_ordinary, set_slice, set_timer_slack
 from .tick_lateness import TickLateness
 from .wire import STATE_DOUBLES, StateWire, excitation_parser_agrees_with_rclpy, parse_excitation, stamp_ns
 from .ros_params import Spec, declare, help_text, load_parameter_set
@@ -117,6 +119,7 @@ PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux defa
 PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
 PACER_MAX_SLEEP = 0.1  # s: the pacing thread looks at its stop flag at least this often
 PACER_IDLE_POLL = 0.01  # s: before the first excitation (and once diverged) the pacer looks this often
+PACER_OVERRUN_DEMOTE = 1.0  # s of ticks on end without a sleep after which a SCHED_FIFO pacer demotes itself
 SPECS = (
     Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
     Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
@@ -131,9 +134,9 @@ SPECS = (
     Spec("min_subscribers", 0, "step 0 waits until /gear/state has this many subscribers (every clock mode)",
          "-", 0, 100),
     Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
-    Spec("realtime_priority", 50, "realtime: SCHED_FIFO priority of the pacing thread, the executor thread one "
-         "below (needs CAP_SYS_NICE or RLIMIT_RTPRIO; refused: falls back to realtime_slice; 0: ordinary "
-         "scheduling)", "-", 0, 99),
+    Spec("realtime_priority", 50, "realtime: SCHED_FIFO priority of the pacing thread (needs CAP_SYS_NICE or "
+         "RLIMIT_RTPRIO; refused, or if the pacer cannot keep up: realtime_slice; 0: ordinary scheduling)",
+         "-", 0, 98),
     Spec("realtime_slice", 1e-4, "realtime, when not SCHED_FIFO: scheduler slice asked for the pacing thread "
          "(Linux >= 6.12 EEVDF, no privilege needed; a short slice lets it preempt on wake-up; 0: the kernel "
          "default)", "s", 0.0, 0.1),
@@ -208,7 +211,6 @@ class GearDynamicsNode(Node):
         self._stop = threading.Event()
         self._pacer: threading.Thread | None = None
         self.pacer_scheduling = "not started"  # realtime: what _schedule_pacer obtained
-        self.executor_scheduling = "not set"  # realtime: what _schedule_executor obtained
         depth = LOCKSTEP_DEPTH if self.lockstep else 10
         self._state_pub = self.create_publisher(GearState, STATE_TOPIC, depth)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -223,10 +225,17 @@ class GearDynamicsNode(Node):
                 self._intake = _rclpy.Subscription(self.handle, RunwayExcitation, EXCITATION_TOPIC,
                                                    QoSProfile(depth=10).get_c_qos_profile())
         # deep in every mode: a burst of torques (bad ones included) must be seen, not dropped by the queue
-        # with a controller in the lockstep loop: transient-local, so that an answer the controller
-        # sent before the two endpoints matched still arrives (a lost answer would stall the run)
-        self._torque_sub = self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque,
-                                                    lockstep_qos() if self.controller_in_loop else LOCKSTEP_DEPTH)
+        self._torque_sub = self._torque_intake = None
+        if self.fast or self.lockstep:
+            # with a controller in the lockstep loop: transient-local, so that an answer the controller
+            # sent before the two endpoints matched still arrives (a lost answer would stall the run)
+            self._torque_sub = self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque,
+                                                        lockstep_qos() if self.controller_in_loop else LOCKSTEP_DEPTH)
+        else:  # realtime: taken by the pacing thread too, so the executor thread has almost nothing to do
+            check_is_valid_msg_type(SteeringTorque)
+            with self.handle:
+                self._torque_intake = _rclpy.Subscription(self.handle, SteeringTorque, TORQUE_TOPIC,
+                                                          QoSProfile(depth=LOCKSTEP_DEPTH).get_c_qos_profile())
         self.create_service(Trigger, "~/reset", self._on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.fast:
@@ -241,8 +250,6 @@ class GearDynamicsNode(Node):
         else:  # start (and restart after ~/reset) does not wait for a message that may never come
             self.create_timer(0.05, lambda: None if self.started else self._advance(), clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        if self._pacer is not None:  # last: threads created from here on are ordinary ones
-            self.executor_scheduling = self._schedule_executor()
         if self.lockstep:
             self._publish_clock(0)  # t = 0: the runway starts (over) from sample 0
         loop = ", controller in the loop" if self.controller_in_loop else ""
@@ -308,6 +315,17 @@ class GearDynamicsNode(Node):
             return
         self.torque = float(msg.torque)
         self._torque_received = time.monotonic()
+
+    def _take_torques(self) -> None:
+        """Realtime: every steering torque queued since the last tick (each checked; the latest valid one holds)."""
+        intake = self._torque_intake
+        assert intake is not None
+        while True:
+            with intake:
+                taken = intake.take_message(SteeringTorque, False)
+            if taken is None:
+                return
+            self._on_torque(taken[0])
 
     def _take_excitations(self) -> None:
         """Realtime: the latest valid excitation of those queued since the last tick."""
@@ -403,11 +421,13 @@ class GearDynamicsNode(Node):
         """Realtime: sleep to each publication deadline t0 + j n dt, then step what is due."""
         self.pacer_scheduling = self._schedule_pacer()
         period = self.dt * self.publish_every
+        overrun_since: float | None = None  # monotonic s since which every tick started past its deadline
         try:
             while not self._stop.is_set():
                 with self._lock:
                     if not self.started:
                         self._take_excitations()
+                        self._take_torques()
                         if self.excitation is not None and self._observers_ready():
                             self._start()
                     running = self.started and self.diverged is None
@@ -419,10 +439,17 @@ class GearDynamicsNode(Node):
                     continue
                 delay = deadline - time.monotonic()
                 if delay > PACER_MAX_SLEEP:
+                    overrun_since = None
                     self._stop.wait(PACER_MAX_SLEEP)
                     continue
                 if delay > 0.0:
+                    overrun_since = None
                     time.sleep(delay)
+                elif overrun_since is None:
+                    overrun_since = time.monotonic()
+                elif time.monotonic() - overrun_since > PACER_OVERRUN_DEMOTE and self.pacer_scheduling.startswith(
+                        "SCHED_FIFO"):
+                    self._demote_pacer()
                 with self._lock:
                     self._tick()
         except Exception as exc:  # noqa: BLE001
@@ -449,27 +476,26 @@ class GearDynamicsNode(Node):
                                       "the pacing thread keeps the kernel's default slice")
         return describe()
 
-    def _schedule_executor(self) -> str:
-        """Realtime: the constructing thread (the one that spins the executor in nlg_sim_pkg's entry
-        point) at SCHED_FIFO one below the pacer, else the same short slice. It shares the GIL with
-        the pacer: preempted by other processes while it holds the GIL, it would keep the pacer
-        waiting however high the pacer's priority (a priority inversion: the max tick lateness
-        went from ~6 ms to ~1.3 ms with it, bench/bench_nodes.py). It sleeps in the executor's
-        wait but for the torque, reset, parameter and diagnostics callbacks."""
-        priority, slice_s = self.params["realtime_priority"], self.params["realtime_slice"]
-        if priority > 0 and set_fifo(max(1, priority - 1)) is None:
-            return describe()
-        if slice_s > 0.0 and set_slice(round(slice_s * 1e9)) is None:
-            return f"{describe()}, slice {slice_s * 1e6:g} us"
-        return describe()
+    def _demote_pacer(self) -> None:
+        """The pacer has not slept for PACER_OVERRUN_DEMOTE s: at SCHED_FIFO it would hold a core."""
+        was = self.pacer_scheduling
+        set_ordinary()
+        slice_s = self.params["realtime_slice"]
+        slice_text = f", slice {slice_s * 1e6:g} us" if slice_s > 0.0 and set_slice(round(slice_s * 1e9)) is None else ""
+        self.pacer_scheduling = f"{describe()}{slice_text} (demoted from {was}: could not keep up)"
+        self.get_logger().warning(
+            f"the pacing thread has not kept up with {self.dt * self.publish_every:g} s ticks for "
+            f"{PACER_OVERRUN_DEMOTE:g} s: dropped from {was} to ordinary scheduling (it would hold a core); "
+            "a larger dt or publish_every, or a faster machine, is needed for real time")
 
     def destroy_node(self) -> None:
         self._stop.set()
         if self._pacer is not None and self._pacer is not threading.current_thread():
             self._pacer.join(timeout=2.0)
-        if self._intake is not None:
-            self._intake.destroy_when_not_in_use()
-            self._intake = None
+        for intake in (self._intake, self._torque_intake):
+            if intake is not None:
+                intake.destroy_when_not_in_use()
+        self._intake = self._torque_intake = None
         super().destroy_node()
 
     def _tick(self) -> None:
@@ -492,6 +518,7 @@ class GearDynamicsNode(Node):
         if lateness > self.publish_every * self.dt:
             self.counts["late_ticks"] += 1
         self._take_excitations()
+        self._take_torques()
         inputs = self._inputs()
         due = int(math.floor((now - self._t0) / self.dt + 1e-9)) - k
         limit = max(1, int(MAX_CATCH_UP / self.dt))
@@ -592,7 +619,6 @@ class GearDynamicsNode(Node):
         }
         if self._pacer is not None:
             values["pacer_scheduling"] = self.pacer_scheduling
-            values["executor_scheduling"] = self.executor_scheduling
         if self.lockstep:
             values["waiting_for"] = self.waiting_for
             values["controller_in_loop"] = str(self.controller_in_loop)

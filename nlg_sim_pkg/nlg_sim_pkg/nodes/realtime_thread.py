@@ -1,4 +1,4 @@
-"""Linux scheduling of the realtime gear node's threads: timer slack, SCHED_FIFO, a short EEVDF slice.
+"""Linux scheduling of the realtime gear node's pacing thread: timer slack, SCHED_FIFO, a short EEVDF slice.
 
 Each acts on the calling thread; elsewhere they do nothing (or say why not). SCHED_FIFO needs
 CAP_SYS_NICE (root, or an RLIMIT_RTPRIO allowance); the slice and the timer slack need no privilege.
@@ -31,6 +31,14 @@ def set_fifo(priority: int) -> str | None:
     except (OSError, AttributeError) as exc:
         return str(exc)
     return None
+
+
+def set_ordinary() -> None:
+    """Back to SCHED_OTHER (nice unchanged) for the calling thread; a no-op where unsupported."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (OSError, AttributeError):
+        pass
 
 
 def describe() -> str:
