@@ -41,9 +41,12 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
      the state stamped t_k with one ``SteeringTorque`` carrying the *same* stamp t_k (so it
      needs neither dt nor a clock of its own); the gear node applies that torque to steps
      k+1 .. k+n (the input at t_{k+1} .. t_{k+n}) and does not advance past k until it arrived.
-     A torque stamped with a state not published (yet), or with an already-answered one, is
-     ignored and counted (``unexpected_torques``): it cannot be an answer of this run (a
-     controller may still be sending answers to a run before a reset or an earlier gear node).
+     A torque stamped with a state not published (yet), with an already-answered one, or off
+     the publication grid, is ignored and counted (``unexpected_torques``): it is not an answer
+     this run is waiting for (a controller may still send answers to the run before a reset, or
+     to an earlier gear node; one to a stamp this run has published too is not told apart).
+     Without ``controller_in_loop``, a lockstep run takes torques as they come, the latest valid
+     one held (not deterministic, as in realtime).
      A rejected torque
      (non-finite, too large) still answers its state, with the last valid torque kept, so a
      bad controller cannot stall the run. ``steering_timeout`` does not apply (the node waits;
@@ -302,14 +305,14 @@ class GearDynamicsNode(Node):
 
     def _on_torque(self, msg: SteeringTorque) -> None:
         valid = self._valid_torque(msg)
-        if self.lockstep:
+        if self.controller_in_loop:  # lockstep: an answer to a published state (module docstring, 2.)
             stamp = stamp_ns(msg.header.stamp)
-            if stamp <= self._answered_ns or stamp > self._published_ns or stamp in self._torques:
+            if (stamp <= self._answered_ns or stamp > self._published_ns or stamp in self._torques
+                    or stamp % (self.publish_every * self.dt_ns) != 0):
                 self.counts["unexpected_torques"] += 1
                 return
             self._torques[stamp] = float(msg.torque) if valid else math.nan  # nan: keep the last valid
-            if self.controller_in_loop:
-                self._advance()
+            self._advance()
             return
         if not valid:
             return
@@ -392,7 +395,6 @@ class GearDynamicsNode(Node):
                 self.waiting_for = "excitation stamped 0"
                 return
             self.excitation, self.torque, self._answered_ns = first, 0.0, -1
-            self._torques = {s: v for s, v in self._torques.items() if s >= 0}
             self._start()
         for _ in range(LOCKSTEP_SLICE):
             if self.diverged is not None:
