@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nlg_sim_pkg.core.gear_model import GearModel, Torsion
-from nlg_sim_pkg.core.integrators import solve_free_play
+from nlg_sim_pkg.core.integrators import NewmarkParameters, solve_free_play
 from nlg_sim_pkg.core.parameters import GearParameters
 from nlg_sim_pkg.core.reference import reference_solution
 from nlg_sim_pkg.core.simulation import GearSimulator, SimulationDiverged, StepInputs
@@ -120,10 +120,10 @@ def test_non_finite_inputs_are_refused_without_touching_the_state(gear: GearPara
     assert sim.sample is before
 
 
-def textbook_newmark(model: GearModel, dt: float, x, v, qdd, speed, load, roll_moment, torque):
-    """One Newmark-beta step (beta 1/4, gamma 1/2) spelled out from M, C(V), K(V, N'), with the
-    free-play root of Eq. 24 found by trying its three linear pieces: the stepper's second derivation."""
-    beta, gamma = 0.25, 0.5
+def textbook_newmark(model: GearModel, dt: float, scheme, x, v, qdd, speed, load, roll_moment, torque):
+    """One Newmark-beta step spelled out from M, C(V), K(V, N'), with the free-play root of
+    Eq. 24 found by trying its three linear pieces: the stepper's second derivation."""
+    beta, gamma = scheme.beta, scheme.gamma
     s = model.second_order(speed, load)
     m, c, k = s.mass, s.damping, s.stiffness
     x_pred = x + np.r_[dt * v[:3] + dt * dt * (0.5 - beta) * qdd, dt * (1 - gamma) * v[3:]]
@@ -152,16 +152,19 @@ def textbook_newmark(model: GearModel, dt: float, x, v, qdd, speed, load, roll_m
     return x_pred + dx * u, v_pred + dv * u, u[:3]
 
 
-@pytest.mark.parametrize("torsion", [Torsion.LINEAR, Torsion.FREE_PLAY])
-def test_stepper_equals_the_textbook_newmark_step_with_changing_speed_and_load(gear, torsion):
-    # the stepper precomputes the affine (1, V, N') matrices and solves with LAPACK gesv; the same
-    # step spelled out from second_order() must agree to round-off, through free-play crossings
+@pytest.mark.parametrize("scheme", [NewmarkParameters(), NewmarkParameters(beta=0.3, gamma=0.6)],
+                         ids=["average-acceleration", "damped"])
+@pytest.mark.parametrize("torsion", [Torsion.LINEAR, Torsion.FREE_PLAY, Torsion.IN_GAP])
+def test_stepper_equals_the_textbook_newmark_step_with_changing_speed_and_load(gear, torsion, scheme):
+    # the stepper precomputes the affine (1, V, N') matrices for its dt; the same step spelled out
+    # from second_order() must agree to round-off, through free-play crossings, for a scheme with
+    # gamma != 1 - gamma and beta != 1/2 - beta too (so no predictor coefficient can stand in for another)
     model = GearModel(gear, torsion=torsion)
     rng = np.random.default_rng(3)
-    dt = 1e-3
+    dt = 1e-3 if torsion is not Torsion.IN_GAP else 2e-4  # the in-gap gear is unstable: keep it short
     z0 = np.zeros(8)
     z0[1] = 3e-3
-    sim = GearSimulator(model, dt, initial_state=z0, initial_inputs=StepInputs(speed=20.0))
+    sim = GearSimulator(model, dt, scheme=scheme, initial_state=z0, initial_inputs=StepInputs(speed=20.0))
     crossings, engaged = 0, bool(sim.sample.free_play_contact)
     for k in range(1, 801):
         inputs = StepInputs(speed=20.0 + 0.05 * k, roll_moment=float(rng.normal(0, 200)),
@@ -169,10 +172,10 @@ def test_stepper_equals_the_textbook_newmark_step_with_changing_speed_and_load(g
         # step by step from the same state (the free-play run is chaotic: trajectories part at round-off)
         x, v, qdd = sim.sample.x, sim.sample.v, sim.sample.qdd
         sample = sim.step(inputs)
-        x, v, qdd = textbook_newmark(model, dt, x, v, qdd, inputs.speed, gear.N - inputs.vertical_force,
+        x, v, qdd = textbook_newmark(model, dt, scheme, x, v, qdd, inputs.speed, gear.N - inputs.vertical_force,
                                      inputs.roll_moment, inputs.steering_torque)
-        scale = np.max(np.abs(np.r_[x, v, qdd]))
-        assert np.max(np.abs(np.r_[sample.x - x, sample.v - v, sample.qdd - qdd])) < 1e-11 * scale, k
+        for got, want in ((sample.x, x), (sample.v, v), (sample.qdd, qdd)):  # each block on its own scale
+            assert np.max(np.abs(got - want)) <= 1e-11 * np.max(np.abs(want)), (k, got, want)
         crossings += engaged != sample.free_play_contact
         engaged = sample.free_play_contact
     if torsion is Torsion.FREE_PLAY:
@@ -182,8 +185,9 @@ def test_stepper_equals_the_textbook_newmark_step_with_changing_speed_and_load(g
 def test_sample_arrays_are_read_only_snapshots(gear):
     sim = GearSimulator(GearModel(gear), 1e-3, initial_inputs=StepInputs(speed=30.0))
     first = sim.step(StepInputs(speed=30.0, roll_moment=100.0))
-    kept = first.x.copy()
-    with pytest.raises(ValueError):
-        first.x[0] = 1.0
+    kept = first.state_vector().copy()
+    for array in (first.x, first.v, first.qdd):
+        with pytest.raises(ValueError):
+            array[0] = 1.0
     sim.step(StepInputs(speed=30.0, roll_moment=-100.0))
-    assert np.array_equal(first.x, kept)
+    assert np.array_equal(first.state_vector(), kept)

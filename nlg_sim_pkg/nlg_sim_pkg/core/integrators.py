@@ -9,8 +9,8 @@ t_{n+1}; the unknowns are u = (q''_{n+1}, r'_{n+1}).
 
 Free play (Eq. 24) is the only nonlinearity and acts on theta alone, so the implicit step
 reduces to one scalar piecewise-linear equation for the free-play moment F:
-    u = u0 + w F,   theta_{n+1} = theta0 + h F,   F = -K_theta dz(theta0 + h F)
-with dz the dead-zone function. For h >= 0 the left side is monotone in F and the equation has
+    u = u0 + unit F,   theta_{n+1} = theta0 + h F,   F = -K_theta dz(theta0 + h F)
+with unit the response to F = 1 N m on the yaw row and dz the dead-zone function. For h >= 0 the left side is monotone in F and the equation has
 a unique root, found exactly by testing the three linear pieces (no Newton iteration, no
 tolerance): the step is the exact Newmark solution of the nonlinear system.
 """
@@ -71,15 +71,15 @@ class NewmarkStepper:
         beta, gamma = self.scheme.beta, self.scheme.gamma
         dx = np.array([dt * dt * beta] * 3 + [dt * gamma] * 2)  # d x_{n+1} / d u
         dv = np.array([dt * gamma] * 3 + [1.0] * 2)  # d x'_{n+1} / d u
-        self._dtheta = float(dx[1])
+        self._dx_yaw = float(dx[1])  # d theta_{n+1} / d theta''_{n+1} = beta dt^2
         m, c0, cv, k0, kv, kn = model.affine_parts()
         e0 = k0 * dx + c0 * dv
         e0[:, :3] += m[:, :3]
-        # (1, V, N') @ these = the effective matrix (5x5) and the residual matrix [C K] (5x10)
+        # (1, V, N') @ these = the effective matrix (5x5) and the residual matrix [C K] (5x10) of the predicted (x', x)
         self._effective = np.stack([e0, kv * dx + cv * dv, kn * dx]).reshape(3, 25)
         self._residual = np.stack([np.hstack([c0, k0]), np.hstack([cv, kv]),
                                    np.hstack([np.zeros((5, 5)), kn])]).reshape(3, 50)
-        # predictor w = (x'_pred, x_pred) = P s (Newmark's explicit part; x'_pred of the tyre DOFs is 0)
+        # predicted = (x'_pred, x_pred) = P s (Newmark's explicit part; x'_pred of the tyre DOFs is 0)
         eye3 = np.eye(3)
         predict = np.zeros((10, 13))
         predict[0:3, 5:8], predict[0:3, 10:13] = eye3, dt * (1.0 - gamma) * eye3
@@ -87,7 +87,7 @@ class NewmarkStepper:
         predict[5:8, 5:8], predict[5:8, 10:13] = dt * eye3, dt * dt * (0.5 - beta) * eye3
         predict[8:10, 8:10] = dt * (1.0 - gamma) * np.eye(2)
         self._predict = predict
-        # s_{n+1} = U (w, u): x = x_pred + dx u, x' = x'_pred + dv u, q'' = u[q]
+        # s_{n+1} = U (predicted, u): x = x_pred + dx u, x' = x'_pred + dv u, q'' = u[q]
         update = np.zeros((13, 15))
         update[0:5, 5:10], update[0:5, 10:15] = np.eye(5), np.diag(dx)
         update[5:10, 0:5], update[5:10, 10:15] = np.eye(5), np.diag(dv)
@@ -123,8 +123,8 @@ class NewmarkStepper:
     ) -> float:
         """Advance one step; returns the free-play generalised force at t_{n+1} (N m)."""
         coefficients = np.array((1.0, speed, vertical_load))
-        w = self._predict @ self.state
-        rhs = (coefficients @ self._residual).reshape(5, 10) @ w
+        predicted = self._predict @ self.state
+        rhs = (coefficients @ self._residual).reshape(5, 10) @ predicted
         np.negative(rhs, out=rhs)
         rhs[1] += steering_torque
         rhs[2] -= roll_moment
@@ -134,8 +134,8 @@ class NewmarkStepper:
             sides[:, 0] = rhs
             solution = np.linalg.solve(effective, sides)
             u0, unit = solution[:, 0], solution[:, 1]
-            theta0 = w[6] + self._dtheta * u0[1]
-            compliance = self._dtheta * unit[1]
+            theta0 = predicted[6] + self._dx_yaw * u0[1]
+            compliance = self._dx_yaw * unit[1]
             if compliance < 0.0:
                 raise ArithmeticError(f"negative yaw compliance {compliance:g} rad/(N m): dt too large")
             p = self.model.params
@@ -144,7 +144,7 @@ class NewmarkStepper:
         else:
             nonlinear = 0.0
             u = np.linalg.solve(effective, rhs)
-        state = self._update @ np.concatenate((w, u))
+        state = self._update @ np.concatenate((predicted, u))
         state.flags.writeable = False
         self.state = state
         return nonlinear

@@ -98,7 +98,7 @@ class GearSimulator:
         inputs = inputs or StepInputs(speed=0.0)
         self._check_inputs(inputs)
         x = np.concatenate([z0[:3], z0[6:8]])
-        load = self.model.params.N - inputs.vertical_force
+        load = self._static_load - inputs.vertical_force
         system = self.model.first_order(inputs.speed, load)
         theta = z0[1]
         force = self.model.forcing(theta, inputs.roll_moment, inputs.steering_torque)
@@ -165,13 +165,11 @@ class GearSimulator:
         theta = float(x[1])
         load = self._static_load - inputs.vertical_force
         torsion = self.model.torsion
-        if torsion is Torsion.FREE_PLAY:  # Eq. 24
-            contact = abs(theta) >= p.theta_fp
-            moment = p.K_theta * (theta - min(max(theta, -p.theta_fp), p.theta_fp))
-        elif torsion is Torsion.LINEAR:  # the linear spring is always engaged
+        if torsion is Torsion.LINEAR:  # the linear spring is always engaged (scalar fast path of torsional_moment)
             contact, moment = True, p.K_theta * theta
-        else:  # the in-gap system never is
-            contact, moment = False, 0.0
+        else:  # Eq. 24 (engaged past the gap), or the in-gap system (never engaged, no moment)
+            contact = torsion is Torsion.FREE_PLAY and abs(theta) >= p.theta_fp
+            moment = float(self.model.torsional_moment(theta))
         return GearSample(
             time=time,
             step=step,
