@@ -178,9 +178,9 @@ class Probe:
             self.executor.spin_once(timeout_sec=0.002)
             if torque_every and time.monotonic() >= next_torque:
                 value = round(1e-3 * (len(self.sent) + 1), 6)
-                self.torque_pub.publish(self.SteeringTorque(torque=value))
                 self.sent[value] = time.monotonic()
-                self.sent_ros[value] = time.time_ns()
+                self.sent_ros[value] = time.time_ns()  # the clock of the gear's realtime stamps (ROS time)
+                self.torque_pub.publish(self.SteeringTorque(torque=value))
                 next_torque = time.monotonic() + torque_every * (0.5 + np.random.rand())
 
     def wait_states(self, timeout: float) -> bool:
@@ -266,6 +266,8 @@ def main() -> int:
     parser.add_argument("--realtime-only", action="store_true",
                         help="only the realtime phases and the bare baseline (no lockstep)")
     args = parser.parse_args()
+    if args.rounds < 1:
+        parser.error("--rounds must be at least 1")
     if args.bare:
         return bare_main()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -378,8 +380,8 @@ def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
           f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms, max {max(lat, default=float('nan')):.2f} ms "
           f"({len(lat)} of {rt['torques_sent']} seen)")
     applied = rt["torque_applied_ms"]
-    print(f"steering torque published -> stamp of the first state carrying it (the step that applied it; "
-          f"system clock): p50 {pct(applied, 50):.2f} ms, p99 {pct(applied, 99):.2f} ms, "
+    print(f"steering torque published -> stamp of the first state carrying it (the step that applied it, "
+          f"so the wait for the next 1 ms tick included; stamps: ROS time at start + k dt): p50 {pct(applied, 50):.2f} ms, p99 {pct(applied, 99):.2f} ms, "
           f"max {max(applied, default=float('nan')):.2f} ms")
 
 
