@@ -152,7 +152,8 @@ class Probe:
         self.diag: list[dict[str, str]] = []
         self.node.create_subscription(GearState, "/gear/state", self._on_state, 1000)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
-        self.torque_pub = self.node.create_publisher(SteeringTorque, "/gear/steering_torque", 10)
+        self.torque_pub = None  # made in the realtime phases only (a volatile publisher does not match the
+        # lockstep gear's transient-local torque subscription, and would be warned about there)
         self.SteeringTorque = SteeringTorque
         self.sent: dict[float, float] = {}  # torque value -> monotonic time sent
         self.sent_ros: dict[float, int] = {}  # torque value -> system time sent [ns] (the gear's stamps' clock)
@@ -170,6 +171,10 @@ class Probe:
         for s in msg.status:
             if s.name.startswith("gear_dynamics"):
                 self.diag.append({kv.key: kv.value for kv in s.values})
+
+    def publish_torques(self) -> None:
+        """Make the torque publisher (before the settling spin, so that it has matched when used)."""
+        self.torque_pub = self.node.create_publisher(self.SteeringTorque, "/gear/steering_torque", 10)
 
     def spin(self, seconds: float, torque_every: float = 0.0) -> None:
         deadline = time.monotonic() + seconds
@@ -227,6 +232,7 @@ def realtime_phase(nodes: Nodes, seconds: float, priority: int | None) -> dict:
         nodes.start("runway", "nlg_sim_pkg.nodes.runway", rate=500.0)
         nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", start_speed=30.0, end_speed=30.0, rate=0.0)
         assert probe.wait_states(60), "realtime: no GearState within 60 s"
+        probe.publish_torques()
         probe.spin(2.0)  # settle
         r = measure(nodes, probe, ["gear_dynamics", "runway", "speed_ramp"], seconds, torque_every=0.07)
         r["torque_latency_ms"] = [1e3 * (probe.seen[v] - t) for v, t in probe.sent.items() if v in probe.seen]
