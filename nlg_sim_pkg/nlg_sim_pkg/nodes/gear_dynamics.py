@@ -85,6 +85,7 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from itertools import chain
 
 import numpy as np
@@ -319,27 +320,27 @@ class GearDynamicsNode(Node):
         self.torque = float(msg.torque)
         self._torque_received = time.monotonic()
 
-    def _take_torques(self) -> None:
-        """Realtime: every steering torque queued since the last tick (each checked; the latest valid one holds)."""
-        intake = self._torque_intake
-        assert intake is not None
+    @staticmethod
+    def _drain(intake: _rclpy.Subscription, msg_type: type, raw: bool = False) -> Iterator[object]:
+        """Realtime: every message queued on a subscription the pacer polls, oldest first."""
         while True:
             with intake:
-                taken = intake.take_message(SteeringTorque, False)
+                taken = intake.take_message(msg_type, raw)
             if taken is None:
                 return
-            self._on_torque(taken[0])
+            yield taken[0]
+
+    def _take_torques(self) -> None:
+        """Realtime: every steering torque queued since the last tick (each checked; the latest valid one holds)."""
+        assert self._torque_intake is not None
+        for msg in self._drain(self._torque_intake, SteeringTorque):
+            self._on_torque(msg)
 
     def _take_excitations(self) -> None:
         """Realtime: the latest valid excitation of those queued since the last tick."""
-        intake, raw = self._intake, self._raw_intake
-        assert intake is not None
-        while True:
-            with intake:
-                taken = intake.take_message(RunwayExcitation, raw)
-            if taken is None:
-                return
-            msg = taken[0]
+        assert self._intake is not None
+        raw = self._raw_intake
+        for msg in self._drain(self._intake, RunwayExcitation, raw):
             if raw:
                 msg = parse_excitation(msg) or deserialize_message(msg, RunwayExcitation)
             if self._valid_excitation(msg):
