@@ -354,3 +354,37 @@ def test_a_sched_fifo_pacer_that_cannot_keep_up_demotes_itself(tmp_path, probe):
         assert stop(procs) == [0]
     assert scheduling().startswith('SCHED_OTHER, slice 100 us (demoted from SCHED_FIFO 50'), scheduling()
     assert 'dropped from SCHED_FIFO 50 to ordinary scheduling' in (tmp_path / 'gear_dynamics.log').read_text()
+
+
+@pytest.mark.timeout(60)
+def test_a_torque_flood_does_not_stall_the_realtime_pacer(tmp_path, probe):
+    # the pacer takes at most PACER_TAKE_LIMIT torques a tick: a controller flooding the topic
+    # (here as fast as this process can publish, for 2 s) must not hold it back for whole seconds
+    from nlg_msgs.msg import RunwayExcitation
+    excitation_pub = probe.node.create_publisher(RunwayExcitation, '/runway/excitation', 10)
+    torque_pub = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 1000)
+    procs = [start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, steering_timeout=0.0)]
+    try:
+        assert probe.spin_until(lambda: excitation_pub.get_subscription_count() >= 1
+                                and torque_pub.get_subscription_count() >= 1, 30, procs)
+        excitation_pub.publish(RunwayExcitation(speed=10.0))
+        assert probe.spin_until(lambda: len(probe.states) > 10, 20, procs)
+        sent, end = 0, time.monotonic() + 2.0
+        msg = SteeringTorque()
+        while time.monotonic() < end:
+            msg.torque = 1.0 + (sent % 1000) * 1e-3
+            torque_pub.publish(msg)
+            sent += 1
+        msg.torque = 42.0
+        torque_pub.publish(msg)
+        assert probe.spin_until(lambda: probe.states[-1][1].steering_torque == 42.0, 20, procs), 'the last torque'
+        first = time.monotonic()
+        assert probe.spin_until(lambda: probe.diagnostics and probe.diagnostics[-1][0] > first, 5, procs)
+    finally:
+        assert stop(procs) == [0]
+    values = probe.diagnostics[-1][2]
+    assert sent > 20000, sent
+    # without the take limit the pacer drained the queue while it refilled: its latest tick came 53 ms
+    # late here (0.5-1.8 s, with dropped steps, in a review's stronger flood); with it, 0.3-3.6 ms
+    assert values['dropped_steps'] == '0', values
+    assert float(values['tick_lateness_run_max_ms']) < 25.0, values

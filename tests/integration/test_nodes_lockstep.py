@@ -209,3 +209,33 @@ def test_lockstep_with_a_controller_declared_waits_for_it_and_says_so(tmp_path, 
     finally:
         assert stop(procs) == [0, 0, 0]
     assert [s.step for _, s in deep_probe.states[:2]] == [0, 1] and deep_probe.states[1][1].steering_torque == 5.0
+
+
+@pytest.mark.timeout(120)
+def test_a_new_gear_is_not_driven_by_a_previous_runs_answers(tmp_path, deep_probe):
+    # the damper's answers are transient-local (for the discovery race) but expire after
+    # ANSWER_LIFESPAN: a gear started later with the same damper must get answers to its own states
+    # (stamps restart at 0, so a replayed history would look like answers and drive the new run)
+    from nlg_sim_pkg.nodes.gear_dynamics import ANSWER_LIFESPAN
+    ramp = dict(start_speed=10.0, end_speed=10.0, rate=0.0)
+    damper = [start_node('shimmy_damper', tmp_path, gain=50.0)]
+    runs = []
+    try:
+        for yaw in (0.01, -0.05):
+            deep_probe.states.clear()
+            procs = lockstep_nodes(tmp_path, ramp, gear=dict(initial_yaw_angle=yaw, controller_in_loop='true',
+                                                             min_subscribers=2), runway=dict(runway_class='none'))
+            try:
+                done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= 300, 60,
+                                             procs + damper)
+            finally:
+                assert stop(procs) == [0, 0, 0], tails(procs)
+            assert done, 'the run did not reach step 300'
+            runs.append({s.step: s for _, s in deep_probe.states})
+            deep_probe.spin_until(lambda: False, ANSWER_LIFESPAN + 1.0, damper)  # the old answers expire
+    finally:
+        assert stop(damper) == [0]
+    second = runs[1]
+    assert second[0].yaw_angle == pytest.approx(-0.05)
+    for k in range(0, 300):  # every torque answers this run's own state
+        assert second[k + 1].steering_torque == pytest.approx(-50.0 * second[k].yaw_rate, rel=1e-12, abs=1e-12), k

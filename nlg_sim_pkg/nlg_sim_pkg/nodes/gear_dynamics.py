@@ -16,9 +16,11 @@ Clock modes (the gear node owns simulated time; the simulation starts at the fir
   latest valid one of each is held; those subscriptions are not dispatched by the executor,
   which saves a thread wake-up per message and leaves the executor thread, which shares the GIL,
   little to hold it with), performs the number of physics steps that are due by the wall clock,
-  so dt does not depend on the wake-ups, and publishes. If the pacer overruns (no sleep) for
-  ``PACER_OVERRUN_DEMOTE`` s on end, it cannot keep up with dt x publish_every, and at SCHED_FIFO
-  it would hold a core: it drops to ordinary scheduling and says so. The executor thread serves
+  so dt does not depend on the wake-ups, and publishes. If the pacer slept less than
+  ``PACER_MIN_SLEEP_SHARE`` of a ``PACER_OVERRUN_DEMOTE`` s window, it cannot keep up with
+  dt x publish_every, and at SCHED_FIFO it would hold a core: it drops to ordinary scheduling
+  for the rest of the node's life and says so. At most ``PACER_TAKE_LIMIT`` torques are taken a
+  tick (a flood waits in the queue, whose oldest are dropped). The executor thread serves
   ``~/reset``, parameters and diagnostics (a lock guards start, reset and stepping). Tick lateness
   (wake-up minus its deadline; p50/p99/max per diagnostics window) and late ticks (more than
   one publish period late) are counted; a lag beyond ``MAX_CATCH_UP`` s is dropped (steps
@@ -86,13 +88,14 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from itertools import chain
+from itertools import chain, repeat
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -117,13 +120,15 @@ TORQUE_TOPIC = "/gear/steering_torque"
 MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped and counted
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
 FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
-LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep excitation/state QoS (> the runway's look-ahead)
+LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep QoS (excitation, state, torque; > the runway's look-ahead)
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
 PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
 PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
 PACER_MAX_SLEEP = 0.1  # s: the pacing thread looks at its stop flag at least this often
 PACER_IDLE_POLL = 0.01  # s: before the first excitation (and once diverged) the pacer looks this often
-PACER_OVERRUN_DEMOTE = 1.0  # s of ticks on end without a sleep after which a SCHED_FIFO pacer demotes itself
+PACER_OVERRUN_DEMOTE = 1.0  # s: window over which a SCHED_FIFO pacer checks that it sleeps enough
+PACER_MIN_SLEEP_SHARE = 0.05  # a FIFO pacer that slept less than this share of a window demotes itself
+PACER_TAKE_LIMIT = 32  # realtime: torques taken per tick at most (a flood must not stall the pacer)
 SPECS = (
     Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
     Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
@@ -155,10 +160,20 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-def lockstep_qos() -> QoSProfile:
-    """QoS of the pipelined lockstep excitation: nothing lost, a late subscriber still gets it."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ANSWER_LIFESPAN = 5.0  # s: a controller's torque answers are kept for late-matching readers this long
+
+
+def lockstep_qos(lifespan: float | None = None) -> QoSProfile:
+    """Lockstep QoS (the pipelined excitation, and the torque answers of a controller in the loop):
+    reliable and transient-local, so nothing is lost and a late-matching subscriber still gets it.
+    A controller publishes its answers with ``lifespan=ANSWER_LIFESPAN``: long enough to bridge
+    the discovery lag between its state and torque endpoints (seconds), short enough that a gear
+    node started later is not handed the answers of an earlier run (their stamps restart at 0)."""
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_DEPTH,
+                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    if lifespan is not None:
+        qos.lifespan = Duration(seconds=lifespan)
+    return qos
 
 
 class GearDynamicsNode(Node):
@@ -321,9 +336,10 @@ class GearDynamicsNode(Node):
         self._torque_received = time.monotonic()
 
     @staticmethod
-    def _drain(intake: _rclpy.Subscription, msg_type: type, raw: bool = False) -> Iterator[object]:
-        """Realtime: every message queued on a subscription the pacer polls, oldest first."""
-        while True:
+    def _drain(intake: _rclpy.Subscription, msg_type: type, raw: bool = False,
+               limit: int | None = None) -> Iterator[object]:
+        """Realtime: the messages queued on a subscription the pacer polls, oldest first (at most limit)."""
+        for _ in (range(limit) if limit is not None else repeat(None)):
             with intake:
                 taken = intake.take_message(msg_type, raw)
             if taken is None:
@@ -331,9 +347,10 @@ class GearDynamicsNode(Node):
             yield taken[0]
 
     def _take_torques(self) -> None:
-        """Realtime: every steering torque queued since the last tick (each checked; the latest valid one holds)."""
+        """Realtime: the steering torques queued since the last tick, up to PACER_TAKE_LIMIT (each checked;
+        the latest valid one holds)."""
         assert self._torque_intake is not None
-        for msg in self._drain(self._torque_intake, SteeringTorque):
+        for msg in self._drain(self._torque_intake, SteeringTorque, limit=PACER_TAKE_LIMIT):
             self._on_torque(msg)
 
     def _take_excitations(self) -> None:
@@ -424,7 +441,7 @@ class GearDynamicsNode(Node):
         """Realtime: sleep to each publication deadline t0 + j n dt, then step what is due."""
         self.pacer_scheduling = self._schedule_pacer()
         period = self.dt * self.publish_every
-        overrun_since: float | None = None  # monotonic s since which every tick started past its deadline
+        window_start, slept = time.monotonic(), 0.0  # overrun watch: time slept in this window [s]
         try:
             while not self._stop.is_set():
                 with self._lock:
@@ -437,22 +454,24 @@ class GearDynamicsNode(Node):
                     if running:
                         k = self.sim.sample.step
                         deadline = self._t0 + (k // self.publish_every + 1) * self.publish_every * self.dt
+                now = time.monotonic()
                 if not running:
+                    window_start, slept = now, 0.0
                     self._stop.wait(min(period, PACER_IDLE_POLL))
                     continue
-                delay = deadline - time.monotonic()
+                if now - window_start >= PACER_OVERRUN_DEMOTE:
+                    if slept < PACER_MIN_SLEEP_SHARE * (now - window_start) and self.pacer_scheduling.startswith(
+                            "SCHED_FIFO"):
+                        self._demote_pacer()
+                    window_start, slept = now, 0.0
+                delay = deadline - now
                 if delay > PACER_MAX_SLEEP:
-                    overrun_since = None
+                    slept += PACER_MAX_SLEEP
                     self._stop.wait(PACER_MAX_SLEEP)
                     continue
                 if delay > 0.0:
-                    overrun_since = None
+                    slept += delay
                     time.sleep(delay)
-                elif overrun_since is None:
-                    overrun_since = time.monotonic()
-                elif time.monotonic() - overrun_since > PACER_OVERRUN_DEMOTE and self.pacer_scheduling.startswith(
-                        "SCHED_FIFO"):
-                    self._demote_pacer()
                 with self._lock:
                     self._tick()
         except Exception as exc:  # noqa: BLE001

@@ -16,8 +16,9 @@ The torque publisher is reliable and transient-local (``lockstep_qos``), as a lo
 ``controller_in_loop`` requires: DDS discovers each publisher/subscription pair on its own, so
 this node can get the first state before its torque publisher has matched the gear's
 subscription; a volatile publisher would drop that first answer (and the run would stall on it),
-a transient-local one hands it to the gear when they match. Any controller in the loop needs
-the same QoS.
+a transient-local one hands it to the gear when they match. Answers expire after
+``ANSWER_LIFESPAN`` (lifespan QoS), so a gear node started later is not handed an earlier run's
+answers (stamps restart at 0 with each run). Any controller in the loop needs the same QoS.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from nlg_msgs.msg import GearState, SteeringTorque
 from rclpy.node import Node
 
 from .entry_point import run
-from .gear_dynamics import LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
+from .gear_dynamics import ANSWER_LIFESPAN, LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
 from .ros_params import Spec, declare, help_text
 
 NAME = "shimmy_damper"
@@ -50,7 +51,7 @@ class ShimmyDamperNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         self.params = declare(self, SPECS)
-        self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, lockstep_qos())
+        self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, lockstep_qos(lifespan=ANSWER_LIFESPAN))
         self.create_subscription(GearState, STATE_TOPIC, self._on_state, LOCKSTEP_DEPTH)
         self.answered = 0
         self._out = SteeringTorque()
