@@ -77,8 +77,8 @@ class NewmarkStepper:
         e0[:, :3] += m[:, :3]
         # (1, V, N') @ these = the effective matrix (5x5) and the residual matrix [C K] (5x10) of the predicted (x', x)
         self._effective = np.stack([e0, kv * dx + cv * dv, kn * dx]).reshape(3, 25)
-        self._residual = np.stack([np.hstack([c0, k0]), np.hstack([cv, kv]),
-                                   np.hstack([np.zeros((5, 5)), kn])]).reshape(3, 50)
+        self._residual = -np.stack([np.hstack([c0, k0]), np.hstack([cv, kv]),
+                                    np.hstack([np.zeros((5, 5)), kn])]).reshape(3, 50)  # negated: rhs = f - [C K] w
         # predicted = (x'_pred, x_pred) = P s (Newmark's explicit part; x'_pred of the tyre DOFs is 0)
         eye3 = np.eye(3)
         predict = np.zeros((10, 13))
@@ -125,7 +125,6 @@ class NewmarkStepper:
         coefficients = np.array((1.0, speed, vertical_load))
         predicted = self._predict @ self.state
         rhs = (coefficients @ self._residual).reshape(5, 10) @ predicted
-        np.negative(rhs, out=rhs)
         rhs[1] += steering_torque
         rhs[2] -= roll_moment
         effective = (coefficients @ self._effective).reshape(5, 5)

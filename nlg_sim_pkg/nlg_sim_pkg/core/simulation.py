@@ -24,7 +24,7 @@ from .integrators import NewmarkParameters, NewmarkStepper
 # |value| past which the small-angle, small-deflection model (Eqs 10-18) is meaningless and the
 # run is declared diverged: 0.3 m strut deflection, 0.5 rad (29 deg) yaw/roll/twist, 0.3 m tyre.
 STATE_BOUNDS = {"y": 0.3, "theta": 0.5, "alpha": 0.5, "Delta": 0.3, "psi": 0.5}
-_BOUNDS = np.array(list(STATE_BOUNDS.values()))
+_BOUND_VALUES = tuple(STATE_BOUNDS.values())  # of x = state[0:5], in order
 
 
 class SimulationDiverged(RuntimeError):
@@ -148,8 +148,11 @@ class GearSimulator:
 
     def _divergence(self, time: float) -> str | None:
         state = self._stepper.state
-        # fast path: all finite (a nan/inf makes the sum non-finite) and within bounds (nan fails <=)
-        if math.isfinite(state.sum()) and (np.abs(state[:5]) <= _BOUNDS).all():
+        # fast path on Python floats (one conversion; numpy calls on 13 values cost more, most of all
+        # with cold caches as in the live node's tick): all finite (a nan/inf makes the sum
+        # non-finite) and within bounds (nan fails <=)
+        values = state.tolist()
+        if math.isfinite(sum(values)) and all(abs(v) <= b for v, b in zip(values, _BOUND_VALUES)):
             return None
         if not np.all(np.isfinite(state)):
             return f"non-finite state at t = {time:.6g} s"
@@ -162,7 +165,7 @@ class GearSimulator:
     def _make_sample(self, time: float, step: int, inputs: StepInputs) -> GearSample:
         s, p = self._stepper, self.model.params
         x, v = s.x, s.v  # read-only views of the stepper's state of this step (never written again)
-        theta = float(x[1])
+        theta, tyre_deflection, tyre_rate = float(x[1]), float(x[3]), float(v[3])
         load = self._static_load - inputs.vertical_force
         torsion = self.model.torsion
         if torsion is Torsion.LINEAR:  # the linear spring is always engaged (scalar fast path of torsional_moment)
@@ -178,7 +181,7 @@ class GearSimulator:
             qdd=s.qdd,
             speed=inputs.speed,
             torsional_moment=moment,
-            side_force=float(p.K_Delta * x[3] + p.C_Delta * v[3]),
+            side_force=p.K_Delta * tyre_deflection + p.C_Delta * tyre_rate,
             vertical_load=load,
             steering_torque=inputs.steering_torque,
             free_play_contact=bool(contact),
