@@ -57,7 +57,7 @@ class NewmarkStepper:
     effective matrix d(residual)/du = M[:, q] + K dx + C dv and the predictor's residual matrix
     [C K] are affine in (1, V, N') (:meth:`GearModel.affine_parts`), so a step is a few
     fixed-size matrix products and one LU solve (numpy's, partial pivoting): a whole
-    GearSimulator.step takes about 22 us in CPython instead of 40 us for the same arithmetic
+    GearSimulator.step takes about 16 us in CPython instead of 40 us for the same arithmetic
     spelled out (the live node steps at 1 kHz). scipy's gesv would save 5 us more, but importing
     scipy.linalg costs every node 26 MB of memory and 0.17 s of start-up, so the live path stays numpy.
     """
