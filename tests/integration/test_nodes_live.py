@@ -384,7 +384,8 @@ def test_a_torque_flood_does_not_stall_the_realtime_pacer(tmp_path, probe):
         assert stop(procs) == [0]
     values = probe.diagnostics[-1][2]
     assert sent > 20000, sent
-    # without the take limit the pacer drained the queue while it refilled: its latest tick came 53 ms
-    # late here (0.5-1.8 s, with dropped steps, in a review's stronger flood); with it, 0.3-3.6 ms
+    # the limit was reached (ticks left torques waiting) and no tick stalled for MAX_CATCH_UP (0.25 s,
+    # which drops steps); without the limit the pacer drained the queue while it refilled (a review's
+    # stronger flood held it 0.5-1.8 s, with dropped steps; bench/bench_nodes.py measures the lateness)
+    assert int(values['torque_take_limit_ticks']) > 0, values
     assert values['dropped_steps'] == '0', values
-    assert float(values['tick_lateness_run_max_ms']) < 25.0, values

@@ -199,7 +199,8 @@ class GearDynamicsNode(Node):
         self.started = False
         self.diverged: str | None = None
         self.counts = dict(rejected_torques=0, rejected_excitations=0, stale_torque_steps=0,
-                           late_ticks=0, dropped_steps=0, published=0, resets=0, unexpected_torques=0)
+                           late_ticks=0, dropped_steps=0, published=0, resets=0, unexpected_torques=0,
+                           torque_take_limit_ticks=0)
         self.torque_stale = False
         self.lateness = TickLateness()  # realtime: this diagnostics window, and the run since start/reset
         self._t0 = 0.0  # monotonic s at step 0
@@ -350,8 +351,12 @@ class GearDynamicsNode(Node):
         """Realtime: the steering torques queued since the last tick, up to PACER_TAKE_LIMIT (each checked;
         the latest valid one holds)."""
         assert self._torque_intake is not None
+        taken = 0
         for msg in self._drain(self._torque_intake, SteeringTorque, limit=PACER_TAKE_LIMIT):
             self._on_torque(msg)
+            taken += 1
+        if taken == PACER_TAKE_LIMIT:  # more may wait: a flood (the queue drops its oldest)
+            self.counts["torque_take_limit_ticks"] += 1
 
     def _take_excitations(self) -> None:
         """Realtime: the latest valid excitation of those queued since the last tick."""
