@@ -17,7 +17,6 @@ issue's 0.1 %. The ratio at the C loop's coarsest step, whatever its accuracy, i
 from __future__ import annotations
 
 import ctypes
-import math
 import subprocess
 import sys
 import tempfile

@@ -300,6 +300,15 @@ def fifo_allowed():
     return result[0]
 
 
+def thread_policies(pid):
+    """Scheduling policy of each thread of a process (/proc/<pid>/task/<tid>/stat, field 41)."""
+    policies = {}
+    for task in (os.scandir(f'/proc/{pid}/task')):
+        with open(f'{task.path}/stat') as f:
+            policies[int(task.name)] = int(f.read().rsplit(')', 1)[1].split()[38])
+    return policies
+
+
 @pytest.mark.timeout(60)
 @pytest.mark.parametrize('privilege', ['as-is', 'without CAP_SYS_NICE'])
 def test_realtime_threads_get_sched_fifo_where_allowed_and_the_slice_otherwise(tmp_path, probe, privilege):
@@ -323,12 +332,15 @@ def test_realtime_threads_get_sched_fifo_where_allowed_and_the_slice_otherwise(t
                               env=dict(os.environ, PYTHONUNBUFFERED='1'))]
     try:
         assert probe.spin_until(lambda: probe.diagnostics, 30, procs), 'no diagnostics within 30 s'
+        policies = thread_policies(procs[0].pid) if not prefix else {}
     finally:
         assert stop(procs) == [0]
     values = probe.diagnostics[-1][2]
     text = (tmp_path / 'gear_dynamics.log').read_text()
     if expect_fifo:
         assert values['pacer_scheduling'] == 'SCHED_FIFO 50', values
+        # only the pacer: the executor thread, and the threads rclpy and DDS make later, stay ordinary
+        assert sorted(policies.values()).count(os.SCHED_FIFO) == 1 and len(policies) > 3, policies
         assert 'not applied' not in text
     else:
         assert values['pacer_scheduling'] == 'SCHED_OTHER, slice 200 us', values

@@ -488,13 +488,19 @@ class GearDynamicsNode(Node):
     def _schedule_pacer(self) -> str:
         """Scheduling of the calling (pacing) thread: SCHED_FIFO, else a short EEVDF slice; says which."""
         set_timer_slack(PACER_TIMER_SLACK_NS)
-        priority, slice_s = self.params["realtime_priority"], self.params["realtime_slice"]
+        priority = self.params["realtime_priority"]
         if priority > 0:
             why_not = set_fifo(priority)
             if why_not is None:
                 return describe()
             self.get_logger().warning(f"realtime_priority {priority} (SCHED_FIFO) not applied ({why_not}); "
-                                      f"falling back to realtime_slice {slice_s:g} s")
+                                      f"falling back to realtime_slice {self.params['realtime_slice']:g} s")
+        return self._ordinary_scheduling()
+
+    def _ordinary_scheduling(self) -> str:
+        """The calling thread at SCHED_OTHER with the realtime_slice where the kernel grants it; says which."""
+        set_ordinary()
+        slice_s = self.params["realtime_slice"]
         if slice_s > 0.0:
             why_not = set_slice(round(slice_s * 1e9))
             if why_not is None:
@@ -504,16 +510,14 @@ class GearDynamicsNode(Node):
         return describe()
 
     def _demote_pacer(self) -> None:
-        """The pacer has not slept for PACER_OVERRUN_DEMOTE s: at SCHED_FIFO it would hold a core."""
+        """The SCHED_FIFO pacer slept less than PACER_MIN_SLEEP_SHARE of a window: it would hold a core."""
         was = self.pacer_scheduling
-        set_ordinary()
-        slice_s = self.params["realtime_slice"]
-        slice_text = f", slice {slice_s * 1e6:g} us" if slice_s > 0.0 and set_slice(round(slice_s * 1e9)) is None else ""
-        self.pacer_scheduling = f"{describe()}{slice_text} (demoted from {was}: could not keep up)"
+        self.pacer_scheduling = f"{self._ordinary_scheduling()} (demoted from {was}: could not keep up)"
         self.get_logger().warning(
-            f"the pacing thread has not kept up with {self.dt * self.publish_every:g} s ticks for "
-            f"{PACER_OVERRUN_DEMOTE:g} s: dropped from {was} to ordinary scheduling (it would hold a core); "
-            "a larger dt or publish_every, or a faster machine, is needed for real time")
+            f"the pacing thread has not kept up with {self.dt * self.publish_every:g} s ticks (asleep less than "
+            f"{PACER_MIN_SLEEP_SHARE:.0%} of {PACER_OVERRUN_DEMOTE:g} s): dropped from {was} to ordinary "
+            "scheduling (it would hold a core); a larger dt or publish_every, or a faster machine, is needed "
+            "for real time")
 
     def destroy_node(self) -> None:
         self._stop.set()
