@@ -9,7 +9,7 @@ Side by side in one run, on the same scenario, compared at EQUAL ACCURACY:
   scipy   solve_ivp(DOP853) runs on a sample of speeds, scaled to the whole sweep
 Accuracy is the largest relative peak difference over all 903 runs against a reference run of
 the core at a finer step (exact stepping converges to the model; the core itself is checked
-against DOP853 in tests/core/test_sweeps.py). Each implementation runs on a ladder of steps,
+against DOP853 in tests/unit/test_sweeps.py). Each implementation runs on a ladder of steps,
 coarsest first; the ratio is taken at equal accuracy: each at its coarsest step within the
 issue's 0.1 %. The ratio at the C loop's coarsest step, whatever its accuracy, is printed too.
 """

@@ -10,7 +10,7 @@ import pytest
 
 from msg_samples import as_dict, fill
 
-PEER = pathlib.Path(__file__).with_name('dds_peer.py')
+PEER = pathlib.Path(__file__).resolve().parents[1] / 'helpers' / 'dds_peer.py'
 COUNT = 50
 TIMEOUT_S = 30.0
 

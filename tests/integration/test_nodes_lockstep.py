@@ -1,6 +1,6 @@
 """Lockstep clock over DDS: equivalence with the offline core, and a damper closing the loop.
 
-Real node processes on loopback (helpers of test_nodes_live.py). In lockstep the gear node owns
+Real node processes on loopback (tests/helpers/node_procs.py). In lockstep the gear node owns
 /clock and advances step k -> k+1 only when the excitation stamped t_{k+1} (and, with
 controller_in_loop, the torque answering the state at t_k) has arrived, so a run is
 deterministic: the states equal the offline core's (core.scenario) to rounding.
@@ -13,7 +13,7 @@ from nlg_sim_pkg.core.gear_model import GearModel
 from nlg_sim_pkg.core.runway import RunwayRealisation, SpeedRamp, psd_for_class
 from nlg_sim_pkg.core.scenario import Scenario, run
 from nlg_sim_pkg.core.stability import eigenvalues
-from test_nodes_live import Probe, assert_finite, start_node, stop
+from node_procs import Probe, assert_finite, start_node, stop
 
 # GearState field -> core.scenario series
 FIELDS = {'lateral_deflection': 'y', 'yaw_angle': 'theta', 'roll_angle': 'alpha', 'tire_lateral_deflection': 'Delta',

@@ -1,7 +1,7 @@
 """The recorder as a real process over DDS on loopback, and its bags read back by three readers.
 
 The nodes run as their console scripts (``.venv/bin/<name>``) from a scratch directory, like
-tests/integration/test_nodes_live.py; a test-side rclpy node (typed subscriptions, in its own
+tests/helpers/node_procs.py; a test-side rclpy node (typed subscriptions, in its own
 context) receives the same topics, so that what the bag holds is compared with what was
 published. The three readers are independent implementations: ``mcap`` + ``mcap_ros2`` (Foxglove's
 Python reader and CDR decoder), ``rosbags`` (``AnyReader``, its typestore built from the bag's own

@@ -1,6 +1,6 @@
 """The main() every node executable shares: --help, init, spin, clean exit, exit codes.
 
-Jazzy's ``rclpy.init()`` returns None (no context manager, see tests/integration/dds_peer.py),
+Jazzy's ``rclpy.init()`` returns None (no context manager, see tests/helpers/dds_peer.py),
 so init/shutdown are a try/finally here. Exit codes: 0 on a normal end (Ctrl-C, external
 shutdown (also when the executor reports the shut-down context as an RCLError), or a node that finishes, e.g. speed_ramp with on_end: exit), 2 when the node refuses
 its parameters or files (:class:`StartupError`, one line on stderr).

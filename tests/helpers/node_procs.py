@@ -1,0 +1,86 @@
+"""Node processes for the integration tests: start one as ``python -m nlg_sim_pkg.nodes.<name>``,
+stop a group with SIGINT, and a probe node that records GearState and the gear node's diagnostics.
+
+Each node runs from a scratch directory so that the repository's nlg_sim_pkg/ directory cannot
+shadow the installed package; the domain is the session's ROS_DOMAIN_ID (tests/conftest.py).
+"""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from graph_probe import GraphProbe
+from nlg_msgs.msg import GearState
+
+from nlg_sim_pkg.nodes.wire import STATE_DOUBLES
+
+GEAR_FLOATS = STATE_DOUBLES  # every float64 field of GearState
+
+
+def start_node(name, tmp_path, params_file=None, **params):
+    args = [sys.executable, '-m', f'nlg_sim_pkg.nodes.{name}', '--ros-args']
+    if params_file is not None:
+        args += ['--params-file', str(params_file)]
+    for key, value in params.items():
+        args += ['-p', f'{key}:={value}']
+    log = open(tmp_path / f'{name}.log', 'w')
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE='1', PYTHONUNBUFFERED='1')
+    proc = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=log, stderr=subprocess.STDOUT)
+    proc.log_path = tmp_path / f'{name}.log'
+    return proc
+
+
+def stop(procs):
+    """SIGINT, then kill what is still running after 5 s; the exit codes."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+    return [p.returncode for p in procs]
+
+
+class Probe(GraphProbe):
+    """Test-side node: records GearState and the gear node's diagnostics."""
+
+    def __init__(self, depth=100):
+        super().__init__('nlg_test_probe')
+        self.states, self.diagnostics = [], []
+        self.node.create_subscription(GearState, '/gear/state', self._on_state, depth)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+
+    def _on_state(self, msg):
+        self.states.append((time.monotonic(), msg))
+
+    def _on_diag(self, msg):
+        for status in msg.status:
+            if status.name.startswith('gear_dynamics'):
+                self.diagnostics.append((time.monotonic(), status, {kv.key: kv.value for kv in status.values}))
+
+
+def set_parameters(probe, node_name, pairs, procs):
+    """Set each (name, value) on node_name, one request each; the SetParametersResult list."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = probe.node.create_client(SetParameters, f'{node_name}/set_parameters')
+    assert probe.spin_until(lambda: client.service_is_ready(), 10, procs), 'no set_parameters service'
+    results = []
+    for name, value in pairs:
+        future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        assert probe.spin_until(future.done, 10, procs), f'set_parameters {name} timed out'
+        results.append(future.result().results[0])
+    return results
+
+
+def assert_finite(states):
+    for _, s in states:
+        for name in GEAR_FLOATS:
+            assert math.isfinite(getattr(s, name)), (name, s)
