@@ -37,6 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
+from nlg_sim_pkg.nodes.interfaces import (DIAGNOSTICS_TOPIC, GEAR_NODE, STATE_TOPIC, TORQUE_TOPIC, stamp_ns,
+                                          status_values, statuses_of)
+
 TICKS = os.sysconf("SC_CLK_TCK")
 # (label, controller_in_loop, clock_every): /clock with every state (the default) costs every
 # use_sim_time node (runway, speed_ramp) a callback per step; clock_every 10 is a 10 ms sim clock
@@ -63,7 +66,7 @@ def bare_main() -> int:
 
     rclpy.init()
     node = rclpy.create_node("bare_gear_state_publisher")
-    pub = node.create_publisher(GearState, "/gear/state", 10)
+    pub = node.create_publisher(GearState, STATE_TOPIC, 10)
     lateness: list[float] = []
     state = {"t0": None, "n": 0, "missed": 0}
     period = 0.001
@@ -150,8 +153,8 @@ class Probe:
         self.executor.add_node(self.node)
         self.arrivals: list[tuple[float, int, float]] = []  # (monotonic, step, steering_torque)
         self.diag: list[dict[str, str]] = []
-        self.node.create_subscription(GearState, "/gear/state", self._on_state, 1000)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, 1000)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
         self.torque_pub = None  # made in the realtime phases only (a volatile publisher does not match the
         # lockstep gear's transient-local torque subscription, and would be warned about there)
         self.SteeringTorque = SteeringTorque
@@ -165,16 +168,14 @@ class Probe:
         self.arrivals.append((now, msg.step, msg.steering_torque))
         if msg.steering_torque in self.sent and msg.steering_torque not in self.seen:
             self.seen[msg.steering_torque] = now
-            self.applied[msg.steering_torque] = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            self.applied[msg.steering_torque] = stamp_ns(msg.header.stamp)
 
     def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
-        for s in msg.status:
-            if s.name.startswith("gear_dynamics"):
-                self.diag.append({kv.key: kv.value for kv in s.values})
+        self.diag.extend(status_values(s) for s in statuses_of(GEAR_NODE, msg))
 
     def publish_torques(self) -> None:
         """Make the torque publisher (before the settling spin, so that it has matched when used)."""
-        self.torque_pub = self.node.create_publisher(self.SteeringTorque, "/gear/steering_torque", 10)
+        self.torque_pub = self.node.create_publisher(self.SteeringTorque, TORQUE_TOPIC, 10)
 
     def spin(self, seconds: float, torque_every: float = 0.0) -> None:
         deadline = time.monotonic() + seconds

@@ -15,6 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from graph_probe import GraphProbe
 from nlg_msgs.msg import GearState
 
+from nlg_sim_pkg.nodes.interfaces import DIAGNOSTICS_TOPIC, GEAR_NODE, STATE_TOPIC, status_values, statuses_of
 from nlg_sim_pkg.nodes.wire import STATE_DOUBLES
 
 GEAR_FLOATS = STATE_DOUBLES  # every float64 field of GearState
@@ -53,16 +54,15 @@ class Probe(GraphProbe):
     def __init__(self, depth=100):
         super().__init__('nlg_test_probe')
         self.states, self.diagnostics = [], []
-        self.node.create_subscription(GearState, '/gear/state', self._on_state, depth)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+        self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, depth)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
 
     def _on_state(self, msg):
         self.states.append((time.monotonic(), msg))
 
     def _on_diag(self, msg):
-        for status in msg.status:
-            if status.name.startswith('gear_dynamics'):
-                self.diagnostics.append((time.monotonic(), status, {kv.key: kv.value for kv in status.values}))
+        for status in statuses_of(GEAR_NODE, msg):
+            self.diagnostics.append((time.monotonic(), status, status_values(status)))
 
 
 def set_parameters(probe, node_name, pairs, procs):

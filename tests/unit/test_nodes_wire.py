@@ -8,7 +8,7 @@ import pytest
 from nlg_msgs.msg import GearState, RunwayExcitation
 from rclpy.serialization import deserialize_message, serialize_message
 
-from nlg_sim_pkg.nodes.gear_dynamics import FRAME_ID
+from nlg_sim_pkg.nodes.interfaces import STATE_FRAME_ID
 from nlg_sim_pkg.nodes.wire import (STATE_DOUBLES, Excitation, StateWire, excitation_parser_agrees_with_rclpy,
                                     parse_excitation)
 
@@ -19,7 +19,7 @@ def test_state_doubles_are_the_float64_fields_of_gear_state_in_order():
     assert list(fields)[-1] == 'step' and fields['step'] == 'uint64'
 
 
-@pytest.mark.parametrize('frame_id', [FRAME_ID, '', 'a', 'abcdefg', 'frame with spaces'])
+@pytest.mark.parametrize('frame_id', [STATE_FRAME_ID, '', 'a', 'abcdefg', 'frame with spaces'])
 def test_packed_gear_state_decodes_to_the_typed_message(frame_id):
     rng = random.Random(4)
     wire = StateWire(frame_id)

@@ -26,71 +26,116 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class Spec:
-    """Unit, allowed range and meaning of one input parameter."""
+    """One parameter: name, default, meaning, unit and allowed values (a range or choices).
 
-    unit: str
-    low: float
-    high: float
+    The type of ``default`` is the parameter's type (for a node parameter its ROS type: an int is
+    not a float, a bool is neither). ``default`` None: a number, int or float, with no default
+    (every key of the parameter file is required). The node side (descriptors, declaration)
+    is :mod:`nlg_sim_pkg.nodes.ros_params`; this class needs no ROS.
+    """
+
+    name: str
+    default: Any
     description: str
+    unit: str = "-"
+    low: float | None = None  # bounds of a number, inclusive (low: exclusive with low_open)
+    high: float | None = None
+    choices: tuple[str, ...] | None = None  # allowed values of a string
+    read_only: bool = True  # node parameter: only read at start (restart the node to change it)
     low_open: bool = False  # True: value must be > low (not >=)
 
-    def check(self, section: str, key: str, value: Any) -> float:
-        where = f"{section}.{key}"
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(
-                f"{where} must be a number in {self.unit} ({self.range_text()}), got {value!r}"
-            )
-        number = float(value)
-        too_low = number <= self.low if self.low_open else number < self.low
-        if not math.isfinite(number) or too_low or number > self.high:
-            raise ParameterError(
-                f"{where} = {value!r} {self.unit} is outside {self.range_text()} ({self.description})"
-            )
-        return number
-
     def range_text(self) -> str:
-        left = "(" if self.low_open else "["
-        return f"{left}{self.low:g}, {self.high:g}] {self.unit}"
+        if self.choices is not None:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.low is not None and self.high is not None:
+            left = "(" if self.low_open else "["
+            return f"{left}{self.low:g}, {self.high:g}] {self.unit}"
+        return "any " + ("number" if self.default is None else type(self.default).__name__)
+
+    def describe(self) -> str:
+        text = f"{self.description} [{self.unit}], {self.range_text()}"
+        return text + ("" if self.read_only else "; can be changed while running")
+
+    def refusal(self, value: Any, where: str | None = None) -> str | None:
+        """None when value is acceptable, else the reason in one line naming where (default: the
+        name), the unit and the range."""
+        where = where or self.name
+        expected = type(self.default)
+        if self.default is None:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                return f"{where} must be a number in {self.unit} ({self.range_text()}), got {value!r}"
+        elif expected is float and isinstance(value, int) and not isinstance(value, bool):
+            return f"{where} must be a floating-point number in {self.unit} (write {value}.0), got {value!r}"
+        elif not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
+            return f"{where} must be of type {expected.__name__}, got {value!r}"
+        if self.choices is not None and value not in self.choices:
+            return f"{where} = {value!r} is not {self.range_text()} ({self.description})"
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return None  # a string or a bool: its type and choices are all there is
+        finite = not isinstance(value, float) or math.isfinite(value)
+        if self.low is None and self.high is None:
+            return None if finite else f"{where} [{self.unit}] must be finite, got {value!r}"
+        too_low = self.low is not None and (value <= self.low if self.low_open else value < self.low)
+        too_high = self.high is not None and value > self.high
+        if not finite or too_low or too_high:
+            return f"{where} = {value!r} {self.unit} is outside {self.range_text()} ({self.description})"
+        return None
+
+    def check(self, value: Any, where: str | None = None) -> Any:
+        """value if acceptable (a number without default: as float), else ParameterError why not."""
+        reason = self.refusal(value, where)
+        if reason is not None:
+            raise ParameterError(reason)
+        return float(value) if self.default is None else value
+
+
+def _key(name: str, unit: str, low: float, high: float, description: str, low_open: bool = False) -> Spec:
+    """A key of the parameter file: a number in [low, high] (or (low, high]), required."""
+    return Spec(name, None, description, unit, low, high, low_open=low_open)
+
+
+def _table(*specs: Spec) -> dict[str, Spec]:
+    return {spec.name: spec for spec in specs}
 
 
 # Input keys of the `gear:` section (Table 1 + assumptions). Ranges are physical plausibility
 # bounds for a nose gear, wide enough for parameter studies, narrow enough to catch unit slips.
-GEAR_SPECS: dict[str, Spec] = {
-    "m": Spec("kg", 0.0, 1e4, "mass of the wheel-strut assembly", low_open=True),
-    "I_cg": Spec("kg m^2", 0.0, 1e3, "yaw inertia about the assembly c.g.", low_open=True),
-    "I_P": Spec("kg m^2", 0.0, 1e2, "polar inertia of the wheels (gyroscopic term)"),
-    "I_alpha": Spec("kg m^2", 0.0, 1e3, "roll inertia of the wheel assembly", low_open=True),
-    "L": Spec("m", -1.0, 1.0, "mechanical trail"),
-    "L_cg": Spec("m", -1.0, 1.0, "c.g. offset from the gear vertical axis"),
-    "R": Spec("m", 0.0, 2.0, "rolling radius", low_open=True),
-    "L_aw": Spec("m", 0.0, 2.0, "wheel plane to gear axis (dual wheel)"),
-    "gamma": Spec("rad", -0.8, 0.8, "gear attitude angle"),
-    "theta_fp": Spec("rad", 0.0, 0.1, "torsional free play (half gap)"),
-    "N": Spec("N", 0.0, 1e7, "static gear vertical reaction", low_open=True),
-    "K_S": Spec("N/m", 0.0, 1e10, "strut lateral stiffness", low_open=True),
-    "Omega": Spec("-", 0.0, 100.0, "omega_theta / omega_S", low_open=True),
-    "K_alpha": Spec("N m/rad", 0.0, 1e10, "roll stiffness", low_open=True),
-    "zeta_S": Spec("-", 0.0, 1.0, "lateral damping ratio"),
-    "zeta_theta": Spec("-", 0.0, 1.0, "torsional damping ratio"),
-    "zeta_alpha": Spec("-", 0.0, 1.0, "roll damping ratio"),
-    "C_Sh": Spec("N m s/rad", 0.0, 1e7, "shimmy damper coefficient"),
-    "K_Delta": Spec("N/m", 0.0, 1e10, "tyre lateral stiffness", low_open=True),
-    "C_Delta": Spec("N s/m", 0.0, 1e7, "tyre lateral damping"),
-    "K_psi": Spec("N m/rad", 0.0, 1e8, "tyre torsional stiffness"),
-    "C_psi": Spec("N m s/rad", 0.0, 1e6, "tyre torsional damping"),
-    "C1": Spec("s", 0.0, 1.0, "tyre yaw time constant", low_open=True),
-    "C": Spec("rad/N", 0.0, 1.0, "tyre yaw coefficient"),
-    "K_Zt": Spec("N/m", 0.0, 1e10, "tyre vertical stiffness"),
-    "mu_r": Spec("-", 0.0, 1.0, "rolling friction coefficient"),
-}
+GEAR_SPECS: dict[str, Spec] = _table(
+    _key("m", "kg", 0.0, 1e4, "mass of the wheel-strut assembly", low_open=True),
+    _key("I_cg", "kg m^2", 0.0, 1e3, "yaw inertia about the assembly c.g.", low_open=True),
+    _key("I_P", "kg m^2", 0.0, 1e2, "polar inertia of the wheels (gyroscopic term)"),
+    _key("I_alpha", "kg m^2", 0.0, 1e3, "roll inertia of the wheel assembly", low_open=True),
+    _key("L", "m", -1.0, 1.0, "mechanical trail"),
+    _key("L_cg", "m", -1.0, 1.0, "c.g. offset from the gear vertical axis"),
+    _key("R", "m", 0.0, 2.0, "rolling radius", low_open=True),
+    _key("L_aw", "m", 0.0, 2.0, "wheel plane to gear axis (dual wheel)"),
+    _key("gamma", "rad", -0.8, 0.8, "gear attitude angle"),
+    _key("theta_fp", "rad", 0.0, 0.1, "torsional free play (half gap)"),
+    _key("N", "N", 0.0, 1e7, "static gear vertical reaction", low_open=True),
+    _key("K_S", "N/m", 0.0, 1e10, "strut lateral stiffness", low_open=True),
+    _key("Omega", "-", 0.0, 100.0, "omega_theta / omega_S", low_open=True),
+    _key("K_alpha", "N m/rad", 0.0, 1e10, "roll stiffness", low_open=True),
+    _key("zeta_S", "-", 0.0, 1.0, "lateral damping ratio"),
+    _key("zeta_theta", "-", 0.0, 1.0, "torsional damping ratio"),
+    _key("zeta_alpha", "-", 0.0, 1.0, "roll damping ratio"),
+    _key("C_Sh", "N m s/rad", 0.0, 1e7, "shimmy damper coefficient"),
+    _key("K_Delta", "N/m", 0.0, 1e10, "tyre lateral stiffness", low_open=True),
+    _key("C_Delta", "N s/m", 0.0, 1e7, "tyre lateral damping"),
+    _key("K_psi", "N m/rad", 0.0, 1e8, "tyre torsional stiffness"),
+    _key("C_psi", "N m s/rad", 0.0, 1e6, "tyre torsional damping"),
+    _key("C1", "s", 0.0, 1.0, "tyre yaw time constant", low_open=True),
+    _key("C", "rad/N", 0.0, 1.0, "tyre yaw coefficient"),
+    _key("K_Zt", "N/m", 0.0, 1e10, "tyre vertical stiffness"),
+    _key("mu_r", "-", 0.0, 1.0, "rolling friction coefficient"),
+)
 
-RUNWAY_SPECS: dict[str, Spec] = {
-    "S_y": Spec("m", 0.0, 5.0, "distance between the two tyre contact points", low_open=True),
-    "omega_o": Spec("cycle/m", 0.0, 1e3, "PSD spatial cut-off (Eq. 1)", low_open=True),
-    "N_ng": Spec("N", 0.0, 1e7, "nose load of Eq. 4"),
-    "eta_rc": Spec("m", 0.0, 1.0, "roughness constant (Eq. 1)"),
-    "nu": Spec("cycle/m", 0.0, 100.0, "correlation constant (Eq. 1)"),
-}
+RUNWAY_SPECS: dict[str, Spec] = _table(
+    _key("S_y", "m", 0.0, 5.0, "distance between the two tyre contact points", low_open=True),
+    _key("omega_o", "cycle/m", 0.0, 1e3, "PSD spatial cut-off (Eq. 1)", low_open=True),
+    _key("N_ng", "N", 0.0, 1e7, "nose load of Eq. 4"),
+    _key("eta_rc", "m", 0.0, 1.0, "roughness constant (Eq. 1)"),
+    _key("nu", "cycle/m", 0.0, 100.0, "correlation constant (Eq. 1)"),
+)
 
 SECTIONS: dict[str, dict[str, Spec]] = {"gear": GEAR_SPECS, "runway": RUNWAY_SPECS}
 
@@ -191,7 +236,7 @@ def validate(document: Any, source: str = "<mapping>") -> dict[str, dict[str, fl
             raise ParameterError(
                 f"{source}: missing key {section}.{key} ({spec.description}, {spec.range_text()})"
             )
-        checked[section] = {k: spec.check(section, k, values[k]) for k, spec in specs.items()}
+        checked[section] = {k: spec.check(values[k], f"{section}.{k}") for k, spec in specs.items()}
     return checked
 
 

@@ -91,36 +91,34 @@ from collections.abc import Iterator
 from itertools import chain, repeat
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_is_valid_msg_type
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
 from ..core.gear_model import N_STATES, GearModel
+from ..core.parameters import Spec
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
 from .entry_point import run
+from .interfaces import (CLOCK_TOPIC, DEPTH, DIAGNOSTICS_TOPIC, EXCITATION_TOPIC, GEAR_DT_PARAMETER, GEAR_NODE,
+                         LOCKSTEP_DEPTH, STATE_FRAME_ID, STATE_TOPIC, TORQUE_TOPIC, diagnostic_array, lockstep_qos,
+                         set_stamp, stamp_ns, to_ns, to_seconds)
 from .realtime_thread import describe, set_fifo, set_ordinary, set_slice, set_timer_slack
 from .tick_lateness import TickLateness
-from .wire import STATE_DOUBLES, StateWire, excitation_parser_agrees_with_rclpy, parse_excitation, stamp_ns
-from .ros_params import Spec, declare, help_text, load_parameter_set
+from .wire import STATE_DOUBLES, StateWire, excitation_parser_agrees_with_rclpy, parse_excitation
+from .ros_params import declare, help_text, load_parameter_set
 
-NAME = "gear_dynamics"
-STATE_TOPIC = "/gear/state"
-FRAME_ID = "nose_gear"
-EXCITATION_TOPIC = "/runway/excitation"
-TORQUE_TOPIC = "/gear/steering_torque"
+NAME = GEAR_NODE
 MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped and counted
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
 FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
-LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep QoS (excitation, state, torque; > the runway's look-ahead)
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
 PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
 PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
@@ -133,7 +131,7 @@ SPECS = (
     Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
     Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
     Spec("wheels", "dual", "wheel configuration", choices=("dual", "single")),
-    Spec("dt", 0.001, "fixed physics step", "s", 1e-5, 0.01),
+    Spec(GEAR_DT_PARAMETER, 0.001, "fixed physics step", "s", 1e-5, 0.01),
     Spec("publish_every", 10, "physics steps per published GearState", "steps", 1, 100000),
     Spec("clock_every", 1, "fast, lockstep: /clock after every clock_every-th published state (and whenever "
          "the node waits for an excitation); each /clock costs every use_sim_time node a callback", "states",
@@ -160,30 +158,14 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-ANSWER_LIFESPAN = 5.0  # s: a controller's torque answers are kept for late-matching readers this long
-
-
-def lockstep_qos(lifespan: float | None = None) -> QoSProfile:
-    """Lockstep QoS (the pipelined excitation, and the torque answers of a controller in the loop):
-    reliable and transient-local, so nothing is lost and a late-matching subscriber still gets it.
-    A controller publishes its answers with ``lifespan=ANSWER_LIFESPAN``: long enough to bridge
-    the discovery lag between its state and torque endpoints (seconds), short enough that a gear
-    node started later is not handed the answers of an earlier run (their stamps restart at 0)."""
-    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_DEPTH,
-                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    if lifespan is not None:
-        qos.lifespan = Duration(seconds=lifespan)
-    return qos
-
-
 class GearDynamicsNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         self.params = declare(self, SPECS)
         pset = load_parameter_set(self.params["config_file"])
         self.model = GearModel(pset.gear, wheels=self.params["wheels"], torsion=self.params["torsion"])
-        self.dt = float(self.params["dt"])
-        self.dt_ns = round(self.dt * 1e9)
+        self.dt = float(self.params[GEAR_DT_PARAMETER])
+        self.dt_ns = to_ns(self.dt)
         self.publish_every = int(self.params["publish_every"])
         self.clock_every = int(self.params["clock_every"])
         self.mode = self.params["clock_mode"]
@@ -215,9 +197,9 @@ class GearDynamicsNode(Node):
         self.waiting_for = ""
         # outputs: GearState as CDR bytes packed here (see "wire format"), else one preallocated
         # message refilled (publish() serialises at once)
-        self._wire: StateWire | None = StateWire(FRAME_ID)
+        self._wire: StateWire | None = StateWire(STATE_FRAME_ID)
         self._state_msg = GearState(check_fields=False)  # fields are set as float/int/bool below
-        self._state_msg.header.frame_id = FRAME_ID
+        self._state_msg.header.frame_id = STATE_FRAME_ID
         self._raw_intake = not (self.fast or self.lockstep) and excitation_parser_agrees_with_rclpy()
         if not self._wire.agrees_with_rclpy():
             self._wire = None
@@ -231,19 +213,19 @@ class GearDynamicsNode(Node):
         self._stop = threading.Event()
         self._pacer: threading.Thread | None = None
         self.pacer_scheduling = "not started"  # realtime: what _schedule_pacer obtained
-        depth = LOCKSTEP_DEPTH if self.lockstep else 10
+        depth = LOCKSTEP_DEPTH if self.lockstep else DEPTH
         self._state_pub = self.create_publisher(GearState, STATE_TOPIC, depth)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if (self.fast or self.lockstep) else None
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
+        self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, DEPTH) if (self.fast or self.lockstep) else None
         self._intake = None
         if self.fast or self.lockstep:
             self.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation,
-                                     lockstep_qos() if self.lockstep else 10)
+                                     lockstep_qos() if self.lockstep else DEPTH)
         else:  # realtime: taken by the pacing thread at each tick, not dispatched by the executor
             check_is_valid_msg_type(RunwayExcitation)  # imports its type support
             with self.handle:
                 self._intake = _rclpy.Subscription(self.handle, RunwayExcitation, EXCITATION_TOPIC,
-                                                   QoSProfile(depth=10).get_c_qos_profile())
+                                                   QoSProfile(depth=DEPTH).get_c_qos_profile())
         # deep in every mode: a burst of torques (bad ones included) must be seen, not dropped by the queue
         self._torque_sub = self._torque_intake = None
         if self.fast or self.lockstep:
@@ -427,7 +409,7 @@ class GearDynamicsNode(Node):
             now_ns = k * self.dt_ns
             if self.controller_in_loop and k % self.publish_every == 0 and self._answered_ns < now_ns:
                 if now_ns not in self._torques:  # no /clock here: the controller answers states, not time
-                    self.waiting_for = f"steering torque stamped {now_ns * 1e-9:.6f} s (step {k})"
+                    self.waiting_for = f"steering torque stamped {to_seconds(now_ns):.6f} s (step {k})"
                     return
                 torque = self._torques.pop(now_ns)
                 if not math.isnan(torque):
@@ -435,7 +417,7 @@ class GearDynamicsNode(Node):
                 self._answered_ns = now_ns
             e = self._excitations.pop(now_ns + self.dt_ns, None)
             if e is None:
-                self.waiting_for = f"excitation stamped {(now_ns + self.dt_ns) * 1e-9:.6f} s (step {k + 1})"
+                self.waiting_for = f"excitation stamped {to_seconds(now_ns + self.dt_ns):.6f} s (step {k + 1})"
                 self._publish_clock(now_ns)
                 return
             self.excitation = e
@@ -535,7 +517,7 @@ class GearDynamicsNode(Node):
         if self.fast:
             inputs = self._inputs()
             deadline = time.monotonic() + FAST_SLICE
-            limit = (stamp_ns(self.excitation.header.stamp) + int(FAST_LEAD * 1e9)) // self.dt_ns
+            limit = (stamp_ns(self.excitation.header.stamp) + to_ns(FAST_LEAD)) // self.dt_ns
             while self.sim.sample.step < limit and time.monotonic() < deadline and self._step(inputs, 1):
                 pass
             if self.sim.sample.step >= limit:  # waiting for the runway: let it see where we are
@@ -581,8 +563,7 @@ class GearDynamicsNode(Node):
     # --- outputs --------------------------------------------------------------------------
     def _publish_clock(self, ns: int, again: bool = False) -> None:
         if self._clock_pub is not None and (ns != self._clock_ns or again):
-            clock = self._clock_msg.clock
-            clock.sec, clock.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            set_stamp(self._clock_msg.clock, ns)
             self._clock_pub.publish(self._clock_msg)
             self._clock_ns = ns
 
@@ -604,7 +585,7 @@ class GearDynamicsNode(Node):
                                                     s.step))
         else:
             msg = self._state_msg  # check_fields=False: every value below is a Python float/int/bool
-            msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            set_stamp(msg.header.stamp, ns)
             msg.free_play_contact, msg.wheel_unloaded = bool(s.free_play_contact), bool(s.wheel_unloaded)
             for name, value in zip(STATE_DOUBLES, doubles):
                 setattr(msg, name, value)
@@ -627,15 +608,14 @@ class GearDynamicsNode(Node):
             counts = dict(self.counts)
         late = np.asarray(lateness) * 1e3
         run_p99, run_max = run.run_percentile(99.0), run.run_max
-        status = DiagnosticStatus(name=f"{NAME}: simulation", hardware_id="nlg_sim")
         if self.diverged is not None:
-            status.level, status.message = DiagnosticStatus.ERROR, f"diverged: {self.diverged}"
+            level, message = DiagnosticStatus.ERROR, f"diverged: {self.diverged}"
         elif not self.started:
-            status.level, status.message = DiagnosticStatus.WARN, f"waiting for {EXCITATION_TOPIC}"
+            level, message = DiagnosticStatus.WARN, f"waiting for {EXCITATION_TOPIC}"
         elif self.torque_stale:
-            status.level, status.message = DiagnosticStatus.WARN, "steering torque stale, using 0 N m"
+            level, message = DiagnosticStatus.WARN, "steering torque stale, using 0 N m"
         else:
-            status.level, status.message = DiagnosticStatus.OK, "running"
+            level, message = DiagnosticStatus.OK, "running"
         values = {
             "clock_mode": self.mode, "sim_time_s": f"{step * self.dt:.6f}", "steps": str(step),
             "real_time_factor": f"{rtf:.4f}", "late_ticks": str(counts["late_ticks"]),
@@ -653,10 +633,8 @@ class GearDynamicsNode(Node):
         if self.lockstep:
             values["waiting_for"] = self.waiting_for
             values["controller_in_loop"] = str(self.controller_in_loop)
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(msg)
+        self._diag_pub.publish(diagnostic_array(NAME, "simulation", level, message, values,
+                                                self.get_clock().now().to_msg()))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self._lock:

@@ -29,7 +29,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -37,15 +37,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..core.parameters import Spec
 from ..recording import bag_metadata
-from ..recording.bag_writer import BagError, BagWriter
+from ..recording.bag_writer import BagWriter
+from ..recording.errors import BagError
 from ..recording.message_definitions import DefinitionSource, UnknownMessageType, split_type, type_hash
 from .entry_point import run
-from .ros_params import Spec, StartupError, declare, help_text
+from .interfaces import DEPTH, DIAGNOSTICS_TOPIC, RECORDER_NODE, TOPICS, diagnostic_array
+from .ros_params import StartupError, declare, help_text
 
-NAME = "recorder"
-DEFAULT_TOPICS = ["/nlg/speed_command", "/runway/excitation", "/gear/state", "/gear/steering_torque",
-                  "/diagnostics", "/clock"]
+NAME = RECORDER_NODE
+DEFAULT_TOPICS = list(TOPICS)
 SPECS = (
     Spec("output_dir", "", "bag directory; empty: bags/nlg_<YYYY_MM_DD-HH_MM_SS> under the working directory"),
     Spec("topics", DEFAULT_TOPICS, "topics to record (each once a publisher appears, or at once with topic_types)"),
@@ -151,7 +153,7 @@ class RecorderNode(Node):
         self.topics: dict[str, _Topic] = {}
         self.refused: dict[str, str] = {}  # topic -> why
         self._raw_subscriptions: list[Any] = []
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # not the sim clock: flushes go on if /clock stops
         self._flush_period = max(0.005, self.params["flush_interval"] / 4.0)
         self.create_timer(self._flush_period, self._poll_flush, clock=steady)
@@ -271,16 +273,15 @@ class RecorderNode(Node):
     def _publish_diagnostics(self) -> None:
         totals = self.bag.totals
         waiting = [t for t in self.wanted if t not in self.topics and t not in self.refused]
-        status = DiagnosticStatus(name=f"{NAME}: bag", hardware_id="nlg_sim")
         drops = self.drops()
         if self.failed is not None:
-            status.level, status.message = DiagnosticStatus.ERROR, self.failed
+            level, message = DiagnosticStatus.ERROR, self.failed
         elif self.refused:
-            status.level, status.message = DiagnosticStatus.WARN, f"not recording {', '.join(sorted(self.refused))}"
+            level, message = DiagnosticStatus.WARN, f"not recording {', '.join(sorted(self.refused))}"
         elif drops:
-            status.level, status.message = DiagnosticStatus.WARN, f"{drops} messages dropped before the recorder"
+            level, message = DiagnosticStatus.WARN, f"{drops} messages dropped before the recorder"
         else:
-            status.level, status.message = DiagnosticStatus.OK, "recording"
+            level, message = DiagnosticStatus.OK, "recording"
         values = {
             "output": str(self.bag.path), "messages_written": str(totals.flushed_messages),
             "messages_received": str(totals.messages), "bytes_written": str(totals.file_bytes),
@@ -292,9 +293,7 @@ class RecorderNode(Node):
             **{f"drops {t.name}": f"{t.drops} (sequence gaps), {t.lost_events} (lost events)"
                for t in self.topics.values() if t.drops or t.lost_events},
         }
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg = diagnostic_array(NAME, "bag", level, message, values, self.get_clock().now().to_msg())
         try:
             self._diag_pub.publish(msg)
         except Exception:  # context already shut down (final report at exit)

@@ -6,13 +6,11 @@ Each node lists its parameters as :class:`Spec` rows. :func:`declare` declares t
 on-set-parameters callback that refuses a bad change with the reason (name, unit, range).
 A bad value at start (from ``-p`` or ``--params-file``) raises :class:`StartupError` naming the
 parameter, its unit and its range, which :func:`nlg_sim_pkg.nodes.entry_point.run` turns into a
-one-line error and a non-zero exit. :func:`check` is pure (no ROS) and testable on its own.
+one-line error and a non-zero exit. ``Spec`` and its checks are pure (no ROS): core.parameters.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -23,63 +21,23 @@ from rclpy.parameter import Parameter
 
 from .. import config_files
 from ..core import parameters
+from ..core.parameters import Spec
 
 
 class StartupError(RuntimeError):
     """A node cannot start with its parameters or files; the message says why, in one line."""
 
 
-@dataclass(frozen=True)
-class Spec:
-    """One parameter: default (its Python type fixes the ROS type), meaning, unit and range."""
-
-    name: str
-    default: Any
-    description: str
-    unit: str = "-"
-    low: float | None = None  # inclusive bounds for numbers
-    high: float | None = None
-    choices: tuple[str, ...] | None = None  # allowed values of a string parameter
-    read_only: bool = True  # True: only read at start (restart the node to change it)
-
-    def range_text(self) -> str:
-        if self.choices is not None:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.low is not None and self.high is not None:
-            return f"[{self.low:g}, {self.high:g}] {self.unit}"
-        return "any " + type(self.default).__name__
-
-    def describe(self) -> str:
-        text = f"{self.description} [{self.unit}], {self.range_text()}"
-        return text + ("" if self.read_only else "; can be changed while running")
-
-    def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(description=self.describe(), read_only=self.read_only)
-        if isinstance(self.default, bool):
-            return d
-        if isinstance(self.default, float) and self.low is not None and self.high is not None:
-            d.floating_point_range = [FloatingPointRange(from_value=float(self.low),
-                                                         to_value=float(self.high), step=0.0)]
-        elif isinstance(self.default, int) and self.low is not None and self.high is not None:
-            d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high), step=1)]
+def descriptor(spec: Spec) -> ParameterDescriptor:
+    """The ROS side of a spec: description with unit and range, read_only, and the numeric range."""
+    d = ParameterDescriptor(description=spec.describe(), read_only=spec.read_only)
+    if isinstance(spec.default, bool) or spec.low is None or spec.high is None:
         return d
-
-
-def check(spec: Spec, value: Any) -> str | None:
-    """None when value is acceptable for spec, else the reason (names parameter, unit, range)."""
-    expected = type(spec.default)
-    if expected is float and isinstance(value, int) and not isinstance(value, bool):
-        return f"{spec.name} must be a floating-point number in {spec.unit} (write {value}.0), got {value!r}"
-    if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
-        return f"{spec.name} must be of type {expected.__name__}, got {value!r}"
-    if spec.choices is not None and value not in spec.choices:
-        return f"{spec.name} = {value!r} is not {spec.range_text()} ({spec.description})"
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        if isinstance(value, float) and not math.isfinite(value):
-            return f"{spec.name} [{spec.unit}] must be finite, got {value!r}"
-        if (spec.low is not None and value < spec.low) or (spec.high is not None and value > spec.high):
-            return f"{spec.name} = {value!r} {spec.unit} is outside {spec.range_text()} ({spec.description})"
-    return None
+    if isinstance(spec.default, float):
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif isinstance(spec.default, int):
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    return d
 
 
 def declare(node: Node, specs: Sequence[Spec],
@@ -101,7 +59,7 @@ def declare(node: Node, specs: Sequence[Spec],
             if p.name in values and spec.read_only:
                 return SetParametersResult(successful=False, reason=(
                     f"{p.name} is fixed at start ({spec.description}); restart the node to change it"))
-            reason = check(spec, p.value)
+            reason = spec.refusal(p.value)
             if reason is not None:
                 return SetParametersResult(successful=False, reason=reason)
             proposed[p.name] = p.value
@@ -114,7 +72,7 @@ def declare(node: Node, specs: Sequence[Spec],
     node.add_on_set_parameters_callback(on_set)
     for spec in specs:
         try:
-            value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+            value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
         except ParameterException as exc:  # range (descriptor) or on_set refusal
             raise StartupError(f"parameter {spec.name} [{spec.unit}] must be {spec.range_text()}: {exc}") from None
         values[spec.name] = value

@@ -35,16 +35,15 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from ..core.parameters import Spec
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, excitation, psd_for_class
 from .entry_point import run
-from .gear_dynamics import lockstep_qos
-from .ros_params import Spec, declare, help_text, load_parameter_set
-from .wire import stamp_ns
+from .interfaces import (CLOCK_TOPIC, DEPTH, EXCITATION_TOPIC, GEAR_DT_PARAMETER, GEAR_NODE, RAMP_PARAMETERS,
+                         RUNWAY_NODE, SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, lockstep_qos, ramp_from_parameters,
+                         set_stamp, stamp_ns, to_ns, to_seconds)
+from .ros_params import declare, help_text, load_parameter_set
 
-NAME = "runway"
-SPEED_TOPIC = "/nlg/speed_command"
-TOPIC = "/runway/excitation"
-RAMP_PARAMETERS = ("start_speed", "end_speed", "rate", "hold_before")
+NAME = RUNWAY_NODE
 SPECS = (
     Spec("runway_class", "smooth-correlated", "runway roughness class of the paper (Eq. 1)",
          choices=tuple(RUNWAY_CLASSES)),
@@ -55,8 +54,8 @@ SPECS = (
     Spec("clock_mode", "realtime", "streaming (realtime, fast) or ahead of /clock (lockstep)",
          choices=("realtime", "fast", "lockstep")),
     Spec("lookahead", 50, "lockstep: samples published ahead of /clock", "samples", 1, 500),
-    Spec("ramp_node", "speed_ramp", "lockstep: node whose ramp parameters define the speed"),
-    Spec("gear_node", "gear_dynamics", "lockstep: node whose dt is the sample spacing"),
+    Spec("ramp_node", SPEED_RAMP_NODE, "lockstep: node whose ramp parameters define the speed"),
+    Spec("gear_node", GEAR_NODE, "lockstep: node whose dt is the sample spacing"),
 )
 
 
@@ -76,7 +75,8 @@ class RunwayNode(Node):
         self._last_speed = 0.0
         self.distance = 0.0
         self.lockstep = self.params["clock_mode"] == "lockstep"
-        self._pub = self.create_publisher(RunwayExcitation, TOPIC, lockstep_qos() if self.lockstep else 10)
+        self._pub = self.create_publisher(RunwayExcitation, EXCITATION_TOPIC,
+                                          lockstep_qos() if self.lockstep else DEPTH)
         if self.lockstep:
             self.ramp: SpeedRamp | None = None
             self.dt: float | None = None
@@ -88,18 +88,18 @@ class RunwayNode(Node):
                 "ramp": self.create_client(GetParameters, f"/{self.params['ramp_node'].lstrip('/')}/get_parameters"),
                 "dt": self.create_client(GetParameters, f"/{self.params['gear_node'].lstrip('/')}/get_parameters"),
             }
-            self.create_subscription(ClockMsg, "/clock", self._on_clock, 10)
+            self.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock, DEPTH)
             self._setup_timer = self.create_timer(0.05, self._setup, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(
                 f"runway {self.params['runway_class']!r}, seed {self.params['seed']}, lockstep: reading the ramp "
                 f"from /{self.params['ramp_node']} and dt from /{self.params['gear_node']}")
             return
-        self.create_subscription(SpeedCommand, SPEED_TOPIC, self._on_speed, 10)
+        self.create_subscription(SpeedCommand, SPEED_COMMAND_TOPIC, self._on_speed, DEPTH)
         if self.get_parameter("use_sim_time").value:
             # fast mode: sim time only moves when the gear node steps, and a timer on a clock that
             # stands still never fires: the samples follow /clock (one per 1/rate of sim time, from t = 0)
             self._period_ns = int(round(1e9 / self.params["rate"]))
-            self.create_subscription(ClockMsg, "/clock", self._on_sim_clock, 10)
+            self.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_sim_clock, DEPTH)
         else:
             self.create_timer(1.0 / self.params["rate"], self._tick)
         self.get_logger().info(f"runway {self.params['runway_class']!r}, seed {self.params['seed']}, "
@@ -130,7 +130,7 @@ class RunwayNode(Node):
             return
         now = self.get_clock().now() if now_ns is None else Time(nanoseconds=now_ns)
         if self._last_time is not None:
-            self.distance += 0.5 * (self._last_speed + self.speed) * (now.nanoseconds - self._last_time) * 1e-9
+            self.distance += 0.5 * (self._last_speed + self.speed) * to_seconds(now.nanoseconds - self._last_time)
         self._last_time, self._last_speed = now.nanoseconds, self.speed
         e = excitation(self.runway, self.distance, self.speed, self.acceleration,
                        roll_stiffness=self.gear.K_alpha, static_load=self.gear.N, nose_load=self.nose_load)
@@ -148,7 +148,7 @@ class RunwayNode(Node):
     # --- lockstep ---------------------------------------------------------------------------
     def _setup(self) -> None:
         """Fetch the ramp and dt (once), then start publishing ahead."""
-        names = {"ramp": list(RAMP_PARAMETERS), "dt": ["dt"]}
+        names = {"ramp": list(RAMP_PARAMETERS), "dt": [GEAR_DT_PARAMETER]}
         for key, client in self._param_clients.items():
             if key in self._pending or not client.service_is_ready():
                 continue
@@ -160,12 +160,12 @@ class RunwayNode(Node):
         ramp_values = [parameter_value_to_python(v) for v in self._pending["ramp"].result().values]  # type: ignore[union-attr]
         (dt,) = [parameter_value_to_python(v) for v in self._pending["dt"].result().values]  # type: ignore[union-attr]
         try:
-            self.ramp = SpeedRamp(**dict(zip(RAMP_PARAMETERS, (float(v) for v in ramp_values))))
+            self.ramp = ramp_from_parameters(dict(zip(RAMP_PARAMETERS, (float(v) for v in ramp_values))))
         except (TypeError, ValueError) as exc:
             self.get_logger().error(f"ramp parameters {ramp_values} of /{self.params['ramp_node']} unusable: {exc}")
             return
         self.dt = float(dt)
-        self.dt_ns = round(self.dt * 1e9)
+        self.dt_ns = to_ns(self.dt)
         self.get_logger().info(
             f"lockstep: ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
             f"after {self.ramp.hold_before:g} s, samples every dt = {self.dt:g} s, {self.params['lookahead']} ahead")
@@ -207,8 +207,7 @@ class RunwayNode(Node):
         msg, publish, dt_ns = RunwayExcitation(), self._pub.publish, self.dt_ns
         stamp = msg.header.stamp
         for j, unloaded, v, a, x, left, right, angle, moment, force in columns:
-            ns = j * dt_ns
-            stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            set_stamp(stamp, j * dt_ns)
             msg.wheel_unloaded = unloaded
             msg.speed, msg.acceleration, msg.distance = v, a, x
             msg.left_elevation, msg.right_elevation, msg.roll_excitation_angle = left, right, angle

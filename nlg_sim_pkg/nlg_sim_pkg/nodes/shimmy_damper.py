@@ -29,11 +29,12 @@ import sys
 from nlg_msgs.msg import GearState, SteeringTorque
 from rclpy.node import Node
 
+from ..core.parameters import Spec
 from .entry_point import run
-from .gear_dynamics import ANSWER_LIFESPAN, LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
-from .ros_params import Spec, declare, help_text
+from .interfaces import ANSWER_LIFESPAN, DAMPER_NODE, LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
+from .ros_params import declare, help_text
 
-NAME = "shimmy_damper"
+NAME = DAMPER_NODE
 SPECS = (
     Spec("gain", 50.0, "damping coefficient c: T = -c * yaw_rate", "N m s/rad", 0.0, 1e5, read_only=False),
     Spec("torque_limit", 2000.0, "largest |torque| commanded (saturation)", "N m", 0.0, 1e5, read_only=False),

@@ -20,12 +20,12 @@ from nlg_msgs.msg import SpeedCommand
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from ..core.runway import SpeedRamp
+from ..core.parameters import Spec
 from .entry_point import run
-from .ros_params import Spec, declare, help_text
+from .interfaces import DEPTH, SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, ramp_from_parameters, to_seconds
+from .ros_params import declare, help_text
 
-NAME = "speed_ramp"
-TOPIC = "/nlg/speed_command"
+NAME = SPEED_RAMP_NODE
 SPECS = (
     Spec("start_speed", 0.0, "speed held before the ramp", "m/s", 0.0, 150.0),
     Spec("end_speed", 30.0, "speed at the end of the ramp, then held", "m/s", 0.0, 150.0),
@@ -39,14 +39,9 @@ SPECS = (
 )
 
 
-def ramp_of(values: dict[str, Any]) -> SpeedRamp:
-    return SpeedRamp(start_speed=values["start_speed"], end_speed=values["end_speed"],
-                     rate=values["rate"], hold_before=values["hold_before"])
-
-
 def _ramp_refusal(values: dict[str, Any]) -> str | None:
     try:
-        ramp_of(values)
+        ramp_from_parameters(values)
     except ValueError as exc:
         return str(exc)
     return None
@@ -56,14 +51,14 @@ class SpeedRampNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         self.params = declare(self, SPECS, extra_check=_ramp_refusal)
-        self.ramp = ramp_of(self.params)
+        self.ramp = ramp_from_parameters(self.params)
         self.end_time = self.ramp.hold_before + self.ramp.ramp_duration()
         self.finished = False
         self._start: int | None = None  # ns, node clock, at the first tick
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         if self.sim_time:
             self._start = 0  # sim time: t = 0 is step 0 of the gear node
-        self._pub = self.create_publisher(SpeedCommand, TOPIC, 10)
+        self._pub = self.create_publisher(SpeedCommand, SPEED_COMMAND_TOPIC, DEPTH)
         self.create_timer(1.0 / self.params["publish_rate"], self._tick)
         if self.sim_time:
             # a timer on sim time fires only once /clock moves, and in fast mode the runway needs the
@@ -85,8 +80,8 @@ class SpeedRampNode(Node):
             if self._pub.get_subscription_count() < self.params["min_subscribers"]:
                 return
             self._start = now.nanoseconds
-            self.get_logger().info(f"{TOPIC} has a subscriber: ramp time starts")
-        t = max(0.0, (now.nanoseconds - self._start) * 1e-9)
+            self.get_logger().info(f"{SPEED_COMMAND_TOPIC} has a subscriber: ramp time starts")
+        t = max(0.0, to_seconds(now.nanoseconds - self._start))
         msg = SpeedCommand()
         msg.header.stamp = now.to_msg()
         msg.speed = float(self.ramp.speed(t))

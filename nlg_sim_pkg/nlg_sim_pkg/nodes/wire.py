@@ -14,15 +14,10 @@ from __future__ import annotations
 import struct
 from typing import NamedTuple
 
-from builtin_interfaces.msg import Time
 from nlg_msgs.msg import GearState, RunwayExcitation
 from rclpy.serialization import deserialize_message, serialize_message
 
-
-def stamp_ns(stamp: Time) -> int:
-    """A builtin_interfaces/Time (a header stamp or /clock) in integer nanoseconds."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
+from .interfaces import split_ns
 
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian (Fast DDS on x86-64/aarch64)
 STATE_DOUBLES = ("speed", "distance", "lateral_deflection", "yaw_angle", "roll_angle", "tire_lateral_deflection",
@@ -43,8 +38,7 @@ class StateWire:
 
     def pack(self, ns: int, contact: bool, unloaded: bool, doubles: tuple[float, ...] | list[float],
              step: int) -> bytes:
-        return self._struct.pack(CDR_LE, ns // 1_000_000_000, ns % 1_000_000_000, *self._frame, contact, unloaded,
-                                 *doubles, step)
+        return self._struct.pack(CDR_LE, *split_ns(ns), *self._frame, contact, unloaded, *doubles, step)
 
     def agrees_with_rclpy(self) -> bool:
         """The bytes decode (rclpy) to the message they were packed from, at rclpy's length."""

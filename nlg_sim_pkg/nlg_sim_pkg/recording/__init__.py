@@ -5,6 +5,7 @@
 * :mod:`.bag_metadata`: the ``metadata.yaml`` rosbag2 Jazzy writes (version 9).
 * :mod:`.bag_writer`: a bag directory: ``<name>_0.mcap`` (profile ``ros2``, chunked, flushed at a
   bounded interval) and its ``metadata.yaml``; no ROS needed.
+* :mod:`.errors`: :class:`~.errors.BagError`, raised by the writer and by the replay's reader.
 
 The ROS side (raw subscriptions, graph discovery, clock, diagnostics) is
 :mod:`nlg_sim_pkg.nodes.recorder`.

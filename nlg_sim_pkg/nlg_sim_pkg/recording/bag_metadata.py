@@ -33,6 +33,8 @@ from typing import Any
 
 import yaml
 
+from ..nodes.interfaces import split_ns
+
 VERSION = 9
 ROS_DISTRO = "jazzy"
 INFINITE_NS = 2**63 - 1  # RMW_DURATION_INFINITE: {sec: 9223372036, nsec: 854775807}
@@ -40,8 +42,8 @@ INFINITE_NS = 2**63 - 1  # RMW_DURATION_INFINITE: {sec: 9223372036, nsec: 854775
 
 def duration(ns: int) -> dict[str, int]:
     """An rmw_time_t as rosbag2 encodes it."""
-    ns = max(0, int(ns))
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+    sec, nsec = split_ns(max(0, int(ns)))
+    return {"sec": sec, "nsec": nsec}
 
 
 def qos_entry(*, history: str = "unknown", depth: int = 0, reliability: str = "reliable",

@@ -35,15 +35,12 @@ from typing import Any, Callable
 from mcap.writer import CompressionType, Writer
 
 from . import bag_metadata
+from .errors import BagError
 
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 PROFILE = "ros2"
 LIBRARY = "nlg_sim_pkg recorder (mcap-python)"
 BAG_FILES = ("metadata.yaml", ".mcap")  # what an emptied (overwritten) bag directory may hold
-
-
-class BagError(RuntimeError):
-    """The bag cannot be created or written; the message says what and where, in one line."""
 
 
 class _RawFile:

@@ -17,9 +17,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-
-class BagError(RuntimeError):
-    """A bag that cannot be replayed; the message says which file and why."""
+from ..recording.errors import BagError
 
 
 @dataclass(frozen=True)

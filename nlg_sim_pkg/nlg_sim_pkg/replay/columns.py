@@ -22,6 +22,7 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from ..nodes.interfaces import numeric_values, stamp_ns, stamp_seconds
 from .bag import Decoded
 
 TIME_TYPES = ("builtin_interfaces/Time", "builtin_interfaces/Duration",
@@ -70,7 +71,7 @@ def _flatten(value: Any, path: str, out: dict[str, float], skipped: set[str]) ->
     elif isinstance(value, bytes):  # a single byte/char field
         out[path] = float(value[0])
     elif _is_time(value):
-        out[path] = value.sec + value.nanosec * 1e-9
+        out[path] = stamp_seconds(value)
     elif isinstance(value, (list, tuple, np.ndarray, bytes, bytearray)):
         for i, item in enumerate(value):
             _flatten(item, f"{path}[{i}]", out, skipped)
@@ -82,16 +83,14 @@ def _flatten(value: Any, path: str, out: dict[str, float], skipped: set[str]) ->
 
 
 def _diagnostics(message: Any, out: dict[str, float], skipped: set[str]) -> None:
-    out["header.stamp"] = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+    out["header.stamp"] = stamp_seconds(message.header.stamp)
     for status in message.status:
         name = status.name or status.hardware_id or "status"
         level = status.level
         out[f"{name}/level"] = float(level[0] if isinstance(level, bytes) else level)
-        for kv in status.values:
-            try:
-                out[f"{name}/{kv.key}"] = float(kv.value)
-            except ValueError:
-                skipped.add(f"{name}/{kv.key}")
+        numbers, other = numeric_values(status.values)
+        out.update((f"{name}/{key}", value) for key, value in numbers.items())
+        skipped.update(f"{name}/{key}" for key in other)
 
 
 def _fixed_layout(message: Any) -> bool:
@@ -117,7 +116,7 @@ def _compile(message: Any) -> tuple[list[str], Callable[[Any], tuple[float, ...]
         probe = message
         for part in path.split("."):
             probe = getattr(probe, part)
-        if _is_time(probe):
+        if _is_time(probe):  # stamp_seconds, inlined: the extractor runs once a message
             exprs.append(f"({attr}.sec + {attr}.nanosec * 1e-9)")
         elif isinstance(probe, bytes):
             exprs.append(f"{attr}[0]")
@@ -148,8 +147,7 @@ class _TopicBuilder:
         row = len(self.log)
         self.log.append(log_time_ns)
         if self.stamps is not None:
-            stamp = message.header.stamp
-            self.stamps.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
+            self.stamps.append(stamp_ns(message.header.stamp))
         if self.compiled is not None:
             self.rows.append(self.compiled[1](message))
             if len(self.rows) >= BLOCK_ROWS:  # bounded memory: float64 blocks, not Python tuples

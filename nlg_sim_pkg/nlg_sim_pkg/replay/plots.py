@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-GEAR, EXCITATION = "/gear/state", "/runway/excitation"
+from ..nodes.interfaces import EXCITATION_TOPIC, STATE_TOPIC
+
+GEAR, EXCITATION = STATE_TOPIC, EXCITATION_TOPIC
 DEG = 180.0 / np.pi
 
 

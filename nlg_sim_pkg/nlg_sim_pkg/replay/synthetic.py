@@ -20,12 +20,14 @@ import numpy as np
 from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
+from ..nodes.interfaces import (DIAGNOSTICS_TOPIC, EXCITATION_TOPIC, GEAR_NODE, HARDWARE_ID, STATE_FRAME_ID,
+                                STATE_TOPIC, stamp_fields, status_name)
 from ..recording.message_definitions import DefinitionSource
 
 GEAR_TYPE = "nlg_msgs/msg/GearState"
 EXCITATION_TYPE = "nlg_msgs/msg/RunwayExcitation"
 DIAG_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
-GEAR_TOPIC, EXCITATION_TOPIC, DIAG_TOPIC = "/gear/state", "/runway/excitation", "/diagnostics"
+GEAR_TOPIC, DIAG_TOPIC = STATE_TOPIC, DIAGNOSTICS_TOPIC
 
 # GearState field <- series key (scenario.SERIES names); the values a replay must find again.
 GEAR_FIELDS = {
@@ -86,10 +88,6 @@ def series_from_npz(path: Path) -> dict[str, np.ndarray]:
     return series
 
 
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
-
-
 def write_bag(path: Path, series: dict[str, np.ndarray], *, epoch_ns: int = 0, log_offset_ns: int = 0,
               diagnostics_hz: float = 1.0, diagnostics_stamp_offset_ns: int = 0, compression: str = "zstd",
               bare_mcap: bool = False) -> Path:
@@ -124,7 +122,7 @@ def write_bag(path: Path, series: dict[str, np.ndarray], *, epoch_ns: int = 0, l
         diag = writer.register_msgdef(DIAG_TYPE, defs.full_text(DIAG_TYPE))
         for k in range(n):
             ns = int(t_ns[k])
-            header = {"stamp": _stamp(ns), "frame_id": "nose_gear"}
+            header = {"stamp": stamp_fields(ns), "frame_id": STATE_FRAME_ID}
             msg = {"header": header, "wheel_unloaded": unl[k], **{f: v[k] for f, v in exc_cols.items()}}
             writer.write_message(EXCITATION_TOPIC, exc, msg, log_time=ns + log_offset_ns)
             msg = {"header": header, "free_play_contact": fp[k], "wheel_unloaded": unl[k], "step": k,
@@ -133,12 +131,12 @@ def write_bag(path: Path, series: dict[str, np.ndarray], *, epoch_ns: int = 0, l
             counts[EXCITATION_TOPIC] += 1
             counts[GEAR_TOPIC] += 1
             if k % diag_every == 0:
-                status = {"level": 0, "name": "gear_dynamics: simulation", "message": "running",
-                          "hardware_id": "nlg_sim",
+                status = {"level": 0, "name": status_name(GEAR_NODE, "simulation"), "message": "running",
+                          "hardware_id": HARDWARE_ID,
                           "values": [{"key": "steps", "value": str(k)},
                                      {"key": "real_time_factor", "value": "1.0000"},
                                      {"key": "clock_mode", "value": "fast"}]}
-                diag_header = {"stamp": _stamp(ns + diagnostics_stamp_offset_ns), "frame_id": ""}
+                diag_header = {"stamp": stamp_fields(ns + diagnostics_stamp_offset_ns), "frame_id": ""}
                 writer.write_message(DIAG_TOPIC, diag, {"header": diag_header, "status": [status]},
                                      log_time=ns + log_offset_ns)
                 counts[DIAG_TOPIC] += 1

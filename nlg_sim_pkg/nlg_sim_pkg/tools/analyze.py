@@ -90,10 +90,15 @@ def _runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> RunwayReal
 
 
 def _ramp(args: argparse.Namespace) -> SpeedRamp:
-    if args.ramp is not None:
+    """--ramp or --speed-kmh in SI units; SpeedRamp says whether it is a ramp (UsageError why not)."""
+    try:
+        if args.ramp is None:
+            return SpeedRamp.constant(args.speed_kmh * KMH)
         start, end, rate, *hold = args.ramp
         return SpeedRamp(start_speed=start * KMH, end_speed=end * KMH, rate=rate, hold_before=hold[0] if hold else 0.0)
-    return SpeedRamp.constant(args.speed_kmh * KMH)
+    except ValueError as exc:
+        given = f"--speed-kmh {args.speed_kmh:g}" if args.ramp is None else f"--ramp {','.join(map(str, args.ramp))}"
+        raise UsageError(f"{given}: {exc}") from None
 
 
 def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
@@ -278,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speeds-kmh", type=cli_types.speed_list, required=True, help="e.g. 15,54,150")
     p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)
-    speed.add_argument("--speed-kmh", type=cli_types.non_negative, help="constant speed")
+    speed.add_argument("--speed-kmh", type=cli_types.finite, help="constant speed")
     speed.add_argument("--ramp", type=cli_types.ramp_spec, help="START_KMH,END_KMH,RATE_MPS2[,HOLD_S]")
     p.add_argument("--model", choices=[t.value for t in Torsion], default="linear")
     _runway_args(p)

@@ -55,11 +55,11 @@ def speed_list(text: str) -> list[float]:
 
 
 def ramp_spec(text: str) -> list[float]:
-    """START_KMH,END_KMH,RATE_MPS2[,HOLD_S]."""
+    """START_KMH,END_KMH,RATE_MPS2[,HOLD_S]: finite numbers (whether they make a ramp is SpeedRamp's rule)."""
     parts = text.split(",")
     if len(parts) not in (3, 4):
         raise argparse.ArgumentTypeError(f"ramp is START_KMH,END_KMH,RATE_MPS2[,HOLD_S], got {text!r}")
-    return [non_negative(p) if i != 2 else finite(p) for i, p in enumerate(parts)]
+    return [finite(p) for p in parts]
 
 
 def range_spec(text: str) -> list[float]:

@@ -15,6 +15,7 @@ is set. Exit code 0 on a normal end or Ctrl-C; 1 when a node exits early or repo
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import shutil
@@ -27,6 +28,10 @@ from collections import deque
 from datetime import datetime
 from pathlib import Path
 from typing import IO, Sequence
+
+from ..core.runway import SpeedRamp
+from ..nodes.interfaces import (DIAGNOSTICS_TOPIC, EXCITATION_TOPIC, GEAR_NODE, RAMP_PARAMETERS, STATE_TOPIC,
+                                status_values, statuses_of)
 
 STOP_WAIT = 5.0  # s after SIGINT before a node is killed
 
@@ -58,14 +63,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def ramp_of(args: argparse.Namespace) -> tuple[float, float, float]:
-    start, end = args.start_kmh / 3.6, args.end_kmh / 3.6
-    if not (math.isfinite(start) and math.isfinite(end) and 0 <= start <= 540 / 3.6 and 0 <= end <= 540 / 3.6):
-        raise ValueError(f"speeds must be in [0, 540] km/h, got {args.start_kmh:g} -> {args.end_kmh:g}")
+def ramp_of(args: argparse.Namespace) -> SpeedRamp:
+    """The ramp of the arguments (km/h, a rate magnitude) in SI units, as SpeedRamp and the
+    speed_ramp node's parameter ranges accept it; ValueError why not."""
     if not (math.isfinite(args.rate) and args.rate > 0):
         raise ValueError(f"--rate must be > 0 m/s^2, got {args.rate:g}")
+    start, end = args.start_kmh / 3.6, args.end_kmh / 3.6
     rate = 0.0 if end == start else math.copysign(args.rate, end - start)
-    return start, end, rate
+    where = f"ramp {args.start_kmh:g} -> {args.end_kmh:g} km/h after {args.hold:g} s"
+    try:
+        ramp = SpeedRamp(start_speed=start, end_speed=end, rate=rate, hold_before=args.hold)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    from ..nodes.speed_ramp import SPECS  # the node's declared ranges (imports rclpy)
+
+    for spec in SPECS:
+        reason = spec.refusal(getattr(ramp, spec.name)) if spec.name in RAMP_PARAMETERS else None
+        if reason is not None:
+            raise ValueError(f"{where}: {reason}")
+    return ramp
 
 
 def _executable(name: str, module: str) -> list[str]:
@@ -148,8 +164,8 @@ class Watcher:
         self.recent: deque[tuple[float, float, float, bool]] = deque()  # (t, |theta|, |y''|, contact)
         self.rtf = ""
         self.diverged = ""
-        self.node.create_subscription(GearState, "/gear/state", self._on_state, 1000)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, 1000)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
 
     def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
         self.count += 1
@@ -161,12 +177,10 @@ class Watcher:
             self.recent.popleft()
 
     def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
-        for status in msg.status:
-            if status.name.startswith("gear_dynamics"):
-                values = {kv.key: kv.value for kv in status.values}
-                self.rtf = values.get("real_time_factor", "")
-                if status.level == self.error_level:
-                    self.diverged = status.message
+        for status in statuses_of(GEAR_NODE, msg):
+            self.rtf = status_values(status).get("real_time_factor", "")
+            if status.level == self.error_level:
+                self.diverged = status.message
 
     def spin(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
@@ -201,7 +215,7 @@ def _terminate(signum: int, frame: object) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        start, end, rate = ramp_of(args)
+        ramp = ramp_of(args)
     except ValueError as exc:
         print(f"nlg-demo: error: {exc}", file=sys.stderr)
         return 2
@@ -214,7 +228,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"nlg-demo: error: no such file: {path}", file=sys.stderr)
             return 2
     params = os.path.abspath(params)
-    ramp_time = args.hold + (abs(end - start) / args.rate if end != start else 0.0)
+    ramp_time = ramp.hold_before + ramp.ramp_duration()
     duration = ramp_time + 2.0 if args.duration is None else args.duration
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 101 + 1))
@@ -233,8 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     runway = dict(config_file=config, runway_class=args.runway, seed=args.seed, clock_mode=args.clock,
                   use_sim_time=sim_time, rate=min(5000.0, 1.0 / args.dt))
     # wall clock: the ramp starts when the runway AND the recorder listen (both subscribe to it)
-    ramp = dict(start_speed=start, end_speed=end, rate=rate, hold_before=args.hold, use_sim_time=sim_time,
-                min_subscribers=1 + (recorder is not None))
+    ramp_params = dict(dataclasses.asdict(ramp), use_sim_time=sim_time, min_subscribers=1 + (recorder is not None))
     print(f"nlg-demo: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, discovery LOCALHOST, {args.clock} clock, "
           f"{args.torsion} torsion on a {args.runway} runway (seed {args.seed}), ramp "
           f"{args.start_kmh:g} -> {args.end_kmh:g} km/h at {args.rate:g} m/s^2 after {args.hold:g} s; "
@@ -262,10 +275,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         orchestra.start("runway", _executable("runway", "nlg_sim_pkg.nodes.runway") + _ros_args(params, **runway))
         if not sim_time:  # wall clock: start the ramp only once the gear node listens to the runway
             waited = time.monotonic()
-            while watcher.node.count_subscribers("/runway/excitation") < 1 and time.monotonic() - waited < 30.0:
+            while watcher.node.count_subscribers(EXCITATION_TOPIC) < 1 and time.monotonic() - waited < 30.0:
                 watcher.spin(0.1)
         orchestra.start("speed_ramp", _executable("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp")
-                        + _ros_args(params, **ramp))
+                        + _ros_args(params, **ramp_params))
         tty = sys.stdout.isatty()
         last_print = 0.0
         while duration <= 0 or watcher.sim_time < duration:

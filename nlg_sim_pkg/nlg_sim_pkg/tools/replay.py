@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Sequence
 
 from ..replay import screenshot
-from ..replay.bag import BagError
+from ..recording.errors import BagError
 from ..replay.convert import convert
 
 LOCALHOST = "127.0.0.1"

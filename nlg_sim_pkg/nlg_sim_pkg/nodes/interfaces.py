@@ -1,0 +1,152 @@
+"""The protocol between the nodes: names, QoS, stamps and /diagnostics, each defined here once.
+
+The nodes, the tools that talk to them (nlg-demo, the benchmark, the tests) and the replay of
+their bags take these from here rather than from a peer node. Importing this module needs no
+ROS: the QoS and /diagnostics builders import rclpy and diagnostic_msgs when called, so the
+bag writer and the replay (no ROS runtime) can use the names and the stamp arithmetic too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import fields
+from typing import TYPE_CHECKING, Any
+
+from ..core.runway import SpeedRamp
+
+if TYPE_CHECKING:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
+
+# --- nodes and topics -----------------------------------------------------------------------
+GEAR_NODE = "gear_dynamics"
+RUNWAY_NODE = "runway"
+SPEED_RAMP_NODE = "speed_ramp"
+DAMPER_NODE = "shimmy_damper"
+RECORDER_NODE = "recorder"
+
+SPEED_COMMAND_TOPIC = "/nlg/speed_command"  # nlg_msgs/SpeedCommand, speed_ramp -> runway
+EXCITATION_TOPIC = "/runway/excitation"  # nlg_msgs/RunwayExcitation, runway -> gear_dynamics
+STATE_TOPIC = "/gear/state"  # nlg_msgs/GearState, gear_dynamics -> controller, observers
+TORQUE_TOPIC = "/gear/steering_torque"  # nlg_msgs/SteeringTorque, controller -> gear_dynamics
+DIAGNOSTICS_TOPIC = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, every node, about 1 Hz
+CLOCK_TOPIC = "/clock"  # rosgraph_msgs/Clock, gear_dynamics in fast and lockstep modes
+TOPICS = (SPEED_COMMAND_TOPIC, EXCITATION_TOPIC, STATE_TOPIC, TORQUE_TOPIC, DIAGNOSTICS_TOPIC, CLOCK_TOPIC)
+
+STATE_FRAME_ID = "nose_gear"  # header.frame_id of GearState
+
+# --- parameters one node reads from another (lockstep: the runway evaluates the ramp itself) -----
+RAMP_PARAMETERS = tuple(f.name for f in fields(SpeedRamp))  # of speed_ramp: start_speed, end_speed, ...
+GEAR_DT_PARAMETER = "dt"  # of gear_dynamics: the physics step, which spaces the lockstep samples
+
+
+def ramp_from_parameters(values: Mapping[str, Any]) -> SpeedRamp:
+    """The ramp that speed_ramp's parameters describe; ValueError (SpeedRamp's) if it is not one."""
+    return SpeedRamp(**{name: values[name] for name in RAMP_PARAMETERS})
+
+
+# --- QoS ------------------------------------------------------------------------------------
+DEPTH = 10  # history depth of the streamed topics (speed command, excitation, /clock, /diagnostics)
+LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep QoS (excitation, state, torque; > the runway's look-ahead)
+ANSWER_LIFESPAN = 5.0  # s: a controller's torque answers are kept for late-matching readers this long
+
+
+def lockstep_qos(lifespan: float | None = None) -> QoSProfile:
+    """Lockstep QoS (the pipelined excitation, and the torque answers of a controller in the loop):
+    reliable and transient-local, so nothing is lost and a late-matching subscriber still gets it.
+    A controller publishes its answers with ``lifespan=ANSWER_LIFESPAN``: long enough to bridge
+    the discovery lag between its state and torque endpoints (seconds), short enough that a gear
+    node started later is not handed the answers of an earlier run (their stamps restart at 0)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_DEPTH,
+                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    if lifespan is not None:
+        qos.lifespan = Duration(seconds=lifespan)
+    return qos
+
+
+# --- stamps: integer nanoseconds <-> builtin_interfaces/Time (sec, nanosec) <-> seconds --------
+NS_PER_S = 1_000_000_000
+
+
+def split_ns(ns: int) -> tuple[int, int]:
+    """Integer nanoseconds as (sec, nanosec), nanosec in [0, 1e9) (a negative time has sec < 0)."""
+    return ns // NS_PER_S, ns % NS_PER_S
+
+
+def stamp_ns(stamp: Any) -> int:
+    """A builtin_interfaces/Time (a header stamp or /clock; anything with sec and nanosec) in ns."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def set_stamp(stamp: Any, ns: int) -> None:
+    """Set a builtin_interfaces/Time (in place) to ns."""
+    stamp.sec, stamp.nanosec = split_ns(ns)
+
+
+def stamp_fields(ns: int) -> dict[str, int]:
+    """ns as the fields of a builtin_interfaces/Time, for messages written as dicts."""
+    sec, nanosec = split_ns(ns)
+    return {"sec": sec, "nanosec": nanosec}
+
+
+def stamp_seconds(stamp: Any) -> float:
+    """A builtin_interfaces/Time (or Duration) in seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_ns(seconds: float) -> int:
+    """Seconds as integer nanoseconds, rounded (a step dt and its stamps k dt_ns)."""
+    return round(seconds * NS_PER_S)
+
+
+def to_seconds(ns: int) -> float:
+    return ns * 1e-9
+
+
+# --- /diagnostics ---------------------------------------------------------------------------
+HARDWARE_ID = "nlg_sim"
+
+
+def status_name(node: str, subject: str) -> str:
+    """The name of a node's DiagnosticStatus: ``"<node>: <subject>"``."""
+    return f"{node}: {subject}"
+
+
+def diagnostic_array(node: str, subject: str, level: bytes, message: str, values: Mapping[str, str],
+                     stamp: Any) -> DiagnosticArray:
+    """A /diagnostics message holding the node's one status, its values as key-value strings."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    status = DiagnosticStatus(name=status_name(node, subject), hardware_id=HARDWARE_ID, level=level,
+                              message=message)
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp = stamp
+    return msg
+
+
+def statuses_of(node: str, array: Any) -> Iterator[Any]:
+    """The statuses of a DiagnosticArray (any object with .status) that node published."""
+    prefix = status_name(node, "")
+    return (status for status in array.status if status.name.startswith(prefix))
+
+
+def status_values(status: Any) -> dict[str, str]:
+    """A DiagnosticStatus's key-value pairs as a dict (of strings, as sent)."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+def numeric_values(pairs: Iterable[Any]) -> tuple[dict[str, float], list[str]]:
+    """The key-values (objects with .key and .value) whose value reads as a number, as floats
+    ("nan" included), and the keys of those that do not."""
+    numbers: dict[str, float] = {}
+    other: list[str] = []
+    for kv in pairs:
+        try:
+            numbers[kv.key] = float(kv.value)
+        except ValueError:
+            other.append(kv.key)
+    return numbers, other
