@@ -8,12 +8,14 @@ deterministic: the states equal the offline core's (core.scenario) to rounding.
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
+from node_procs import Probe, assert_finite, start_node, stop
+from rclpy.event_handler import PublisherEventCallbacks
+
 from nlg_sim_pkg.core import parameters
 from nlg_sim_pkg.core.gear_model import GearModel
 from nlg_sim_pkg.core.runway import RunwayRealisation, SpeedRamp, psd_for_class
 from nlg_sim_pkg.core.scenario import Scenario, run
 from nlg_sim_pkg.core.stability import eigenvalues
-from node_procs import Probe, assert_finite, start_node, stop
 
 # GearState field -> core.scenario series
 FIELDS = {'lateral_deflection': 'y', 'yaw_angle': 'theta', 'roll_angle': 'alpha', 'tire_lateral_deflection': 'Delta',
@@ -108,7 +110,9 @@ def test_shimmy_damper_in_the_loop_settles_an_unstable_case(tmp_path, deep_probe
     procs = lockstep_nodes(tmp_path, ramp, gear=gear, runway=runway)
     try:
         assert deep_probe.spin_until(errors, 40, procs), 'no divergence reported without the damper'
-        deep_probe.spin_until(lambda: False, 1.0, procs)  # the states before the divergence still in flight
+        # the states before the divergence may still be in flight: wait for the last one reported
+        last = int(errors()[0][2]['steps'])
+        assert deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step == last, 30, procs)
     finally:
         stop(procs)
     undamped = [s for _, s in deep_probe.states]
@@ -157,7 +161,8 @@ def test_damper_answers_reach_a_gear_that_matches_after_them_even_with_a_recorde
     # before its torque publisher has matched the gear; another subscriber (a recorder) may have
     # matched already. The answers must still reach the gear (a lost one stalls a lockstep run).
     from nlg_msgs.msg import GearState, SteeringTorque
-    from nlg_sim_pkg.nodes.gear_dynamics import lockstep_qos
+
+    from nlg_sim_pkg.nodes.interfaces import lockstep_qos
     state_pub = deep_probe.node.create_publisher(GearState, '/gear/state', 1000)
     recorded, torques = [], []
     deep_probe.node.create_subscription(SteeringTorque, '/gear/steering_torque', recorded.append, 100)  # volatile
@@ -185,16 +190,23 @@ def test_lockstep_with_a_controller_declared_waits_for_it_and_says_so(tmp_path, 
     # one appearing (here the probe's) lets step 0 go, then the run waits for its
     # answer; a torque stamped with a state not yet published (a stale run's) does not answer
     from nlg_msgs.msg import SteeringTorque
-    from nlg_sim_pkg.nodes.gear_dynamics import lockstep_qos
+
+    from nlg_sim_pkg.nodes.interfaces import lockstep_qos
     procs = lockstep_nodes(tmp_path, dict(start_speed=10.0, end_speed=10.0, rate=0.0),
                            gear=dict(controller_in_loop='true'))
     waiting = lambda: deep_probe.diagnostics and deep_probe.diagnostics[-1][2].get('waiting_for')  # noqa: E731
     try:
         expected = 'a publisher of /gear/steering_torque (controller_in_loop: reliable, transient-local)'
         assert deep_probe.spin_until(lambda: waiting() == expected, 30, procs), waiting()
-        volatile = deep_probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
-        deep_probe.spin_until(lambda: False, 2.0, procs)  # a volatile publisher does not match: still waiting
-        assert deep_probe.states == [] and waiting() == expected
+        # a volatile publisher does not match: DDS reports the offered/requested QoS as incompatible
+        refused = []
+        volatile = deep_probe.node.create_publisher(
+            SteeringTorque, '/gear/steering_torque', 10,
+            event_callbacks=PublisherEventCallbacks(incompatible_qos=refused.append))
+        assert deep_probe.spin_until(lambda: refused, 30, procs), 'the volatile publisher was never refused'
+        seen = len(deep_probe.diagnostics)
+        assert deep_probe.spin_until(lambda: len(deep_probe.diagnostics) > seen, 10, procs)
+        assert deep_probe.states == [] and waiting() == expected and volatile.get_subscription_count() == 0
         deep_probe.node.destroy_publisher(volatile)
         torque_pub = deep_probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', lockstep_qos())
         assert deep_probe.spin_until(lambda: deep_probe.states, 20, procs), 'step 0 did not follow the publisher'
@@ -216,7 +228,7 @@ def test_a_new_gear_is_not_driven_by_a_previous_runs_answers(tmp_path, deep_prob
     # the damper's answers are transient-local (for the discovery race) but expire after
     # ANSWER_LIFESPAN: a gear started later with the same damper must get answers to its own states
     # (stamps restart at 0, so a replayed history would look like answers and drive the new run)
-    from nlg_sim_pkg.nodes.gear_dynamics import ANSWER_LIFESPAN
+    from nlg_sim_pkg.nodes.interfaces import ANSWER_LIFESPAN
     ramp = dict(start_speed=10.0, end_speed=10.0, rate=0.0)
     damper = [start_node('shimmy_damper', tmp_path, gain=50.0)]
     runs = []

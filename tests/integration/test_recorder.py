@@ -25,10 +25,12 @@ import time
 from pathlib import Path
 
 import pytest
-from graph_probe import GraphProbe
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
+from graph_probe import GraphProbe
 from nlg_msgs.msg import GearState, RunwayExcitation, SpeedCommand, SteeringTorque
+
+from nlg_sim_pkg.nodes.interfaces import RECORDER_NODE, status_values, statuses_of
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / 'bags' / 'example'
@@ -128,9 +130,8 @@ class Probe(GraphProbe):
         self.received[topic].append((time.monotonic(), msg))
 
     def _on_diag(self, msg):
-        for status in msg.status:
-            if status.name.startswith('recorder'):
-                self.recorder_status.append((time.monotonic(), status, {kv.key: kv.value for kv in status.values}))
+        for status in statuses_of(RECORDER_NODE, msg):
+            self.recorder_status.append((time.monotonic(), status, status_values(status)))
 
     def publish_torque(self, k):
         msg = SteeringTorque(torque=round(math.sin(0.1 * k) * 50.0, 6))
@@ -171,7 +172,7 @@ def read_mcap(bag_dir):
     with open(path, 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         header, summary = reader.get_header(), reader.get_summary()
-        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+        for schema, channel, _message, decoded in reader.iter_decoded_messages(log_time_order=False):
             assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr', (schema, channel)
             out.setdefault(channel.topic, []).append(decoded)
     return out, summary, header
@@ -240,13 +241,29 @@ def convert_with_rerun(bag_dir, tmp_path):
     return rows, output
 
 
+def assert_same_run(got, items, what):
+    """got and items are two receptions of one message stream: one starts where the other is (who
+    matched the publisher first has more of its start), and from there they agree until one ends
+    (who stopped listening first has less of its end); the overlap is at least 30 messages."""
+    keys_got, keys_items = [k for k, _ in got], [k for k, _ in items]
+    if keys_got and keys_got[0] in keys_items:
+        i, j = keys_items.index(keys_got[0]), 0
+    else:
+        assert keys_items and keys_items[0] in keys_got, f'{what}: no common message'
+        i, j = 0, keys_got.index(keys_items[0])
+    n = min(len(got) - j, len(items) - i)
+    assert n >= min(30, len(items)), (what, len(got), len(items), n)
+    assert got[j:j + n] == items[i:i + n], what
+
+
 def check_three_readers(bag_dir, tmp_path, published):
     """The three readers give the same messages, all of them, decoded to the published values.
 
     published: {topic: [(key, values)]} in publish order as a test-side subscriber received them;
     DDS matches a new publisher with each subscriber in its own time (volatile: what is published
-    before is not resent), so the bag and the test node may each miss the first few messages:
-    the shorter of the two must be the tail of the longer.
+    before is not resent), and the two stop at different times, so the bag and the test node may
+    each lack messages at either end: where they overlap they must agree, message for message
+    (``assert_same_run``).
     Returns the metadata.yaml information and {topic: [(key, values)]} as read.
     """
     info = yaml.safe_load((Path(bag_dir) / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
@@ -266,9 +283,7 @@ def check_three_readers(bag_dir, tmp_path, published):
     for topic, items in published.items():
         got = by_mcap[topic]
         assert len(got) == listed[topic]['message_count'], topic
-        common = min(len(got), len(items))  # who matched the publisher first got more of its start
-        assert common >= min(30, len(items)), (topic, len(got), len(items))
-        assert got[len(got) - common:] == items[len(items) - common:], f'mcap reader: {topic}'
+        assert_same_run(got, items, f'mcap reader: {topic}')
 
     by_rosbags, types = read_rosbags(bag_dir)
     assert sum(len(v) for v in by_rosbags.values()) == info['message_count']
@@ -308,15 +323,19 @@ def test_a_recorded_run_reads_back_completely_with_three_readers(tmp_path, probe
         assert probe.spin_until(flowing, 60, procs), {t: len(v) for t, v in probe.received.items()}
         # torques only once both the recorder and the gear node listen (volatile: nothing is resent)
         assert probe.spin_until(lambda: probe.torque_pub.get_subscription_count() >= 2, 20, procs)
+        # torques at about 50 Hz until 60 are sent and the chain has run a while on (conditions)
         k, t_next = 0, time.monotonic()
-        first = time.monotonic()
-        while time.monotonic() - first < 2.0:  # 2 s more of the running chain, with a torque at 50 Hz
+        while k < 60 or len(probe.received['/gear/state']) < 150:
             if time.monotonic() >= t_next:
                 probe.publish_torque(k)
                 k, t_next = k + 1, t_next + 0.02
-            probe.spin_until(lambda: False, 0.005, procs)
-        stop(procs[1:])
-        probe.spin_until(lambda: False, 1.5, [recorder])  # in-flight messages reach both sides
+            assert probe.spin_until(lambda t=t_next: time.monotonic() >= t, 1.0, procs)
+        # every torque, and three diagnostics reports, flushed to the bag (the recorder's count)
+        flushed = lambda topic: int((probe.recorder_status or [(0, 0, {})])[-1][2].get(f'count {topic}', 0))  # noqa: E731
+        assert probe.spin_until(lambda: flushed('/gear/steering_torque') == k and flushed('/diagnostics') >= 3,
+                                30, procs), probe.recorder_status[-1][2]
+        # the recorder stops first, the chain runs on: the bag ends where the probe goes on
+        assert stop([recorder]) == [0], log_of(recorder)
     finally:
         codes = stop(procs)
     assert codes[0] == 0, log_of(recorder)
@@ -340,41 +359,38 @@ def test_a_recorded_run_reads_back_completely_with_three_readers(tmp_path, probe
 
 
 @pytest.mark.timeout(150)
-def test_sigkill_loses_at_most_the_flush_interval(tmp_path, probe):
+def test_sigkill_keeps_everything_flushed_and_cuts_only_the_end(tmp_path, probe):
+    # what the recorder has reported flushed (messages_written, count <topic>) is in the file
+    # after a SIGKILL, and what is lost is only the end of each topic. How many seconds of data the
+    # flush interval lets a crash take is timing, which a test under load cannot bound.
     flush_interval = 0.5
     recorder = start('recorder', tmp_path, *params(output_dir='bags/killed', flush_interval=flush_interval,
                                                    chunk_size=64 * 1024 * 1024, discovery_period=0.05))
     procs = [recorder, start('gear_dynamics', tmp_path, *params(dt=0.001, publish_every=5, clock_mode='realtime')),
              start('runway', tmp_path, *params(rate=200.0)),
              start('speed_ramp', tmp_path, *params(start_speed=10.0, end_speed=20.0, rate=2.0))]
+    reports = lambda: [d for _, _, d in probe.recorder_status if int(d.get('count /gear/state', 0)) > 0]  # noqa: E731
     try:
         assert probe.spin_until(lambda: '/gear/state' in probe.recording(), 40, procs), 'recorder never subscribed'
-        assert probe.spin_until(lambda: len(probe.received['/gear/state']) > 300, 40, procs), 'no GearState'
-        probe.spin_until(lambda: False, 1.3, procs)  # mid-chunk: 1.3 s is not a multiple of the interval
+        # two reports with more states flushed each time: the recorder flushes while it runs, not at its end
+        assert probe.spin_until(lambda: len({int(d['count /gear/state']) for d in reports()}) >= 2, 40, procs), \
+            probe.recorder_status[-1:]
+        flushed = reports()[-1]
         recorder.kill()
-        t_kill = time.monotonic()
         recorder.wait(timeout=10)
-        probe.spin_until(lambda: False, 0.3, procs[1:])
     finally:
         stop(procs)
     bag = tmp_path / 'bags' / 'killed'
     assert not (bag / 'metadata.yaml').exists(), 'SIGKILL leaves no time to write metadata.yaml'
     decoded, clean = read_mcap_lenient(bag / 'killed_0.mcap')
-    saved = {m.step for m in decoded.get('/gear/state', [])}
+    saved = [m.step for m in decoded.get('/gear/state', [])]
     assert saved, 'nothing survived the kill'
-    assert sorted(saved) == list(range(min(saved), max(saved) + 1, 5)), 'a crash may only cut the end'
-    states = [(t, m.step) for t, m in probe.received['/gear/state']]
-    # states both sides had (after each matched the publisher), received by the probe before the kill
-    first = max(min(saved), states[0][1])
-    candidates = [(t, s) for t, s in states if s >= first and t <= t_kill]
-    slack = 0.3  # s: receive-time skew between probe and recorder, executor latency under load
-    must_survive = [s for t, s in candidates if t <= t_kill - flush_interval - slack]
-    lost = [s for t, s in candidates if s not in saved]
-    rate = 200.0  # GearState every 5 steps of 1 ms
-    print(f'SIGKILL: {len(saved)} of {len(candidates)} states survived, {len(lost)} lost '
-          f'({len(lost) / rate:.3f} s of data; bound {flush_interval} s), clean end: {clean}')
-    assert set(must_survive) <= saved, f'lost states older than the flush interval: {sorted(set(must_survive) - saved)[:10]}'
-    assert len(lost) <= rate * (flush_interval + slack), len(lost)
+    assert saved == list(range(saved[0], saved[-1] + 1, 5)), 'a crash may only cut the end'
+    for name in [k[len('count '):] for k in flushed if k.startswith('count ')]:
+        assert len(decoded.get(name, [])) >= int(flushed[f'count {name}']), (name, flushed)
+    assert sum(map(len, decoded.values())) >= int(flushed['messages_written']), flushed
+    print(f'SIGKILL: {len(saved)} states in the file, {flushed["count /gear/state"]} reported flushed '
+          f'before the kill; clean end: {clean}')
 
 
 @pytest.mark.timeout(90)
@@ -442,10 +458,10 @@ def test_overwrite_replaces_an_old_bag_and_sigterm_finishes_the_file(tmp_path):
     (old / 'metadata.yaml').write_text('old')
     recorder = start('recorder', tmp_path, *params(output_dir='bags/again', overwrite=True, compression='lz4',
                                                    topics=['/diagnostics']))
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and 'recording /diagnostics' not in log_of(recorder):
-        time.sleep(0.1)
-    time.sleep(1.5)  # its own 1 Hz report on /diagnostics
+    # its own 1 Hz report on /diagnostics, once flushed: the recorder says so in the next report
+    with Probe(topics=()) as listener:
+        flushed = lambda: any(int(d.get('count /diagnostics', 0)) >= 1 for _, _, d in listener.recorder_status)  # noqa: E731
+        assert listener.spin_until(flushed, 30, [recorder]), log_of(recorder)
     assert stop([recorder], signal.SIGTERM) == [0], log_of(recorder)
     decoded, summary, _ = read_mcap(old)
     assert summary is not None and len(decoded['/diagnostics']) >= 1

@@ -11,7 +11,7 @@ from __future__ import annotations
 import gc
 import signal
 import sys
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -37,12 +37,15 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         return 0
     interrupted = []
 
-    def on_sigint(signum: int, frame: object) -> None:
+    def on_signal(signum: int, frame: object) -> None:
+        # only a flag: the spin loop below looks at it at least every 0.1 s. Raising
+        # KeyboardInterrupt here would land wherever the main thread is, inside the executor's
+        # C++ code too, where it cannot be caught and aborts the process ("terminate called ...")
         interrupted.append(signum)
-        raise KeyboardInterrupt
 
-    # before rclpy.init, so that rclpy's own handler chains to it
-    signal.signal(signal.SIGINT, on_sigint)
+    # before rclpy.init, so that rclpy's own SIGINT handler (it shuts the context down) chains to it
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     rclpy.init(args=argv)
     node: Node | None = None
     try:
@@ -66,7 +69,7 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
-    except Exception:  # noqa: BLE001
+    except Exception:
         # SIGINT shuts the context down from rclpy's signal handler; the executor can then fail
         # with RCLError ("context is not valid") instead of ExternalShutdownException, or the
         # KeyboardInterrupt lands inside a pybind11 call and comes out as RuntimeError. That is
@@ -84,6 +87,6 @@ def _close(node: Node | None, interrupted: bool) -> None:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    except (KeyboardInterrupt, Exception):  # noqa: BLE001
+    except (KeyboardInterrupt, Exception):
         if rclpy.ok() and not interrupted:
             raise

@@ -25,13 +25,21 @@ import sys
 import tempfile
 import time
 from collections import deque
+from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import IO, Sequence
+from typing import IO
 
 from ..core.runway import SpeedRamp
-from ..nodes.interfaces import (DIAGNOSTICS_TOPIC, EXCITATION_TOPIC, GEAR_NODE, RAMP_PARAMETERS, STATE_TOPIC,
-                                status_values, statuses_of)
+from ..nodes.interfaces import (
+    DIAGNOSTICS_TOPIC,
+    EXCITATION_TOPIC,
+    GEAR_NODE,
+    RAMP_PARAMETERS,
+    STATE_TOPIC,
+    status_values,
+    statuses_of,
+)
 
 STOP_WAIT = 5.0  # s after SIGINT before a node is killed
 
@@ -253,6 +261,9 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{args.start_kmh:g} -> {args.end_kmh:g} km/h at {args.rate:g} m/s^2 after {args.hold:g} s; "
           f"logs in {log_dir}")
     orchestra = Orchestra(log_dir)
+    # Ctrl-C stops the run cleanly even where it was started with SIGINT ignored (a background job
+    # of a non-interactive shell inherits SIG_IGN, and Python then keeps it)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _terminate)  # `kill`/`timeout`: the same clean stop as Ctrl-C
     watcher: Watcher | None = None
     interrupted = False
