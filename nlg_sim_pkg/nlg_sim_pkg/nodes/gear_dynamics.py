@@ -1,84 +1,15 @@
 """gear_dynamics node: the 5-DOF gear model stepped at a fixed dt (core.simulation.GearSimulator).
 
-Holds the latest runway excitation (/runway/excitation) and steering torque
-(/gear/steering_torque) and steps the simulator with them (zero-order hold; inputs are those at
-the end of each step). Publishes ``nlg_msgs/GearState`` on /gear/state every ``publish_every``
-steps and ``diagnostic_msgs/DiagnosticArray`` on /diagnostics at about 1 Hz.
+Holds the latest runway excitation and steering torque, steps the simulator with them and
+publishes ``nlg_msgs/GearState`` every ``publish_every`` steps and /diagnostics at about 1 Hz.
+The gear node owns simulated time: ``clock_mode`` realtime (a pacing thread of its own sleeps to
+absolute deadlines), fast (as fast as the CPU allows, /clock published) or lockstep (step k+1
+waits for the excitation stamped t_{k+1} and, with ``controller_in_loop``, for the torque
+answering the state stamped t_k). Bad inputs are rejected and counted, a divergence stops the
+integration (ERROR on /diagnostics, nothing non-finite published) until ``~/reset``.
 
-Clock modes (the gear node owns simulated time; the simulation starts at the first excitation):
-
-* ``realtime``: a pacing thread of the node's own (not an rclpy timer through the executor,
-  whose dispatch and the other callbacks would sit between the deadline and the step) sleeps
-  to the absolute deadlines of the publication grid t0 + j n dt (n = ``publish_every``,
-  monotonic clock, small timer slack, SCHED_FIFO at ``realtime_priority`` where allowed, else a
-  short scheduler slice ``realtime_slice``; /diagnostics says which: ``pacer_scheduling``). Each
-  wake-up takes the runway excitations and steering torques queued since the last one (the
-  latest valid one of each is held; those subscriptions are not dispatched by the executor,
-  which saves a thread wake-up per message and leaves the executor thread, which shares the GIL,
-  little to hold it with), performs the number of physics steps that are due by the wall clock,
-  so dt does not depend on the wake-ups, and publishes. If the pacer slept less than
-  ``PACER_MIN_SLEEP_SHARE`` of a ``PACER_OVERRUN_DEMOTE`` s window, it cannot keep up with
-  dt x publish_every, and at SCHED_FIFO it would hold a core: it drops to ordinary scheduling
-  for the rest of the node's life and says so. At most ``PACER_TAKE_LIMIT`` torques are taken a
-  tick (a flood waits in the queue, whose oldest are dropped). The executor thread serves
-  ``~/reset``, parameters and diagnostics (a lock guards start, reset and stepping). Tick lateness
-  (wake-up minus its deadline; p50/p99/max per diagnostics window) and late ticks (more than
-  one publish period late) are counted; a lag beyond ``MAX_CATCH_UP`` s is dropped (steps
-  skipped, counted). States are stamped with the ROS time at the start plus k dt.
-* ``fast``: steps as fast as the CPU allows in bounded slices, publishes /clock (k dt) with each
-  state; other nodes then want use_sim_time (the runway and speed_ramp follow /clock). It never
-  runs more than ``FAST_LEAD`` of sim time ahead of the newest excitation's stamp, so the
-  streamed inputs stay at most that stale; until the first one, /clock repeats t = 0.
-* ``lockstep``: deterministic; the node publishes /clock and advances from step k to k+1 only
-  when the inputs of step k+1 have arrived. The protocol (t_k = k dt, stamps in integer ns,
-  k dt_ns):
-
-  1. Excitation: a ``RunwayExcitation`` stamped exactly t_{k+1} is needed for step k+1 (the
-     core's input at the end of the step; step 0 starts from the one stamped 0). The runway
-     node in lockstep publishes them *ahead* of /clock (``lookahead`` samples; QoS reliable,
-     transient-local, depth ``LOCKSTEP_DEPTH``), so this input is normally already buffered
-     and costs no wait: the runway is known ahead of time for a given ramp.
-  2. Steering torque, only when ``controller_in_loop`` is true: every published GearState
-     (steps k = 0, n, 2n, ... with n = ``publish_every``) is a request. The controller answers
-     the state stamped t_k with one ``SteeringTorque`` carrying the *same* stamp t_k (so it
-     needs neither dt nor a clock of its own); the gear node applies that torque to steps
-     k+1 .. k+n (the input at t_{k+1} .. t_{k+n}) and does not advance past k until it arrived.
-     A torque stamped with a state not published (yet), with an already-answered one, or off
-     the publication grid, is ignored and counted (``unexpected_torques``): it is not an answer
-     this run is waiting for (a controller may still send answers to the run before a reset, or
-     to an earlier gear node; one to a stamp this run has published too is not told apart).
-     Without ``controller_in_loop``, a lockstep run takes torques as they come, the latest valid
-     one held (not deterministic, as in realtime).
-     A rejected torque
-     (non-finite, too large) still answers its state, with the last valid torque kept, so a
-     bad controller cannot stall the run. ``steering_timeout`` does not apply (the node waits;
-     /diagnostics says what for).
-  3. Start: step 0 is taken once the excitation stamped 0 is there, /gear/state has
-     ``min_subscribers`` subscribers (a recorder or test that must see every state) and, with
-     ``controller_in_loop``, /gear/steering_torque has a matched publisher. The torque
-     subscription is then reliable and transient-local (``lockstep_qos``), and the controller's
-     publisher must be too (a volatile one does not match): DDS discovers each
-     publisher/subscription pair on its own, so a controller can get state 0 before its torque
-     publisher has matched this node's subscription, and only a transient-local publisher
-     still delivers an answer sent before the match; a lost answer would stall the run.
-  4. /clock (rosgraph_msgs/Clock) = t_k is published after every ``clock_every``-th published
-     state (default: each one) and whenever the node has to wait for an excitation (so the
-     runway's look-ahead always moves on; keep the runway's ``lookahead`` at least twice
-     clock_every x publish_every steps, or the gear waits for it); a /clock of 0 after
-     ``~/reset`` tells the runway to start over. Other nodes set use_sim_time. Each /clock
-     costs every use_sim_time node (runway, speed_ramp, a recorder) a callback: at a state
-     every 1 ms step, ``clock_every: 10`` (a 10 ms sim clock) frees much of the CPU that
-     the loop needs (bench/bench_nodes.py).
-
-  Per step, the only DDS hops on the critical path are those of the controller (state out,
-  torque in); with ``controller_in_loop`` false, none (the excitation is pipelined).
-
-Bad input: a non-finite or out-of-range torque, or a non-finite excitation, is rejected with a
-throttled warning and the last valid value kept; a steering torque older than
-``steering_timeout`` falls back to zero and is counted (realtime, fast). A divergence (core:
-non-finite or past a physical bound) stops the integration, is reported as ERROR on
-/diagnostics, and no further state is published; the ``~/reset`` service (std_srvs/Trigger)
-starts over.
+The protocol (clock modes, the lockstep handshake, QoS of every topic, the diagnostics keys) is
+spelt out once, in docs/nodes.md ("Clock modes", "gear_dynamics").
 """
 
 from __future__ import annotations
@@ -88,18 +19,19 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from itertools import chain, repeat
 
 import numpy as np
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_is_valid_msg_type
-from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
@@ -107,13 +39,28 @@ from ..core.gear_model import N_STATES, GearModel
 from ..core.parameters import Spec
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
 from .entry_point import run
-from .interfaces import (CLOCK_TOPIC, DEPTH, DIAGNOSTICS_TOPIC, EXCITATION_TOPIC, GEAR_DT_PARAMETER, GEAR_NODE,
-                         LOCKSTEP_DEPTH, STATE_FRAME_ID, STATE_TOPIC, TORQUE_TOPIC, diagnostic_array, lockstep_qos,
-                         set_stamp, stamp_ns, to_ns, to_seconds)
+from .interfaces import (
+    CLOCK_TOPIC,
+    DEPTH,
+    DIAGNOSTICS_TOPIC,
+    EXCITATION_TOPIC,
+    GEAR_DT_PARAMETER,
+    GEAR_NODE,
+    LOCKSTEP_DEPTH,
+    STATE_FRAME_ID,
+    STATE_TOPIC,
+    TORQUE_TOPIC,
+    diagnostic_array,
+    lockstep_qos,
+    set_stamp,
+    stamp_ns,
+    to_ns,
+    to_seconds,
+)
 from .realtime_thread import describe, set_fifo, set_ordinary, set_slice, set_timer_slack
+from .ros_params import declare, help_text, load_parameter_set
 from .tick_lateness import TickLateness
 from .wire import STATE_DOUBLES, StateWire, excitation_parser_agrees_with_rclpy, parse_excitation
-from .ros_params import declare, help_text, load_parameter_set
 
 NAME = GEAR_NODE
 MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped and counted
@@ -127,6 +74,8 @@ PACER_IDLE_POLL = 0.01  # s: before the first excitation (and once diverged) the
 PACER_OVERRUN_DEMOTE = 1.0  # s: window over which a SCHED_FIFO pacer checks that it sleeps enough
 PACER_MIN_SLEEP_SHARE = 0.05  # a FIFO pacer that slept less than this share of a window demotes itself
 PACER_TAKE_LIMIT = 32  # realtime: torques taken per tick at most (a flood must not stall the pacer)
+PACER_GIVE_WAY = 0.005  # s: the longest a pacer that is behind waits for an executor callback to take the lock
+PACER_GIVE_WAY_POLL = 5e-5  # s: how often it looks meanwhile (each look releases the GIL)
 SPECS = (
     Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
     Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
@@ -210,6 +159,7 @@ class GearDynamicsNode(Node):
         self._inputs_key: tuple[RunwayExcitation, float] | None = None
         self._inputs_cached: StepInputs | None = None
         self._lock = threading.RLock()  # realtime: start/reset/stepping between executor and pacer
+        self._executor_waiting = threading.Event()  # an executor callback waits for _lock (_executor_lock)
         self._stop = threading.Event()
         self._pacer: threading.Thread | None = None
         self.pacer_scheduling = "not started"  # realtime: what _schedule_pacer obtained
@@ -287,7 +237,7 @@ class GearDynamicsNode(Node):
             return
         self.excitation = msg
         if not self.started and self._observers_ready():
-            with self._lock:
+            with self._executor_lock():
                 if not self.started:
                     self._start()
 
@@ -431,6 +381,7 @@ class GearDynamicsNode(Node):
         window_start, slept = time.monotonic(), 0.0  # overrun watch: time slept in this window [s]
         try:
             while not self._stop.is_set():
+                self._give_way()
                 with self._lock:
                     if not self.started:
                         self._take_excitations()
@@ -459,13 +410,36 @@ class GearDynamicsNode(Node):
                 if delay > 0.0:
                     slept += delay
                     time.sleep(delay)
+                self._give_way()
                 with self._lock:
                     self._tick()
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             if self._stop.is_set() or not rclpy.ok(context=self.context):
                 return  # shutting down: the context went first
             self.get_logger().error(f"realtime pacing thread failed: {exc!r}")
             raise
+
+    @contextmanager
+    def _executor_lock(self) -> Iterator[None]:
+        """The lock, taken by an executor callback (diagnostics, reset, start). The pacer gives way
+        to it (_give_way): a pacer that is behind retakes the lock at once after each tick, and a
+        thread waiting on a lock is not served first, so the callback could wait for as long as the
+        pacer stays behind (a run that cannot keep up would then publish no diagnostics)."""
+        self._executor_waiting.set()
+        try:
+            with self._lock:
+                self._executor_waiting.clear()
+                yield
+        finally:
+            self._executor_waiting.clear()
+
+    def _give_way(self) -> None:
+        """Pacer, before it takes the lock: let an executor callback that waits for it go first."""
+        if not self._executor_waiting.is_set():
+            return
+        until = time.monotonic() + PACER_GIVE_WAY
+        while self._executor_waiting.is_set() and time.monotonic() < until:
+            time.sleep(PACER_GIVE_WAY_POLL)
 
     def _schedule_pacer(self) -> str:
         """Scheduling of the calling (pacing) thread: SCHED_FIFO, else a short EEVDF slice; says which."""
@@ -598,7 +572,7 @@ class GearDynamicsNode(Node):
         return True
 
     def _publish_diagnostics(self) -> None:
-        with self._lock:  # a consistent snapshot; the work below is done outside the lock
+        with self._executor_lock():  # a consistent snapshot; the work below is done outside the lock
             now = time.monotonic()
             step = self.sim.sample.step
             wall0, step0 = self._window
@@ -637,7 +611,7 @@ class GearDynamicsNode(Node):
                                                 self.get_clock().now().to_msg()))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        with self._lock:
+        with self._executor_lock():
             return self._reset(response)
 
     def _reset(self, response: Trigger.Response) -> Trigger.Response:
