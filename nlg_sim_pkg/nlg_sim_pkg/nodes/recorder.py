@@ -18,6 +18,7 @@ that cannot be created or written, a malformed or unknown type in ``topic_types`
 in the graph with no installed definition is refused with one error and the other topics go on.
 A write that fails (disk full) ends the recording with one error (exit 1) and leaves the file
 cut at its last complete chunk: everything written before stays readable.
+Parameters, QoS and diagnostics keys: docs/nodes.md ("recorder").
 """
 
 from __future__ import annotations

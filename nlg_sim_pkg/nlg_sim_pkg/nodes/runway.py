@@ -1,24 +1,10 @@
 """runway node: one seeded runway realisation sampled at the distance travelled (Eqs. 1-6).
 
 Publishes ``nlg_msgs/RunwayExcitation`` on /runway/excitation, stamped with the sample's time.
-
-* ``clock_mode`` realtime or fast (streaming): subscribes the speed command
-  (/nlg/speed_command), integrates the distance travelled with the trapezoid rule on the
-  commanded speed between its own samples (a ramp changes speed, so the profile is sampled at
-  x(t), not at V t), and publishes at ``rate`` on the node clock (with use_sim_time, in fast mode:
-  one sample per 1/rate of sim time as /clock moves, from t = 0). Nothing is published before the
-  first valid speed command. A non-finite, negative or too-large speed (or non-finite
-  acceleration) is rejected with a throttled warning and the last valid command is kept.
-* ``clock_mode`` lockstep (deterministic, ahead of time): the runway is known ahead of time for
-  a given ramp, so nothing about it needs to cross DDS per step on the critical path. At start
-  the node reads the ramp (start_speed, end_speed, rate, hold_before) from the speed-ramp
-  node's parameters and dt from the gear node's (``ramp_node``, ``gear_node``; one service call
-  each), then publishes the samples j = 0, 1, 2, ... stamped exactly t_j = j dt, with
-  x(t_j) = SpeedRamp.distance(t_j) (exact, as core.scenario does), evaluated in vectorised
-  batches, up to ``lookahead`` samples ahead of the last /clock it saw (topped up once half of
-  the look-ahead is used, so a batch is about lookahead/2 samples; QoS reliable,
-  transient-local). A /clock that goes back to 0 (the gear node was reset or restarted) starts
-  the samples over from 0. Ramp time is sim time: t = 0 is the gear node's step 0.
+Streaming (realtime, fast): integrates the distance from the speed command and samples at
+``rate`` (on /clock in fast mode). Lockstep: reads the ramp from speed_ramp's parameters and dt
+from gear_dynamics', and publishes the samples t_j = j dt ahead of /clock, exactly as
+core.scenario computes them. Details and QoS: docs/nodes.md ("runway", "The runway in lockstep").
 """
 
 from __future__ import annotations
@@ -38,9 +24,23 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from ..core.parameters import Spec
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, excitation, psd_for_class
 from .entry_point import run
-from .interfaces import (CLOCK_TOPIC, DEPTH, EXCITATION_TOPIC, GEAR_DT_PARAMETER, GEAR_NODE, RAMP_PARAMETERS,
-                         RUNWAY_NODE, SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, lockstep_qos, ramp_from_parameters,
-                         set_stamp, stamp_ns, to_ns, to_seconds)
+from .interfaces import (
+    CLOCK_TOPIC,
+    DEPTH,
+    EXCITATION_TOPIC,
+    GEAR_DT_PARAMETER,
+    GEAR_NODE,
+    RAMP_PARAMETERS,
+    RUNWAY_NODE,
+    SPEED_COMMAND_TOPIC,
+    SPEED_RAMP_NODE,
+    lockstep_qos,
+    ramp_from_parameters,
+    set_stamp,
+    stamp_ns,
+    to_ns,
+    to_seconds,
+)
 from .ros_params import declare, help_text, load_parameter_set
 
 NAME = RUNWAY_NODE

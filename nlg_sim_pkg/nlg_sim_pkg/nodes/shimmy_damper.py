@@ -1,24 +1,11 @@
 """shimmy_damper node: an example controller in the loop, a rate-feedback damper about the strut axis.
 
-Reads ``nlg_msgs/GearState`` (/gear/state) and answers each state with one
-``nlg_msgs/SteeringTorque`` on /gear/steering_torque:
-
-    T = -gain * yaw_rate, clipped to +/- torque_limit
-
-which is the shimmy damper C_Sh of the model (docs/physics.md, theta row: (C_theta + C_Sh) theta')
-applied from outside, one control period late (it acts on the state published at t_k over the
-steps after it). The torque carries the stamp of the state it answers (t_k): that is the lockstep
-protocol of gear_dynamics (see its docstring), and in realtime/fast modes it is simply the time
-of the measurement. ``gain`` and ``torque_limit`` can be changed while running (refused out of
-range, with the reason).
-
-The torque publisher is reliable and transient-local (``lockstep_qos``), as a lockstep gear with
-``controller_in_loop`` requires: DDS discovers each publisher/subscription pair on its own, so
-this node can get the first state before its torque publisher has matched the gear's
-subscription; a volatile publisher would drop that first answer (and the run would stall on it),
-a transient-local one hands it to the gear when they match. Answers expire after
-``ANSWER_LIFESPAN`` (lifespan QoS), so a gear node started later is not handed an earlier run's
-answers (stamps restart at 0 with each run). Any controller in the loop needs the same QoS.
+Answers each ``nlg_msgs/GearState`` with one ``nlg_msgs/SteeringTorque`` carrying the same stamp:
+T = -gain * yaw_rate, clipped to +/- torque_limit, the model's shimmy damper C_Sh (docs/physics.md)
+applied from outside, one control period late. ``gain`` and ``torque_limit`` can be changed while
+running. It publishes with ``lockstep_qos(lifespan=ANSWER_LIFESPAN)``, which a lockstep gear with
+``controller_in_loop`` requires of any controller: why, and the whole handshake, in docs/nodes.md
+("lockstep", "shimmy_damper").
 """
 
 from __future__ import annotations
@@ -54,7 +41,6 @@ class ShimmyDamperNode(Node):
         self.params = declare(self, SPECS)
         self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, lockstep_qos(lifespan=ANSWER_LIFESPAN))
         self.create_subscription(GearState, STATE_TOPIC, self._on_state, LOCKSTEP_DEPTH)
-        self.answered = 0
         self._out = SteeringTorque()
         self.get_logger().info(f"T = -{self.params['gain']:g} N m s/rad * yaw_rate, "
                                f"|T| <= {self.params['torque_limit']:g} N m")
@@ -66,7 +52,6 @@ class ShimmyDamperNode(Node):
         out.header.frame_id = msg.header.frame_id
         out.torque = damper_torque(msg.yaw_rate, self.params["gain"], self.params["torque_limit"])
         self._pub.publish(out)
-        self.answered += 1
 
 
 def main(args: list[str] | None = None) -> int:
