@@ -8,16 +8,20 @@ SHELL := /bin/bash
 PY := .venv/bin/python
 ROS_ENV = export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( $$$$ % 101 + 1 ))} PYTHONDONTWRITEBYTECODE=1
 
-.PHONY: setup test bench demo
+.PHONY: setup test lint bench demo
 
 ## setup: .venv with the pinned dependencies, nlg_msgs and nlg_sim_pkg (quick when up to date)
 setup:
 	@bash scripts/setup.sh
 
-## test: set-up, then the whole test suite (pytest options: pytest.ini; extra: PYTEST_ARGS=...)
-test: setup
+## test: set-up, then lint (ruff, rules in ruff.toml), then the whole test suite (pytest options: pytest.ini; extra: PYTEST_ARGS=...)
+test: setup lint
 	@$(ROS_ENV); echo "test: ROS_DOMAIN_ID=$$ROS_DOMAIN_ID, discovery LOCALHOST"; \
 	  .venv/bin/pytest tests $(PYTEST_ARGS)
+
+## lint: ruff over the whole tree (needs the set-up)
+lint: setup
+	@.venv/bin/ruff check --quiet . && echo "lint: ruff clean"
 
 ## demo: set-up, then nlg-demo (free-play gear, smooth runway, 20 -> 300 km/h; Ctrl-C stops it; extra: DEMO_ARGS=...)
 demo: setup

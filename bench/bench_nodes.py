@@ -37,8 +37,15 @@ from pathlib import Path
 
 import numpy as np
 
-from nlg_sim_pkg.nodes.interfaces import (DIAGNOSTICS_TOPIC, GEAR_NODE, STATE_TOPIC, TORQUE_TOPIC, stamp_ns,
-                                          status_values, statuses_of)
+from nlg_sim_pkg.nodes.interfaces import (
+    DIAGNOSTICS_TOPIC,
+    GEAR_NODE,
+    STATE_TOPIC,
+    TORQUE_TOPIC,
+    stamp_ns,
+    status_values,
+    statuses_of,
+)
 
 TICKS = os.sysconf("SC_CLK_TCK")
 # (label, controller_in_loop, clock_every): /clock with every state (the default) costs every

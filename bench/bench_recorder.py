@@ -162,7 +162,8 @@ def rss_over_time(tmp: Path) -> None:
     mean_r = sum(r for _, r in fit) / len(fit)
     slope = sum((m - mean_m) * (r - mean_r) for m, r in fit) / sum((m - mean_m) ** 2 for m, _ in fit)
     at_1 = dict(samples)[1.0]
-    print("bench_recorder: RSS at %d Hz: %s" % (RSS_RATE, ", ".join(f"{r:.1f} MiB at {m:g} min" for m, r in samples)))
+    rss = ", ".join(f"{r:.1f} MiB at {m:g} min" for m, r in samples)
+    print(f"bench_recorder: RSS at {RSS_RATE} Hz: {rss}")
     last_m, last_r = samples[-1]
     at_10 = last_r + slope * (10 - last_m)
     print(f"bench_recorder: RSS growth {slope:+.2f} MiB/min over the last minute; extrapolated to 10 min: "

@@ -238,7 +238,8 @@ def main() -> None:
             system = model.first_order(float(speed))
             a, b = system.state_matrix, -system.force_matrix[:, 2]
 
-            def rate(time_s: float, z: np.ndarray, speed: float = float(speed)) -> np.ndarray:
+            def rate(time_s: float, z: np.ndarray, speed: float = float(speed), a: np.ndarray = a,
+                     b: np.ndarray = b) -> np.ndarray:
                 u, _ = table.roll_input(np.array([speed * time_s]), speed)
                 return a @ z + b * u[0]
 

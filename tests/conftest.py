@@ -16,17 +16,16 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 def pytest_configure(config):
     if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
         raise pytest.UsageError(
-            'ROS_AUTOMATIC_DISCOVERY_RANGE must be LOCALHOST (got %r): DDS discovery would leave this '
-            'machine. Run `make test`, or export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.'
-            % os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'))
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE must be LOCALHOST (got {os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')!r}): "
+            'DDS discovery would leave this machine. Run `make test`, or export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.')
     domain = os.environ.get('ROS_DOMAIN_ID', '')
     if not domain.isdigit() or not 1 <= int(domain) <= 101:
         os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 101 + 1)
 
 
 def pytest_report_header(config):
-    return 'ros: ROS_DOMAIN_ID=%s, ROS_AUTOMATIC_DISCOVERY_RANGE=%s, python %s' % (
-        os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], sys.executable)
+    return (f"ros: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}, python {sys.executable}")
 
 
 @pytest.fixture(scope='session')

@@ -27,7 +27,7 @@ def fill(msg, seed: int = 1, frame_id: str = 'nlg'):
 
 def nlg_typestore():
     """rosbags type store for ROS 2 Jazzy plus the nlg_msgs types, read from msg_defs/msg/*.msg."""
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}

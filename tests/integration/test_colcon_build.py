@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import pytest
-
 from package_meta import REPO, console_scripts
 
 PYVER = f'python{sys.version_info.major}.{sys.version_info.minor}'

@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import pytest
-
 from msg_samples import as_dict, fill
 
 PEER = pathlib.Path(__file__).resolve().parents[1] / 'helpers' / 'dds_peer.py'
@@ -32,7 +31,7 @@ def test_gear_state_crosses_processes_over_dds():
     pub = start('pub', topic)
     try:
         sub_out, sub_err = sub.communicate(timeout=TIMEOUT_S + 20)
-        pub_out, pub_err = pub.communicate(timeout=20)
+        _, pub_err = pub.communicate(timeout=20)
     finally:
         for proc in (sub, pub):
             if proc.poll() is None:

@@ -45,11 +45,10 @@ import numpy as np
 
 from .parameters import GearParameters
 
-DOF_NAMES = ("y", "theta", "alpha", "Delta", "psi")
 STATE_NAMES = ("y", "theta", "alpha", "y_dot", "theta_dot", "alpha_dot", "Delta", "psi")
 N_STATES = len(STATE_NAMES)
-# indices into the 8-state vector
-Y, THETA, ALPHA, Y_DOT, THETA_DOT, ALPHA_DOT, DELTA, PSI = range(N_STATES)
+# indices into the 8-state vector (STATE_NAMES) used here
+THETA, Y_DOT, THETA_DOT = (STATE_NAMES.index(n) for n in ("theta", "y_dot", "theta_dot"))
 
 
 class WheelConfiguration(str, Enum):

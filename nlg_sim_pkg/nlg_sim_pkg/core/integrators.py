@@ -56,10 +56,10 @@ class NewmarkStepper:
     For a fixed dt everything but the speed V and the load N' is known in advance: the
     effective matrix d(residual)/du = M[:, q] + K dx + C dv and the predictor's residual matrix
     [C K] are affine in (1, V, N') (:meth:`GearModel.affine_parts`), so a step is a few
-    fixed-size matrix products and one LU solve (numpy's, partial pivoting): a whole
-    GearSimulator.step takes about 16 us in CPython instead of 40 us for the same arithmetic
-    spelled out (the live node steps at 1 kHz). scipy's gesv would save 5 us more, but importing
-    scipy.linalg costs every node 26 MB of memory and 0.17 s of start-up, so the live path stays numpy.
+    fixed-size matrix products and one LU solve (numpy's, partial pivoting), a fraction of the
+    cost of the same arithmetic spelled out per step (the live node steps at 1 kHz). numpy, not
+    scipy.linalg: importing scipy.linalg would cost every live node memory and start-up time for
+    little gain per step (bench/README.md, "Figures behind design choices").
     """
 
     def __init__(self, model: GearModel, dt: float, scheme: NewmarkParameters | None = None) -> None:

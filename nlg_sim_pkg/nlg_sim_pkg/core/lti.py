@@ -19,6 +19,7 @@ nanoseconds per mode and sample, with every modal state kept for the exact peak 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 from scipy.linalg import expm
 from scipy.signal import lfilter
@@ -58,7 +59,7 @@ class ModalStepper:
     dense_input: np.ndarray  # (B, P, 4) Re sum_m w_m b_m J_j(sigma_i) + feedthrough (sigma_i/h)^j
 
     @classmethod
-    def build(cls, model: GearModel, speeds: np.ndarray, step: float) -> "ModalStepper":
+    def build(cls, model: GearModel, speeds: np.ndarray, step: float) -> ModalStepper:
         """Discretise the linear model (N' = N) at every speed of `speeds` (m/s)."""
         speeds = np.asarray(speeds, dtype=float)
         rows = []
@@ -91,7 +92,7 @@ class ModalStepper:
         denominators = np.zeros((count, width, 3))
         lambdas = np.zeros((count, width), complex)
         input_modal = np.zeros((count, width), complex)
-        for i, (p, g, w, _, inv, lam, bm) in enumerate(rows):
+        for i, (p, g, w, _, _inv, lam, bm) in enumerate(rows):
             n = p.size
             poles[i, :n], gains[i, :n], weights[i, :n] = p, g, w
             lambdas[i, :n], input_modal[i, :n] = lam, bm
@@ -120,7 +121,7 @@ class ModalStepper:
         """
         return (eta @ self.dense_decay[index].T).real + coefficients @ self.dense_input[index].T
 
-    def response(self, index: int, u: np.ndarray, du: np.ndarray) -> "Response":
+    def response(self, index: int, u: np.ndarray, du: np.ndarray) -> Response:
         """System `index` from rest, driven by the samples u, du (R, K+1) of R runs at t_k = k h
         (the runs share the system, e.g. several runways at one speed).
 

@@ -13,9 +13,10 @@ its unit and the allowed range.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
@@ -175,7 +176,7 @@ class GearParameters:
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
-    def with_changes(self, **changes: float) -> "GearParameters":
+    def with_changes(self, **changes: float) -> GearParameters:
         """A copy with some coefficients replaced (for studies and calibrated presets)."""
         unknown = set(changes) - {f.name for f in fields(self)}
         if unknown:

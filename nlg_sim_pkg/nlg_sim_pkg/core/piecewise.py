@@ -83,7 +83,7 @@ class FreePlayStepper:
 
     @classmethod
     def build(cls, model: GearModel, speeds: np.ndarray, runways: int, step: float,
-              substeps: int = SUBSTEPS) -> "FreePlayStepper":
+              substeps: int = SUBSTEPS) -> FreePlayStepper:
         if model.torsion is not Torsion.FREE_PLAY:
             raise ValueError("FreePlayStepper needs the free-play torsion model")
         p = model.params

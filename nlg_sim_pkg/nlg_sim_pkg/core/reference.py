@@ -8,8 +8,8 @@ location), so the piecewise-linear right-hand side never spoils its order. Used 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp

@@ -30,7 +30,7 @@ class RollMomentGrid:
     mean_curvature: np.ndarray  # (Z''_left + Z''_right) / 2 [1/m]
 
     @classmethod
-    def build(cls, runway: RunwayRealisation, length: float, roll_stiffness: float) -> "RollMomentGrid":
+    def build(cls, runway: RunwayRealisation, length: float, roll_stiffness: float) -> RollMomentGrid:
         """Tabulate the runway over [0, length] m for K_alpha = roll_stiffness [N m/rad]."""
         cutoff = float(max(runway.left.spatial_frequency.max(), runway.right.spatial_frequency.max()))
         left = TrackGrid.sample(runway.left, length, cutoff)
@@ -48,7 +48,7 @@ class RollMomentGrid:
         """The Hermite read-back basis at x: shareable by tables on the same grid (same_grid)."""
         return hermite_basis(self.spacing, self.moment.size, x)
 
-    def same_grid(self, other: "RollMomentGrid") -> bool:
+    def same_grid(self, other: RollMomentGrid) -> bool:
         return self.spacing == other.spacing and self.moment.size == other.moment.size
 
     def roll_input(self, x: np.ndarray, speed: float | np.ndarray,

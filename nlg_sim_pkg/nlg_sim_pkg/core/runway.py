@@ -18,18 +18,15 @@ Modelling choices and their reasons are in docs/runway.md. SI units throughout; 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 AmplitudeScaling = Literal["consistent", "literal"]
 FrequencySpacing = Literal["jittered", "midpoint"]
-
-#: Proposed default spatial cut-off w_o [cycle/m] (wavelength 0.5 m); the paper gives none.
-#: The parameter file is the authority; this is only the documented proposal (docs/runway.md).
-DEFAULT_CUTOFF: float = 2.0
 
 #: Default number of sinusoids per track (bin width w_o / 1000 = 0.002 cycle/m at w_o = 2).
 DEFAULT_COMPONENTS: int = 1000

@@ -87,7 +87,8 @@ def critical_speeds(
             if guess_low.imag < 0 and guess_high.imag < 0:
                 continue  # the conjugate of a mode already reported
 
-            def real_part(v: float) -> float:
+            def real_part(v: float, low: float = low, high: float = high, guess_low: complex = guess_low,
+                          guess_high: complex = guess_high) -> float:
                 guess = guess_low + (guess_high - guess_low) * (v - low) / (high - low)
                 values = eigenvalues(model, v)
                 nearest = values[np.argmin(np.abs(values - guess))]

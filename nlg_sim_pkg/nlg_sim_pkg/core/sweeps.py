@@ -18,18 +18,18 @@ the step only has to resolve the input, not hit the crest.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Mapping
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .gear_model import THETA, GearModel, Torsion
-from .simulation import STATE_BOUNDS
 from .lti import ModalStepper, Response, hermite_coefficients
 from .piecewise import GAP, FreePlayStepper
 from .roll_moment_grid import RollMomentGrid
 from .runway import RunwayRealisation
+from .simulation import STATE_BOUNDS
 
 Progress = Callable[[float], None]
 G_STANDARD = 9.80665
@@ -61,8 +61,9 @@ def refined_peak(values: np.ndarray) -> np.ndarray:
 
 
 def _single_blas_thread(sweep: Callable[..., PeakSweep]) -> Callable[..., PeakSweep]:
-    """Run a sweep with one BLAS thread: its GEMMs are small (a few modes x one run) and
-    OpenBLAS threads on 2 cores made the linear sweep 2.3x slower (8.0 s against 3.5 s, bench)."""
+    """Run a sweep with one BLAS thread: its GEMMs are small (a few modes x one run), and for such
+    products OpenBLAS's threads cost more in hand-offs than they win
+    (bench/README.md, "Figures behind design choices")."""
     def wrapped(*args: object, **kwargs: object) -> PeakSweep:
         with threadpool_limits(limits=1, user_api="blas"):
             return sweep(*args, **kwargs)

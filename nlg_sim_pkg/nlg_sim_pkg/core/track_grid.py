@@ -49,7 +49,7 @@ class TrackGrid:
 
     @classmethod
     def sample(cls, track: TrackProfile, length: float, cutoff: float,
-               points_per_wavelength: int = POINTS_PER_CUTOFF_WAVELENGTH) -> "TrackGrid":
+               points_per_wavelength: int = POINTS_PER_CUTOFF_WAVELENGTH) -> TrackGrid:
         """Evaluate the track exactly on [0, length] (plus one spacing) with h = 1/(w_o n)."""
         if not (np.isfinite(length) and length >= 0):
             raise ValueError(f"length must be finite and >= 0 m, got {length}")

@@ -56,10 +56,10 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         executor = EventsExecutor() if events_executor else SingleThreadedExecutor()
         executor.add_node(node)
         # what is built by now (modules, the node, its entities) lives as long as the process: move
-        # it out of the cyclic garbage collector's reach. A full (gen-2) pass over these ~35k
-        # objects holds the GIL for 10-30 ms (gc.collect(2) after start: 31 ms in the gear node),
-        # a stall of every thread, the realtime pacer's included. CPython runs one only once the
-        # survivors since the last reach a quarter of them (not within a 20-s run, but over hours).
+        # it out of the cyclic garbage collector's reach. A full (gen-2) pass over these tens of
+        # thousands of objects holds the GIL for milliseconds, a stall of every thread, the realtime
+        # pacer's included. CPython runs one only once the survivors since the last reach a quarter
+        # of them: rarely, but over hours of running it would.
         gc.freeze()
         while rclpy.ok() and not interrupted and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)

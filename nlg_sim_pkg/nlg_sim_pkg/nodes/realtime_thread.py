@@ -68,7 +68,8 @@ def set_slice(ns: int) -> str | None:
     """sched_setattr: SCHED_OTHER with a custom EEVDF slice (sched_runtime; the kernel clamps it to
     0.1-100 ms) for the calling thread (Linux >= 6.12, no privilege needed). On a busy machine a
     waking thread with a short slice gets the CPU at once instead of after the running task's
-    slice (about 3 ms): this is what keeps the realtime tick lateness low (bench/bench_nodes.py).
+    (default) slice: this keeps the realtime tick lateness low where SCHED_FIFO is refused
+    (bench/bench_nodes.py measures both).
     None when done, else why not."""
     number = _SYS_SCHED_SETATTR.get(os.uname().machine)
     if number is None:

@@ -1,6 +1,6 @@
 """GearState and RunwayExcitation as CDR bytes: the gear node's fast path past the message classes.
 
-At a state every 1 ms the generated Python message classes cost more than the physics: filling
+At a state every physics step the generated Python message classes cost more than the physics: filling
 a GearState (a property setter per field) and rclpy's conversion to C before serialising, and on
 the way in the conversion of each RunwayExcitation to Python objects (Header, Time, ...). The
 node therefore writes GearState as CDR bytes itself (publish() of bytes is rclpy's raw path)
@@ -52,7 +52,7 @@ class StateWire:
             data = self.pack(12 * 1_000_000_000 + 345_678_901, True, False, doubles, 2**40 + 3)
             return (len(data) == len(serialize_message(msg))
                     and deserialize_message(data, GearState) == msg)
-        except Exception:  # noqa: BLE001 - any failure means: do not use it
+        except Exception:
             return False
 
 
@@ -91,7 +91,7 @@ def excitation_parser_agrees_with_rclpy() -> bool:
             setattr(msg, name, value)
         try:
             parsed = parse_excitation(serialize_message(msg))
-        except Exception:  # noqa: BLE001
+        except Exception:
             return False
         if parsed is None or parsed != Excitation(True, *values):
             return False

@@ -28,9 +28,10 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from mcap.writer import CompressionType, Writer
 
@@ -40,7 +41,6 @@ from .errors import BagError
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 PROFILE = "ros2"
 LIBRARY = "nlg_sim_pkg recorder (mcap-python)"
-BAG_FILES = ("metadata.yaml", ".mcap")  # what an emptied (overwritten) bag directory may hold
 
 
 class _RawFile:
@@ -93,7 +93,7 @@ class _Span:
         self.first = t if self.first is None else min(self.first, t)
         self.last = t if self.last is None else max(self.last, t)
 
-    def merge(self, other: "_Span") -> None:
+    def merge(self, other: _Span) -> None:
         for t in (other.first, other.last):
             if t is not None:
                 self.add(t)

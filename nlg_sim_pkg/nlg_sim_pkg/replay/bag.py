@@ -8,9 +8,10 @@ classes are needed: a bag recorded elsewhere with types this machine does not kn
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import yaml
 from mcap.exceptions import McapError

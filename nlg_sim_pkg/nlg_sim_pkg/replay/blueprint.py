@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import rerun as rr
 import rerun.blueprint as rrb
 
 from . import plots

@@ -17,8 +17,9 @@ to the earliest of these times over all topics, so it starts at 0 and is a durat
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -122,7 +123,7 @@ def _compile(message: Any) -> tuple[list[str], Callable[[Any], tuple[float, ...]
             exprs.append(f"{attr}[0]")
         else:
             exprs.append(attr)
-    fn = eval("lambda m: (" + ", ".join(exprs) + ",)")  # noqa: S307 - built from the schema's field names
+    fn = eval("lambda m: (" + ", ".join(exprs) + ",)")
     return paths, fn, skipped
 
 

@@ -16,7 +16,6 @@ import tempfile
 from pathlib import Path
 
 PACKAGES = ("xvfb", "mesa-vulkan-drivers", "libgl1-mesa-dri", "xauth")
-VULKAN_ICD_GLOB = "/usr/share/vulkan/icd.d/lvp_icd*.json"
 # The X screen is far larger than the window so that the pointer (at the screen's centre) is
 # outside the window: no hover tooltip in the shot.
 SCREEN = "6800x4000x24"

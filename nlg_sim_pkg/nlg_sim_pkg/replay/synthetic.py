@@ -20,8 +20,16 @@ import numpy as np
 from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
-from ..nodes.interfaces import (DIAGNOSTICS_TOPIC, EXCITATION_TOPIC, GEAR_NODE, HARDWARE_ID, STATE_FRAME_ID,
-                                STATE_TOPIC, stamp_fields, status_name)
+from ..nodes.interfaces import (
+    DIAGNOSTICS_TOPIC,
+    EXCITATION_TOPIC,
+    GEAR_NODE,
+    HARDWARE_ID,
+    STATE_FRAME_ID,
+    STATE_TOPIC,
+    stamp_fields,
+    status_name,
+)
 from ..recording.message_definitions import DefinitionSource
 
 GEAR_TYPE = "nlg_msgs/msg/GearState"

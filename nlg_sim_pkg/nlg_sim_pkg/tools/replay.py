@@ -20,11 +20,11 @@ import argparse
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
-from ..replay import screenshot
 from ..recording.errors import BagError
+from ..replay import screenshot
 from ..replay.convert import convert
 
 LOCALHOST = "127.0.0.1"
