@@ -1,12 +1,9 @@
-"""Describing-function limit cycles (issue 3, optional): the dead-zone gain, and the estimate
-against the exact free-play time runs (DOP853 with restarts at every contact)."""
+"""Describing-function limit cycles: the dead-zone gain, and the estimate against the exact
+free-play time runs (DOP853 with restarts at every contact)."""
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,6 +13,7 @@ from nlg_sim_pkg.core.gear_model import GearModel, Torsion
 from nlg_sim_pkg.core.parameters import GearParameters
 from nlg_sim_pkg.core.reference import reference_solution
 from nlg_sim_pkg.core.simulation import StepInputs
+from nlg_sim_pkg.core.stability import critical_speeds
 
 
 def test_dead_zone_gain_is_the_first_harmonic_of_the_free_play_moment() -> None:
@@ -38,7 +36,9 @@ def test_dead_zone_gain_is_the_first_harmonic_of_the_free_play_moment() -> None:
 
 def test_no_limit_cycle_below_the_in_gap_onset(gear: GearParameters) -> None:
     model = GearModel(gear, torsion=Torsion.FREE_PLAY)
-    assert limit_cycle(model, 5 / 3.6) is None  # the in-gap system is stable below 10.77 km/h
+    onset = [c for c in critical_speeds(GearModel(gear, torsion=Torsion.IN_GAP), 600 / 3.6) if c.onset][0]
+    assert 5 < onset.speed_kmh < 11 < 1.03 * onset.speed_kmh  # 5 km/h below the onset, 11 km/h just above
+    assert limit_cycle(model, 5 / 3.6) is None
     just_above = limit_cycle(model, 11 / 3.6)
     assert just_above is not None and gear.theta_fp < just_above.yaw_amplitude < 1.05 * gear.theta_fp
 
@@ -56,20 +56,22 @@ def test_describing_function_matches_the_exact_limit_cycle(gear: GearParameters,
     settled = run.state[t >= 1.5, 1]
     amplitude = float(np.max(np.abs(settled)))
     frequency = np.count_nonzero(np.diff(np.sign(settled)) != 0) / 2 / 1.0
-    # first-harmonic balance of a sinusoid cut by the contacts: a few percent (measured 1-4 %)
+    # the first-harmonic balance ignores the higher harmonics of a sinusoid cut by the
+    # contacts, so it is only good to a few percent
     assert estimate.yaw_amplitude == pytest.approx(amplitude, rel=0.06)
     assert estimate.frequency == pytest.approx(frequency, rel=0.06)
     assert amplitude > gear.theta_fp  # a real cycle into contact, not a decayed transient
 
 
-def test_limit_cycle_cli_json() -> None:
-    result = subprocess.run([sys.executable, "-m", "nlg_sim_pkg.tools.analyze", "limit-cycle", "--speeds-kmh", "5,54",
-                             "--json"], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    data = json.loads(result.stdout)
+def test_limit_cycle_cli_json(analyze, gear: GearParameters) -> None:
+    result = analyze("limit-cycle", "--speeds-kmh", "5,54", "--json")
+    assert result.code == 0, result.err
+    data = result.json()
     assert data["yaw_amplitude_rad"][0] is None and data["yaw_amplitude_rad"][1] > data["theta_fp_rad"]
     assert 15 < data["frequencies_hz"][1] < 30
-    text = subprocess.run([sys.executable, "-m", "nlg_sim_pkg.tools.analyze", "limit-cycle", "--speeds-kmh", "5,54"],
-                          capture_output=True, text=True, timeout=120)
-    assert text.returncode == 0, text.stderr
-    assert "yaw_amplitude_rad: -, " in text.stdout  # no cycle at 5 km/h, shown as a dash
+    estimate = limit_cycle(GearModel(gear, torsion=Torsion.FREE_PLAY), 54 / 3.6)
+    assert estimate is not None
+    assert data["yaw_amplitude_rad"][1] == estimate.yaw_amplitude and data["frequencies_hz"][1] == estimate.frequency
+    text = analyze("limit-cycle", "--speeds-kmh", "5,54")
+    assert text.code == 0, text.err
+    assert "yaw_amplitude_rad: -, " in text.out  # no cycle at 5 km/h, shown as a dash

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.linalg
 from scipy.optimize import linear_sum_assignment
 
 from nlg_sim_pkg.core.gear_model import GearModel, Torsion, free_play_moment
@@ -14,29 +13,6 @@ from nlg_sim_pkg.core.parameters import GearParameters
 from nlg_sim_pkg.core.stability import NEUTRAL_TOLERANCE, eigenvalues
 
 KMH = 1 / 3.6
-
-
-def pencil_eigenvalues(model: GearModel, speed: float) -> np.ndarray:
-    """Finite eigenvalues of det(lambda^2 M + lambda C + K) = 0 by companion linearisation."""
-    s = model.second_order(speed)
-    n = 5
-    a = np.block([[np.zeros((n, n)), np.eye(n)], [-s.stiffness, -s.damping]])
-    b = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), s.mass]])
-    values = scipy.linalg.eig(a, b, right=False)
-    return values[np.isfinite(values)]
-
-
-@pytest.mark.parametrize("torsion", [Torsion.LINEAR, Torsion.IN_GAP])
-@pytest.mark.parametrize("wheels", ["dual", "single"])
-@pytest.mark.parametrize("speed_kmh", [10.0, 100.0, 280.0])
-def test_first_order_equals_singular_mass_pencil(gear: GearParameters, torsion: Torsion, wheels: str, speed_kmh: float) -> None:
-    model = GearModel(gear, wheels=wheels, torsion=torsion)
-    first = eigenvalues(model, speed_kmh * KMH)
-    pencil = pencil_eigenvalues(model, speed_kmh * KMH)
-    assert pencil.size == 8  # 10 - 2 infinite (the two massless tyre rows)
-    distance = np.abs(first[:, None] - pencil[None, :])
-    rows, cols = linear_sum_assignment(distance)
-    assert np.all(distance[rows, cols] <= 1e-7 * np.abs(first[rows]) + 1e-6)
 
 
 def test_uncoupled_modes_have_the_table1_frequencies_and_damping(gear: GearParameters) -> None:
@@ -95,16 +71,34 @@ def test_free_play_law_eq24() -> None:
     assert np.array_equal(moment, expected)
 
 
-def test_eigenvalues_match_an_independent_derivation(gear: GearParameters) -> None:
-    # 10-digit eigenvalues at V = 100 km/h from a second, independent derivation of the scalar
-    # Eqs 14-24 (a review session; pencil of the singular-mass system), same resolved values.
-    expected = {
-        Torsion.LINEAR: [-878.9159487, -132.7023569, complex(-40.57052140, 1322.085869),
-                         complex(-20.34165860, 172.5777668), complex(-14.41359434, 589.0877541)],
-        Torsion.IN_GAP: [-878.9130068, -168.7489465, complex(-40.59727156, 1321.438157),
-                         complex(-29.93764173, 196.1985544), complex(13.23096276, 106.8653780)],
-    }
-    for torsion, values in expected.items():
-        ours = eigenvalues(GearModel(gear, torsion=torsion), 100 / 3.6)
-        for value in values:
-            assert np.min(np.abs(ours - value)) < 1e-8 * abs(value)
+@pytest.mark.parametrize("torsion", [Torsion.LINEAR, Torsion.IN_GAP])
+@pytest.mark.parametrize("wheels", ["dual", "single"])
+@pytest.mark.parametrize("speed_kmh", [10.0, 100.0, 280.0])
+def test_matrices_and_eigenvalues_match_the_scalar_equations(gear: GearParameters, independent, torsion: Torsion,
+                                                             wheels: str, speed_kmh: float) -> None:
+    # conftest's second derivation writes Eqs 14-24 out term by term: the matrices must be the
+    # same to round-off, and the 8-state spectrum the finite roots of its quadratic pencil
+    model = GearModel(gear, wheels=wheels, torsion=torsion)
+    speed = speed_kmh * KMH
+    s = model.second_order(speed)
+    for ours, theirs in zip((s.mass, s.damping, s.stiffness),
+                            independent.matrices(gear, speed, wheels=wheels, torsion=torsion.value)):
+        assert np.max(np.abs(ours - theirs)) <= 1e-12 * np.max(np.abs(theirs))
+    ours = eigenvalues(model, speed)
+    theirs = independent.eigenvalues(gear, speed, wheels=wheels, torsion=torsion.value)
+    assert theirs.size == ours.size == 8
+    distance = np.abs(ours[:, None] - theirs[None, :])
+    rows, cols = linear_sum_assignment(distance)
+    assert np.all(distance[rows, cols] < 1e-8 * np.abs(theirs[cols]))
+
+
+def test_the_printed_eq25_variant_differs_from_the_scalar_equations_only_by_its_slips(gear: GearParameters,
+                                                                                    independent) -> None:
+    from nlg_sim_pkg.core.gear_model import Equations
+
+    s = GearModel(gear, equations=Equations.PRINTED_EQ25).second_order(100 * KMH)
+    m, c, k = independent.matrices(gear, 100 * KMH, printed_eq25=True)
+    # the independent version keeps the printed sign of row Delta, -(Eq. 17); the code uses +Eq. 17
+    flip = np.diag([1.0, 1.0, 1.0, -1.0, 1.0])
+    for ours, theirs in ((s.mass, flip @ m), (s.damping, flip @ c), (s.stiffness, flip @ k)):
+        assert np.max(np.abs(ours - theirs)) <= 1e-12 * np.max(np.abs(theirs))

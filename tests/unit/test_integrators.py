@@ -51,7 +51,7 @@ def test_free_decay_of_a_mode_matches_its_eigenvalue(gear: GearParameters) -> No
     model = GearModel(gear)
     speed = 100 / 3.6
     values, vectors = np.linalg.eig(model.first_order(speed).state_matrix)
-    mode = np.argmin(np.abs(values - complex(-20.34, 172.58)))  # strut lateral mode
+    mode = np.argmin(np.abs(values - 1j * gear.lateral_frequency))  # the strut lateral mode
     lam, vec = values[mode], vectors[:, mode] * (1e-3 / abs(vectors[0, mode]))
     z0 = vec.real
     dt, duration = 5e-5, 0.25
@@ -93,7 +93,7 @@ def test_free_play_step_is_the_exact_root() -> None:
 
 
 def test_unstable_run_is_stopped_before_a_non_finite_state(gear: GearParameters) -> None:
-    model = GearModel(gear, torsion=Torsion.IN_GAP)  # unstable above 10.8 km/h
+    model = GearModel(gear, torsion=Torsion.IN_GAP)  # unstable at SPEED (test_stability)
     z0 = np.zeros(8)
     z0[1] = 1e-3
     sim = GearSimulator(model, 5e-4, initial_state=z0, initial_inputs=StepInputs(speed=SPEED))

@@ -5,9 +5,8 @@ of it: "CDR message size mismatch")."""
 import importlib
 
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
-
 from msg_samples import MSG_NAMES, as_dict, fill, nlg_typestore
+from rclpy.serialization import deserialize_message, serialize_message
 
 EXPECTED = {'GearState', 'RunwayExcitation', 'SteeringTorque', 'SpeedCommand'}
 

@@ -9,8 +9,13 @@ from nlg_msgs.msg import GearState, RunwayExcitation
 from rclpy.serialization import deserialize_message, serialize_message
 
 from nlg_sim_pkg.nodes.interfaces import STATE_FRAME_ID
-from nlg_sim_pkg.nodes.wire import (STATE_DOUBLES, Excitation, StateWire, excitation_parser_agrees_with_rclpy,
-                                    parse_excitation)
+from nlg_sim_pkg.nodes.wire import (
+    STATE_DOUBLES,
+    Excitation,
+    StateWire,
+    excitation_parser_agrees_with_rclpy,
+    parse_excitation,
+)
 
 
 def test_state_doubles_are_the_float64_fields_of_gear_state_in_order():

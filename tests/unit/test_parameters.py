@@ -26,7 +26,7 @@ def test_table1_values_and_resolution(gear: parameters.GearParameters) -> None:
 
 
 def test_uncoupled_frequencies_implied_by_table1(gear: parameters.GearParameters) -> None:
-    # omega_S = sqrt(K_S/m) = 157.08 rad/s = 25.0 Hz; Omega = 3 puts torsion at 75 Hz
+    # Table 1's K_S and m make omega_S = sqrt(K_S/m) a round 25 Hz; Omega = 3 puts torsion at 75 Hz
     assert gear.lateral_frequency / (2 * math.pi) == pytest.approx(25.0, rel=1e-5)
     assert gear.torsional_frequency / gear.lateral_frequency == pytest.approx(3.0, rel=1e-12)
     assert gear.K_theta == pytest.approx(gear.I * (3 * math.sqrt(542.83e3 / 22.0)) ** 2)

@@ -55,7 +55,7 @@ def test_analytic_variances_equal_quadrature(name: str) -> None:
     psd = psd_for_class(name, CUTOFF)
     for method, power in ((psd.variance, 0), (psd.slope_variance, 2),
                           (psd.curvature_variance, 4)):
-        numeric, _ = integrate.quad(lambda w: (2 * np.pi * w) ** power * psd.density(w),
+        numeric, _ = integrate.quad(lambda w, power=power: (2 * np.pi * w) ** power * psd.density(w),
                                     0.0, CUTOFF, epsabs=0, epsrel=1e-12)
         assert method() == pytest.approx(numeric, rel=1e-9, abs=1e-300)
 

@@ -42,20 +42,36 @@ def test_onset_and_restabilisation_are_both_found(gear: GearParameters) -> None:
         assert (before < 0 < after) if c.onset else (after < 0 < before)
 
 
-def test_baseline_linear_result_is_reported_not_tuned(gear: GearParameters) -> None:
+def test_baseline_linear_result_is_reported_not_tuned(gear: GearParameters, independent) -> None:
     # With Table 1 and the documented assumptions the linear model is stable to 600 km/h
     # (docs/reproduction.md discusses why the paper's 280 km/h does not follow). This test
     # pins the finding so that a silent parameter change cannot move it unnoticed.
     crossings = critical_speeds(GearModel(gear), max_speed=600 / 3.6)
     assert [c for c in crossings if c.onset] == []
+    assert independent.first_onset(gear, high_kmh=600.0) is None
 
 
-def test_printed_eq25_slips_alone_create_an_instability(gear: GearParameters) -> None:
-    # The printed matrix (K_Delta missing in row 1, a spurious R in row 4) goes unstable at
-    # 153.35 km/h, 92.47 Hz, as an independent derivation found; the scalar equations do not.
+def test_in_gap_onset_matches_a_bisection_on_the_scalar_equations(gear: GearParameters, independent) -> None:
+    # the tracked-and-refined crossing against the plain sign change of the largest real part
+    # of conftest's second derivation (the code counts |Re| < 1e-7 1/s as neutral: 1e-7 rel. is ample)
+    onset = [c for c in critical_speeds(GearModel(gear, torsion=Torsion.IN_GAP), max_speed=600 / 3.6) if c.onset][0]
+    derived = independent.first_onset(gear, high_kmh=600.0, torsion="in-gap")
+    assert derived is not None
+    speed_kmh, frequency = derived
+    assert onset.speed_kmh == pytest.approx(speed_kmh, rel=1e-7)
+    assert onset.frequency == pytest.approx(frequency, rel=1e-7)
+
+
+def test_printed_eq25_slips_alone_create_an_instability(gear: GearParameters, independent) -> None:
+    # The printed matrix (K_Delta missing in row 1, a spurious R in row 4) goes unstable below
+    # 600 km/h (docs/physics.md quotes the speed); the scalar equations do not
+    # (test_baseline_linear_result_is_reported_not_tuned).
     from nlg_sim_pkg.core.gear_model import Equations
 
     printed = GearModel(gear, equations=Equations.PRINTED_EQ25)
     onsets = [c for c in critical_speeds(printed, max_speed=600 / 3.6) if c.onset]
-    assert onsets[0].speed_kmh == pytest.approx(153.35, abs=0.02)
-    assert onsets[0].frequency == pytest.approx(92.47, abs=0.02)
+    derived = independent.first_onset(gear, high_kmh=600.0, printed_eq25=True)
+    assert derived is not None and onsets
+    speed_kmh, frequency = derived
+    assert onsets[0].speed_kmh == pytest.approx(speed_kmh, rel=1e-7)
+    assert onsets[0].frequency == pytest.approx(frequency, rel=1e-7)

@@ -1,4 +1,4 @@
-"""Batched sweeps against the DOP853 reference: peaks within 0.1 % (issue 3), 1 ms Newmark is not."""
+"""Batched sweeps against the DOP853 reference: peaks within 0.1 %, which 1 ms Newmark steps miss."""
 
 from __future__ import annotations
 
@@ -70,7 +70,7 @@ def test_linear_sweep_peaks_within_0p1_percent_of_reference_and_1ms_newmark_is_n
     assert sweep.peak_lateral_acceleration[0, 0] == pytest.approx(peak, rel=1e-3)
     sim = GearSimulator(model, 1e-3, initial_inputs=inputs(0.0))
     coarse = max(abs(sim.step(inputs(k * 1e-3)).lateral_acceleration) for k in range(1, int(DURATION / 1e-3) + 1))
-    assert abs(coarse / peak - 1) > 0.01  # the issue's point: 1 ms is far too coarse
+    assert abs(coarse / peak - 1) > 0.01  # why the sweeps step finer: 1 ms is far too coarse
 
 
 def test_each_runway_speed_pair_equals_its_own_run(gear: GearParameters, runways: dict[str, RunwayRealisation]) -> None:
@@ -175,8 +175,9 @@ def test_a_grazing_excursion_inside_one_step_is_flagged(gear: GearParameters) ->
 def test_a_diverging_free_play_run_is_reported_not_returned(gear: GearParameters) -> None:
     from nlg_sim_pkg.core.gear_model import Equations
 
-    # the printed Eq. 25 (slips included) is unstable from 153 km/h: with free play the engaged
-    # system grows without bound there, while 100 km/h stays bounded
+    # the printed Eq. 25 (slips included) is stable at 100 km/h and unstable at 250 km/h (its
+    # onset: test_stability): with free play the engaged system grows without bound at 250 km/h,
+    # while 100 km/h stays bounded
     model = GearModel(gear, torsion=Torsion.FREE_PLAY, equations=Equations.PRINTED_EQ25)
     sweep = free_play_peak_sweep(model, np.array([100.0, 250.0]) / 3.6, {"none": None}, 3.0,
                                  initial_yaw=2 * gear.theta_fp, chunk_steps=200)
