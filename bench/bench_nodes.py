@@ -42,10 +42,10 @@ from nlg_sim_pkg.nodes.interfaces import (
     GEAR_NODE,
     STATE_TOPIC,
     TORQUE_TOPIC,
-    stamp_ns,
     status_values,
     statuses_of,
 )
+from nlg_sim_pkg.stamps import stamp_ns
 
 TICKS = os.sysconf("SC_CLK_TCK")
 # (label, controller_in_loop, clock_every): /clock with every state (the default) costs every

@@ -14,17 +14,11 @@ from nlg_sim_pkg.nodes.interfaces import (
     RAMP_PARAMETERS,
     numeric_values,
     ramp_from_parameters,
-    set_stamp,
-    split_ns,
-    stamp_fields,
-    stamp_ns,
-    stamp_seconds,
     status_name,
     status_values,
     statuses_of,
-    to_ns,
-    to_seconds,
 )
+from nlg_sim_pkg.stamps import set_stamp, split_ns, stamp_fields, stamp_ns, stamp_seconds, to_ns, to_seconds
 
 NS = [0, 1, 999_999_999, 1_000_000_000, 1_000_000_001, 12 * 10**9 + 345_678_901, 2**31 * 10**9 - 1, 2**63 - 1,
       -1, -999_999_999, -1_000_000_000, -1_500_000_000]

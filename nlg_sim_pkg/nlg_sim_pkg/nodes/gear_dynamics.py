@@ -38,6 +38,7 @@ from std_srvs.srv import Trigger
 from ..core.gear_model import N_STATES, GearModel
 from ..core.parameters import Spec
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
+from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
 from .interfaces import (
     CLOCK_TOPIC,
@@ -52,10 +53,6 @@ from .interfaces import (
     TORQUE_TOPIC,
     diagnostic_array,
     lockstep_qos,
-    set_stamp,
-    stamp_ns,
-    to_ns,
-    to_seconds,
 )
 from .realtime_thread import describe, set_fifo, set_ordinary, set_slice, set_timer_slack
 from .ros_params import declare, help_text, load_parameter_set

@@ -1,9 +1,10 @@
-"""The protocol between the nodes: names, QoS, stamps and /diagnostics, each defined here once.
+"""The protocol between the nodes: names, QoS and /diagnostics, each defined here once.
 
 The nodes, the tools that talk to them (nlg-demo, the benchmark, the tests) and the replay of
 their bags take these from here rather than from a peer node. Importing this module needs no
 ROS: the QoS and /diagnostics builders import rclpy and diagnostic_msgs when called, so the
-bag writer and the replay (no ROS runtime) can use the names and the stamp arithmetic too.
+replay (no ROS runtime) can use the names too. The stamp arithmetic (ns <-> sec/nanosec) is
+nlg_sim_pkg.stamps, below both the nodes and the bag writer.
 """
 
 from __future__ import annotations
@@ -65,45 +66,6 @@ def lockstep_qos(lifespan: float | None = None) -> QoSProfile:
     if lifespan is not None:
         qos.lifespan = Duration(seconds=lifespan)
     return qos
-
-
-# --- stamps: integer nanoseconds <-> builtin_interfaces/Time (sec, nanosec) <-> seconds --------
-NS_PER_S = 1_000_000_000
-
-
-def split_ns(ns: int) -> tuple[int, int]:
-    """Integer nanoseconds as (sec, nanosec), nanosec in [0, 1e9) (a negative time has sec < 0)."""
-    return ns // NS_PER_S, ns % NS_PER_S
-
-
-def stamp_ns(stamp: Any) -> int:
-    """A builtin_interfaces/Time (a header stamp or /clock; anything with sec and nanosec) in ns."""
-    return stamp.sec * NS_PER_S + stamp.nanosec
-
-
-def set_stamp(stamp: Any, ns: int) -> None:
-    """Set a builtin_interfaces/Time (in place) to ns."""
-    stamp.sec, stamp.nanosec = split_ns(ns)
-
-
-def stamp_fields(ns: int) -> dict[str, int]:
-    """ns as the fields of a builtin_interfaces/Time, for messages written as dicts."""
-    sec, nanosec = split_ns(ns)
-    return {"sec": sec, "nanosec": nanosec}
-
-
-def stamp_seconds(stamp: Any) -> float:
-    """A builtin_interfaces/Time (or Duration) in seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def to_ns(seconds: float) -> int:
-    """Seconds as integer nanoseconds, rounded (a step dt and its stamps k dt_ns)."""
-    return round(seconds * NS_PER_S)
-
-
-def to_seconds(ns: int) -> float:
-    return ns * 1e-9
 
 
 # --- /diagnostics ---------------------------------------------------------------------------

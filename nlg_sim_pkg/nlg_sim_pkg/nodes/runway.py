@@ -23,6 +23,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..core.parameters import Spec
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, excitation, psd_for_class
+from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
 from .interfaces import (
     CLOCK_TOPIC,
@@ -36,10 +37,6 @@ from .interfaces import (
     SPEED_RAMP_NODE,
     lockstep_qos,
     ramp_from_parameters,
-    set_stamp,
-    stamp_ns,
-    to_ns,
-    to_seconds,
 )
 from .ros_params import declare, help_text, load_parameter_set
 

@@ -21,8 +21,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ..core.parameters import Spec
+from ..stamps import to_seconds
 from .entry_point import run
-from .interfaces import DEPTH, SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, ramp_from_parameters, to_seconds
+from .interfaces import DEPTH, SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, ramp_from_parameters
 from .ros_params import declare, help_text
 
 NAME = SPEED_RAMP_NODE

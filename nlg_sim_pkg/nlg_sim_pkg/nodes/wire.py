@@ -17,7 +17,7 @@ from typing import NamedTuple
 from nlg_msgs.msg import GearState, RunwayExcitation
 from rclpy.serialization import deserialize_message, serialize_message
 
-from .interfaces import split_ns
+from ..stamps import split_ns
 
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian (Fast DDS on x86-64/aarch64)
 STATE_DOUBLES = ("speed", "distance", "lateral_deflection", "yaw_angle", "roll_angle", "tire_lateral_deflection",

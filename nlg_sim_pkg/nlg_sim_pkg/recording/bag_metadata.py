@@ -33,7 +33,7 @@ from typing import Any
 
 import yaml
 
-from ..nodes.interfaces import split_ns
+from ..stamps import split_ns
 
 VERSION = 9
 ROS_DISTRO = "jazzy"

@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from ..nodes.interfaces import numeric_values, stamp_ns, stamp_seconds
+from ..nodes.interfaces import numeric_values
+from ..stamps import stamp_ns, stamp_seconds
 from .bag import Decoded
 
 TIME_TYPES = ("builtin_interfaces/Time", "builtin_interfaces/Duration",

@@ -27,10 +27,10 @@ from ..nodes.interfaces import (
     HARDWARE_ID,
     STATE_FRAME_ID,
     STATE_TOPIC,
-    stamp_fields,
     status_name,
 )
 from ..recording.message_definitions import DefinitionSource
+from ..stamps import stamp_fields
 
 GEAR_TYPE = "nlg_msgs/msg/GearState"
 EXCITATION_TYPE = "nlg_msgs/msg/RunwayExcitation"
