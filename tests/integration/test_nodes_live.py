@@ -155,8 +155,10 @@ def test_diverging_configuration_is_reported_and_no_non_finite_state_published(t
     text = (repo_root / 'config' / 'baseline.yaml').read_text()
     assert 'Omega: 3.0 ' in text
     config.write_text(text.replace('Omega: 3.0 ', 'Omega: 0.5 '))
+    # min_subscribers: the run diverges within a fraction of a second, and must not be over before
+    # the probe has matched the gear's state publisher
     procs = [start_node('gear_dynamics', tmp_path, config_file=str(config), torsion='linear', dt=0.001,
-                        publish_every=5),
+                        publish_every=5, min_subscribers=1),
              start_node('runway', tmp_path, rate=200.0, config_file=str(config)),
              start_node('speed_ramp', tmp_path, start_speed=30.0, end_speed=30.0, rate=0.0)]
     errors = lambda: [d for d in probe.diagnostics if d[1].level == DiagnosticStatus.ERROR]  # noqa: E731
