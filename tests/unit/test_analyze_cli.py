@@ -137,6 +137,16 @@ def test_simulate_writes_csv_npz_and_png_and_reports_validity(analyze, tmp_path:
     assert np.allclose(table[:, header.index("y")], data["y"], rtol=1e-9, atol=1e-15)
 
 
+def test_simulate_prints_its_summary_as_text_too(analyze) -> None:
+    # without --json, the summary is printed line by line (simulate's peak is one number, not a
+    # sweep's table of runways by speed)
+    text = analyze("simulate", "--speed-kmh", "100", "--duration", "0.05")
+    data = analyze("simulate", "--speed-kmh", "100", "--duration", "0.05", "--json")
+    assert text.code == 0 and data.code == 0, text.err + data.err
+    peak = data.json()["peak_lateral_acceleration_mps2"]
+    assert f"peak_lateral_acceleration_mps2: {peak}" in text.out.splitlines()
+
+
 def test_profile_variance_matches_eq1(analyze) -> None:
     result = analyze("profile", "--runway", "rough-correlated", "--length", "5000", "--json")
     assert result.code == 0, result.err

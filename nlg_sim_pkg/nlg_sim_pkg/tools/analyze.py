@@ -231,7 +231,7 @@ def _print_text(result: dict[str, Any]) -> None:
             print(f"{key}:")
             for k, v in value.items():
                 print(f"  {k:10s} {v:.6g}" if isinstance(v, float) else f"  {k:10s} {v}")
-        elif key == "peak_lateral_acceleration_mps2":
+        elif key == "peak_lateral_acceleration_mps2" and "runways" in result:  # a sweep's table
             print("V [km/h]  " + "  ".join(f"{name:>28s}" for name in result["runways"]))
             for i, speed in enumerate(result["speeds_kmh"]):
                 cells = [f"{value[r][i]:12.5g} m/s2" + ("" if result["wheel_unloaded_fraction"][r][i] is None else
@@ -293,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep N' = N in the stiffness (F_zex still reported, Eq. 4 validity still flagged)")
     p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")
     p.add_argument("--png", help="plot of y, theta, Delta, lateral acceleration, speed")
-    p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes (Figs 13/16, linear)")
+    p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes (Figs 13/16)")
     p.add_argument("--runways", type=lambda t: [x for x in t.split(",") if x], default=["smooth-correlated"],
                    help="comma-separated runway classes")
     p.add_argument("--speeds-kmh-range", type=cli_types.range_spec, default=[0.0, 300.0, 61.0], help="LOW,HIGH,COUNT")
