@@ -32,7 +32,7 @@ gear_dynamics:
     wheels: dual          # dual | single
     dt: 0.001             # [s]     fixed physics step
     publish_every: 10     # [steps] per /gear/state message (10 at dt 1 ms: 100 Hz)
-    clock_mode: realtime  # realtime | fast | lockstep (owns /clock; see README "Lockstep")
+    clock_mode: realtime  # realtime | fast | lockstep (owns /clock; see docs/nodes.md "lockstep")
     clock_every: 1        # [states] fast, lockstep: /clock after every clock_every-th published state (and on excitation waits)
     controller_in_loop: false  # lockstep: wait for the torque answering each published state
     min_subscribers: 0    # step 0 waits for this many /gear/state subscribers (every clock mode)

@@ -168,7 +168,7 @@ def test_bad_input_is_one_clear_line(tmp_path, args, needle):
 def test_the_recorders_example_bag_replays_when_present(repo_root, tmp_path):
     bag = repo_root / 'bags' / 'example'
     if not (bag / 'metadata.yaml').is_file():
-        pytest.skip('bags/example/ not there yet (the recorder issue adds it)')
+        pytest.skip('bags/example/ is missing')
     proc = replay(bag, '--save', tmp_path / 'example.rrd')
     _, _, data, _ = read_rrd(tmp_path / 'example.rrd')
     assert field_entity('/gear/state', 'lateral_deflection') in data, proc.stdout
