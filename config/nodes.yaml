@@ -41,6 +41,8 @@ gear_dynamics:
     realtime_slice: 0.0001  # [s] realtime, not SCHED_FIFO: scheduler slice of the pacing thread (Linux >= 6.12; 0: kernel default)
     steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)
     max_steering_torque: 5000.0  # [N m] larger |torque| is rejected
+    stall_timeout: 2.0    # [s]     lockstep: one wait longer than this is a stall, WARN on /diagnostics
+    stall_error_timeout: 10.0  # [s] lockstep: a stall longer than this is an ERROR (>= stall_timeout)
 
 shimmy_damper:
   ros__parameters:

@@ -251,3 +251,30 @@ def test_a_new_gear_is_not_driven_by_a_previous_runs_answers(tmp_path, deep_prob
     assert second[0].yaw_angle == pytest.approx(-0.05)
     for k in range(0, 300):  # every torque answers this run's own state
         assert second[k + 1].steering_torque == pytest.approx(-50.0 * second[k].yaw_rate, rel=1e-12, abs=1e-12), k
+
+
+@pytest.mark.timeout(90)
+def test_a_lockstep_stall_is_warn_then_error_naming_its_wait_and_a_resumed_run_is_ok(tmp_path, deep_probe):
+    # controller_in_loop and no controller yet: the run cannot start; after stall_timeout the gear
+    # says WARN, after stall_error_timeout ERROR, each naming what it waits for; a controller
+    # that comes makes the run go on, and the reports go back to OK
+    procs = lockstep_nodes(tmp_path, dict(start_speed=10.0, end_speed=10.0, rate=0.0),
+                           gear=dict(controller_in_loop='true', stall_timeout=0.5, stall_error_timeout=1.5),
+                           runway=dict(runway_class='none'))
+    wait = 'waiting for a publisher of /gear/steering_torque (controller_in_loop: reliable, transient-local)'
+    reports = lambda level: [d for d in deep_probe.diagnostics  # noqa: E731
+                             if d[1].level == level and d[1].message.startswith('stalled for ')
+                             and d[1].message.endswith(wait)]
+    try:
+        assert deep_probe.spin_until(lambda: reports(DiagnosticStatus.ERROR), 30, procs), deep_probe.diagnostics[-1:]
+        warned = reports(DiagnosticStatus.WARN)
+        assert warned and warned[0][0] < reports(DiagnosticStatus.ERROR)[0][0], 'WARN before ERROR'
+        procs.append(start_node('shimmy_damper', tmp_path, gain=50.0))
+        resumed = lambda: (deep_probe.states and deep_probe.diagnostics  # noqa: E731
+                           and deep_probe.diagnostics[-1][1].level == DiagnosticStatus.OK
+                           and int(deep_probe.diagnostics[-1][2]['steps']) > 0)
+        assert deep_probe.spin_until(resumed, 30, procs), deep_probe.diagnostics[-1:]
+    finally:
+        assert stop(procs) == [0, 0, 0, 0]
+    _, status, values = deep_probe.diagnostics[-1]
+    assert status.message == 'running' and float(values['waiting_s']) < 0.5, values

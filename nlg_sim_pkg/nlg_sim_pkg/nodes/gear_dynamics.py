@@ -38,8 +38,9 @@ from std_srvs.srv import Trigger
 from ..core.gear_model import N_STATES, GearModel
 from ..core.parameters import Spec
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
-from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
+from ..stamps import set_stamp, stamp_ns, to_ns
 from .entry_point import run
+from .gear.lockstep_gate import STALL_ERROR, STALL_WARN, LockstepGate, Wait
 from .interfaces import (
     CLOCK_TOPIC,
     DEPTH,
@@ -97,7 +98,18 @@ SPECS = (
          0.0, 60.0, read_only=False),
     Spec("max_steering_torque", 5000.0, "largest |steering torque| accepted", "N m", 0.0, 1e6,
          read_only=False),
+    Spec("stall_timeout", 2.0, "lockstep: a wait for one input longer than this is a stall, WARN on /diagnostics",
+         "s", 0.1, 3600.0, read_only=False),
+    Spec("stall_error_timeout", 10.0, "lockstep: a stall longer than this is an ERROR on /diagnostics "
+         "(at least stall_timeout)", "s", 0.1, 3600.0, read_only=False),
 )
+
+
+def _stall_refusal(values: dict) -> str | None:
+    if values["stall_error_timeout"] < values["stall_timeout"]:
+        return (f"stall_error_timeout = {values['stall_error_timeout']!r} s is below stall_timeout = "
+                f"{values['stall_timeout']!r} s (the ERROR comes after the WARN)")
+    return None
 
 
 def _finite(*values: float) -> bool:
@@ -107,7 +119,7 @@ def _finite(*values: float) -> bool:
 class GearDynamicsNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
-        self.params = declare(self, SPECS)
+        self.params = declare(self, SPECS, extra_check=_stall_refusal)
         pset = load_parameter_set(self.params["config_file"])
         self.model = GearModel(pset.gear, wheels=self.params["wheels"], torsion=self.params["torsion"])
         self.dt = float(self.params[GEAR_DT_PARAMETER])
@@ -134,13 +146,10 @@ class GearDynamicsNode(Node):
         self._t0 = 0.0  # monotonic s at step 0
         self._epoch_ns = 0  # ROS time of step 0 (realtime stamps)
         self._window = (time.monotonic(), 0)  # (wall, step) at the last diagnostics
-        # lockstep buffers: excitation by its stamp [ns]; torque by the stamp of the state it answers
-        self._excitations: dict[int, RunwayExcitation] = {}
-        self._torques: dict[int, float] = {}
-        self._answered_ns = -1  # stamp of the last state whose torque was applied
-        self._published_ns = -1  # stamp of the newest published state (lockstep: answers up to it are due)
+        # lockstep: the offered inputs by stamp, and what the run waits for (and since when)
+        self.gate: LockstepGate[RunwayExcitation] = LockstepGate(self.dt_ns, self.publish_every,
+                                                                 self.controller_in_loop, EXCITATION_TOPIC, TORQUE_TOPIC)
         self._clock_ns = -1  # last /clock published
-        self.waiting_for = ""
         # outputs: GearState as CDR bytes packed here (see "wire format"), else one preallocated
         # message refilled (publish() serialises at once)
         self._wire: StateWire | None = StateWire(STATE_FRAME_ID)
@@ -222,12 +231,10 @@ class GearDynamicsNode(Node):
     def _on_excitation(self, msg: RunwayExcitation) -> None:
         valid = self._valid_excitation(msg)
         if self.lockstep:
-            stamp = stamp_ns(msg.header.stamp)
-            if stamp > self.sim.sample.step * self.dt_ns or not self.started:
-                if valid:
-                    self._excitations[stamp] = msg
-                elif self.excitation is not None:  # still answers t_k, with the last valid values
-                    self._excitations[stamp] = self.excitation
+            offered = msg if valid else self.excitation  # an invalid one still answers t_k, with the last valid values
+            if offered is not None:
+                current = self.sim.sample.step * self.dt_ns if self.started else None
+                self.gate.offer_excitation(stamp_ns(msg.header.stamp), offered, current)
             self._advance()
             return
         if not valid:
@@ -251,13 +258,10 @@ class GearDynamicsNode(Node):
 
     def _on_torque(self, msg: SteeringTorque) -> None:
         valid = self._valid_torque(msg)
-        if self.controller_in_loop:  # lockstep: an answer to a published state (module docstring, 2.)
-            stamp = stamp_ns(msg.header.stamp)
-            if (stamp <= self._answered_ns or stamp > self._published_ns or stamp in self._torques
-                    or stamp % (self.publish_every * self.dt_ns) != 0):
+        if self.controller_in_loop:  # lockstep: an answer to a published state (docs/nodes.md, "lockstep")
+            if not self.gate.offer_torque(stamp_ns(msg.header.stamp), float(msg.torque) if valid else None):
                 self.counts["unexpected_torques"] += 1
                 return
-            self._torques[stamp] = float(msg.torque) if valid else math.nan  # nan: keep the last valid
             self._advance()
             return
         if not valid:
@@ -321,13 +325,14 @@ class GearDynamicsNode(Node):
         """min_subscribers listen to the states (a run must not start before its observers match)."""
         wanted = self.params["min_subscribers"]
         if self._state_pub.get_subscription_count() < wanted:
-            self.waiting_for = f"{wanted} subscriber(s) of {STATE_TOPIC}"
+            self.gate.stall.set(Wait(f"{wanted} subscriber(s) of {STATE_TOPIC}", STATE_TOPIC))
             return False
         return True
 
     def _start(self) -> None:
         self.sim.reset(self.z0, inputs=self._inputs())
         self.started, self.diverged = True, None
+        self.gate.stall.set(None)
         self._t0 = time.monotonic()
         self._epoch_ns = self.get_clock().now().nanoseconds
         self._window = (self._t0, 0)
@@ -335,41 +340,40 @@ class GearDynamicsNode(Node):
         self._publish(self.sim.sample)
 
     def _advance(self) -> None:
-        """Lockstep: take every step whose inputs are all there (see the module docstring)."""
+        """Lockstep: take every step whose inputs are all there (docs/nodes.md, "lockstep")."""
+        gate = self.gate
         if not self.started:
             if not self._observers_ready():
                 return
             if self.controller_in_loop and self._torque_sub.get_publisher_count() == 0:
-                self.waiting_for = f"a publisher of {TORQUE_TOPIC} (controller_in_loop: reliable, transient-local)"
+                gate.stall.set(Wait(f"a publisher of {TORQUE_TOPIC} (controller_in_loop: reliable, transient-local)",
+                                    TORQUE_TOPIC))
                 return
-            first = self._excitations.pop(0, None)
-            if first is None:
-                self.waiting_for = "excitation stamped 0"
+            first = gate.first_excitation()
+            if isinstance(first, Wait):
+                gate.stall.set(first)
                 return
-            self.excitation, self.torque, self._answered_ns = first, 0.0, -1
+            self.excitation, self.torque = first, 0.0
             self._start()
         for _ in range(LOCKSTEP_SLICE):
             if self.diverged is not None:
-                self.waiting_for = "reset (diverged)"
+                gate.stall.set(Wait("reset (diverged)"))
                 return
             k = self.sim.sample.step
-            now_ns = k * self.dt_ns
-            if self.controller_in_loop and k % self.publish_every == 0 and self._answered_ns < now_ns:
-                if now_ns not in self._torques:  # no /clock here: the controller answers states, not time
-                    self.waiting_for = f"steering torque stamped {to_seconds(now_ns):.6f} s (step {k})"
-                    return
-                torque = self._torques.pop(now_ns)
-                if not math.isnan(torque):
-                    self.torque = torque
-                self._answered_ns = now_ns
-            e = self._excitations.pop(now_ns + self.dt_ns, None)
-            if e is None:
-                self.waiting_for = f"excitation stamped {to_seconds(now_ns + self.dt_ns):.6f} s (step {k + 1})"
-                self._publish_clock(now_ns)
+            answer = gate.take_answer(k)
+            if isinstance(answer, Wait):
+                gate.stall.set(answer)
                 return
-            self.excitation = e
+            if answer is not None:
+                self.torque = answer
+            excitation = gate.take_excitation(k)
+            if isinstance(excitation, Wait):
+                gate.stall.set(excitation)
+                self._publish_clock(k * self.dt_ns)
+                return
+            self.excitation = excitation
             self._step(self._inputs(), 1)
-        self.waiting_for = ""
+        gate.stall.set(None)
 
     def _pace(self) -> None:
         """Realtime: sleep to each publication deadline t0 + j n dt, then step what is due."""
@@ -563,7 +567,7 @@ class GearDynamicsNode(Node):
             msg.step = s.step
             self._state_pub.publish(msg)
         self.counts["published"] += 1
-        self._published_ns = ns
+        self.gate.published(ns)
         if self._clock_pub is not None and (s.step // self.publish_every) % self.clock_every == 0:
             self._publish_clock(ns)
         return True
@@ -579,10 +583,15 @@ class GearDynamicsNode(Node):
             counts = dict(self.counts)
         late = np.asarray(lateness) * 1e3
         run_p99, run_max = run.run_percentile(99.0), run.run_max
+        wait, waited = self.gate.stall.wait, self.gate.stall.age()
+        stall = self.gate.stall.level(self.params["stall_timeout"], self.params["stall_error_timeout"])
         if self.diverged is not None:
             level, message = DiagnosticStatus.ERROR, f"diverged: {self.diverged}"
+        elif self.lockstep and stall in (STALL_WARN, STALL_ERROR) and wait is not None:
+            level = DiagnosticStatus.ERROR if stall == STALL_ERROR else DiagnosticStatus.WARN
+            message = f"stalled for {waited:.1f} s: waiting for {wait.what}"
         elif not self.started:
-            level, message = DiagnosticStatus.WARN, f"waiting for {EXCITATION_TOPIC}"
+            level, message = DiagnosticStatus.WARN, f"waiting for {wait.what if wait else EXCITATION_TOPIC}"
         elif self.torque_stale:
             level, message = DiagnosticStatus.WARN, "steering torque stale, using 0 N m"
         else:
@@ -602,7 +611,8 @@ class GearDynamicsNode(Node):
         if self._pacer is not None:
             values["pacer_scheduling"] = self.pacer_scheduling
         if self.lockstep:
-            values["waiting_for"] = self.waiting_for
+            values["waiting_for"] = wait.what if wait else ""
+            values["waiting_s"] = f"{waited:.3f}"  # how long the current wait has lasted
             values["controller_in_loop"] = str(self.controller_in_loop)
         self._diag_pub.publish(diagnostic_array(NAME, "simulation", level, message, values,
                                                 self.get_clock().now().to_msg()))
@@ -617,9 +627,8 @@ class GearDynamicsNode(Node):
         if self.lockstep:
             self.started, self.diverged = False, None
             self.sim.reset(self.z0)
-            self._excitations.clear()
-            self._torques.clear()
-            self._answered_ns, self._clock_ns, self._published_ns = -1, -1, -1
+            self.gate.reset()
+            self._clock_ns = -1
             self._publish_clock(0)  # the runway starts over from sample 0
             response.success = True
             response.message = "reset to t = 0; waiting for the excitation stamped 0" + (
