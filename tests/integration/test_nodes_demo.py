@@ -100,3 +100,24 @@ def test_launch_file_compiles_and_names_only_declared_executables():
     assert named == {'gear_dynamics', 'runway', 'speed_ramp', 'shimmy_damper', 'recorder'}
     assert named <= set(console_scripts()), set(console_scripts())
     assert 'nlg-demo' in console_scripts()
+
+
+@pytest.mark.timeout(120)
+def test_the_nodes_end_when_nlg_demo_is_killed(tmp_path):
+    # SIGKILL leaves nlg-demo no time to stop its nodes: each ends by itself (PR_SET_PDEATHSIG)
+    logs = tmp_path / 'logs'
+    proc = subprocess.Popen(demo('--record', 'no', '--log-dir', str(logs)), cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not proc.stdout.readline().startswith('t '):
+        pass  # until states arrive: every node is up
+    assert leftover(logs), 'the nodes did not start'
+    proc.kill()
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 30
+    while leftover(logs) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not leftover(logs), 'nodes outlived their killed nlg-demo'
+    for log in logs.glob('*.log'):
+        text = log.read_text()
+        assert 'Traceback' not in text and 'terminate called' not in text, (log.name, text[-2000:])

@@ -8,7 +8,9 @@ its parameters or files (:class:`StartupError`, one line on stderr).
 
 from __future__ import annotations
 
+import ctypes
 import gc
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -18,7 +20,24 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
+from .interfaces import PARENT_PID_ENV
 from .ros_params import StartupError
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent() -> None:
+    """With PARENT_PID_ENV set: SIGTERM to this process when its parent ends (prctl
+    PR_SET_PDEATHSIG), or at once if the parent is already gone."""
+    parent = os.environ.get(PARENT_PID_ENV, "")
+    if not parent.isdigit():
+        return
+    if ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:
+        print(f"warning: PR_SET_PDEATHSIG refused (errno {ctypes.get_errno()}): this node outlives its "
+              "launcher if that is killed", file=sys.stderr)
+        return
+    if os.getppid() != int(parent):  # it died before the prctl
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def user_args(argv: Sequence[str]) -> list[str]:
@@ -46,6 +65,7 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     # before rclpy.init, so that rclpy's own SIGINT handler (it shuts the context down) chains to it
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    die_with_parent()
     rclpy.init(args=argv)
     node: Node | None = None
     try:

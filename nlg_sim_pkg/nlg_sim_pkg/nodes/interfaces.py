@@ -36,6 +36,10 @@ TOPICS = (SPEED_COMMAND_TOPIC, EXCITATION_TOPIC, STATE_TOPIC, TORQUE_TOPIC, DIAG
 
 STATE_FRAME_ID = "nose_gear"  # header.frame_id of GearState
 
+#: A launcher (nlg-demo) puts its pid in this environment variable of the nodes it starts: a node
+#: then ends, as on SIGTERM, when that process dies, even by SIGKILL (entry_point.die_with_parent).
+PARENT_PID_ENV = "NLG_PARENT_PID"
+
 # --- parameters one node reads from another (lockstep: the runway evaluates the ramp itself) -----
 RAMP_PARAMETERS = tuple(f.name for f in fields(SpeedRamp))  # of speed_ramp: start_speed, end_speed, ...
 GEAR_DT_PARAMETER = "dt"  # of gear_dynamics: the physics step, which spaces the lockstep samples

@@ -35,6 +35,7 @@ from ..nodes.interfaces import (
     DIAGNOSTICS_TOPIC,
     EXCITATION_TOPIC,
     GEAR_NODE,
+    PARENT_PID_ENV,
     RAMP_PARAMETERS,
     STATE_TOPIC,
     status_values,
@@ -128,7 +129,7 @@ class Orchestra:
 
     def start(self, name: str, command: list[str]) -> None:
         log = open(self.log_dir / f"{name}.log", "wb")
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", **{PARENT_PID_ENV: str(os.getpid())})  # die with us
         proc = subprocess.Popen(command, cwd=self.log_dir, env=env, stdout=log, stderr=subprocess.STDOUT,
                                 start_new_session=True)  # our Ctrl-C reaches them through stop() only
         self.procs.append((name, proc, log))

@@ -1,0 +1,62 @@
+"""Every node, in every clock mode it has, ends with exit code 0 on SIGINT and on SIGTERM, and
+its log holds no traceback, abort or FATAL line. (How soon it ends is timing: the test waits up to
+20 s, the nodes look at their stop flag every 0.1 s.)"""
+import signal
+import time
+
+import pytest
+from node_procs import start_node
+
+# (node, parameters): each clock mode a node has; the lockstep runway asks this gear for dt
+CASES = {
+    'gear_dynamics realtime': ('gear_dynamics', {'clock_mode': 'realtime'}),
+    'gear_dynamics fast': ('gear_dynamics', {'clock_mode': 'fast'}),
+    'gear_dynamics lockstep': ('gear_dynamics', {'clock_mode': 'lockstep', 'controller_in_loop': 'true'}),
+    'runway realtime': ('runway', {}),
+    'runway fast': ('runway', {'clock_mode': 'fast', 'use_sim_time': 'true'}),
+    'runway lockstep': ('runway', {'clock_mode': 'lockstep', 'use_sim_time': 'true'}),
+    'speed_ramp': ('speed_ramp', {}),
+    'speed_ramp sim time': ('speed_ramp', {'use_sim_time': 'true'}),
+    'shimmy_damper': ('shimmy_damper', {}),
+    'recorder': ('recorder', {'output_dir': 'bag'}),
+    'recorder sim time': ('recorder', {'output_dir': 'bag', 'use_sim_time': 'true'}),
+}
+# a line each node logs once it is constructed (rclpy initialised, its signal handlers installed)
+STARTED = {'gear_dynamics': 'waiting for', 'runway': 'runway', 'speed_ramp': 'ramp', 'shimmy_damper': 'T = -',
+           'recorder': 'topics to'}
+BAD = ('Traceback', 'terminate called', 'FATAL', 'Aborted')
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['sigint', 'sigterm'])
+def test_every_node_in_every_clock_mode_exits_cleanly_on_a_signal(tmp_path, signum):
+    procs = {}
+    for case, (name, params) in CASES.items():
+        workdir = tmp_path / case.replace(' ', '_')
+        workdir.mkdir()
+        procs[case] = start_node(name, workdir, **params)
+    try:
+        deadline = time.monotonic() + 60
+        up = lambda case: STARTED[CASES[case][0]] in procs[case].log_path.read_text()  # noqa: E731
+        while time.monotonic() < deadline and not all(up(c) for c in procs):
+            assert all(p.poll() is None for p in procs.values()), {c: p.poll() for c, p in procs.items()}
+            time.sleep(0.1)
+        assert all(up(c) for c in procs), [c for c in procs if not up(c)]
+        for p in procs.values():
+            p.send_signal(signum)
+        codes = {}
+        for case, p in procs.items():
+            try:
+                codes[case] = p.wait(timeout=20)
+            except Exception:
+                p.kill()
+                codes[case] = 'did not end'
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert all(code == 0 for code in codes.values()), codes
+    for case, p in procs.items():
+        text = p.log_path.read_text()
+        assert not any(bad in text for bad in BAD), (case, text[-3000:])
