@@ -278,3 +278,49 @@ def test_a_lockstep_stall_is_warn_then_error_naming_its_wait_and_a_resumed_run_i
         assert stop(procs) == [0, 0, 0, 0]
     _, status, values = deep_probe.diagnostics[-1]
     assert status.message == 'running' and float(values['waiting_s']) < 0.5, values
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_resumes_bit_for_bit_after_the_controller_and_the_runway_are_killed_and_restarted(
+        tmp_path, deep_probe):
+    # /gear/state and /clock are volatile: a controller or runway started mid-run missed the state
+    # or /clock the gear waits on, and the gear re-offers it (LOCKSTEP_REOFFER). The run must go on
+    # to the end and equal an uninterrupted one bit for bit (the damper's answer and the runway's
+    # samples are functions of the state and of t_j alone)
+    ramp = dict(start_speed=5.0, end_speed=15.0, rate=5.0, hold_before=0.2)
+    gear = dict(initial_yaw_angle=0.01, controller_in_loop='true', min_subscribers=2)
+    runway = dict(runway_class='smooth-correlated', seed=4)
+    steps, kill_damper, kill_runway = 2400, 800, 1600
+    reached = lambda k: deep_probe.states and deep_probe.states[-1][1].step >= k  # noqa: E731
+    runs = []
+    for interrupted in (False, True):
+        deep_probe.states.clear()
+        deep_probe.diagnostics.clear()
+        procs = lockstep_nodes(tmp_path, ramp, gear=gear, runway=runway)
+        procs.append(start_node('shimmy_damper', tmp_path, gain=50.0))
+        try:
+            if interrupted:
+                assert deep_probe.spin_until(lambda: reached(kill_damper), 60, procs), tails(procs)
+                procs[3].kill()
+                procs[3].wait()
+                procs[3] = start_node('shimmy_damper', tmp_path, gain=50.0)
+                assert deep_probe.spin_until(lambda: reached(kill_runway), 60, procs), tails(procs)
+                procs[1].kill()
+                procs[1].wait()
+                procs[1] = start_node('runway', tmp_path, **{'clock_mode': 'lockstep', 'use_sim_time': 'true',
+                                                             **runway})
+            assert deep_probe.spin_until(lambda: reached(steps), 90, procs), tails(procs)
+            if interrupted:  # the gear says it re-offered both (its counters on /diagnostics)
+                reoffered = lambda: any(int(d[2]['reoffered_states']) >= 1  # noqa: E731
+                                        and int(d[2]['reoffered_clocks']) >= 1 for d in deep_probe.diagnostics)
+                assert deep_probe.spin_until(reoffered, 30, procs), deep_probe.diagnostics[-1:]
+        finally:
+            stop(procs)
+        by_step = {}
+        for _, s in deep_probe.states:  # a re-offered state arrives twice: the same bytes
+            assert by_step.setdefault(s.step, s) == s, s.step
+        assert sorted(by_step)[: steps + 1] == list(range(steps + 1)), 'one state per step'
+        runs.append(by_step)
+    whole, resumed = runs
+    for k in range(steps + 1):
+        assert resumed[k] == whole[k], k

@@ -65,6 +65,7 @@ MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped 
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
 FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
+LOCKSTEP_REOFFER = 0.25  # s: a lockstep wait this long re-offers what a restarted peer missed (the state, /clock)
 PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
 PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
 PACER_MAX_SLEEP = 0.1  # s: the pacing thread looks at its stop flag at least this often
@@ -140,7 +141,7 @@ class GearDynamicsNode(Node):
         self.diverged: str | None = None
         self.counts = dict(rejected_torques=0, rejected_excitations=0, stale_torque_steps=0,
                            late_ticks=0, dropped_steps=0, published=0, resets=0, unexpected_torques=0,
-                           torque_take_limit_ticks=0)
+                           torque_take_limit_ticks=0, reoffered_states=0, reoffered_clocks=0)
         self.torque_stale = False
         self.lateness = TickLateness()  # realtime: this diagnostics window, and the run since start/reset
         self._t0 = 0.0  # monotonic s at step 0
@@ -150,6 +151,9 @@ class GearDynamicsNode(Node):
         self.gate: LockstepGate[RunwayExcitation] = LockstepGate(self.dt_ns, self.publish_every,
                                                                  self.controller_in_loop, EXCITATION_TOPIC, TORQUE_TOPIC)
         self._clock_ns = -1  # last /clock published
+        self._last_state: object | None = None  # the last GearState published (bytes or the message)
+        self._reoffered_wait: Wait | None = None  # the wait re-offered for, and how often
+        self._reoffers_of_this_wait = 0
         # outputs: GearState as CDR bytes packed here (see "wire format"), else one preallocated
         # message refilled (publish() serialises at once)
         self._wire: StateWire | None = StateWire(STATE_FRAME_ID)
@@ -206,7 +210,7 @@ class GearDynamicsNode(Node):
             self._pacer = threading.Thread(target=self._pace, name="gear_pacer", daemon=True)
             self._pacer.start()
         else:  # start (and restart after ~/reset) does not wait for a message that may never come
-            self.create_timer(0.05, lambda: None if self.started else self._advance(), clock=steady)
+            self.create_timer(0.05, self._lockstep_watch, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.lockstep:
             self._publish_clock(0)  # t = 0: the runway starts (over) from sample 0
@@ -556,8 +560,8 @@ class GearDynamicsNode(Node):
         doubles = (float(s.speed), float(e.distance if e is not None else 0.0), *x, *v[:3], qdd[0], hub, moment,
                    float(s.steering_torque), side_force, load)
         if self._wire is not None:
-            self._state_pub.publish(self._wire.pack(ns, bool(s.free_play_contact), bool(s.wheel_unloaded), doubles,
-                                                    s.step))
+            self._last_state = self._wire.pack(ns, bool(s.free_play_contact), bool(s.wheel_unloaded), doubles, s.step)
+            self._state_pub.publish(self._last_state)
         else:
             msg = self._state_msg  # check_fields=False: every value below is a Python float/int/bool
             set_stamp(msg.header.stamp, ns)
@@ -566,11 +570,33 @@ class GearDynamicsNode(Node):
                 setattr(msg, name, value)
             msg.step = s.step
             self._state_pub.publish(msg)
+            self._last_state = msg  # refilled only by the next publish
         self.counts["published"] += 1
         self.gate.published(ns)
         if self._clock_pub is not None and (s.step // self.publish_every) % self.clock_every == 0:
             self._publish_clock(ns)
         return True
+
+    def _lockstep_watch(self) -> None:
+        """Lockstep, every 50 ms: start (and restart after ~/reset) does not wait for a message that
+        may never come; and a wait that has lasted LOCKSTEP_REOFFER re-offers what a peer that was
+        restarted meanwhile has missed, both being volatile: the pending state to a new controller
+        (whose answer it waits for), /clock to a new runway (which publishes ahead of it)."""
+        if not self.started:
+            self._advance()
+            return
+        wait = self.gate.stall.wait  # the same object while the same wait lasts
+        if wait is not self._reoffered_wait:
+            self._reoffered_wait, self._reoffers_of_this_wait = wait, 0
+        if wait is None or self.gate.stall.age() < LOCKSTEP_REOFFER * (self._reoffers_of_this_wait + 1):
+            return
+        self._reoffers_of_this_wait += 1
+        if wait.topic == TORQUE_TOPIC and self._last_state is not None:
+            self._state_pub.publish(self._last_state)
+            self.counts["reoffered_states"] += 1
+        elif wait.topic == EXCITATION_TOPIC:
+            self._publish_clock(self.sim.sample.step * self.dt_ns, again=True)
+            self.counts["reoffered_clocks"] += 1
 
     def _publish_diagnostics(self) -> None:
         with self._executor_lock():  # a consistent snapshot; the work below is done outside the lock

@@ -185,6 +185,8 @@ class RunwayNode(Node):
         if self.ramp is None or self.dt is None:
             return
         lookahead = int(self.params["lookahead"])
+        # samples before /clock can no longer be an input (a runway restarted mid-run starts here)
+        self._next = max(self._next, self._clock_ns // self.dt_ns)
         last = self._clock_ns // self.dt_ns + lookahead
         if last - self._next + 1 < max(1, lookahead // 2):
             return
