@@ -11,7 +11,7 @@ import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from nlg_msgs.msg import SpeedCommand, SteeringTorque
+from nlg_msgs.msg import GearState, SpeedCommand, SteeringTorque
 from node_procs import Probe, assert_finite, set_parameters, start_node, stop
 
 
@@ -341,4 +341,42 @@ def test_a_torque_flood_does_not_stall_the_realtime_pacer(tmp_path, probe):
         assert stop(procs) == [0]
     steps = [s.step for _, s in probe.states]
     assert steps == sorted(steps) and all(k % 10 == 0 for k in steps)
+    assert_finite(probe.states)
+
+
+@pytest.mark.timeout(90)
+def test_an_armed_realtime_run_holds_at_t0_until_the_controller_answers(tmp_path, probe):
+    # wait_for_controller: state 0 is published (and re-offered) and the run holds at t = 0 until
+    # the first torque; from then on every state carries a torque the controller sent
+    from nlg_msgs.msg import RunwayExcitation
+    excitation_pub = probe.node.create_publisher(RunwayExcitation, '/runway/excitation', 10)
+    torque_pub = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 100)
+    sent, answering = set(), []
+
+    def answer(msg):  # the probe is the controller: a distinct torque per state answered
+        if answering:
+            torque = 7.0 + msg.step * 1e-3
+            torque_pub.publish(SteeringTorque(torque=torque))
+            sent.add(torque)
+    probe.node.create_subscription(GearState, '/gear/state', answer, 100)
+    # steering_timeout 0: the fallback to 0 N m of a late answer is another test's; here every torque is sent
+    procs = [start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, wait_for_controller=True,
+                        min_subscribers=1, initial_yaw_angle=0.01, steering_timeout=0.0)]
+    try:
+        assert probe.spin_until(lambda: excitation_pub.get_subscription_count() >= 1
+                                and torque_pub.get_subscription_count() >= 1, 30, procs)
+        excitation_pub.publish(RunwayExcitation(speed=10.0))
+        # held: state 0 comes again (re-offered), no later state, and /diagnostics says why
+        assert probe.spin_until(lambda: sum(s.step == 0 for _, s in probe.states) >= 2, 30, procs), probe.states[:3]
+        assert probe.spin_until(lambda: any(d[1].message.startswith('armed, holding at t = 0')
+                                            for d in probe.diagnostics), 30, procs)
+        assert all(s.step == 0 for _, s in probe.states)
+        answering.append(True)
+        assert probe.spin_until(lambda: probe.states[-1][1].step >= 300, 30, procs), probe.states[-1:]
+    finally:
+        assert stop(procs) == [0]
+    assert probe.states[0][1].step == 0
+    moving = [s for _, s in probe.states if s.step > 0]
+    assert moving and all(s.steering_torque in sent for s in moving), sorted(
+        {s.steering_torque for s in moving} - sent)[:5]
     assert_finite(probe.states)

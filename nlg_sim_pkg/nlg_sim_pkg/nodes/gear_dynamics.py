@@ -65,7 +65,7 @@ MAX_CATCH_UP = 0.25  # s of lag caught up in one realtime tick; more is dropped 
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
 FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
-LOCKSTEP_REOFFER = 0.25  # s: a lockstep wait this long re-offers what a restarted peer missed (the state, /clock)
+REOFFER_PERIOD = 0.25  # s: a wait this long re-offers what a (re)started peer missed (the state, /clock)
 PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
 PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
 PACER_MAX_SLEEP = 0.1  # s: the pacing thread looks at its stop flag at least this often
@@ -86,6 +86,8 @@ SPECS = (
          1, 1000),
     Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast", "lockstep")),
     Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
+    Spec("wait_for_controller", False, "realtime, fast: once a steering torque publisher is there, publish state 0 "
+         "and hold at t = 0 until the first torque arrives (no step runs uncontrolled)"),
     Spec("min_subscribers", 0, "step 0 waits until /gear/state has this many subscribers (every clock mode)",
          "-", 0, 100),
     Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
@@ -131,6 +133,9 @@ class GearDynamicsNode(Node):
         self.fast = self.mode == "fast"
         self.lockstep = self.mode == "lockstep"
         self.controller_in_loop = bool(self.params["controller_in_loop"]) and self.lockstep
+        self.wait_for_controller = bool(self.params["wait_for_controller"]) and not self.lockstep
+        self._held_since: float | None = None  # realtime, fast, armed: holding at t = 0 since (monotonic s)
+        self._held_offered = 0.0  # when state 0 was last (re-)offered while holding
         self.z0 = np.zeros(N_STATES)
         self.z0[1] = self.params["initial_yaw_angle"]
         self.sim = GearSimulator(self.model, self.dt, initial_state=self.z0)
@@ -244,7 +249,7 @@ class GearDynamicsNode(Node):
         if not valid:
             return
         self.excitation = msg
-        if not self.started and self._observers_ready():
+        if not self.started and self._ready():
             with self._executor_lock():
                 if not self.started:
                     self._start()
@@ -342,6 +347,42 @@ class GearDynamicsNode(Node):
         self._window = (self._t0, 0)
         self.lateness.restart()
         self._publish(self.sim.sample)
+        if self.wait_for_controller:  # armed: hold at t = 0 until the controller's first torque
+            self._held_since = self._held_offered = self._t0
+            self._torque_received = None
+            self.gate.stall.set(Wait("the first steering torque (wait_for_controller)", TORQUE_TOPIC))
+
+    def _ready(self) -> bool:
+        """Realtime, fast: whether step 0 may be taken (observers, and with wait_for_controller a
+        steering torque publisher in the graph)."""
+        if not self._observers_ready():
+            return False
+        if self.wait_for_controller and self.count_publishers(TORQUE_TOPIC) == 0:
+            self.gate.stall.set(Wait(f"a publisher of {TORQUE_TOPIC} (wait_for_controller)", TORQUE_TOPIC))
+            return False
+        return True
+
+    def _hold(self) -> bool:
+        """Realtime, fast, armed: True while the run holds at t = 0 for the controller's first torque
+        (state 0 re-offered every REOFFER_PERIOD, for a controller that matched after it was sent).
+        On the torque the run goes: its clock is re-based, so step k is due k dt after that moment
+        (realtime stamps: the ROS time of each step, so state 0's and state n's differ by the hold)."""
+        if self._held_since is None:
+            return False
+        now = time.monotonic()
+        if self._torque_received is None:
+            if now - self._held_offered >= REOFFER_PERIOD and self._last_state is not None:
+                self._state_pub.publish(self._last_state)
+                self.counts["reoffered_states"] += 1
+                self._held_offered = now
+            return True
+        held = now - self._held_since
+        self._t0 += held
+        self._epoch_ns += to_ns(held)
+        self._window = (self._t0, 0)
+        self._held_since = None
+        self.gate.stall.set(None)
+        return False
 
     def _advance(self) -> None:
         """Lockstep: take every step whose inputs are all there (docs/nodes.md, "lockstep")."""
@@ -388,12 +429,12 @@ class GearDynamicsNode(Node):
             while not self._stop.is_set():
                 self._give_way()
                 with self._lock:
-                    if not self.started:
+                    if not self.started or self._held_since is not None:
                         self._take_excitations()
                         self._take_torques()
-                        if self.excitation is not None and self._observers_ready():
-                            self._start()
-                    running = self.started and self.diverged is None
+                    if not self.started and self.excitation is not None and self._ready():
+                        self._start()
+                    running = self.started and self.diverged is None and not self._hold()
                     if running:
                         k = self.sim.sample.step
                         deadline = self._t0 + (k // self.publish_every + 1) * self.publish_every * self.dt
@@ -491,7 +532,7 @@ class GearDynamicsNode(Node):
         super().destroy_node()
 
     def _tick(self) -> None:
-        if not self.started or self.diverged is not None:
+        if not self.started or self.diverged is not None or self._hold():
             return
         if self.fast:
             inputs = self._inputs()
@@ -579,7 +620,7 @@ class GearDynamicsNode(Node):
 
     def _lockstep_watch(self) -> None:
         """Lockstep, every 50 ms: start (and restart after ~/reset) does not wait for a message that
-        may never come; and a wait that has lasted LOCKSTEP_REOFFER re-offers what a peer that was
+        may never come; and a wait that has lasted REOFFER_PERIOD re-offers what a peer that was
         restarted meanwhile has missed, both being volatile: the pending state to a new controller
         (whose answer it waits for), /clock to a new runway (which publishes ahead of it)."""
         if not self.started:
@@ -588,7 +629,7 @@ class GearDynamicsNode(Node):
         wait = self.gate.stall.wait  # the same object while the same wait lasts
         if wait is not self._reoffered_wait:
             self._reoffered_wait, self._reoffers_of_this_wait = wait, 0
-        if wait is None or self.gate.stall.age() < LOCKSTEP_REOFFER * (self._reoffers_of_this_wait + 1):
+        if wait is None or self.gate.stall.age() < REOFFER_PERIOD * (self._reoffers_of_this_wait + 1):
             return
         self._reoffers_of_this_wait += 1
         if wait.topic == TORQUE_TOPIC and self._last_state is not None:
@@ -618,6 +659,8 @@ class GearDynamicsNode(Node):
             message = f"stalled for {waited:.1f} s: waiting for {wait.what}"
         elif not self.started:
             level, message = DiagnosticStatus.WARN, f"waiting for {wait.what if wait else EXCITATION_TOPIC}"
+        elif self._held_since is not None:
+            level, message = DiagnosticStatus.WARN, f"armed, holding at t = 0: waiting for {wait.what if wait else ''}"
         elif self.torque_stale:
             level, message = DiagnosticStatus.WARN, "steering torque stale, using 0 N m"
         else:
@@ -636,7 +679,7 @@ class GearDynamicsNode(Node):
         }
         if self._pacer is not None:
             values["pacer_scheduling"] = self.pacer_scheduling
-        if self.lockstep:
+        if self.lockstep or self.wait_for_controller:
             values["waiting_for"] = wait.what if wait else ""
             values["waiting_s"] = f"{waited:.3f}"  # how long the current wait has lasted
             values["controller_in_loop"] = str(self.controller_in_loop)
