@@ -193,7 +193,9 @@ class Probe:
                 value = round(1e-3 * (len(self.sent) + 1), 6)
                 self.sent[value] = time.monotonic()
                 self.sent_ros[value] = time.time_ns()  # the clock of the gear's realtime stamps (ROS time)
-                self.torque_pub.publish(self.SteeringTorque(torque=value))
+                torque = self.SteeringTorque(torque=value)
+                torque.header.stamp = self.node.get_clock().now().to_msg()  # the gear refuses stale stamps
+                self.torque_pub.publish(torque)
                 next_torque = time.monotonic() + torque_every * (0.5 + np.random.rand())
 
     def wait_states(self, timeout: float) -> bool:

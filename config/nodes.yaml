@@ -42,6 +42,9 @@ gear_dynamics:
     realtime_slice: 0.0001  # [s] realtime, not SCHED_FIFO: scheduler slice of the pacing thread (Linux >= 6.12; 0: kernel default)
     steering_timeout: 0.1 # [s]     older steering torque falls back to 0 (0: never)
     max_steering_torque: 5000.0  # [N m] larger |torque| is rejected
+    torque_stamp_tolerance: 0.05  # [s] realtime, fast: a torque stamped later than now + this is rejected
+    excitation_timeout: 1.0  # [s] realtime, fast: no valid excitation this long is a loss, WARN (0: never)
+    excitation_loss: hold  # hold | zero | stop: what a lost excitation does to the run
     stall_timeout: 2.0    # [s]     lockstep: one wait longer than this is a stall, WARN on /diagnostics
     stall_error_timeout: 10.0  # [s] lockstep: a stall longer than this is an ERROR (>= stall_timeout)
 

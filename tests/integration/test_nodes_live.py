@@ -361,7 +361,7 @@ def test_an_armed_realtime_run_holds_at_t0_until_the_controller_answers(tmp_path
     probe.node.create_subscription(GearState, '/gear/state', answer, 100)
     # steering_timeout 0: the fallback to 0 N m of a late answer is another test's; here every torque is sent
     procs = [start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, wait_for_controller=True,
-                        min_subscribers=1, initial_yaw_angle=0.01, steering_timeout=0.0)]
+                        min_subscribers=1, initial_yaw_angle=0.01, steering_timeout=0.0, excitation_timeout=0.0)]
     try:
         assert probe.spin_until(lambda: excitation_pub.get_subscription_count() >= 1
                                 and torque_pub.get_subscription_count() >= 1, 30, procs)
@@ -379,4 +379,84 @@ def test_an_armed_realtime_run_holds_at_t0_until_the_controller_answers(tmp_path
     moving = [s for _, s in probe.states if s.step > 0]
     assert moving and all(s.steering_torque in sent for s in moving), sorted(
         {s.steering_torque for s in moving} - sent)[:5]
+    assert_finite(probe.states)
+
+
+def stamped(torque, ns):
+    msg = SteeringTorque(torque=torque)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 10**9)
+    return msg
+
+
+@pytest.mark.timeout(90)
+def test_realtime_torques_with_stale_or_future_stamps_are_refused_and_a_second_publisher_is_reported(
+        tmp_path, probe):
+    from nlg_msgs.msg import RunwayExcitation
+    excitation_pub = probe.node.create_publisher(RunwayExcitation, '/runway/excitation', 10)
+    torque_pub = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 100)
+    procs = [start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, steering_timeout=0.5,
+                        torque_stamp_tolerance=0.05, excitation_timeout=0.0)]
+    now = lambda: probe.node.get_clock().now().nanoseconds  # noqa: E731 (the gear's clock: ROS time)
+    try:
+        assert probe.spin_until(lambda: excitation_pub.get_subscription_count() >= 1
+                                and torque_pub.get_subscription_count() >= 1, 30, procs)
+        excitation_pub.publish(RunwayExcitation(speed=10.0))
+        assert probe.spin_until(lambda: len(probe.states) > 5, 30, procs)
+        for torque, ns in ((11.0, now() - 10 * 10**9), (12.0, now() + 10 * 10**9), (13.0, 0)):
+            torque_pub.publish(stamped(torque, ns))
+        refused = lambda: any(int(d[2]['rejected_torque_stamps']) >= 3 for d in probe.diagnostics)  # noqa: E731
+        assert probe.spin_until(refused, 30, procs), probe.diagnostics[-1:]
+        torque_pub.publish(stamped(3.0, now()))  # stamped now: taken
+        assert probe.spin_until(lambda: probe.states[-1][1].steering_torque == 3.0, 30, procs)
+        # a second torque publisher: either may override the other, and the gear says so
+        other = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
+        two = lambda: any(d[2]['steering_torque_publishers'] == '2' and d[1].message.startswith(  # noqa: E731
+            '2 publishers on /gear/steering_torque') for d in probe.diagnostics)
+        assert probe.spin_until(two, 30, procs), probe.diagnostics[-1:]
+        probe.node.destroy_publisher(other)
+    finally:
+        assert stop(procs) == [0]
+    assert not {s.steering_torque for _, s in probe.states} & {11.0, 12.0, 13.0}, 'a refused torque was applied'
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize('policy', ['hold', 'zero', 'stop'])
+def test_a_lost_excitation_is_reported_and_its_policy_applies(tmp_path, probe, policy):
+    # the probe is the runway: it sends an excitation (vertical force 500 N) every spin, then
+    # falls silent; after excitation_timeout the gear says so and hold / zero / stop applies;
+    # when the excitation is back the run goes on and the report is OK again
+    from nlg_msgs.msg import RunwayExcitation
+    excitation_pub = probe.node.create_publisher(RunwayExcitation, '/runway/excitation', 10)
+    procs = [start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, excitation_timeout=0.3,
+                        excitation_loss=policy)]
+    sending = [True]
+    feed = lambda: sending[0] and excitation_pub.publish(RunwayExcitation(speed=10.0, vertical_force=500.0))  # noqa: E731
+    lost = lambda: [d for d in probe.diagnostics if d[1].message.startswith('runway excitation lost')]  # noqa: E731
+    try:
+        assert probe.spin_until(lambda: excitation_pub.get_subscription_count() >= 1, 30, procs)
+        assert probe.spin_until(lambda: (feed(), len(probe.states) > 20)[1], 30, procs)
+        load = probe.states[-1][1].vertical_load  # N - F_zex, F_zex = 500 N
+        sending[0] = False
+        assert probe.spin_until(lost, 30, procs), probe.diagnostics[-1:]
+        _, status, values = lost()[0]
+        assert status.level == DiagnosticStatus.WARN and f'(excitation_loss: {policy})' in status.message
+        assert values['excitation_losses'] == '1', values
+        at_report = len(probe.states)
+        if policy == 'stop':  # no step while it is lost: the next report says the same step count
+            steps = int(values['steps'])
+            assert probe.spin_until(lambda: lost()[-1] is not lost()[0], 30, procs)
+            assert int(lost()[-1][2]['steps']) == steps
+        else:  # the run goes on, with the last excitation or with its forces zeroed
+            assert probe.spin_until(lambda: len(probe.states) > at_report + 20, 30, procs)
+            expected = load if policy == 'hold' else load + 500.0
+            assert probe.states[-1][1].vertical_load == pytest.approx(expected, rel=1e-12)
+        sending[0] = True
+        back = lambda: (feed(), probe.diagnostics[-1][1].level == DiagnosticStatus.OK  # noqa: E731
+                        and probe.diagnostics[-1][0] > lost()[-1][0])[1]
+        assert probe.spin_until(back, 30, procs), probe.diagnostics[-1:]
+        moved = len(probe.states)
+        assert probe.spin_until(lambda: (feed(), len(probe.states) > moved + 20)[1], 30, procs)
+    finally:
+        assert stop(procs) == [0]
+    assert probe.states[-1][1].vertical_load == pytest.approx(load, rel=1e-12)
     assert_finite(probe.states)

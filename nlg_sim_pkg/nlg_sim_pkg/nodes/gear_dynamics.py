@@ -38,7 +38,7 @@ from std_srvs.srv import Trigger
 from ..core.gear_model import N_STATES, GearModel
 from ..core.parameters import Spec
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
-from ..stamps import set_stamp, stamp_ns, to_ns
+from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
 from .gear.lockstep_gate import STALL_ERROR, STALL_WARN, LockstepGate, Wait
 from .interfaces import (
@@ -101,6 +101,13 @@ SPECS = (
          0.0, 60.0, read_only=False),
     Spec("max_steering_torque", 5000.0, "largest |steering torque| accepted", "N m", 0.0, 1e6,
          read_only=False),
+    Spec("torque_stamp_tolerance", 0.05, "realtime, fast: a steering torque stamped later than now plus this is "
+         "refused (clock offset allowed between controller and gear)", "s", 0.0, 10.0, read_only=False),
+    Spec("excitation_timeout", 1.0, "realtime, fast: no valid excitation for this long is a loss, WARN, and "
+         "excitation_loss applies (0: never)", "s", 0.0, 3600.0, read_only=False),
+    Spec("excitation_loss", "hold", "realtime, fast: on a lost excitation hold the last one, zero its roll "
+         "moment and vertical force (speed kept), or stop stepping until it is back",
+         choices=("hold", "zero", "stop"), read_only=False),
     Spec("stall_timeout", 2.0, "lockstep: a wait for one input longer than this is a stall, WARN on /diagnostics",
          "s", 0.1, 3600.0, read_only=False),
     Spec("stall_error_timeout", 10.0, "lockstep: a stall longer than this is an ERROR on /diagnostics "
@@ -142,11 +149,15 @@ class GearDynamicsNode(Node):
         self.excitation: RunwayExcitation | None = None
         self.torque = 0.0
         self._torque_received: float | None = None  # monotonic s of the latest valid torque
+        self._excitation_received = 0.0  # realtime, fast: monotonic s of the latest valid excitation
+        self._excitation_lost_since: float | None = None  # excitation_loss "stop": stepping held since
+        self._excitation_was_lost = False
         self.started = False
         self.diverged: str | None = None
         self.counts = dict(rejected_torques=0, rejected_excitations=0, stale_torque_steps=0,
                            late_ticks=0, dropped_steps=0, published=0, resets=0, unexpected_torques=0,
-                           torque_take_limit_ticks=0, reoffered_states=0, reoffered_clocks=0)
+                           torque_take_limit_ticks=0, reoffered_states=0, reoffered_clocks=0,
+                           rejected_torque_stamps=0, excitation_losses=0)
         self.torque_stale = False
         self.lateness = TickLateness()  # realtime: this diagnostics window, and the run since start/reset
         self._t0 = 0.0  # monotonic s at step 0
@@ -248,7 +259,7 @@ class GearDynamicsNode(Node):
             return
         if not valid:
             return
-        self.excitation = msg
+        self.excitation, self._excitation_received = msg, time.monotonic()
         if not self.started and self._ready():
             with self._executor_lock():
                 if not self.started:
@@ -275,8 +286,29 @@ class GearDynamicsNode(Node):
             return
         if not valid:
             return
+        why_not = self._torque_stamp_refusal(stamp_ns(msg.header.stamp))
+        if why_not is not None:
+            self.counts["rejected_torque_stamps"] += 1
+            self.get_logger().warning(f"steering torque {msg.torque!r} N m rejected: {why_not}; keeping the last "
+                                      f"valid one ({self.counts['rejected_torque_stamps']} rejected by stamp)",
+                                      throttle_duration_sec=1.0)
+            return
         self.torque = float(msg.torque)
         self._torque_received = time.monotonic()
+
+    def _torque_stamp_refusal(self, stamp: int) -> str | None:
+        """Realtime, fast: why a torque's stamp says it acts on no current state, or None. Now is the
+        ROS time in realtime (the states' stamps), the sim time in fast; a controller stamps its
+        torque with the state it answers, or with the time it measured."""
+        now = self.sim.sample.step * self.dt_ns if self.fast else self.get_clock().now().nanoseconds
+        age = now - stamp
+        timeout = self.params["steering_timeout"]
+        if timeout > 0.0 and age > to_ns(timeout):
+            return f"stamped {to_seconds(age):.3f} s before now (steering_timeout {timeout:g} s)"
+        if -age > to_ns(self.params["torque_stamp_tolerance"]):
+            return (f"stamped {to_seconds(-age):.3f} s after now "
+                    f"(torque_stamp_tolerance {self.params['torque_stamp_tolerance']:g} s)")
+        return None
 
     @staticmethod
     def _drain(intake: _rclpy.Subscription, msg_type: type, raw: bool = False,
@@ -308,7 +340,7 @@ class GearDynamicsNode(Node):
             if raw:
                 msg = parse_excitation(msg) or deserialize_message(msg, RunwayExcitation)
             if self._valid_excitation(msg):
-                self.excitation = msg
+                self.excitation, self._excitation_received = msg, time.monotonic()
 
     def _inputs(self) -> StepInputs:
         e = self.excitation
@@ -322,12 +354,45 @@ class GearDynamicsNode(Node):
             if not self.torque_stale:
                 self.get_logger().warning(f"steering torque older than {timeout:g} s: using 0 N m")
         self.torque_stale = stale
-        key = (e, torque)
-        if self._inputs_key is None or self._inputs_key[0] is not e or self._inputs_key[1] != torque:
+        zeroed = not self.lockstep and self.params["excitation_loss"] == "zero" and self._excitation_lost()
+        key = (e, torque, zeroed)
+        if (self._inputs_key is None or self._inputs_key[0] is not e or self._inputs_key[1] != torque
+                or self._inputs_key[2] != zeroed):
             self._inputs_key = key  # a frozen StepInputs is reused while excitation and torque are unchanged
-            self._inputs_cached = StepInputs(speed=e.speed, roll_moment=e.roll_moment,
-                                             vertical_force=e.vertical_force, steering_torque=torque)
+            self._inputs_cached = StepInputs(speed=e.speed, roll_moment=0.0 if zeroed else e.roll_moment,
+                                             vertical_force=0.0 if zeroed else e.vertical_force,
+                                             steering_torque=torque)
         return self._inputs_cached
+
+    def _excitation_lost(self) -> bool:
+        """Realtime, fast, running: no valid excitation for excitation_timeout (counted once per loss)."""
+        timeout = self.params["excitation_timeout"]
+        lost = (self.started and timeout > 0.0 and not self.lockstep
+                and time.monotonic() - self._excitation_received > timeout)
+        if lost != self._excitation_was_lost:
+            self._excitation_was_lost = lost
+            if lost:
+                self.counts["excitation_losses"] += 1
+                self.get_logger().warning(f"no valid runway excitation for {timeout:g} s "
+                                          f"(excitation_loss: {self.params['excitation_loss']})")
+            else:
+                self.get_logger().info("runway excitation back")
+        return lost
+
+    def _stopped(self) -> bool:
+        """excitation_loss "stop": True while the excitation is lost. When it is back (or the policy
+        changed) the run goes on where it stopped, its clock re-based by the stop: no catch-up burst."""
+        if self.params["excitation_loss"] == "stop" and self._excitation_lost():
+            if self._excitation_lost_since is None:
+                self._excitation_lost_since = time.monotonic()
+            return True
+        if self._excitation_lost_since is not None:
+            stopped = time.monotonic() - self._excitation_lost_since
+            self._t0 += stopped
+            self._epoch_ns += to_ns(stopped)
+            self._window = (self._t0, self.sim.sample.step)
+            self._excitation_lost_since = None
+        return False
 
     # --- time -----------------------------------------------------------------------------
     def _observers_ready(self) -> bool:
@@ -429,12 +494,12 @@ class GearDynamicsNode(Node):
             while not self._stop.is_set():
                 self._give_way()
                 with self._lock:
-                    if not self.started or self._held_since is not None:
+                    if not self.started or self._held_since is not None or self._excitation_lost_since is not None:
                         self._take_excitations()
                         self._take_torques()
                     if not self.started and self.excitation is not None and self._ready():
                         self._start()
-                    running = self.started and self.diverged is None and not self._hold()
+                    running = self.started and self.diverged is None and not self._hold() and not self._stopped()
                     if running:
                         k = self.sim.sample.step
                         deadline = self._t0 + (k // self.publish_every + 1) * self.publish_every * self.dt
@@ -532,7 +597,7 @@ class GearDynamicsNode(Node):
         super().destroy_node()
 
     def _tick(self) -> None:
-        if not self.started or self.diverged is not None or self._hold():
+        if not self.started or self.diverged is not None or self._hold() or self._stopped():
             return
         if self.fast:
             inputs = self._inputs()
@@ -647,13 +712,19 @@ class GearDynamicsNode(Node):
             rtf = (step - step0) * self.dt / (now - wall0) if self.started and now > wall0 else 0.0
             self._window = (now, step)
             lateness, run = self.lateness.take_window(), self.lateness.copy()  # percentiles outside the lock
+            lost = self._excitation_lost()
             counts = dict(self.counts)
+        torque_publishers = self.count_publishers(TORQUE_TOPIC)
         late = np.asarray(lateness) * 1e3
         run_p99, run_max = run.run_percentile(99.0), run.run_max
         wait, waited = self.gate.stall.wait, self.gate.stall.age()
         stall = self.gate.stall.level(self.params["stall_timeout"], self.params["stall_error_timeout"])
         if self.diverged is not None:
             level, message = DiagnosticStatus.ERROR, f"diverged: {self.diverged}"
+        elif lost:
+            age = time.monotonic() - self._excitation_received
+            level = DiagnosticStatus.ERROR if age >= self.params["stall_error_timeout"] else DiagnosticStatus.WARN
+            message = f"runway excitation lost for {age:.1f} s (excitation_loss: {self.params['excitation_loss']})"
         elif self.lockstep and stall in (STALL_WARN, STALL_ERROR) and wait is not None:
             level = DiagnosticStatus.ERROR if stall == STALL_ERROR else DiagnosticStatus.WARN
             message = f"stalled for {waited:.1f} s: waiting for {wait.what}"
@@ -663,6 +734,9 @@ class GearDynamicsNode(Node):
             level, message = DiagnosticStatus.WARN, f"armed, holding at t = 0: waiting for {wait.what if wait else ''}"
         elif self.torque_stale:
             level, message = DiagnosticStatus.WARN, "steering torque stale, using 0 N m"
+        elif torque_publishers > 1:
+            level = DiagnosticStatus.WARN
+            message = f"{torque_publishers} publishers on {TORQUE_TOPIC}: each one's torques are taken, any may override"
         else:
             level, message = DiagnosticStatus.OK, "running"
         values = {
@@ -676,6 +750,9 @@ class GearDynamicsNode(Node):
             "diverged": self.diverged or "",
             **{k: str(v) for k, v in counts.items() if k != "late_ticks"},
             "steering_torque_stale": str(self.torque_stale),
+            "steering_torque_publishers": str(torque_publishers),
+            "excitation_age_s": (f"{time.monotonic() - self._excitation_received:.3f}"
+                                 if self.started and not self.lockstep else "nan"),
         }
         if self._pacer is not None:
             values["pacer_scheduling"] = self.pacer_scheduling
