@@ -215,12 +215,14 @@ def test_lockstep_with_a_controller_declared_waits_for_it_and_says_so(tmp_path, 
         stale.header.stamp.nanosec = 500_000_000
         torque_pub.publish(stale)
         assert deep_probe.spin_until(lambda: deep_probe.diagnostics[-1][2].get('unexpected_torques') == '1', 10, procs)
-        assert len(deep_probe.states) == 1, 'a torque for an unpublished state must not answer'
+        # (state 0 itself may come more than once: re-offered while its answer is awaited)
+        assert {s.step for _, s in deep_probe.states} == {0}, 'a torque for an unpublished state must not answer'
         torque_pub.publish(SteeringTorque(torque=5.0))  # answers the state stamped 0
-        assert deep_probe.spin_until(lambda: len(deep_probe.states) >= 2, 10, procs), 'the answer was not taken'
+        assert deep_probe.spin_until(lambda: deep_probe.states[-1][1].step >= 1, 10, procs), 'the answer was not taken'
     finally:
         assert stop(procs) == [0, 0, 0]
-    assert [s.step for _, s in deep_probe.states[:2]] == [0, 1] and deep_probe.states[1][1].steering_torque == 5.0
+    later = [s for _, s in deep_probe.states if s.step > 0]
+    assert later[0].step == 1 and later[0].steering_torque == 5.0
 
 
 @pytest.mark.timeout(120)
@@ -280,47 +282,51 @@ def test_a_lockstep_stall_is_warn_then_error_naming_its_wait_and_a_resumed_run_i
     assert status.message == 'running' and float(values['waiting_s']) < 0.5, values
 
 
-@pytest.mark.timeout(180)
-def test_lockstep_resumes_bit_for_bit_after_the_controller_and_the_runway_are_killed_and_restarted(
-        tmp_path, deep_probe):
-    # /gear/state and /clock are volatile: a controller or runway started mid-run missed the state
-    # or /clock the gear waits on, and the gear re-offers it (LOCKSTEP_REOFFER). The run must go on
-    # to the end and equal an uninterrupted one bit for bit (the damper's answer and the runway's
-    # samples are functions of the state and of t_j alone)
+def resumable_run(tmp_path, interrupted, steps=2400, kill_damper=800, kill_runway=1600):
+    """A lockstep run with the damper in the loop; interrupted: the damper SIGKILLed at step
+    kill_damper, the runway at kill_runway, each started again once the gear waits without it.
+    Its states by step, from a probe of its own (none of an earlier run's states in flight)."""
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=5.0, hold_before=0.2)
     gear = dict(initial_yaw_angle=0.01, controller_in_loop='true', min_subscribers=2)
     runway = dict(runway_class='smooth-correlated', seed=4)
-    steps, kill_damper, kill_runway = 2400, 800, 1600
-    reached = lambda k: deep_probe.states and deep_probe.states[-1][1].step >= k  # noqa: E731
-    runs = []
-    for interrupted in (False, True):
-        deep_probe.states.clear()
-        deep_probe.diagnostics.clear()
+    with Probe(depth=1000) as probe:
+        reached = lambda k: probe.states and probe.states[-1][1].step >= k  # noqa: E731
+        waits_for = lambda what: probe.diagnostics and probe.diagnostics[-1][2]['waiting_for'].startswith(what)  # noqa: E731
         procs = lockstep_nodes(tmp_path, ramp, gear=gear, runway=runway)
         procs.append(start_node('shimmy_damper', tmp_path, gain=50.0))
         try:
             if interrupted:
-                assert deep_probe.spin_until(lambda: reached(kill_damper), 60, procs), tails(procs)
+                assert probe.spin_until(lambda: reached(kill_damper), 60, procs), tails(procs)
                 procs[3].kill()
                 procs[3].wait()
+                assert probe.spin_until(lambda: waits_for('steering torque stamped'), 30, procs[:3])
                 procs[3] = start_node('shimmy_damper', tmp_path, gain=50.0)
-                assert deep_probe.spin_until(lambda: reached(kill_runway), 60, procs), tails(procs)
+                assert probe.spin_until(lambda: reached(kill_runway), 60, procs), tails(procs)
                 procs[1].kill()
                 procs[1].wait()
-                procs[1] = start_node('runway', tmp_path, **{'clock_mode': 'lockstep', 'use_sim_time': 'true',
-                                                             **runway})
-            assert deep_probe.spin_until(lambda: reached(steps), 90, procs), tails(procs)
+                assert probe.spin_until(lambda: waits_for('excitation stamped'), 30, [procs[0], *procs[2:]])
+                procs[1] = start_node('runway', tmp_path, clock_mode='lockstep', use_sim_time='true', **runway)
+            assert probe.spin_until(lambda: reached(steps), 90, procs), tails(procs)
             if interrupted:  # the gear says it re-offered both (its counters on /diagnostics)
                 reoffered = lambda: any(int(d[2]['reoffered_states']) >= 1  # noqa: E731
-                                        and int(d[2]['reoffered_clocks']) >= 1 for d in deep_probe.diagnostics)
-                assert deep_probe.spin_until(reoffered, 30, procs), deep_probe.diagnostics[-1:]
+                                        and int(d[2]['reoffered_clocks']) >= 1 for d in probe.diagnostics)
+                assert probe.spin_until(reoffered, 30, procs), probe.diagnostics[-1:]
         finally:
             stop(procs)
         by_step = {}
-        for _, s in deep_probe.states:  # a re-offered state arrives twice: the same bytes
+        for _, s in probe.states:  # a re-offered state arrives more than once: the same bytes
             assert by_step.setdefault(s.step, s) == s, s.step
-        assert sorted(by_step)[: steps + 1] == list(range(steps + 1)), 'one state per step'
-        runs.append(by_step)
-    whole, resumed = runs
-    for k in range(steps + 1):
+    assert sorted(by_step)[: steps + 1] == list(range(steps + 1)), 'one state per step'
+    return by_step
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_resumes_bit_for_bit_after_the_controller_and_the_runway_are_killed_and_restarted(tmp_path):
+    # /gear/state and /clock are volatile: a controller or runway started mid-run missed the state
+    # or /clock the gear waits on, and the gear re-offers it (REOFFER_PERIOD). The run must go on
+    # to the end and equal an uninterrupted one bit for bit (the damper's answer and the runway's
+    # samples are functions of the state and of t_j alone)
+    whole = resumable_run(tmp_path, interrupted=False)
+    resumed = resumable_run(tmp_path, interrupted=True)
+    for k in range(2401):
         assert resumed[k] == whole[k], k

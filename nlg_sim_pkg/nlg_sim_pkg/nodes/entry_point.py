@@ -19,6 +19,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from .interfaces import PARENT_PID_ENV
 from .ros_params import StartupError
@@ -62,11 +63,13 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         # C++ code too, where it cannot be caught and aborts the process ("terminate called ...")
         interrupted.append(signum)
 
-    # before rclpy.init, so that rclpy's own SIGINT handler (it shuts the context down) chains to it
+    # ours alone: rclpy's own handlers would shut the context down at once, under a callback that
+    # is still publishing (it then fails, and the executor logs it as FATAL); the flag lets the
+    # loop end, and the node is destroyed before rclpy shuts down
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     die_with_parent()
-    rclpy.init(args=argv)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
     try:
         node = factory()

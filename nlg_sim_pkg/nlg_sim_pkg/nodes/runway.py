@@ -41,6 +41,7 @@ from .interfaces import (
 from .ros_params import declare, help_text, load_parameter_set
 
 NAME = RUNWAY_NODE
+LOCKSTEP_CHUNK = 32  # samples evaluated together in lockstep, aligned to multiples of it (bitwise repeatable)
 SPECS = (
     Spec("runway_class", "smooth-correlated", "runway roughness class of the paper (Eq. 1)",
          choices=tuple(RUNWAY_CLASSES)),
@@ -176,12 +177,13 @@ class RunwayNode(Node):
         self._publish_ahead()
 
     def _publish_ahead(self) -> None:
-        """Top the samples up to ``lookahead`` ahead of /clock, in batches of half of it.
+        """Top the samples up to ``lookahead`` ahead of /clock, once half of it is used.
 
-        A batch is evaluated in one vectorised call and published from one reused message
-        (publish serialises it at once); topping up only once half of the look-ahead is used
-        keeps the numpy call overhead off every step (the values do not depend on the batch:
-        every sample is evaluated at its own t_j = j dt)."""
+        The samples are evaluated in chunks of LOCKSTEP_CHUNK, aligned to multiples of it in the
+        sample index: vectorised evaluation (BLAS sums, SIMD transcendentals) may round a value
+        differently with its place in the array, so every sample is always computed in the same
+        chunk, whatever the timing of /clock, and a runway restarted mid-run publishes the same
+        bits. A batch is published from one reused message (publish serialises it at once)."""
         if self.ramp is None or self.dt is None:
             return
         lookahead = int(self.params["lookahead"])
@@ -190,7 +192,14 @@ class RunwayNode(Node):
         last = self._clock_ns // self.dt_ns + lookahead
         if last - self._next + 1 < max(1, lookahead // 2):
             return
-        index = np.arange(self._next, last + 1)
+        first = self._next // LOCKSTEP_CHUNK * LOCKSTEP_CHUNK
+        end = (last // LOCKSTEP_CHUNK + 1) * LOCKSTEP_CHUNK  # exclusive
+        for start in range(first, end, LOCKSTEP_CHUNK):
+            self._publish_samples(np.arange(start, start + LOCKSTEP_CHUNK), skip_before=self._next)
+        self._next = end
+
+    def _publish_samples(self, index: np.ndarray, skip_before: int) -> None:
+        """Evaluate the samples index (one chunk) and publish those from skip_before on."""
         t = index * self.dt  # as core.scenario: k * dt
         speed, acceleration = self.ramp.speed(t), self.ramp.acceleration(t)
         distance = self.ramp.distance(t)
@@ -206,13 +215,14 @@ class RunwayNode(Node):
         msg, publish, dt_ns = RunwayExcitation(), self._pub.publish, self.dt_ns
         stamp = msg.header.stamp
         for j, unloaded, v, a, x, left, right, angle, moment, force in columns:
+            if j < skip_before:
+                continue
             set_stamp(stamp, j * dt_ns)
             msg.wheel_unloaded = unloaded
             msg.speed, msg.acceleration, msg.distance = v, a, x
             msg.left_elevation, msg.right_elevation, msg.roll_excitation_angle = left, right, angle
             msg.roll_moment, msg.vertical_force = moment, force
             publish(msg)
-        self._next = last + 1
 
 def main(args: list[str] | None = None) -> int:
     summary = __doc__.strip().splitlines()[0]
