@@ -410,8 +410,9 @@ def test_realtime_torques_with_stale_or_future_stamps_are_refused_and_a_second_p
         assert probe.spin_until(lambda: probe.states[-1][1].steering_torque == 3.0, 30, procs)
         # a second torque publisher: either may override the other, and the gear says so
         other = probe.node.create_publisher(SteeringTorque, '/gear/steering_torque', 10)
-        two = lambda: any(d[2]['steering_torque_publishers'] == '2' and d[1].message.startswith(  # noqa: E731
-            '2 publishers on /gear/steering_torque') for d in probe.diagnostics)
+        # (the message names one reason: here the torque, 0.5 s old by now, may be reported stale first)
+        two = lambda: any(d[2]['steering_torque_publishers'] == '2' and d[1].level == DiagnosticStatus.WARN  # noqa: E731
+                          for d in probe.diagnostics)
         assert probe.spin_until(two, 30, procs), probe.diagnostics[-1:]
         probe.node.destroy_publisher(other)
     finally:
