@@ -627,10 +627,13 @@ class GearDynamicsNode(Node):
         self._step(inputs, due)
 
     def _step(self, inputs: StepInputs, count: int) -> bool:
-        """count physics steps; False once diverged."""
+        """count physics steps; False once diverged (or the node is being destroyed)."""
         if self.torque_stale:
             self.counts["stale_torque_steps"] += count
+        stopping = self._stop.is_set
         for _ in range(count):
+            if stopping():  # destroy_node waits for the pacer: not for the rest of a long catch-up
+                return False
             try:
                 sample = self.sim.step(inputs)
             except SimulationDiverged as exc:
