@@ -6,14 +6,16 @@ realtime the stamp says which measurement the torque acts on. Needs only rclpy a
 
     python docs/examples/minimal_controller.py [GAIN_N_M_S_PER_RAD]
 """
+import signal
 import sys
 
 import rclpy
 from nlg_msgs.msg import GearState, SteeringTorque
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 # The QoS the gear's lockstep torque subscription requires: reliable and transient-local (an answer
 # sent before the two endpoints have matched is still delivered), each answer kept for 5 s only
@@ -36,15 +38,19 @@ class YawRateDamper(Node):
 
 
 def main() -> None:
-    rclpy.init()
+    # Ctrl-C / SIGTERM only set a flag that the loop reads: rclpy's own handlers would shut the
+    # context down at once, while spin may still use it (an RCLError, not a clean exit)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.append(True))
     node = YawRateDamper(float(sys.argv[1]) if len(sys.argv) > 1 else 50.0)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+    node.destroy_node()
+    rclpy.shutdown()
 
 
 if __name__ == '__main__':
