@@ -21,8 +21,12 @@ from nlg_sim_pkg.nodes.wire import STATE_DOUBLES
 GEAR_FLOATS = STATE_DOUBLES  # every float64 field of GearState
 
 
-def start_node(name, tmp_path, params_file=None, **params):
+def start_node(name, tmp_path, params_file=None, node_name=None, **params):
+    """nlg_sim_pkg.nodes.<name> as a process in tmp_path (its log: <name>.log there), with the given
+    parameters; node_name renames the node (several of one kind in one graph need distinct names)."""
     args = [sys.executable, '-m', f'nlg_sim_pkg.nodes.{name}', '--ros-args']
+    if node_name is not None:
+        args += ['-r', f'__node:={node_name}']
     if params_file is not None:
         args += ['--params-file', str(params_file)]
     for key, value in params.items():

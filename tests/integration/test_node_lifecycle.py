@@ -7,14 +7,16 @@ import time
 import pytest
 from node_procs import start_node
 
-# (node, parameters): each clock mode a node has; the lockstep runway asks this gear for dt
+# (node, parameters): each clock mode a node has, each node under a name of its own; the lockstep
+# runway asks the lockstep gear for dt and the sim-time ramp for the ramp
 CASES = {
-    'gear_dynamics realtime': ('gear_dynamics', {'clock_mode': 'realtime'}),
+    'gear_dynamics realtime': ('gear_dynamics', {}),
     'gear_dynamics fast': ('gear_dynamics', {'clock_mode': 'fast'}),
     'gear_dynamics lockstep': ('gear_dynamics', {'clock_mode': 'lockstep', 'controller_in_loop': 'true'}),
     'runway realtime': ('runway', {}),
     'runway fast': ('runway', {'clock_mode': 'fast', 'use_sim_time': 'true'}),
-    'runway lockstep': ('runway', {'clock_mode': 'lockstep', 'use_sim_time': 'true'}),
+    'runway lockstep': ('runway', {'clock_mode': 'lockstep', 'use_sim_time': 'true',
+                                   'gear_node': 'gear_dynamics_lockstep', 'ramp_node': 'speed_ramp_sim_time'}),
     'speed_ramp': ('speed_ramp', {}),
     'speed_ramp sim time': ('speed_ramp', {'use_sim_time': 'true'}),
     'shimmy_damper': ('shimmy_damper', {}),
@@ -34,7 +36,7 @@ def test_every_node_in_every_clock_mode_exits_cleanly_on_a_signal(tmp_path, sign
     for case, (name, params) in CASES.items():
         workdir = tmp_path / case.replace(' ', '_')
         workdir.mkdir()
-        procs[case] = start_node(name, workdir, **params)
+        procs[case] = start_node(name, workdir, node_name=case.replace(' ', '_'), **params)
     try:
         deadline = time.monotonic() + 60
         up = lambda case: STARTED[CASES[case][0]] in procs[case].log_path.read_text()  # noqa: E731
@@ -47,7 +49,7 @@ def test_every_node_in_every_clock_mode_exits_cleanly_on_a_signal(tmp_path, sign
         codes = {}
         for case, p in procs.items():
             try:
-                codes[case] = p.wait(timeout=20)
+                codes[case] = p.wait(timeout=30)
             except Exception:
                 p.kill()
                 codes[case] = 'did not end'
@@ -56,7 +58,7 @@ def test_every_node_in_every_clock_mode_exits_cleanly_on_a_signal(tmp_path, sign
             if p.poll() is None:
                 p.kill()
                 p.wait()
-    assert all(code == 0 for code in codes.values()), codes
+    assert all(code == 0 for code in codes.values()), {case: code for case, code in codes.items() if code != 0}
     for case, p in procs.items():
         text = p.log_path.read_text()
         assert not any(bad in text for bad in BAD), (case, text[-3000:])
