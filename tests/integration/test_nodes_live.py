@@ -14,6 +14,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from nlg_msgs.msg import GearState, SpeedCommand, SteeringTorque
 from node_procs import Probe, assert_finite, set_parameters, start_node, stop
 
+from nlg_sim_pkg.stamps import set_stamp, stamp_ns
+
 
 def command_stamp(msg):
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -91,7 +93,7 @@ def test_fast_clock_starts_from_sim_time_zero_and_follows_the_ramp_in_sim_time(t
     assert codes == [0, 0, 0], 'SIGINT must end every node cleanly'
     states = [s for _, s in probe.states]
     assert_finite(probe.states)
-    assert [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in states] == [s.step * 10**6 for s in states]
+    assert [stamp_ns(s.header.stamp) for s in states] == [s.step * 10**6 for s in states]
     # causality on sim time: speed_ramp and the runway read /clock, which the gear publishes, so the
     # speed applied at sim time t was commanded at a sim time <= t: never above the ramp's speed at t
     # (hold 0.5 s, then 10 m/s^2 to 20 m/s); how far below depends on DDS lag, not on the design
@@ -384,7 +386,7 @@ def test_an_armed_realtime_run_holds_at_t0_until_the_controller_answers(tmp_path
 
 def stamped(torque, ns):
     msg = SteeringTorque(torque=torque)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 10**9)
+    set_stamp(msg.header.stamp, ns)
     return msg
 
 
