@@ -15,6 +15,8 @@
    step): steps per second, per-step loop time p50/p99 at the subscriber, CPU and RSS of each
    node; with /clock after every state (the default) and with clock_every 10 (a 10 ms sim
    clock: fewer callbacks in the use_sim_time nodes); and lockstep without a controller.
+4. restart recovery in that lockstep loop: the damper, then the runway, SIGKILLed and started again
+   (--restart-rounds times): from the new process's start to the first new step at the subscriber.
 
 The measuring node (the probe here) spins rclpy's EventsExecutor, the same in every phase. The
 phases run one after the other (each alone on the 2 cores, apart from other users' load, which
@@ -270,6 +272,55 @@ def bare_phase(nodes: Nodes, seconds: float) -> dict:
     return r
 
 
+LOCKSTEP_NODES = (("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics",
+                   dict(dt=0.001, publish_every=1, clock_mode="lockstep", controller_in_loop=True, min_subscribers=2)),
+                  ("runway", "nlg_sim_pkg.nodes.runway", dict(clock_mode="lockstep", use_sim_time=True)),
+                  ("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp",
+                   dict(use_sim_time=True, start_speed=30.0, end_speed=30.0, rate=0.0)),
+                  ("shimmy_damper", "nlg_sim_pkg.nodes.shimmy_damper", dict(gain=50.0)))
+
+
+def restart_phase(nodes: Nodes, rounds: int) -> dict[str, list[float]]:
+    """Lockstep with the damper in the loop; rounds times: SIGKILL the damper, then the runway, and
+    start a new one once the gear has waited 0.5 s: the recovery is the time from the new process's
+    start to the first state of a new step at the probe (its start-up, discovery, the gear's re-offer)."""
+    probe = Probe()
+    recovery: dict[str, list[float]] = {"shimmy_damper": [], "runway": []}
+    try:
+        for name, module, params in LOCKSTEP_NODES:
+            nodes.start(name, module, **params)
+        assert probe.wait_states(60), "restart: no GearState within 60 s"
+        probe.spin(1.0)
+        for _ in range(rounds):
+            for name, module, params in LOCKSTEP_NODES:
+                if name not in recovery:
+                    continue
+                nodes.procs[name].kill()
+                nodes.procs[name].wait()
+                probe.spin(0.5)  # the run stalls, the gear re-offers what it waits on
+                last = probe.arrivals[-1][1]
+                started = time.monotonic()
+                nodes.start(name, module, **params)
+                while time.monotonic() - started < 60 and probe.arrivals[-1][1] <= last:
+                    probe.executor.spin_once(timeout_sec=0.002)
+                recovery[name].append(time.monotonic() - started)
+                probe.spin(1.0)
+    finally:
+        nodes.stop()
+        probe.close()
+    return recovery
+
+
+def process_start_seconds(module: str, repeats: int = 3) -> float:
+    """Median wall time of `python -c "import <module>"`: what a node's start costs before it does anything."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.monotonic()
+        subprocess.run([sys.executable, "-c", f"import {module}"], check=True)
+        times.append(time.monotonic() - t0)
+    return float(np.median(times))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
@@ -279,6 +330,8 @@ def main() -> int:
     parser.add_argument("--background-load", type=int, default=0, metavar="N",
                         help="N CPU-bound processes (ordinary priority) run beside the realtime and bare phases, "
                              "as other jobs on the machine would")
+    parser.add_argument("--restart-rounds", type=int, default=3,
+                        help="restarts of the controller and of the runway in the lockstep loop (default 3)")
     parser.add_argument("--realtime-only", action="store_true",
                         help="only the realtime phases and the bare baseline (no lockstep)")
     args = parser.parse_args()
@@ -332,6 +385,9 @@ def main() -> int:
             nodes.stop()
             probe.close()
 
+    # 4. restarts of the controller and of the runway in a lockstep loop
+    restarts = {} if args.realtime_only else restart_phase(nodes, args.restart_rounds)
+
     # --- report ---------------------------------------------------------------------------
     for index in range(args.rounds):
         report_realtime(f"realtime #{index + 1}", results[f"realtime #{index + 1}"], results[f"bare #{index + 1}"],
@@ -349,6 +405,11 @@ def main() -> int:
         f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
     if not args.realtime_only:
         report_lockstep(results)
+        start = process_start_seconds("nlg_sim_pkg.nodes.shimmy_damper")
+        for name, times in restarts.items():
+            print(f"restart of {name} in a lockstep loop (SIGKILL, new process after a 0.5-s stall): new process "
+                  f"start -> first new step {', '.join(f'{t:.2f}' for t in times)} s (median {np.median(times):.2f} s); "
+                  f"importing a node's module alone takes {start:.2f} s")
     print(f"bench_nodes: {time.monotonic() - started:.0f} s, load average after {os.getloadavg()[0]:.2f}; logs in {work}")
     return 0
 

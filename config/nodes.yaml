@@ -36,7 +36,7 @@ gear_dynamics:
     clock_every: 1        # [states] fast, lockstep: /clock after every clock_every-th published state (and on excitation waits)
     controller_in_loop: false  # lockstep: wait for the torque answering each published state
     wait_for_controller: false  # realtime, fast: publish state 0, hold at t = 0 until the first torque
-    min_subscribers: 0    # step 0 waits for this many /gear/state subscribers (every clock mode)
+    min_subscribers: 0    # step 0 waits for this many reliable /gear/state subscribers (every clock mode)
     initial_yaw_angle: 0.0  # [rad] theta at t = 0 (a disturbance to start from)
     realtime_priority: 50 # [-] realtime: SCHED_FIFO priority of the pacing thread (refused without CAP_SYS_NICE, or not keeping up: realtime_slice; 0: off)
     realtime_slice: 0.0001  # [s] realtime, not SCHED_FIFO: scheduler slice of the pacing thread (Linux >= 6.12; 0: kernel default)

@@ -2,7 +2,8 @@ cmake_minimum_required(VERSION 3.16)
 project(nlg_msgs)
 
 # Interface package of nlg-sim: the messages exchanged by the runway, gear-dynamics,
-# speed-ramp and recorder nodes.  Add new .msg files to NLG_MSG_FILES below.
+# speed-ramp and recorder nodes.  Add new .msg files to NLG_MSG_FILES, .srv files to
+# NLG_SRV_FILES below.
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
@@ -13,9 +14,13 @@ set(NLG_MSG_FILES
   "msg/SteeringTorque.msg"
   "msg/SpeedCommand.msg"
 )
+set(NLG_SRV_FILES
+  "srv/ResetTo.srv"
+)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   ${NLG_MSG_FILES}
+  ${NLG_SRV_FILES}
   DEPENDENCIES std_msgs
 )
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>nlg_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of nlg-sim, a 5-DOF nose landing gear shimmy simulator: gear state, runway excitation, steering torque, speed command.</description>
+  <description>Messages and services of nlg-sim, a 5-DOF nose landing gear shimmy simulator: gear state, runway excitation, steering torque, speed command; the reset-to-state service.</description>
   <maintainer email="maintainers@nlg-sim.dev">nlg-sim maintainers</maintainer>
   <license>Apache-2.0</license>
 

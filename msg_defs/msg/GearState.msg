@@ -39,3 +39,5 @@ float64 tire_side_force        # F_N [N], tire side force from lateral flexibili
 float64 vertical_load          # N' = N - F_zex [N], vertical load on the nose gear with the runway excitation
 
 uint64 step                    # integration step index k (t = k·dt)
+uint64 run_id                  # run counter: 0 at start, +1 at every ~/reset and ~/reset_to (a controller
+                               # sees a reset by it, not by guessing from stamps going back)

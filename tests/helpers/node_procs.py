@@ -38,8 +38,17 @@ def start_node(name, tmp_path, params_file=None, node_name=None, **params):
     return proc
 
 
+def dump_and_kill(p):
+    """SIGUSR1 (a node writes every thread's stack to its log: nodes/entry_point.py), then SIGKILL."""
+    if p.poll() is None:
+        p.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        p.kill()
+    p.wait(timeout=5)
+
+
 def stop(procs):
-    """SIGINT, then kill what is still running after 5 s; the exit codes."""
+    """SIGINT, then kill what is still running after 5 s (its stacks in its log first); the exit codes."""
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -47,8 +56,7 @@ def stop(procs):
         try:
             p.wait(timeout=5)
         except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5)
+            dump_and_kill(p)
     return [p.returncode for p in procs]
 
 
@@ -82,6 +90,24 @@ def set_parameters(probe, node_name, pairs, procs):
         assert probe.spin_until(future.done, 10, procs), f'set_parameters {name} timed out'
         results.append(future.result().results[0])
     return results
+
+
+def call_service(probe, srv_type, name, request, procs, timeout=10):
+    """One call of service name (waits for it to be there); the response."""
+    client = probe.node.create_client(srv_type, name)
+    assert probe.spin_until(lambda: client.service_is_ready(), timeout, procs), f'no service {name}'
+    future = client.call_async(request)
+    assert probe.spin_until(future.done, timeout, procs), f'{name} did not answer'
+    return future.result()
+
+
+def reset_to_request(z, start_time=math.nan, distance=math.nan):
+    """nlg_msgs/ResetTo request from the 8-state z = (y, theta, alpha, y', theta', alpha', Delta, psi)."""
+    from nlg_msgs.srv import ResetTo
+
+    names = ('lateral_deflection', 'yaw_angle', 'roll_angle', 'lateral_velocity', 'yaw_rate', 'roll_rate',
+             'tire_lateral_deflection', 'tire_twist')
+    return ResetTo.Request(**dict(zip(names, map(float, z))), start_time=float(start_time), distance=float(distance))
 
 
 def assert_finite(states):

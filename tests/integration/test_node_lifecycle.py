@@ -5,7 +5,7 @@ import signal
 import time
 
 import pytest
-from node_procs import start_node
+from node_procs import dump_and_kill, start_node
 
 # (node, parameters): each clock mode a node has, each node under a name of its own; the lockstep
 # runway asks the lockstep gear for dt and the sim-time ramp for the ramp
@@ -51,8 +51,8 @@ def test_every_node_in_every_clock_mode_exits_cleanly_on_a_signal(tmp_path, sign
             try:
                 codes[case] = p.wait(timeout=30)
             except Exception:
-                p.kill()
-                codes[case] = 'did not end'
+                dump_and_kill(p)  # its stacks, in its log
+                codes[case] = f'did not end: {p.log_path.read_text()[-3000:]}'
     finally:
         for p in procs.values():
             if p.poll() is None:

@@ -9,10 +9,11 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from nlg_msgs.msg import GearState, SpeedCommand, SteeringTorque
-from node_procs import Probe, assert_finite, set_parameters, start_node, stop
+from node_procs import Probe, assert_finite, call_service, reset_to_request, set_parameters, start_node, stop
 
 from nlg_sim_pkg.stamps import set_stamp, stamp_ns
 
@@ -83,7 +84,10 @@ def test_fast_clock_starts_from_sim_time_zero_and_follows_the_ramp_in_sim_time(t
                         min_subscribers=1),
              start_node('runway', tmp_path, nodes_yaml, rate=500.0, runway_class='smooth-correlated', seed=3,
                         clock_mode='fast', use_sim_time=True),
-             start_node('speed_ramp', tmp_path, nodes_yaml, start_speed=0.0, end_speed=20.0, rate=10.0,
+             # fast mode does not wait for the ramp node: a ramp over 10 s of sim time (seconds of wall
+             # time) is seen in the states even when the ramp node is starved for a while (stress run:
+             # a 2-s ramp passed unseen on a loaded machine)
+             start_node('speed_ramp', tmp_path, nodes_yaml, start_speed=0.0, end_speed=20.0, rate=2.0,
                         hold_before=0.5, publish_rate=100.0, on_end='hold', use_sim_time=True)]
     try:
         assert probe.spin_until(lambda: len(probe.states) > 0, 30, procs), 'no GearState within 30 s in fast mode'
@@ -96,8 +100,8 @@ def test_fast_clock_starts_from_sim_time_zero_and_follows_the_ramp_in_sim_time(t
     assert [stamp_ns(s.header.stamp) for s in states] == [s.step * 10**6 for s in states]
     # causality on sim time: speed_ramp and the runway read /clock, which the gear publishes, so the
     # speed applied at sim time t was commanded at a sim time <= t: never above the ramp's speed at t
-    # (hold 0.5 s, then 10 m/s^2 to 20 m/s); how far below depends on DDS lag, not on the design
-    ramp = lambda t: min(20.0, max(0.0, (t - 0.5) * 10.0))  # noqa: E731
+    # (hold 0.5 s, then 2 m/s^2 to 20 m/s); how far below depends on DDS lag, not on the design
+    ramp = lambda t: min(20.0, max(0.0, (t - 0.5) * 2.0))  # noqa: E731
     assert all(s.speed <= ramp(s.step * 0.001) + 1e-9 for s in states), [
         (s.step, s.speed) for s in states if s.speed > ramp(s.step * 0.001) + 1e-9][:5]
     assert len({s.speed for s in states if 0.0 < s.speed < 20.0}) > 2, 'the states saw the ramp, not only its ends'
@@ -463,3 +467,44 @@ def test_a_lost_excitation_is_reported_and_its_policy_applies(tmp_path, probe, p
         assert stop(procs) == [0]
     assert probe.states[-1][1].vertical_load == pytest.approx(load, rel=1e-12)
     assert_finite(probe.states)
+
+
+@pytest.mark.timeout(120)
+def test_a_restarted_runway_continues_the_gears_distance_and_reset_to_moves_it(tmp_path, probe):
+    # realtime at 10 m/s: SIGKILL the runway and start a new one; it takes the gear's distance from
+    # /gear/state (the gear refuses excitations behind it meanwhile): the distance never goes back.
+    # Then ~/reset_to with a distance: run 1 starts from the given state there, and the runway follows.
+    from nlg_msgs.srv import ResetTo
+    gear = start_node('gear_dynamics', tmp_path, dt=0.001, publish_every=10, excitation_timeout=0.5)
+    ramp = start_node('speed_ramp', tmp_path, start_speed=10.0, end_speed=10.0, rate=0.0, publish_rate=50.0)
+    runway = start_node('runway', tmp_path, rate=200.0)
+    (tmp_path / 'again').mkdir()
+    states = probe.states
+    last = lambda: states[-1][1] if states else None  # noqa: E731
+    try:
+        assert probe.spin_until(lambda: last() and last().distance > 15.0, 30, [gear, ramp, runway])  # > 6 m tolerance
+        runway.kill()
+        runway.wait(timeout=10)
+        killed_at = last().distance
+        runway = start_node('runway', tmp_path / 'again', rate=200.0)
+        assert probe.spin_until(lambda: last().distance > killed_at + 5.0, 30, [gear, ramp, runway]), last()
+        bad = call_service(probe, ResetTo, '/gear_dynamics/reset_to', reset_to_request(np.zeros(8), distance=-1.0),
+                           [gear, ramp, runway])
+        assert not bad.success and 'distance' in bad.message and 'm' in bad.message, bad.message
+        z0 = np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        answer = call_service(probe, ResetTo, '/gear_dynamics/reset_to', reset_to_request(z0, distance=1000.0),
+                              [gear, ramp, runway])
+        assert answer.success and answer.run_id == 1 and answer.step == 0, answer
+        assert probe.spin_until(lambda: last().run_id == 1 and last().distance > 1003.0, 30, [gear, ramp, runway])
+    finally:
+        codes = stop([gear, ramp, runway])
+    assert codes == [0, 0, 0]
+    run0 = [s.distance for _, s in states if s.run_id == 0]
+    run1 = [s for _, s in states if s.run_id == 1]
+    assert all(b >= a for a, b in zip(run0, run0[1:])), 'the distance went back in run 0'
+    assert run0[-1] > killed_at + 5.0
+    assert run1[0].step == 0 and run1[0].yaw_angle == 0.01 and run1[0].distance == 1000.0
+    assert all(1000.0 - 1.0 <= s.distance for s in run1), min(s.distance for s in run1)
+    assert all(b.distance >= a.distance for a, b in zip(run1, run1[1:])), 'the distance went back in run 1'
+    assert "the gear's" in (tmp_path / 'again' / 'runway.log').read_text(), 'the new runway took over'
+    assert_finite(states)

@@ -8,7 +8,7 @@ deterministic: the states equal the offline core's (core.scenario) to rounding.
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from node_procs import Probe, assert_finite, start_node, stop
+from node_procs import Probe, assert_finite, call_service, reset_to_request, start_node, stop
 from rclpy.event_handler import PublisherEventCallbacks
 
 from nlg_sim_pkg.core import parameters
@@ -78,6 +78,56 @@ def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, c
     print('lockstep vs offline, max relative difference:', max(worst.values()))
     assert max(worst.values()) < 1e-9, worst
     assert float(np.max(np.abs(offline['theta']))) > 1e-5  # the runway really excited the gear
+
+
+@pytest.mark.timeout(90)
+def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp_path, deep_probe, repo_root):
+    # ~/reset_to mid-run: bad requests are refused in one line each and change nothing; a good one
+    # starts run 1 from z0 at t0 = 0.5 s on the same ramp: its states equal the offline core's run
+    # from z0 at t0 (the lockstep == offline equivalence from a non-zero state)
+    from nlg_msgs.srv import ResetTo
+    ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
+    every, k0, steps = 5, 500, 1000
+    z0 = np.array([1e-3, 0.02, -4e-3, 0.01, -0.3, 0.05, 2e-3, -1e-3])  # y, theta, alpha, rates, Delta, psi
+    procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, torsion='free-play'),
+                           runway=dict(runway_class='smooth-correlated', seed=7))
+    states = deep_probe.states
+    try:
+        assert deep_probe.spin_until(lambda: states and states[-1][1].step >= 200, 60, procs), tails(procs)
+        refusals = {'yaw_angle': reset_to_request(np.r_[0.0, 0.9, np.zeros(6)]),
+                    'tire_twist': reset_to_request(np.r_[np.zeros(7), np.nan]),
+                    'start_time': reset_to_request(z0, start_time=0.0025),  # off the 5-step publication grid
+                    'distance': reset_to_request(z0, start_time=0.5, distance=10.0)}  # lockstep: the ramp's
+        for field, request in refusals.items():
+            answer = call_service(deep_probe, ResetTo, '/gear_dynamics/reset_to', request, procs)
+            assert not answer.success and field in answer.message, (field, answer.message)
+            assert '\n' not in answer.message
+        answer = call_service(deep_probe, ResetTo, '/gear_dynamics/reset_to', reset_to_request(z0, 0.5), procs)
+        assert answer.success and (answer.run_id, answer.step) == (1, k0), answer
+        done = lambda: states[-1][1].run_id == 1 and states[-1][1].step >= k0 + steps  # noqa: E731
+        assert deep_probe.spin_until(done, 60, procs), (states[-1][1].run_id, states[-1][1].step)
+    finally:
+        codes = stop(procs)
+    assert codes == [0, 0, 0], tails(procs)
+    run0 = [s for _, s in states if s.run_id == 0]
+    run1 = {s.step: s for _, s in states if s.run_id == 1 and s.step <= k0 + steps}
+    assert run0 and [s.step for s in run0] == list(range(0, run0[-1].step + 1, every)), 'run 0 went on to the reset'
+    assert sorted(run1) == list(range(k0, k0 + steps + 1, every)), 'run 1: every state from step 500, once'
+    assert all(s.run_id in (0, 1) for _, s in states)
+
+    pset = parameters.load(repo_root / 'config' / 'baseline.yaml')
+    runway = RunwayRealisation.from_seed(psd_for_class('smooth-correlated', pset.runway.omega_o), pset.runway.S_y, 7)
+    offline = run(Scenario(model=GearModel(pset.gear, torsion='free-play'), ramp=SpeedRamp(**ramp),
+                           duration=steps * 0.001, dt=0.001, runway=runway, nose_load=pset.runway.N_ng,
+                           initial_state=z0, start_time=k0 * 0.001)).series
+    assert run1[k0].yaw_angle == z0[1] and run1[k0].yaw_rate == z0[4] and run1[k0].tire_twist == z0[7]
+    index = np.arange(0, steps + 1, every)
+    worst = {}
+    for field, series in FIELDS.items():
+        live = np.array([getattr(run1[k0 + i], field) for i in index])
+        ref = offline[series][index]
+        worst[field] = float(np.max(np.abs(live - ref)) / np.max(np.abs(ref)))
+    assert max(worst.values()) < 1e-9, worst
 
 
 def damper_case(repo_root, tmp_path):

@@ -1,18 +1,11 @@
 """The lockstep handshake without ROS (nodes/gear/lockstep_gate.py), driven with a fake clock."""
 
 import pytest
+from fake_clock import FakeClock
 
 from nlg_sim_pkg.nodes.gear.lockstep_gate import STALL_ERROR, STALL_OK, STALL_WARN, LockstepGate, StallWatch, Wait
 
 DT = 1_000_000  # ns: dt 1 ms
-
-
-class FakeClock:
-    def __init__(self):
-        self.now = 100.0
-
-    def __call__(self):
-        return self.now
 
 
 def gate(controller=True, every=2, clock=None):
@@ -118,3 +111,19 @@ def test_the_wait_names_its_stamp_exactly():
     wait = g.take_answer(123)
     assert wait.stamp_ns == 123 * DT and '0.123000 s (step 123)' in wait.what
     assert g.offer_torque(123 * DT, 0.5) is True and g.take_answer(123) == 0.5
+
+
+def test_a_run_reset_to_a_later_start_takes_that_stamp_first_and_steps_on_from_it():
+    # ~/reset_to start_time = 3 dt: step 3 is the first, its input the excitation stamped 3 dt;
+    # the excitations and answers of the run before are forgotten
+    g = gate(every=1)
+    g.offer_excitation(0, 'old0', None)
+    g.reset(3 * DT)
+    assert g.first_excitation() == Wait('excitation stamped 0.003', '/runway/excitation', 3 * DT)
+    for j in range(3, 6):
+        g.offer_excitation(j * DT, f'e{j}', None)
+    assert g.first_excitation() == 'e3'
+    g.published(3 * DT)
+    assert g.take_answer(3) == Wait('steering torque stamped 0.003000 s (step 3)', '/gear/steering_torque', 3 * DT)
+    assert g.offer_torque(3 * DT, 2.5) and g.take_answer(3) == 2.5
+    assert g.take_excitation(3) == 'e4'

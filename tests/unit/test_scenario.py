@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from nlg_sim_pkg.core import parameters
 from nlg_sim_pkg.core.gear_model import GearModel, Torsion
@@ -63,3 +64,34 @@ def test_vertical_coupling_switch_changes_only_the_stiffness_load(baseline: para
     assert np.array_equal(coupled.series["wheel_unloaded"], plain.series["wheel_unloaded"])  # still flagged
     assert np.all(plain.series["vertical_load"] == baseline.gear.N)
     assert not np.allclose(coupled.series["y"], plain.series["y"])
+
+
+def test_a_run_from_a_later_start_time_is_the_same_run_at_a_constant_speed(baseline: parameters.ParameterSet) -> None:
+    # the model is time-invariant at constant speed without a runway: starting the same state at
+    # t0 = 0.25 s (step 250) gives the same states bit for bit, only the clock (and step index) moves
+    model = GearModel(baseline.gear, torsion=Torsion.FREE_PLAY)
+    z0 = np.array([1e-3, 0.02, -4e-3, 0.01, -0.3, 0.05, 2e-3, -1e-3])
+    at0 = run(Scenario(model, SpeedRamp.constant(50.0), 0.3, 1e-3, initial_state=z0)).series
+    later = run(Scenario(model, SpeedRamp.constant(50.0), 0.3, 1e-3, initial_state=z0, start_time=0.25)).series
+    assert np.array_equal(later["time"], (250 + np.arange(301)) * 1e-3)
+    assert later["theta"][0] == z0[1] and later["y_dot"][0] == z0[3]  # starts exactly from z0
+    for name in ("y", "theta", "alpha", "Delta", "psi", "lateral_acceleration"):
+        assert np.array_equal(at0[name], later[name]), name
+    assert float(np.max(np.abs(np.diff(later["theta"])))) > 0  # the state really moves
+
+
+def test_a_run_from_a_later_start_time_follows_the_ramp_from_there(baseline: parameters.ParameterSet) -> None:
+    ramp = SpeedRamp(start_speed=5.0, end_speed=25.0, rate=10.0, hold_before=0.1)
+    result = run(Scenario(GearModel(baseline.gear), ramp, 0.2, 1e-3, runway=_runway(baseline, "smooth-correlated"),
+                          start_time=0.5)).series
+    t = result["time"]
+    assert t[0] == 0.5 and np.array_equal(result["speed"], ramp.speed(t))
+    assert np.array_equal(result["distance"], ramp.distance(t))
+    sim = GearSimulator(GearModel(baseline.gear), 1e-3)
+    assert sim.reset(start_step=40).time == 40 * 1e-3 and sim.step(StepInputs(10.0)).step == 41
+
+
+def test_start_time_off_the_step_grid_is_refused(baseline: parameters.ParameterSet) -> None:
+    for bad in (0.0005, -1e-3, float("nan")):
+        with pytest.raises(ValueError, match="start_time must be a multiple of dt"):
+            Scenario(GearModel(baseline.gear), SpeedRamp.constant(5.0), 0.1, 1e-3, start_time=bad)

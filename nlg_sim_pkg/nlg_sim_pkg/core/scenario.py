@@ -27,6 +27,9 @@ class Scenario:
     runway: RunwayRealisation | None = None  # None: no runway excitation
     nose_load: float | None = None  # N_ng of Eq. 4 (default: the gear's N)
     initial_state: np.ndarray | None = None  # 8-state z0 (default: rest)
+    # t of the first step (a multiple of dt): the run covers [start_time, start_time + duration] of
+    # the ramp, steps k0..k0+n with t_k = k dt (as the lockstep nodes after ~/reset_to stamp them)
+    start_time: float = 0.0
     scheme: NewmarkParameters = field(default_factory=NewmarkParameters)
     # True: N' = N - F_zex in the stiffness (Eq. 25 as printed). False: N' = N; F_zex and the
     # wheel-unloaded flag are still computed and reported (docs/runway.md: Eq. 4 with the rigid
@@ -38,9 +41,16 @@ class Scenario:
             raise ValueError(f"duration must be > 0 s, got {self.duration}")
         if not (np.isfinite(self.dt) and 0 < self.dt <= self.duration):
             raise ValueError(f"dt must be in (0, duration] s, got {self.dt}")
+        if not (np.isfinite(self.start_time) and self.start_time >= 0
+                and abs(self.start_time / self.dt - round(self.start_time / self.dt)) < 1e-6):
+            raise ValueError(f"start_time must be a multiple of dt = {self.dt} s, >= 0, got {self.start_time}")
+
+    @property
+    def start_step(self) -> int:
+        return int(round(self.start_time / self.dt))
 
     def times(self) -> np.ndarray:
-        return np.arange(int(round(self.duration / self.dt)) + 1) * self.dt
+        return (self.start_step + np.arange(int(round(self.duration / self.dt)) + 1)) * self.dt
 
     def inputs(self) -> dict[str, np.ndarray]:
         """Speed, distance and runway excitation at every step time (arrays of n+1)."""
@@ -93,7 +103,8 @@ def run(scenario: Scenario) -> ScenarioResult:
         return StepInputs(speed=float(inputs["speed"][k]), roll_moment=float(inputs["roll_moment"][k]),
                           vertical_force=vertical)
 
-    sim = GearSimulator(scenario.model, scenario.dt, scenario.scheme, scenario.initial_state, step_inputs(0))
+    sim = GearSimulator(scenario.model, scenario.dt, scenario.scheme)
+    sim.reset(scenario.initial_state, step_inputs(0), start_step=scenario.start_step)
     out = {name: np.zeros(n, dtype=bool if name in ("wheel_unloaded", "free_play_contact") else float)
            for name in SERIES}
     diverged = None

@@ -90,8 +90,12 @@ class GearSimulator:
         self.reset(initial_state, initial_inputs)
 
     # ------------------------------------------------------------------------------------
-    def reset(self, initial_state: np.ndarray | None = None, inputs: StepInputs | None = None) -> GearSample:
-        """Start over at t = 0 from z0 (8-state vector, default rest) with consistent accelerations."""
+    def reset(self, initial_state: np.ndarray | None = None, inputs: StepInputs | None = None,
+              start_step: int = 0) -> GearSample:
+        """Start over at step start_step (t = start_step dt, default 0) from z0 (8-state vector, default
+        rest) with consistent accelerations (and tyre rates: Delta', psi' follow from Eqs 8-9 at z0)."""
+        if start_step < 0:
+            raise ValueError(f"start step must be >= 0, got {start_step}")
         z0 = np.zeros(N_STATES) if initial_state is None else np.asarray(initial_state, dtype=float)
         if z0.shape != (N_STATES,) or not np.all(np.isfinite(z0)):
             raise ValueError(f"initial state must be 8 finite values (y, theta, alpha, rates, Delta, psi), got {z0}")
@@ -107,7 +111,7 @@ class GearSimulator:
         qdd = rate[3:6]
         self._stepper.start(x, v, qdd)
         self.diverged: str | None = None
-        self.sample = self._make_sample(0.0, 0, inputs)
+        self.sample = self._make_sample(start_step * self.dt, int(start_step), inputs)
         return self.sample
 
     @property

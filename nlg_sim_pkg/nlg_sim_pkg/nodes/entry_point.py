@@ -1,18 +1,23 @@
 """The main() every node executable shares: --help, init, spin, clean exit, exit codes.
 
-Jazzy's ``rclpy.init()`` returns None (no context manager, see tests/helpers/dds_peer.py),
-so init/shutdown are a try/finally here. Exit codes: 0 on a normal end (Ctrl-C, external
-shutdown (also when the executor reports the shut-down context as an RCLError), or a node that finishes, e.g. speed_ramp with on_end: exit), 2 when the node refuses
-its parameters or files (:class:`StartupError`, one line on stderr).
+Jazzy's ``rclpy.init()`` returns None (no context manager, see tests/helpers/dds_peer.py), so
+init and shutdown are explicit here, and the process ends in run() itself (_end_process) once
+the node is destroyed and rclpy shut down. Exit codes: 0 on a normal end (SIGINT, SIGTERM, an
+external shutdown, also when the executor reports the shut-down context as an RCLError, or a
+node that finishes, e.g. speed_ramp with on_end: exit), 2 when the node refuses its parameters
+or files (:class:`StartupError`, one line on stderr), 1 when the node ended on an error it
+reported (its ``failed`` attribute set: the recorder's full disk) or on any other error (its traceback).
 """
 
 from __future__ import annotations
 
 import ctypes
+import faulthandler
 import gc
 import os
 import signal
 import sys
+import traceback
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -68,6 +73,10 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     # loop end, and the node is destroyed before rclpy shuts down
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    # SIGUSR1: every thread's Python stack to stderr (the node's log), from the C signal handler, so
+    # even a main thread blocked in the executor's C++ code answers: `kill -USR1 <pid>` shows where a
+    # node that does not end is (tests/helpers/node_procs.py sends it before it kills one)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     die_with_parent()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
@@ -86,22 +95,42 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         gc.freeze()
         while rclpy.ok() and not interrupted and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
-        return 0
+        code = 0
     except StartupError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
-        return 2
+        code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
+        code = 0
     except Exception:
-        # SIGINT shuts the context down from rclpy's signal handler; the executor can then fail
-        # with RCLError ("context is not valid") instead of ExternalShutdownException, or the
-        # KeyboardInterrupt lands inside a pybind11 call and comes out as RuntimeError. That is
-        # still a clean Ctrl-C; anything else is a real error.
-        if interrupted or not rclpy.ok():
-            return 0
-        raise
-    finally:
+        # the executor can fail with RCLError ("context is not valid") when the context went
+        # first (an external shutdown): still a clean end; anything else is a real error
+        if not (interrupted or not rclpy.ok()):
+            traceback.print_exc()
+        code = 0 if (interrupted or not rclpy.ok()) else 1
+    try:
         _close(node, bool(interrupted))
+    except Exception:
+        traceback.print_exc()
+        code = code or 1
+    if code == 0 and getattr(node, "failed", None):  # a node that ended on an error it reported (recorder)
+        code = 1
+    _end_process(code)
+    return code  # not reached
+
+
+def _end_process(code: int) -> None:
+    """Flush and end the process here, without the interpreter's finalization. Everything of ours is
+    closed by now (the node destroyed: a recorder's bag finished; rclpy shut down). What is left
+    is the teardown of rclpy's C++ objects by their destructors, and there the EventsExecutor's
+    can block for good in an event handler's __exit__ (seen in 1 of about 40 runs of the lifecycle
+    test's 11 nodes under load: a node that had destroyed everything never ended; stack by SIGUSR1),
+    and a signal arriving then meets the handlers the finalization restored to their defaults."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 def _close(node: Node | None, interrupted: bool) -> None:

@@ -26,10 +26,11 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
+from nlg_msgs.srv import ResetTo
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_is_valid_msg_type
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -37,7 +38,7 @@ from std_srvs.srv import Trigger
 
 from ..core.gear_model import N_STATES, GearModel
 from ..core.parameters import Spec
-from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
+from ..core.simulation import STATE_BOUNDS, GearSample, GearSimulator, SimulationDiverged, StepInputs
 from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
 from .gear.lockstep_gate import STALL_ERROR, STALL_WARN, LockstepGate, Wait
@@ -66,6 +67,9 @@ FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and
 FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
 REOFFER_PERIOD = 0.25  # s: a wait this long re-offers what a (re)started peer missed (the state, /clock)
+# realtime, fast: an excitation this far (m, plus DISTANCE_LAG s of travel) behind the gear's distance is a
+# runway that (re)started at x = 0: more than the few ms by which excitations arrive out of date
+DISTANCE_TOLERANCE, DISTANCE_LAG = 1.0, 0.5
 PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
 PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
 PACER_MAX_SLEEP = 0.1  # s: the pacing thread looks at its stop flag at least this often
@@ -88,7 +92,7 @@ SPECS = (
     Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
     Spec("wait_for_controller", False, "realtime, fast: once a steering torque publisher is there, publish state 0 "
          "and hold at t = 0 until the first torque arrives (no step runs uncontrolled)"),
-    Spec("min_subscribers", 0, "step 0 waits until /gear/state has this many subscribers (every clock mode)",
+    Spec("min_subscribers", 0, "step 0 waits until /gear/state has this many reliable subscribers (every clock mode)",
          "-", 0, 100),
     Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
     Spec("realtime_priority", 50, "realtime: SCHED_FIFO priority of the pacing thread (needs CAP_SYS_NICE or "
@@ -113,6 +117,17 @@ SPECS = (
     Spec("stall_error_timeout", 10.0, "lockstep: a stall longer than this is an ERROR on /diagnostics "
          "(at least stall_timeout)", "s", 0.1, 3600.0, read_only=False),
 )
+
+
+# ~/reset_to: the request fields of the 8 independent states, in the order of the simulator's z
+# (y, theta, alpha, their rates, Delta, psi), with the bounds a start may have: the simulator's
+# domain (STATE_BOUNDS) for the displacements, and for the rates what the model's small-motion
+# assumption allows at all (a start faster than these is outside the model, not a disturbance)
+RESET_TO_STATE = ("lateral_deflection", "yaw_angle", "roll_angle", "lateral_velocity", "yaw_rate", "roll_rate",
+                  "tire_lateral_deflection", "tire_twist")
+RESET_TO_LIMITS = (("y", STATE_BOUNDS["y"], "m"), ("theta", STATE_BOUNDS["theta"], "rad"),
+                   ("alpha", STATE_BOUNDS["alpha"], "rad"), ("y'", 10.0, "m/s"), ("theta'", 50.0, "rad/s"),
+                   ("alpha'", 50.0, "rad/s"), ("Delta", STATE_BOUNDS["Delta"], "m"), ("psi", STATE_BOUNDS["psi"], "rad"))
 
 
 def _stall_refusal(values: dict) -> str | None:
@@ -143,8 +158,12 @@ class GearDynamicsNode(Node):
         self.wait_for_controller = bool(self.params["wait_for_controller"]) and not self.lockstep
         self._held_since: float | None = None  # realtime, fast, armed: holding at t = 0 since (monotonic s)
         self._held_offered = 0.0  # when state 0 was last (re-)offered while holding
-        self.z0 = np.zeros(N_STATES)
-        self.z0[1] = self.params["initial_yaw_angle"]
+        self.initial_state = np.zeros(N_STATES)  # of ~/reset (and the start): rest, yawed initial_yaw_angle
+        self.initial_state[1] = self.params["initial_yaw_angle"]
+        self.z0 = self.initial_state  # of the current run (~/reset_to sets another)
+        self.start_step = 0  # of the current run
+        self.run_id = 0  # +1 at every reset (GearState.run_id)
+        self._reset_distance: float | None = None  # realtime, fast: ~/reset_to's distance, until the runway has it
         self.sim = GearSimulator(self.model, self.dt, initial_state=self.z0)
         self.excitation: RunwayExcitation | None = None
         self.torque = 0.0
@@ -157,7 +176,7 @@ class GearDynamicsNode(Node):
         self.counts = dict(rejected_torques=0, rejected_excitations=0, stale_torque_steps=0,
                            late_ticks=0, dropped_steps=0, published=0, resets=0, unexpected_torques=0,
                            torque_take_limit_ticks=0, reoffered_states=0, reoffered_clocks=0,
-                           rejected_torque_stamps=0, excitation_losses=0)
+                           rejected_torque_stamps=0, excitation_losses=0, rejected_excitation_distances=0)
         self.torque_stale = False
         self.lateness = TickLateness()  # realtime: this diagnostics window, and the run since start/reset
         self._t0 = 0.0  # monotonic s at step 0
@@ -215,6 +234,7 @@ class GearDynamicsNode(Node):
                 self._torque_intake = _rclpy.Subscription(self.handle, SteeringTorque, TORQUE_TOPIC,
                                                           QoSProfile(depth=LOCKSTEP_DEPTH).get_c_qos_profile())
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(ResetTo, "~/reset_to", self._on_reset_to)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.fast:
             self.create_timer(0.001, self._tick, clock=steady)
@@ -259,11 +279,28 @@ class GearDynamicsNode(Node):
             return
         if not valid:
             return
-        self.excitation, self._excitation_received = msg, time.monotonic()
+        self._latch_excitation(msg)
         if not self.started and self._ready():
             with self._executor_lock():
                 if not self.started:
                     self._start()
+
+    def _latch_excitation(self, msg: RunwayExcitation) -> None:
+        """Realtime, fast: the latest valid excitation, unless it is behind the gear's distance (a
+        runway restarted at x = 0 before it has taken over the gear's distance from its states:
+        refused and counted, the last one holds). After ~/reset_to with a distance the states carry
+        that distance until the runway has taken it over (docs/nodes.md, "Restarts")."""
+        tolerance = DISTANCE_TOLERANCE + DISTANCE_LAG * msg.speed
+        if self._reset_distance is not None:
+            if abs(msg.distance - self._reset_distance) <= tolerance:
+                self._reset_distance = None
+        elif self.excitation is not None and msg.distance < self.excitation.distance - tolerance:
+            self.counts["rejected_excitation_distances"] += 1
+            self.get_logger().warning(
+                f"runway excitation at x = {msg.distance:.3f} m refused: behind the gear's {self.excitation.distance:.3f} m "
+                "(a restarted runway takes the gear's distance from /gear/state)", throttle_duration_sec=1.0)
+            return
+        self.excitation, self._excitation_received = msg, time.monotonic()
 
     def _valid_torque(self, msg: SteeringTorque) -> bool:
         limit = self.params["max_steering_torque"]
@@ -340,7 +377,7 @@ class GearDynamicsNode(Node):
             if raw:
                 msg = parse_excitation(msg) or deserialize_message(msg, RunwayExcitation)
             if self._valid_excitation(msg):
-                self.excitation, self._excitation_received = msg, time.monotonic()
+                self._latch_excitation(msg)
 
     def _inputs(self) -> StepInputs:
         e = self.excitation
@@ -390,7 +427,7 @@ class GearDynamicsNode(Node):
             stopped = time.monotonic() - self._excitation_lost_since
             self._t0 += stopped
             self._epoch_ns += to_ns(stopped)
-            self._window = (self._t0, self.sim.sample.step)
+            self._window = (time.monotonic(), self.sim.sample.step)
             self._excitation_lost_since = None
         return False
 
@@ -398,18 +435,23 @@ class GearDynamicsNode(Node):
     def _observers_ready(self) -> bool:
         """min_subscribers listen to the states (a run must not start before its observers match)."""
         wanted = self.params["min_subscribers"]
-        if self._state_pub.get_subscription_count() < wanted:
-            self.gate.stall.set(Wait(f"{wanted} subscriber(s) of {STATE_TOPIC}", STATE_TOPIC))
+        # reliable ones: an observer that must see the run from step 0 (recorder, controller, test) is;
+        # a best-effort one (the streaming runway's, which reads run_id and distance) may miss states anyway
+        if wanted and sum(info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                          for info in self.get_subscriptions_info_by_topic(STATE_TOPIC)) < wanted:
+            self.gate.stall.set(Wait(f"{wanted} reliable subscriber(s) of {STATE_TOPIC}", STATE_TOPIC))
             return False
         return True
 
     def _start(self) -> None:
-        self.sim.reset(self.z0, inputs=self._inputs())
+        k0 = self.start_step
+        self.sim.reset(self.z0, inputs=self._inputs(), start_step=k0)
         self.started, self.diverged = True, None
         self.gate.stall.set(None)
-        self._t0 = time.monotonic()
-        self._epoch_ns = self.get_clock().now().nanoseconds
-        self._window = (self._t0, 0)
+        now = time.monotonic()
+        self._t0 = now - k0 * self.dt  # step k is due at t0 + k dt
+        self._epoch_ns = self.get_clock().now().nanoseconds - k0 * self.dt_ns  # realtime stamps: epoch + k dt
+        self._window = (now, k0)
         self.lateness.restart()
         self._publish(self.sim.sample)
         if self.wait_for_controller:  # armed: hold at t = 0 until the controller's first torque
@@ -444,7 +486,7 @@ class GearDynamicsNode(Node):
         held = now - self._held_since
         self._t0 += held
         self._epoch_ns += to_ns(held)
-        self._window = (self._t0, 0)
+        self._window = (now, self.sim.sample.step)
         self._held_since = None
         self.gate.stall.set(None)
         return False
@@ -459,7 +501,7 @@ class GearDynamicsNode(Node):
                 gate.stall.set(Wait(f"a publisher of {TORQUE_TOPIC} (controller_in_loop: reliable, transient-local)",
                                     TORQUE_TOPIC))
                 return
-            first = gate.first_excitation()
+            first = gate.first_excitation()  # stamped start_step dt
             if isinstance(first, Wait):
                 gate.stall.set(first)
                 return
@@ -666,10 +708,12 @@ class GearDynamicsNode(Node):
             return False
         ns = s.step * self.dt_ns + (0 if (self.fast or self.lockstep) else self._epoch_ns)
         # in the order of STATE_DOUBLES (GearState.msg)
-        doubles = (float(s.speed), float(e.distance if e is not None else 0.0), *x, *v[:3], qdd[0], hub, moment,
+        distance = self._reset_distance if self._reset_distance is not None else e.distance if e is not None else 0.0
+        doubles = (float(s.speed), float(distance), *x, *v[:3], qdd[0], hub, moment,
                    float(s.steering_torque), side_force, load)
         if self._wire is not None:
-            self._last_state = self._wire.pack(ns, bool(s.free_play_contact), bool(s.wheel_unloaded), doubles, s.step)
+            self._last_state = self._wire.pack(ns, bool(s.free_play_contact), bool(s.wheel_unloaded), doubles, s.step,
+                                               self.run_id)
             self._state_pub.publish(self._last_state)
         else:
             msg = self._state_msg  # check_fields=False: every value below is a Python float/int/bool
@@ -677,7 +721,7 @@ class GearDynamicsNode(Node):
             msg.free_play_contact, msg.wheel_unloaded = bool(s.free_play_contact), bool(s.wheel_unloaded)
             for name, value in zip(STATE_DOUBLES, doubles):
                 setattr(msg, name, value)
-            msg.step = s.step
+            msg.step, msg.run_id = s.step, self.run_id
             self._state_pub.publish(msg)
             self._last_state = msg  # refilled only by the next publish
         self.counts["published"] += 1
@@ -768,31 +812,73 @@ class GearDynamicsNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self._executor_lock():
-            return self._reset(response)
+            response.success = True
+            # fast: the runway starts over at x = 0 with the clock (as a fresh fast run); realtime: the
+            # aircraft taxies on, the runway's distance continues; lockstep: the ramp's x(0) = 0
+            response.message = self._restart(self.initial_state, 0, 0.0 if self.fast else None)
+        return response
 
-    def _reset(self, response: Trigger.Response) -> Trigger.Response:
+    def _on_reset_to(self, request: ResetTo.Request, response: ResetTo.Response) -> ResetTo.Response:
+        why_not = self._reset_to_refusal(request)
+        if why_not is not None:
+            response.success, response.message = False, f"reset_to refused: {why_not}"
+            self.get_logger().warning(response.message)
+            return response
+        z0 = np.array([getattr(request, name) for name in RESET_TO_STATE], dtype=float)
+        start_time = 0.0 if math.isnan(request.start_time) else request.start_time
+        distance = None if math.isnan(request.distance) else float(request.distance)
+        with self._executor_lock():
+            response.message = self._restart(z0, int(round(start_time / self.dt)), distance)
+            response.success, response.run_id, response.step = True, self.run_id, self.start_step
+        return response
+
+    def _reset_to_refusal(self, request: ResetTo.Request) -> str | None:
+        """Why a ~/reset_to request cannot be a start (one line naming the field, unit and range), or None."""
+        for name, (symbol, bound, unit) in zip(RESET_TO_STATE, RESET_TO_LIMITS):
+            value = getattr(request, name)
+            if not (math.isfinite(value) and abs(value) <= bound):
+                return f"{name} ({symbol}) = {value!r} {unit} must be finite, within +/-{bound:g} {unit}"
+        grid = self.publish_every * self.dt
+        start = request.start_time
+        if not math.isnan(start):
+            k = start / self.dt
+            if not (math.isfinite(start) and start >= 0.0 and abs(k - round(k)) < 1e-6
+                    and round(k) % self.publish_every == 0):
+                return (f"start_time = {start!r} s must be >= 0 and on the publication grid, a multiple of "
+                        f"publish_every dt = {grid:g} s (or NaN: 0)")
+        distance = request.distance
+        if not math.isnan(distance):
+            if self.lockstep:
+                return (f"distance = {distance!r} m: in lockstep the distance follows speed_ramp's ramp from "
+                        "start_time (NaN only)")
+            if not (math.isfinite(distance) and distance >= 0.0):
+                return f"distance = {distance!r} m must be finite and >= 0 (or NaN: the runway's own)"
+        return None
+
+    def _restart(self, z0: np.ndarray, start_step: int, distance: float | None) -> str:
+        """A new run (run_id + 1) from z0 at start_step (the caller holds the lock); says what it did."""
         was = self.diverged
         self.counts["resets"] += 1
+        self.run_id += 1
+        self.z0, self.start_step = z0, start_step
+        self._reset_distance = None if self.lockstep else distance
+        where = f"t = {start_step * self.dt:g} s (step {start_step}), run {self.run_id}"
+        suffix = f" (was diverged: {was})" if was else ""
         if self.lockstep:
             self.started, self.diverged = False, None
-            self.sim.reset(self.z0)
-            self.gate.reset()
+            self.sim.reset(z0, start_step=start_step)
+            self.gate.reset(start_step * self.dt_ns)
             self._clock_ns = -1
-            self._publish_clock(0)  # the runway starts over from sample 0
-            response.success = True
-            response.message = "reset to t = 0; waiting for the excitation stamped 0" + (
-                f" (was diverged: {was})" if was else "")
-            self.get_logger().info(response.message)
-            return response
-        if self.excitation is None:
-            self.sim.reset(self.z0)
-            response.success, response.message = True, f"reset; waiting for {EXCITATION_TOPIC}"
-            return response
-        self._start()
-        response.success = True
-        response.message = "reset to t = 0" + (f" (was diverged: {was})" if was else "")
-        self.get_logger().info(response.message)
-        return response
+            self._publish_clock(start_step * self.dt_ns)  # the runway starts over from that sample
+            message = f"reset to {where}; waiting for the excitation stamped {start_step * self.dt:g} s{suffix}"
+        elif self.excitation is None:
+            self.sim.reset(z0, start_step=start_step)
+            message = f"reset to {where}; waiting for {EXCITATION_TOPIC}{suffix}"
+        else:
+            self._start()
+            message = f"reset to {where}{suffix}"
+        self.get_logger().info(message)
+        return message
 
 
 def main(args: list[str] | None = None) -> int:

@@ -322,18 +322,9 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     summary = __doc__.strip().splitlines()[0]
-    holder: list[RecorderNode] = []
-
-    def factory() -> RecorderNode:
-        node = RecorderNode()
-        holder.append(node)
-        return node
-
     extra = f"\n  topic_types (default []): {TOPIC_TYPES_DESCRIPTION}"
-    code = run(NAME, factory, help_text(NAME, summary, SPECS) + extra, args, events_executor=False)
-    if code == 0 and holder and holder[0].failed is not None:
-        return 1
-    return code
+    # exit code 1 when the recording failed (self.failed: a full disk), see entry_point.run
+    return run(NAME, RecorderNode, help_text(NAME, summary, SPECS) + extra, args, events_executor=False)
 
 
 if __name__ == "__main__":

@@ -13,11 +13,13 @@ import math
 import sys
 
 import numpy as np
-from nlg_msgs.msg import RunwayExcitation, SpeedCommand
+from nlg_msgs.msg import GearState, RunwayExcitation, SpeedCommand
 from rcl_interfaces.srv import GetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -35,13 +37,18 @@ from .interfaces import (
     RUNWAY_NODE,
     SPEED_COMMAND_TOPIC,
     SPEED_RAMP_NODE,
+    STATE_TOPIC,
     lockstep_qos,
     ramp_from_parameters,
 )
 from .ros_params import declare, help_text, load_parameter_set
+from .wire import StateProgress, parse_state_progress
 
 NAME = RUNWAY_NODE
 LOCKSTEP_CHUNK = 32  # samples evaluated together in lockstep, aligned to multiples of it (bitwise repeatable)
+# realtime, fast: the gear's distance is taken over when it differs from the runway's by more than
+# this (m) plus FOLLOW_LAG (s) of travel: more than the few ms by which a state lags the excitation
+FOLLOW_MARGIN, FOLLOW_LAG = 0.5, 0.25
 SPECS = (
     Spec("runway_class", "smooth-correlated", "runway roughness class of the paper (Eq. 1)",
          choices=tuple(RUNWAY_CLASSES)),
@@ -93,6 +100,13 @@ class RunwayNode(Node):
                 f"from /{self.params['ramp_node']} and dt from /{self.params['gear_node']}")
             return
         self.create_subscription(SpeedCommand, SPEED_COMMAND_TOPIC, self._on_speed, DEPTH)
+        # the gear's run and distance: a runway (re)started mid-run continues where the gear is, and a
+        # ~/reset_to with a distance moves it there (docs/nodes.md, "Restarts"); raw and best effort:
+        # only run_id and distance are read, and a lost state is no loss
+        self._gear_run: int | None = None
+        self.distance_takeovers = 0
+        self.create_subscription(GearState, STATE_TOPIC, self._on_gear_state,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         if self.get_parameter("use_sim_time").value:
             # fast mode: sim time only moves when the gear node steps, and a timer on a clock that
             # stands still never fires: the samples follow /clock (one per 1/rate of sim time, from t = 0)
@@ -115,10 +129,27 @@ class RunwayNode(Node):
             return
         self.speed, self.acceleration = float(v), float(a)
 
+    def _on_gear_state(self, data: bytes) -> None:
+        progress = parse_state_progress(data)
+        if progress is None:
+            msg = deserialize_message(data, GearState)
+            progress = StateProgress(msg.run_id, msg.step, msg.speed, msg.distance)
+        new_run = self._gear_run is not None and progress.run_id != self._gear_run
+        self._gear_run = progress.run_id
+        margin = FOLLOW_MARGIN + FOLLOW_LAG * (self.speed or 0.0)
+        # the gear further on than the runway (a state lags the runway's excitation by a few ms, so
+        # this runway was restarted; the gear refuses excitations behind it): continue from there;
+        # a new run: its start distance (~/reset_to's, 0 after a fast ~/reset, or the runway's own)
+        if progress.distance > self.distance + margin or (new_run and abs(progress.distance - self.distance) > margin):
+            self.get_logger().info(f"distance {self.distance:.3f} m -> {progress.distance:.3f} m: the gear's, "
+                                   f"run {progress.run_id}, step {progress.step}")
+            self.distance = progress.distance
+            self.distance_takeovers += 1
+
     def _on_sim_clock(self, msg: ClockMsg) -> None:
         ns = stamp_ns(msg.clock)
-        if self._last_time is not None and ns < self._last_time:  # the gear node was reset: start over
-            self._last_time, self.distance = None, 0.0
+        if self._last_time is not None and ns < self._last_time:  # the gear's run starts over: from its
+            self._last_time = None  # distance, which its next state says (_on_gear_state)
         # t = 0 repeats until the gear node starts: answer each (the first may precede the match)
         if self._last_time is None or ns == 0 or ns - self._last_time >= self._period_ns:
             self._tick(ns)
@@ -171,8 +202,8 @@ class RunwayNode(Node):
 
     def _on_clock(self, msg: ClockMsg) -> None:
         ns = stamp_ns(msg.clock)
-        if ns < self._clock_ns and ns == 0:
-            self._next = 0  # the gear node starts over
+        if ns < self._clock_ns and self.dt_ns:  # (dt_ns 0: not set up yet, nothing published)
+            self._next = ns // self.dt_ns  # the gear node starts over (~/reset: at 0, ~/reset_to: its start_time)
         self._clock_ns = ns
         self._publish_ahead()
 

@@ -27,33 +27,73 @@ STATE_DOUBLES = ("speed", "distance", "lateral_deflection", "yaw_angle", "roll_a
 
 
 class StateWire:
-    """GearState as little-endian CDR: header (stamp, frame_id), two bools, 16 float64, uint64 step."""
+    """GearState as little-endian CDR: header (stamp, frame_id), two bools, 16 float64, uint64 step, uint64 run_id."""
 
     def __init__(self, frame_id: str) -> None:
         self.frame_id = frame_id
         frame = frame_id.encode() + b"\x00"
         pad = (-(12 + len(frame) + 2)) % 8  # the float64 are 8-aligned (offsets after the encapsulation)
-        self._struct = struct.Struct(f"<4siII{len(frame)}s??{pad}x16dQ")
+        self._struct = struct.Struct(f"<4siII{len(frame)}s??{pad}x16dQQ")
         self._frame = (len(frame), frame)
 
     def pack(self, ns: int, contact: bool, unloaded: bool, doubles: tuple[float, ...] | list[float],
-             step: int) -> bytes:
-        return self._struct.pack(CDR_LE, *split_ns(ns), *self._frame, contact, unloaded, *doubles, step)
+             step: int, run_id: int) -> bytes:
+        return self._struct.pack(CDR_LE, *split_ns(ns), *self._frame, contact, unloaded, *doubles, step, run_id)
 
     def agrees_with_rclpy(self) -> bool:
         """The bytes decode (rclpy) to the message they were packed from, at rclpy's length."""
         msg = GearState()
         msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345_678_901, self.frame_id
-        msg.free_play_contact, msg.wheel_unloaded, msg.step = True, False, 2**40 + 3
+        msg.free_play_contact, msg.wheel_unloaded, msg.step, msg.run_id = True, False, 2**40 + 3, 2**33 + 5
         doubles = tuple(-1.5 ** i for i in range(len(STATE_DOUBLES)))
         for name, value in zip(STATE_DOUBLES, doubles):
             setattr(msg, name, value)
         try:
-            data = self.pack(12 * 1_000_000_000 + 345_678_901, True, False, doubles, 2**40 + 3)
+            data = self.pack(12 * 1_000_000_000 + 345_678_901, True, False, doubles, 2**40 + 3, 2**33 + 5)
             return (len(data) == len(serialize_message(msg))
                     and deserialize_message(data, GearState) == msg)
         except Exception:
             return False
+
+
+class StateProgress(NamedTuple):
+    """The GearState fields a runway follows the gear's run by (read from the CDR bytes)."""
+
+    run_id: int
+    step: int
+    speed: float
+    distance: float
+
+
+_STATE_SPEED_DISTANCE = struct.Struct("<2d")
+_STATE_STEP_RUN = struct.Struct("<QQ")
+
+
+def parse_state_progress(data: bytes) -> StateProgress | None:
+    """run_id, step, speed and distance of a GearState from its CDR bytes (little endian); None if
+    it is not that encoding or not that length (a changed GearState.msg)."""
+    if data[:2] != CDR_LE[:2] or len(data) < 16:
+        return None
+    end = 16 + int.from_bytes(data[12:16], "little")  # after frame_id (its length includes the NUL)
+    doubles = 4 + (end - 4 + 2 + 7) // 8 * 8  # the two bools, then 8-aligned float64
+    if len(data) != doubles + 8 * len(STATE_DOUBLES) + 16:
+        return None
+    speed, distance = _STATE_SPEED_DISTANCE.unpack_from(data, doubles)  # STATE_DOUBLES[0:2]
+    step, run_id = _STATE_STEP_RUN.unpack_from(data, doubles + 8 * len(STATE_DOUBLES))
+    return StateProgress(run_id, step, speed, distance)
+
+
+def state_progress_parser_agrees_with_rclpy() -> bool:
+    for frame_id in ("", "a", "base_link_gear"):
+        msg = GearState()
+        msg.header.frame_id, msg.step, msg.run_id, msg.speed, msg.distance = frame_id, 2**35 + 1, 7, 12.5, 301.25
+        try:
+            parsed = parse_state_progress(serialize_message(msg))
+        except Exception:
+            return False
+        if parsed != StateProgress(7, 2**35 + 1, 12.5, 301.25):
+            return False
+    return True
 
 
 class Excitation(NamedTuple):

@@ -133,7 +133,7 @@ def write_bag(path: Path, series: dict[str, np.ndarray], *, epoch_ns: int = 0, l
             header = {"stamp": stamp_fields(ns), "frame_id": STATE_FRAME_ID}
             msg = {"header": header, "wheel_unloaded": unl[k], **{f: v[k] for f, v in exc_cols.items()}}
             writer.write_message(EXCITATION_TOPIC, exc, msg, log_time=ns + log_offset_ns)
-            msg = {"header": header, "free_play_contact": fp[k], "wheel_unloaded": unl[k], "step": k,
+            msg = {"header": header, "free_play_contact": fp[k], "wheel_unloaded": unl[k], "step": k, "run_id": 0,
                    **{f: v[k] for f, v in gear_cols.items()}}
             writer.write_message(GEAR_TOPIC, gear, msg, log_time=ns + log_offset_ns)
             counts[EXCITATION_TOPIC] += 1

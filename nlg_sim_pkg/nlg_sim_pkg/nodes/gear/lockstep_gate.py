@@ -62,8 +62,9 @@ class LockstepGate(Generic[E]):
         self.stall = StallWatch(clock)
         self.reset()
 
-    def reset(self) -> None:
-        """Forget every offer (a run starting over at t = 0)."""
+    def reset(self, start_ns: int = 0) -> None:
+        """Forget every offer (a run starting over at start_ns, t = 0 unless ~/reset_to said otherwise)."""
+        self.start_ns = start_ns
         self._excitations: dict[int, E] = {}
         self._torques: dict[int, float] = {}
         self.answered_ns = -1  # stamp of the last state whose answer was taken
@@ -91,10 +92,10 @@ class LockstepGate(Generic[E]):
 
     # --- the next step ----------------------------------------------------------------------
     def first_excitation(self) -> E | Wait:
-        """The excitation stamped 0 (step 0's input), or the wait for it."""
-        first = self._excitations.pop(0, None)
+        """The excitation stamped start_ns (the first step's input), or the wait for it."""
+        first = self._excitations.pop(self.start_ns, None)
         if first is None:
-            return Wait("excitation stamped 0", self.excitation_topic, 0)
+            return Wait(f"excitation stamped {to_seconds(self.start_ns):g}", self.excitation_topic, self.start_ns)
         self.answered_ns = -1
         return first
 
