@@ -1,4 +1,6 @@
-"""The physics core imports nothing from ROS: it must run where only numpy/scipy exist."""
+"""The physics core imports nothing from ROS: it must run where only numpy/scipy exist. Nor do the
+parts gear_dynamics is built from (nodes/gear/: lockstep gate, realtime pacer, input latches, run
+status, reset requests, parameters), which the unit tests drive with a fake clock."""
 
 from __future__ import annotations
 
@@ -10,6 +12,9 @@ from pathlib import Path
 import nlg_sim_pkg.core
 
 CORE = Path(nlg_sim_pkg.core.__file__).parent
+GEAR_PARTS = CORE.parent / "nodes" / "gear"
+# the one part of nodes/gear that is ROS-facing by design: rclpy's private polled subscription
+ROS_FACING_PARTS = {"polled_intake"}
 ROS_PACKAGES = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "std_msgs", "std_srvs", "nlg_msgs",
                 "builtin_interfaces", "diagnostic_msgs", "rosgraph_msgs", "sensor_msgs", "rcl_interfaces",
                 "ament_index_python", "launch", "launch_ros", "rosbag2_py"}
@@ -33,6 +38,9 @@ def test_core_imports_with_ros_made_unimportable() -> None:
     # A fresh interpreter where any ROS import raises: importing every core module must work
     # and must not have pulled a ROS module in through a dependency.
     modules = sorted(f"nlg_sim_pkg.core.{p.stem}" for p in CORE.glob("*.py") if p.stem != "__init__")
+    modules += sorted(f"nlg_sim_pkg.nodes.gear.{p.stem}" for p in GEAR_PARTS.glob("*.py")
+                      if p.stem not in ROS_FACING_PARTS | {"__init__"})
+    assert len(modules) >= 8 + 6
     blocked = sorted(ROS_PACKAGES)
     code = f"""
 import sys, importlib.abc

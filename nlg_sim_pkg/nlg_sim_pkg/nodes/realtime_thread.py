@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+from collections.abc import Callable
 
 
 def set_timer_slack(ns: int) -> None:
@@ -79,3 +80,29 @@ def set_slice(ns: int) -> str | None:
     if libc.syscall(number, 0, ctypes.byref(attr), 0) != 0:
         return os.strerror(ctypes.get_errno())
     return None
+
+
+def schedule_realtime(priority: int, slice_s: float, timer_slack_ns: int, warn: Callable[[str], None]) -> str:
+    """The calling thread as a realtime pacer: timer slack, SCHED_FIFO at priority (0: not asked),
+    else ordinary scheduling with a slice of slice_s (0: the kernel's); what it did not get is
+    warned about; returns what it has (for /diagnostics)."""
+    set_timer_slack(timer_slack_ns)
+    if priority > 0:
+        why_not = set_fifo(priority)
+        if why_not is None:
+            return describe()
+        warn(f"realtime_priority {priority} (SCHED_FIFO) not applied ({why_not}); "
+             f"falling back to realtime_slice {slice_s:g} s")
+    return schedule_ordinary(slice_s, warn)
+
+
+def schedule_ordinary(slice_s: float, warn: Callable[[str], None]) -> str:
+    """The calling thread at SCHED_OTHER with a slice of slice_s where the kernel grants it (0: the
+    kernel's default); returns what it has."""
+    set_ordinary()
+    if slice_s > 0.0:
+        why_not = set_slice(round(slice_s * 1e9))
+        if why_not is None:
+            return f"{describe()}, slice {slice_s * 1e6:g} us"
+        warn(f"realtime_slice {slice_s:g} s not applied ({why_not}); the pacing thread keeps the kernel's default slice")
+    return describe()

@@ -1,0 +1,53 @@
+"""The parameters of gear_dynamics (declared with their descriptions and ranges, config/nodes.yaml)."""
+
+from __future__ import annotations
+
+from ...core.parameters import Spec
+from ..interfaces import GEAR_DT_PARAMETER
+
+SPECS = (
+    Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
+    Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
+    Spec("wheels", "dual", "wheel configuration", choices=("dual", "single")),
+    Spec(GEAR_DT_PARAMETER, 0.001, "fixed physics step", "s", 1e-5, 0.01),
+    Spec("publish_every", 10, "physics steps per published GearState", "steps", 1, 100000),
+    Spec("clock_every", 1, "fast, lockstep: /clock after every clock_every-th published state (and whenever "
+         "the node waits for an excitation); each /clock costs every use_sim_time node a callback", "states",
+         1, 1000),
+    Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast", "lockstep")),
+    Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
+    Spec("wait_for_controller", False, "realtime, fast: once a steering torque publisher is there, publish state 0 "
+         "and hold at t = 0 until the first torque arrives (no step runs uncontrolled)"),
+    Spec("min_subscribers", 0, "step 0 waits until /gear/state has this many reliable subscribers (every clock mode)",
+         "-", 0, 100),
+    Spec("initial_yaw_angle", 0.0, "yaw angle theta at t = 0 (a disturbance to start from)", "rad", -0.5, 0.5),
+    Spec("realtime_priority", 50, "realtime: SCHED_FIFO priority of the pacing thread (needs CAP_SYS_NICE or "
+         "RLIMIT_RTPRIO; refused, or if the pacer cannot keep up: realtime_slice; 0: ordinary scheduling)",
+         "-", 0, 98),
+    Spec("realtime_slice", 1e-4, "realtime, when not SCHED_FIFO: scheduler slice asked for the pacing thread "
+         "(Linux >= 6.12 EEVDF, no privilege needed; a short slice lets it preempt on wake-up; 0: the kernel "
+         "default)", "s", 0.0, 0.1),
+    Spec("steering_timeout", 0.1, "a steering torque older than this falls back to 0 (0: never)", "s",
+         0.0, 60.0, read_only=False),
+    Spec("max_steering_torque", 5000.0, "largest |steering torque| accepted", "N m", 0.0, 1e6,
+         read_only=False),
+    Spec("torque_stamp_tolerance", 0.05, "realtime, fast: a steering torque stamped later than now plus this is "
+         "refused (clock offset allowed between controller and gear)", "s", 0.0, 10.0, read_only=False),
+    Spec("excitation_timeout", 1.0, "realtime, fast: no valid excitation for this long is a loss, WARN, and "
+         "excitation_loss applies (0: never)", "s", 0.0, 3600.0, read_only=False),
+    Spec("excitation_loss", "hold", "realtime, fast: on a lost excitation hold the last one, zero its roll "
+         "moment and vertical force (speed kept), or stop stepping until it is back",
+         choices=("hold", "zero", "stop"), read_only=False),
+    Spec("stall_timeout", 2.0, "lockstep: a wait for one input longer than this is a stall, WARN on /diagnostics",
+         "s", 0.1, 3600.0, read_only=False),
+    Spec("stall_error_timeout", 10.0, "lockstep: a stall longer than this is an ERROR on /diagnostics "
+         "(at least stall_timeout)", "s", 0.1, 3600.0, read_only=False),
+)
+
+
+def stall_refusal(values: dict) -> str | None:
+    """The check across parameters (declare's extra_check): the ERROR comes after the WARN."""
+    if values["stall_error_timeout"] < values["stall_timeout"]:
+        return (f"stall_error_timeout = {values['stall_error_timeout']!r} s is below stall_timeout = "
+                f"{values['stall_timeout']!r} s (the ERROR comes after the WARN)")
+    return None
