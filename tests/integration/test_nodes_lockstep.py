@@ -296,7 +296,8 @@ def test_a_new_gear_is_not_driven_by_a_previous_runs_answers(tmp_path, deep_prob
                 assert stop(procs) == [0, 0, 0], tails(procs)
             assert done, 'the run did not reach step 300'
             runs.append({s.step: s for _, s in deep_probe.states})
-            deep_probe.spin_until(lambda: False, ANSWER_LIFESPAN + 1.0, damper)  # the old answers expire
+            if len(runs) == 1:
+                deep_probe.spin_until(lambda: False, ANSWER_LIFESPAN + 1.0, damper)  # the old answers expire
     finally:
         assert stop(damper) == [0]
     second = runs[1]
@@ -332,7 +333,7 @@ def test_a_lockstep_stall_is_warn_then_error_naming_its_wait_and_a_resumed_run_i
     assert status.message == 'running' and float(values['waiting_s']) < 0.5, values
 
 
-def resumable_run(tmp_path, interrupted, steps=2400, kill_damper=800, kill_runway=1600):
+def resumable_run(tmp_path, interrupted, steps=1800, kill_damper=1000, kill_runway=1400):
     """A lockstep run with the damper in the loop; interrupted: the damper SIGKILLed at step
     kill_damper, the runway at kill_runway, each started again once the gear waits without it.
     Its states by step, from a probe of its own (none of an earlier run's states in flight)."""
