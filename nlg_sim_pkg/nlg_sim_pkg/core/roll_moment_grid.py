@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .runway import RunwayRealisation
+from .runway import RunwayProfile
 from .track_grid import TrackGrid, hermite_basis, hermite_read
 
 
@@ -30,9 +30,10 @@ class RollMomentGrid:
     mean_curvature: np.ndarray  # (Z''_left + Z''_right) / 2 [1/m]
 
     @classmethod
-    def build(cls, runway: RunwayRealisation, length: float, roll_stiffness: float) -> RollMomentGrid:
+    def build(cls, runway: RunwayProfile, length: float, roll_stiffness: float) -> RollMomentGrid:
         """Tabulate the runway over [0, length] m for K_alpha = roll_stiffness [N m/rad]."""
-        cutoff = float(max(runway.left.spatial_frequency.max(), runway.right.spatial_frequency.max()))
+        runway.require_length(length, "the sweep's longest run")
+        cutoff = runway.highest_frequency
         left = TrackGrid.sample(runway.left, length, cutoff)
         right = TrackGrid.sample(runway.right, length, cutoff)
         s = runway.track_spacing

@@ -12,7 +12,12 @@ Paper Sections II-III:
 * Eq. 5  roll moment M_alpha_ex = K_alpha * alpha_ex.
 * Eq. 6  roll excitation angle alpha_ex = atan((Z_i - Z_k) / S_y).
 
-Modelling choices and their reasons are in docs/runway.md. SI units throughout; numpy only.
+A runway is a RunwayProfile: two tracks S_y apart, each anything that gives (Z, Z', Z'') at a
+distance (the Track protocol): a synthesised sum of cosines (TrackProfile, Eq. 2, from the
+paper's classes, ISO 8608 or Houbolt: roughness_classes.py, independent or isotropic tracks:
+isotropic.py) or a measured profile resampled on a grid (sampled_track.SampledTrack, read from
+files by runway_files.py). Modelling choices and their reasons are in docs/runway.md. SI units
+throughout; numpy only (scipy.special only for isotropic tracks).
 """
 
 from __future__ import annotations
@@ -20,13 +25,14 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 AmplitudeScaling = Literal["consistent", "literal"]
 FrequencySpacing = Literal["jittered", "midpoint"]
+TrackCorrelation = Literal["independent", "isotropic"]
 
 #: Default number of sinusoids per track (bin width w_o / 1000 = 0.002 cycle/m at w_o = 2).
 DEFAULT_COMPONENTS: int = 1000
@@ -45,6 +51,32 @@ RUNWAY_CLASSES: dict[str, tuple[float, float]] = {
     "rough-uncorrelated": (0.5e-4, 0.1),
     "none": (0.0, 0.0),
 }
+
+
+class Spectrum(Protocol):
+    """A one-sided track PSD [m^2/(cycle/m)] band-limited to cutoff [cycle/m] (Eq. 1 or a power law)."""
+
+    cutoff: float
+
+    def density(self, spatial_frequency: ArrayLike) -> np.ndarray: ...
+
+    def isotropic_coherence(self, spatial_frequency: ArrayLike, separation: float) -> np.ndarray: ...
+
+
+class Track(Protocol):
+    """One wheel track: elevation, slope and curvature along the distance x [m]."""
+
+    @property
+    def highest_frequency(self) -> float:
+        """Highest spatial frequency it contains [cycle/m] (sets the tabulation step)."""
+        ...
+
+    @property
+    def length(self) -> float:
+        """Distance [m] over which it is defined (math.inf for a synthesised track)."""
+        ...
+
+    def evaluate(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 def _require(condition: bool, field: str, unit: str, allowed: str, value: object) -> None:
@@ -114,6 +146,12 @@ class RoughnessPSD:
         moment = wo**3 / 3 - nu**2 * wo + nu**3 * math.atan(wo / nu)
         return (2 * math.pi) ** 4 * self.roughness * moment
 
+    def isotropic_coherence(self, spatial_frequency: ArrayLike, separation: float) -> np.ndarray:
+        """Coherence of two tracks `separation` m apart on an isotropic surface with this PSD (isotropic.py)."""
+        from .isotropic import bessel_coherence
+
+        return bessel_coherence(np.asarray(spatial_frequency, dtype=float), separation, self.correlation)
+
 
 @dataclass(frozen=True, eq=False)
 class TrackProfile:
@@ -144,6 +182,16 @@ class TrackProfile:
     @property
     def n_components(self) -> int:
         return int(self.spatial_frequency.size)
+
+    @property
+    def highest_frequency(self) -> float:
+        """max w_i [cycle/m]."""
+        return float(self.spatial_frequency.max(initial=0.0))
+
+    @property
+    def length(self) -> float:
+        """A sum of cosines is defined for every x."""
+        return math.inf
 
     def _wavenumber(self) -> np.ndarray:
         """k_i = 2 pi w_i [rad/m]."""
@@ -203,7 +251,7 @@ class TrackProfile:
 
 
 def synthesise_track(
-    psd: RoughnessPSD,
+    psd: Spectrum,
     n_components: int,
     rng: np.random.Generator,
     amplitude_scaling: AmplitudeScaling = "consistent",
@@ -242,36 +290,80 @@ def synthesise_track(
 
 
 @dataclass(frozen=True, eq=False)
-class RunwayRealisation:
-    """Two independent tracks S_y apart (dual-wheel nose gear), reproducible from one seed."""
+class RunwayProfile:
+    """A two-track elevation profile over distance: the runway of every front end.
 
-    left: TrackProfile  # track of wheel i, Z_i in Eq. 6
-    right: TrackProfile  # track of wheel k, Z_k in Eq. 6
+    left/right are the tracks of wheels i and k, S_y apart (Eq. 6); either synthesised (from_seed)
+    or measured (runway_files.MeasuredProfile.runway_profile). `length` is where both are defined.
+    """
+
+    left: Track  # track of wheel i, Z_i in Eq. 6
+    right: Track  # track of wheel k, Z_k in Eq. 6
     track_spacing: float  # S_y [m]
 
     def __post_init__(self) -> None:
         _require(_finite(self.track_spacing) and self.track_spacing > 0,
                  "track_spacing", "m", "finite and > 0", self.track_spacing)
 
+    @property
+    def length(self) -> float:
+        """Distance [m] from x = 0 over which both tracks are defined (math.inf if synthesised)."""
+        return min(self.left.length, self.right.length)
+
+    @property
+    def highest_frequency(self) -> float:
+        """Highest spatial frequency of either track [cycle/m]."""
+        return max(self.left.highest_frequency, self.right.highest_frequency)
+
+    def require_length(self, distance: float, what: str = "the run") -> None:
+        """ValueError unless the profile covers [0, distance] m: a run never extrapolates a file."""
+        if not distance <= self.length:
+            raise ValueError(f"runway profile is {self.length:g} m long, {what} needs {distance:g} m "
+                             f"(use a longer file or the file's loop/mirror extension)")
+
     @classmethod
     def from_seed(
         cls,
-        psd: RoughnessPSD,
+        psd: Spectrum,
         track_spacing: float,
         seed: int,
         n_components: int = DEFAULT_COMPONENTS,
         amplitude_scaling: AmplitudeScaling = "consistent",
         frequency_spacing: FrequencySpacing = "jittered",
-    ) -> RunwayRealisation:
-        """Left and right tracks from two independent child streams of default_rng(seed)."""
+        tracks: TrackCorrelation = "independent",
+    ) -> RunwayProfile:
+        """Left and right tracks from two independent child streams of default_rng(seed).
+
+        tracks="independent": each track its own draw (the paper's "ith and kth random profiles").
+        tracks="isotropic": the right track shares the left track's frequencies and is, component
+        by component, gamma(w_i) times the left one plus sqrt(1 - gamma^2) of an independent one,
+        gamma the coherence of an isotropic surface at S_y (isotropic.py); its phases come from the
+        right stream.
+        """
         _require(isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)
                  and seed >= 0, "seed", "-", "an integer >= 0", seed)
+        _require(tracks in ("independent", "isotropic"), "tracks", "-", "'independent' or 'isotropic'", tracks)
         left_rng, right_rng = np.random.default_rng(seed).spawn(2)
         left = synthesise_track(psd, n_components, left_rng, amplitude_scaling,
                                 frequency_spacing)
-        right = synthesise_track(psd, n_components, right_rng, amplitude_scaling,
-                                 frequency_spacing)
+        if tracks == "independent":
+            right = synthesise_track(psd, n_components, right_rng, amplitude_scaling,
+                                     frequency_spacing)
+        else:
+            from .isotropic import combine_tracks
+
+            _require(_finite(track_spacing) and track_spacing > 0, "track_spacing", "m", "finite and > 0",
+                     track_spacing)
+            coherence = psd.isotropic_coherence(left.spatial_frequency, track_spacing)
+            own_phase = right_rng.uniform(-np.pi, np.pi, left.n_components)
+            gain, phase = combine_tracks(coherence, left.phase, own_phase)
+            right = TrackProfile(spatial_frequency=left.spatial_frequency, amplitude=left.amplitude * gain,
+                                 phase=phase)
         return cls(left=left, right=right, track_spacing=track_spacing)
+
+
+#: The name this type had while runways were synthesised only (kept for existing callers).
+RunwayRealisation = RunwayProfile
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,7 +380,7 @@ class ExcitationSample:
 
 
 def excitation(
-    runway: RunwayRealisation,
+    runway: RunwayProfile,
     distance: ArrayLike,
     speed: ArrayLike,
     acceleration: ArrayLike,
@@ -319,6 +411,9 @@ def excitation(
     _require(_finite(nose_load) and nose_load > 0, "nose_load", "N", "finite and > 0",
              nose_load)
     _require(_finite(g) and g > 0, "g", "m/s^2", "finite and > 0", g)
+    if x.size:
+        _require(bool(x.min() >= 0), "distance", "m", ">= 0", float(x.min()))
+        runway.require_length(float(x.max()), "the distance travelled")
 
     z_left, dz_left, d2z_left = runway.left.evaluate(x)
     z_right, dz_right, d2z_right = runway.right.evaluate(x)
@@ -406,10 +501,22 @@ class SpeedRamp:
                                  x_ramp_end + self.end_speed * (time - ramp_end)))
 
 
-def psd_for_class(name: str, cutoff: float) -> RoughnessPSD:
-    """RoughnessPSD of a paper runway class (RUNWAY_CLASSES) with cut-off w_o [cycle/m]."""
-    if name not in RUNWAY_CLASSES:
-        raise ValueError(f"runway class {name!r} is unknown; valid names: "
-                         f"{', '.join(sorted(RUNWAY_CLASSES))}")
-    roughness, correlation = RUNWAY_CLASSES[name]
-    return RoughnessPSD(roughness=roughness, correlation=correlation, cutoff=cutoff)
+#: Every runway class name: the paper's (RUNWAY_CLASSES), ISO 8608 A-H and Houbolt's.
+RUNWAY_CLASS_NAMES: tuple[str, ...] = (*RUNWAY_CLASSES, *(f"iso8608-{letter}" for letter in "ABCDEFGH"), "houbolt")
+
+
+def psd_for_class(name: str, cutoff: float) -> Spectrum:
+    """The track PSD of a runway class (RUNWAY_CLASS_NAMES) with cut-off w_o [cycle/m].
+
+    The paper's classes give RoughnessPSD (Eq. 1); iso8608-A ... iso8608-H and houbolt give
+    roughness_classes.PowerLawPSD (G ~ n^-2, docs/runway.md)."""
+    from . import roughness_classes
+
+    if name in RUNWAY_CLASSES:
+        roughness, correlation = RUNWAY_CLASSES[name]
+        return RoughnessPSD(roughness=roughness, correlation=correlation, cutoff=cutoff)
+    if name.startswith("iso8608-") and name[-1:] in roughness_classes.ISO8608_LETTERS and len(name) == 9:
+        return roughness_classes.iso8608_psd(name[-1], cutoff)
+    if name == "houbolt":
+        return roughness_classes.houbolt_psd(cutoff)
+    raise ValueError(f"runway class {name!r} is unknown; valid names: {', '.join(RUNWAY_CLASS_NAMES)}")

@@ -14,7 +14,7 @@ import numpy as np
 
 from .gear_model import GearModel
 from .integrators import NewmarkParameters
-from .runway import RunwayRealisation, SpeedRamp, excitation
+from .runway import RunwayProfile, SpeedRamp, excitation
 from .simulation import GearSimulator, SimulationDiverged, StepInputs
 
 
@@ -24,7 +24,7 @@ class Scenario:
     ramp: SpeedRamp
     duration: float  # s
     dt: float  # s, fixed physics step
-    runway: RunwayRealisation | None = None  # None: no runway excitation
+    runway: RunwayProfile | None = None  # None: no runway excitation
     nose_load: float | None = None  # N_ng of Eq. 4 (default: the gear's N)
     initial_state: np.ndarray | None = None  # 8-state z0 (default: rest)
     scheme: NewmarkParameters = field(default_factory=NewmarkParameters)
@@ -38,6 +38,8 @@ class Scenario:
             raise ValueError(f"duration must be > 0 s, got {self.duration}")
         if not (np.isfinite(self.dt) and 0 < self.dt <= self.duration):
             raise ValueError(f"dt must be in (0, duration] s, got {self.dt}")
+        if self.runway is not None:  # a measured profile too short for the run: refused at start
+            self.runway.require_length(float(self.ramp.distance(self.times()[-1])), "the run")
 
     def times(self) -> np.ndarray:
         return np.arange(int(round(self.duration / self.dt)) + 1) * self.dt

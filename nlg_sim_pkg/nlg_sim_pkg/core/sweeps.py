@@ -28,7 +28,7 @@ from .gear_model import THETA, GearModel, Torsion
 from .lti import ModalStepper, Response, hermite_coefficients
 from .piecewise import GAP, FreePlayStepper
 from .roll_moment_grid import RollMomentGrid
-from .runway import RunwayRealisation
+from .runway import RunwayProfile
 from .simulation import STATE_BOUNDS
 
 Progress = Callable[[float], None]
@@ -75,7 +75,7 @@ def _single_blas_thread(sweep: Callable[..., PeakSweep]) -> Callable[..., PeakSw
 def linear_peak_sweep(
     model: GearModel,
     speeds: np.ndarray,
-    runways: Mapping[str, RunwayRealisation],
+    runways: Mapping[str, RunwayProfile],
     duration: float,
     step: float = 5e-4,
     nose_load: float | None = None,
@@ -104,7 +104,7 @@ def linear_peak_sweep(
     stepper = ModalStepper.build(model, speeds, step)
     peaks = np.zeros((len(names), speeds.size))
     unloaded = np.zeros_like(peaks)
-    cutoff = max(float(max(r.left.spatial_frequency.max(), r.right.spatial_frequency.max())) for r in runways.values())
+    cutoff = max(r.highest_frequency for r in runways.values())
     for s, speed in enumerate(speeds):  # the runways at one speed share the system: one response
         x = speed * t
         first = tables[names[0]]
@@ -153,7 +153,7 @@ def _exact_peaks(response: Response, u: np.ndarray, du: np.ndarray, threshold: f
 def free_play_peak_sweep(
     model: GearModel,
     speeds: np.ndarray,
-    runways: Mapping[str, RunwayRealisation | None],
+    runways: Mapping[str, RunwayProfile | None],
     duration: float,
     step: float = 5e-4,
     initial_yaw: float = 0.0,
@@ -180,8 +180,7 @@ def free_play_peak_sweep(
     length = float(speeds.max()) * steps * step
     tables = {name: RollMomentGrid.build(runway, length, p.K_alpha) for name, runway in runways.items()
               if runway is not None}
-    cutoff = max((float(max(r.left.spatial_frequency.max(), r.right.spatial_frequency.max()))
-                  for r in runways.values() if r is not None), default=0.0)
+    cutoff = max((r.highest_frequency for r in runways.values() if r is not None), default=0.0)
     highest = max(stepper.highest_frequency(), float(speeds.max()) * cutoff)
     threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
     count = len(names) * speeds.size

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .runway import TrackProfile
+from .runway import Track, TrackProfile
 
 POINTS_PER_CUTOFF_WAVELENGTH = 32
 
@@ -48,14 +48,20 @@ class TrackGrid:
     curvature: np.ndarray  # Z'' [1/m]
 
     @classmethod
-    def sample(cls, track: TrackProfile, length: float, cutoff: float,
+    def sample(cls, track: Track, length: float, cutoff: float,
                points_per_wavelength: int = POINTS_PER_CUTOFF_WAVELENGTH) -> TrackGrid:
-        """Evaluate the track exactly on [0, length] (plus one spacing) with h = 1/(w_o n)."""
+        """Evaluate the track on [0, length] (plus one spacing) with h = 1/(w_o n).
+
+        A sum of cosines is evaluated exactly (one GEMM); any other track (a measured profile)
+        through its own evaluate()."""
         if not (np.isfinite(length) and length >= 0):
             raise ValueError(f"length must be finite and >= 0 m, got {length}")
         spacing = 1.0 / (cutoff * points_per_wavelength)
         count = int(np.ceil(length / spacing)) + 2
-        z, dz, d2z = _uniform_evaluate(track, spacing, count)
+        if isinstance(track, TrackProfile):
+            z, dz, d2z = _uniform_evaluate(track, spacing, count)
+        else:
+            z, dz, d2z = track.evaluate(np.arange(count) * spacing)
         return cls(spacing=spacing, elevation=z, slope=dz, curvature=d2z)
 
     @property
