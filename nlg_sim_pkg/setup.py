@@ -36,6 +36,7 @@ DATA_FILES = [
     ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
     ('share/' + PACKAGE, ['package.xml']),
     ('share/' + PACKAGE + '/config', _files('../config/*.yaml')),
+    ('share/' + PACKAGE + '/config/runways', _files('../config/runways/*.csv') + _files('../config/runways/*.md')),
     ('share/' + PACKAGE + '/launch', _files('launch/*.launch.py')),
 ]
 DATA_FILES = [(dest, files) for dest, files in DATA_FILES if files]  # no launch files yet

@@ -1,0 +1,140 @@
+"""Measured profiles from files: units, validation, anti-alias resampling, length at start."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nlg_sim_pkg.core import parameters
+from nlg_sim_pkg.core.gear_model import GearModel
+from nlg_sim_pkg.core.runway import SpeedRamp, excitation
+from nlg_sim_pkg.core.runway_files import read_profile, write_csv, write_erd
+from nlg_sim_pkg.core.scenario import Scenario
+
+FOOT = 0.3048
+CUTOFF = 2.0
+
+
+def _profile(step: float, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    x = np.arange(int(round(length / step)) + 1) * step
+    left = 0.004 * np.cos(2 * np.pi * 0.3 * x) + 0.001 * np.cos(2 * np.pi * 3.0 * x)
+    right = 0.003 * np.cos(2 * np.pi * 0.45 * x + 0.0)
+    return x, left, right
+
+
+def _write(path: Path, header: str, rows: list[str]) -> Path:
+    path.write_text("\n".join([header, *rows]) + "\n")
+    return path
+
+
+def test_a_file_in_feet_equals_the_same_file_in_metres(tmp_path: Path) -> None:
+    x, left, right = _profile(FOOT, 300 * FOOT)  # a 1 ft survey
+    metres = _write(tmp_path / "m.csv", "distance_m,left_m,right_m",
+                    [f"{a:.17g},{b:.17g},{c:.17g}" for a, b, c in zip(x, left, right)])
+    feet = _write(tmp_path / "ft.csv", "distance_ft,left_ft,right_ft",
+                  [f"{a / FOOT:.17g},{b / FOOT:.17g},{c / FOOT:.17g}" for a, b, c in zip(x, left, right)])
+    bare = _write(tmp_path / "bare.csv", "distance,left,right",
+                  [f"{a / FOOT:.17g},{b / FOOT:.17g},{c / FOOT:.17g}" for a, b, c in zip(x, left, right)])
+    profiles = [read_profile(metres), read_profile(feet), read_profile(bare, units="ft")]
+    for other in profiles[1:]:
+        assert other.step == pytest.approx(profiles[0].step, rel=1e-12)
+        np.testing.assert_allclose(other.left, profiles[0].left, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(other.right, profiles[0].right, rtol=1e-12, atol=1e-15)
+    at = np.linspace(0, 80.0, 777)
+    runways = [p.runway_profile(CUTOFF, 0.3) for p in profiles]
+    reference = runways[0].left.evaluate(at)
+    for runway in runways[1:]:
+        for a, b in zip(runway.left.evaluate(at), reference):
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+def test_resampling_removes_what_is_above_the_cutoff_and_keeps_slope_and_curvature(tmp_path: Path) -> None:
+    """0.3 cycle/m kept exactly, 3 cycle/m (above w_o = 2) removed: Z, Z', Z'' of the kept wave alone."""
+    x, left, right = _profile(0.05, 200.0)
+    path = _write(tmp_path / "p.csv", "distance_m,left_m,right_m",
+                  [f"{a:.17g},{b:.17g},{c:.17g}" for a, b, c in zip(x, left, right)])
+    runway = read_profile(path).runway_profile(CUTOFF, 0.3)
+    assert runway.highest_frequency == CUTOFF and runway.length == pytest.approx(200.0)
+    at = np.linspace(0.0, 200.0, 5001)
+    k = 2 * np.pi * 0.3
+    z, dz, d2z = runway.left.evaluate(at)
+    np.testing.assert_allclose(z, 0.004 * np.cos(k * at), atol=1e-10)
+    np.testing.assert_allclose(dz, -0.004 * k * np.sin(k * at), atol=1e-10)
+    np.testing.assert_allclose(d2z, -0.004 * k**2 * np.cos(k * at), atol=2e-10)
+
+
+def test_erd_file_reads_as_the_csv(tmp_path: Path) -> None:
+    x, left, right = _profile(0.25, 100.0)
+    write_csv(tmp_path / "p.csv", 0.25, left, right)
+    write_erd(tmp_path / "p.erd", 0.25, left, right)
+    csv, erd = read_profile(tmp_path / "p.csv"), read_profile(tmp_path / "p.erd")
+    assert erd.step == pytest.approx(csv.step)
+    np.testing.assert_allclose(erd.left, csv.left, atol=1e-6)
+    np.testing.assert_allclose(erd.right, csv.right, atol=1e-6)
+
+
+def test_one_track_runs_both_wheels_with_no_roll_excitation(tmp_path: Path) -> None:
+    x, left, _ = _profile(0.25, 100.0)
+    path = _write(tmp_path / "one.csv", "distance_m,left_m", [f"{a},{b}" for a, b in zip(x, left)])
+    profile = read_profile(path)
+    assert profile.single_track
+    e = excitation(profile.runway_profile(CUTOFF, 0.3), np.linspace(0, 90, 50), 30.0, 0.0, 4e5, 1e4)
+    assert np.all(e.roll_moment == 0) and np.any(e.vertical_force != 0)
+
+
+def test_a_file_too_short_for_the_run_is_refused_at_start_unless_extended(tmp_path: Path) -> None:
+    x, left, right = _profile(0.25, 100.0)
+    write_csv(tmp_path / "p.csv", 0.25, left, right)
+    profile = read_profile(tmp_path / "p.csv")
+    model = GearModel(parameters.load(Path(__file__).resolve().parents[2] / "config" / "baseline.yaml").gear)
+    ramp = SpeedRamp.constant(20.0)  # 1 s -> 20 m, 10 s -> 200 m
+    Scenario(model, ramp, duration=1.0, dt=1e-3, runway=profile.runway_profile(CUTOFF, 0.3))
+    with pytest.raises(ValueError, match=r"runway profile is 100 m long, the run needs 200 m"):
+        Scenario(model, ramp, duration=10.0, dt=1e-3, runway=profile.runway_profile(CUTOFF, 0.3))
+    for extension in ("loop", "mirror"):
+        looped = profile.runway_profile(CUTOFF, 0.3, extension)
+        assert math.isinf(looped.length)
+        z_again = looped.left.evaluate(np.array([10.0, 10.0 + looped.left.period]))[0]
+        assert z_again[0] == pytest.approx(z_again[1], abs=1e-12)
+
+
+ROWS = ["0.0,0.001,0.002", "0.25,0.001,0.002", "0.5,0.001,0.002", "0.75,0.001,0.002", "1.0,0.001,0.002"]
+
+
+@pytest.mark.parametrize(("header", "rows", "units", "line", "fragment"), [
+    ("distance_m,left_m,right_m", ROWS[:2] + ["0.5,nan,0.002"] + ROWS[3:], None, 4, "not a finite number"),
+    ("distance_m,left_m,right_m", ROWS[:2] + ["0.5,abc,0.002"] + ROWS[3:], None, 4, "not a number"),
+    ("distance_m,left_m,right_m", ROWS[:3] + ["0.4,0.001,0.002"] + ROWS[4:], None, 5, "not greater than"),
+    ("distance_m,height_m", ROWS, None, 1, "header needs a distance column"),
+    ("distance_yd,left_yd,right_yd", ROWS, None, 1, "unknown unit 'yd'"),
+    ("distance,left,right", ROWS, None, 1, "has no unit"),
+    ("distance_m,left_m,right_m", ROWS[:3] + ["1.5,0.001,0.002", "1.75,0.001,0.002", "2.0,0.001,0.002"], None, 5,
+     "a gap of 1 m after 0.5 m; the sampling step is 0.25 m"),
+    ("distance_m,left_m,right_m", ROWS[:2], None, 3, "at least 4 needed"),
+])
+def test_bad_files_give_one_line_naming_file_line_and_problem(tmp_path: Path, header: str, rows: list[str],
+                                                              units: str | None, line: int, fragment: str) -> None:
+    path = _write(tmp_path / "bad.csv", header, rows)
+    with pytest.raises(ValueError) as error:
+        read_profile(path, units=units)
+    message = str(error.value)
+    assert message.startswith(f"{path}:{line}: ") and fragment in message and "\n" not in message
+
+
+def test_unknown_units_option_is_refused(tmp_path: Path) -> None:
+    path = _write(tmp_path / "ok.csv", "distance,left,right", ROWS)
+    with pytest.raises(ValueError, match=r"unknown units 'yd' \(m or ft\)"):
+        read_profile(path, units="yd")
+
+
+def test_the_shipped_example_profile_is_what_the_project_generates() -> None:
+    from nlg_sim_pkg.config_files import config_file
+    from nlg_sim_pkg.tools.runway_example import example_rows
+
+    shipped = config_file("runways/example-iso8608-B.csv")
+    assert shipped.read_text(encoding="utf-8") == example_rows()
+    profile = read_profile(shipped)
+    assert profile.step == pytest.approx(0.25) and profile.length == pytest.approx(600.0)
