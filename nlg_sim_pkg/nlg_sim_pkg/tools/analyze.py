@@ -20,12 +20,15 @@ from ..config_files import config_file
 from ..core import parameters
 from ..core.describing_function import limit_cycle
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
-from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_class
+from ..core.runway import RUNWAY_CLASS_NAMES, RunwayProfile, SpeedRamp, psd_for_class
+from ..core.runway_files import UNITS
+from ..core.runway_source import is_class_name, runway_from_source
+from ..core.sampled_track import EXTENSIONS
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
-from . import cli_types, plots
+from . import cli_types, plots, runway_report
 
 KMH = 1.0 / 3.6  # m/s per km/h
 
@@ -82,11 +85,10 @@ def cmd_limit_cycle(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> RunwayRealisation | None:
-    if args.runway == "none":
-        return None
-    psd = psd_for_class(args.runway, ps.runway.omega_o)
-    return RunwayRealisation.from_seed(psd, ps.runway.S_y, seed=args.seed)
+def _runway(args: argparse.Namespace, ps: parameters.ParameterSet, source: str | None = None) -> RunwayProfile | None:
+    """--runway CLASS|FILE (or `source`) as a RunwayProfile: core.runway_source, same as the runway node."""
+    return runway_from_source(args.runway if source is None else source, ps.runway.omega_o, ps.runway.S_y,
+                              args.seed, tracks=args.tracks, units=args.units, extension=args.extension)
 
 
 def _ramp(args: argparse.Namespace) -> SpeedRamp:
@@ -137,8 +139,8 @@ def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
     ps = _load(args)
-    if args.runway == "none":
-        raise UsageError("profile needs a runway class other than 'none'")
+    if args.runway == "none" or not is_class_name(args.runway):
+        raise UsageError("profile needs a runway class other than 'none' (a file: nlg-analyze runway FILE)")
     runway = _runway(args, ps)
     assert runway is not None
     psd = psd_for_class(args.runway, ps.runway.omega_o)
@@ -163,13 +165,11 @@ def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
     ps = _load(args)
     model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
-    runways: dict[str, RunwayRealisation | None] = {}
+    runways: dict[str, RunwayProfile | None] = {}
     for name in args.runways:
-        if name not in RUNWAY_CLASSES or (name == "none" and args.model == "linear"):
-            raise UsageError(f"--runways takes runway classes ({', '.join(sorted(RUNWAY_CLASSES))}; 'none' only "
-                             f"with --model free-play), got {name!r}")
-        runways[name] = None if name == "none" else RunwayRealisation.from_seed(
-            psd_for_class(name, ps.runway.omega_o), ps.runway.S_y, seed=args.seed)
+        if name == "none" and args.model == "linear":
+            raise UsageError("--runways 'none' only with --model free-play")
+        runways[name] = _runway(args, ps, name)
     low, high, count = args.speeds_kmh_range
     speeds_kmh = np.linspace(low, high, int(count))
     bar = _ProgressBar("sweep") if not args.json else None
@@ -293,11 +293,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep N' = N in the stiffness (F_zex still reported, Eq. 4 validity still flagged)")
     p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")
     p.add_argument("--png", help="plot of y, theta, Delta, lateral acceleration, speed")
-    p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes (Figs 13/16)")
+    p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes or files (Figs 13/16)")
     p.add_argument("--runways", type=lambda t: [x for x in t.split(",") if x], default=["smooth-correlated"],
-                   help="comma-separated runway classes")
+                   help="comma-separated runway classes or CSV/ERD profile files")
+    _runway_source_args(p)
     p.add_argument("--speeds-kmh-range", type=cli_types.range_spec, default=[0.0, 300.0, 61.0], help="LOW,HIGH,COUNT")
-    p.add_argument("--seed", type=cli_types.seed, default=1)
     p.add_argument("--duration", type=cli_types.positive, default=15.0, help="s per run")
     p.add_argument("--step", type=cli_types.positive, default=None,
                    help="s (exact stepping: sets the resolution only; default 5e-4)")
@@ -313,12 +313,34 @@ def build_parser() -> argparse.ArgumentParser:
     _runway_args(p, default="smooth-correlated")
     p.add_argument("--length", type=cli_types.positive, default=5000.0, help="m of track")
     p.add_argument("--png", help="plot of the tracks and the PSD")
+    p = add("runway", lambda args: runway_report.cmd_runway(args, _load(args)),
+            "PSD (Welch) against the class, ISO 8608 class and Boeing Bump Index of a runway class or profile file")
+    runway_report.add_arguments(p)
     return parser
 
 
 def _runway_args(p: argparse.ArgumentParser, default: str = "none") -> None:
-    p.add_argument("--runway", choices=sorted(RUNWAY_CLASSES), default=default)
-    p.add_argument("--seed", type=cli_types.seed, default=1)
+    p.add_argument("--runway", type=_runway_source, default=default, metavar="CLASS|FILE",
+                   help=f"runway class ({', '.join(RUNWAY_CLASS_NAMES)}) or a CSV/ERD profile file")
+    _runway_source_args(p)
+
+
+def _runway_source_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=cli_types.seed, default=1, help="seed of a class realisation")
+    p.add_argument("--tracks", choices=["independent", "isotropic"], default="independent",
+                   help="second track of a class: independent (the paper) or from an isotropic surface")
+    p.add_argument("--units", choices=sorted(set(UNITS) & {"m", "ft"}), default=None,
+                   help="units of a CSV profile whose columns carry none")
+    p.add_argument("--extension", choices=EXTENSIONS, default="none",
+                   help="past the end of a profile file: none (a longer run is an error), loop, mirror")
+
+
+def _runway_source(text: str) -> str:
+    """A class name, or a path that exists (the file itself is read, and checked, by the command)."""
+    if is_class_name(text) or Path(text).is_file():
+        return text
+    raise argparse.ArgumentTypeError(f"invalid choice: {text!r} is neither a runway class "
+                                     f"({', '.join(RUNWAY_CLASS_NAMES)}) nor an existing profile file")
 
 
 

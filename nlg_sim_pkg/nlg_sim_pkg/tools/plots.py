@@ -55,6 +55,38 @@ def profile_and_psd(x: np.ndarray, left: np.ndarray, right: np.ndarray, freq: np
     plt.close(fig)
 
 
+def runway_report(x: np.ndarray, tracks: dict[str, np.ndarray], freq: np.ndarray, measured: np.ndarray,
+                  class_density: np.ndarray | None, reference_density: float, bump_index: dict[str, np.ndarray],
+                  path: Path, title: str) -> None:
+    """Profile, Welch PSD against the class (or the fitted ISO 8608 line) and Boeing Bump Index along x."""
+    fig, (a, b, c) = plt.subplots(3, 1, figsize=(9, 10))
+    for name, z in tracks.items():
+        a.plot(x, z * 1e3, lw=0.6, label=f"{name} track")
+    a.set_xlabel("x [m]")
+    a.set_ylabel("Z [mm]")
+    a.legend(fontsize=8)
+    a.grid(alpha=0.3)
+    b.loglog(freq, measured, lw=0.8, label="left track (Welch)")
+    if class_density is not None:
+        b.loglog(freq, np.where(class_density > 0, class_density, np.nan), "k--", label="class PSD")
+    b.loglog(freq, reference_density * (freq / 0.1) ** -2, "r:", label="ISO 8608 fit, w = 2")
+    b.set_xlabel("spatial frequency n [cycle/m]")
+    b.set_ylabel("G [m³]")
+    b.legend(fontsize=8)
+    b.grid(alpha=0.3, which="both")
+    for name, index in bump_index.items():
+        c.plot(x, index, lw=0.7, label=f"{name} track")
+    c.axhline(1.0, color="r", lw=0.8, ls="--", label="acceptable limit (BBI = 1)")
+    c.set_xlabel("x [m]")
+    c.set_ylabel("Boeing Bump Index")
+    c.legend(fontsize=8)
+    c.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def peak_sweep(speeds_kmh: np.ndarray, runways: tuple[str, ...], peaks: np.ndarray, unloaded: np.ndarray,
                path: Path, title: str) -> None:
     """Peak lateral acceleration against speed per runway (Figs 13/16), with Eq. 4 validity."""

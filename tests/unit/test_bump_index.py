@@ -1,0 +1,64 @@
+"""Boeing Bump Index: the straightedge definition of AC 150/5380-9, by hand and by brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nlg_sim_pkg.core.bump_index import ACCEPTABLE_LIMIT, UNACCEPTABLE_LIMIT, boeing_bump_index, limit_height
+
+STEP = 0.25  # m
+
+
+def _tent(height: float, length: float, grade: float = 0.0) -> np.ndarray:
+    """Flat 100 m with a triangular bump of `height` [m] and base `length` [m] centred at 50 m."""
+    x = np.arange(int(100 / STEP) + 1) * STEP
+    return np.maximum(0.0, height * (1 - np.abs(x - 50.0) / (length / 2))) + grade * x
+
+
+@pytest.mark.parametrize(("height", "length", "grade"), [
+    (0.020, 6.0, "acceptable"), (0.040, 12.0, "excessive"), (0.050, 6.0, "excessive"),
+    (0.070, 6.0, "unacceptable")])
+def test_a_bump_of_known_height_and_length_gives_the_bbi_of_the_straightedge_definition(
+        height: float, length: float, grade: str) -> None:
+    """By hand: the straightedge resting on the bump's feet deviates by the height at the apex, half
+    the base from either end, so BBI = height / acceptable(length / 2). A straightedge with an end
+    up a slope sees a smaller height at a shorter bump length; it scores less as long as the limit
+    falls slower than the height, H_acc(L) / H_acc(length / 2) >= 1/2 + L / length for L < length / 2,
+    which holds for these lengths (6 m: the limit is flat below 3 m; 12 m: 0.030 / 0.035 > 3/4).
+    (For a 30 m tent it does not: the limit's steeper 9-12 m segment makes a 24 m straightedge
+    from 6 m up one slope to the other foot govern, H = 37.5 mm at L = 9 m, BBI 0.9375.)"""
+    expected = height / np.interp(length / 2, ACCEPTABLE_LIMIT[:, 0], ACCEPTABLE_LIMIT[:, 1])
+    for slope in (0.0, 0.01):  # a grade changes no deviation from a straightedge
+        bbi = boeing_bump_index(_tent(height, length, slope), STEP)
+        assert bbi.maximum == pytest.approx(expected, rel=1e-9)
+        assert bbi.location == pytest.approx(50.0)
+        at = int(round(50.0 / STEP))
+        assert bbi.height[at] == pytest.approx(height, rel=1e-9) and bbi.bump_length[at] == pytest.approx(length / 2)
+        assert bbi.grade() == grade
+    assert (height > np.interp(length / 2, UNACCEPTABLE_LIMIT[:, 0], UNACCEPTABLE_LIMIT[:, 1])) == (grade == "unacceptable")
+
+
+def test_bbi_equals_a_brute_force_of_every_straightedge() -> None:
+    rng = np.random.default_rng(4)
+    z = np.cumsum(rng.normal(0, 2e-3, 161))
+    longest = 20.0
+    expected = np.zeros(z.size)
+    for i in range(z.size):
+        for j in range(i + 2, min(z.size, i + int(longest / STEP) + 1)):
+            k = np.arange(i + 1, j)
+            deviation = np.abs(z[k] - (z[i] + (z[j] - z[i]) * (k - i) / (j - i)))
+            m = int(np.argmax(deviation))
+            bump_length = min(k[m] - i, j - k[m]) * STEP
+            expected[k[m]] = max(expected[k[m]], deviation[m] / limit_height(ACCEPTABLE_LIMIT, np.array(bump_length)))
+    np.testing.assert_allclose(boeing_bump_index(z, STEP, longest).index, expected, rtol=1e-6, atol=1e-12)
+
+
+def test_a_30_m_tent_is_governed_by_the_straightedge_from_up_one_slope_to_the_other_foot() -> None:
+    """By hand: ends at 41 m (9 m before the apex, z = 20 mm) and 65 m (the foot): the chord is
+    12.5 mm under the 50 mm apex, H = 37.5 mm at L = 9 m, limit 40 mm, BBI = 0.9375, acceptable."""
+    bbi = boeing_bump_index(_tent(0.050, 30.0), STEP)
+    at = int(round(50.0 / STEP))
+    assert bbi.maximum == pytest.approx(0.9375, rel=1e-9) and bbi.location == pytest.approx(50.0)
+    assert (bbi.height[at], bbi.bump_length[at], bbi.straightedge[at]) == pytest.approx((0.0375, 9.0, 24.0))
+    assert bbi.grade() == "acceptable"

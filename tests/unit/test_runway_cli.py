@@ -1,0 +1,59 @@
+"""nlg-analyze runway, and --runway CLASS|FILE of simulate and sweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nlg_sim_pkg.config_files import config_file
+
+EXAMPLE = str(config_file("runways/example-iso8608-B.csv"))
+
+
+def test_runway_report_of_the_example_file(analyze, tmp_path: Path) -> None:
+    png = tmp_path / "runway.png"
+    result = analyze("runway", EXAMPLE, "--json", "--png", str(png))
+    assert result.code == 0, result.err
+    data = result.json()
+    assert data["iso8608_class"] == "B"  # generated as class B
+    assert abs(data["bump_index_location_m"] - 300.0) < 6.0  # the 12 m bump at 300 m governs
+    assert data["bump_index_grade"] in ("acceptable", "excessive", "unacceptable")
+    assert data["bump_index_max"] == max(data["bump_index_max_by_track"].values())
+    assert len(data["psd_frequency_cpm"]) == len(data["psd_m3"]) > 100
+    assert png.stat().st_size > 10_000
+
+
+def test_runway_report_of_a_class_compares_with_its_psd(analyze) -> None:
+    data = analyze("runway", "iso8608-C", "--length", "1000", "--json").json()
+    assert data["iso8608_class"] == "C" and data["length_m"] == 1000.0
+    frequency, measured, model = (np.array(data[k]) for k in ("psd_frequency_cpm", "psd_m3", "class_psd_m3"))
+    band = (frequency > 0.05) & (frequency < 1.5)
+    assert np.mean(measured[band]) == pytest.approx(np.mean(model[band]), rel=0.25)
+
+
+def test_simulate_takes_a_profile_file_and_refuses_one_too_short(analyze) -> None:
+    ok = analyze("simulate", "--runway", EXAMPLE, "--speed-kmh", "100", "--duration", "0.2", "--dt", "1e-3", "--json")
+    assert ok.code == 0, ok.err
+    assert ok.json()["runway"] == EXAMPLE
+    short = analyze("simulate", "--runway", EXAMPLE, "--speed-kmh", "300", "--duration", "15", "--json")
+    assert short.code == 2 and short.err.count("\n") == 1
+    assert "runway profile is 600 m long, the run needs 1250 m" in short.err
+    looped = analyze("simulate", "--runway", EXAMPLE, "--extension", "loop", "--speed-kmh", "300",
+                     "--duration", "9", "--dt", "2e-3", "--json")
+    assert looped.code == 0, looped.err
+
+
+def test_sweep_takes_classes_and_files_together(analyze) -> None:
+    result = analyze("sweep", "--runways", f"iso8608-B,{EXAMPLE}", "--speeds-kmh-range", "50,100,2",
+                     "--duration", "0.2", "--json")
+    assert result.code == 0, result.err
+    assert np.all(np.isfinite(result.json()["peak_lateral_acceleration_mps2"]))
+
+
+def test_runway_report_errors_are_one_line(analyze, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("distance_m,left_m\n0,0\n0.25,nan\n0.5,0\n0.75,0\n")
+    result = analyze("runway", str(bad), "--json")
+    assert result.code == 2 and result.err.count("\n") == 1 and f"{bad}:3: left_m is not a finite number" in result.err
