@@ -11,9 +11,9 @@ STEP = 0.25  # m
 
 
 def _tent(height: float, length: float, grade: float = 0.0) -> np.ndarray:
-    """Flat 100 m with a triangular bump of `height` [m] and base `length` [m] centred at 50 m."""
-    x = np.arange(int(100 / STEP) + 1) * STEP
-    return np.maximum(0.0, height * (1 - np.abs(x - 50.0) / (length / 2))) + grade * x
+    """Flat 60 m with a triangular bump of `height` [m] and base `length` [m] centred at 30 m."""
+    x = np.arange(int(60 / STEP) + 1) * STEP
+    return np.maximum(0.0, height * (1 - np.abs(x - 30.0) / (length / 2))) + grade * x
 
 
 @pytest.mark.parametrize(("height", "length", "grade"), [
@@ -32,8 +32,8 @@ def test_a_bump_of_known_height_and_length_gives_the_bbi_of_the_straightedge_def
     for slope in (0.0, 0.01):  # a grade changes no deviation from a straightedge
         bbi = boeing_bump_index(_tent(height, length, slope), STEP)
         assert bbi.maximum == pytest.approx(expected, rel=1e-9)
-        assert bbi.location == pytest.approx(50.0)
-        at = int(round(50.0 / STEP))
+        assert bbi.location == pytest.approx(30.0)
+        at = int(round(30.0 / STEP))
         assert bbi.height[at] == pytest.approx(height, rel=1e-9) and bbi.bump_length[at] == pytest.approx(length / 2)
         assert bbi.grade() == grade
     assert (height > np.interp(length / 2, UNACCEPTABLE_LIMIT[:, 0], UNACCEPTABLE_LIMIT[:, 1])) == (grade == "unacceptable")
@@ -41,7 +41,7 @@ def test_a_bump_of_known_height_and_length_gives_the_bbi_of_the_straightedge_def
 
 def test_bbi_equals_a_brute_force_of_every_straightedge() -> None:
     rng = np.random.default_rng(4)
-    z = np.cumsum(rng.normal(0, 2e-3, 161))
+    z = np.cumsum(rng.normal(0, 2e-3, 121))
     longest = 20.0
     expected = np.zeros(z.size)
     for i in range(z.size):
@@ -55,10 +55,10 @@ def test_bbi_equals_a_brute_force_of_every_straightedge() -> None:
 
 
 def test_a_30_m_tent_is_governed_by_the_straightedge_from_up_one_slope_to_the_other_foot() -> None:
-    """By hand: ends at 41 m (9 m before the apex, z = 20 mm) and 65 m (the foot): the chord is
+    """By hand: ends at 21 m (9 m before the apex, z = 20 mm) and 45 m (the foot): the chord is
     12.5 mm under the 50 mm apex, H = 37.5 mm at L = 9 m, limit 40 mm, BBI = 0.9375, acceptable."""
     bbi = boeing_bump_index(_tent(0.050, 30.0), STEP)
-    at = int(round(50.0 / STEP))
-    assert bbi.maximum == pytest.approx(0.9375, rel=1e-9) and bbi.location == pytest.approx(50.0)
+    at = int(round(30.0 / STEP))
+    assert bbi.maximum == pytest.approx(0.9375, rel=1e-9) and bbi.location == pytest.approx(30.0)
     assert (bbi.height[at], bbi.bump_length[at], bbi.straightedge[at]) == pytest.approx((0.0375, 9.0, 24.0))
     assert bbi.grade() == "acceptable"

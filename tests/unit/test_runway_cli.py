@@ -26,8 +26,8 @@ def test_runway_report_of_the_example_file(analyze, tmp_path: Path) -> None:
 
 
 def test_runway_report_of_a_class_compares_with_its_psd(analyze) -> None:
-    data = analyze("runway", "iso8608-C", "--length", "1000", "--json").json()
-    assert data["iso8608_class"] == "C" and data["length_m"] == 1000.0
+    data = analyze("runway", "iso8608-C", "--length", "600", "--json").json()
+    assert data["iso8608_class"] == "C" and data["length_m"] == 600.0
     frequency, measured, model = (np.array(data[k]) for k in ("psd_frequency_cpm", "psd_m3", "class_psd_m3"))
     band = (frequency > 0.05) & (frequency < 1.5)
     assert np.mean(measured[band]) == pytest.approx(np.mean(model[band]), rel=0.25)
