@@ -138,3 +138,18 @@ def test_the_shipped_example_profile_is_what_the_project_generates() -> None:
     assert shipped.read_text(encoding="utf-8") == example_rows()
     profile = read_profile(shipped)
     assert profile.step == pytest.approx(0.25) and profile.length == pytest.approx(600.0)
+
+
+def test_one_channel_erd_in_feet_and_inches_reads_as_metres(tmp_path: Path) -> None:
+    x, left, _ = _profile(FOOT, 100 * FOOT)
+    header = ["ERD-FILE    PRO", f"    1 {left.size:8d}     1  FEET  1.000000  0.000000  (1G15.7)", "LEFT",
+              "INCHES", "1.0", "title", "END"]
+    path = tmp_path / "one.erd"
+    path.write_text("\n".join(header + [f"{z / 0.0254:.12E}" for z in left]) + "\n")
+    profile = read_profile(path)
+    assert profile.single_track and profile.step == pytest.approx(FOOT)
+    np.testing.assert_allclose(profile.left, left, rtol=1e-11, atol=1e-15)
+    bad = tmp_path / "bad.erd"
+    bad.write_text("\n".join(header[:1] + ["    1 4 1 FURLONG 1.0 0.0"] + header[2:] + ["1", "2", "3", "4"]) + "\n")
+    with pytest.raises(ValueError, match=rf"^{bad}:2: unknown distance unit 'FURLONG'"):
+        read_profile(bad)

@@ -151,7 +151,7 @@ def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
     if args.png:
         view = x < min(args.length, 200.0)
         plots.profile_and_psd(x[view], left[view], right[view], freq, measured, psd.density(freq), Path(args.png),
-                              f"{args.runway}: η_rc = {psd.roughness:g} m, ν = {psd.correlation:g} cycle/m")
+                              _class_label(args.runway, psd))
     return {
         "runway": args.runway,
         "seed": args.seed,
@@ -160,6 +160,13 @@ def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
         "variance_measured_m2": float(np.var(left)),
         "rms_m": float(np.std(left)),
     }
+
+
+def _class_label(name: str, psd: object) -> str:
+    """A plot title: the class and its constants (Eq. 1's eta_rc and nu, or a power law's G_d(n0))."""
+    if hasattr(psd, "roughness"):
+        return f"{name}: η_rc = {psd.roughness:g} m, ν = {psd.correlation:g} cycle/m"
+    return f"{name}: G_d(n₀) = {psd.reference_density:g} m³, n₀ = 0.1 cycle/m, w = 2"
 
 
 def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:

@@ -56,20 +56,22 @@ def profile_and_psd(x: np.ndarray, left: np.ndarray, right: np.ndarray, freq: np
 
 
 def runway_report(x: np.ndarray, tracks: dict[str, np.ndarray], freq: np.ndarray, measured: np.ndarray,
-                  class_density: np.ndarray | None, reference_density: float, bump_index: dict[str, np.ndarray],
-                  path: Path, title: str) -> None:
-    """Profile, Welch PSD against the class (or the fitted ISO 8608 line) and Boeing Bump Index along x."""
+                  class_density: np.ndarray | None, reference_density: float, fit_band: tuple[float, float],
+                  bump_index: dict[str, np.ndarray], path: Path, title: str) -> None:
+    """Profile (grade removed), Welch PSD against the class and the ISO 8608 fit, Boeing Bump Index along x."""
     fig, (a, b, c) = plt.subplots(3, 1, figsize=(9, 10))
+    grade = np.polyfit(x, tracks["left"], 1)
     for name, z in tracks.items():
-        a.plot(x, z * 1e3, lw=0.6, label=f"{name} track")
+        a.plot(x, (z - np.polyval(grade, x)) * 1e3, lw=0.6, label=f"{name} track")
     a.set_xlabel("x [m]")
-    a.set_ylabel("Z [mm]")
+    a.set_ylabel(f"Z − {grade[0] * 100:.2g} % grade [mm]")
     a.legend(fontsize=8)
     a.grid(alpha=0.3)
     b.loglog(freq, measured, lw=0.8, label="left track (Welch)")
     if class_density is not None:
         b.loglog(freq, np.where(class_density > 0, class_density, np.nan), "k--", label="class PSD")
-    b.loglog(freq, reference_density * (freq / 0.1) ** -2, "r:", label="ISO 8608 fit, w = 2")
+    band = (freq >= fit_band[0]) & (freq <= fit_band[1])
+    b.loglog(freq[band], reference_density * (freq[band] / 0.1) ** -2, "r:", lw=1.5, label="ISO 8608 fit, w = 2")
     b.set_xlabel("spatial frequency n [cycle/m]")
     b.set_ylabel("G [m³]")
     b.legend(fontsize=8)

@@ -66,7 +66,7 @@ def cmd_runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[st
         from .plots import runway_report
 
         runway_report(survey.distance, tracks, spectrum.frequency[keep], spectrum.density[keep], class_density,
-                      spectrum.reference_density, {n: b.index for n, b in bumps.items()}, Path(args.png),
+                      spectrum.reference_density, spectrum.fit_band, {n: b.index for n, b in bumps.items()}, Path(args.png),
                       f"{args.source}: ISO 8608 class {spectrum.iso8608_class}, BBI max {governing.maximum:.2f} "
                       f"({grade})")
     result: dict[str, Any] = {
