@@ -153,3 +153,17 @@ def test_one_channel_erd_in_feet_and_inches_reads_as_metres(tmp_path: Path) -> N
     bad.write_text("\n".join(header[:1] + ["    1 4 1 FURLONG 1.0 0.0"] + header[2:] + ["1", "2", "3", "4"]) + "\n")
     with pytest.raises(ValueError, match=rf"^{bad}:2: unknown distance unit 'FURLONG'"):
         read_profile(bad)
+
+
+def test_a_measured_profile_gives_the_same_bits_in_any_chunking(tmp_path: Path) -> None:
+    """The runway node evaluates 32 samples at a time, Scenario all at once: element-wise Hermite
+    read-back (no sums across samples) makes every sample independent of its neighbours."""
+    x, left, right = _profile(0.25, 100.0)
+    write_csv(tmp_path / "p.csv", 0.25, left, right)
+    runway = read_profile(tmp_path / "p.csv").runway_profile(CUTOFF, 0.3)
+    distance = np.sort(np.random.default_rng(1).uniform(0, 100, 320))
+    whole = excitation(runway, distance, 40.0, 1.5, 4e5, 1e4)
+    for start in range(0, distance.size, 32):
+        part = excitation(runway, distance[start:start + 32], 40.0, 1.5, 4e5, 1e4)
+        for name in ("left_elevation", "roll_moment", "vertical_force"):
+            assert np.array_equal(getattr(part, name), getattr(whole, name)[start:start + 32])
