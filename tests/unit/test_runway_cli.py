@@ -43,6 +43,8 @@ def test_simulate_takes_a_profile_file_and_refuses_one_too_short(analyze) -> Non
     looped = analyze("simulate", "--runway", EXAMPLE, "--extension", "loop", "--speed-kmh", "300",
                      "--duration", "9", "--dt", "2e-3", "--json")
     assert looped.code == 0, looped.err
+    # 750 m: through the seam at 600.25 m; the grade extended as it was stepped 1.8 m there (alpha past 0.5 rad at 0.028 s)
+    assert looped.json()["completed"] is True and looped.json()["diverged"] is None
 
 
 def test_sweep_takes_classes_and_files_together(analyze) -> None:
