@@ -39,19 +39,32 @@ def test_a_bump_of_known_height_and_length_gives_the_bbi_of_the_straightedge_def
     assert (height > np.interp(length / 2, UNACCEPTABLE_LIMIT[:, 0], UNACCEPTABLE_LIMIT[:, 1])) == (grade == "unacceptable")
 
 
-def test_bbi_equals_a_brute_force_of_every_straightedge() -> None:
-    rng = np.random.default_rng(4)
-    z = np.cumsum(rng.normal(0, 2e-3, 121))
+def test_bbi_and_grades_equal_a_brute_force_of_every_straightedge() -> None:
+    """Every pair of points by hand: per point the largest H / H_acceptable(L) (the BBI) and the
+    largest H / H_unacceptable(L); unacceptable if the latter > 1, excessive if the former > 1.
+    This profile (seed 3, 10 mm steps) has a point where a straightedge other than the governing
+    one is unacceptable: grading the governing one alone calls it excessive."""
+    rng = np.random.default_rng(3)
+    z = np.cumsum(rng.normal(0, 1e-2, 121))
     longest = 20.0
     expected = np.zeros(z.size)
+    expected_unacceptable = np.zeros(z.size)
     for i in range(z.size):
         for j in range(i + 2, min(z.size, i + int(longest / STEP) + 1)):
             k = np.arange(i + 1, j)
             deviation = np.abs(z[k] - (z[i] + (z[j] - z[i]) * (k - i) / (j - i)))
             m = int(np.argmax(deviation))
-            bump_length = min(k[m] - i, j - k[m]) * STEP
-            expected[k[m]] = max(expected[k[m]], deviation[m] / limit_height(ACCEPTABLE_LIMIT, np.array(bump_length)))
-    np.testing.assert_allclose(boeing_bump_index(z, STEP, longest).index, expected, rtol=1e-6, atol=1e-12)
+            bump_length = np.array(min(k[m] - i, j - k[m]) * STEP)
+            expected[k[m]] = max(expected[k[m]], deviation[m] / limit_height(ACCEPTABLE_LIMIT, bump_length))
+            expected_unacceptable[k[m]] = max(expected_unacceptable[k[m]],
+                                              deviation[m] / limit_height(UNACCEPTABLE_LIMIT, bump_length))
+    bbi = boeing_bump_index(z, STEP, longest)
+    np.testing.assert_allclose(bbi.index, expected, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(bbi.unacceptable_index, expected_unacceptable, rtol=1e-6, atol=1e-12)
+    by_hand = np.where(expected_unacceptable > 1, 2, np.where(expected > 1, 1, 0))
+    np.testing.assert_array_equal(bbi.grades(), by_hand)
+    governing_only = np.where(expected <= 1, 0, np.where(bbi.height > limit_height(UNACCEPTABLE_LIMIT, bbi.bump_length), 2, 1))
+    assert np.any(governing_only != by_hand)  # the case the per-point second maximum exists for
 
 
 def test_a_30_m_tent_is_governed_by_the_straightedge_from_up_one_slope_to_the_other_foot() -> None:

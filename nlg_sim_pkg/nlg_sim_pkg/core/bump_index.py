@@ -6,8 +6,11 @@ Its bump height H is the largest |deviation| of the profile between the two poin
 straight line, its bump length L the shorter distance from that point to either end. The index
 is BBI = H / H_acceptable(L), the acceptable-limit height for that bump length; each point of
 the profile carries the largest BBI of all straightedges whose largest deviation lies there.
-Grading: BBI <= 1 acceptable; H above the unacceptable-limit height of its length unacceptable;
-otherwise excessive.
+Grading, per point: unacceptable if any straightedge whose largest deviation lies there has
+H > H_unacceptable(L) of its own L (the largest H / H_unacceptable(L), `unacceptable_index`,
+above 1); otherwise excessive if BBI > 1; otherwise acceptable. The straightedge that governs
+the BBI need not be the one that is unacceptable: the ratio of the two limits varies with L
+(1.7 at 60 m to 2.3 at 9 m), so both maxima are kept.
 
 The limit tables (bump length -> height) are ACCEPTABLE_LIMIT and UNACCEPTABLE_LIMIT, cited with
 their source in docs/runway.md ("Boeing Bump Index"); between their lengths the limit is linear,
@@ -49,6 +52,7 @@ class BumpIndex:
     height: np.ndarray  # H of the governing straightedge [m]
     bump_length: np.ndarray  # L of the governing straightedge [m]
     straightedge: np.ndarray  # its span [m]
+    unacceptable_index: np.ndarray  # largest H / H_unacceptable(L) of the straightedges there [-]
 
     @property
     def maximum(self) -> float:
@@ -61,8 +65,7 @@ class BumpIndex:
 
     def grades(self) -> np.ndarray:
         """0 acceptable, 1 excessive, 2 unacceptable per point (GRADES)."""
-        unacceptable = self.height > limit_height(UNACCEPTABLE_LIMIT, self.bump_length)
-        return np.where(self.index <= 1.0, 0, np.where(unacceptable, 2, 1))
+        return np.where(self.unacceptable_index > 1.0, 2, np.where(self.index > 1.0, 1, 0))
 
     def grade(self) -> str:
         """The worst grade along the line."""
@@ -77,7 +80,7 @@ def boeing_bump_index(elevation: np.ndarray, step: float, max_straightedge: floa
     if not (np.isfinite(step) and step > 0):
         raise ValueError(f"survey interval [m] must be finite and > 0, got {step!r}")
     n = z.size
-    index, height, length, span = (np.zeros(n) for _ in range(4))
+    index, height, length, span, unacceptable = (np.zeros(n) for _ in range(5))
     # A deviation from a straightedge does not change when a straight line is added to the profile:
     # the grade is removed first, and the largest deviation is searched in float32 (6x faster than
     # float64) on what is left, then its height recomputed in float64 from the same points.
@@ -102,7 +105,9 @@ def boeing_bump_index(elevation: np.ndarray, step: float, max_straightedge: floa
             bump_length = np.minimum(interior, s - interior) * step
             bbi = h / limit_height(ACCEPTABLE_LIMIT, bump_length)
             np.maximum.at(index, position, bbi)
+            np.maximum.at(unacceptable, position, h / limit_height(UNACCEPTABLE_LIMIT, bump_length))
             won = index[position] == bbi
             p = position[won]
             height[p], length[p], span[p] = h[won], bump_length[won], s * step
-    return BumpIndex(step=step, index=index, height=height, bump_length=length, straightedge=span)
+    return BumpIndex(step=step, index=index, height=height, bump_length=length, straightedge=span,
+                     unacceptable_index=unacceptable)
