@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from scipy import integrate, signal
+from scipy import integrate
 
+from nlg_sim_pkg.core.profile_spectrum import track_spectrum
 from nlg_sim_pkg.core.roughness_classes import (
     FOOT,
     HOUBOLT_A_FT,
@@ -66,7 +67,9 @@ def test_iso_class_realisation_psd_is_within_5_percent_of_the_formula() -> None:
     psd = psd_for_class("iso8608-D", CUTOFF)
     runway = RunwayProfile.from_seed(psd, S_Y, seed=11, n_components=2000)
     spacing, left, _ = _sampled(runway, 40_000.0)
-    frequency, estimate = signal.welch(left, fs=1 / spacing, nperseg=2**14)
+    spectrum = track_spectrum(left, spacing, CUTOFF)  # what nlg-analyze runway's psd_m3 is
+    frequency, estimate = spectrum.frequency, spectrum.density
+    assert spectrum.iso8608_class == "D"
     edges = np.geomspace(0.03, 1.6, 9)
     for low, high in zip(edges[:-1], edges[1:]):
         band = (frequency >= low) & (frequency < high)
