@@ -73,3 +73,14 @@ def test_runway_report_errors_are_one_line(analyze, tmp_path: Path) -> None:
     bad.write_text("distance_m,left_m\n0,0\n0.25,nan\n0.5,0\n0.75,0\n")
     result = analyze("runway", str(bad), "--json")
     assert result.code == 2 and result.err.count("\n") == 1 and f"{bad}:3: left_m is not a finite number" in result.err
+
+
+def test_runway_report_flags_a_survey_coarser_than_the_faa_interval(analyze, tmp_path: Path) -> None:
+    x = np.arange(241)
+    for step, coarse in ((0.25, False), (0.5, True)):
+        path = tmp_path / f"survey-{step}.csv"
+        path.write_text("distance_m,left_m\n" + "".join(f"{k * step:.2f},{1e-3 * np.sin(k):.6f}\n" for k in x))
+        data = analyze("runway", str(path), "--json").json()
+        assert data["survey_interval_m"] == step
+        assert data["survey_interval_coarser_than_ac150_5380_9"] is coarse
+        assert ("0.5 m is coarser than AC 150/5380-9's 0.25 m" in data["warning"]) if coarse else "warning" not in data

@@ -167,3 +167,15 @@ def test_a_measured_profile_gives_the_same_bits_in_any_chunking(tmp_path: Path) 
         part = excitation(runway, distance[start:start + 32], 40.0, 1.5, 4e5, 1e4)
         for name in ("left_elevation", "roll_moment", "vertical_force"):
             assert np.array_equal(getattr(part, name), getattr(whole, name)[start:start + 32])
+
+
+def test_a_file_named_like_a_class_is_read_and_a_mistyped_class_refused(tmp_path: Path, monkeypatch) -> None:
+    from nlg_sim_pkg.core.runway_source import runway_from_source
+
+    monkeypatch.chdir(tmp_path)
+    x, left, right = _profile(0.25, 50.0)
+    write_csv(tmp_path / "rough-28R", 0.25, left, right)
+    runway = runway_from_source("rough-28R", CUTOFF, 0.3, seed=1)
+    assert runway is not None and runway.length == pytest.approx(50.0)
+    with pytest.raises(ValueError, match="iso8608-A"):
+        runway_from_source("rough-28L", CUTOFF, 0.3, seed=1)

@@ -34,6 +34,8 @@ ACCEPTABLE_LIMIT = np.array([[3.0, 0.030], [6.0, 0.035], [9.0, 0.040], [12.0, 0.
 UNACCEPTABLE_LIMIT = np.array([[3.0, 0.058], [6.0, 0.076], [9.0, 0.091], [12.0, 0.104], [15.0, 0.117],
                                [20.0, 0.132], [30.0, 0.143], [45.0, 0.158], [60.0, 0.170]])
 MAX_STRAIGHTEDGE = 120.0  # m
+#: AC 150/5380-9's largest survey interval for the BBI [m]: a coarser survey misses bumps shorter than 2 dx.
+MAX_SURVEY_INTERVAL = 0.25
 GRADES = ("acceptable", "excessive", "unacceptable")
 _WINDOW_ELEMENTS = 2_000_000  # deviations held at once
 

@@ -14,14 +14,14 @@ from typing import Any
 import numpy as np
 
 from ..core import parameters
-from ..core.bump_index import GRADES, boeing_bump_index
+from ..core.bump_index import GRADES, MAX_SURVEY_INTERVAL, boeing_bump_index
 from ..core.profile_spectrum import track_spectrum
 from ..core.runway import RunwayProfile, psd_for_class
 from ..core.runway_files import read_profile
 from ..core.runway_source import is_class_name
 from . import cli_types
 
-SURVEY_INTERVAL = 0.25  # m: AC 150/5380-9's largest interval for the Boeing Bump Index
+SURVEY_INTERVAL = MAX_SURVEY_INTERVAL  # m: a class is sampled at AC 150/5380-9's largest interval
 
 
 class _Survey:
@@ -61,6 +61,7 @@ def cmd_runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[st
     at = int(np.argmax(governing.index))
     grade = max((b.grade() for b in bumps.values()), key=GRADES.index)
     keep = spectrum.frequency > 0
+    coarse = bool(survey.step > MAX_SURVEY_INTERVAL * (1 + 1e-9))
     class_density = None if survey.class_psd is None else survey.class_psd.density(spectrum.frequency[keep])
     if args.png:
         from .plots import runway_report
@@ -73,6 +74,7 @@ def cmd_runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[st
         "source": args.source,
         "length_m": float(survey.distance[-1]),
         "survey_interval_m": survey.step,
+        "survey_interval_coarser_than_ac150_5380_9": coarse,
         "single_track": survey.single_track,
         "iso8608_class": spectrum.iso8608_class,
         "iso8608_reference_density_m3": spectrum.reference_density,
@@ -89,6 +91,10 @@ def cmd_runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[st
         "psd_frequency_cpm": spectrum.frequency[keep].tolist(),
         "psd_m3": spectrum.density[keep].tolist(),
     }
+    if coarse:
+        result["warning"] = (f"survey interval {survey.step:g} m is coarser than AC 150/5380-9's "
+                             f"{MAX_SURVEY_INTERVAL:g} m: the Boeing Bump Index misses bumps shorter than "
+                             f"{2 * survey.step:g} m and is not graded as the AC requires")
     if class_density is not None:
         result["class_psd_m3"] = class_density.tolist()
     return result
