@@ -37,6 +37,7 @@ def test_runway_report_grades_a_synthetic_bump_as_the_straightedge_definition_do
     assert data["bump_index_max"] == pytest.approx(0.050 / 0.030, rel=1e-6)
     assert data["bump_index_location_m"] == 30.0 and data["bump_height_m"] == pytest.approx(0.050)
     assert data["bump_index_grade"] == "excessive"
+    assert "unverified against FAA AC 150/5380-9" in data["bump_index_limits_source"]
 
 
 def test_runway_report_of_a_class_compares_with_its_psd(analyze) -> None:

@@ -27,6 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+#: Where ACCEPTABLE_LIMIT and UNACCEPTABLE_LIMIT come from (docs/runway.md, "Limit table used").
+LIMITS_SOURCE = ("Boeing bump criteria as tabulated in ICAO Annex 14 Vol. I Attachment A Section 5 "
+                 "(acceptable row; excessive row as the unacceptable limit), transcribed without the primary "
+                 "source at hand: unverified against FAA AC 150/5380-9's chart")
 #: (bump length [m], acceptable-limit bump height [m]): docs/runway.md gives the source.
 ACCEPTABLE_LIMIT = np.array([[3.0, 0.030], [6.0, 0.035], [9.0, 0.040], [12.0, 0.050], [15.0, 0.055],
                              [20.0, 0.060], [30.0, 0.065], [45.0, 0.085], [60.0, 0.100]])

@@ -33,7 +33,8 @@ ISO8608_LOWEST_FREQUENCY = 0.011  # [cycle/m], lower band edge of ISO 8608's spe
 ISO8608_LETTERS = "ABCDEFGH"
 #: ISO 8608 Table 1 geometric mean G_d(n0) [m^3] per class.
 ISO8608_MEAN: dict[str, float] = {letter: 16e-6 * 4.0**k for k, letter in enumerate(ISO8608_LETTERS)}
-#: Houbolt's runway constant A [ft rad] of Phi = A Omega^-2 (docs/runway.md cites its source).
+#: Houbolt's runway constant A [ft rad] of Phi = A Omega^-2, as quoted in the secondary literature,
+#: unverified against Houbolt (1961) (docs/runway.md, "ISO 8608 and Houbolt classes").
 HOUBOLT_A_FT = 8.0e-6
 
 

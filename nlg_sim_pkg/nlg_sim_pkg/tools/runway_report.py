@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..core import parameters
-from ..core.bump_index import GRADES, MAX_SURVEY_INTERVAL, boeing_bump_index
+from ..core.bump_index import GRADES, LIMITS_SOURCE, MAX_SURVEY_INTERVAL, boeing_bump_index
 from ..core.profile_spectrum import track_spectrum
 from ..core.runway import RunwayProfile, psd_for_class
 from ..core.runway_files import read_profile
@@ -82,6 +82,7 @@ def cmd_runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[st
         "iso8608_fit_band_cpm": list(spectrum.fit_band),
         "bump_index_max": governing.maximum,
         "bump_index_grade": grade,
+        "bump_index_limits_source": LIMITS_SOURCE,
         "bump_index_track": worst,
         "bump_index_location_m": at * survey.step,
         "bump_height_m": float(governing.height[at]),
