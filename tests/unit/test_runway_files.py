@@ -141,18 +141,33 @@ def test_the_shipped_example_profile_is_what_the_project_generates() -> None:
 
 
 def test_one_channel_erd_in_feet_and_inches_reads_as_metres(tmp_path: Path) -> None:
-    x, left, _ = _profile(FOOT, 100 * FOOT)
-    header = ["ERD-FILE    PRO", f"    1 {left.size:8d}     1  FEET  1.000000  0.000000  (1G15.7)", "LEFT",
-              "INCHES", "1.0", "title", "END"]
+    """A header written from UMTRI's ERD description: identification line, layout line (NCHAN,
+    NSAMP, three fields, DX), keyword lines in columns 1-8 (TITLE, SHORTNAM, UNITSNAM, SCALFACT,
+    XUNITS, DATE), END; the right track alone, in inches with a scale factor, DX in feet."""
+    x, right, _ = _profile(FOOT, 100 * FOOT)
+    header = ["ERDFILEV2.00", f"     1,{right.size:8d},    -1,     1,     5,    1.000000,    -1,",
+              "TITLE   runway 28R, right wheel path", "SHORTNAMRElev", "UNITSNAMin", "SCALFACT0.5",
+              "XUNITS  ft", "DATE    18/Dec/2026", "END"]
     path = tmp_path / "one.erd"
-    path.write_text("\n".join(header + [f"{z / 0.0254:.12E}" for z in left]) + "\n")
+    path.write_text("\n".join(header + [f"{2 * z / 0.0254:.12E}" for z in right]) + "\n")
     profile = read_profile(path)
-    assert profile.single_track and profile.step == pytest.approx(FOOT)
-    np.testing.assert_allclose(profile.left, left, rtol=1e-11, atol=1e-15)
+    assert profile.single_track and profile.track_name == "right" and profile.step == pytest.approx(FOOT)
+    np.testing.assert_allclose(profile.left, right, rtol=1e-11, atol=1e-15)
     bad = tmp_path / "bad.erd"
-    bad.write_text("\n".join(header[:1] + ["    1 4 1 FURLONG 1.0 0.0"] + header[2:] + ["1", "2", "3", "4"]) + "\n")
-    with pytest.raises(ValueError, match=rf"^{bad}:2: unknown distance unit 'FURLONG'"):
+    bad.write_text("\n".join(header[:6] + ["XUNITS  FURLONG"] + header[7:] + ["1", "2", "3", "4"]) + "\n")
+    with pytest.raises(ValueError, match=rf"^{bad}:7: XUNITS: unknown unit 'FURLONG'"):
         read_profile(bad)
+
+
+def test_a_minimal_erd_header_reads_with_units_given_and_is_refused_without(tmp_path: Path) -> None:
+    """UMTRI's minimum: the identification line, the layout line, END. It names no unit."""
+    path = tmp_path / "minimal.erd"
+    path.write_text("ERDFILEV2.00\n2, 4, -1, 1, 5, 0.25, -1\nEND\n1 2\n3 4\n5 6\n7 8\n")
+    profile = read_profile(path, units="ft")
+    assert profile.step == pytest.approx(0.25 * FOOT) and not profile.single_track
+    np.testing.assert_allclose(profile.right, np.array([2.0, 4.0, 6.0, 8.0]) * FOOT, rtol=1e-15)
+    with pytest.raises(ValueError, match=rf"^{path}:3: ERD header has no XUNITS line: the unit is unknown"):
+        read_profile(path)
 
 
 def test_a_measured_profile_gives_the_same_bits_in_any_chunking(tmp_path: Path) -> None:

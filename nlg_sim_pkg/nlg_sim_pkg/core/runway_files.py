@@ -6,11 +6,20 @@ Formats (described for users in config/runways/README.md):
   ``distance_m,left_m,right_m``; each name may end in ``_m``, ``_mm``, ``_ft`` or ``_in`` (its
   unit), or carry no unit when ``units`` ("m" or "ft", CLI ``--units``) says it. Lines starting
   with ``#`` and blank lines are skipped.
-* **ERD** (the UMTRI "ERD-FILE" text format that ProVAL and ProFAA read and write), as read here:
-  line 1 starts with ``ERD-FILE``; line 2 holds NCHAN NSAMP ITYPE XUNIT DX X0 [FORMAT]; the next
-  lines up to ``END`` hold the channel names, the channel units and optionally scale factors;
-  then NSAMP rows of NCHAN numbers (distance implicit: X0 + j DX). Channels 1 and 2 are left
-  and right; one channel is one track.
+* **ERD** (UMTRI's ERD file, the text format ProVAL and ProFAA read and write). UMTRI's
+  specification: at least three header lines, the first identifying the file as ERD
+  (``ERDFILEV2.00``; ``ERD-FILE`` accepted too), the second the layout of the data, the last
+  ``END``; optional keyword lines between, the keyword in columns 1-8 and its values after it.
+  As read here: the layout line's numbers (commas or blanks) are NCHAN, NSAMP, three fields not
+  used, DX (6th), ...; the keywords used are ``UNITSNAM`` (``UNITS`` too: one unit a channel),
+  ``XUNITS`` (the distance unit of DX), ``SCALFACT`` (a factor a channel) and ``SHORTNAM`` (a
+  single channel named R... is the right track); others (TITLE, LONGNAME, GENERNAM, XNAME, DATE,
+  ...) are skipped. A header without UNITSNAM or XUNITS takes ``units`` (``--units m|ft``) and is
+  an error without it: the file does not say its unit. Then NSAMP rows of NCHAN text numbers
+  (distance implicit: j DX from the first sample, x = 0 there); binary data (FILE.bin) are not
+  read. Channels 1 and 2 are left and right; one channel is one track. The field positions
+  beyond NCHAN, NSAMP and DX and the keyword names follow ERD files as written by profile tools
+  (LTPP's), since the full text of UMTRI's specification was not at hand.
 
 Every problem is one ValueError line ``FILE:LINE: problem`` (NaN, a non-number, distance not
 increasing, a gap or an irregular step, missing columns, unknown units, too few rows).
@@ -33,8 +42,8 @@ from .sampled_track import band_limited_track
 
 #: metres per unit of the units a column name or an ERD header may carry.
 UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "ft": 0.3048, "in": 0.0254}
-_ERD_UNITS = {"M": "m", "METERS": "m", "METRES": "m", "MM": "mm", "FT": "ft", "FEET": "ft", "IN": "in",
-              "INCH": "in", "INCHES": "in"}
+_ERD_UNITS = {"M": "m", "METER": "m", "METERS": "m", "METRES": "m", "MM": "mm", "FT": "ft", "FEET": "ft",
+              "FOOT": "ft", "IN": "in", "INCH": "in", "INCHES": "in"}
 #: Relative tolerance on the survey step (printed distances are rounded).
 STEP_TOLERANCE = 0.01
 MIN_SAMPLES = 4
@@ -50,6 +59,7 @@ class MeasuredProfile:
     right: np.ndarray  # [m]; the left track again when single_track
     start: float  # distance of the file's first row [m]
     single_track: bool
+    track_name: str = "left"  # of a single track: the column it came from ("left" or "right")
 
     @property
     def length(self) -> float:
@@ -75,8 +85,8 @@ def read_profile(path: str | Path, units: str | None = None) -> MeasuredProfile:
         lines = path.read_text(encoding="utf-8-sig").splitlines()
     except UnicodeDecodeError:
         raise ValueError(f"{path}:1: not a text file") from None
-    if lines and lines[0].strip().upper().startswith("ERD-FILE"):
-        return _read_erd(path, lines)
+    if lines and lines[0].strip().upper().startswith(("ERDFILE", "ERD-FILE")):
+        return _read_erd(path, lines, units)
     return _read_csv(path, lines, units)
 
 
@@ -163,63 +173,6 @@ def _check_distance(path: Path, distance: np.ndarray, line_of_row: list[int]) ->
     return float((distance[-1] - distance[0]) / (distance.size - 1))
 
 
-def _read_erd(path: Path, lines: list[str]) -> MeasuredProfile:
-    if len(lines) < 3:
-        raise _fail(path, len(lines), "ERD header incomplete (line 2: NCHAN NSAMP ITYPE XUNIT DX X0)")
-    fields = lines[1].split()
-    if len(fields) < 6:
-        raise _fail(path, 2, f"ERD line 2 needs NCHAN NSAMP ITYPE XUNIT DX X0, got {lines[1].strip()!r}")
-    try:
-        nchan, nsamp = int(fields[0]), int(fields[1])
-    except ValueError:
-        raise _fail(path, 2, f"NCHAN and NSAMP must be integers, got {fields[0]!r} {fields[1]!r}") from None
-    if nchan not in (1, 2):
-        raise _fail(path, 2, f"NCHAN must be 1 or 2 (left, right), got {nchan}")
-    x_unit = _ERD_UNITS.get(fields[3].upper())
-    if x_unit is None:
-        raise _fail(path, 2, f"unknown distance unit {fields[3]!r} ({', '.join(sorted(_ERD_UNITS))})")
-    step = _number(path, 2, "DX", fields[4]) * UNITS[x_unit]
-    start = _number(path, 2, "X0", fields[5]) * UNITS[x_unit]
-    if step <= 0:
-        raise _fail(path, 2, f"DX must be > 0, got {fields[4]!r}")
-    try:
-        end = next(k for k, text in enumerate(lines) if text.strip().upper() == "END")
-    except StopIteration:
-        raise _fail(path, len(lines), "ERD header has no END line") from None
-    if end < 4:
-        raise _fail(path, end + 1, "ERD header needs the channel names (line 3) and units (line 4) before END")
-    channel_units = lines[3].split()
-    if len(channel_units) < nchan:
-        raise _fail(path, 4, f"{nchan} channel units expected, got {lines[3].strip()!r}")
-    scales = []
-    for unit in channel_units[:nchan]:
-        name = _ERD_UNITS.get(unit.upper())
-        if name is None:
-            raise _fail(path, 4, f"unknown channel unit {unit!r} ({', '.join(sorted(_ERD_UNITS))})")
-        scales.append(UNITS[name])
-    if end > 4:  # optional scale factors on line 5
-        try:
-            factors = [float(v) for v in lines[4].split()[:nchan]]
-            if len(factors) == nchan:
-                scales = [s * f for s, f in zip(scales, factors)]
-        except ValueError:
-            pass  # a title line, not scale factors
-    values: list[float] = []
-    value_line: list[int] = []
-    for k in range(end + 1, len(lines)):
-        for token in lines[k].split():
-            values.append(_number(path, k + 1, f"sample {len(values) // nchan + 1}", token))
-            value_line.append(k + 1)
-    if len(values) != nchan * nsamp:
-        raise _fail(path, len(lines), f"{len(values)} numbers after END, NCHAN x NSAMP = {nchan * nsamp} expected")
-    if nsamp < MIN_SAMPLES:
-        raise _fail(path, 2, f"NSAMP = {nsamp}, at least {MIN_SAMPLES} needed")
-    data = np.array(values).reshape(nsamp, nchan) * np.array(scales)
-    left = data[:, 0]
-    right = data[:, 1] if nchan == 2 else left
-    return MeasuredProfile(source=str(path), step=step, left=left, right=right, start=start, single_track=nchan == 1)
-
-
 def write_csv(path: str | Path, step: float, left: np.ndarray, right: np.ndarray, header_comment: str = "") -> None:
     """Write a two-track profile as distance_m,left_m,right_m (the format read_profile reads)."""
     distance = np.arange(left.size) * step
@@ -228,9 +181,74 @@ def write_csv(path: str | Path, step: float, left: np.ndarray, right: np.ndarray
     Path(path).write_text(f"{comment}distance_m,left_m,right_m\n{body}\n", encoding="utf-8")
 
 
+def _read_erd(path: Path, lines: list[str], units: str | None) -> MeasuredProfile:
+    """An ERD file read by its keywords (module docstring, ERD_LAYOUT_FIELDS)."""
+    try:
+        end = next(k for k, text in enumerate(lines) if text.strip().upper() == "END")
+    except StopIteration:
+        raise _fail(path, len(lines), "ERD header has no END line") from None
+    if end < 2:
+        raise _fail(path, end + 1, "ERD header needs its layout line (line 2: NCHAN, NSAMP, ..., DX, ...) before END")
+    fields = [f for f in lines[1].replace(",", " ").split()]
+    if len(fields) < 6:
+        raise _fail(path, 2, f"ERD layout line needs NCHAN, NSAMP, ..., DX (6th field), got {lines[1].strip()!r}")
+    try:
+        nchan, nsamp = int(fields[0]), int(fields[1])
+    except ValueError:
+        raise _fail(path, 2, f"NCHAN and NSAMP must be integers, got {fields[0]!r} {fields[1]!r}") from None
+    if nchan not in (1, 2):
+        raise _fail(path, 2, f"NCHAN must be 1 or 2 (left, right), got {nchan}")
+    keywords: dict[str, tuple[int, list[str]]] = {}
+    for k in range(2, end):
+        keyword = lines[k][:8].strip().upper()
+        if keyword:
+            keywords.setdefault(keyword, (k + 1, lines[k][8:].split()))
+
+    def unit_of(keyword: str, count: int) -> list[float]:
+        line, values = keywords.get(keyword, keywords.get(keyword[:5], (0, [])))
+        if not values:
+            if units is None:
+                raise _fail(path, end + 1, f"ERD header has no {keyword} line: the unit is unknown "
+                                           f"(add {keyword} or give --units m|ft)")
+            return [UNITS[units]] * count
+        if len(values) < count:
+            raise _fail(path, line, f"{keyword}: {count} units expected, got {' '.join(values)!r}")
+        names = [_ERD_UNITS.get(v.upper()) for v in values[:count]]
+        for value, name in zip(values, names):
+            if name is None:
+                raise _fail(path, line, f"{keyword}: unknown unit {value!r} ({', '.join(sorted(_ERD_UNITS))})")
+        return [UNITS[name] for name in names if name is not None]
+
+    step = _number(path, 2, "DX", fields[5]) * unit_of("XUNITS", 1)[0]
+    if step <= 0:
+        raise _fail(path, 2, f"DX (6th field) must be > 0, got {fields[5]!r}")
+    scales = unit_of("UNITSNAM", nchan)
+    if "SCALFACT" in keywords:
+        line, factors = keywords["SCALFACT"]
+        scales = [s * _number(path, line, "SCALFACT", f) for s, f in zip(scales, factors[:nchan])]
+    values: list[float] = []
+    for k in range(end + 1, len(lines)):
+        for token in lines[k].replace(",", " ").split():
+            values.append(_number(path, k + 1, f"sample {len(values) // nchan + 1}", token))
+    if not values and path.with_name(path.name + ".bin").exists():
+        raise _fail(path, end + 1, "binary ERD data (FILE.bin) are not read: export the ERD as text")
+    if len(values) != nchan * nsamp:
+        raise _fail(path, len(lines), f"{len(values)} numbers after END, NCHAN x NSAMP = {nchan * nsamp} expected")
+    if nsamp < MIN_SAMPLES:
+        raise _fail(path, 2, f"NSAMP = {nsamp}, at least {MIN_SAMPLES} needed")
+    data = np.array(values).reshape(nsamp, nchan) * np.array(scales)
+    names = [n.upper() for n in keywords.get("SHORTNAM", (0, []))[1][:nchan]]
+    right_only = nchan == 1 and bool(names) and names[0].startswith("R")
+    left = data[:, 0]
+    right = data[:, 1] if nchan == 2 else left
+    return MeasuredProfile(source=str(path), step=step, left=left, right=right, start=0.0, single_track=nchan == 1,
+                           track_name="right" if right_only else "left")
+
+
 def write_erd(path: str | Path, step: float, left: np.ndarray, right: np.ndarray, title: str = "") -> None:
-    """Write a two-track profile in the ERD layout read_profile reads (metres, DX in metres)."""
-    header = ["ERD-FILE    PRO", f"    2 {left.size:8d}     1  M  {step:.6f}  0.000000  (2G15.7)",
-              "LEFT        RIGHT", "M           M", "1.0         1.0", title or "nlg-sim profile", "END"]
+    """Write a two-track profile as a text ERD file in metres (keyword header, module docstring)."""
+    header = ["ERDFILEV2.00", f"{2:6d},{left.size:8d},{-1:6d},{1:6d},{5:6d},{step:14.6f},{-1:6d},",
+              f"{'TITLE':8s}{title or 'nlg-sim profile'}", f"{'SHORTNAM':8s}{'LElev':8s}{'RElev':8s}",
+              f"{'UNITSNAM':8s}{'m':8s}{'m':8s}", f"{'XUNITS':8s}m", f"{'XNAME':8s}Distance", "END"]
     body = [f"{zl:15.7E}{zr:15.7E}" for zl, zr in zip(left, right)]
     Path(path).write_text("\n".join(header + body) + "\n", encoding="utf-8")
