@@ -25,15 +25,17 @@ def test_runway_report_of_the_example_file(analyze, tmp_path: Path) -> None:
 
 
 def test_runway_report_grades_a_synthetic_bump_as_the_straightedge_definition_does(analyze, tmp_path: Path) -> None:
-    """By hand: a 50 mm triangular bump with a 6 m base on flat ground; the straightedge on its feet
+    """By hand: a 50 mm triangular bump with a 6 m base on flat ground (a right track alone); the straightedge on its feet
     deviates 50 mm at the apex, 3 m from either end (test_bump_index.py: it governs), so
     BBI = 0.050 / 0.030 (acceptable limit at 3 m) = 1.667 > 1, and 50 mm is under the unacceptable
     58 mm at 3 m, as is every other straightedge's H (shorter L, smaller H): excessive."""
     x = np.arange(241) * 0.25
     z = np.maximum(0.0, 0.050 * (1 - np.abs(x - 30.0) / 3.0))
     bump = tmp_path / "bump.csv"
-    bump.write_text("distance_m,left_m\n" + "".join(f"{d:.2f},{h:.6f}\n" for d, h in zip(x, z)))
+    bump.write_text("distance_m,right_m\n" + "".join(f"{d:.2f},{h:.6f}\n" for d, h in zip(x, z)))
     data = analyze("runway", str(bump), "--json").json()
+    assert data["single_track"] and data["bump_index_track"] == data["psd_track"] == "right"  # the file's column
+    assert list(data["bump_index_max_by_track"]) == ["right"]
     assert data["bump_index_max"] == pytest.approx(0.050 / 0.030, rel=1e-6)
     assert data["bump_index_location_m"] == 30.0 and data["bump_height_m"] == pytest.approx(0.050)
     assert data["bump_index_grade"] == "excessive"

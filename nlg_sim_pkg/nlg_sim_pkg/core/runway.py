@@ -25,14 +25,18 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Literal, Protocol, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .roughness_classes import ISO8608_LETTERS
+
 AmplitudeScaling = Literal["consistent", "literal"]
 FrequencySpacing = Literal["jittered", "midpoint"]
 TrackCorrelation = Literal["independent", "isotropic"]
+#: The names TrackCorrelation takes, for the command lines and checks (one place).
+TRACK_CORRELATIONS: tuple[str, ...] = get_args(TrackCorrelation)
 
 #: Default number of sinusoids per track (bin width w_o / 1000 = 0.002 cycle/m at w_o = 2).
 DEFAULT_COMPONENTS: int = 1000
@@ -342,7 +346,7 @@ class RunwayProfile:
         """
         _require(isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)
                  and seed >= 0, "seed", "-", "an integer >= 0", seed)
-        _require(tracks in ("independent", "isotropic"), "tracks", "-", "'independent' or 'isotropic'", tracks)
+        _require(tracks in TRACK_CORRELATIONS, "tracks", "-", " or ".join(map(repr, TRACK_CORRELATIONS)), tracks)
         left_rng, right_rng = np.random.default_rng(seed).spawn(2)
         left = synthesise_track(psd, n_components, left_rng, amplitude_scaling,
                                 frequency_spacing)
@@ -502,7 +506,7 @@ class SpeedRamp:
 
 
 #: Every runway class name: the paper's (RUNWAY_CLASSES), ISO 8608 A-H and Houbolt's.
-RUNWAY_CLASS_NAMES: tuple[str, ...] = (*RUNWAY_CLASSES, *(f"iso8608-{letter}" for letter in "ABCDEFGH"), "houbolt")
+RUNWAY_CLASS_NAMES: tuple[str, ...] = (*RUNWAY_CLASSES, *(f"iso8608-{letter}" for letter in ISO8608_LETTERS), "houbolt")
 
 
 def psd_for_class(name: str, cutoff: float) -> Spectrum:

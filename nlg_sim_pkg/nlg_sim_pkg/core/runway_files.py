@@ -37,11 +37,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .roughness_classes import FOOT
 from .runway import RunwayProfile
 from .sampled_track import band_limited_track
 
 #: metres per unit of the units a column name or an ERD header may carry.
-UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "ft": 0.3048, "in": 0.0254}
+UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "ft": FOOT, "in": FOOT / 12}
 _ERD_UNITS = {"M": "m", "METER": "m", "METERS": "m", "METRES": "m", "MM": "mm", "FT": "ft", "FEET": "ft",
               "FOOT": "ft", "IN": "in", "INCH": "in", "INCHES": "in"}
 #: Relative tolerance on the survey step (printed distances are rounded).
@@ -153,7 +154,7 @@ def _read_csv(path: Path, lines: list[str], units: str | None) -> MeasuredProfil
     right = tracks.get("right", left)
     assert left is not None and right is not None
     return MeasuredProfile(source=str(path), step=step, left=left, right=right, start=float(data[0, 0]),
-                           single_track=len(wanted) == 2)
+                           single_track=len(wanted) == 2, track_name="left" if "left" in tracks else "right")
 
 
 def _check_distance(path: Path, distance: np.ndarray, line_of_row: list[int]) -> float:

@@ -20,7 +20,7 @@ from ..config_files import config_file
 from ..core import parameters
 from ..core.describing_function import limit_cycle
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
-from ..core.runway import RUNWAY_CLASS_NAMES, RunwayProfile, SpeedRamp, psd_for_class
+from ..core.runway import RUNWAY_CLASS_NAMES, TRACK_CORRELATIONS, RunwayProfile, SpeedRamp, psd_for_class
 from ..core.runway_files import UNITS
 from ..core.runway_source import is_class_name, runway_from_source
 from ..core.sampled_track import EXTENSIONS
@@ -334,7 +334,7 @@ def _runway_args(p: argparse.ArgumentParser, default: str = "none") -> None:
 
 def _runway_source_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=cli_types.seed, default=1, help="seed of a class realisation")
-    p.add_argument("--tracks", choices=["independent", "isotropic"], default="independent",
+    p.add_argument("--tracks", choices=TRACK_CORRELATIONS, default="independent",
                    help="second track of a class: independent (the paper) or from an isotropic surface")
     p.add_argument("--units", choices=sorted(set(UNITS) & {"m", "ft"}), default=None,
                    help="units of a CSV profile whose columns carry none")

@@ -16,7 +16,7 @@ import numpy as np
 from ..core import parameters
 from ..core.bump_index import GRADES, LIMITS_SOURCE, MAX_SURVEY_INTERVAL, boeing_bump_index
 from ..core.profile_spectrum import track_spectrum
-from ..core.runway import RunwayProfile, psd_for_class
+from ..core.runway import TRACK_CORRELATIONS, RunwayProfile, psd_for_class
 from ..core.runway_files import read_profile
 from ..core.runway_source import is_class_name
 from . import cli_types
@@ -36,10 +36,12 @@ class _Survey:
             x = np.arange(int(args.length / SURVEY_INTERVAL) + 1) * SURVEY_INTERVAL
             self.step, self.left, self.right = SURVEY_INTERVAL, runway.left.evaluate(x)[0], runway.right.evaluate(x)[0]
             self.single_track, self.band_limit = False, ps.runway.omega_o
+            self.track_name = "left"
         else:
             profile = read_profile(source, args.units)
             self.step, self.left, self.right = profile.step, profile.left, profile.right
             self.single_track, self.band_limit = profile.single_track, np.inf
+            self.track_name = profile.track_name
             if args.length is not None and args.length < profile.length:
                 keep = int(args.length / profile.step) + 1
                 self.left, self.right = self.left[:keep], self.right[:keep]
@@ -54,7 +56,7 @@ def cmd_runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[st
         args.length = 5000.0
     survey = _Survey(args, ps)
     spectrum = track_spectrum(survey.left, survey.step, survey.band_limit)
-    tracks = {"left": survey.left} if survey.single_track else {"left": survey.left, "right": survey.right}
+    tracks = {survey.track_name: survey.left} if survey.single_track else {"left": survey.left, "right": survey.right}
     bumps = {name: boeing_bump_index(z, survey.step) for name, z in tracks.items()}
     worst = max(bumps, key=lambda name: bumps[name].maximum)
     governing = bumps[worst]
@@ -89,6 +91,7 @@ def cmd_runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[st
         "bump_length_m": float(governing.bump_length[at]),
         "bump_straightedge_m": float(governing.straightedge[at]),
         "bump_index_max_by_track": {n: b.maximum for n, b in bumps.items()},
+        "psd_track": survey.track_name if survey.single_track else "left",
         "psd_frequency_cpm": spectrum.frequency[keep].tolist(),
         "psd_m3": spectrum.density[keep].tolist(),
     }
@@ -106,7 +109,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--length", type=cli_types.positive, default=None, help="m of a class to synthesise (default 5000); "
                                                                 "for a file: analyse its first M m")
     p.add_argument("--seed", type=cli_types.seed, default=1, help="seed of a class realisation")
-    p.add_argument("--tracks", choices=["independent", "isotropic"], default="independent",
+    p.add_argument("--tracks", choices=TRACK_CORRELATIONS, default="independent",
                    help="second track of a class: independent or from an isotropic surface")
     p.add_argument("--units", default=None, help="m|ft for a CSV whose columns carry no unit")
     p.add_argument("--png", help="plot of the profile, its PSD and its Boeing Bump Index")
