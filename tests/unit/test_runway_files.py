@@ -168,6 +168,9 @@ def test_a_minimal_erd_header_reads_with_units_given_and_is_refused_without(tmp_
     np.testing.assert_allclose(profile.right, np.array([2.0, 4.0, 6.0, 8.0]) * FOOT, rtol=1e-15)
     with pytest.raises(ValueError, match=rf"^{path}:3: ERD header has no XUNITS line: the unit is unknown"):
         read_profile(path)
+    spelled = tmp_path / "spelled.erd"  # keywords as words of their own, not in columns 1-8
+    spelled.write_text("ERDFILEV2.00\n2, 4, -1, 1, 5, 0.25, -1\nUNITS mm mm\nXUNITS m\nEND\n1 2\n3 4\n5 6\n7 8\n")
+    np.testing.assert_allclose(read_profile(spelled).left, [1e-3, 3e-3, 5e-3, 7e-3], rtol=1e-15)
 
 
 def test_a_measured_profile_gives_the_same_bits_in_any_chunking(tmp_path: Path) -> None:

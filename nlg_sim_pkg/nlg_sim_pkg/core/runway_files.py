@@ -45,6 +45,10 @@ from .sampled_track import band_limited_track
 UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "ft": FOOT, "in": FOOT / 12}
 _ERD_UNITS = {"M": "m", "METER": "m", "METERS": "m", "METRES": "m", "MM": "mm", "FT": "ft", "FEET": "ft",
               "FOOT": "ft", "IN": "in", "INCH": "in", "INCHES": "in"}
+#: ERD header keywords (8 characters) and the spellings of them accepted, to the keyword.
+_ERD_KEYWORDS = {**{k: k for k in ("TITLE", "SHORTNAM", "LONGNAME", "UNITSNAM", "GENERNAM", "SCALFACT", "XUNITS",
+                                   "XNAME", "DATE", "HISTORY")},
+                 "SHORTNAME": "SHORTNAM", "UNITSNAME": "UNITSNAM", "UNITS": "UNITSNAM", "GENERIC": "GENERNAM"}
 #: Relative tolerance on the survey step (printed distances are rounded).
 STEP_TOLERANCE = 0.01
 MIN_SAMPLES = 4
@@ -201,12 +205,12 @@ def _read_erd(path: Path, lines: list[str], units: str | None) -> MeasuredProfil
         raise _fail(path, 2, f"NCHAN must be 1 or 2 (left, right), got {nchan}")
     keywords: dict[str, tuple[int, list[str]]] = {}
     for k in range(2, end):
-        keyword = lines[k][:8].strip().upper()
+        keyword, values = _erd_keyword(lines[k])
         if keyword:
-            keywords.setdefault(keyword, (k + 1, lines[k][8:].split()))
+            keywords.setdefault(keyword, (k + 1, values))
 
     def unit_of(keyword: str, count: int) -> list[float]:
-        line, values = keywords.get(keyword, keywords.get(keyword[:5], (0, [])))
+        line, values = keywords.get(keyword, (0, []))
         if not values:
             if units is None:
                 raise _fail(path, end + 1, f"ERD header has no {keyword} line: the unit is unknown "
@@ -244,6 +248,16 @@ def _read_erd(path: Path, lines: list[str], units: str | None) -> MeasuredProfil
     right = data[:, 1] if nchan == 2 else left
     return MeasuredProfile(source=str(path), step=step, left=left, right=right, start=0.0, single_track=nchan == 1,
                            track_name="right" if right_only else "left")
+
+
+def _erd_keyword(text: str) -> tuple[str, list[str]]:
+    """(keyword, values) of an ERD header line: the keyword in columns 1-8 (UNITSNAMmm mm), or a
+    word of its own (UNITS m m, SHORTNAME L R, as some writers put it); "" for a line it is not."""
+    words = text.split()
+    if words and words[0].upper() in _ERD_KEYWORDS:
+        return _ERD_KEYWORDS[words[0].upper()], words[1:]
+    column = text[:8].strip().upper()
+    return (_ERD_KEYWORDS[column], text[8:].split()) if column in _ERD_KEYWORDS else ("", [])
 
 
 def write_erd(path: str | Path, step: float, left: np.ndarray, right: np.ndarray, title: str = "") -> None:
