@@ -14,7 +14,7 @@ import numpy as np
 
 from .gear_model import GearModel
 from .integrators import NewmarkParameters
-from .runway import RunwayRealisation, SpeedRamp, excitation
+from .runway import RunwayProfile, SpeedRamp, excitation
 from .simulation import GearSimulator, SimulationDiverged, StepInputs
 
 
@@ -24,7 +24,7 @@ class Scenario:
     ramp: SpeedRamp
     duration: float  # s
     dt: float  # s, fixed physics step
-    runway: RunwayRealisation | None = None  # None: no runway excitation
+    runway: RunwayProfile | None = None  # None: no runway excitation
     nose_load: float | None = None  # N_ng of Eq. 4 (default: the gear's N)
     initial_state: np.ndarray | None = None  # 8-state z0 (default: rest)
     # t of the first step (a multiple of dt): the run covers [start_time, start_time + duration] of
@@ -44,6 +44,8 @@ class Scenario:
         if not (np.isfinite(self.start_time) and self.start_time >= 0
                 and abs(self.start_time / self.dt - round(self.start_time / self.dt)) < 1e-6):
             raise ValueError(f"start_time must be a multiple of dt = {self.dt} s, >= 0, got {self.start_time}")
+        if self.runway is not None:  # a measured profile too short for the run: refused at start
+            self.runway.require_length(float(self.ramp.distance(self.times()[-1])), "the run")
 
     @property
     def start_step(self) -> int:
