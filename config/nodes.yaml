@@ -15,8 +15,11 @@ speed_ramp:
 
 runway:
   ros__parameters:
-    runway_class: smooth-correlated  # smooth-correlated | smooth-uncorrelated | moderately-rough-correlated | rough-correlated | rough-uncorrelated | none
-    seed: 1               # same seed, same runway realisation
+    runway: smooth-correlated  # a class: smooth-correlated | smooth-uncorrelated | moderately-rough-correlated | rough-correlated | rough-uncorrelated | iso8608-A .. iso8608-H | houbolt | none; or a profile file (CSV, ERD: config/runways/README.md)
+    seed: 1               # class: same seed, same runway realisation
+    tracks: independent   # class: independent | isotropic (the two wheel tracks of one isotropic surface)
+    units: ""             # file: units of unit-less CSV columns, m | ft (empty: the columns name them)
+    extension: none       # file: past its end none (refused) | loop | mirror
     config_file: ""       # gear/runway parameter YAML; empty: the shipped baseline.yaml
     rate: 500.0           # [Hz]    of /runway/excitation
     max_speed: 150.0      # [m/s]   speed commands above are rejected

@@ -25,7 +25,7 @@ def test_the_example_publishes_with_the_protocols_qos():
 def test_the_example_controller_closes_a_lockstep_loop(tmp_path, probe):
     procs = [start_node('gear_dynamics', tmp_path, clock_mode='lockstep', dt=0.001, publish_every=1,
                         controller_in_loop='true', min_subscribers=2, initial_yaw_angle=0.01),
-             start_node('runway', tmp_path, clock_mode='lockstep', use_sim_time='true', runway_class='none'),
+             start_node('runway', tmp_path, clock_mode='lockstep', use_sim_time='true', runway='none'),
              start_node('speed_ramp', tmp_path, use_sim_time='true', start_speed=10.0, end_speed=10.0, rate=0.0)]
     log = open(tmp_path / 'minimal_controller.log', 'w')
     controller = subprocess.Popen([sys.executable, str(EXAMPLE), '40.0'], cwd=tmp_path, stdout=log,

@@ -44,7 +44,7 @@ def test_speed_ramp_drives_runway_and_gear_in_realtime(tmp_path, repo_root):
         # period), and the hold at 0 covers such a lag between the ramp's start and the gear's
         procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10,
                             clock_mode='realtime', min_subscribers=1),
-                 start_node('runway', tmp_path, nodes_yaml, rate=200.0, runway_class='smooth-correlated', seed=3),
+                 start_node('runway', tmp_path, nodes_yaml, rate=200.0, runway='smooth-correlated', seed=3),
                  start_node('speed_ramp', tmp_path, nodes_yaml, start_speed=0.0, end_speed=20.0, rate=10.0,
                             hold_before=4.0, publish_rate=100.0, on_end='hold', min_subscribers=2)]
         try:
@@ -82,7 +82,7 @@ def test_fast_clock_starts_from_sim_time_zero_and_follows_the_ramp_in_sim_time(t
     nodes_yaml = repo_root / 'config' / 'nodes.yaml'
     procs = [start_node('gear_dynamics', tmp_path, nodes_yaml, dt=0.001, publish_every=10, clock_mode='fast',
                         min_subscribers=1),
-             start_node('runway', tmp_path, nodes_yaml, rate=500.0, runway_class='smooth-correlated', seed=3,
+             start_node('runway', tmp_path, nodes_yaml, rate=500.0, runway='smooth-correlated', seed=3,
                         clock_mode='fast', use_sim_time=True),
              # fast mode does not wait for the ramp node: a ramp over 10 s of sim time (seconds of wall
              # time) is seen in the states even when the ramp node is starved for a while (stress run:
@@ -204,6 +204,16 @@ def test_out_of_range_parameter_is_refused_at_start(tmp_path):
                            '-p', 'dt:=0.5'], cwd=tmp_path, capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2, proc.stderr
     assert 'dt [s]' in proc.stderr and '[1e-05, 0.01] s' in proc.stderr, proc.stderr
+
+
+def test_a_bad_runway_profile_file_is_refused_at_start_in_one_line(tmp_path):
+    bad = tmp_path / 'bad.csv'
+    bad.write_text('distance_m,left_m,right_m\n0,0,0\n0.25,nan,0\n0.5,0,0\n')
+    proc = subprocess.run([sys.executable, '-m', 'nlg_sim_pkg.nodes.runway', '--ros-args', '-p', f'runway:={bad}'],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2, proc.stderr
+    line = [ln for ln in proc.stderr.splitlines() if 'error' in ln]
+    assert len(line) == 1 and 'bad.csv:3' in line[0] and 'runway' in line[0], proc.stderr
 
 
 @pytest.mark.timeout(60)

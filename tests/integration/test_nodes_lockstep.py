@@ -14,6 +14,7 @@ from rclpy.event_handler import PublisherEventCallbacks
 from nlg_sim_pkg.core import parameters
 from nlg_sim_pkg.core.gear_model import GearModel
 from nlg_sim_pkg.core.runway import RunwayRealisation, SpeedRamp, psd_for_class
+from nlg_sim_pkg.core.runway_source import runway_from_source
 from nlg_sim_pkg.core.scenario import Scenario, run
 from nlg_sim_pkg.core.stability import eigenvalues
 
@@ -45,15 +46,17 @@ def lockstep_nodes(tmp_path, ramp, gear=None, runway=None):
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize('clock_every', [1, 10])
-def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, clock_every):
-    # a ramp with both breakpoints off the publish grid, on a seeded smooth runway; with
+@pytest.mark.parametrize('clock_every, source', [(1, 'smooth-correlated'), (10, 'config/runways/example-iso8608-B.csv')])
+def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, clock_every, source):
+    # a ramp with both breakpoints off the publish grid, on a seeded smooth runway and on the shipped
+    # measured-style profile file (the runway node and the offline core read it alike); with
     # clock_every 10 /clock moves every 50 steps, beyond the runway's look-ahead of 50 samples,
     # so the gear also waits for excitations (and publishes /clock then): same states
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
     steps, every = 1500, 5
+    runway_source = source if source.endswith('-correlated') else str(repo_root / source)
     procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, clock_every=clock_every),
-                           runway=dict(runway_class='smooth-correlated', seed=7))
+                           runway=dict(runway=runway_source, seed=7))
     try:
         done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= steps, 60, procs)
     finally:
@@ -64,7 +67,7 @@ def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, c
     assert sorted(states) == list(range(0, steps + 1, every)), 'every published state arrives, in order, once'
 
     pset = parameters.load(repo_root / 'config' / 'baseline.yaml')
-    runway = RunwayRealisation.from_seed(psd_for_class('smooth-correlated', pset.runway.omega_o), pset.runway.S_y, 7)
+    runway = runway_from_source(runway_source, pset.runway.omega_o, pset.runway.S_y, 7)
     offline = run(Scenario(model=GearModel(pset.gear), ramp=SpeedRamp(**ramp), duration=steps * 0.001, dt=0.001,
                            runway=runway, nose_load=pset.runway.N_ng)).series
     index = np.arange(0, steps + 1, every)
@@ -90,7 +93,7 @@ def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp
     every, k0, steps = 5, 500, 1000
     z0 = np.array([1e-3, 0.02, -4e-3, 0.01, -0.3, 0.05, 2e-3, -1e-3])  # y, theta, alpha, rates, Delta, psi
     procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, torsion='free-play'),
-                           runway=dict(runway_class='smooth-correlated', seed=7))
+                           runway=dict(runway='smooth-correlated', seed=7))
     states = deep_probe.states
     try:
         assert deep_probe.spin_until(lambda: states and states[-1][1].step >= 200, 60, procs), tails(procs)
@@ -154,7 +157,7 @@ def test_shimmy_damper_in_the_loop_settles_an_unstable_case(tmp_path, deep_probe
     config, _ = damper_case(repo_root, tmp_path)
     ramp = dict(start_speed=10.0, end_speed=10.0, rate=0.0)
     gear = dict(config_file=str(config), initial_yaw_angle=0.01, publish_every=1)
-    runway = dict(config_file=str(config), runway_class='none')
+    runway = dict(config_file=str(config), runway='none')
     errors = lambda: [d for d in deep_probe.diagnostics if d[1].level == DiagnosticStatus.ERROR]  # noqa: E731
     # without the damper: diverges, reported on /diagnostics
     procs = lockstep_nodes(tmp_path, ramp, gear=gear, runway=runway)
@@ -288,7 +291,7 @@ def test_a_new_gear_is_not_driven_by_a_previous_runs_answers(tmp_path, deep_prob
         for yaw in (0.01, -0.05):
             deep_probe.states.clear()
             procs = lockstep_nodes(tmp_path, ramp, gear=dict(initial_yaw_angle=yaw, controller_in_loop='true',
-                                                             min_subscribers=2), runway=dict(runway_class='none'))
+                                                             min_subscribers=2), runway=dict(runway='none'))
             try:
                 done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= 300, 60,
                                              procs + damper)
@@ -313,7 +316,7 @@ def test_a_lockstep_stall_is_warn_then_error_naming_its_wait_and_a_resumed_run_i
     # that comes makes the run go on, and the reports go back to OK
     procs = lockstep_nodes(tmp_path, dict(start_speed=10.0, end_speed=10.0, rate=0.0),
                            gear=dict(controller_in_loop='true', stall_timeout=0.5, stall_error_timeout=1.5),
-                           runway=dict(runway_class='none'))
+                           runway=dict(runway='none'))
     wait = 'waiting for a publisher of /gear/steering_torque (controller_in_loop: reliable, transient-local)'
     reports = lambda level: [d for d in deep_probe.diagnostics  # noqa: E731
                              if d[1].level == level and d[1].message.startswith('stalled for ')
@@ -339,7 +342,7 @@ def resumable_run(tmp_path, interrupted, steps=1800, kill_damper=1000, kill_runw
     Its states by step, from a probe of its own (none of an earlier run's states in flight)."""
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=5.0, hold_before=0.2)
     gear = dict(initial_yaw_angle=0.01, controller_in_loop='true', min_subscribers=2)
-    runway = dict(runway_class='smooth-correlated', seed=4)
+    runway = dict(runway='smooth-correlated', seed=4)
     with Probe(depth=1000) as probe:
         reached = lambda k: probe.states and probe.states[-1][1].step >= k  # noqa: E731
         waits_for = lambda what: probe.diagnostics and probe.diagnostics[-1][2]['waiting_for'].startswith(what)  # noqa: E731

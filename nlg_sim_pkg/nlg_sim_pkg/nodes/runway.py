@@ -24,7 +24,16 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..core.parameters import Spec
-from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, excitation, psd_for_class
+from ..core.runway import (
+    RUNWAY_CLASS_NAMES,
+    TRACK_CORRELATIONS,
+    RunwayProfile,
+    SpeedRamp,
+    excitation,
+    psd_for_class,
+)
+from ..core.runway_source import runway_from_source
+from ..core.sampled_track import EXTENSIONS
 from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
 from .interfaces import (
@@ -41,7 +50,7 @@ from .interfaces import (
     lockstep_qos,
     ramp_from_parameters,
 )
-from .ros_params import declare, help_text, load_parameter_set
+from .ros_params import StartupError, declare, help_text, load_parameter_set
 from .wire import StateProgress, parse_state_progress
 
 NAME = RUNWAY_NODE
@@ -50,9 +59,14 @@ LOCKSTEP_CHUNK = 32  # samples evaluated together in lockstep, aligned to multip
 # this (m) plus FOLLOW_LAG (s) of travel: more than the few ms by which a state lags the excitation
 FOLLOW_MARGIN, FOLLOW_LAG = 0.5, 0.25
 SPECS = (
-    Spec("runway_class", "smooth-correlated", "runway roughness class of the paper (Eq. 1)",
-         choices=tuple(RUNWAY_CLASSES)),
-    Spec("seed", 1, "seed of the runway realisation (same seed, same runway)", "-", 0, 2**31 - 1),
+    Spec("runway", "smooth-correlated", f"a runway class ({', '.join(RUNWAY_CLASS_NAMES)}) or a profile file "
+         "(CSV distance_m,left_m,right_m or ERD: config/runways/README.md)"),
+    Spec("seed", 1, "class: seed of the runway realisation (same seed, same runway)", "-", 0, 2**31 - 1),
+    Spec("tracks", "independent", "class: the two wheel tracks independent (the paper) or of one isotropic "
+         "surface (docs/runway.md)", choices=TRACK_CORRELATIONS),
+    Spec("units", "", "file: units of unit-less CSV columns (empty: the columns name them)", choices=("", "m", "ft")),
+    Spec("extension", "none", "file: past its end none (a run longer than the file is refused at start), "
+         "loop or mirror", choices=EXTENSIONS),
     Spec("config_file", "", "parameter YAML (S_y, omega_o, N_ng, K_alpha, N); empty: shipped baseline.yaml"),
     Spec("rate", 500.0, "rate of the excitation samples (realtime, fast)", "Hz", 1.0, 5000.0),
     Spec("max_speed", 150.0, "largest speed command accepted", "m/s", 0.0, 1000.0, read_only=False),
@@ -70,8 +84,16 @@ class RunwayNode(Node):
         self.params = declare(self, SPECS)
         pset = load_parameter_set(self.params["config_file"])
         self.gear, r = pset.gear, pset.runway
-        self.runway = RunwayRealisation.from_seed(psd_for_class(self.params["runway_class"], r.omega_o),
-                                                  r.S_y, self.params["seed"])
+        p = self.params
+        try:  # the same source and arguments as `nlg-analyze simulate --runway`: the same profile
+            runway = runway_from_source(p["runway"], r.omega_o, r.S_y, p["seed"], tracks=p["tracks"],
+                                        units=p["units"] or None, extension=p["extension"])
+        except (OSError, ValueError) as exc:
+            raise StartupError(f"parameter runway {p['runway']!r}: {exc}") from None
+        # "none": a flat runway (zero excitation), as before
+        self.runway = runway if runway is not None else RunwayProfile.from_seed(psd_for_class("none", r.omega_o),
+                                                                                r.S_y, p["seed"])
+        self._past_end = False  # a measured profile without extension: the run went past its end
         self.nose_load = r.N_ng
         self.speed: float | None = None  # latest valid command
         self.acceleration = 0.0
@@ -96,7 +118,7 @@ class RunwayNode(Node):
             self.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock, DEPTH)
             self._setup_timer = self.create_timer(0.05, self._setup, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(
-                f"runway {self.params['runway_class']!r}, seed {self.params['seed']}, lockstep: reading the ramp "
+                f"runway {self.describe()}, lockstep: reading the ramp "
                 f"from /{self.params['ramp_node']} and dt from /{self.params['gear_node']}")
             return
         self.create_subscription(SpeedCommand, SPEED_COMMAND_TOPIC, self._on_speed, DEPTH)
@@ -114,8 +136,25 @@ class RunwayNode(Node):
             self.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_sim_clock, DEPTH)
         else:
             self.create_timer(1.0 / self.params["rate"], self._tick)
-        self.get_logger().info(f"runway {self.params['runway_class']!r}, seed {self.params['seed']}, "
-                               f"{self.params['rate']:g} Hz")
+        self.get_logger().info(f"runway {self.describe()}, {self.params['rate']:g} Hz")
+
+    def describe(self) -> str:
+        p, length = self.params, self.runway.length
+        if math.isinf(length):
+            return f"{p['runway']!r}, seed {p['seed']}, {p['tracks']} tracks"
+        return f"{p['runway']!r} ({length:g} m, past its end: {p['extension']})"
+
+    def _beyond_end(self, distance: float) -> bool:
+        """A measured profile without extension ends: no excitation is made up past it (said once;
+        the gear's excitation_timeout then applies)."""
+        if distance <= self.runway.length:
+            return False
+        if not self._past_end:
+            self._past_end = True
+            self.get_logger().error(f"the run reached x = {distance:.1f} m, past the end of the runway profile "
+                                    f"{self.params['runway']!r} ({self.runway.length:g} m): no excitation is "
+                                    "published past it (a longer file, or extension loop/mirror)")
+        return True
 
     # --- streaming (realtime, fast) ------------------------------------------------------
     def _on_speed(self, msg: SpeedCommand) -> None:
@@ -161,6 +200,8 @@ class RunwayNode(Node):
         if self._last_time is not None:
             self.distance += 0.5 * (self._last_speed + self.speed) * to_seconds(now.nanoseconds - self._last_time)
         self._last_time, self._last_speed = now.nanoseconds, self.speed
+        if self._beyond_end(self.distance):
+            return
         e = excitation(self.runway, self.distance, self.speed, self.acceleration,
                        roll_stiffness=self.gear.K_alpha, static_load=self.gear.N, nose_load=self.nose_load)
         msg = RunwayExcitation()
@@ -234,6 +275,11 @@ class RunwayNode(Node):
         t = index * self.dt  # as core.scenario: k * dt
         speed, acceleration = self.ramp.speed(t), self.ramp.acceleration(t)
         distance = self.ramp.distance(t)
+        if self._beyond_end(float(distance[-1])):  # the chunk's samples within the profile, then none
+            keep = distance <= self.runway.length
+            if not keep.any():
+                return
+            index, t, speed, acceleration, distance = (a[keep] for a in (index, t, speed, acceleration, distance))
         if np.any(speed > self.params["max_speed"]):
             self.get_logger().warning(f"ramp speed above max_speed {self.params['max_speed']:g} m/s",
                                       throttle_duration_sec=5.0)

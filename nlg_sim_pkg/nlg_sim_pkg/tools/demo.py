@@ -58,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None,
                    help="sim time to run [s] (default: hold + ramp + 2 s; 0: until Ctrl-C)")
     p.add_argument("--torsion", choices=("free-play", "linear"), default="free-play")
-    p.add_argument("--runway", default="smooth-correlated", help="runway class")
+    p.add_argument("--runway", default="smooth-correlated",
+                   help="runway class (e.g. smooth-correlated, iso8608-C, houbolt) or profile file (CSV, ERD)")
     p.add_argument("--seed", type=int, default=1, help="runway seed")
     p.add_argument("--clock", choices=("realtime", "fast", "lockstep"), default="realtime")
     p.add_argument("--dt", type=float, default=0.001, help="physics step [s]")
@@ -253,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     gear = dict(config_file=config, torsion=args.torsion, dt=args.dt, publish_every=args.publish_every,
                 clock_mode=args.clock, controller_in_loop=lockstep and args.damper is not None,
                 min_subscribers=subscribers)  # step 0 waits for them (this demo's watcher, recorder, damper)
-    runway = dict(config_file=config, runway_class=args.runway, seed=args.seed, clock_mode=args.clock,
+    runway = dict(config_file=config, runway=args.runway, seed=args.seed, clock_mode=args.clock,
                   use_sim_time=sim_time, rate=min(5000.0, 1.0 / args.dt))
     # wall clock: the ramp starts when the runway AND the recorder listen (both subscribe to it)
     ramp_params = dict(dataclasses.asdict(ramp), use_sim_time=sim_time, min_subscribers=1 + (recorder is not None))
