@@ -336,7 +336,10 @@ def test_a_lockstep_stall_is_warn_then_error_naming_its_wait_and_a_resumed_run_i
     assert status.message == 'running' and float(values['waiting_s']) < 0.5, values
 
 
-def resumable_run(tmp_path, interrupted, steps=1800, kill_damper=1000, kill_runway=1400):
+RESUME_STEPS = 1800  # the run: the damper killed at 1.0 s of sim time, the runway at 1.4 s
+
+
+def resumable_run(tmp_path, interrupted, steps=RESUME_STEPS, kill_damper=1000, kill_runway=1400):
     """A lockstep run with the damper in the loop; interrupted: the damper SIGKILLed at step
     kill_damper, the runway at kill_runway, each started again once the gear waits without it.
     Its states by step, from a probe of its own (none of an earlier run's states in flight)."""
@@ -382,5 +385,5 @@ def test_lockstep_resumes_bit_for_bit_after_the_controller_and_the_runway_are_ki
     # samples are functions of the state and of t_j alone)
     whole = resumable_run(tmp_path, interrupted=False)
     resumed = resumable_run(tmp_path, interrupted=True)
-    for k in range(2401):
+    for k in range(RESUME_STEPS + 1):
         assert resumed[k] == whole[k], k
