@@ -54,7 +54,7 @@ def amplitude_for_gain(gain: float, gap: float, stiffness: float) -> float:
                   rtol=1e-13)
 
 
-def _least_damped(model: GearModel, speed: float, stiffness: float) -> tuple[complex, np.ndarray]:
+def least_damped_mode(model: GearModel, speed: float, stiffness: float) -> tuple[complex, np.ndarray]:
     p = model.params
     linear = GearModel(p.with_changes(K_theta=stiffness), model.wheels, Torsion.LINEAR, model.equations)
     values, vectors = np.linalg.eig(linear.first_order(speed).state_matrix)
@@ -71,7 +71,7 @@ def limit_cycle(model: GearModel, speed: float, samples: int = 200) -> LimitCycl
     full = p.K_theta
 
     def growth(ratio: float) -> float:
-        return float(_least_damped(model, speed, ratio * full)[0].real)
+        return float(least_damped_mode(model, speed, ratio * full)[0].real)
 
     ratios = np.geomspace(1e-6, 1.0, samples)
     rates = np.array([growth(r) for r in ratios])
@@ -80,7 +80,7 @@ def limit_cycle(model: GearModel, speed: float, samples: int = 200) -> LimitCycl
     falls = np.flatnonzero((rates[:-1] > 0) & (rates[1:] <= 0))
     lo, hi = ratios[falls[-1]], ratios[falls[-1] + 1]  # the last fall: beyond it every larger swing decays
     ratio = brentq(growth, lo, hi, xtol=1e-14, rtol=1e-12)
-    value, vector = _least_damped(model, speed, ratio * full)
+    value, vector = least_damped_mode(model, speed, ratio * full)
     amplitude = amplitude_for_gain(ratio * full, p.theta_fp, full)
     acceleration = abs(value * vector[Y_DOT]) / abs(vector[THETA]) * amplitude  # y'' = lambda * y' of the mode
     return LimitCycleEstimate(speed=speed, yaw_amplitude=amplitude, frequency=abs(value.imag) / (2 * math.pi),

@@ -1,0 +1,185 @@
+"""The exact flow of the free-play model in each of its three regions, and its switching events.
+
+With free play (Eq. 24), N' = N, no runway and no steering torque, the gear is affine in each region:
+    gap      |theta| < theta_fp:  z' = A_gap z                       (Torsion.IN_GAP)
+    contact  theta >= theta_fp:   z' = A_lin z + f K_theta theta_fp   (Torsion.LINEAR)
+             theta <= -theta_fp:  z' = A_lin z - f K_theta theta_fp
+with f = E[:, 1] (a torque about the strut). In a region the solution is a matrix exponential,
+written modally: z(t) = z* + V e^{Lambda t} V^-1 (z0 - z*), z* = -A^-1 c the region's
+equilibrium (kept even where it lies outside the region: it is only the affine offset).
+
+A region is left where theta meets the edge +/-theta_fp; theta(t) - edge is a sum of exponentials,
+so the event time is a root of an analytic function. It is bracketed on a grid of
+GRID_PER_PERIOD points per period of the fastest oscillating mode (a root between grid points
+changes the sign there, unless theta only touches the edge and returns: each local extremum of
+the sampled distance is refined to its exact time from theta' = 0 and checked as well), then
+solved by Brent's method to a few ulps of the time. No smoothing of the free play, no time step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .gear_model import N_STATES, THETA, THETA_DOT, GearModel, Torsion
+
+GAP, PLUS, MINUS = 0, 1, 2  # the regions (the numbering of piecewise.py)
+GRID_PER_PERIOD = 32  # event-bracketing grid: the sampled distance of a sinusoid misses at most (pi/32)^2/2 = 0.5 %
+# of its swing between samples, and every sampled extremum is refined exactly, so no crossing goes unseen
+_CHUNK = 256  # grid points evaluated at once while searching for an event
+
+
+@dataclass(frozen=True, eq=False)
+class RegionFlow:
+    """z' = A z + c in one region, solved modally."""
+
+    state_matrix: np.ndarray  # A (8, 8)
+    offset: np.ndarray  # c (8,)
+    eigenvalues: np.ndarray  # (8,) complex
+    vectors: np.ndarray  # V (8, 8)
+    inverse: np.ndarray  # V^-1
+    equilibrium: np.ndarray  # z* with A z* + c = 0
+
+    @classmethod
+    def build(cls, state_matrix: np.ndarray, offset: np.ndarray) -> RegionFlow:
+        values, vectors = np.linalg.eig(state_matrix)
+        return cls(state_matrix=state_matrix, offset=offset, eigenvalues=values, vectors=vectors,
+                   inverse=np.linalg.inv(vectors), equilibrium=np.linalg.solve(state_matrix, -offset))
+
+    def field(self, z: np.ndarray) -> np.ndarray:
+        return self.state_matrix @ z + self.offset
+
+    def modal_start(self, z0: np.ndarray) -> np.ndarray:
+        return self.inverse @ (z0 - self.equilibrium)
+
+    def state(self, t: float, z0: np.ndarray) -> np.ndarray:
+        return self.equilibrium + (self.vectors @ (np.exp(self.eigenvalues * t) * self.modal_start(z0))).real
+
+    def transition(self, t: float) -> np.ndarray:
+        """e^{A t} (8, 8): the sensitivity of z(t) to z0 inside the region."""
+        return ((self.vectors * np.exp(self.eigenvalues * t)) @ self.inverse).real
+
+    def fastest_frequency(self) -> float:
+        return float(np.max(np.abs(self.eigenvalues.imag)) / (2 * math.pi))
+
+
+class FreePlayFlow:
+    """The three region flows of the free-play model at one speed (and its switching events)."""
+
+    def __init__(self, model: GearModel, speed: float) -> None:
+        if model.torsion is not Torsion.FREE_PLAY:
+            raise ValueError("the free-play flow needs the free-play torsion model")
+        p = model.params
+        if not p.theta_fp > 0:
+            raise ValueError(f"theta_fp = {p.theta_fp!r} rad: without free play the model is linear (no cycles)")
+        self.model, self.speed, self.gap = model, float(speed), p.theta_fp
+        gap_system = GearModel(p, model.wheels, Torsion.IN_GAP, model.equations).first_order(speed)
+        contact = GearModel(p, model.wheels, Torsion.LINEAR, model.equations).first_order(speed)
+        push = contact.force_matrix[:, 1] * (p.K_theta * p.theta_fp)
+        self.regions = {GAP: RegionFlow.build(gap_system.state_matrix, np.zeros(N_STATES)),
+                        PLUS: RegionFlow.build(contact.state_matrix, push),
+                        MINUS: RegionFlow.build(contact.state_matrix, -push)}
+        fastest = max(r.fastest_frequency() for r in self.regions.values())
+        self.grid_step = 1.0 / (GRID_PER_PERIOD * max(fastest, 1.0))
+
+    def entered(self, z: np.ndarray) -> int:
+        """The region a point on or near an edge flows into (theta' decides on the edge)."""
+        theta, rate = z[THETA], z[THETA_DOT]
+        if theta > self.gap or (theta == self.gap and rate > 0):
+            return PLUS
+        if theta < -self.gap or (theta == -self.gap and rate < 0):
+            return MINUS
+        return GAP
+
+    def saltation(self, z: np.ndarray, before: int, after: int) -> np.ndarray:
+        """S = I + (f_after - f_before) n^T / (n^T f_before) at a crossing of theta = edge (n = e_theta).
+
+        The free-play moment is continuous (zero at the edge from both sides), so f_after = f_before
+        and S is the identity to rounding; it is formed all the same so that the monodromy is right
+        for any region law.
+        """
+        f_before, f_after = self.regions[before].field(z), self.regions[after].field(z)
+        out = np.eye(N_STATES)
+        out[:, THETA] += (f_after - f_before) / f_before[THETA]
+        return out
+
+    def next_event(self, region: int, z0: np.ndarray, horizon: float) -> tuple[float, int] | None:
+        """(time, region entered) of the first edge crossing after t = 0 from z0 in `region`, or None
+        if theta stays inside for `horizon` s."""
+        flow = self.regions[region]
+        start = flow.modal_start(z0)
+        rows = flow.vectors[[THETA, THETA_DOT]] * start  # (2, 8): theta, theta' = z* + Re(rows . e^{lambda t})
+        lam = flow.eigenvalues
+        theta_eq = flow.equilibrium[THETA]
+
+        def theta(t: float) -> float:
+            return float(theta_eq + (rows[0] @ np.exp(lam * t)).real)
+
+        def rate(t: float) -> float:
+            return float((rows[1] @ np.exp(lam * t)).real)
+
+        # the distances to the edges that bound the region, positive inside
+        if region == PLUS:
+            edges = [(self.gap, 1.0, GAP)]
+        elif region == MINUS:
+            edges = [(-self.gap, -1.0, GAP)]
+        else:
+            edges = [(self.gap, -1.0, PLUS), (-self.gap, 1.0, MINUS)]
+
+        def distance(t: float, edge: float, sign: float) -> float:
+            return sign * (theta(t) - edge)
+
+        h = self.grid_step
+        begin = 0.0
+        fine = True  # the first grid interval is refined: the trajectory starts on an edge
+        while begin < horizon:
+            step = h / 64 if fine else h
+            t = begin + step * np.arange(0, _CHUNK + 1)
+            values = theta_eq + (np.exp(np.outer(t, lam)) @ rows[0]).real
+            best: tuple[float, int] | None = None
+            for edge, sign, target in edges:
+                d = sign * (values - edge)
+                found = _first_root(lambda s, e=edge, g=sign: distance(s, e, g), lambda s, g=sign: g * rate(s),
+                                    t, d, skip_start=begin == 0.0)
+                if found is not None and (best is None or found < best[0]):
+                    best = (found, target)
+            if best is not None:
+                return best
+            begin, fine = float(t[-1]), False
+        return None
+
+
+def _first_root(distance, slope, t: np.ndarray, d: np.ndarray, skip_start: bool) -> float | None:
+    """First t > t[0] where distance (sampled as d on t, positive inside) reaches 0: a sign change on
+    the grid, or a sampled minimum that the exact minimum (slope = 0) takes below 0."""
+    inside = d > 0
+    if skip_start:
+        inside[0] = True  # the start is on the edge it entered through
+    outside = np.flatnonzero(~inside)
+    first_out = int(outside[0]) if outside.size else t.size
+    # sampled local minima before the first sample outside: a touch between samples
+    k = np.arange(1, min(first_out, t.size - 1))
+    minima = k[(d[k] <= d[k - 1]) & (d[k] <= d[k + 1])] if k.size else k
+    for m in minima:
+        lo, hi = t[m - 1], t[m + 1]
+        if slope(lo) < 0 < slope(hi):
+            t_min = brentq(slope, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            if distance(t_min) <= 0:
+                return brentq(distance, lo, t_min, xtol=1e-15, rtol=4 * np.finfo(float).eps) if distance(lo) > 0 \
+                    else t_min
+    if first_out == t.size:
+        return None
+    lo, hi = t[first_out - 1], t[first_out]
+    if first_out == 1 and skip_start:
+        # the start is on the edge: bracket from the first time the trajectory is strictly inside
+        probe = lo + (hi - lo) * np.geomspace(1e-9, 1.0, 40)
+        positive = [s for s in probe if distance(s) > 0]
+        if not positive:
+            return None  # leaves at once (tangent start): no stay in this region
+        lo = positive[0]
+    if d[first_out] == 0:
+        return float(hi)
+    return brentq(distance, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)

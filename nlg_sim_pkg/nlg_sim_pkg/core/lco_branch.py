@@ -1,0 +1,202 @@
+"""Branches of free-play limit cycles against speed: seeding, pseudo-arclength continuation, folds, ends.
+
+The unknowns of continuation.py are x = (z0_free / state_scale, V / speed_scale): the 7 free
+coordinates of the cycle's section point (periodic_orbit.py) in units of the first cycle's size in
+each coordinate, and the speed in units of the requested range, so that a step of 1/60 moves
+about 1/60 of the range in speed or of the cycle in state. F(x) = (P(z0) - z0)_free / state_scale;
+its state columns are the exact DP - I, its speed column a central difference of P (relative step
+1e-6: truncation and rounding both near 1e-10 of the map).
+
+Seeding: at SEED_SPEEDS speeds across the range, first-harmonic guesses (periodic_orbit.harmonic_guess)
+of several yaw amplitudes are shot; each converged cycle not on a branch found already starts a new
+branch, continued both ways. A branch ends at the range bounds (its last point solved at the bound
+exactly), or where the corrector fails at the smallest step: there the cycle no longer exists in this
+form, typically because it shrinks onto the edge (amplitude -> theta_fp) at a stability boundary of
+the in-gap system, where it is born from the equilibrium (reported beside the end).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .affine_flow import FreePlayFlow
+from .continuation import Curve, CurvePoint, CurveUndefined, continue_curve, tangent
+from .gear_model import GearModel, Torsion
+from .periodic_orbit import (FREE, NoReturn, PeriodicOrbit, Return, describe, harmonic_guess, residual, return_map,
+                             section_point, shoot)
+from .stability import critical_speeds, eigenvalues
+
+SEED_SPEEDS = 9
+SEED_AMPLITUDES = (1.01, 1.05, 1.1, 1.2, 1.5, 2.0)  # x theta_fp
+MAX_BRANCHES = 6
+STATE_WEIGHT = 0.3  # of the state against the speed in the arclength (below)
+SPEED_STEP = 1e-6  # relative, of the central difference in speed
+
+
+@dataclass
+class LcoBranch:
+    orbits: list[PeriodicOrbit] = field(default_factory=list)  # in continuation order
+    folds: list[PeriodicOrbit] = field(default_factory=list)
+    ends: list[tuple[float, str]] = field(default_factory=list)  # (speed m/s, why)
+
+
+class _Scaled:
+    """F(x) of continuation.py for the cycles of one model."""
+
+    def __init__(self, model: GearModel, state_scale: np.ndarray, speed_scale: float) -> None:
+        self.model, self.state_scale, self.speed_scale = model, state_scale, speed_scale
+        self.gap = model.params.theta_fp
+
+    def x(self, orbit: PeriodicOrbit) -> np.ndarray:
+        return np.append(orbit.start[FREE] / self.state_scale, orbit.speed / self.speed_scale)
+
+    def orbit_state(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        return x[:-1] * self.state_scale, float(x[-1] * self.speed_scale)
+
+    def _map(self, free: np.ndarray, speed: float):
+        if not speed > 0:
+            raise CurveUndefined("speed must stay > 0")
+        try:
+            return residual(FreePlayFlow(self.model, speed), free)
+        except (NoReturn, ValueError) as exc:
+            raise CurveUndefined(str(exc)) from None
+
+    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, PeriodicOrbit]:
+        free, speed = self.orbit_state(x)
+        r, jac, passed = self._map(free, speed)
+        h = SPEED_STEP * speed
+        up, down = self._map(free, speed + h)[0], self._map(free, speed - h)[0]
+        d_speed = (up - down) / (2 * h)
+        jacobian = np.empty((FREE.size, FREE.size + 1))
+        jacobian[:, :-1] = jac * self.state_scale[None, :] / self.state_scale[:, None]
+        jacobian[:, -1] = d_speed * self.speed_scale / self.state_scale
+        return r / self.state_scale, jacobian, (self.model, speed, passed)
+
+
+def orbit_size(model: GearModel, orbit: PeriodicOrbit, samples: int = 16) -> np.ndarray:
+    """max |z_i| over the orbit for each free coordinate (sampled on every segment), the unit of x."""
+    flow = FreePlayFlow(model, orbit.speed)
+    passed = return_map(flow, orbit.start)
+    states = [flow.regions[s.region].state(t, s.start) for s in passed.segments
+              for t in np.linspace(0.0, s.duration, samples)]
+    size = np.max(np.abs(np.array(states)), axis=0)[FREE]
+    return np.maximum(size, 1e-9 * size.max())
+
+
+def _on_branch(orbit: PeriodicOrbit, branches: list[LcoBranch], tolerance: float = 2e-3) -> bool:
+    """Whether the cycle lies on a branch already found (its amplitude at that speed, interpolated)."""
+    for branch in branches:
+        for a, b in zip(branch.orbits[:-1], branch.orbits[1:]):
+            lo, hi = sorted((a.speed, b.speed))
+            if lo <= orbit.speed <= hi:
+                w = 0.0 if hi == lo else (orbit.speed - a.speed) / (b.speed - a.speed)
+                amplitude = a.theta_amplitude + w * (b.theta_amplitude - a.theta_amplitude)
+                if abs(amplitude - orbit.theta_amplitude) <= tolerance * orbit.theta_amplitude:
+                    return True
+    return False
+
+
+def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tuple[float, ...] | None = None,
+                 max_points: int = 100) -> list[LcoBranch]:
+    """Every branch of free-play cycles found in [low, high] m/s (see the module doc).
+
+    start_amplitudes [rad]: the yaw amplitudes of the seeding guesses (default SEED_AMPLITUDES x theta_fp).
+    max_points: the most points a branch has (both directions together).
+    """
+    if model.torsion is not Torsion.FREE_PLAY:
+        raise ValueError("lco_branches needs the free-play torsion model")
+    if not 0 < low < high:
+        raise ValueError(f"speed range must satisfy 0 < low < high, got [{low * 3.6:g}, {high * 3.6:g}] km/h")
+    gap = model.params.theta_fp
+    amplitudes = tuple(a * gap for a in SEED_AMPLITUDES) if start_amplitudes is None else start_amplitudes
+    for amplitude in amplitudes:
+        if not amplitude > gap:
+            raise ValueError(f"start amplitude {amplitude:g} rad is inside the free-play gap (theta_fp = {gap:g} rad): "
+                             "a cycle must reach contact")
+    branches: list[LcoBranch] = []
+    for speed in np.linspace(low, high, SEED_SPEEDS):
+        flow = FreePlayFlow(model, float(speed))
+        for amplitude in amplitudes:
+            if len(branches) >= MAX_BRANCHES:
+                return branches
+            try:
+                orbit = shoot(flow, harmonic_guess(flow, amplitude))
+            except (NoReturn, ValueError, np.linalg.LinAlgError):
+                continue
+            if not _on_branch(orbit, branches):
+                branches.append(_continue(model, orbit, low, high, max_points))
+    return branches
+
+
+def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, max_points: int) -> LcoBranch:
+    """Continue one cycle both ways in speed within [low, high]."""
+    scale = orbit_size(model, seed) / STATE_WEIGHT
+    system = _Scaled(model, scale, high - low)
+    _, jacobian, payload = system(system.x(seed))
+    forward = tangent(jacobian)
+    step = 1.5 / max_points
+
+    def inside(x: np.ndarray) -> bool:
+        return low <= x[-1] * system.speed_scale <= high
+
+    halves: list[Curve] = []
+    for direction in (-forward, forward):
+        first = CurvePoint(x=system.x(seed), tangent=direction, payload=payload)
+        budget = max_points // 2 if not halves else max_points + 1 - len(halves[0].points)
+        halves.append(continue_curve(system, first, step, max(budget, 2), inside, max_step=16 * step))
+    backward, ahead = halves
+    branch = LcoBranch()
+    pieces = [_orbit(p.payload) for p in reversed(backward.points)] + [_orbit(p.payload) for p in ahead.points[1:]]
+    branch.orbits = _clip(model, pieces, low, high)
+    branch.folds = [_orbit(f.payload) for f in backward.folds + ahead.folds]
+    for curve, orbit in ((backward, branch.orbits[0]), (ahead, branch.orbits[-1])):
+        branch.ends.append((orbit.speed, _end_reason(model, curve, orbit, low, high)))
+    return branch
+
+
+def _orbit(payload: tuple[GearModel, float, Return] | PeriodicOrbit) -> PeriodicOrbit:
+    """The orbit of a converged point (amplitude and multipliers are formed only for those)."""
+    if isinstance(payload, PeriodicOrbit):
+        return payload
+    model, speed, passed = payload
+    return describe(FreePlayFlow(model, speed), passed)
+
+
+def _clip(model: GearModel, orbits: list[PeriodicOrbit], low: float, high: float) -> list[PeriodicOrbit]:
+    """Drop the points beyond the range and solve the branch at the bound it crossed."""
+    out = list(orbits)
+    for end in (0, -1):
+        if len(out) >= 2 and not low <= out[end].speed <= high:
+            outside, inner = out[end], out[1 if end == 0 else -2]
+            bound = low if outside.speed < low else high
+            w = (bound - inner.speed) / (outside.speed - inner.speed)
+            guess = section_point(model.params.theta_fp, inner.start[FREE] + w * (outside.start[FREE] - inner.start[FREE]))
+            try:
+                at_bound = shoot(FreePlayFlow(model, bound), guess)
+                out[end] = at_bound
+            except NoReturn:
+                out.pop(end)
+    return out
+
+
+def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float, high: float) -> str:
+    if abs(orbit.speed - low) <= 1e-9 * high or abs(orbit.speed - high) <= 1e-9 * high:
+        return "range bound"
+    if curve.end.endswith("points"):
+        return "point budget spent"
+    gap = model.params.theta_fp
+    in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP, model.equations)
+    boundaries = [c.speed for c in critical_speeds(in_gap, max_speed=max(high, orbit.speed) * 1.2)]
+    nearest = min(boundaries, key=lambda v: abs(v - orbit.speed), default=None)
+    text = f"cycle ends (amplitude {orbit.theta_amplitude / gap:.4g} theta_fp)"
+    if nearest is not None and orbit.theta_amplitude < 1.05 * gap:
+        text += f": shrinks onto the free-play edge at the in-gap stability boundary {nearest * 3.6:.4g} km/h"
+    return text
+
+
+def equilibrium_stable(model: GearModel, speed: float) -> bool:
+    """The rest state (inside the gap) is stable when the in-gap linear system is."""
+    in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP, model.equations)
+    return bool(eigenvalues(in_gap, speed)[0].real < 0)
