@@ -1,5 +1,5 @@
 """Describing-function limit cycles: the dead-zone gain, and the estimate against the exact
-free-play time runs (DOP853 with restarts at every contact)."""
+free-play cycles (shooting on the piecewise-linear flow, checked against DOP853 runs elsewhere)."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from nlg_sim_pkg.core.affine_flow import FreePlayFlow
 from nlg_sim_pkg.core.describing_function import amplitude_for_gain, dead_zone_gain, limit_cycle
 from nlg_sim_pkg.core.gear_model import GearModel, Torsion
 from nlg_sim_pkg.core.parameters import GearParameters
-from nlg_sim_pkg.core.reference import reference_solution
-from nlg_sim_pkg.core.simulation import StepInputs
+from nlg_sim_pkg.core.periodic_orbit import harmonic_guess, shoot
 from nlg_sim_pkg.core.stability import critical_speeds
 
 
@@ -45,22 +45,20 @@ def test_no_limit_cycle_below_the_in_gap_onset(gear: GearParameters) -> None:
 
 @pytest.mark.parametrize("speed_kmh", [15.0, 150.0])
 def test_describing_function_matches_the_exact_limit_cycle(gear: GearParameters, speed_kmh: float) -> None:
+    # the exact cycle by shooting on the piecewise flow (periodic_orbit.py), itself checked against
+    # DOP853 time runs in test_periodic_orbit.py
     model = GearModel(gear, torsion=Torsion.FREE_PLAY)
     speed = speed_kmh / 3.6
     estimate = limit_cycle(model, speed)
     assert estimate is not None
-    z0 = np.zeros(8)
-    z0[1] = 2 * gear.theta_fp
-    t = np.linspace(0.0, 2.5, 25001)
-    run = reference_solution(model, t, lambda _t: StepInputs(speed=speed), z0, rtol=1e-9, atol=1e-13)
-    settled = run.state[t >= 1.5, 1]
-    amplitude = float(np.max(np.abs(settled)))
-    frequency = np.count_nonzero(np.diff(np.sign(settled)) != 0) / 2 / 1.0
+    flow = FreePlayFlow(model, speed)
+    exact = shoot(flow, harmonic_guess(flow, estimate.yaw_amplitude))
+    assert exact.stable and exact.theta_amplitude > gear.theta_fp  # an attracting cycle into contact
     # the first-harmonic balance ignores the higher harmonics of a sinusoid cut by the
     # contacts, so it is only good to a few percent
-    assert estimate.yaw_amplitude == pytest.approx(amplitude, rel=0.06)
-    assert estimate.frequency == pytest.approx(frequency, rel=0.06)
-    assert amplitude > gear.theta_fp  # a real cycle into contact, not a decayed transient
+    assert estimate.yaw_amplitude == pytest.approx(exact.theta_amplitude, rel=0.06)
+    assert estimate.frequency == pytest.approx(1.0 / exact.period, rel=0.06)
+    assert abs(estimate.yaw_amplitude / exact.theta_amplitude - 1) > 1e-3  # an estimate, not the same computation
 
 
 def test_limit_cycle_cli_json(analyze, gear: GearParameters) -> None:

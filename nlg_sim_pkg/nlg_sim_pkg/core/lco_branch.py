@@ -24,8 +24,18 @@ import numpy as np
 from .affine_flow import FreePlayFlow
 from .continuation import Curve, CurvePoint, CurveUndefined, continue_curve, tangent
 from .gear_model import GearModel, Torsion
-from .periodic_orbit import (FREE, NoReturn, PeriodicOrbit, Return, describe, harmonic_guess, residual, return_map,
-                             section_point, shoot)
+from .periodic_orbit import (
+    FREE,
+    NoReturn,
+    PeriodicOrbit,
+    Return,
+    describe,
+    harmonic_guess,
+    residual,
+    return_map,
+    section_point,
+    shoot,
+)
 from .stability import critical_speeds, eigenvalues
 
 SEED_SPEEDS = 9
@@ -85,16 +95,23 @@ def orbit_size(model: GearModel, orbit: PeriodicOrbit, samples: int = 16) -> np.
     return np.maximum(size, 1e-9 * size.max())
 
 
-def _on_branch(orbit: PeriodicOrbit, branches: list[LcoBranch], tolerance: float = 2e-3) -> bool:
-    """Whether the cycle lies on a branch already found (its amplitude at that speed, interpolated)."""
+def _on_branch(model: GearModel, orbit: PeriodicOrbit, branches: list[LcoBranch]) -> bool:
+    """Whether the cycle lies on a branch already found: shooting at its speed from the branch's state
+    there (interpolated between the two points around it) lands on the same cycle."""
+    flow = FreePlayFlow(model, orbit.speed)
     for branch in branches:
         for a, b in zip(branch.orbits[:-1], branch.orbits[1:]):
             lo, hi = sorted((a.speed, b.speed))
-            if lo <= orbit.speed <= hi:
-                w = 0.0 if hi == lo else (orbit.speed - a.speed) / (b.speed - a.speed)
-                amplitude = a.theta_amplitude + w * (b.theta_amplitude - a.theta_amplitude)
-                if abs(amplitude - orbit.theta_amplitude) <= tolerance * orbit.theta_amplitude:
-                    return True
+            if not lo <= orbit.speed <= hi:
+                continue
+            w = 0.0 if hi == lo else (orbit.speed - a.speed) / (b.speed - a.speed)
+            guess = section_point(model.params.theta_fp, a.start[FREE] + w * (b.start[FREE] - a.start[FREE]))
+            try:
+                there = shoot(flow, guess)
+            except (NoReturn, np.linalg.LinAlgError):
+                continue
+            if abs(there.theta_amplitude - orbit.theta_amplitude) <= 1e-6 * orbit.theta_amplitude:
+                return True
     return False
 
 
@@ -118,6 +135,7 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
     branches: list[LcoBranch] = []
     for speed in np.linspace(low, high, SEED_SPEEDS):
         flow = FreePlayFlow(model, float(speed))
+        here: list[float] = []  # amplitudes of the cycles shot at this speed already
         for amplitude in amplitudes:
             if len(branches) >= MAX_BRANCHES:
                 return branches
@@ -125,7 +143,10 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
                 orbit = shoot(flow, harmonic_guess(flow, amplitude))
             except (NoReturn, ValueError, np.linalg.LinAlgError):
                 continue
-            if not _on_branch(orbit, branches):
+            if any(abs(orbit.theta_amplitude - a) <= 1e-6 * a for a in here):
+                continue
+            here.append(orbit.theta_amplitude)
+            if not _on_branch(model, orbit, branches):
                 branches.append(_continue(model, orbit, low, high, max_points))
     return branches
 
@@ -178,7 +199,9 @@ def _clip(model: GearModel, orbits: list[PeriodicOrbit], low: float, high: float
                 out[end] = at_bound
             except NoReturn:
                 out.pop(end)
-    return out
+    # a seed on the bound: the step beyond it is solved back onto the seed itself
+    return [o for i, o in enumerate(out) if i == 0 or abs(o.speed - out[i - 1].speed) > 1e-9 * o.speed
+            or abs(o.theta_amplitude - out[i - 1].theta_amplitude) > 1e-9 * o.theta_amplitude]
 
 
 def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float, high: float) -> str:

@@ -30,10 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .affine_flow import GAP, PLUS, FreePlayFlow
+from .affine_flow import GAP, MINUS, PLUS, FreePlayFlow
 from .gear_model import N_STATES, THETA, THETA_DOT
 
-RETURN_HORIZON = 2.0  # s: 40 periods of the baseline's 20 Hz shimmy
+RETURN_HORIZON = 0.5  # s: 5 periods of the slowest cycle here (11 Hz at the baseline in-gap onset)
 MAX_SWITCHES = 64  # edge crossings within one period (a simple cycle has 4)
 #: the coordinates solved for (all but theta, which the section fixes)
 FREE = np.array([i for i in range(N_STATES) if i != THETA])
@@ -150,6 +150,7 @@ class PeriodicOrbit:
     theta_amplitude: float  # rad
     multipliers: np.ndarray  # the 7 non-trivial Floquet multipliers
     segments: int  # edge crossings a period
+    symmetric: bool  # odd-symmetric: the orbit passes through -z0 (entering theta <= -theta_fp there)
 
     @property
     def max_floquet_modulus(self) -> float:
@@ -161,9 +162,11 @@ class PeriodicOrbit:
 
 
 def describe(flow: FreePlayFlow, passed: Return) -> PeriodicOrbit:
+    size = np.max(np.abs(passed.start))
+    mirrored = any(s.region == MINUS and np.max(np.abs(s.start + passed.start)) <= 1e-6 * size for s in passed.segments)
     return PeriodicOrbit(speed=flow.speed, start=passed.start, period=passed.period,
                          theta_amplitude=theta_amplitude(flow, passed), multipliers=floquet_multipliers(passed),
-                         segments=len(passed.segments))
+                         segments=len(passed.segments), symmetric=mirrored)
 
 
 def shoot(flow: FreePlayFlow, guess: np.ndarray, tolerance: float = 1e-12, iterations: int = 30) -> PeriodicOrbit:

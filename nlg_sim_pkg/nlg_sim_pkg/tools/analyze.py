@@ -20,6 +20,7 @@ from ..config_files import config_file
 from ..core import parameters
 from ..core.describing_function import limit_cycle
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
+from ..core.lco_branch import equilibrium_stable, lco_branches
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_class
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
@@ -80,6 +81,48 @@ def cmd_limit_cycle(args: argparse.Namespace) -> dict[str, Any]:
         "equivalent_stiffness_nm_per_rad": [e.equivalent_stiffness if e else None for e in estimates],
         "fundamental_lateral_acceleration_mps2": [e.fundamental_lateral_acceleration if e else None for e in estimates],
     }
+
+
+def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
+    model = _model(args, torsion=Torsion.FREE_PLAY)
+    gap = model.params.theta_fp
+    low, high = args.speeds_kmh
+    if args.start_amplitude is not None and not args.start_amplitude > gap:
+        raise UsageError(f"--start-amplitude {args.start_amplitude:g} rad is inside the free-play gap "
+                         f"(theta_fp = {gap:g} rad): a cycle must reach contact")
+    starts = None if args.start_amplitude is None else (args.start_amplitude,)
+    branches = lco_branches(model, low * KMH, high * KMH, start_amplitudes=starts, max_points=args.points)
+    in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP)
+    boundaries = [c.speed_kmh for c in critical_speeds(in_gap, max_speed=high * KMH)]
+    if not branches:
+        where = ", ".join(f"{b:.4g}" for b in boundaries) or "none"
+        raise UsageError(f"--speeds-kmh {low:g}:{high:g}: no free-play limit cycle found in that range "
+                         f"(stability boundaries of the in-gap system up to {high:g} km/h: {where})")
+    orbits = [(i, o) for i, b in enumerate(branches) for o in b.orbits]
+    result: dict[str, Any] = {
+        "theta_fp_rad": gap,
+        "speeds_kmh": [o.speed / KMH for _, o in orbits],
+        "theta_amplitude": [o.theta_amplitude for _, o in orbits],
+        "theta_amplitude_over_fp": [o.theta_amplitude / gap for _, o in orbits],
+        "period_s": [o.period for _, o in orbits],
+        "stable": [o.stable for _, o in orbits],
+        "max_floquet_modulus": [o.max_floquet_modulus for _, o in orbits],
+        "branch": [i for i, _ in orbits],
+        "symmetric": [o.symmetric for _, o in orbits],
+        "switches_per_period": [o.segments for _, o in orbits],
+        "folds_kmh": [f.speed / KMH for b in branches for f in b.folds],
+        "fold_amplitude_over_fp": [f.theta_amplitude / gap for b in branches for f in b.folds],
+        "ends": [f"branch {i}: {speed / KMH:.6g} km/h, {why}" for i, b in enumerate(branches) for speed, why in b.ends],
+        "equilibrium_stable": [equilibrium_stable(model, o.speed) for _, o in orbits],
+        "in_gap_stability_boundaries_kmh": boundaries,
+    }
+    if args.png:
+        speeds = np.linspace(low, high, 25)  # the estimate is smooth in speed; 25 points draw it
+        estimates = [limit_cycle(model, v * KMH) for v in speeds]
+        described = np.array([np.nan if e is None else e.yaw_amplitude / gap for e in estimates])
+        plots.lco_branch(result, speeds, described, Path(args.png),
+                         f"free-play limit cycles, no runway (θ_fp = {gap * 1e3:g} mrad)")
+    return result
 
 
 def _runway(args: argparse.Namespace, ps: parameters.ParameterSet) -> RunwayRealisation | None:
@@ -281,6 +324,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("limit-cycle", cmd_limit_cycle,
             "describing-function estimate of the free-play limit cycle (yaw amplitude, frequency) at given speeds")
     p.add_argument("--speeds-kmh", type=cli_types.speed_list, required=True, help="e.g. 15,54,150")
+    p = add("lco-branch", cmd_lco_branch,
+            "free-play limit cycles against speed: exact shooting, pseudo-arclength continuation, Floquet stability")
+    p.add_argument("--speeds-kmh", type=cli_types.speed_span, default=[10.0, 300.0], help="LOW:HIGH km/h")
+    p.add_argument("--start-amplitude", type=cli_types.positive, default=None,
+                   help="rad, yaw amplitude of the first-harmonic start guesses (> theta_fp; default a ladder "
+                        "1.01-2 theta_fp)")
+    p.add_argument("--points", type=cli_types.whole, default=100, help="most points a branch has")
+    p.add_argument("--png", help="bifurcation diagram with the describing-function curve")
     p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)
     speed.add_argument("--speed-kmh", type=cli_types.finite, help="constant speed")

@@ -71,3 +71,21 @@ def range_spec(text: str) -> list[float]:
     if not (high >= low and count >= 1 and count == int(count)):
         raise argparse.ArgumentTypeError(f"speed range needs HIGH >= LOW and a whole COUNT >= 1, got {text!r}")
     return [low, high, count]
+
+
+def speed_span(text: str) -> list[float]:
+    """LOW_KMH:HIGH_KMH with 0 < LOW < HIGH."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"speed range is LOW_KMH:HIGH_KMH, got {text!r}")
+    low, high = (finite(p) for p in parts)
+    if not 0 < low < high:
+        raise argparse.ArgumentTypeError(f"speed range needs 0 < LOW < HIGH km/h, got {text!r}")
+    return [low, high]
+
+
+def whole(text: str) -> int:
+    """A whole number >= 2 (points of a branch or a curve)."""
+    if not text.isdigit() or int(text) < 2:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 2, got {text!r}")
+    return int(text)

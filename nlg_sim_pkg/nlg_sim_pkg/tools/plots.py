@@ -130,3 +130,41 @@ def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, 
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np.ndarray, path: Path,
+               title: str) -> None:
+    """Bifurcation diagram: cycle amplitude against speed (stable solid, unstable dashed), folds, the
+    equilibrium's stability, the describing-function estimate; max Floquet modulus below."""
+    fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(9, 7), gridspec_kw={"height_ratios": [3, 1]})
+    speeds, amplitude = np.array(result["speeds_kmh"]), np.array(result["theta_amplitude_over_fp"])
+    stable, branch = np.array(result["stable"]), np.array(result["branch"])
+    modulus = np.array(result["max_floquet_modulus"])
+    for i in np.unique(branch):
+        on = branch == i
+        v, amp, st, mod = speeds[on], amplitude[on], stable[on], modulus[on]
+        for keep, style, label in ((st, "-", "stable cycle"), (~st, "--", "unstable cycle")):
+            shown = np.where(keep | np.roll(keep, 1) if style == "-" else keep | np.roll(keep, -1), amp, np.nan)
+            a.plot(v, shown, style, color=f"C{i}", lw=1.4, label=f"branch {i}: {label}" if keep.any() else None)
+        b.plot(v, mod, color=f"C{i}", lw=1.0)
+    if result["folds_kmh"]:
+        a.plot(result["folds_kmh"], result["fold_amplitude_over_fp"], "k^", ms=6, label="fold")
+    a.plot(df_speeds_kmh, df_amplitude_over_fp, ":", color="0.4", lw=1.4, label="describing function")
+    equilibrium = np.array(result["equilibrium_stable"])
+    order = np.argsort(speeds)
+    a.plot(speeds[order], np.where(equilibrium[order], 0.0, np.nan), "k-", lw=2, label="rest, stable")
+    a.plot(speeds[order], np.where(equilibrium[order], np.nan, 0.0), "k:", lw=2, label="rest, unstable")
+    for boundary in result["in_gap_stability_boundaries_kmh"]:
+        a.axvline(boundary, color="k", ls="--", lw=0.6)
+    a.axhline(1.0, color="0.6", lw=0.6)
+    a.set_ylabel("max |θ| / θ_fp")
+    a.grid(alpha=0.3)
+    a.legend(fontsize=7, loc="lower right")
+    b.axhline(1.0, color="k", lw=0.6)
+    b.set_ylabel("max |Floquet μ|")
+    b.set_xlabel("V [km/h]")
+    b.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,76 @@
+"""nlg-analyze lco-branch: branches of free-play cycles, a case with coexisting attractors against
+independent time runs (DOP853, reference.py), and its one-line refusals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from nlg_sim_pkg.config_files import config_file
+from nlg_sim_pkg.core import parameters
+from nlg_sim_pkg.core.gear_model import THETA, GearModel, Torsion
+from nlg_sim_pkg.core.reference import reference_solution
+from nlg_sim_pkg.core.simulation import StepInputs
+
+
+def _config(tmp_path: Path, **gear: float) -> Path:
+    document = yaml.safe_load(config_file("baseline.yaml").read_text())
+    document["gear"].update(gear)
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def test_coexisting_attractors_at_183_kmh_with_5_percent_torsional_damping(analyze, tmp_path: Path) -> None:
+    # issue 17's audit: zeta_theta = 5 %, 183 km/h: time runs settle on a 1.13 theta_fp cycle, a
+    # 2 mrad start decays; the describing function returns nothing there
+    config = _config(tmp_path, zeta_theta=0.05)
+    png = tmp_path / "branch.png"
+    result = analyze("lco-branch", "--config", str(config), "--speeds-kmh", "183:200", "--points", "10", "--json",
+                     "--png", str(png))
+    assert result.code == 0, result.err
+    data = result.json()
+    keys = ("speeds_kmh", "theta_amplitude", "theta_amplitude_over_fp", "period_s", "stable", "max_floquet_modulus",
+            "branch")
+    assert len({len(data[k]) for k in keys}) == 1 and data["folds_kmh"] == []
+    at = [i for i, v in enumerate(data["speeds_kmh"]) if v == pytest.approx(183.0)]
+    cycles = sorted((data["theta_amplitude_over_fp"][i], data["stable"][i], data["max_floquet_modulus"][i]) for i in at)
+    assert len(cycles) == 2
+    (small, small_stable, small_mu), (large, large_stable, large_mu) = cycles
+    assert large_stable and large_mu < 1 and large == pytest.approx(1.13, rel=5e-3)
+    assert not small_stable and small_mu > 1 and 1.0 < small < large  # the unstable cycle between
+    assert all(data["equilibrium_stable"][i] for i in at)
+    assert png.stat().st_size > 10_000
+    # independent time runs: a small start ends on the stable cycle, a 2 mrad start decays to rest
+    gear = parameters.load(config).gear
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    for start, settles_on in ((1.2 * gear.theta_fp, large), (4.0 * gear.theta_fp, None)):
+        z0 = np.zeros(8)
+        z0[THETA] = start
+        t = np.linspace(0.0, 0.6, 3001)
+        theta = reference_solution(model, t, lambda _t: StepInputs(speed=183 / 3.6), z0, rtol=1e-8,
+                                   atol=1e-12).state[:, THETA] / gear.theta_fp
+        last, before = np.max(np.abs(theta[t >= 0.5])), np.max(np.abs(theta[(t >= 0.4) & (t < 0.5)]))
+        if settles_on is None:
+            assert last < before < 1.0  # inside the gap and still decaying: the rest state attracts
+        else:
+            assert last == pytest.approx(settles_on, rel=5e-3)
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["--start-amplitude", "4e-4"], "--start-amplitude 0.0004 rad is inside the free-play gap (theta_fp = 0.0005 rad)"),
+        (["--speeds-kmh", "5:9"], "--speeds-kmh 5:9: no free-play limit cycle found in that range"),
+        (["--speeds-kmh", "90:40"], "speed range needs 0 < LOW < HIGH km/h"),
+        (["--points", "1"], "expected a whole number >= 2"),
+    ],
+)
+def test_lco_branch_refuses_bad_input_in_one_line(analyze, args: list[str], fragment: str) -> None:
+    result = analyze("lco-branch", *args)
+    assert result.code == 2
+    assert result.err.count("\n") == 1 and fragment in result.err, result.err
+    assert result.out == ""

@@ -1,0 +1,83 @@
+"""Free-play limit cycles by exact shooting: the return map's Jacobian, Floquet stability, and the
+cycles against independent time runs (DOP853 with restarts at every contact, reference.py) and the
+figures of issue 17's audit (long time runs: 1.191 and 1.253 theta_fp at 54 and 150 km/h)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nlg_sim_pkg.core.affine_flow import FreePlayFlow
+from nlg_sim_pkg.core.continuation import CurvePoint, continue_curve, tangent
+from nlg_sim_pkg.core.describing_function import limit_cycle
+from nlg_sim_pkg.core.gear_model import THETA, GearModel, Torsion
+from nlg_sim_pkg.core.parameters import GearParameters
+from nlg_sim_pkg.core.periodic_orbit import FREE, harmonic_guess, return_map, section_point, shoot
+from nlg_sim_pkg.core.reference import reference_solution
+from nlg_sim_pkg.core.simulation import StepInputs
+
+
+def _cycle(gear: GearParameters, speed_kmh: float):
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    flow = FreePlayFlow(model, speed_kmh / 3.6)
+    estimate = limit_cycle(model, speed_kmh / 3.6)
+    assert estimate is not None
+    return model, flow, shoot(flow, harmonic_guess(flow, estimate.yaw_amplitude))
+
+
+def test_return_map_jacobian_is_its_finite_difference_and_saltations_are_identity(gear: GearParameters) -> None:
+    _, flow, orbit = _cycle(gear, 54.0)
+    passed = return_map(flow, orbit.start)
+    assert len(passed.saltations) == 4
+    # the free-play moment is continuous at the edges, so the field is too: S = I
+    for salt in passed.saltations:
+        np.testing.assert_allclose(salt, np.eye(8), atol=1e-9)
+    # M has the trivial multiplier 1 along the flow, DP keeps the other seven
+    assert np.min(np.abs(np.linalg.eigvals(passed.monodromy) - 1.0)) < 1e-8
+    free = orbit.start[FREE]
+    columns = []
+    for j in range(FREE.size):
+        h = 1e-6 * max(abs(free[j]), 1e-3 * np.max(np.abs(free)))
+        up, down = free.copy(), free.copy()
+        up[j] += h
+        down[j] -= h
+        columns.append((return_map(flow, section_point(flow.gap, up)).end[FREE]
+                        - return_map(flow, section_point(flow.gap, down)).end[FREE]) / (2 * h))
+    np.testing.assert_allclose(passed.jacobian[np.ix_(FREE, FREE)], np.array(columns).T, rtol=1e-4,
+                               atol=1e-6 * np.max(np.abs(columns)))
+
+
+@pytest.mark.parametrize(("speed_kmh", "audit"), [(54.0, 1.191), (150.0, 1.253)])
+def test_stable_cycle_is_the_steady_state_of_a_time_run(gear: GearParameters, speed_kmh: float, audit: float) -> None:
+    model, _, orbit = _cycle(gear, speed_kmh)
+    assert orbit.stable and orbit.symmetric and orbit.segments == 4
+    assert orbit.theta_amplitude / gear.theta_fp == pytest.approx(audit, rel=5e-3)
+    # an independent time run from a 2 theta_fp yaw start, settled after 0.6 s (max |mu| < 0.5 a period)
+    z0 = np.zeros(8)
+    z0[THETA] = 2 * gear.theta_fp
+    t = np.linspace(0.0, 0.8, 8001)
+    run = reference_solution(model, t, lambda _t: StepInputs(speed=speed_kmh / 3.6), z0, rtol=1e-8, atol=1e-12)
+    theta = run.state[:, THETA]
+    settled = t >= 0.6
+    assert orbit.theta_amplitude == pytest.approx(np.max(np.abs(theta[settled])), rel=5e-3)
+    k = np.flatnonzero((theta[:-1] < gear.theta_fp) & (theta[1:] >= gear.theta_fp) & settled[1:])
+    w = (gear.theta_fp - theta[k]) / (theta[k + 1] - theta[k])
+    crossings = t[k] + w * (t[1] - t[0])
+    assert orbit.period == pytest.approx(float(np.mean(np.diff(crossings))), rel=2e-4)
+    # where the run enters contact it is on the cycle's section point: the same orbit in all 8 states
+    entry = run.state[k[-1]] + w[-1] * (run.state[k[-1] + 1] - run.state[k[-1]])
+    assert np.max(np.abs(entry - orbit.start) / np.max(np.abs(orbit.start))) < 1e-2
+
+
+def test_continuation_follows_a_circle_through_its_folds() -> None:
+    # F(x, p) = x^2 + p^2 - 1: folds of p at x = 0, p = +/-1
+    def system(v: np.ndarray):
+        return np.array([v[0] ** 2 + v[1] ** 2 - 1.0]), np.array([[2 * v[0], 2 * v[1]]]), None
+
+    start = np.array([1.0, 0.0])
+    first = CurvePoint(x=start, tangent=tangent(system(start)[1]), payload=None)
+    curve = continue_curve(system, first, 0.1, 200, lambda v: v[0] > -0.5, tolerance=1e-12)
+    assert curve.end == "left the range"
+    assert [round(f.x[1], 9) for f in curve.folds] == [1.0]
+    assert abs(curve.folds[0].x[0]) < 1e-9
+    assert all(abs(np.hypot(*p.x) - 1) < 1e-9 for p in curve.points)
