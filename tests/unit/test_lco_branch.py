@@ -74,3 +74,37 @@ def test_lco_branch_refuses_bad_input_in_one_line(analyze, args: list[str], frag
     assert result.code == 2
     assert result.err.count("\n") == 1 and fragment in result.err, result.err
     assert result.out == ""
+
+
+def test_fold_of_cycles_is_where_the_pair_of_cycles_appears(analyze, tmp_path: Path) -> None:
+    # zeta_theta = 6 %: the in-gap system is stable to 527 km/h; a stable and an unstable cycle are born together
+    config = _config(tmp_path, zeta_theta=0.06)
+    result = analyze("lco-branch", "--config", str(config), "--speeds-kmh", "300:330", "--points", "60",
+                     "--start-amplitude", "5.7e-4", "--json")
+    assert result.code == 0, result.err
+    data = result.json()
+    assert len(data["folds_kmh"]) == 1
+    fold = data["folds_kmh"][0]
+    assert 300 < fold < 330 and min(data["speeds_kmh"]) == pytest.approx(fold, abs=0.05)
+    # the cycles above the fold: one stable, one unstable, their multipliers meeting 1 at the fold
+    near = [i for i, v in enumerate(data["speeds_kmh"]) if fold < v < fold + 3]
+    assert {data["stable"][i] for i in near} == {True, False}
+    # independently of the continuation: shooting at a fixed speed from the fold's cycle finds two cycles
+    # just above the fold and none just below it
+    gear = parameters.load(config).gear
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    from nlg_sim_pkg.core.affine_flow import FreePlayFlow
+    from nlg_sim_pkg.core.periodic_orbit import NoReturn, harmonic_guess, shoot
+
+    amplitude = data["fold_amplitude_over_fp"][0] * gear.theta_fp
+    above = FreePlayFlow(model, (fold + 0.3) / 3.6)
+    found = {}
+    for f in (0.96, 0.98, 1.0, 1.02):
+        orbit = shoot(above, harmonic_guess(above, amplitude * f))
+        found[round(orbit.theta_amplitude / gear.theta_fp, 6)] = orbit.stable
+    assert len(found) == 2 and set(found.values()) == {True, False}
+    assert min(found) < amplitude / gear.theta_fp < max(found)
+    below = FreePlayFlow(model, (fold - 0.3) / 3.6)
+    for f in (0.96, 0.98, 1.0, 1.02):
+        with pytest.raises(NoReturn):
+            shoot(below, harmonic_guess(below, amplitude * f))

@@ -69,19 +69,23 @@ class RegionFlow:
 class FreePlayFlow:
     """The three region flows of the free-play model at one speed (and its switching events)."""
 
-    def __init__(self, model: GearModel, speed: float) -> None:
+    def __init__(self, model: GearModel, speed: float, kinds: tuple[GearModel, GearModel] | None = None) -> None:
+        """kinds: the in-gap and the linear model of `model` (built here if not given; a caller that
+        builds many flows of one model passes them, see kinds_of)."""
         if model.torsion is not Torsion.FREE_PLAY:
             raise ValueError("the free-play flow needs the free-play torsion model")
         p = model.params
         if not p.theta_fp > 0:
             raise ValueError(f"theta_fp = {p.theta_fp!r} rad: without free play the model is linear (no cycles)")
         self.model, self.speed, self.gap = model, float(speed), p.theta_fp
-        gap_system = GearModel(p, model.wheels, Torsion.IN_GAP, model.equations).first_order(speed)
-        contact = GearModel(p, model.wheels, Torsion.LINEAR, model.equations).first_order(speed)
+        in_gap, linear = kinds_of(model) if kinds is None else kinds
+        gap_system, contact = in_gap.first_order(speed), linear.first_order(speed)
         push = contact.force_matrix[:, 1] * (p.K_theta * p.theta_fp)
-        self.regions = {GAP: RegionFlow.build(gap_system.state_matrix, np.zeros(N_STATES)),
-                        PLUS: RegionFlow.build(contact.state_matrix, push),
-                        MINUS: RegionFlow.build(contact.state_matrix, -push)}
+        plus = RegionFlow.build(contact.state_matrix, push)
+        # theta <= -theta_fp: the same matrix, the opposite push (mirror equilibrium, one eigen-decomposition)
+        minus = RegionFlow(state_matrix=plus.state_matrix, offset=-push, eigenvalues=plus.eigenvalues,
+                           vectors=plus.vectors, inverse=plus.inverse, equilibrium=-plus.equilibrium)
+        self.regions = {GAP: RegionFlow.build(gap_system.state_matrix, np.zeros(N_STATES)), PLUS: plus, MINUS: minus}
         fastest = max(r.fastest_frequency() for r in self.regions.values())
         self.grid_step = 1.0 / (GRID_PER_PERIOD * max(fastest, 1.0))
 
@@ -150,6 +154,13 @@ class FreePlayFlow:
                 return best
             begin, fine = float(t[-1]), False
         return None
+
+
+def kinds_of(model: GearModel) -> tuple[GearModel, GearModel]:
+    """The in-gap (K_theta = 0) and the engaged (linear) model of a free-play model."""
+    p = model.params
+    return (GearModel(p, model.wheels, Torsion.IN_GAP, model.equations),
+            GearModel(p, model.wheels, Torsion.LINEAR, model.equations))
 
 
 def _first_root(distance, slope, t: np.ndarray, d: np.ndarray, skip_start: bool) -> float | None:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .affine_flow import FreePlayFlow
+from .affine_flow import FreePlayFlow, kinds_of
 from .continuation import Curve, CurvePoint, CurveUndefined, continue_curve, tangent
 from .gear_model import GearModel, Torsion
 from .periodic_orbit import (
@@ -42,6 +42,7 @@ SEED_SPEEDS = 9
 SEED_AMPLITUDES = (1.01, 1.05, 1.1, 1.2, 1.5, 2.0)  # x theta_fp
 MAX_BRANCHES = 6
 STATE_WEIGHT = 0.3  # of the state against the speed in the arclength (below)
+FOLD_CLEARANCE = 1e-3  # a fold within this share of theta_fp from the edge is the branch's grazing end
 SPEED_STEP = 1e-6  # relative, of the central difference in speed
 
 
@@ -58,6 +59,7 @@ class _Scaled:
     def __init__(self, model: GearModel, state_scale: np.ndarray, speed_scale: float) -> None:
         self.model, self.state_scale, self.speed_scale = model, state_scale, speed_scale
         self.gap = model.params.theta_fp
+        self.kinds = kinds_of(model)
 
     def x(self, orbit: PeriodicOrbit) -> np.ndarray:
         return np.append(orbit.start[FREE] / self.state_scale, orbit.speed / self.speed_scale)
@@ -69,7 +71,7 @@ class _Scaled:
         if not speed > 0:
             raise CurveUndefined("speed must stay > 0")
         try:
-            return residual(FreePlayFlow(self.model, speed), free)
+            return residual(FreePlayFlow(self.model, speed, self.kinds), free)
         except (NoReturn, ValueError) as exc:
             raise CurveUndefined(str(exc)) from None
 
@@ -171,7 +173,11 @@ def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, ma
     branch = LcoBranch()
     pieces = [_orbit(p.payload) for p in reversed(backward.points)] + [_orbit(p.payload) for p in ahead.points[1:]]
     branch.orbits = _clip(model, pieces, low, high)
-    branch.folds = [_orbit(f.payload) for f in backward.folds + ahead.folds]
+    # a turn of the speed where the cycle has shrunk onto the edge is the branch's end (the corrector
+    # crawls there and the tangent flips), not a saddle-node of two cycles
+    gap = model.params.theta_fp
+    folds = [_orbit(f.payload) for f in backward.folds + ahead.folds]
+    branch.folds = [f for f in folds if f.theta_amplitude > (1 + FOLD_CLEARANCE) * gap]
     for curve, orbit in ((backward, branch.orbits[0]), (ahead, branch.orbits[-1])):
         branch.ends.append((orbit.speed, _end_reason(model, curve, orbit, low, high)))
     return branch

@@ -99,6 +99,11 @@ def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--speeds-kmh {low:g}:{high:g}: no free-play limit cycle found in that range "
                          f"(stability boundaries of the in-gap system up to {high:g} km/h: {where})")
     orbits = [(i, o) for i, b in enumerate(branches) for o in b.orbits]
+    folds: list = []  # two seeds can reach one fold when a branch spends its points before joining the other
+    for fold in (f for b in branches for f in b.folds):
+        if not any(abs(fold.speed - g.speed) <= 1e-6 * g.speed and abs(fold.theta_amplitude - g.theta_amplitude)
+                   <= 1e-6 * g.theta_amplitude for g in folds):
+            folds.append(fold)
     result: dict[str, Any] = {
         "theta_fp_rad": gap,
         "speeds_kmh": [o.speed / KMH for _, o in orbits],
@@ -110,8 +115,8 @@ def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
         "branch": [i for i, _ in orbits],
         "symmetric": [o.symmetric for _, o in orbits],
         "switches_per_period": [o.segments for _, o in orbits],
-        "folds_kmh": [f.speed / KMH for b in branches for f in b.folds],
-        "fold_amplitude_over_fp": [f.theta_amplitude / gap for b in branches for f in b.folds],
+        "folds_kmh": [f.speed / KMH for f in folds],
+        "fold_amplitude_over_fp": [f.theta_amplitude / gap for f in folds],
         "ends": [f"branch {i}: {speed / KMH:.6g} km/h, {why}" for i, b in enumerate(branches) for speed, why in b.ends],
         "equilibrium_stable": [equilibrium_stable(model, o.speed) for _, o in orbits],
         "in_gap_stability_boundaries_kmh": boundaries,
