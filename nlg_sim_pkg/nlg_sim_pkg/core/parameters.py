@@ -287,6 +287,11 @@ def resolve(document: Any, source: str = "<mapping>") -> ParameterSet:
 
 def load(path: str | Path) -> ParameterSet:
     """Read, validate and resolve a parameter file; every failure is a one-line ParameterError."""
+    return resolve(read_document(path), source=str(path))
+
+
+def read_document(path: str | Path) -> Any:
+    """The parsed (not yet validated) parameter file; a read or YAML failure is a one-line ParameterError."""
     file = Path(path)
     try:
         text = file.read_text(encoding="utf-8")
@@ -298,4 +303,4 @@ def load(path: str | Path) -> ParameterSet:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
         raise ParameterError(f"{file}:{where} is not valid YAML") from None
-    return resolve(document, source=str(file))
+    return document

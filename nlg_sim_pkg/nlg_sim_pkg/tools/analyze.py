@@ -20,7 +20,9 @@ from ..config_files import config_file
 from ..core import parameters
 from ..core.describing_function import limit_cycle
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
+from ..core.hopf_curve import hopf_curves
 from ..core.lco_branch import equilibrium_stable, lco_branches
+from ..core.parameter_axis import ParameterAxis
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_class
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
@@ -127,6 +129,36 @@ def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
         described = np.array([np.nan if e is None else e.yaw_amplitude / gap for e in estimates])
         plots.lco_branch(result, speeds, described, Path(args.png),
                          f"free-play limit cycles, no runway (θ_fp = {gap * 1e3:g} mrad)")
+    return result
+
+
+def cmd_stability_map(args: argparse.Namespace) -> dict[str, Any]:
+    source = args.config or config_file("baseline.yaml")
+    axis = ParameterAxis(parameters.read_document(source), args.y, str(source))
+    low, high = args.y_range if args.y_range is not None else (0.5 * axis.nominal, 1.5 * axis.nominal)
+    if not low < high:
+        raise UsageError(f"--y-range needs LOW < HIGH (default: 0.5-1.5 x the nominal {args.y} = {axis.nominal:g}, "
+                         "give --y-range for a nominal of 0)")
+    axis.check(low), axis.check(high)
+    # the linear model's own Hopf curve, or for free play the in-gap system's: where its cycles start
+    torsion = Torsion.LINEAR if args.model == "linear" else Torsion.IN_GAP
+    speeds = (args.speeds_kmh[0] * KMH, args.speeds_kmh[1] * KMH)
+    curves = hopf_curves(lambda v: GearModel(axis.gear(v), wheels=args.wheels, torsion=torsion), speeds, (low, high),
+                         max_points=args.points)
+    result: dict[str, Any] = {
+        "x": "speed", "y": args.y, "y_unit": axis.unit, "y_nominal": axis.nominal, "y_range": [low, high],
+        "model": args.model,
+        "curve": "linear Hopf (critical shimmy speed)" if args.model == "linear" else
+                 "cycle onset: Hopf curve of the in-gap system (cycles are born at theta_fp there)",
+        # flat arrays in continuation order, `curve_index` telling the curves apart
+        "speeds_kmh": [p.speed / KMH for c in curves for p in c.points],
+        "values": [p.value for c in curves for p in c.points],
+        "frequencies_hz": [p.frequency for c in curves for p in c.points],
+        "curve_index": [i for i, c in enumerate(curves) for _ in c.points],
+        "ends": [f"curve {i}: {end}" for i, c in enumerate(curves) for end in c.ends],
+    }
+    if args.png:
+        plots.stability_map(result, Path(args.png))
     return result
 
 
@@ -337,6 +369,16 @@ def build_parser() -> argparse.ArgumentParser:
                         "1.01-2 theta_fp)")
     p.add_argument("--points", type=cli_types.whole, default=100, help="most points a branch has")
     p.add_argument("--png", help="bifurcation diagram with the describing-function curve")
+    p = add("stability-map", cmd_stability_map,
+            "two-parameter stability map: the Hopf curve in (speed, PARAM), continued by pseudo-arclength")
+    p.add_argument("--x", choices=["speed"], default="speed", help="the first axis (speed)")
+    p.add_argument("--y", required=True, help="a gear key of the config (C_Sh, Omega, gamma, L_cg, theta_fp, N, ...)")
+    p.add_argument("--y-range", type=cli_types.value_span, default=None,
+                   help="LOW:HIGH in the key's unit (default 0.5-1.5 x nominal)")
+    p.add_argument("--speeds-kmh", type=cli_types.speed_window, default=[0.0, 600.0], help="LOW:HIGH km/h")
+    p.add_argument("--model", choices=["linear", "free-play"], default="linear")
+    p.add_argument("--points", type=cli_types.whole, default=200, help="most points a curve has")
+    p.add_argument("--png", help="the map")
     p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)
     speed.add_argument("--speed-kmh", type=cli_types.finite, help="constant speed")

@@ -73,15 +73,35 @@ def range_spec(text: str) -> list[float]:
     return [low, high, count]
 
 
-def speed_span(text: str) -> list[float]:
-    """LOW_KMH:HIGH_KMH with 0 < LOW < HIGH."""
+def _span(text: str, what: str) -> list[float]:
     parts = text.split(":")
     if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"speed range is LOW_KMH:HIGH_KMH, got {text!r}")
+        raise argparse.ArgumentTypeError(f"{what} is LOW:HIGH, got {text!r}")
     low, high = (finite(p) for p in parts)
-    if not 0 < low < high:
+    if not low < high:
+        raise argparse.ArgumentTypeError(f"{what} needs LOW < HIGH, got {text!r}")
+    return [low, high]
+
+
+def speed_span(text: str) -> list[float]:
+    """LOW_KMH:HIGH_KMH with 0 < LOW < HIGH."""
+    low, high = _span(text, "speed range")
+    if not low > 0:
         raise argparse.ArgumentTypeError(f"speed range needs 0 < LOW < HIGH km/h, got {text!r}")
     return [low, high]
+
+
+def speed_window(text: str) -> list[float]:
+    """LOW_KMH:HIGH_KMH with 0 <= LOW < HIGH."""
+    low, high = _span(text, "speed range")
+    if low < 0:
+        raise argparse.ArgumentTypeError(f"speed range needs 0 <= LOW < HIGH km/h, got {text!r}")
+    return [low, high]
+
+
+def value_span(text: str) -> list[float]:
+    """LOW:HIGH of a parameter, finite, LOW < HIGH (its own range is the parameter's rule)."""
+    return _span(text, "range")
 
 
 def whole(text: str) -> int:

@@ -168,3 +168,28 @@ def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def stability_map(result: dict, path: Path) -> None:
+    """Hopf curves in the (speed, parameter) plane, frequency along them, the nominal value marked."""
+    fig, ax = plt.subplots(figsize=(8, 5))
+    index = np.array(result["curve_index"], dtype=int)
+    speeds, values = np.array(result["speeds_kmh"]), np.array(result["values"])
+    frequencies = np.array(result["frequencies_hz"])
+    for i in np.unique(index):
+        on = index == i
+        points = ax.scatter(speeds[on], values[on], c=frequencies[on], s=6, cmap="viridis",
+                            vmin=frequencies.min(), vmax=frequencies.max())
+        ax.plot(speeds[on], values[on], color="k", lw=0.8, label=result["curve"] if i == 0 else None)
+        if i == 0:
+            fig.colorbar(points, ax=ax, label="frequency on the curve [Hz]")
+    ax.axhline(result["y_nominal"], color="r", ls="--", lw=0.8, label=f"nominal {result['y']} = {result['y_nominal']:g}")
+    ax.set_xlabel("V [km/h]")
+    ax.set_ylabel(f"{result['y']} [{result['y_unit']}]")
+    ax.set_ylim(*result["y_range"])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"stability map, {result['model']} model", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
