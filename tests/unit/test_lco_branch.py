@@ -65,7 +65,8 @@ def test_coexisting_attractors_at_183_kmh_with_5_percent_torsional_damping(analy
     [
         (["--start-amplitude", "4e-4"], "--start-amplitude 0.0004 rad is inside the free-play gap (theta_fp = 0.0005 rad)"),
         (["--speeds-kmh", "5:9"], "--speeds-kmh 5:9: no free-play limit cycle found in that range"),
-        (["--speeds-kmh", "90:40"], "speed range needs 0 < LOW < HIGH km/h"),
+        (["--speeds-kmh", "90:40"], "speed range needs LOW < HIGH, got '90:40'"),
+        (["--speeds-kmh", "0:40"], "speed range needs 0 < LOW < HIGH km/h"),
         (["--points", "1"], "expected a whole number >= 2"),
     ],
 )

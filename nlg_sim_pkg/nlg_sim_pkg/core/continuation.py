@@ -7,7 +7,8 @@ which stays regular through folds of the last coordinate (the parameter), where 
 the parameter itself would stop. The new tangent solves [J; t_k^T] t = (0, 1) (its orientation
 follows t_k), normalised.
 
-Choices: the step grows by 1.5 after a corrector that converged in at most GOOD_ITERATIONS steps and
+Choices: a corrector whose third or later correction is not below half the one before gives up (Newton
+near a regular solution converges much faster; a smaller step is cheaper than waiting); the step grows by 1.5 after a corrector that converged in at most GOOD_ITERATIONS steps and
 halves after a failure, within [min_step, max_step]; a point counts as converged when the Newton
 correction is below `tolerance` (the caller scales x so that one unit is meaningful in every
 coordinate). A fold is where the parameter component of the tangent changes sign between two
@@ -65,6 +66,7 @@ def correct(system: System, start: np.ndarray, direction: np.ndarray, step: floa
             ) -> tuple[CurvePoint, int] | None:
     """Newton on F = 0 and direction . (x - start) = step from the predictor; None if it fails."""
     x = start + step * direction
+    previous = np.inf
     for iteration in range(1, NEWTON_ITERATIONS + 1):
         try:
             residual, jacobian, payload = system(x)
@@ -82,6 +84,10 @@ def correct(system: System, start: np.ndarray, direction: np.ndarray, step: floa
             # x is the solution to within the correction (Newton converges quadratically): keep the
             # point where F and J were evaluated rather than pay one more evaluation
             return CurvePoint(x=x, tangent=tangent(jacobian, direction), payload=payload), iteration
+        size = float(np.max(np.abs(delta)))
+        if iteration >= 3 and size > 0.5 * previous:
+            return None  # not converging (Newton near a solution at least halves the correction): a smaller step
+        previous = size
         x = x + delta
     return None
 

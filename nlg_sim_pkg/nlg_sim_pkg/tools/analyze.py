@@ -21,7 +21,7 @@ from ..core import parameters
 from ..core.describing_function import limit_cycle
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
 from ..core.hopf_curve import hopf_curves
-from ..core.lco_branch import equilibrium_stable, lco_branches
+from ..core.lco_branch import lco_branches
 from ..core.parameter_axis import ParameterAxis
 from ..core.runway import RUNWAY_CLASSES, RunwayRealisation, SpeedRamp, psd_for_class
 from ..core.scenario import Scenario
@@ -29,6 +29,7 @@ from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
 from . import cli_types, plots
+from .lco_summary import branch_summary, describing_curve
 
 KMH = 1.0 / 3.6  # m/s per km/h
 
@@ -94,39 +95,15 @@ def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
                          f"(theta_fp = {gap:g} rad): a cycle must reach contact")
     starts = None if args.start_amplitude is None else (args.start_amplitude,)
     branches = lco_branches(model, low * KMH, high * KMH, start_amplitudes=starts, max_points=args.points)
-    in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP)
-    boundaries = [c.speed_kmh for c in critical_speeds(in_gap, max_speed=high * KMH)]
     if not branches:
+        in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP)
+        boundaries = [c.speed_kmh for c in critical_speeds(in_gap, max_speed=high * KMH)]
         where = ", ".join(f"{b:.4g}" for b in boundaries) or "none"
         raise UsageError(f"--speeds-kmh {low:g}:{high:g}: no free-play limit cycle found in that range "
                          f"(stability boundaries of the in-gap system up to {high:g} km/h: {where})")
-    orbits = [(i, o) for i, b in enumerate(branches) for o in b.orbits]
-    folds: list = []  # two seeds can reach one fold when a branch spends its points before joining the other
-    for fold in (f for b in branches for f in b.folds):
-        if not any(abs(fold.speed - g.speed) <= 1e-6 * g.speed and abs(fold.theta_amplitude - g.theta_amplitude)
-                   <= 1e-6 * g.theta_amplitude for g in folds):
-            folds.append(fold)
-    result: dict[str, Any] = {
-        "theta_fp_rad": gap,
-        "speeds_kmh": [o.speed / KMH for _, o in orbits],
-        "theta_amplitude": [o.theta_amplitude for _, o in orbits],
-        "theta_amplitude_over_fp": [o.theta_amplitude / gap for _, o in orbits],
-        "period_s": [o.period for _, o in orbits],
-        "stable": [o.stable for _, o in orbits],
-        "max_floquet_modulus": [o.max_floquet_modulus for _, o in orbits],
-        "branch": [i for i, _ in orbits],
-        "symmetric": [o.symmetric for _, o in orbits],
-        "switches_per_period": [o.segments for _, o in orbits],
-        "folds_kmh": [f.speed / KMH for f in folds],
-        "fold_amplitude_over_fp": [f.theta_amplitude / gap for f in folds],
-        "ends": [f"branch {i}: {speed / KMH:.6g} km/h, {why}" for i, b in enumerate(branches) for speed, why in b.ends],
-        "equilibrium_stable": [equilibrium_stable(model, o.speed) for _, o in orbits],
-        "in_gap_stability_boundaries_kmh": boundaries,
-    }
+    result = branch_summary(model, branches, high)
     if args.png:
-        speeds = np.linspace(low, high, 25)  # the estimate is smooth in speed; 25 points draw it
-        estimates = [limit_cycle(model, v * KMH) for v in speeds]
-        described = np.array([np.nan if e is None else e.yaw_amplitude / gap for e in estimates])
+        speeds, described = describing_curve(model, low, high)
         plots.lco_branch(result, speeds, described, Path(args.png),
                          f"free-play limit cycles, no runway (θ_fp = {gap * 1e3:g} mrad)")
     return result

@@ -133,9 +133,10 @@ def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, 
 
 
 def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np.ndarray, path: Path,
-               title: str) -> None:
+               title: str, marks: dict[str, float] | None = None) -> None:
     """Bifurcation diagram: cycle amplitude against speed (stable solid, unstable dashed), folds, the
-    equilibrium's stability, the describing-function estimate; max Floquet modulus below."""
+    equilibrium's stability, the describing-function estimate; max Floquet modulus below. marks:
+    labelled speeds [km/h] drawn as vertical lines (e.g. the paper's)."""
     fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(9, 7), gridspec_kw={"height_ratios": [3, 1]})
     speeds, amplitude = np.array(result["speeds_kmh"]), np.array(result["theta_amplitude_over_fp"])
     stable, branch = np.array(result["stable"]), np.array(result["branch"])
@@ -156,6 +157,9 @@ def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np
     a.plot(speeds[order], np.where(equilibrium[order], np.nan, 0.0), "k:", lw=2, label="rest, unstable")
     for boundary in result["in_gap_stability_boundaries_kmh"]:
         a.axvline(boundary, color="k", ls="--", lw=0.6)
+    for n, (label, speed) in enumerate((marks or {}).items()):
+        for axis in (a, b):
+            axis.axvline(speed, color=f"C{n + 3}", ls="-.", lw=1.0, label=label if axis is a else None)
     a.axhline(1.0, color="0.6", lw=0.6)
     a.set_ylabel("max |θ| / θ_fp")
     a.grid(alpha=0.3)

@@ -18,6 +18,7 @@ from scipy.optimize import brentq
 
 from ..core import parameters
 from ..core.gear_model import Equations, GearModel, Torsion
+from ..core.lco_branch import lco_branches
 from ..core.parameters import GearParameters, ParameterSet
 from ..core.runway import RunwayRealisation, SpeedRamp, psd_for_class
 from ..core.scenario import Scenario
@@ -25,6 +26,7 @@ from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
 from . import plots
+from .lco_summary import branch_summary, describing_curve
 
 KMH = 1 / 3.6
 TARGET_VCR_KMH = 280.0
@@ -154,11 +156,23 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
         "Inside the gap only the tyre restores the swivel; with Table 1's tyre that is unstable almost at once. "
         "The paper's 60 km/h would need a stiffer in-gap system than Table 1 gives.",
     ))
+    # the same free-play model by exact continuation of its cycles (lco-branch), the paper's speeds marked
+    free_play = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    branches = lco_branches(free_play, 5.0 * KMH, 300.0 * KMH, max_points=40 if quick else 100,
+                            start_amplitudes=(1.2 * gear.theta_fp,) if quick else None)
+    summary = branch_summary(free_play, branches, 300.0)
+    df_speeds, df_amplitude = describing_curve(free_play, 5.0, 300.0, count=10 if quick else 25)
+    plots.lco_branch(summary, df_speeds, df_amplitude, img / "repro_bifurcation.png",
+                     "free-play limit cycles by exact continuation, no runway (bifurcation diagram)",
+                     marks={"paper: free-play onset 60 km/h": 60.0, "paper: divergence 183 km/h": 183.0})
+    stable = [a for a, s in zip(summary["theta_amplitude_over_fp"], summary["stable"]) if s]
     divergent = cycles["speeds_kmh"][cycles["diverged"]]
     claims.append(Claim(
         "Free play: divergence near 183 km/h", "183 km/h",
         (f"divergence at {divergent[0]:.0f} km/h" if divergent.size else
-         f"no divergence up to {speeds[-1]:.0f} km/h: oscillations stay bounded"),
+         f"no divergence up to {speeds[-1]:.0f} km/h: oscillations stay bounded")
+        + (f"; the exact cycle branch (bifurcation diagram) stays at {min(stable):.3g}-{max(stable):.3g} θ_fp, "
+           f"{len(summary['folds_kmh'])} fold(s) to 300 km/h" if stable else ""),
         "not reproduced" if not divergent.size else "differs",
         "Large oscillations see the full torsional spring, and the engaged (linear) system is stable to 600 km/h, "
         "so the free-play oscillation is self-limiting.",
@@ -223,6 +237,7 @@ def render(claims: list[Claim], ps: ParameterSet, c1: float, quick: bool) -> str
         "",
         "Figures: ![Fig. 12 analogue](img/repro_fig12.png)",
         "![Fig. 17 analogue](img/repro_fig17.png)",
+        "![Bifurcation diagram of the free-play cycles](img/repro_bifurcation.png)",
         "![Fig. 13 analogue](img/repro_fig13.png)",
         "![Fig. 16 analogue](img/repro_fig16.png)",
         "",
