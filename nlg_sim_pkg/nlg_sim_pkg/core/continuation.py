@@ -93,9 +93,11 @@ def correct(system: System, start: np.ndarray, direction: np.ndarray, step: floa
 
 
 def continue_curve(system: System, first: CurvePoint, step: float, max_points: int, inside: Callable[[np.ndarray], bool],
-                   min_step: float | None = None, max_step: float | None = None, tolerance: float = 1e-9) -> Curve:
-    """Points from `first` along its tangent until max_points, leaving `inside`, or the corrector failing
-    at min_step. `first.tangent` sets the direction."""
+                   min_step: float | None = None, max_step: float | None = None, tolerance: float = 1e-9,
+                   stop: Callable[[CurvePoint], str | None] | None = None) -> Curve:
+    """Points from `first` along its tangent until max_points, leaving `inside`, `stop` giving a reason
+    (e.g. the curve joins one found before), or the corrector failing at min_step. `first.tangent`
+    sets the direction."""
     min_step = step / 1024 if min_step is None else min_step
     max_step = 4 * step if max_step is None else max_step
     curve = Curve(points=[first])
@@ -116,6 +118,10 @@ def continue_curve(system: System, first: CurvePoint, step: float, max_points: i
         curve.points.append(point)
         if not inside(point.x):
             curve.end = "left the range"
+            return curve
+        reason = stop(point) if stop is not None else None
+        if reason:
+            curve.end = reason
             return curve
         current = point
         if iterations <= GOOD_ITERATIONS:

@@ -54,10 +54,21 @@ def amplitude_for_gain(gain: float, gap: float, stiffness: float) -> float:
                   rtol=1e-13)
 
 
-def least_damped_mode(model: GearModel, speed: float, stiffness: float) -> tuple[complex, np.ndarray]:
+def stiffness_family(model: GearModel, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """(A_gap, f) with A(K) = A_gap - K f e_theta^T the state matrix of the gear with a torsion spring K
+    (K_theta enters only the theta column of the theta row of K: f = E[:, 1], the strut-torque column)."""
     p = model.params
-    linear = GearModel(p.with_changes(K_theta=stiffness), model.wheels, Torsion.LINEAR, model.equations)
-    values, vectors = np.linalg.eig(linear.first_order(speed).state_matrix)
+    system = GearModel(p, model.wheels, Torsion.IN_GAP, model.equations).first_order(speed)
+    return system.state_matrix, system.force_matrix[:, 1]
+
+
+def least_damped_mode(model: GearModel, speed: float, stiffness: float,
+                      family: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[complex, np.ndarray]:
+    """The eigenvalue of largest real part (and its vector) of the gear with K_theta = stiffness."""
+    a, f = stiffness_family(model, speed) if family is None else family
+    matrix = a.copy()
+    matrix[:, THETA] -= stiffness * f
+    values, vectors = np.linalg.eig(matrix)
     top = int(np.argmax(values.real))
     return values[top], vectors[:, top]
 
@@ -69,9 +80,10 @@ def limit_cycle(model: GearModel, speed: float, samples: int = 200) -> LimitCycl
         raise ValueError("limit_cycle needs the free-play torsion model")
     p = model.params
     full = p.K_theta
+    family = stiffness_family(model, speed)
 
     def growth(ratio: float) -> float:
-        return float(least_damped_mode(model, speed, ratio * full)[0].real)
+        return float(least_damped_mode(model, speed, ratio * full, family)[0].real)
 
     ratios = np.geomspace(1e-6, 1.0, samples)
     rates = np.array([growth(r) for r in ratios])
@@ -80,7 +92,7 @@ def limit_cycle(model: GearModel, speed: float, samples: int = 200) -> LimitCycl
     falls = np.flatnonzero((rates[:-1] > 0) & (rates[1:] <= 0))
     lo, hi = ratios[falls[-1]], ratios[falls[-1] + 1]  # the last fall: beyond it every larger swing decays
     ratio = brentq(growth, lo, hi, xtol=1e-14, rtol=1e-12)
-    value, vector = least_damped_mode(model, speed, ratio * full)
+    value, vector = least_damped_mode(model, speed, ratio * full, family)
     amplitude = amplitude_for_gain(ratio * full, p.theta_fp, full)
     acceleration = abs(value * vector[Y_DOT]) / abs(vector[THETA]) * amplitude  # y'' = lambda * y' of the mode
     return LimitCycleEstimate(speed=speed, yaw_amplitude=amplitude, frequency=abs(value.imag) / (2 * math.pi),

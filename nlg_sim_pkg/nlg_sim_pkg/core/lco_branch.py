@@ -3,7 +3,7 @@
 The unknowns of continuation.py are x = (z0_free / state_scale, V / speed_scale): the 7 free
 coordinates of the cycle's section point (periodic_orbit.py) in units of the first cycle's size in
 each coordinate, and the speed in units of the requested range, so that a step of 1/60 moves
-about 1/60 of the range in speed or of the cycle in state. F(x) = (P(z0) - z0)_free / state_scale;
+about 1/60 of the range in speed or about 1/20 of the cycle in state (STATE_WEIGHT). F(x) = (P(z0) - z0)_free / state_scale;
 its state columns are the exact DP - I, its speed column a central difference of P (relative step
 1e-6: truncation and rounding both near 1e-10 of the map).
 
@@ -43,6 +43,7 @@ SEED_AMPLITUDES = (1.01, 1.05, 1.1, 1.2, 1.5, 2.0)  # x theta_fp
 MAX_BRANCHES = 6
 STATE_WEIGHT = 0.3  # of the state against the speed in the arclength (below)
 FOLD_CLEARANCE = 1e-3  # a fold within this share of theta_fp from the edge is the branch's grazing end
+JOIN_TOLERANCE = 1e-3  # relative amplitude within which a point is checked for lying on an earlier branch
 SPEED_STEP = 1e-6  # relative, of the central difference in speed
 
 
@@ -97,6 +98,21 @@ def orbit_size(model: GearModel, orbit: PeriodicOrbit, samples: int = 16) -> np.
     return np.maximum(size, 1e-9 * size.max())
 
 
+def _joins(model: GearModel, orbit: PeriodicOrbit, branches: list[LcoBranch]) -> str | None:
+    """A reason to stop when the cycle is on a branch found before: its amplitude within JOIN_TOLERANCE of
+    that branch's (interpolated) at this speed, confirmed by shooting (_on_branch)."""
+    for index, branch in enumerate(branches):
+        for a, b in zip(branch.orbits[:-1], branch.orbits[1:]):
+            lo, hi = sorted((a.speed, b.speed))
+            if lo <= orbit.speed <= hi and hi > lo:
+                w = (orbit.speed - a.speed) / (b.speed - a.speed)
+                amplitude = a.theta_amplitude + w * (b.theta_amplitude - a.theta_amplitude)
+                if abs(amplitude - orbit.theta_amplitude) <= JOIN_TOLERANCE * orbit.theta_amplitude and \
+                        _on_branch(model, orbit, [branch]):
+                    return f"joins branch {index}"
+    return None
+
+
 def _on_branch(model: GearModel, orbit: PeriodicOrbit, branches: list[LcoBranch]) -> bool:
     """Whether the cycle lies on a branch already found: shooting at its speed from the branch's state
     there (interpolated between the two points around it) lands on the same cycle."""
@@ -149,17 +165,18 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
                 continue
             here.append(orbit.theta_amplitude)
             if not _on_branch(model, orbit, branches):
-                branches.append(_continue(model, orbit, low, high, max_points))
+                branches.append(_continue(model, orbit, low, high, max_points, branches))
     return branches
 
 
-def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, max_points: int) -> LcoBranch:
-    """Continue one cycle both ways in speed within [low, high]."""
+def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, max_points: int,
+              found: list[LcoBranch]) -> LcoBranch:
+    """Continue one cycle both ways in speed within [low, high], stopping where it joins a branch in `found`."""
     scale = orbit_size(model, seed) / STATE_WEIGHT
     system = _Scaled(model, scale, high - low)
     _, jacobian, payload = system(system.x(seed))
     forward = tangent(jacobian)
-    step = 1.5 / max_points
+    step = 1.0 / max_points  # the range in about max_points steps where the branch runs along the speed
 
     def inside(x: np.ndarray) -> bool:
         return low <= x[-1] * system.speed_scale <= high
@@ -168,7 +185,8 @@ def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, ma
     for direction in (-forward, forward):
         first = CurvePoint(x=system.x(seed), tangent=direction, payload=payload)
         budget = max_points // 2 if not halves else max_points + 1 - len(halves[0].points)
-        halves.append(continue_curve(system, first, step, max(budget, 2), inside, max_step=16 * step))
+        halves.append(continue_curve(system, first, step, max(budget, 2), inside, max_step=2 * step,
+                                     stop=lambda point: _joins(model, _orbit(point.payload), found)))
     backward, ahead = halves
     branch = LcoBranch()
     pieces = [_orbit(p.payload) for p in reversed(backward.points)] + [_orbit(p.payload) for p in ahead.points[1:]]
@@ -215,6 +233,8 @@ def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float
         return "range bound"
     if curve.end.endswith("points"):
         return "point budget spent"
+    if curve.end.startswith("joins"):
+        return curve.end
     gap = model.params.theta_fp
     in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP, model.equations)
     boundaries = [c.speed for c in critical_speeds(in_gap, max_speed=max(high, orbit.speed) * 1.2)]

@@ -158,7 +158,7 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
     ))
     # the same free-play model by exact continuation of its cycles (lco-branch), the paper's speeds marked
     free_play = GearModel(gear, torsion=Torsion.FREE_PLAY)
-    branches = lco_branches(free_play, 5.0 * KMH, 300.0 * KMH, max_points=40 if quick else 100,
+    branches = lco_branches(free_play, 5.0 * KMH, 300.0 * KMH, max_points=24 if quick else 100,
                             start_amplitudes=(1.2 * gear.theta_fp,) if quick else None)
     summary = branch_summary(free_play, branches, 300.0)
     df_speeds, df_amplitude = describing_curve(free_play, 5.0, 300.0, count=10 if quick else 25)
