@@ -16,7 +16,8 @@ from nlg_sim_pkg.core.stability import critical_speeds
                          [("Omega", "0.5:3", "linear", Torsion.LINEAR), ("zeta_theta", "0:0.1", "free-play", Torsion.IN_GAP)])
 def test_a_point_of_the_hopf_curve_is_a_critical_speed_at_its_parameter_value(analyze, key: str, window: str,
                                                                               model: str, torsion: Torsion) -> None:
-    result = analyze("stability-map", "--y", key, "--y-range", window, "--model", model, "--points", "100", "--json")
+    result = analyze("stability-map", "--y", key, "--y-range", window, "--model", model, "--points", "100", "--json",
+                     *(["--skip-folds"] if model == "free-play" else []))
     assert result.code == 0, result.err
     data = result.json()
     count = len(data["speeds_kmh"])

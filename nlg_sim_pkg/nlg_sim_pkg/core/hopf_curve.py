@@ -90,7 +90,7 @@ def hopf_curves(model_at: Callable[[float], GearModel], speeds: tuple[float, flo
     if not (0 <= v_lo < v_hi and p_lo < p_hi):
         raise ValueError(f"a map needs LOW < HIGH on both axes, got speeds [{v_lo * 3.6:g}, {v_hi * 3.6:g}] km/h, "
                          f"values [{p_lo:g}, {p_hi:g}]")
-    step = 1.5 / max_points
+    step = 1.0 / max_points  # the window in about max_points steps along an axis
 
     def inside(x: np.ndarray) -> bool:
         return v_lo <= x[0] * v_span <= v_hi and p_lo <= x[1] * p_span <= p_hi
@@ -111,7 +111,7 @@ def hopf_curves(model_at: Callable[[float], GearModel], speeds: tuple[float, flo
             for direction in (-forward, forward):
                 system.mode = mode
                 first = CurvePoint(x=x0, tangent=direction, payload=point)
-                halves.append(continue_curve(system, first, step, max_points // 2, inside, max_step=8 * step,
+                halves.append(continue_curve(system, first, step, max_points // 2, inside, max_step=2 * step,
                                              tolerance=1e-10))
             back, ahead = halves
             points = [p.payload for p in reversed(back.points)] + [p.payload for p in ahead.points[1:]]

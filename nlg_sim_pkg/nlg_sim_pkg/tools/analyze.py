@@ -19,6 +19,7 @@ from scipy.signal import welch
 from ..config_files import config_file
 from ..core import parameters
 from ..core.describing_function import limit_cycle
+from ..core.fold_curve import fold_curves
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
 from ..core.hopf_curve import hopf_curves
 from ..core.lco_branch import lco_branches
@@ -134,6 +135,17 @@ def cmd_stability_map(args: argparse.Namespace) -> dict[str, Any]:
         "curve_index": [i for i, c in enumerate(curves) for _ in c.points],
         "ends": [f"curve {i}: {end}" for i, c in enumerate(curves) for end in c.ends],
     }
+    if args.model == "free-play" and not args.skip_folds:  # the saddle-nodes of the cycles, continued from the folds of a few branches
+        folds = fold_curves(lambda v: GearModel(axis.gear(v), wheels=args.wheels, torsion=Torsion.FREE_PLAY),
+                            (speeds[0], speeds[1]), (low, high), max_points=args.points)
+        gap_of = {id(c): axis.gear(c.points[0].value).theta_fp for c in folds if c.points}
+        result.update({
+            "fold_speeds_kmh": [p.speed / KMH for c in folds for p in c.points],
+            "fold_values": [p.value for c in folds for p in c.points],
+            "fold_amplitude_over_fp": [p.theta_amplitude / gap_of[id(c)] for c in folds for p in c.points],
+            "fold_curve_index": [i for i, c in enumerate(folds) for _ in c.points],
+            "fold_ends": [f"fold curve {i}: {end}" for i, c in enumerate(folds) for end in c.ends],
+        })
     if args.png:
         plots.stability_map(result, Path(args.png))
     return result
@@ -347,7 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=cli_types.whole, default=100, help="most points a branch has")
     p.add_argument("--png", help="bifurcation diagram with the describing-function curve")
     p = add("stability-map", cmd_stability_map,
-            "two-parameter stability map: the Hopf curve in (speed, PARAM), continued by pseudo-arclength")
+            "two-parameter stability map: the Hopf curve in (speed, PARAM), continued by pseudo-arclength; for "
+            "free play the cycles' onset (in-gap Hopf) and fold curves")
     p.add_argument("--x", choices=["speed"], default="speed", help="the first axis (speed)")
     p.add_argument("--y", required=True, help="a gear key of the config (C_Sh, Omega, gamma, L_cg, theta_fp, N, ...)")
     p.add_argument("--y-range", type=cli_types.value_span, default=None,
@@ -355,6 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speeds-kmh", type=cli_types.speed_window, default=[0.0, 600.0], help="LOW:HIGH km/h")
     p.add_argument("--model", choices=["linear", "free-play"], default="linear")
     p.add_argument("--points", type=cli_types.whole, default=200, help="most points a curve has")
+    p.add_argument("--skip-folds", action="store_true",
+                   help="free play: only the onset curve (the fold curves cost three lco-branch runs to seed)")
     p.add_argument("--png", help="the map")
     p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)

@@ -187,6 +187,12 @@ def stability_map(result: dict, path: Path) -> None:
         ax.plot(speeds[on], values[on], color="k", lw=0.8, label=result["curve"] if i == 0 else None)
         if i == 0:
             fig.colorbar(points, ax=ax, label="frequency on the curve [Hz]")
+    if result.get("fold_speeds_kmh"):
+        fold_index = np.array(result["fold_curve_index"], dtype=int)
+        fold_v, fold_p = np.array(result["fold_speeds_kmh"]), np.array(result["fold_values"])
+        for i in np.unique(fold_index):
+            on = fold_index == i
+            ax.plot(fold_v[on], fold_p[on], color="C3", lw=1.6, label="fold of cycles" if i == 0 else None)
     ax.axhline(result["y_nominal"], color="r", ls="--", lw=0.8, label=f"nominal {result['y']} = {result['y_nominal']:g}")
     ax.set_xlabel("V [km/h]")
     ax.set_ylabel(f"{result['y']} [{result['y_unit']}]")
