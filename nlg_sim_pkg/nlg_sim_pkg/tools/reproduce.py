@@ -171,8 +171,8 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
         "Free play: divergence near 183 km/h", "183 km/h",
         (f"divergence at {divergent[0]:.0f} km/h" if divergent.size else
          f"no divergence up to {speeds[-1]:.0f} km/h: oscillations stay bounded")
-        + (f"; the exact cycle branch (bifurcation diagram) stays at {min(stable):.3g}-{max(stable):.3g} θ_fp, "
-           f"{len(summary['folds_kmh'])} fold(s) to 300 km/h" if stable else ""),
+        + (f"; the exact continuation of the cycles (bifurcation diagram) finds stable cycles of at most "
+           f"{max(stable):.3f} θ_fp and {len(summary['folds_kmh'])} fold(s) up to 300 km/h" if stable else ""),
         "not reproduced" if not divergent.size else "differs",
         "Large oscillations see the full torsional spring, and the engaged (linear) system is stable to 600 km/h, "
         "so the free-play oscillation is self-limiting.",
