@@ -109,3 +109,23 @@ def test_fold_of_cycles_is_where_the_pair_of_cycles_appears(analyze, tmp_path: P
     for f in (0.96, 0.98, 1.0, 1.02):
         with pytest.raises(NoReturn):
             shoot(below, harmonic_guess(below, amplitude * f))
+
+
+def test_symmetric_cycle_loses_stability_at_a_branch_point_near_the_onset(gear) -> None:
+    # baseline: between the in-gap onset (10.77 km/h) and about 14.4 km/h the symmetric cycle has a real
+    # multiplier beyond +1 without a fold (a symmetry-breaking branch point)
+    from nlg_sim_pkg.core.affine_flow import FreePlayFlow
+    from nlg_sim_pkg.core.lco_branch import lco_branches
+    from nlg_sim_pkg.core.periodic_orbit import harmonic_guess, shoot
+
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    branches = lco_branches(model, 13.5 / 3.6, 15.5 / 3.6, start_amplitudes=(1.035 * gear.theta_fp,), max_points=12)
+    changes = [(speed * 3.6, kind) for b in branches for speed, kind in b.stability_changes()]
+    assert len(changes) == 1 and "through +1" in changes[0][1] and 14.0 < changes[0][0] < 15.0
+    assert all(not b.folds for b in branches)
+    # fixed-speed shooting on both sides: the symmetric cycle, a real multiplier beyond +1 below only
+    for speed_kmh, outside in ((changes[0][0] - 0.4, True), (changes[0][0] + 0.4, False)):
+        flow = FreePlayFlow(model, speed_kmh / 3.6)
+        orbit = shoot(flow, harmonic_guess(flow, 1.035 * gear.theta_fp))
+        real = [m.real for m in orbit.multipliers if abs(m.imag) < 1e-12]
+        assert orbit.symmetric and bool(max(real) > 1.0) == outside

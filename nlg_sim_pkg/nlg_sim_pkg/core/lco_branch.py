@@ -53,6 +53,42 @@ class LcoBranch:
     folds: list[PeriodicOrbit] = field(default_factory=list)
     ends: list[tuple[float, str]] = field(default_factory=list)  # (speed m/s, why)
 
+    def stability_changes(self) -> list[tuple[float, str]]:
+        """(speed m/s, kind) where a Floquet multiplier leaves or enters the unit circle between two
+        points other than at a fold: through +1 (a branch point: in this odd-symmetric model the
+        symmetry-breaking pitchfork), through -1 (period doubling), or as a complex pair (torus).
+        The speed is interpolated linearly in the largest modulus of that kind."""
+        changes = []
+        for a, b in zip(self.orbits[:-1], self.orbits[1:]):
+            if any(min(a.speed, b.speed) <= f.speed <= max(a.speed, b.speed) for f in self.folds):
+                continue
+            for kind, count in (("real multiplier through +1 (branch point)", _outside_real_positive),
+                                ("real multiplier through -1 (period doubling)", _outside_real_negative),
+                                ("complex pair leaves the unit circle (torus)", _outside_complex)):
+                (na, ma), (nb, mb) = count(a), count(b)
+                if na != nb:
+                    w = 0.5 if ma == mb else min(max((1.0 - ma) / (mb - ma), 0.0), 1.0)
+                    changes.append((a.speed + w * (b.speed - a.speed), kind))
+        return changes
+
+
+def _outside(orbit: PeriodicOrbit, keep) -> tuple[int, float]:
+    """(how many multipliers of a kind lie outside the unit circle, the largest modulus of that kind)."""
+    chosen = [m for m in orbit.multipliers if keep(m)]
+    return sum(abs(m) > 1.0 for m in chosen), max((abs(m) for m in chosen), default=0.0)
+
+
+def _outside_real_positive(orbit: PeriodicOrbit) -> tuple[int, float]:
+    return _outside(orbit, lambda m: abs(m.imag) <= 1e-9 * abs(m) and m.real > 0)
+
+
+def _outside_real_negative(orbit: PeriodicOrbit) -> tuple[int, float]:
+    return _outside(orbit, lambda m: abs(m.imag) <= 1e-9 * abs(m) and m.real < 0)
+
+
+def _outside_complex(orbit: PeriodicOrbit) -> tuple[int, float]:
+    return _outside(orbit, lambda m: abs(m.imag) > 1e-9 * abs(m))
+
 
 class _Scaled:
     """F(x) of continuation.py for the cycles of one model."""

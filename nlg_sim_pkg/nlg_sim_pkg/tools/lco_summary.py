@@ -39,6 +39,8 @@ def branch_summary(model: GearModel, branches: list[LcoBranch], high_kmh: float)
         "folds_kmh": [f.speed / KMH for f in folds],
         "fold_amplitude_over_fp": [f.theta_amplitude / gap for f in folds],
         "ends": [f"branch {i}: {speed / KMH:.6g} km/h, {why}" for i, b in enumerate(branches) for speed, why in b.ends],
+        "stability_changes": [f"branch {i}: {speed / KMH:.5g} km/h, {kind}" for i, b in enumerate(branches)
+                              for speed, kind in b.stability_changes()],
         "equilibrium_stable": [equilibrium_stable(model, o.speed) for _, o in orbits],
         "in_gap_stability_boundaries_kmh": [c.speed_kmh for c in critical_speeds(in_gap, max_speed=high_kmh * KMH)],
     }
