@@ -77,6 +77,12 @@ def test_lco_branch_refuses_bad_input_in_one_line(analyze, args: list[str], frag
     assert result.out == ""
 
 
+def test_lco_branch_without_free_play_says_so_in_one_line(analyze, tmp_path: Path) -> None:
+    result = analyze("lco-branch", "--config", str(_config(tmp_path, theta_fp=0.0)))
+    assert result.code == 2 and result.err.count("\n") == 1 and result.out == ""
+    assert "gear.theta_fp = 0 rad: without free play the gear is linear and has no limit cycles" in result.err
+
+
 def test_fold_of_cycles_is_where_the_pair_of_cycles_appears(analyze, tmp_path: Path) -> None:
     # zeta_theta = 6 %: the in-gap system is stable to 527 km/h; a stable and an unstable cycle are born together
     config = _config(tmp_path, zeta_theta=0.06)

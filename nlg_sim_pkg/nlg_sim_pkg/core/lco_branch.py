@@ -181,6 +181,9 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
     if not 0 < low < high:
         raise ValueError(f"speed range must satisfy 0 < low < high, got [{low * 3.6:g}, {high * 3.6:g}] km/h")
     gap = model.params.theta_fp
+    if not gap > 0:
+        raise ValueError(f"gear.theta_fp = {gap:g} rad: without free play the gear is linear and has no limit cycles "
+                         "(set theta_fp > 0)")
     amplitudes = tuple(a * gap for a in SEED_AMPLITUDES) if start_amplitudes is None else start_amplitudes
     for amplitude in amplitudes:
         if not amplitude > gap:
