@@ -81,3 +81,21 @@ def test_continuation_follows_a_circle_through_its_folds() -> None:
     assert [round(f.x[1], 9) for f in curve.folds] == [1.0]
     assert abs(curve.folds[0].x[0]) < 1e-9
     assert all(abs(np.hypot(*p.x) - 1) < 1e-9 for p in curve.points)
+
+
+def test_event_search_sees_a_touch_between_grid_samples() -> None:
+    # the distance to the edge dips below zero only between two samples (a grazing excursion)
+    from nlg_sim_pkg.core.affine_flow import _first_root
+
+    def distance(t: float) -> float:
+        return (t - 0.55) ** 2 - 1e-6
+
+    def slope(t: float) -> float:
+        return 2 * (t - 0.55)
+
+    t = np.linspace(0.0, 1.0, 11)
+    d = np.array([distance(s) for s in t])
+    assert np.all(d > 0)
+    assert _first_root(distance, slope, t, d, skip_start=False) == pytest.approx(0.549, abs=1e-12)
+    # and a plain crossing on the grid
+    assert _first_root(lambda s: 0.3 - s, lambda s: -1.0, t, 0.3 - t, skip_start=False) == pytest.approx(0.3)

@@ -19,6 +19,7 @@ solved by Brent's method to a few ulps of the time. No smoothing of the free pla
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,7 +153,8 @@ class FreePlayFlow:
                     best = (found, target)
             if best is not None:
                 return best
-            begin, fine = float(t[-1]), False
+            # the next chunk starts one sample back, so a minimum on this chunk's last sample is checked
+            begin, fine = float(t[-2]), False
         return None
 
 
@@ -163,7 +165,8 @@ def kinds_of(model: GearModel) -> tuple[GearModel, GearModel]:
             GearModel(p, model.wheels, Torsion.LINEAR, model.equations))
 
 
-def _first_root(distance, slope, t: np.ndarray, d: np.ndarray, skip_start: bool) -> float | None:
+def _first_root(distance: Callable[[float], float], slope: Callable[[float], float], t: np.ndarray, d: np.ndarray,
+                skip_start: bool) -> float | None:
     """First t > t[0] where distance (sampled as d on t, positive inside) reaches 0: a sign change on
     the grid, or a sampled minimum that the exact minimum (slope = 0) takes below 0."""
     inside = d > 0

@@ -1,16 +1,19 @@
 """Branches of free-play limit cycles against speed: seeding, pseudo-arclength continuation, folds, ends.
 
 The unknowns of continuation.py are x = (z0_free / state_scale, V / speed_scale): the 7 free
-coordinates of the cycle's section point (periodic_orbit.py) in units of the first cycle's size in
-each coordinate, and the speed in units of the requested range, so that a step of 1/60 moves
-about 1/60 of the range in speed or about 1/20 of the cycle in state (STATE_WEIGHT). F(x) = (P(z0) - z0)_free / state_scale;
-its state columns are the exact DP - I, its speed column a central difference of P (relative step
-1e-6: truncation and rounding both near 1e-10 of the map).
+coordinates of the cycle's section point (periodic_orbit.py) in units of the first cycle's size over
+its orbit in each coordinate divided by STATE_WEIGHT, and the speed in units of the requested range.
+A step ds of 1/points then moves 1/points of the range where the branch runs along the speed, or
+STATE_WEIGHT/points of the cycle's size where it turns (folds, the crawl onto the edge), so the
+shape weighs less than the speed. F(x) = (P(z0) - z0)_free / state_scale; its state columns are the
+exact DP - I, its speed column a central difference of P (relative step 1e-6: truncation and
+rounding both near 1e-10 of the map).
 
 Seeding: at SEED_SPEEDS speeds across the range, first-harmonic guesses (periodic_orbit.harmonic_guess)
 of several yaw amplitudes are shot; each converged cycle not on a branch found already starts a new
-branch, continued both ways. A branch ends at the range bounds (its last point solved at the bound
-exactly), or where the corrector fails at the smallest step: there the cycle no longer exists in this
+branch, continued both ways (half the point budget each way first). A branch ends at the range bounds
+(its last point solved at the bound exactly), where it joins a branch found before, when its budget is
+spent, or where the corrector fails at the smallest step: there the cycle no longer exists in this
 form, typically because it shrinks onto the edge (amplitude -> theta_fp) at a stability boundary of
 the in-gap system, where it is born from the equilibrium (reported beside the end).
 """
