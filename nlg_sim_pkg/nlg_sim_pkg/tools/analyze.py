@@ -312,6 +312,10 @@ def _print_text(result: dict[str, Any]) -> None:
             for speed, spectrum in zip(result["speeds_kmh"], value):
                 text = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in spectrum)
                 print(f"V = {speed:g} km/h: {text}")
+        elif isinstance(value, list) and not value:
+            print(f"{key}: (none)")
+        elif isinstance(value, list) and all(isinstance(v, bool) for v in value):
+            print(f"{key}: {', '.join('yes' if v else 'no' for v in value)}")
         elif isinstance(value, list) and all(isinstance(v, str) for v in value):
             print(f"{key}: {', '.join(value)}")
         elif isinstance(value, list):
