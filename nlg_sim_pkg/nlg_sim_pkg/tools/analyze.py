@@ -117,7 +117,8 @@ def cmd_stability_map(args: argparse.Namespace) -> dict[str, Any]:
     if not low < high:
         raise UsageError(f"--y-range needs LOW < HIGH (default: 0.5-1.5 x the nominal {args.y} = {axis.nominal:g}, "
                          "give --y-range for a nominal of 0)")
-    axis.check(low), axis.check(high)
+    for end in (low, high):  # both ends within the key's range (one line naming the key if not)
+        axis.check(end)
     # the linear model's own Hopf curve, or for free play the in-gap system's: where its cycles start
     torsion = Torsion.LINEAR if args.model == "linear" else Torsion.IN_GAP
     speeds = (args.speeds_kmh[0] * KMH, args.speeds_kmh[1] * KMH)
