@@ -31,7 +31,7 @@ from .gear_model import GearModel
 from .lco_branch import STATE_WEIGHT, lco_branches, orbit_size
 from .periodic_orbit import FREE, NoReturn, PeriodicOrbit, describe, residual
 
-SEED_VALUES = 3
+SEED_VALUES = 3  # seeding costs one lco-branch run each (seconds): the window ends and its middle
 DIFFERENCE = 1e-6
 
 

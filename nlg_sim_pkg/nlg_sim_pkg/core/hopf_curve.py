@@ -23,7 +23,8 @@ from .continuation import CurvePoint, CurveUndefined, continue_curve, tangent
 from .gear_model import GearModel
 from .stability import critical_speeds
 
-SEED_VALUES = 5
+SEED_VALUES = 5  # seed values across the window: eigenvalue scans are cheap, 5 catch curves that enter
+# and leave the window between two of them only if they are shorter than a quarter of it
 DIFFERENCE = 1e-6  # of the window, the central-difference step
 
 

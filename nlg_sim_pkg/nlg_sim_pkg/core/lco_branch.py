@@ -41,9 +41,10 @@ from .periodic_orbit import (
 )
 from .stability import critical_speeds, eigenvalues
 
-SEED_SPEEDS = 9
-SEED_AMPLITUDES = (1.01, 1.05, 1.1, 1.2, 1.5, 2.0)  # x theta_fp
-MAX_BRANCHES = 6
+SEED_SPEEDS = 9  # seed speeds across the range: a branch shorter than 1/8 of it can be missed
+SEED_AMPLITUDES = (1.01, 1.05, 1.1, 1.2, 1.5, 2.0)  # x theta_fp: the cycles met here lie at 1-1.3 theta_fp,
+# unstable ones close to the edge; Newton from a harmonic guess converges to the nearest
+MAX_BRANCHES = 6  # a guard on the seeding cost (each branch costs its point budget)
 STATE_WEIGHT = 0.3  # of the state against the speed in the arclength (below)
 FOLD_CLEARANCE = 1e-3  # a fold within this share of theta_fp from the edge is the branch's grazing end
 JOIN_TOLERANCE = 1e-3  # relative amplitude within which a point is checked for lying on an earlier branch
