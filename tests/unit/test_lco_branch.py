@@ -128,10 +128,42 @@ def test_symmetric_cycle_loses_stability_at_a_branch_point_near_the_onset(gear) 
     branches = lco_branches(model, 13.5 / 3.6, 15.5 / 3.6, start_amplitudes=(1.035 * gear.theta_fp,), max_points=12)
     changes = [(speed * 3.6, kind) for b in branches for speed, kind in b.stability_changes()]
     assert len(changes) == 1 and "through +1" in changes[0][1] and 14.0 < changes[0][0] < 15.0
-    assert all(not b.folds for b in branches)
+    assert all(not b.folds for b in branches if b.symmetric)
+    # located, and the asymmetric cycles switched onto there: a branch of them starts at the branch point
+    located = [p.speed * 3.6 for b in branches for p in b.branch_points]
+    assert len(located) == 1 and abs(located[0] - changes[0][0]) < 0.2
+    assert any(not b.symmetric and min(abs(o.speed * 3.6 - located[0]) for o in b.orbits) < 0.01 for b in branches)
     # fixed-speed shooting on both sides: the symmetric cycle, a real multiplier beyond +1 below only
     for speed_kmh, outside in ((changes[0][0] - 0.4, True), (changes[0][0] + 0.4, False)):
         flow = FreePlayFlow(model, speed_kmh / 3.6)
         orbit = shoot(flow, harmonic_guess(flow, 1.035 * gear.theta_fp))
         real = [m.real for m in orbit.multipliers if abs(m.imag) < 1e-12]
         assert orbit.symmetric and bool(max(real) > 1.0) == outside
+
+
+def test_asymmetric_stable_cycle_near_the_onset_is_switched_onto_at_the_branch_point(analyze, gear) -> None:
+    # baseline, 12.5 km/h: the symmetric cycle is unstable (a real multiplier beyond +1); a time run settles
+    # on a one-sided cycle. The start amplitude sends every seed to the symmetric cycle, so only the switch at
+    # its branch point (14.4 km/h) can find the asymmetric one
+    result = analyze("lco-branch", "--speeds-kmh", "12.5:40", "--points", "30", "--start-amplitude", "5.5e-4",
+                     "--json")
+    assert result.code == 0, result.err
+    data = result.json()
+    at = [i for i, v in enumerate(data["speeds_kmh"]) if v == pytest.approx(12.5)]
+    stable = [i for i in at if data["stable"][i]]
+    assert len(stable) == 1 and not data["symmetric"][stable[0]]
+    assert all(not data["stable"][i] for i in at if data["symmetric"][i])
+    # no stability change is reported between a symmetric and an asymmetric point of one branch
+    for i in range(1, len(data["branch"])):
+        if data["branch"][i] == data["branch"][i - 1]:
+            assert data["symmetric"][i] == data["symmetric"][i - 1]
+    # an independent DOP853 run from a 2 theta_fp yaw start: its steady swing (the deeper side) is the cycle's
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    z0 = np.zeros(8)
+    z0[THETA] = 2 * gear.theta_fp
+    t = np.linspace(0.0, 1.0, 4001)
+    theta = reference_solution(model, t, lambda _t: StepInputs(speed=12.5 / 3.6), z0, rtol=1e-8,
+                               atol=1e-12).state[:, THETA]
+    last = theta[t >= 0.8]
+    assert min(last.max(), -last.min()) < gear.theta_fp  # one-sided: one edge is not reached
+    assert data["theta_amplitude"][stable[0]] == pytest.approx(np.max(np.abs(last)), rel=5e-3)

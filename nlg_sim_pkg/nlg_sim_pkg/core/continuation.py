@@ -47,6 +47,7 @@ class CurvePoint:
 class Curve:
     points: list[CurvePoint] = field(default_factory=list)
     folds: list[CurvePoint] = field(default_factory=list)
+    fold_positions: list[int] = field(default_factory=list)  # per fold: the index in `points` of the point after it
     end: str = ""  # why the continuation stopped
 
 
@@ -115,6 +116,7 @@ def continue_curve(system: System, first: CurvePoint, step: float, max_points: i
             fold = locate_fold(system, current, step, tolerance)
             if fold is not None:
                 curve.folds.append(fold)
+                curve.fold_positions.append(len(curve.points))
         curve.points.append(point)
         if not inside(point.x):
             curve.end = "left the range"

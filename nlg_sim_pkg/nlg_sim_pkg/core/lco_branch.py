@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .affine_flow import FreePlayFlow, kinds_of
-from .continuation import Curve, CurvePoint, CurveUndefined, continue_curve, tangent
+from .affine_flow import MINUS, PLUS, FreePlayFlow, kinds_of
+from .continuation import Curve, CurvePoint, CurveUndefined, continue_curve, correct, tangent
 from .gear_model import GearModel, Torsion
 from .periodic_orbit import (
     FREE,
@@ -38,17 +38,23 @@ from .periodic_orbit import (
     return_map,
     section_point,
     shoot,
+    symmetry_of_unit_multiplier,
 )
 from .stability import critical_speeds, eigenvalues
 
 SEED_SPEEDS = 9  # seed speeds across the range: a branch shorter than 1/8 of it can be missed
 SEED_AMPLITUDES = (1.01, 1.05, 1.1, 1.2, 1.5, 2.0)  # x theta_fp: the cycles met here lie at 1-1.3 theta_fp,
 # unstable ones close to the edge; Newton from a harmonic guess converges to the nearest
-MAX_BRANCHES = 6  # a guard on the seeding cost (each branch costs its point budget)
+MAX_BRANCHES = 6  # a guard on the seeding cost (each seeded branch costs its point budget; the branches switched
+# onto at branch points, at most one a branch point, and the pieces of a split branch do not count)
 STATE_WEIGHT = 0.3  # of the state against the speed in the arclength (below)
 FOLD_CLEARANCE = 1e-3  # a fold within this share of theta_fp from the edge is the branch's grazing end
 JOIN_TOLERANCE = 1e-3  # relative amplitude within which a point is checked for lying on an earlier branch
 SPEED_STEP = 1e-6  # relative, of the central difference in speed
+BRANCH_POINT_BISECTIONS = 30  # halvings of the speed bracket of a +1 crossing: 1e-9 of a 1 km/h bracket
+SWITCH_STEPS = (0.02, 0.005, 0.001)  # arclength (scaled x) along the antisymmetric null vector at a branch point:
+# the asymmetric cycles split off as the square root of the speed offset, so a step of 2 % of the cycle's
+# size lands well off the symmetric cycle; smaller ones if the corrector fails
 
 
 @dataclass
@@ -56,15 +62,21 @@ class LcoBranch:
     orbits: list[PeriodicOrbit] = field(default_factory=list)  # in continuation order
     folds: list[PeriodicOrbit] = field(default_factory=list)
     ends: list[tuple[float, str]] = field(default_factory=list)  # (speed m/s, why)
+    branch_points: list[PeriodicOrbit] = field(default_factory=list)  # symmetric cycles with an antisymmetric +1
+
+    @property
+    def symmetric(self) -> bool:
+        return bool(self.orbits) and self.orbits[0].symmetric
 
     def stability_changes(self) -> list[tuple[float, str]]:
         """(speed m/s, kind) where a Floquet multiplier leaves or enters the unit circle between two
-        points other than at a fold: through +1 (a branch point: in this odd-symmetric model the
+        points other than at a fold (a point of the branch, in its place): through +1 (a branch point: in this odd-symmetric model the
         symmetry-breaking pitchfork), through -1 (period doubling), or as a complex pair (torus).
-        The speed is interpolated linearly in the largest modulus of that kind."""
+        The speed is interpolated linearly in the largest modulus of that kind. Never between a
+        symmetric and an asymmetric cycle (two branches: lco_branches splits a branch there)."""
         changes = []
         for a, b in zip(self.orbits[:-1], self.orbits[1:]):
-            if any(min(a.speed, b.speed) <= f.speed <= max(a.speed, b.speed) for f in self.folds):
+            if a.symmetric != b.symmetric or any(f is a or f is b for f in self.folds):
                 continue
             for kind, count in (("real multiplier through +1 (branch point)", _outside_real_positive),
                                 ("real multiplier through -1 (period doubling)", _outside_real_negative),
@@ -194,12 +206,13 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
             raise ValueError(f"start amplitude {amplitude:g} rad is inside the free-play gap (theta_fp = {gap:g} rad): "
                              "a cycle must reach contact")
     branches: list[LcoBranch] = []
+    seeded = 0
     for speed in np.linspace(low, high, SEED_SPEEDS):
         flow = FreePlayFlow(model, float(speed))
         here: list[float] = []  # amplitudes of the cycles shot at this speed already
         for amplitude in amplitudes:
-            if len(branches) >= MAX_BRANCHES:
-                return branches
+            if seeded >= MAX_BRANCHES:
+                break
             try:
                 orbit = shoot(flow, harmonic_guess(flow, amplitude))
             except (NoReturn, ValueError, np.linalg.LinAlgError):
@@ -208,40 +221,162 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
                 continue
             here.append(orbit.theta_amplitude)
             if not _on_branch(model, orbit, branches):
-                branches.append(_continue(model, orbit, low, high, max_points, branches))
+                branches.extend(_continue(model, orbit, low, high, max_points, branches))
+                seeded += 1
+    # the asymmetric cycles: switched onto at the branch points of the symmetric ones (seeding from
+    # first-harmonic guesses, symmetric by construction, rarely lands on them)
+    done = 0
+    while done < len(branches):
+        branch = branches[done]
+        done += 1
+        if not branch.symmetric:
+            continue
+        branch.branch_points = branch_points(model, branch)
+        for point in branch.branch_points:
+            orbit = switch_branch(model, point, low, high)
+            if orbit is not None and not _on_branch(model, orbit, branches):
+                switched = _continue(model, orbit, low, high, max_points, branches)
+                for piece in switched:  # the end that stopped at the branch point says so
+                    piece.ends = [(speed, f"the branch point at {point.speed * 3.6:.6g} km/h (meets the symmetric "
+                                   "cycle)") if why.startswith("cycle ends") and abs(speed - point.speed) <= 1e-3 *
+                                  point.speed else (speed, why) for speed, why in piece.ends]
+                branches.extend(switched)
     return branches
 
 
+def branch_points(model: GearModel, branch: LcoBranch) -> list[PeriodicOrbit]:
+    """The symmetric cycles where a real multiplier passes +1 between two points (no fold between) with
+    an antisymmetric null vector (periodic_orbit.symmetry_of_unit_multiplier), located by bisection in
+    speed, each trial shot from the state interpolated between the two points."""
+    out = []
+    for a, b in zip(branch.orbits[:-1], branch.orbits[1:]):
+        if not (a.symmetric and b.symmetric) or _outside_real_positive(a)[0] == _outside_real_positive(b)[0] or \
+                any(f is a or f is b for f in branch.folds):
+            continue
+        low_side, high_side = a, b
+        located = None
+        for _ in range(BRANCH_POINT_BISECTIONS):
+            speed = 0.5 * (low_side.speed + high_side.speed)
+            w = (speed - a.speed) / (b.speed - a.speed)
+            guess = section_point(model.params.theta_fp, a.start[FREE] + w * (b.start[FREE] - a.start[FREE]))
+            try:
+                middle = shoot(FreePlayFlow(model, speed), guess)
+            except (NoReturn, np.linalg.LinAlgError):
+                break
+            if not middle.symmetric:
+                break
+            located = middle
+            if _outside_real_positive(middle)[0] == _outside_real_positive(low_side)[0]:
+                low_side = middle
+            else:
+                high_side = middle
+        if located is None:
+            continue
+        flow = FreePlayFlow(model, located.speed)
+        if symmetry_of_unit_multiplier(flow, return_map(flow, located.start))[0] == "branch point":
+            out.append(located)
+    return out
+
+
+def switch_branch(model: GearModel, point: PeriodicOrbit, low: float, high: float) -> PeriodicOrbit | None:
+    """An asymmetric cycle next to the branch point `point`: the pseudo-arclength corrector (continuation.py)
+    from the branch point along its antisymmetric null vector v (the asymmetric branch's tangent there: the
+    speed changes only to second order), at SWITCH_STEPS. Of the two mirror cycles (+v, -v) the one deeper in
+    contact on the + side is kept: the section is on that side, so it is the one that stays on it as the
+    asymmetry grows (its mirror leaves theta >= +theta_fp and has no section point)."""
+    flow = FreePlayFlow(model, point.speed)
+    _, vector = symmetry_of_unit_multiplier(flow, return_map(flow, point.start))
+    scale = orbit_size(model, point) / STATE_WEIGHT
+    system = _Scaled(model, scale, high - low)
+    direction = np.append(vector[FREE] / scale, 0.0)
+    direction /= np.linalg.norm(direction)
+    for step in SWITCH_STEPS:
+        found = []
+        for sign in (1.0, -1.0):
+            result = correct(system, system.x(point), sign * direction, step, 1e-9)
+            if result is None:
+                continue
+            orbit = _orbit(result[0].payload)
+            if not orbit.symmetric and low <= orbit.speed <= high:
+                found.append(orbit)
+        if found:
+            return max(found, key=lambda o: _plus_bias(model, o))
+    return None
+
+
+def _plus_bias(model: GearModel, orbit: PeriodicOrbit) -> float:
+    """Time a period in theta >= +theta_fp minus time in theta <= -theta_fp [s] (> 0: deeper on the + side)."""
+    passed = return_map(FreePlayFlow(model, orbit.speed), orbit.start)
+    return sum(s.duration * (1 if s.region == PLUS else -1 if s.region == MINUS else 0) for s in passed.segments)
+
+
 def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, max_points: int,
-              found: list[LcoBranch]) -> LcoBranch:
-    """Continue one cycle both ways in speed within [low, high], stopping where it joins a branch in `found`."""
+              found: list[LcoBranch]) -> list[LcoBranch]:
+    """Continue one cycle both ways in speed within [low, high], stopping where it joins a branch in `found`
+    (or, for an asymmetric cycle, where it passes a branch point onto its mirror); split where the
+    continuation crosses from symmetric to asymmetric cycles or back (_split)."""
     scale = orbit_size(model, seed) / STATE_WEIGHT
     system = _Scaled(model, scale, high - low)
     _, jacobian, payload = system(system.x(seed))
     forward = tangent(jacobian)
     step = 1.0 / max_points  # the range in about max_points steps where the branch runs along the speed
+    side = None if seed.symmetric else np.sign(_plus_bias(model, seed))
 
     def inside(x: np.ndarray) -> bool:
         return low <= x[-1] * system.speed_scale <= high
+
+    def stop(point: CurvePoint) -> str | None:
+        orbit = _orbit(point.payload)
+        if side is not None and not orbit.symmetric and np.sign(_plus_bias(model, orbit)) != side:
+            return "passes a branch point onto the mirror cycle"
+        return _joins(model, orbit, found)
 
     halves: list[Curve] = []
     for direction in (-forward, forward):
         first = CurvePoint(x=system.x(seed), tangent=direction, payload=payload)
         budget = max_points // 2 if not halves else max_points + 1 - len(halves[0].points)
-        halves.append(continue_curve(system, first, step, max(budget, 2), inside, max_step=2 * step,
-                                     stop=lambda point: _joins(model, _orbit(point.payload), found)))
+        halves.append(continue_curve(system, first, step, max(budget, 2), inside, max_step=2 * step, stop=stop))
     backward, ahead = halves
-    branch = LcoBranch()
-    pieces = [_orbit(p.payload) for p in reversed(backward.points)] + [_orbit(p.payload) for p in ahead.points[1:]]
-    branch.orbits = _clip(model, pieces, low, high)
-    # a turn of the speed where the cycle has shrunk onto the edge is the branch's end (the corrector
-    # crawls there and the tangent flips), not a saddle-node of two cycles
+    # the folds are points of the branch too, in their place along it; a turn of the speed where the cycle
+    # has shrunk onto the edge is the branch's end (the corrector crawls there and the tangent flips), not a
+    # saddle-node of two cycles
     gap = model.params.theta_fp
-    folds = [_orbit(f.payload) for f in backward.folds + ahead.folds]
-    branch.folds = [f for f in folds if f.theta_amplitude > (1 + FOLD_CLEARANCE) * gap]
+    branch = LcoBranch()
+    pieces: list[PeriodicOrbit] = []
+    for curve, reverse in ((backward, True), (ahead, False)):
+        orbits: list[PeriodicOrbit] = [_orbit(p.payload) for p in curve.points]
+        for position, fold in sorted(zip(curve.fold_positions, curve.folds), key=lambda f: -f[0]):
+            orbit = _orbit(fold.payload)
+            if orbit.theta_amplitude > (1 + FOLD_CLEARANCE) * gap:
+                orbits.insert(position, orbit)
+                branch.folds.append(orbit)
+        pieces += orbits[::-1] if reverse else orbits[1:]
+    branch.orbits = _clip(model, pieces, low, high)
+    branch.folds = [f for f in branch.folds if any(f is o for o in branch.orbits)]
     for curve, orbit in ((backward, branch.orbits[0]), (ahead, branch.orbits[-1])):
         branch.ends.append((orbit.speed, _end_reason(model, curve, orbit, low, high)))
-    return branch
+    return _split(branch)
+
+
+def _split(branch: LcoBranch) -> list[LcoBranch]:
+    """The branch cut wherever `symmetric` flips: near the onset the symmetric and the asymmetric cycles lie
+    within 1e-4 theta_fp of each other and a continuation step can land on the other kind; those are two
+    branches (a multiplier compared across the cut compares two cycles). Folds go to the piece of their kind
+    whose speed span is nearest."""
+    orbits = branch.orbits
+    cuts = [i for i in range(1, len(orbits)) if orbits[i].symmetric != orbits[i - 1].symmetric]
+    if not cuts:
+        return [branch]
+    bounds = [0, *cuts, len(orbits)]
+    pieces = [LcoBranch(orbits=orbits[i:j]) for i, j in zip(bounds[:-1], bounds[1:])]
+    why = "the continuation passes between a symmetric and an asymmetric cycle here (the branch is split)"
+    for index, piece in enumerate(pieces):
+        first = branch.ends[0] if index == 0 else (piece.orbits[0].speed, why)
+        last = branch.ends[1] if index == len(pieces) - 1 else (piece.orbits[-1].speed, why)
+        piece.ends = [first, last]
+    for piece in pieces:
+        piece.folds = [f for f in branch.folds if any(f is o for o in piece.orbits)]
+    return pieces
 
 
 def _orbit(payload: tuple[GearModel, float, Return] | PeriodicOrbit) -> PeriodicOrbit:
@@ -283,7 +418,7 @@ def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float
     boundaries = [c.speed for c in critical_speeds(in_gap, max_speed=max(high, orbit.speed) * 1.2)]
     nearest = min(boundaries, key=lambda v: abs(v - orbit.speed), default=None)
     text = f"cycle ends (amplitude {orbit.theta_amplitude / gap:.4g} theta_fp)"
-    if nearest is not None and orbit.theta_amplitude < 1.05 * gap:
+    if nearest is not None and orbit.theta_amplitude < 1.05 * gap and abs(nearest - orbit.speed) <= 0.01 * nearest:
         text += f": shrinks onto the free-play edge at the in-gap stability boundary {nearest * 3.6:.4g} km/h"
     return text
 

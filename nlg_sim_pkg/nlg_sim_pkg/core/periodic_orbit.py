@@ -220,3 +220,43 @@ def harmonic_guess(flow: FreePlayFlow, amplitude: float) -> np.ndarray:
     z = (vector * complex(math.cos(phase), math.sin(phase))).real
     z[THETA] = flow.gap
     return z
+
+
+def half_map_jacobian(flow: FreePlayFlow, passed: Return) -> np.ndarray | None:
+    """DG (7x7 on the free coordinates) of the half map of a symmetric cycle, or None if it is not symmetric.
+
+    An odd-symmetric cycle enters theta <= -theta_fp at -z0 half a period after z0. The half map
+    G(z) = -H(z), H the flow from Sigma to Sigma- (theta = -theta_fp, theta' < 0), maps Sigma to itself
+    and P = G o G, so DP = DG^2: each multiplier mu of DP is nu^2 for an eigenvalue nu of DG. A +1 of
+    DP with nu = +1 has a null vector the symmetry keeps (a fold of the symmetric cycles), with nu = -1
+    one it reverses (antisymmetric: the symmetry-breaking branch point, where asymmetric cycles branch off).
+    """
+    size = np.max(np.abs(passed.start))
+    monodromy = np.eye(N_STATES)
+    for segment, salt in zip(passed.segments, passed.saltations):
+        if segment.region == MINUS and np.max(np.abs(segment.start + passed.start)) <= 1e-6 * size:
+            field = flow.regions[MINUS].field(segment.start)
+            projection = np.eye(N_STATES) - np.outer(field, np.eye(N_STATES)[THETA]) / field[THETA]
+            return -(projection @ monodromy)[np.ix_(FREE, FREE)]
+        monodromy = salt @ flow.regions[segment.region].transition(segment.duration) @ monodromy
+    return None
+
+
+def symmetry_of_unit_multiplier(flow: FreePlayFlow, passed: Return) -> tuple[str, np.ndarray]:
+    """('fold' | 'branch point', null vector (8,), theta component 0) of the multiplier nearest +1.
+
+    For an asymmetric cycle a +1 is a fold (the generic case). For a symmetric one the half map decides
+    (half_map_jacobian): its eigenvalue nearest +1 against the one nearest -1.
+    """
+    half = half_map_jacobian(flow, passed)
+    vector = np.zeros(N_STATES)
+    if half is None:
+        values, vectors = np.linalg.eig(passed.jacobian[np.ix_(FREE, FREE)])
+        k = int(np.argmin(np.abs(values - 1.0)))
+        vector[FREE] = vectors[:, k].real
+        return "fold", vector / np.linalg.norm(vector)
+    values, vectors = np.linalg.eig(half)
+    plus, minus = int(np.argmin(np.abs(values - 1.0))), int(np.argmin(np.abs(values + 1.0)))
+    kind, k = ("fold", plus) if abs(values[plus] - 1.0) < abs(values[minus] + 1.0) else ("branch point", minus)
+    vector[FREE] = vectors[:, k].real
+    return kind, vector / np.linalg.norm(vector)

@@ -41,6 +41,8 @@ def branch_summary(model: GearModel, branches: list[LcoBranch], high_kmh: float)
         "ends": [f"branch {i}: {speed / KMH:.6g} km/h, {why}" for i, b in enumerate(branches) for speed, why in b.ends],
         "stability_changes": [f"branch {i}: {speed / KMH:.5g} km/h, {kind}" for i, b in enumerate(branches)
                               for speed, kind in b.stability_changes()],
+        # symmetric cycles where an antisymmetric multiplier passes +1: the asymmetric branches start there
+        "branch_points_kmh": [o.speed / KMH for b in branches for o in b.branch_points],
         "equilibrium_stable": [equilibrium_stable(model, o.speed) for _, o in orbits],
         "in_gap_stability_boundaries_kmh": [c.speed_kmh for c in critical_speeds(in_gap, max_speed=high_kmh * KMH)],
     }
