@@ -99,3 +99,22 @@ def test_event_search_sees_a_touch_between_grid_samples() -> None:
     assert _first_root(distance, slope, t, d, skip_start=False) == pytest.approx(0.549, abs=1e-12)
     # and a plain crossing on the grid
     assert _first_root(lambda s: 0.3 - s, lambda s: -1.0, t, 0.3 - t, skip_start=False) == pytest.approx(0.3)
+
+
+def test_half_map_squares_to_the_return_map_and_its_minus_one_is_the_branch_point(gear: GearParameters) -> None:
+    # 14.0 km/h: the symmetric cycle has a real multiplier beyond +1; it must come from an eigenvalue
+    # below -1 of the half map (antisymmetric), since DP = DG^2
+    from nlg_sim_pkg.core.periodic_orbit import half_map_jacobian, symmetry_of_unit_multiplier
+
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    flow = FreePlayFlow(model, 14.0 / 3.6)
+    orbit = shoot(flow, harmonic_guess(flow, 1.035 * gear.theta_fp))
+    half = shoot(flow, orbit.start, symmetric=True)  # the same cycle as a fixed point of the half map
+    assert orbit.symmetric and np.max(np.abs(half.start - orbit.start)) <= 1e-9 * np.max(np.abs(orbit.start))
+    passed = return_map(flow, orbit.start)
+    dg = half_map_jacobian(flow, passed)
+    dp = passed.jacobian[np.ix_(FREE, FREE)]
+    np.testing.assert_allclose(dg @ dg, dp, atol=1e-10 * np.max(np.abs(dp)))
+    nu = np.linalg.eigvals(dg)
+    assert np.min(nu.real[np.abs(nu.imag) < 1e-12]) < -1.0 and orbit.multipliers[0].real > 1.0
+    assert symmetry_of_unit_multiplier(flow, passed)[0] == "branch point"

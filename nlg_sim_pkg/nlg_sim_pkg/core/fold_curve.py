@@ -9,11 +9,15 @@ u = (z0_free / state_scale, V / V_span, p / p_span),
 where g is the bordered test function of J (Govaerts): [[J, b], [c^T, 0]] (w, g) = (0, 1), with b, c
 the left and right singular vectors of J's smallest singular value at the seed fold. g is smooth and
 changes sign where J becomes singular, so the 8 equations in 9 unknowns define a curve, continued
-by pseudo-arclength (continuation.py). R's state columns are the exact DP - I; its speed and
+by pseudo-arclength (continuation.py). The bordered matrix is regular while b and c keep away from
+J's range and null complement; where its condition number passes BORDER_CONDITION (the curve has
+moved far from the seed) b and c are refreshed from J's SVD at that point (signs kept, so g does not
+flip). R's state columns are the exact DP - I; its speed and
 parameter columns, and g's gradient, are differences of exact return maps (central for R, forward
 for g, relative steps 1e-6). A multiplier +1 without a fold (a symmetry-breaking branch point)
-also makes J singular; the curve is the locus of both, and each point reports its speed, parameter
-and amplitude.
+also makes J singular; the curve is the locus of both, and each point reports its speed, parameter,
+amplitude and `fold_kind`: 'fold' or 'branch point', from the symmetry of the null vector
+(periodic_orbit.symmetry_of_unit_multiplier: the half map's eigenvalue +1 or -1 for a symmetric cycle).
 
 Seeds: the folds found by lco_branch.lco_branches at SEED_VALUES parameter values across the window.
 """
@@ -29,10 +33,12 @@ from .affine_flow import FreePlayFlow, kinds_of
 from .continuation import CurvePoint, CurveUndefined, continue_curve, tangent
 from .gear_model import GearModel
 from .lco_branch import STATE_WEIGHT, lco_branches, orbit_size
-from .periodic_orbit import FREE, NoReturn, PeriodicOrbit, describe, residual
+from .periodic_orbit import FREE, NoReturn, PeriodicOrbit, describe, residual, symmetry_of_unit_multiplier
 
 SEED_VALUES = 3  # seeding costs one lco-branch run each (seconds): the window ends and its middle
 DIFFERENCE = 1e-6
+BORDER_CONDITION = 1e8  # of the bordered matrix: beyond it g loses ~8 of its 16 digits, the differences of g
+# (steps 1e-6) would be noise, so b and c are refreshed
 
 
 @dataclass(frozen=True)
@@ -41,6 +47,7 @@ class FoldPoint:
     value: float  # the parameter
     theta_amplitude: float  # rad
     unit_multiplier: float  # |mu - 1| of the multiplier nearest +1 (0 on the curve)
+    fold_kind: str  # 'fold' (saddle-node of cycles) or 'branch point' (symmetry-breaking, no fold)
 
 
 @dataclass
@@ -84,10 +91,25 @@ class _FoldSystem:
             raise CurveUndefined(str(exc)) from None
         return r / self.scale, jac * self.scale[None, :] / self.scale[:, None], flow, passed
 
-    def _test(self, jacobian: np.ndarray) -> float:
+    def _bordered(self, jacobian: np.ndarray) -> np.ndarray:
         n = jacobian.shape[0]
         bordered = np.zeros((n + 1, n + 1))
         bordered[:n, :n], bordered[:n, n], bordered[n, :n] = jacobian, self.border_b, self.border_c
+        return bordered
+
+    def refresh_borders(self, jacobian: np.ndarray) -> bool:
+        """New b, c from J's smallest singular pair if the bordered matrix is ill-conditioned (True if so)."""
+        if np.linalg.cond(self._bordered(jacobian)) <= BORDER_CONDITION:
+            return False
+        left, _, right = np.linalg.svd(jacobian)
+        b, c = left[:, -1], right[-1]
+        self.border_b = b if b @ self.border_b >= 0 else -b
+        self.border_c = c if c @ self.border_c >= 0 else -c
+        return True
+
+    def _test(self, jacobian: np.ndarray) -> float:
+        n = jacobian.shape[0]
+        bordered = self._bordered(jacobian)
         rhs = np.zeros(n + 1)
         rhs[n] = 1.0
         return float(np.linalg.solve(bordered, rhs)[n])
@@ -95,6 +117,7 @@ class _FoldSystem:
     def __call__(self, u: np.ndarray):
         free, speed, value = u[:-2], u[-2] * self.speed_span, u[-1] * self.value_span
         r, jac, flow, passed = self._cycle(free, speed, value)
+        self.refresh_borders(jac)  # before g and its differences, which share b and c
         g = self._test(jac)
         n = free.size
         jacobian = np.zeros((n + 1, n + 2))
@@ -117,7 +140,8 @@ def _point(payload) -> FoldPoint:
     flow, passed, value = payload
     orbit = describe(flow, passed)
     return FoldPoint(speed=flow.speed, value=value, theta_amplitude=orbit.theta_amplitude,
-                     unit_multiplier=float(np.min(np.abs(orbit.multipliers - 1.0))))
+                     unit_multiplier=float(np.min(np.abs(orbit.multipliers - 1.0))),
+                     fold_kind=symmetry_of_unit_multiplier(flow, passed)[0])
 
 
 def fold_curves(model_at: Callable[[float], GearModel], speeds: tuple[float, float], values: tuple[float, float],

@@ -247,7 +247,7 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
 def branch_points(model: GearModel, branch: LcoBranch) -> list[PeriodicOrbit]:
     """The symmetric cycles where a real multiplier passes +1 between two points (no fold between) with
     an antisymmetric null vector (periodic_orbit.symmetry_of_unit_multiplier), located by bisection in
-    speed, each trial shot from the state interpolated between the two points."""
+    speed, each trial shot on the half map (regular there) from the state interpolated between the two points."""
     out = []
     for a, b in zip(branch.orbits[:-1], branch.orbits[1:]):
         if not (a.symmetric and b.symmetric) or _outside_real_positive(a)[0] == _outside_real_positive(b)[0] or \
@@ -260,7 +260,7 @@ def branch_points(model: GearModel, branch: LcoBranch) -> list[PeriodicOrbit]:
             w = (speed - a.speed) / (b.speed - a.speed)
             guess = section_point(model.params.theta_fp, a.start[FREE] + w * (b.start[FREE] - a.start[FREE]))
             try:
-                middle = shoot(FreePlayFlow(model, speed), guess)
+                middle = shoot(FreePlayFlow(model, speed), guess, symmetric=True)
             except (NoReturn, np.linalg.LinAlgError):
                 break
             if not middle.symmetric:

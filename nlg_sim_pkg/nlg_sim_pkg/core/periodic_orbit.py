@@ -71,8 +71,11 @@ def section_point(gap: float, free: np.ndarray) -> np.ndarray:
     return z
 
 
-def return_map(flow: FreePlayFlow, z0: np.ndarray) -> Return:
-    """Follow the exact flow from z0 (theta = theta_fp, theta' > 0) back to the section."""
+def return_map(flow: FreePlayFlow, z0: np.ndarray, half: bool = False) -> Return:
+    """Follow the exact flow from z0 (theta = theta_fp, theta' > 0) back to the section.
+
+    half: the half map G instead (half_map_jacobian): to the entry into theta <= -theta_fp, mirrored
+    (end -z, jacobian -Pi M); the fixed points of G are the symmetric cycles."""
     if not (z0[THETA] == flow.gap and z0[THETA_DOT] > 0):
         raise ValueError("a section point has theta = theta_fp and theta' > 0 (entering contact)")
     z, region, elapsed = z0.copy(), PLUS, 0.0
@@ -94,17 +97,19 @@ def return_map(flow: FreePlayFlow, z0: np.ndarray) -> Return:
         saltations.append(salt)
         elapsed += duration
         z, region = end, entered
-        if region == PLUS:  # back on the section
-            field = flow.regions[PLUS].field(z)
+        if region == (MINUS if half else PLUS):  # back on the section (or on its mirror)
+            field = flow.regions[region].field(z)
             projection = np.eye(N_STATES) - np.outer(field, np.eye(N_STATES)[THETA]) / field[THETA]
-            return Return(start=z0, end=z, period=elapsed, monodromy=monodromy, jacobian=projection @ monodromy,
-                          segments=tuple(segments), saltations=tuple(saltations))
+            sign = -1.0 if half else 1.0
+            return Return(start=z0, end=sign * z, period=elapsed, monodromy=monodromy,
+                          jacobian=sign * (projection @ monodromy), segments=tuple(segments),
+                          saltations=tuple(saltations))
     raise NoReturn(f"more than {MAX_SWITCHES} edge crossings without a return at {flow.speed * 3.6:.6g} km/h")
 
 
-def residual(flow: FreePlayFlow, free: np.ndarray) -> tuple[np.ndarray, np.ndarray, Return]:
-    """P(z0) - z0 on the free coordinates and its Jacobian DP - I (7x7)."""
-    passed = return_map(flow, section_point(flow.gap, free))
+def residual(flow: FreePlayFlow, free: np.ndarray, half: bool = False) -> tuple[np.ndarray, np.ndarray, Return]:
+    """P(z0) - z0 on the free coordinates and its Jacobian DP - I (7x7) (half: G(z0) - z0, DG - I)."""
+    passed = return_map(flow, section_point(flow.gap, free), half)
     jacobian = passed.jacobian[np.ix_(FREE, FREE)] - np.eye(FREE.size)
     return passed.end[FREE] - free, jacobian, passed
 
@@ -169,8 +174,12 @@ def describe(flow: FreePlayFlow, passed: Return) -> PeriodicOrbit:
                          segments=len(passed.segments), symmetric=mirrored)
 
 
-def shoot(flow: FreePlayFlow, guess: np.ndarray, tolerance: float = 1e-12, iterations: int = 30) -> PeriodicOrbit:
+def shoot(flow: FreePlayFlow, guess: np.ndarray, tolerance: float = 1e-12, iterations: int = 30,
+          symmetric: bool = False) -> PeriodicOrbit:
     """Newton on P(z0) = z0 from a guess on the section (8-state, theta is set to theta_fp).
+
+    symmetric: Newton on G(z0) = z0 (the half map) instead, which finds only symmetric cycles and stays
+    regular at their symmetry-breaking branch points (there DG has -1, DP = DG^2 has +1).
 
     Converged when the correction is below `tolerance` of the orbit's size in every coordinate
     (scaled by the guess, so that theta' [rad/s] and y [m] count alike). A Newton step that leaves
@@ -179,14 +188,14 @@ def shoot(flow: FreePlayFlow, guess: np.ndarray, tolerance: float = 1e-12, itera
     free = np.asarray(guess, dtype=float)[FREE].copy()
     scale = np.maximum(np.abs(free), 1e-6 * np.max(np.abs(free)))
     try:
-        r, jacobian, passed = residual(flow, free)
+        r, jacobian, passed = residual(flow, free, symmetric)
     except (NoReturn, ValueError) as exc:
         raise NoReturn(f"no cycle through the start guess at {flow.speed * 3.6:.6g} km/h: {exc}") from None
     for _ in range(iterations):
         correction = np.linalg.solve(jacobian, -r)
         for _halving in range(9):
             try:
-                r_new, jacobian_new, passed_new = residual(flow, free + correction)
+                r_new, jacobian_new, passed_new = residual(flow, free + correction, symmetric)
                 break
             except (NoReturn, ValueError):
                 correction = correction / 2
@@ -194,7 +203,7 @@ def shoot(flow: FreePlayFlow, guess: np.ndarray, tolerance: float = 1e-12, itera
             raise NoReturn(f"shooting at {flow.speed * 3.6:.6g} km/h left the cycles")
         free, r, jacobian, passed = free + correction, r_new, jacobian_new, passed_new
         if np.all(np.abs(correction) <= tolerance * scale):
-            return describe(flow, passed)
+            return describe(flow, return_map(flow, passed.start) if symmetric else passed)
     raise NoReturn(f"shooting at {flow.speed * 3.6:.6g} km/h did not converge in {iterations} Newton steps")
 
 

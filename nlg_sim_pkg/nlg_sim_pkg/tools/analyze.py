@@ -145,6 +145,8 @@ def cmd_stability_map(args: argparse.Namespace) -> dict[str, Any]:
             "fold_values": [p.value for c in folds for p in c.points],
             "fold_amplitude_over_fp": [p.theta_amplitude / gap_of[id(c)] for c in folds for p in c.points],
             "fold_curve_index": [i for i, c in enumerate(folds) for _ in c.points],
+            # g = 0 at a +1 multiplier: a saddle-node of cycles, or a symmetry-breaking branch point
+            "fold_kind": [p.fold_kind for c in folds for p in c.points],
             "fold_ends": [f"fold curve {i}: {end}" for i, c in enumerate(folds) for end in c.ends],
         })
     if args.png:
