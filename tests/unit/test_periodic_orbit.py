@@ -118,3 +118,31 @@ def test_half_map_squares_to_the_return_map_and_its_minus_one_is_the_branch_poin
     nu = np.linalg.eigvals(dg)
     assert np.min(nu.real[np.abs(nu.imag) < 1e-12]) < -1.0 and orbit.multipliers[0].real > 1.0
     assert symmetry_of_unit_multiplier(flow, passed)[0] == "branch point"
+
+
+def test_region_flow_without_a_usable_modal_basis_uses_the_augmented_exponential(gear: GearParameters) -> None:
+    import dataclasses
+
+    from scipy.linalg import expm
+
+    from nlg_sim_pkg.core.affine_flow import GAP, PLUS, RegionFlow
+
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    # the in-gap tyre modes meet at 281.680 km/h (cond(V) 1.3e8), and at V = 0 A is singular (no equilibrium)
+    for speed_kmh in (281.68038661210943, 0.0):
+        region = FreePlayFlow(model, speed_kmh / 3.6).regions[GAP]
+        assert not region.modal
+        for t in (0.01, 0.2):
+            exact = expm(region.state_matrix * t)
+            np.testing.assert_allclose(region.transition(t), exact, rtol=0, atol=1e-14 * np.max(np.abs(exact)))
+    # the augmented path against the modal one where both are good: states and the next edge crossing
+    flow = FreePlayFlow(model, 54.0 / 3.6)
+    orbit = shoot(flow, harmonic_guess(flow, 1.19 * gear.theta_fp))
+    modal = flow.regions[PLUS]
+    augmented = RegionFlow(**{**{f.name: getattr(modal, f.name) for f in dataclasses.fields(modal)}, "modal": False})
+    np.testing.assert_allclose(augmented.state(0.01, orbit.start), modal.state(0.01, orbit.start), rtol=1e-10,
+                               atol=1e-12 * np.max(np.abs(orbit.start)))
+    expected = flow.next_event(PLUS, orbit.start, 0.5)
+    flow.regions[PLUS] = augmented
+    found = flow.next_event(PLUS, orbit.start, 0.5)
+    assert found[1] == expected[1] and found[0] == pytest.approx(expected[0], rel=1e-12)

@@ -6,7 +6,9 @@ With free play (Eq. 24), N' = N, no runway and no steering torque, the gear is a
              theta <= -theta_fp:  z' = A_lin z - f K_theta theta_fp
 with f = E[:, 1] (a torque about the strut). In a region the solution is a matrix exponential,
 written modally: z(t) = z* + V e^{Lambda t} V^-1 (z0 - z*), z* = -A^-1 c the region's
-equilibrium (kept even where it lies outside the region: it is only the affine offset).
+equilibrium (kept even where it lies outside the region: it is only the affine offset). Where the
+modal basis is ill-conditioned or A singular (MODAL_CONDITION), the exponential of the augmented
+matrix [[A, c], [0, 0]] is used instead (scipy.linalg.expm).
 
 A region is left where theta meets the edge +/-theta_fp; theta(t) - edge is a sum of exponentials,
 so the event time is a root of an analytic function. It is bracketed on a grid of
@@ -23,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from .gear_model import N_STATES, THETA, THETA_DOT, GearModel, Torsion
@@ -33,38 +36,100 @@ GRID_PER_PERIOD = 32  # event-bracketing grid: the sampled distance of a sinusoi
 _CHUNK = 256  # grid points evaluated at once while searching for an event
 
 
+MODAL_CONDITION = 1e8  # cond(V) (or cond(A)) beyond which the modal form is not used: near defective eigenvalues
+# (the tyre modes of the in-gap system meet at 281.680 km/h, cond(V) 1.3e8) V^-1 loses 8 digits; a singular A
+# (V = 0) has no equilibrium. Those regions use the exponential of the augmented matrix [[A, c], [0, 0]] instead
+
+
 @dataclass(frozen=True, eq=False)
 class RegionFlow:
-    """z' = A z + c in one region, solved modally."""
+    """z' = A z + c in one region, solved modally (or, when `modal` is False, by the augmented exponential)."""
 
     state_matrix: np.ndarray  # A (8, 8)
     offset: np.ndarray  # c (8,)
     eigenvalues: np.ndarray  # (8,) complex
     vectors: np.ndarray  # V (8, 8)
     inverse: np.ndarray  # V^-1
-    equilibrium: np.ndarray  # z* with A z* + c = 0
+    equilibrium: np.ndarray  # z* with A z* + c = 0 (zeros when not modal: not used)
+    modal: bool = True
 
     @classmethod
     def build(cls, state_matrix: np.ndarray, offset: np.ndarray) -> RegionFlow:
         values, vectors = np.linalg.eig(state_matrix)
+        modal = bool(np.linalg.cond(vectors) <= MODAL_CONDITION and np.linalg.cond(state_matrix) <= 1 / (
+            MODAL_CONDITION * np.finfo(float).eps))
+        if not modal:
+            return cls(state_matrix=state_matrix, offset=offset, eigenvalues=values, vectors=vectors,
+                       inverse=np.full_like(vectors, np.nan), equilibrium=np.zeros(N_STATES), modal=False)
         return cls(state_matrix=state_matrix, offset=offset, eigenvalues=values, vectors=vectors,
                    inverse=np.linalg.inv(vectors), equilibrium=np.linalg.solve(state_matrix, -offset))
 
+    def mirrored(self) -> RegionFlow:
+        """The region with the opposite offset (theta <= -theta_fp from theta >= +theta_fp): one decomposition."""
+        return RegionFlow(state_matrix=self.state_matrix, offset=-self.offset, eigenvalues=self.eigenvalues,
+                          vectors=self.vectors, inverse=self.inverse, equilibrium=-self.equilibrium, modal=self.modal)
+
     def field(self, z: np.ndarray) -> np.ndarray:
         return self.state_matrix @ z + self.offset
+
+    def _augmented(self, t: float) -> np.ndarray:
+        """expm([[A, c], [0, 0]] t) (9, 9): [[e^{At}, int_0^t e^{As} ds c], [0, 1]]."""
+        block = np.zeros((N_STATES + 1, N_STATES + 1))
+        block[:N_STATES, :N_STATES], block[:N_STATES, N_STATES] = self.state_matrix, self.offset
+        return expm(block * t)
 
     def modal_start(self, z0: np.ndarray) -> np.ndarray:
         return self.inverse @ (z0 - self.equilibrium)
 
     def state(self, t: float, z0: np.ndarray) -> np.ndarray:
+        if not self.modal:
+            return self._augmented(t)[:N_STATES] @ np.append(z0, 1.0)
         return self.equilibrium + (self.vectors @ (np.exp(self.eigenvalues * t) * self.modal_start(z0))).real
 
     def transition(self, t: float) -> np.ndarray:
         """e^{A t} (8, 8): the sensitivity of z(t) to z0 inside the region."""
+        if not self.modal:
+            return expm(self.state_matrix * t)
         return ((self.vectors * np.exp(self.eigenvalues * t)) @ self.inverse).real
+
+    def path(self, z0: np.ndarray) -> ThetaPath:
+        return ThetaPath(self, z0)
 
     def fastest_frequency(self) -> float:
         return float(np.max(np.abs(self.eigenvalues.imag)) / (2 * math.pi))
+
+
+class ThetaPath:
+    """theta(t) and theta'(t) from z0 in one region: sums of exponentials (modal), or the augmented
+    exponential (a uniform grid stepped by one exponential of its spacing)."""
+
+    def __init__(self, region: RegionFlow, z0: np.ndarray) -> None:
+        self.region, self.z0 = region, z0
+        if region.modal:
+            self.rows = region.vectors[[THETA, THETA_DOT]] * region.modal_start(z0)  # (2, 8)
+            self.theta_eq = region.equilibrium[THETA]
+
+    def theta(self, t: float) -> float:
+        if not self.region.modal:
+            return float(self.region.state(t, self.z0)[THETA])
+        return float(self.theta_eq + (self.rows[0] @ np.exp(self.region.eigenvalues * t)).real)
+
+    def rate(self, t: float) -> float:
+        if not self.region.modal:
+            return float(self.region.state(t, self.z0)[THETA_DOT])
+        return float((self.rows[1] @ np.exp(self.region.eigenvalues * t)).real)
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """theta on a uniform grid t."""
+        if self.region.modal:
+            return self.theta_eq + (np.exp(np.outer(t, self.region.eigenvalues)) @ self.rows[0]).real
+        z = np.append(self.region.state(float(t[0]), self.z0), 1.0)
+        step = self.region._augmented(float(t[1] - t[0])) if t.size > 1 else np.eye(N_STATES + 1)
+        out = np.empty(t.size)
+        for k in range(t.size):
+            out[k] = z[THETA]
+            z = step @ z
+        return out
 
 
 class FreePlayFlow:
@@ -84,8 +149,7 @@ class FreePlayFlow:
         push = contact.force_matrix[:, 1] * (p.K_theta * p.theta_fp)
         plus = RegionFlow.build(contact.state_matrix, push)
         # theta <= -theta_fp: the same matrix, the opposite push (mirror equilibrium, one eigen-decomposition)
-        minus = RegionFlow(state_matrix=plus.state_matrix, offset=-push, eigenvalues=plus.eigenvalues,
-                           vectors=plus.vectors, inverse=plus.inverse, equilibrium=-plus.equilibrium)
+        minus = plus.mirrored()
         self.regions = {GAP: RegionFlow.build(gap_system.state_matrix, np.zeros(N_STATES)), PLUS: plus, MINUS: minus}
         fastest = max(r.fastest_frequency() for r in self.regions.values())
         self.grid_step = 1.0 / (GRID_PER_PERIOD * max(fastest, 1.0))
@@ -114,17 +178,8 @@ class FreePlayFlow:
     def next_event(self, region: int, z0: np.ndarray, horizon: float) -> tuple[float, int] | None:
         """(time, region entered) of the first edge crossing after t = 0 from z0 in `region`, or None
         if theta stays inside for `horizon` s."""
-        flow = self.regions[region]
-        start = flow.modal_start(z0)
-        rows = flow.vectors[[THETA, THETA_DOT]] * start  # (2, 8): theta, theta' = z* + Re(rows . e^{lambda t})
-        lam = flow.eigenvalues
-        theta_eq = flow.equilibrium[THETA]
-
-        def theta(t: float) -> float:
-            return float(theta_eq + (rows[0] @ np.exp(lam * t)).real)
-
-        def rate(t: float) -> float:
-            return float((rows[1] @ np.exp(lam * t)).real)
+        path = self.regions[region].path(z0)
+        theta, rate = path.theta, path.rate
 
         # the distances to the edges that bound the region, positive inside
         if region == PLUS:
@@ -143,7 +198,7 @@ class FreePlayFlow:
         while begin < horizon:
             step = h / 64 if fine else h
             t = begin + step * np.arange(0, _CHUNK + 1)
-            values = theta_eq + (np.exp(np.outer(t, lam)) @ rows[0]).real
+            values = path.sample(t)
             best: tuple[float, int] | None = None
             for edge, sign, target in edges:
                 d = sign * (values - edge)

@@ -129,16 +129,11 @@ def theta_amplitude(flow: FreePlayFlow, passed: Return) -> float:
         regional = flow.regions[segment.region]
         count = max(int(math.ceil(segment.duration / flow.grid_step)), 8)
         t = np.linspace(0.0, segment.duration, count + 1)
-        start = regional.modal_start(segment.start)
-        row = regional.vectors[THETA] * start
-        values = regional.equilibrium[THETA] + (np.exp(np.outer(t, regional.eigenvalues)) @ row).real
+        path = regional.path(segment.start)
+        values = path.sample(t)
         k = int(np.argmax(np.abs(values)))
         lo, hi = t[max(k - 1, 0)], t[min(k + 1, count)]
-        rate_row = regional.vectors[THETA_DOT] * start
-
-        def rate(s: float, rate_row: np.ndarray = rate_row, lam: np.ndarray = regional.eigenvalues) -> float:
-            return float((rate_row @ np.exp(lam * s)).real)
-
+        rate = path.rate
         peak = float(abs(values[k]))
         if rate(lo) * rate(hi) < 0:
             s = brentq(rate, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
