@@ -29,9 +29,11 @@ def test_return_map_jacobian_is_its_finite_difference_and_saltations_are_identit
     _, flow, orbit = _cycle(gear, 54.0)
     passed = return_map(flow, orbit.start)
     assert len(passed.saltations) == 4
-    # the free-play moment is continuous at the edges, so the field is too: S = I
+    # the free-play moment is continuous at the edges, so the field is too (checked once per flow): S = I
+    # exactly, not rounding noise over theta'
+    assert flow.continuous
     for salt in passed.saltations:
-        np.testing.assert_allclose(salt, np.eye(8), atol=1e-9)
+        assert np.array_equal(salt, np.eye(8))
     # M has the trivial multiplier 1 along the flow, DP keeps the other seven
     assert np.min(np.abs(np.linalg.eigvals(passed.monodromy) - 1.0)) < 1e-8
     free = orbit.start[FREE]
@@ -146,3 +148,24 @@ def test_region_flow_without_a_usable_modal_basis_uses_the_augmented_exponential
     flow.regions[PLUS] = augmented
     found = flow.next_event(PLUS, orbit.start, 0.5)
     assert found[1] == expected[1] and found[0] == pytest.approx(expected[0], rel=1e-12)
+
+
+def test_event_search_starting_on_or_beyond_the_edge() -> None:
+    from nlg_sim_pkg.core.affine_flow import _first_root
+
+    t = np.linspace(0.0, 1.0, 11)
+    assert _first_root(lambda s: 0.0 - s, lambda s: -1.0, t, -t, skip_start=False) == 0.0  # on the edge at t[0]
+    with pytest.raises(ValueError, match="starts outside the region"):
+        _first_root(lambda s: -0.1 - s, lambda s: -1.0, t, -0.1 - t, skip_start=False)
+
+
+@pytest.mark.parametrize("speed_kmh", [12.5, 300.0])
+def test_return_horizon_is_five_periods_of_the_slowest_in_gap_oscillation(gear: GearParameters,
+                                                                           speed_kmh: float) -> None:
+    from nlg_sim_pkg.core.stability import eigenvalues
+
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    flow = FreePlayFlow(model, speed_kmh / 3.6)
+    spectrum = eigenvalues(GearModel(gear, torsion=Torsion.IN_GAP), speed_kmh / 3.6)
+    slowest = min(abs(z.imag) for z in spectrum if abs(z.imag) > 1e-6)
+    assert flow.return_horizon == pytest.approx(5 * 2 * np.pi / slowest, rel=1e-9)

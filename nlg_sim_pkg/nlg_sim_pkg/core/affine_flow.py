@@ -34,6 +34,7 @@ GAP, PLUS, MINUS = 0, 1, 2  # the regions (the numbering of piecewise.py)
 GRID_PER_PERIOD = 32  # event-bracketing grid: the sampled distance of a sinusoid misses at most (pi/32)^2/2 = 0.5 %
 # of its swing between samples, and every sampled extremum is refined exactly, so no crossing goes unseen
 _CHUNK = 256  # grid points evaluated at once while searching for an event
+RETURN_PERIODS = 5  # of the slowest in-gap oscillation: the return horizon (return_horizon)
 
 
 MODAL_CONDITION = 1e8  # cond(V) (or cond(A)) beyond which the modal form is not used: near defective eigenvalues
@@ -153,23 +154,23 @@ class FreePlayFlow:
         self.regions = {GAP: RegionFlow.build(gap_system.state_matrix, np.zeros(N_STATES)), PLUS: plus, MINUS: minus}
         fastest = max(r.fastest_frequency() for r in self.regions.values())
         self.grid_step = 1.0 / (GRID_PER_PERIOD * max(fastest, 1.0))
-
-    def entered(self, z: np.ndarray) -> int:
-        """The region a point on or near an edge flows into (theta' decides on the edge)."""
-        theta, rate = z[THETA], z[THETA_DOT]
-        if theta > self.gap or (theta == self.gap and rate > 0):
-            return PLUS
-        if theta < -self.gap or (theta == -self.gap and rate < 0):
-            return MINUS
-        return GAP
+        # continuity at the edges: A_lin - A_gap = -K_theta f e_theta^T and c = +/- K_theta theta_fp f, so the
+        # contact field equals the in-gap one on theta = +/-theta_fp (the saltation matrices are the identity)
+        engaged = np.zeros((N_STATES, N_STATES))
+        engaged[:, THETA] = -push / p.theta_fp
+        jump = contact.state_matrix - gap_system.state_matrix - engaged
+        self.continuous = bool(np.max(np.abs(jump)) <= 1e-12 * np.max(np.abs(contact.state_matrix)))
+        self.return_horizon = return_horizon(self.regions[GAP], self.regions[PLUS])
 
     def saltation(self, z: np.ndarray, before: int, after: int) -> np.ndarray:
         """S = I + (f_after - f_before) n^T / (n^T f_before) at a crossing of theta = edge (n = e_theta).
 
-        The free-play moment is continuous (zero at the edge from both sides), so f_after = f_before
-        and S is the identity to rounding; it is formed all the same so that the monodromy is right
-        for any region law.
+        With the dead-zone moment the field is continuous at the edges (checked once per flow: the
+        `continuous` flag), so S is exactly the identity; the jump is only formed for a region law
+        that breaks that (it would otherwise be rounding noise over theta').
         """
+        if self.continuous:
+            return np.eye(N_STATES)
         f_before, f_after = self.regions[before].field(z), self.regions[after].field(z)
         out = np.eye(N_STATES)
         out[:, THETA] += (f_after - f_before) / f_before[THETA]
@@ -213,6 +214,22 @@ class FreePlayFlow:
         return None
 
 
+def return_horizon(in_gap: RegionFlow, contact: RegionFlow) -> float:
+    """How long [s] a return to the section is looked for: RETURN_PERIODS periods of the slowest oscillating
+    mode of the in-gap system (of the contact system if the in-gap one has none).
+
+    A cycle is an in-gap oscillation closed by short contacts; its period is near that of an in-gap mode
+    (the baseline's cycles: 0.90-1.1 of the shimmy mode's), so several of the slowest one cover every
+    cycle, while a trajectory that decays in the gap or stays in contact is given up in bounded time.
+    """
+    for region in (in_gap, contact):
+        rates = np.abs(region.eigenvalues.imag)
+        rates = rates[rates > 1e-9 * max(float(rates.max(initial=0.0)), 1.0)]
+        if rates.size:
+            return RETURN_PERIODS * 2 * math.pi / float(rates.min())
+    raise ValueError("neither the in-gap nor the contact system oscillates: the free-play model has no cycles")
+
+
 def kinds_of(model: GearModel) -> tuple[GearModel, GearModel]:
     """The in-gap (K_theta = 0) and the engaged (linear) model of a free-play model."""
     p = model.params
@@ -227,6 +244,11 @@ def _first_root(distance: Callable[[float], float], slope: Callable[[float], flo
     inside = d > 0
     if skip_start:
         inside[0] = True  # the start is on the edge it entered through
+    elif d[0] == 0:
+        return float(t[0])  # on the edge at the first sample (not a start through it): the event is there
+    elif d[0] < 0:
+        raise ValueError(f"the distance to the edge is {d[0]:g} < 0 at the first sample t = {t[0]:g} s: "
+                         "the search starts outside the region")
     outside = np.flatnonzero(~inside)
     first_out = int(outside[0]) if outside.size else t.size
     # sampled local minima before the first sample outside: a touch between samples

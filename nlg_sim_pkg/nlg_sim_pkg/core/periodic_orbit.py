@@ -17,7 +17,8 @@ multiplier lies inside the unit circle.
 
 Choices: the section is the entry into theta >= +theta_fp, so every cycle that reaches contact on
 the + side crosses it once a period (an orbit that only reaches the - side is the mirror of one
-that is found: the model is odd, z -> -z). A return is looked for up to RETURN_HORIZON s: a
+that is found: the model is odd, z -> -z). A return is looked for up to flow.return_horizon s
+(affine_flow.return_horizon: 5 periods of the slowest in-gap oscillation, 0.3-0.5 s at the baseline): a
 trajectory that decays inside the gap, or stays in contact (a diverging engaged system), has no
 return, so no cycle through that point.
 """
@@ -33,7 +34,6 @@ from scipy.optimize import brentq
 from .affine_flow import GAP, MINUS, PLUS, FreePlayFlow
 from .gear_model import N_STATES, THETA, THETA_DOT
 
-RETURN_HORIZON = 0.5  # s: 5 periods of the slowest cycle here (11 Hz at the baseline in-gap onset)
 MAX_SWITCHES = 64  # edge crossings within one period (a simple cycle has 4)
 #: the coordinates solved for (all but theta, which the section fixes)
 FREE = np.array([i for i in range(N_STATES) if i != THETA])
@@ -83,9 +83,9 @@ def return_map(flow: FreePlayFlow, z0: np.ndarray, half: bool = False) -> Return
     segments: list[Segment] = []
     saltations: list[np.ndarray] = []
     for _ in range(MAX_SWITCHES):
-        event = flow.next_event(region, z, RETURN_HORIZON - elapsed)
+        event = flow.next_event(region, z, flow.return_horizon - elapsed)
         if event is None:
-            raise NoReturn(f"no return to theta = theta_fp within {RETURN_HORIZON:g} s at "
+            raise NoReturn(f"no return to theta = theta_fp within {flow.return_horizon:.3g} s at "
                            f"{flow.speed * 3.6:.6g} km/h (the motion decays in the gap or stays in contact)")
         duration, entered = event
         regional = flow.regions[region]
