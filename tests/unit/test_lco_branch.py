@@ -167,3 +167,33 @@ def test_asymmetric_stable_cycle_near_the_onset_is_switched_onto_at_the_branch_p
     last = theta[t >= 0.8]
     assert min(last.max(), -last.min()) < gear.theta_fp  # one-sided: one edge is not reached
     assert data["theta_amplitude"][stable[0]] == pytest.approx(np.max(np.abs(last)), rel=5e-3)
+
+
+def test_unstable_cycle_at_183_kmh_separates_rest_from_the_stable_cycle(gear) -> None:
+    # zeta_theta = 5 %: DOP853 runs from the unstable cycle's section point moved a little either way along its
+    # unstable eigenvector: one side decays to rest, the other grows towards the 1.133 theta_fp cycle
+    from nlg_sim_pkg.core.affine_flow import FreePlayFlow
+    from nlg_sim_pkg.core.parameter_axis import ParameterAxis
+    from nlg_sim_pkg.core.periodic_orbit import FREE, harmonic_guess, return_map, shoot
+
+    axis = ParameterAxis(parameters.read_document(config_file("baseline.yaml")), "zeta_theta", "baseline")
+    damped = axis.gear(0.05)
+    model = GearModel(damped, torsion=Torsion.FREE_PLAY)
+    flow = FreePlayFlow(model, 183 / 3.6)
+    unstable = shoot(flow, harmonic_guess(flow, 1.05 * damped.theta_fp))
+    assert not unstable.stable and unstable.theta_amplitude / damped.theta_fp == pytest.approx(1.053, rel=1e-3)
+    values, vectors = np.linalg.eig(return_map(flow, unstable.start).jacobian[np.ix_(FREE, FREE)])
+    k = int(np.argmax(np.abs(values)))
+    assert abs(values[k].imag) < 1e-12 and values[k].real > 1
+    offset = np.zeros(8)
+    offset[FREE] = vectors[:, k].real
+    offset *= 0.05 * np.max(np.abs(unstable.start)) / np.max(np.abs(offset))
+    t = np.linspace(0.0, 0.9, 4501)
+    windows = []
+    for sign in (1.0, -1.0):
+        theta = reference_solution(model, t, lambda _t: StepInputs(speed=183 / 3.6), unstable.start + sign * offset,
+                                   rtol=1e-8, atol=1e-12).state[:, THETA] / damped.theta_fp
+        windows.append([np.max(np.abs(theta[(t >= a) & (t < a + 0.1)])) for a in (0.6, 0.7, 0.8)])
+    decaying, growing = sorted(windows)
+    assert decaying[-1] < decaying[0] < 1.0  # inside the gap and still decaying: at rest
+    assert growing[0] < growing[1] < growing[2] < 1.133 * 1.005 and growing[2] > 1.1  # onto the stable cycle

@@ -169,3 +169,43 @@ def test_return_horizon_is_five_periods_of_the_slowest_in_gap_oscillation(gear: 
     spectrum = eigenvalues(GearModel(gear, torsion=Torsion.IN_GAP), speed_kmh / 3.6)
     slowest = min(abs(z.imag) for z in spectrum if abs(z.imag) > 1e-6)
     assert flow.return_horizon == pytest.approx(5 * 2 * np.pi / slowest, rel=1e-9)
+
+
+def test_cycle_is_homogeneous_in_the_free_play(gear: GearParameters) -> None:
+    # every region is linear in (z, theta_fp): z -> 2 z maps the flow with theta_fp onto the one with 2 theta_fp,
+    # so the amplitude over theta_fp and the period are those of the baseline, to the last digits
+    import dataclasses
+
+    cycles = []
+    for gap in (gear.theta_fp, 2 * gear.theta_fp):
+        flow = FreePlayFlow(GearModel(dataclasses.replace(gear, theta_fp=gap), torsion=Torsion.FREE_PLAY), 54.0 / 3.6)
+        cycles.append((gap, shoot(flow, harmonic_guess(flow, 1.19 * gap))))
+    (gap, one), (double_gap, two) = cycles
+    assert one.theta_amplitude / gap == pytest.approx(1.19078094119046, rel=1e-12)
+    assert two.theta_amplitude / double_gap == pytest.approx(1.19078094119046, rel=1e-12)
+    assert two.period == pytest.approx(one.period, rel=1e-12)
+    np.testing.assert_allclose(two.start, 2 * one.start, rtol=1e-9, atol=1e-12 * np.max(np.abs(two.start)))
+
+
+def test_largest_multiplier_is_a_time_runs_contraction_per_period(gear: GearParameters) -> None:
+    # 54 km/h: a DOP853 run from the section point moved 1 % along the leading eigenvector comes back to the
+    # section with the offset shrunk by |mu_max| each period
+    model, flow, orbit = _cycle(gear, 54.0)
+    passed = return_map(flow, orbit.start)
+    values, vectors = np.linalg.eig(passed.jacobian[np.ix_(FREE, FREE)])
+    k = int(np.argmax(np.abs(values)))
+    assert abs(values[k].imag) < 1e-12  # a real leading multiplier (0.414): the offset keeps its direction
+    offset = np.zeros(8)
+    offset[FREE] = vectors[:, k].real
+    offset *= 1e-2 * np.max(np.abs(orbit.start)) / np.max(np.abs(offset))
+    t = np.linspace(0.0, 4.5 * orbit.period, 6001)
+    run = reference_solution(model, t, lambda _t: StepInputs(speed=54.0 / 3.6), orbit.start + offset, rtol=1e-10,
+                             atol=1e-14).state
+    theta = run[:, THETA]
+    i = np.flatnonzero((theta[:-1] < gear.theta_fp) & (theta[1:] >= gear.theta_fp))
+    w = ((gear.theta_fp - theta[i]) / (theta[i + 1] - theta[i]))[:, None]
+    entries = run[i] + w * (run[i + 1] - run[i])  # the run's section points, one a period
+    distance = np.max(np.abs(entries - orbit.start)[:, FREE], axis=1)
+    assert len(distance) >= 4
+    # per period over three periods (measured 0.4109 against 0.4136; the next multiplier has modulus 0.353)
+    assert (distance[3] / distance[0]) ** (1 / 3) == pytest.approx(abs(values[k]), rel=2e-2)
