@@ -36,6 +36,9 @@ def test_a_point_of_the_hopf_curve_is_a_critical_speed_at_its_parameter_value(an
     (["--y", "zeta_theta", "--y-range=-0.1:0.1"], "gear.zeta_theta = -0.1 - is outside [0, 1]"),
     (["--y", "C_Sh"], "--y-range needs LOW < HIGH"),  # nominal 0: no default window
     (["--x", "load", "--y", "C_Sh"], "invalid choice: 'load'"),
+    # the linear baseline is stable at every load of the window: no curve to map (it exited 0 with an empty map)
+    (["--y", "N", "--speeds-kmh", "0:100", "--points", "20"],
+     "--y N: no stability boundary in 0:100 km/h for N in [5000, 15000] N; the linear system is stable there"),
 ])
 def test_stability_map_refuses_bad_input_in_one_line(analyze, args: list[str], fragment: str) -> None:
     result = analyze("stability-map", *args)

@@ -149,6 +149,15 @@ def cmd_stability_map(args: argparse.Namespace) -> dict[str, Any]:
             "fold_kind": [p.fold_kind for c in folds for p in c.points],
             "fold_ends": [f"fold curve {i}: {end}" for i, c in enumerate(folds) for end in c.ends],
         })
+    if not result["speeds_kmh"] and not result.get("fold_speeds_kmh"):
+        # nothing to map: say which side of the boundary the whole window is on (one line, as lco-branch)
+        middle = GearModel(axis.gear((low + high) / 2), wheels=args.wheels, torsion=torsion)
+        v_mid = (speeds[0] + speeds[1]) / 2
+        state = "unstable" if eigenvalues(middle, v_mid)[0].real > 0 else "stable"
+        raise UsageError(f"--y {args.y}: no stability boundary in {args.speeds_kmh[0]:g}:{args.speeds_kmh[1]:g} km/h "
+                         f"for {args.y} in [{low:g}, {high:g}] {axis.unit}; the "
+                         f"{'linear' if args.model == 'linear' else 'in-gap'} system is {state} there "
+                         f"(at {v_mid / KMH:g} km/h, {args.y} = {(low + high) / 2:g})")
     if args.png:
         plots.stability_map(result, Path(args.png))
     return result
