@@ -197,3 +197,18 @@ def test_unstable_cycle_at_183_kmh_separates_rest_from_the_stable_cycle(gear) ->
     decaying, growing = sorted(windows)
     assert decaying[-1] < decaying[0] < 1.0  # inside the gap and still decaying: at rest
     assert growing[0] < growing[1] < growing[2] < 1.133 * 1.005 and growing[2] > 1.1  # onto the stable cycle
+
+
+def test_no_point_budget_is_spent_crawling_onto_the_edge(gear) -> None:
+    # baseline onset (10.774 km/h): the corrector's steps towards the edge shrink to 1e-8 of the speed; such
+    # points add nothing and once spent the budget
+    from nlg_sim_pkg.core.lco_branch import CRAWL, lco_branches
+
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    branches = lco_branches(model, 10.7 / 3.6, 11.0 / 3.6, start_amplitudes=(1.01 * gear.theta_fp,), max_points=12)
+    lowest = min((o for b in branches for o in b.orbits), key=lambda o: o.speed)
+    assert lowest.speed * 3.6 == pytest.approx(10.7739, abs=1e-3) and lowest.theta_amplitude < 1.0001 * gear.theta_fp
+    for branch in branches:
+        for a, b in zip(branch.orbits[:-1], branch.orbits[1:]):
+            assert abs(b.speed - a.speed) > CRAWL * b.speed or abs(b.theta_amplitude - a.theta_amplitude) > \
+                CRAWL * gear.theta_fp

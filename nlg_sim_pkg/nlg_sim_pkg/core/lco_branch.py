@@ -51,6 +51,8 @@ STATE_WEIGHT = 0.3  # of the state against the speed in the arclength (below)
 FOLD_CLEARANCE = 1e-3  # a fold within this share of theta_fp from the edge is the branch's grazing end
 JOIN_TOLERANCE = 1e-3  # relative amplitude within which a point is checked for lying on an earlier branch
 SPEED_STEP = 1e-6  # relative, of the central difference in speed
+CRAWL = 1e-5  # relative speed step (and amplitude step, of theta_fp) below which a point adds nothing: at the
+# grazing end the corrector's steps shrink to 1e-8 of the speed and five of them spent the budget there
 BRANCH_POINT_BISECTIONS = 30  # halvings of the speed bracket of a +1 crossing: 1e-9 of a 1 km/h bracket
 SWITCH_STEPS = (0.02, 0.005, 0.001)  # arclength (scaled x) along the antisymmetric null vector at a branch point:
 # the asymmetric cycles split off as the square root of the speed offset, so a step of 2 % of the cycle's
@@ -325,14 +327,21 @@ def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, ma
     def inside(x: np.ndarray) -> bool:
         return low <= x[-1] * system.speed_scale <= high
 
+    gap = model.params.theta_fp
+    previous: list[PeriodicOrbit] = [seed]
+
     def stop(point: CurvePoint) -> str | None:
         orbit = _orbit(point.payload)
+        last, previous[0] = previous[0], orbit
+        if orbit.theta_amplitude < (1 + FOLD_CLEARANCE) * gap and abs(orbit.speed - last.speed) <= CRAWL * orbit.speed:
+            return "crawls onto the edge"  # the grazing end: steps that no longer move would spend the budget
         if side is not None and not orbit.symmetric and np.sign(_plus_bias(model, orbit)) != side:
             return "passes a branch point onto the mirror cycle"
         return _joins(model, orbit, found)
 
     halves: list[Curve] = []
     for direction in (-forward, forward):
+        previous[0] = seed
         first = CurvePoint(x=system.x(seed), tangent=direction, payload=payload)
         budget = max_points // 2 if not halves else max_points + 1 - len(halves[0].points)
         halves.append(continue_curve(system, first, step, max(budget, 2), inside, max_step=2 * step, stop=stop))
@@ -340,7 +349,6 @@ def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, ma
     # the folds are points of the branch too, in their place along it; a turn of the speed where the cycle
     # has shrunk onto the edge is the branch's end (the corrector crawls there and the tangent flips), not a
     # saddle-node of two cycles
-    gap = model.params.theta_fp
     branch = LcoBranch()
     pieces: list[PeriodicOrbit] = []
     for curve, reverse in ((backward, True), (ahead, False)):
@@ -351,7 +359,7 @@ def _continue(model: GearModel, seed: PeriodicOrbit, low: float, high: float, ma
                 orbits.insert(position, orbit)
                 branch.folds.append(orbit)
         pieces += orbits[::-1] if reverse else orbits[1:]
-    branch.orbits = _clip(model, pieces, low, high)
+    branch.orbits = _drop_near_duplicates(_clip(model, pieces, low, high), gap)
     branch.folds = [f for f in branch.folds if any(f is o for o in branch.orbits)]
     for curve, orbit in ((backward, branch.orbits[0]), (ahead, branch.orbits[-1])):
         branch.ends.append((orbit.speed, _end_reason(model, curve, orbit, low, high)))
@@ -401,9 +409,19 @@ def _clip(model: GearModel, orbits: list[PeriodicOrbit], low: float, high: float
                 out[end] = at_bound
             except NoReturn:
                 out.pop(end)
-    # a seed on the bound: the step beyond it is solved back onto the seed itself
-    return [o for i, o in enumerate(out) if i == 0 or abs(o.speed - out[i - 1].speed) > 1e-9 * o.speed
-            or abs(o.theta_amplitude - out[i - 1].theta_amplitude) > 1e-9 * o.theta_amplitude]
+    return out  # (a seed on the bound: the step beyond it is solved back onto the seed, _drop_near_duplicates)
+
+
+def _drop_near_duplicates(orbits: list[PeriodicOrbit], gap: float) -> list[PeriodicOrbit]:
+    """The points that add nothing to the one before (speed within CRAWL, amplitude within CRAWL theta_fp):
+    the corrector's last steps onto the edge, and a seed solved again on a range bound."""
+    out = orbits[:1]
+    for orbit in orbits[1:]:
+        last = out[-1]
+        if abs(orbit.speed - last.speed) > CRAWL * orbit.speed or \
+                abs(orbit.theta_amplitude - last.theta_amplitude) > CRAWL * gap:
+            out.append(orbit)
+    return out
 
 
 def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float, high: float) -> str:
@@ -411,7 +429,7 @@ def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float
         return "range bound"
     if curve.end.endswith("points"):
         return "point budget spent"
-    if curve.end.startswith("joins"):
+    if curve.end.startswith(("joins", "passes")):
         return curve.end
     gap = model.params.theta_fp
     in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP, model.equations)
