@@ -11,6 +11,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 
+def _save(fig: plt.Figure, path: Path, title: str | None = None) -> None:
+    """Title (if any), tight layout, written at 110 dpi, closed: the end of every figure here."""
+    if title is not None:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def time_histories(series: dict[str, np.ndarray], path: Path, title: str) -> None:
     """y, theta, Delta and the lateral acceleration against time (the panels of Figs 12/14)."""
     t = series["time"]
@@ -26,10 +35,7 @@ def time_histories(series: dict[str, np.ndarray], path: Path, title: str) -> Non
         axes[0].plot(t[unloaded], np.zeros(int(unloaded.sum())), "r|", ms=6, label="wheel unloaded (N' ≤ 0)")
         axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, title)
 
 
 def profile_and_psd(x: np.ndarray, left: np.ndarray, right: np.ndarray, freq: np.ndarray, measured: np.ndarray,
@@ -49,10 +55,7 @@ def profile_and_psd(x: np.ndarray, left: np.ndarray, right: np.ndarray, freq: np
     b.set_ylabel("P [m²/(cycle/m)]")
     b.legend(fontsize=8)
     b.grid(alpha=0.3, which="both")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, title)
 
 
 def peak_sweep(speeds_kmh: np.ndarray, runways: tuple[str, ...], peaks: np.ndarray, unloaded: np.ndarray,
@@ -69,10 +72,7 @@ def peak_sweep(speeds_kmh: np.ndarray, runways: tuple[str, ...], peaks: np.ndarr
     b.set_ylabel("wheel unloaded [%]")
     b.set_xlabel("V [km/h]")
     b.grid(alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, title)
 
 
 def fig12(series: dict[tuple[str, float], dict[str, np.ndarray]], path: Path) -> None:
@@ -90,10 +90,7 @@ def fig12(series: dict[tuple[str, float], dict[str, np.ndarray]], path: Path) ->
         axes[0, j].set_title(label, fontsize=9)
         axes[0, j].legend(fontsize=8)
         axes[-1, j].set_xlabel("t [s]")
-    fig.suptitle("Linear model after a 1 mrad yaw disturbance (Fig. 12 analogue)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, "Linear model after a 1 mrad yaw disturbance (Fig. 12 analogue)")
 
 
 def fig17(speeds_kmh: np.ndarray, amplitude: np.ndarray, diverged: np.ndarray, path: Path,
@@ -110,9 +107,7 @@ def fig17(speeds_kmh: np.ndarray, amplitude: np.ndarray, diverged: np.ndarray, p
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Free play θ_fp, no runway (Fig. 17 analogue)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, free_play: np.ndarray,
@@ -127,9 +122,7 @@ def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, 
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     ax.set_title("Linear vs free play with runway excitation (Fig. 16 analogue), N' = N", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np.ndarray, path: Path,
@@ -168,10 +161,7 @@ def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np
     b.set_ylabel("max |Floquet μ|")
     b.set_xlabel("V [km/h]")
     b.grid(alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, title)
 
 
 def stability_map(result: dict, path: Path) -> None:
@@ -200,6 +190,4 @@ def stability_map(result: dict, path: Path) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"stability map, {result['model']} model", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
