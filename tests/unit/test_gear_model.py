@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from nlg_sim_pkg.core.gear_model import GearModel, Torsion, free_play_moment
+from nlg_sim_pkg.core.gear_model import THETA, GearModel, Torsion, free_play_moment
 from nlg_sim_pkg.core.parameters import GearParameters
 from nlg_sim_pkg.core.stability import NEUTRAL_TOLERANCE, eigenvalues
 
@@ -102,3 +102,21 @@ def test_the_printed_eq25_variant_differs_from_the_scalar_equations_only_by_its_
     flip = np.diag([1.0, 1.0, 1.0, -1.0, 1.0])
     for ours, theirs in ((s.mass, flip @ m), (s.damping, flip @ c), (s.stiffness, flip @ k)):
         assert np.max(np.abs(ours - theirs)) <= 1e-12 * np.max(np.abs(theirs))
+
+
+@pytest.mark.parametrize("equations", ["scalar", "printed-eq25"])
+def test_free_play_gears_keep_every_field_and_differ_by_the_spring(gear, equations: str) -> None:
+    # the in-gap and engaged gears of a free-play model: same parameters, wheels and equation form (analyze's
+    # no-cycle message built the in-gap gear without the equation form), state matrices apart by -K f e_theta^T
+    from nlg_sim_pkg.core.free_play_regions import kinds_of
+
+    model = GearModel(gear, "single", Torsion.FREE_PLAY, equations)
+    in_gap, engaged = kinds_of(model)
+    assert (in_gap.torsion, engaged.torsion) == (Torsion.IN_GAP, Torsion.LINEAR)
+    for kind in (in_gap, engaged):
+        assert kind.params is gear and kind.wheels == model.wheels and kind.equations == model.equations
+    gap_system, contact = in_gap.first_order(54 / 3.6), engaged.first_order(54 / 3.6)
+    spring = np.zeros((8, 8))
+    spring[:, THETA] = -gear.K_theta * contact.force_matrix[:, 1]
+    np.testing.assert_allclose(contact.state_matrix - gap_system.state_matrix, spring, rtol=0,
+                               atol=1e-12 * np.max(np.abs(contact.state_matrix)))

@@ -127,7 +127,8 @@ def test_region_flow_without_a_usable_modal_basis_uses_the_augmented_exponential
 
     from scipy.linalg import expm
 
-    from nlg_sim_pkg.core.affine_flow import GAP, PLUS, RegionFlow
+    from nlg_sim_pkg.core.affine_flow import RegionFlow
+    from nlg_sim_pkg.core.free_play_regions import GAP, PLUS
 
     model = GearModel(gear, torsion=Torsion.FREE_PLAY)
     # the in-gap tyre modes meet at 281.680 km/h (cond(V) 1.3e8), and at V = 0 A is singular (no equilibrium)

@@ -160,7 +160,8 @@ def test_phi_functions_match_their_definition() -> None:
 
 
 def test_a_grazing_excursion_inside_one_step_is_flagged(gear: GearParameters) -> None:
-    from nlg_sim_pkg.core.piecewise import GAP, FreePlayStepper
+    from nlg_sim_pkg.core.free_play_regions import GAP
+    from nlg_sim_pkg.core.piecewise import FreePlayStepper
 
     h = 5e-4
     stepper = FreePlayStepper.build(GearModel(gear, torsion=Torsion.FREE_PLAY), np.array([10.0]), 1, h)

@@ -28,9 +28,9 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
+from .free_play_regions import GAP, MINUS, PLUS, kinds_of
 from .gear_model import N_STATES, THETA, THETA_DOT, GearModel, Torsion
 
-GAP, PLUS, MINUS = 0, 1, 2  # the regions (the numbering of piecewise.py)
 GRID_PER_PERIOD = 32  # event-bracketing grid: the sampled distance of a sinusoid misses at most (pi/32)^2/2 = 0.5 %
 # of its swing between samples, and every sampled extremum is refined exactly, so no crossing goes unseen
 _CHUNK = 256  # grid points evaluated at once while searching for an event
@@ -228,13 +228,6 @@ def return_horizon(in_gap: RegionFlow, contact: RegionFlow) -> float:
         if rates.size:
             return RETURN_PERIODS * 2 * math.pi / float(rates.min())
     raise ValueError("neither the in-gap nor the contact system oscillates: the free-play model has no cycles")
-
-
-def kinds_of(model: GearModel) -> tuple[GearModel, GearModel]:
-    """The in-gap (K_theta = 0) and the engaged (linear) model of a free-play model."""
-    p = model.params
-    return (GearModel(p, model.wheels, Torsion.IN_GAP, model.equations),
-            GearModel(p, model.wheels, Torsion.LINEAR, model.equations))
 
 
 def _first_root(distance: Callable[[float], float], slope: Callable[[float], float], t: np.ndarray, d: np.ndarray,

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from .free_play_regions import in_gap
 from .gear_model import THETA, Y_DOT, GearModel, Torsion
 
 
@@ -57,8 +58,7 @@ def amplitude_for_gain(gain: float, gap: float, stiffness: float) -> float:
 def stiffness_family(model: GearModel, speed: float) -> tuple[np.ndarray, np.ndarray]:
     """(A_gap, f) with A(K) = A_gap - K f e_theta^T the state matrix of the gear with a torsion spring K
     (K_theta enters only the theta column of the theta row of K: f = E[:, 1], the strut-torque column)."""
-    p = model.params
-    system = GearModel(p, model.wheels, Torsion.IN_GAP, model.equations).first_order(speed)
+    system = in_gap(model).first_order(speed)
     return system.state_matrix, system.force_matrix[:, 1]
 
 

@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .affine_flow import FreePlayFlow, kinds_of
+from .affine_flow import FreePlayFlow
 from .continuation import CurvePoint, CurveUndefined, continue_curve, tangent
+from .free_play_regions import kinds_of
 from .gear_model import GearModel
 from .lco_branch import STATE_WEIGHT, lco_branches, orbit_size
 from .periodic_orbit import FREE, NoReturn, PeriodicOrbit, describe, residual, symmetry_of_unit_multiplier

@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .affine_flow import MINUS, PLUS, FreePlayFlow, kinds_of
+from .affine_flow import FreePlayFlow
 from .continuation import Curve, CurvePoint, CurveUndefined, continue_curve, correct, tangent
+from .free_play_regions import MINUS, PLUS, in_gap, kinds_of
 from .gear_model import GearModel, Torsion
 from .periodic_orbit import (
     FREE,
@@ -432,8 +433,7 @@ def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float
     if curve.end.startswith(("joins", "passes")):
         return curve.end
     gap = model.params.theta_fp
-    in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP, model.equations)
-    boundaries = [c.speed for c in critical_speeds(in_gap, max_speed=max(high, orbit.speed) * 1.2)]
+    boundaries = [c.speed for c in critical_speeds(in_gap(model), max_speed=max(high, orbit.speed) * 1.2)]
     nearest = min(boundaries, key=lambda v: abs(v - orbit.speed), default=None)
     text = f"cycle ends (amplitude {orbit.theta_amplitude / gap:.4g} theta_fp)"
     if nearest is not None and orbit.theta_amplitude < 1.05 * gap and abs(nearest - orbit.speed) <= 0.01 * nearest:
@@ -443,5 +443,4 @@ def _end_reason(model: GearModel, curve: Curve, orbit: PeriodicOrbit, low: float
 
 def equilibrium_stable(model: GearModel, speed: float) -> bool:
     """The rest state (inside the gap) is stable when the in-gap linear system is."""
-    in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP, model.equations)
-    return bool(eigenvalues(in_gap, speed)[0].real < 0)
+    return bool(eigenvalues(in_gap(model), speed)[0].real < 0)

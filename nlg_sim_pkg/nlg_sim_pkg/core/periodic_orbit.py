@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .affine_flow import GAP, MINUS, PLUS, FreePlayFlow
+from .affine_flow import FreePlayFlow
+from .free_play_regions import GAP, MINUS, PLUS
 from .gear_model import N_STATES, THETA, THETA_DOT
 
 MAX_SWITCHES = 64  # edge crossings within one period (a simple cycle has 4)

@@ -29,10 +29,10 @@ from math import comb
 
 import numpy as np
 
+from .free_play_regions import GAP, MINUS, PLUS, kinds_of
 from .gear_model import THETA, THETA_DOT, Y_DOT, GearModel, Torsion
 from .phi_functions import input_integrals
 
-GAP, PLUS, MINUS = 0, 1, 2  # regions; PLUS and MINUS share A_lin
 SUBSTEPS = 64
 _GAUSS_NODES = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GAUSS_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 9.0
@@ -87,8 +87,7 @@ class FreePlayStepper:
         if model.torsion is not Torsion.FREE_PLAY:
             raise ValueError("FreePlayStepper needs the free-play torsion model")
         p = model.params
-        kinds = (GearModel(p, model.wheels, Torsion.IN_GAP, model.equations),
-                 GearModel(p, model.wheels, Torsion.LINEAR, model.equations))
+        kinds = kinds_of(model)
         rows = []
         for speed in speeds:
             for kind in kinds:

@@ -24,9 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from .free_play_regions import GAP
 from .gear_model import THETA, GearModel, Torsion
 from .lti import ModalStepper, Response, hermite_coefficients
-from .piecewise import GAP, FreePlayStepper
+from .piecewise import FreePlayStepper
 from .roll_moment_grid import RollMomentGrid
 from .runway import RunwayRealisation
 from .simulation import STATE_BOUNDS

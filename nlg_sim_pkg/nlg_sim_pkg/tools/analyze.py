@@ -20,6 +20,7 @@ from ..config_files import config_file
 from ..core import parameters
 from ..core.describing_function import limit_cycle
 from ..core.fold_curve import fold_curves
+from ..core.free_play_regions import in_gap
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
 from ..core.hopf_curve import hopf_curves
 from ..core.lco_branch import lco_branches
@@ -97,8 +98,7 @@ def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
     starts = None if args.start_amplitude is None else (args.start_amplitude,)
     branches = lco_branches(model, low * KMH, high * KMH, start_amplitudes=starts, max_points=args.points)
     if not branches:
-        in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP)
-        boundaries = [c.speed_kmh for c in critical_speeds(in_gap, max_speed=high * KMH)]
+        boundaries = [c.speed_kmh for c in critical_speeds(in_gap(model), max_speed=high * KMH)]
         where = ", ".join(f"{b:.4g}" for b in boundaries) or "none"
         raise UsageError(f"--speeds-kmh {low:g}:{high:g}: no free-play limit cycle found in that range "
                          f"(stability boundaries of the in-gap system up to {high:g} km/h: {where})")

@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 
 from ..core.describing_function import limit_cycle
-from ..core.gear_model import GearModel, Torsion
+from ..core.free_play_regions import in_gap
+from ..core.gear_model import GearModel
 from ..core.lco_branch import LcoBranch, equilibrium_stable
 from ..core.periodic_orbit import PeriodicOrbit
 from ..core.stability import critical_speeds
@@ -24,7 +25,6 @@ def branch_summary(model: GearModel, branches: list[LcoBranch], high_kmh: float)
         if not any(abs(fold.speed - g.speed) <= 1e-6 * g.speed and abs(fold.theta_amplitude - g.theta_amplitude)
                    <= 1e-6 * g.theta_amplitude for g in folds):
             folds.append(fold)
-    in_gap = GearModel(model.params, model.wheels, Torsion.IN_GAP, model.equations)
     return {
         "theta_fp_rad": gap,
         "speeds_kmh": [o.speed / KMH for _, o in orbits],
@@ -44,7 +44,7 @@ def branch_summary(model: GearModel, branches: list[LcoBranch], high_kmh: float)
         # symmetric cycles where an antisymmetric multiplier passes +1: the asymmetric branches start there
         "branch_points_kmh": [o.speed / KMH for b in branches for o in b.branch_points],
         "equilibrium_stable": [equilibrium_stable(model, o.speed) for _, o in orbits],
-        "in_gap_stability_boundaries_kmh": [c.speed_kmh for c in critical_speeds(in_gap, max_speed=high_kmh * KMH)],
+        "in_gap_stability_boundaries_kmh": [c.speed_kmh for c in critical_speeds(in_gap(model), max_speed=high_kmh * KMH)],
     }
 
 
