@@ -43,6 +43,7 @@ def branch_summary(model: GearModel, branches: list[LcoBranch], high_kmh: float)
                               for speed, kind in b.stability_changes()],
         # symmetric cycles where an antisymmetric multiplier passes +1: the asymmetric branches start there
         "branch_points_kmh": [o.speed / KMH for b in branches for o in b.branch_points],
+        "branch_point_amplitude_over_fp": [o.theta_amplitude / gap for b in branches for o in b.branch_points],
         "equilibrium_stable": [equilibrium_stable(model, o.speed) for _, o in orbits],
         "in_gap_stability_boundaries_kmh": [c.speed_kmh for c in critical_speeds(in_gap(model), max_speed=high_kmh * KMH)],
     }

@@ -133,16 +133,21 @@ def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np
     fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(9, 7), gridspec_kw={"height_ratios": [3, 1]})
     speeds, amplitude = np.array(result["speeds_kmh"]), np.array(result["theta_amplitude_over_fp"])
     stable, branch = np.array(result["stable"]), np.array(result["branch"])
-    modulus = np.array(result["max_floquet_modulus"])
+    modulus, symmetric = np.array(result["max_floquet_modulus"]), np.array(result["symmetric"])
     for i in np.unique(branch):
         on = branch == i
         v, amp, st, mod = speeds[on], amplitude[on], stable[on], modulus[on]
-        for keep, style, label in ((st, "-", "stable cycle"), (~st, "--", "unstable cycle")):
+        kind = "" if symmetric[on][0] else " asymmetric"
+        for keep, style, label in ((st, "-", "stable"), (~st, "--", "unstable")):
             shown = np.where(keep | np.roll(keep, 1) if style == "-" else keep | np.roll(keep, -1), amp, np.nan)
-            a.plot(v, shown, style, color=f"C{i}", lw=1.4, label=f"branch {i}: {label}" if keep.any() else None)
+            a.plot(v, shown, style, color=f"C{i}", lw=1.4,
+                   label=f"branch {i}: {label}{kind} cycle" if keep.any() else None)
         b.plot(v, mod, color=f"C{i}", lw=1.0)
     if result["folds_kmh"]:
         a.plot(result["folds_kmh"], result["fold_amplitude_over_fp"], "k^", ms=6, label="fold")
+    if result.get("branch_points_kmh"):
+        a.plot(result["branch_points_kmh"], result["branch_point_amplitude_over_fp"], "kD", ms=5, mfc="none",
+               label="branch point (asymmetric cycles)")
     a.plot(df_speeds_kmh, df_amplitude_over_fp, ":", color="0.4", lw=1.4, label="describing function")
     equilibrium = np.array(result["equilibrium_stable"])
     order = np.argsort(speeds)
