@@ -75,7 +75,8 @@ class LcoBranch:
         """(speed m/s, kind) where a Floquet multiplier leaves or enters the unit circle between two
         points other than at a fold (a point of the branch, in its place): through +1 (a branch point: in this odd-symmetric model the
         symmetry-breaking pitchfork), through -1 (period doubling), or as a complex pair (torus).
-        The speed is interpolated linearly in the largest modulus of that kind. Never between a
+        The speed is interpolated linearly in the largest modulus of that kind (a located branch point's
+        own speed where there is one, lco_branches sets them). Never between a
         symmetric and an asymmetric cycle (two branches: lco_branches splits a branch there)."""
         changes = []
         for a, b in zip(self.orbits[:-1], self.orbits[1:]):
@@ -87,7 +88,10 @@ class LcoBranch:
                 (na, ma), (nb, mb) = count(a), count(b)
                 if na != nb:
                     w = 0.5 if ma == mb else min(max((1.0 - ma) / (mb - ma), 0.0), 1.0)
-                    changes.append((a.speed + w * (b.speed - a.speed), kind))
+                    speed = a.speed + w * (b.speed - a.speed)
+                    located = [p.speed for p in self.branch_points if min(a.speed, b.speed) <= p.speed <=
+                               max(a.speed, b.speed)] if "+1" in kind else []
+                    changes.append((located[0] if located else speed, kind))
         return changes
 
 
