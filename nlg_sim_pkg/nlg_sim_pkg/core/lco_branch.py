@@ -54,6 +54,7 @@ JOIN_TOLERANCE = 1e-3  # relative amplitude within which a point is checked for 
 SPEED_STEP = 1e-6  # relative, of the central difference in speed
 CRAWL = 1e-5  # relative speed step (and amplitude step, of theta_fp) below which a point adds nothing: at the
 # grazing end the corrector's steps shrink to 1e-8 of the speed and five of them spent the budget there
+MAX_PIECES = 4 * MAX_BRANCHES  # a guard on branch switching: no more branch points are followed beyond it
 BRANCH_POINT_BISECTIONS = 30  # halvings of the speed bracket of a +1 crossing: 1e-9 of a 1 km/h bracket
 SWITCH_STEPS = (0.02, 0.005, 0.001)  # arclength (scaled x) along the antisymmetric null vector at a branch point:
 # the asymmetric cycles split off as the square root of the speed offset, so a step of 2 % of the cycle's
@@ -233,7 +234,7 @@ def lco_branches(model: GearModel, low: float, high: float, start_amplitudes: tu
     # the asymmetric cycles: switched onto at the branch points of the symmetric ones (seeding from
     # first-harmonic guesses, symmetric by construction, rarely lands on them)
     done = 0
-    while done < len(branches):
+    while done < len(branches) and len(branches) <= MAX_PIECES:
         branch = branches[done]
         done += 1
         if not branch.symmetric:
