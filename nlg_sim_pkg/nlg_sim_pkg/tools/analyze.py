@@ -19,7 +19,12 @@ from scipy.signal import welch
 from ..config_files import config_file
 from ..core import parameters
 from ..core.describing_function import limit_cycle
+from ..core.fold_curve import fold_curves
+from ..core.free_play_regions import in_gap
 from ..core.gear_model import GearModel, Torsion, WheelConfiguration
+from ..core.hopf_curve import hopf_curves
+from ..core.lco_branch import lco_branches
+from ..core.parameter_axis import ParameterAxis
 from ..core.runway import RUNWAY_CLASS_NAMES, TRACK_CORRELATIONS, RunwayProfile, SpeedRamp, psd_for_class
 from ..core.runway_files import UNITS
 from ..core.runway_source import is_class_name, runway_from_source
@@ -29,6 +34,7 @@ from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
 from . import cli_types, plots, runway_report
+from .lco_summary import branch_summary, describing_curve
 
 KMH = 1.0 / 3.6  # m/s per km/h
 
@@ -89,6 +95,81 @@ def _runway(args: argparse.Namespace, ps: parameters.ParameterSet, source: str |
     """--runway CLASS|FILE (or `source`) as a RunwayProfile: core.runway_source, same as the runway node."""
     return runway_from_source(args.runway if source is None else source, ps.runway.omega_o, ps.runway.S_y,
                               args.seed, tracks=args.tracks, units=args.units, extension=args.extension)
+
+
+def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
+    model = _model(args, torsion=Torsion.FREE_PLAY)
+    gap = model.params.theta_fp
+    low, high = args.speeds_kmh
+    if args.start_amplitude is not None and not args.start_amplitude > gap:
+        raise UsageError(f"--start-amplitude {args.start_amplitude:g} rad is inside the free-play gap "
+                         f"(theta_fp = {gap:g} rad): a cycle must reach contact")
+    starts = None if args.start_amplitude is None else (args.start_amplitude,)
+    branches = lco_branches(model, low * KMH, high * KMH, start_amplitudes=starts, max_points=args.points)
+    if not branches:
+        boundaries = [c.speed_kmh for c in critical_speeds(in_gap(model), max_speed=high * KMH)]
+        where = ", ".join(f"{b:.4g}" for b in boundaries) or "none"
+        raise UsageError(f"--speeds-kmh {low:g}:{high:g}: no free-play limit cycle found in that range "
+                         f"(stability boundaries of the in-gap system up to {high:g} km/h: {where})")
+    result = branch_summary(model, branches, high)
+    if args.png:
+        speeds, described = describing_curve(model, low, high)
+        plots.lco_branch(result, speeds, described, Path(args.png),
+                         f"free-play limit cycles, no runway (θ_fp = {gap * 1e3:g} mrad)")
+    return result
+
+
+def cmd_stability_map(args: argparse.Namespace) -> dict[str, Any]:
+    source = args.config or config_file("baseline.yaml")
+    axis = ParameterAxis(parameters.read_document(source), args.y, str(source))
+    low, high = args.y_range if args.y_range is not None else (0.5 * axis.nominal, 1.5 * axis.nominal)
+    if not low < high:
+        raise UsageError(f"--y-range needs LOW < HIGH (default: 0.5-1.5 x the nominal {args.y} = {axis.nominal:g}, "
+                         "give --y-range for a nominal of 0)")
+    for end in (low, high):  # both ends within the key's range (one line naming the key if not)
+        axis.check(end)
+    # the linear model's own Hopf curve, or for free play the in-gap system's: where its cycles start
+    torsion = Torsion.LINEAR if args.model == "linear" else Torsion.IN_GAP
+    speeds = (args.speeds_kmh[0] * KMH, args.speeds_kmh[1] * KMH)
+    curves = hopf_curves(lambda v: GearModel(axis.gear(v), wheels=args.wheels, torsion=torsion), speeds, (low, high),
+                         max_points=args.points)
+    result: dict[str, Any] = {
+        "x": "speed", "y": args.y, "y_unit": axis.unit, "y_nominal": axis.nominal, "y_range": [low, high],
+        "model": args.model,
+        "curve": "linear Hopf (critical shimmy speed)" if args.model == "linear" else
+                 "cycle onset: Hopf curve of the in-gap system (cycles are born at theta_fp there)",
+        # flat arrays in continuation order, `curve_index` telling the curves apart
+        "speeds_kmh": [p.speed / KMH for c in curves for p in c.points],
+        "values": [p.value for c in curves for p in c.points],
+        "frequencies_hz": [p.frequency for c in curves for p in c.points],
+        "curve_index": [i for i, c in enumerate(curves) for _ in c.points],
+        "ends": [f"curve {i}: {end}" for i, c in enumerate(curves) for end in c.ends],
+    }
+    if args.model == "free-play" and not args.skip_folds:  # the saddle-nodes of the cycles, continued from the folds of a few branches
+        folds = fold_curves(lambda v: GearModel(axis.gear(v), wheels=args.wheels, torsion=Torsion.FREE_PLAY),
+                            (speeds[0], speeds[1]), (low, high), max_points=args.points)
+        gap_of = {id(c): axis.gear(c.points[0].value).theta_fp for c in folds if c.points}
+        result.update({
+            "fold_speeds_kmh": [p.speed / KMH for c in folds for p in c.points],
+            "fold_values": [p.value for c in folds for p in c.points],
+            "fold_amplitude_over_fp": [p.theta_amplitude / gap_of[id(c)] for c in folds for p in c.points],
+            "fold_curve_index": [i for i, c in enumerate(folds) for _ in c.points],
+            # g = 0 at a +1 multiplier: a saddle-node of cycles, or a symmetry-breaking branch point
+            "fold_kind": [p.fold_kind for c in folds for p in c.points],
+            "fold_ends": [f"fold curve {i}: {end}" for i, c in enumerate(folds) for end in c.ends],
+        })
+    if not result["speeds_kmh"] and not result.get("fold_speeds_kmh"):
+        # nothing to map: say which side of the boundary the whole window is on (one line, as lco-branch)
+        middle = GearModel(axis.gear((low + high) / 2), wheels=args.wheels, torsion=torsion)
+        v_mid = (speeds[0] + speeds[1]) / 2
+        state = "unstable" if eigenvalues(middle, v_mid)[0].real > 0 else "stable"
+        raise UsageError(f"--y {args.y}: no stability boundary in {args.speeds_kmh[0]:g}:{args.speeds_kmh[1]:g} km/h "
+                         f"for {args.y} in [{low:g}, {high:g}] {axis.unit}; the "
+                         f"{'linear' if args.model == 'linear' else 'in-gap'} system is {state} there "
+                         f"(at {v_mid / KMH:g} km/h, {args.y} = {(low + high) / 2:g})")
+    if args.png:
+        plots.stability_map(result, Path(args.png))
+    return result
 
 
 def _ramp(args: argparse.Namespace) -> SpeedRamp:
@@ -250,6 +331,10 @@ def _print_text(result: dict[str, Any]) -> None:
             for speed, spectrum in zip(result["speeds_kmh"], value):
                 text = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in spectrum)
                 print(f"V = {speed:g} km/h: {text}")
+        elif isinstance(value, list) and not value:
+            print(f"{key}: (none)")
+        elif isinstance(value, list) and all(isinstance(v, bool) for v in value):
+            print(f"{key}: {', '.join('yes' if v else 'no' for v in value)}")
         elif isinstance(value, list) and all(isinstance(v, str) for v in value):
             print(f"{key}: {', '.join(value)}")
         elif isinstance(value, list):
@@ -288,6 +373,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("limit-cycle", cmd_limit_cycle,
             "describing-function estimate of the free-play limit cycle (yaw amplitude, frequency) at given speeds")
     p.add_argument("--speeds-kmh", type=cli_types.speed_list, required=True, help="e.g. 15,54,150")
+    p = add("lco-branch", cmd_lco_branch,
+            "free-play limit cycles against speed: exact shooting, pseudo-arclength continuation, Floquet stability")
+    p.add_argument("--speeds-kmh", type=cli_types.speed_span, default=[10.0, 300.0], help="LOW:HIGH km/h")
+    p.add_argument("--start-amplitude", type=cli_types.positive, default=None,
+                   help="rad, yaw amplitude of the first-harmonic start guesses (> theta_fp; default a ladder "
+                        "1.01-2 theta_fp)")
+    p.add_argument("--points", type=cli_types.whole, default=100, help="most points a branch has")
+    p.add_argument("--png", help="bifurcation diagram with the describing-function curve")
+    p = add("stability-map", cmd_stability_map,
+            "two-parameter stability map: the Hopf curve in (speed, PARAM), continued by pseudo-arclength; for "
+            "free play the cycles' onset (in-gap Hopf) and fold curves")
+    p.add_argument("--x", choices=["speed"], default="speed", help="the first axis (speed)")
+    p.add_argument("--y", required=True, help="a gear key of the config (C_Sh, Omega, gamma, L_cg, theta_fp, N, ...)")
+    p.add_argument("--y-range", type=cli_types.value_span, default=None,
+                   help="LOW:HIGH in the key's unit (default 0.5-1.5 x nominal)")
+    p.add_argument("--speeds-kmh", type=cli_types.speed_window, default=[0.0, 600.0], help="LOW:HIGH km/h")
+    p.add_argument("--model", choices=["linear", "free-play"], default="linear")
+    p.add_argument("--points", type=cli_types.whole, default=200, help="most points a curve has")
+    p.add_argument("--skip-folds", action="store_true",
+                   help="free play: only the onset curve (the fold curves cost three lco-branch runs to seed)")
+    p.add_argument("--png", help="the map")
     p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)
     speed.add_argument("--speed-kmh", type=cli_types.finite, help="constant speed")

@@ -11,6 +11,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 
+def _save(fig: plt.Figure, path: Path, title: str | None = None) -> None:
+    """Title (if any), tight layout, written at 110 dpi, closed: the end of every figure here."""
+    if title is not None:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def time_histories(series: dict[str, np.ndarray], path: Path, title: str) -> None:
     """y, theta, Delta and the lateral acceleration against time (the panels of Figs 12/14)."""
     t = series["time"]
@@ -26,10 +35,7 @@ def time_histories(series: dict[str, np.ndarray], path: Path, title: str) -> Non
         axes[0].plot(t[unloaded], np.zeros(int(unloaded.sum())), "r|", ms=6, label="wheel unloaded (N' ≤ 0)")
         axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, title)
 
 
 def profile_and_psd(x: np.ndarray, left: np.ndarray, right: np.ndarray, freq: np.ndarray, measured: np.ndarray,
@@ -49,10 +55,7 @@ def profile_and_psd(x: np.ndarray, left: np.ndarray, right: np.ndarray, freq: np
     b.set_ylabel("P [m²/(cycle/m)]")
     b.legend(fontsize=8)
     b.grid(alpha=0.3, which="both")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, title)
 
 
 def runway_report(x: np.ndarray, tracks: dict[str, np.ndarray], freq: np.ndarray, measured: np.ndarray,
@@ -103,10 +106,7 @@ def peak_sweep(speeds_kmh: np.ndarray, runways: tuple[str, ...], peaks: np.ndarr
     b.set_ylabel("wheel unloaded [%]")
     b.set_xlabel("V [km/h]")
     b.grid(alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, title)
 
 
 def fig12(series: dict[tuple[str, float], dict[str, np.ndarray]], path: Path) -> None:
@@ -124,10 +124,7 @@ def fig12(series: dict[tuple[str, float], dict[str, np.ndarray]], path: Path) ->
         axes[0, j].set_title(label, fontsize=9)
         axes[0, j].legend(fontsize=8)
         axes[-1, j].set_xlabel("t [s]")
-    fig.suptitle("Linear model after a 1 mrad yaw disturbance (Fig. 12 analogue)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, "Linear model after a 1 mrad yaw disturbance (Fig. 12 analogue)")
 
 
 def fig17(speeds_kmh: np.ndarray, amplitude: np.ndarray, diverged: np.ndarray, path: Path,
@@ -144,9 +141,7 @@ def fig17(speeds_kmh: np.ndarray, amplitude: np.ndarray, diverged: np.ndarray, p
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Free play θ_fp, no runway (Fig. 17 analogue)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, free_play: np.ndarray,
@@ -161,6 +156,77 @@ def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, 
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     ax.set_title("Linear vs free play with runway excitation (Fig. 16 analogue), N' = N", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
+
+
+def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np.ndarray, path: Path,
+               title: str, marks: dict[str, float] | None = None) -> None:
+    """Bifurcation diagram: cycle amplitude against speed (stable solid, unstable dashed), folds, the
+    equilibrium's stability, the describing-function estimate; max Floquet modulus below. marks:
+    labelled speeds [km/h] drawn as vertical lines (e.g. the paper's)."""
+    fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(9, 7), gridspec_kw={"height_ratios": [3, 1]})
+    speeds, amplitude = np.array(result["speeds_kmh"]), np.array(result["theta_amplitude_over_fp"])
+    stable, branch = np.array(result["stable"]), np.array(result["branch"])
+    modulus, symmetric = np.array(result["max_floquet_modulus"]), np.array(result["symmetric"])
+    for i in np.unique(branch):
+        on = branch == i
+        v, amp, st, mod = speeds[on], amplitude[on], stable[on], modulus[on]
+        kind = "" if symmetric[on][0] else " asymmetric"
+        for keep, style, label in ((st, "-", "stable"), (~st, "--", "unstable")):
+            shown = np.where(keep | np.roll(keep, 1) if style == "-" else keep | np.roll(keep, -1), amp, np.nan)
+            a.plot(v, shown, style, color=f"C{i}", lw=1.4,
+                   label=f"branch {i}: {label}{kind} cycle" if keep.any() else None)
+        b.plot(v, mod, color=f"C{i}", lw=1.0)
+    if result["folds_kmh"]:
+        a.plot(result["folds_kmh"], result["fold_amplitude_over_fp"], "k^", ms=6, label="fold")
+    if result.get("branch_points_kmh"):
+        a.plot(result["branch_points_kmh"], result["branch_point_amplitude_over_fp"], "kD", ms=5, mfc="none",
+               label="branch point (asymmetric cycles)")
+    a.plot(df_speeds_kmh, df_amplitude_over_fp, ":", color="0.4", lw=1.4, label="describing function")
+    equilibrium = np.array(result["equilibrium_stable"])
+    order = np.argsort(speeds)
+    a.plot(speeds[order], np.where(equilibrium[order], 0.0, np.nan), "k-", lw=2, label="rest, stable")
+    a.plot(speeds[order], np.where(equilibrium[order], np.nan, 0.0), "k:", lw=2, label="rest, unstable")
+    for boundary in result["in_gap_stability_boundaries_kmh"]:
+        a.axvline(boundary, color="k", ls="--", lw=0.6)
+    for n, (label, speed) in enumerate((marks or {}).items()):
+        for axis in (a, b):
+            axis.axvline(speed, color=f"C{n + 3}", ls="-.", lw=1.0, label=label if axis is a else None)
+    a.axhline(1.0, color="0.6", lw=0.6)
+    a.set_ylabel("max |θ| / θ_fp")
+    a.grid(alpha=0.3)
+    a.legend(fontsize=7, loc="lower right")
+    b.axhline(1.0, color="k", lw=0.6)
+    b.set_ylabel("max |Floquet μ|")
+    b.set_xlabel("V [km/h]")
+    b.grid(alpha=0.3)
+    _save(fig, path, title)
+
+
+def stability_map(result: dict, path: Path) -> None:
+    """Hopf curves in the (speed, parameter) plane, frequency along them, the nominal value marked."""
+    fig, ax = plt.subplots(figsize=(8, 5))
+    index = np.array(result["curve_index"], dtype=int)
+    speeds, values = np.array(result["speeds_kmh"]), np.array(result["values"])
+    frequencies = np.array(result["frequencies_hz"])
+    for i in np.unique(index):
+        on = index == i
+        points = ax.scatter(speeds[on], values[on], c=frequencies[on], s=6, cmap="viridis",
+                            vmin=frequencies.min(), vmax=frequencies.max())
+        ax.plot(speeds[on], values[on], color="k", lw=0.8, label=result["curve"] if i == 0 else None)
+        if i == 0:
+            fig.colorbar(points, ax=ax, label="frequency on the curve [Hz]")
+    if result.get("fold_speeds_kmh"):
+        fold_index = np.array(result["fold_curve_index"], dtype=int)
+        fold_v, fold_p = np.array(result["fold_speeds_kmh"]), np.array(result["fold_values"])
+        for i in np.unique(fold_index):
+            on = fold_index == i
+            ax.plot(fold_v[on], fold_p[on], color="C3", lw=1.6, label="fold of cycles" if i == 0 else None)
+    ax.axhline(result["y_nominal"], color="r", ls="--", lw=0.8, label=f"nominal {result['y']} = {result['y_nominal']:g}")
+    ax.set_xlabel("V [km/h]")
+    ax.set_ylabel(f"{result['y']} [{result['y_unit']}]")
+    ax.set_ylim(*result["y_range"])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"stability map, {result['model']} model", fontsize=10)
+    _save(fig, path)
