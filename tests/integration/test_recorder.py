@@ -332,8 +332,11 @@ def test_a_recorded_run_reads_back_completely_with_three_readers(tmp_path, probe
             assert probe.spin_until(lambda t=t_next: time.monotonic() >= t, 1.0, procs)
         # every torque, and three diagnostics reports, flushed to the bag (the recorder's count)
         flushed = lambda topic: int((probe.recorder_status or [(0, 0, {})])[-1][2].get(f'count {topic}', 0))  # noqa: E731
-        assert probe.spin_until(lambda: flushed('/gear/steering_torque') == k and flushed('/diagnostics') >= 3,
-                                30, procs), probe.recorder_status[-1][2]
+        # and 30 or more of each chain topic: the recorder subscribes once it sees a publisher in its
+        # graph, which under load can be seconds after the probe does (a stress run's bag held only the
+        # last 5 excitations: the recorder had matched the runway just before it was stopped)
+        assert probe.spin_until(lambda: flushed('/gear/steering_torque') == k and flushed('/diagnostics') >= 3
+                                and all(flushed(t) >= 30 for t in chain), 30, procs), probe.recorder_status[-1][2]
         # the recorder stops first, the chain runs on: the bag ends where the probe goes on
         assert stop([recorder]) == [0], log_of(recorder)
     finally:
