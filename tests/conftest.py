@@ -23,6 +23,23 @@ def pytest_configure(config):
         os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 101 + 1)
 
 
+# integration test files that start no node and use no DDS (builds, venvs, set-up errors, bag ->
+# Rerun conversion, the viewer's screenshot, the suite guard's collect-only): they may run beside
+# the node tests. Every other integration file is in the "dds" group (a new file is, by default).
+NO_DDS = {'test_colcon_build.py', 'test_venv_install.py', 'test_setup_errors.py', 'test_replay.py',
+          'test_replay_viewer.py', 'test_suite_guard.py'}
+
+
+def pytest_collection_modifyitems(config, items):
+    """The node tests in one xdist group (pytest.ini: --dist loadgroup): they run on one worker, one
+    after another, never two node graphs in one domain at once; the rest fill the other core."""
+    integration = REPO / 'tests' / 'integration'
+    for item in items:
+        path = pathlib.Path(str(item.fspath))
+        if path.parent == integration and path.name not in NO_DDS:
+            item.add_marker(pytest.mark.xdist_group('dds'))
+
+
 def pytest_report_header(config):
     return (f"ros: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
             f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}, python {sys.executable}")
