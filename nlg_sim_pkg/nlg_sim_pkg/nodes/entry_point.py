@@ -61,12 +61,19 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         print(help_text)
         return 0
     interrupted = []
+    holder: list[Node] = []  # the node once made, for on_signal
 
     def on_signal(signum: int, frame: object) -> None:
         # only a flag: the spin loop below looks at it at least every 0.1 s. Raising
         # KeyboardInterrupt here would land wherever the main thread is, inside the executor's
         # C++ code too, where it cannot be caught and aborts the process ("terminate called ...")
         interrupted.append(signum)
+        # a node with a thread of its own stops it now (gear_dynamics' pacer): the handler also runs
+        # while the main thread waits for a lock that thread holds (stress run: a pacer catching up
+        # kept a diagnostics callback, and so the spin loop, waiting after SIGINT)
+        stop = getattr(holder[0], "request_stop", None) if holder else None
+        if stop is not None:
+            stop()
 
     # ours alone: rclpy's own handlers would shut the context down at once, under a callback that
     # is still publishing (it then fails, and the executor logs it as FATAL); the flag lets the
@@ -82,6 +89,7 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     node: Node | None = None
     try:
         node = factory()
+        holder.append(node)
         # rclpy's EventsExecutor (C++ event queue) costs far less CPU per callback than the
         # SingleThreadedExecutor's wait-set rebuild at 1 kHz (bench/bench_nodes.py); spin_once
         # is always given a timeout (without one, a future-based spin never returns with it).

@@ -500,6 +500,11 @@ class GearDynamicsNode(Node):
             "scheduling (it would hold a core); a larger dt or publish_every, or a faster machine, is needed "
             "for real time")
 
+    def request_stop(self) -> None:
+        """From the signal handler (entry_point.run): the pacing thread stops stepping at once, so that
+        an executor callback waiting for its lock (and then the spin loop) can end."""
+        self._stop.set()
+
     def destroy_node(self) -> None:
         self._stop.set()
         if self._pacer is not None and self._pacer is not threading.current_thread():
@@ -538,10 +543,12 @@ class GearDynamicsNode(Node):
         """count physics steps; False once diverged (or the node is being destroyed)."""
         if self.torque_stale:
             self.counts["stale_torque_steps"] += count
-        stopping = self._stop.is_set
+        stopping, executor_waits = self._stop.is_set, self._executor_waiting.is_set
         for _ in range(count):
             if stopping():  # destroy_node waits for the pacer: not for the rest of a long catch-up
                 return False
+            if executor_waits():  # realtime: a callback waits for the lock: the rest is due at the next tick
+                return True
             try:
                 sample = self.sim.step(inputs)
             except SimulationDiverged as exc:
