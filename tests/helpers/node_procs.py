@@ -105,9 +105,9 @@ def reset_to_request(z, start_time=math.nan, distance=math.nan):
     """nlg_msgs/ResetTo request from the 8-state z = (y, theta, alpha, y', theta', alpha', Delta, psi)."""
     from nlg_msgs.srv import ResetTo
 
-    names = ('lateral_deflection', 'yaw_angle', 'roll_angle', 'lateral_velocity', 'yaw_rate', 'roll_rate',
-             'tire_lateral_deflection', 'tire_twist')
-    return ResetTo.Request(**dict(zip(names, map(float, z))), start_time=float(start_time), distance=float(distance))
+    from nlg_sim_pkg.nodes.gear.reset_request import RESET_TO_STATE
+    return ResetTo.Request(**dict(zip(RESET_TO_STATE, map(float, z))), start_time=float(start_time),
+                           distance=float(distance))
 
 
 def assert_finite(states):

@@ -51,7 +51,7 @@ from .interfaces import (
     ramp_from_parameters,
 )
 from .ros_params import StartupError, declare, help_text, load_parameter_set
-from .wire import StateProgress, parse_state_progress
+from .wire import StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
 
 NAME = RUNWAY_NODE
 LOCKSTEP_CHUNK = 32  # samples evaluated together in lockstep, aligned to multiples of it (bitwise repeatable)
@@ -126,6 +126,9 @@ class RunwayNode(Node):
         # ~/reset_to with a distance moves it there (docs/nodes.md, "Restarts"); raw and best effort:
         # only run_id and distance are read, and a lost state is no loss
         self._gear_run: int | None = None
+        # read from the bytes only where that reading agrees with rclpy's (checked once, as the gear
+        # checks its writer); otherwise each state is deserialised
+        self._raw_state = state_progress_parser_agrees_with_rclpy()
         self.distance_takeovers = 0
         self.create_subscription(GearState, STATE_TOPIC, self._on_gear_state,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
@@ -169,7 +172,7 @@ class RunwayNode(Node):
         self.speed, self.acceleration = float(v), float(a)
 
     def _on_gear_state(self, data: bytes) -> None:
-        progress = parse_state_progress(data)
+        progress = parse_state_progress(data) if self._raw_state else None
         if progress is None:
             msg = deserialize_message(data, GearState)
             progress = StateProgress(msg.run_id, msg.step, msg.speed, msg.distance)
