@@ -13,8 +13,8 @@
    user without CAP_SYS_NICE gets: the EEVDF slice).
 3. lockstep with shimmy_damper in the loop (publish_every 1: one state -> torque round trip per
    step): steps per second, per-step loop time p50/p99 at the subscriber, CPU and RSS of each
-   node; with /clock after every state (the default) and with clock_every 10 (a 10 ms sim
-   clock: fewer callbacks in the use_sim_time nodes); and lockstep without a controller.
+   node; at the default clock_period (a 10-ms sim clock) and with /clock after every state
+   (clock_period 0: a callback a step in every use_sim_time node); and lockstep without a controller.
 4. restart recovery in that lockstep loop: the damper, then the runway, SIGKILLed and started again
    (--restart-rounds times): from the new process's start to the first new step at the subscriber.
 
@@ -50,10 +50,10 @@ from nlg_sim_pkg.nodes.interfaces import (
 from nlg_sim_pkg.stamps import stamp_ns
 
 TICKS = os.sysconf("SC_CLK_TCK")
-# (label, controller_in_loop, clock_every): /clock with every state (the default) costs every
-# use_sim_time node (runway, speed_ramp) a callback per step; clock_every 10 is a 10 ms sim clock
-LOCKSTEP_PHASES = (("lockstep+damper", True, 1), ("lockstep+damper, clock_every 10", True, 10),
-                   ("lockstep", False, 1))
+# (label, controller_in_loop, clock_period): /clock with every state (0) costs every use_sim_time
+# node (runway, speed_ramp) a callback per step; the default 0.01 s is a 10 ms sim clock
+LOCKSTEP_PHASES = (("lockstep+damper", True, 0.01), ("lockstep+damper, clock_period 0", True, 0.0),
+                   ("lockstep", False, 0.01))
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
@@ -334,6 +334,8 @@ def main() -> int:
                         help="restarts of the controller and of the runway in the lockstep loop (default 3)")
     parser.add_argument("--realtime-only", action="store_true",
                         help="only the realtime phases and the bare baseline (no lockstep)")
+    parser.add_argument("--lockstep-only", action="store_true",
+                        help="only the lockstep phases (no realtime, bare or restart phases)")
     args = parser.parse_args()
     if args.rounds < 1:
         parser.error("--rounds must be at least 1")
@@ -355,22 +357,23 @@ def main() -> int:
     # 1-2. gear_dynamics realtime (1 kHz physics / 1 kHz publishing) and the bare rclpy publisher,
     #      in alternating rounds (other users' load drifts over a minute: each round's pair saw
     #      about the same machine), then the gear with ordinary scheduling (realtime_priority 0)
-    for index in range(args.rounds):
+    for index in range(0 if args.lockstep_only else args.rounds):
         results[f"realtime #{index + 1}"] = realtime_phase(nodes, args.seconds, None)
         results[f"bare #{index + 1}"] = bare_phase(nodes, args.seconds)
-    results["realtime, realtime_priority 0"] = realtime_phase(nodes, args.seconds, 0)
+    if not args.lockstep_only:
+        results["realtime, realtime_priority 0"] = realtime_phase(nodes, args.seconds, 0)
     for burner in burners:
         burner.kill()
         burner.wait()
 
     # 3. lockstep with the damper in the loop (default /clock with every state, then a 10 ms /clock),
     #    then without a controller
-    for label, loop, clock_every in () if args.realtime_only else LOCKSTEP_PHASES:
+    for label, loop, clock_period in () if args.realtime_only else LOCKSTEP_PHASES:
         probe = Probe()
         try:
             nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
                         clock_mode="lockstep", controller_in_loop=loop, min_subscribers=2 if loop else 1,
-                        clock_every=clock_every)
+                        clock_period=clock_period)
             nodes.start("runway", "nlg_sim_pkg.nodes.runway", clock_mode="lockstep", use_sim_time=True)
             nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", use_sim_time=True, start_speed=30.0,
                         end_speed=30.0, rate=0.0)
@@ -386,23 +389,24 @@ def main() -> int:
             probe.close()
 
     # 4. restarts of the controller and of the runway in a lockstep loop
-    restarts = {} if args.realtime_only else restart_phase(nodes, args.restart_rounds)
+    restarts = {} if args.realtime_only or args.lockstep_only else restart_phase(nodes, args.restart_rounds)
 
     # --- report ---------------------------------------------------------------------------
-    for index in range(args.rounds):
-        report_realtime(f"realtime #{index + 1}", results[f"realtime #{index + 1}"], results[f"bare #{index + 1}"],
-                        args.seconds)
-    report_realtime("realtime, realtime_priority 0", results["realtime, realtime_priority 0"],
-                    results[f"bare #{args.rounds}"], args.seconds)
-    cpu = [results[f"realtime #{i + 1}"]["cpu"]["gear_dynamics"] / results[f"bare #{i + 1}"]["cpu"]["bare"]
-           for i in range(args.rounds)]
-    p99 = [whole_run_p99(results[f"realtime #{i + 1}"]) for i in range(args.rounds)]
-    print(f"\nrealtime at the default scheduling, {args.rounds} rounds: CPU gear / bare "
-          f"{', '.join(f'{c:.2f}' for c in cpu)} (mean {np.mean(cpu):.2f}); whole-run tick lateness p99 "
-          f"{', '.join(f'{p:.3f}' for p in p99)} ms")
-    rt = results["realtime #1"]
-    print("RSS [MB] realtime phase: " + ", ".join(
-        f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
+    if not args.lockstep_only:
+        for index in range(args.rounds):
+            report_realtime(f"realtime #{index + 1}", results[f"realtime #{index + 1}"], results[f"bare #{index + 1}"],
+                            args.seconds)
+        report_realtime("realtime, realtime_priority 0", results["realtime, realtime_priority 0"],
+                        results[f"bare #{args.rounds}"], args.seconds)
+        cpu = [results[f"realtime #{i + 1}"]["cpu"]["gear_dynamics"] / results[f"bare #{i + 1}"]["cpu"]["bare"]
+               for i in range(args.rounds)]
+        p99 = [whole_run_p99(results[f"realtime #{i + 1}"]) for i in range(args.rounds)]
+        print(f"\nrealtime at the default scheduling, {args.rounds} rounds: CPU gear / bare "
+              f"{', '.join(f'{c:.2f}' for c in cpu)} (mean {np.mean(cpu):.2f}); whole-run tick lateness p99 "
+              f"{', '.join(f'{p:.3f}' for p in p99)} ms")
+        rt = results["realtime #1"]
+        print("RSS [MB] realtime phase: " + ", ".join(
+            f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
     if not args.realtime_only:
         report_lockstep(results)
         start = process_start_seconds("nlg_sim_pkg.nodes.shimmy_damper")

@@ -36,7 +36,7 @@ gear_dynamics:
     dt: 0.001             # [s]     fixed physics step
     publish_every: 10     # [steps] per /gear/state message (10 at dt 1 ms: 100 Hz)
     clock_mode: realtime  # realtime | fast | lockstep (owns /clock; see docs/nodes.md "lockstep")
-    clock_every: 1        # [states] fast, lockstep: /clock after every clock_every-th published state (and on excitation waits)
+    clock_period: 0.01    # [s] fast, lockstep: /clock with a state once this much sim time passed since the last (0: every state; and on excitation waits)
     controller_in_loop: false  # lockstep: wait for the torque answering each published state
     wait_for_controller: false  # realtime, fast: publish state 0, hold at t = 0 until the first torque
     min_subscribers: 0    # step 0 waits for this many reliable /gear/state subscribers (every clock mode)

@@ -46,16 +46,16 @@ def lockstep_nodes(tmp_path, ramp, gear=None, runway=None):
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize('clock_every, source', [(1, 'smooth-correlated'), (10, 'config/runways/example-iso8608-B.csv')])
-def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, clock_every, source):
+@pytest.mark.parametrize('clock_period, source', [(0.0, 'smooth-correlated'), (0.05, 'config/runways/example-iso8608-B.csv')])
+def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, clock_period, source):
     # a ramp with both breakpoints off the publish grid, on a seeded smooth runway and on the shipped
     # measured-style profile file (the runway node and the offline core read it alike); with
-    # clock_every 10 /clock moves every 50 steps, beyond the runway's look-ahead of 50 samples,
+    # clock_period 0.05 s /clock moves every 50 steps, the runway's whole look-ahead of 50 samples,
     # so the gear also waits for excitations (and publishes /clock then): same states
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
     steps, every = 1500, 5
     runway_source = source if source.endswith('-correlated') else str(repo_root / source)
-    procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, clock_every=clock_every),
+    procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, clock_period=clock_period),
                            runway=dict(runway=runway_source, seed=7))
     try:
         done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= steps, 60, procs)
@@ -189,7 +189,9 @@ def test_shimmy_damper_in_the_loop_settles_an_unstable_case(tmp_path, deep_probe
     assert codes == [0, 0, 0, 0], tails(procs)
     damped = {s.step: s for _, s in deep_probe.states}
     assert sorted(damped)[: steps + 1] == list(range(steps + 1)), 'one state per step, none lost'
-    assert not errors()
+    # this run's reports only: a report of the undamped gear (diverged) can still be in flight when the
+    # list is cleared; each lockstep report says whether the controller is in the loop
+    assert not [d for d in errors() if d[2].get('controller_in_loop') == 'True'], errors()
     late = max(abs(damped[k].yaw_angle) for k in range(1000, steps + 1))
     assert late < 1e-3 * 0.01, f'|theta| after 1 s: {late} rad (started at 0.01 rad)'
     # state 0 is at rest in rate (yaw_rate 0), so the first non-zero torque acts on step 2

@@ -93,7 +93,7 @@ class GearDynamicsNode(Node):
         self.dt = float(self.params[GEAR_DT_PARAMETER])
         self.dt_ns = to_ns(self.dt)
         self.publish_every = int(self.params["publish_every"])
-        self.clock_every = int(self.params["clock_every"])
+        self.clock_period_ns = to_ns(self.params["clock_period"])
         self.mode = self.params["clock_mode"]
         self.fast = self.mode == "fast"
         self.lockstep = self.mode == "lockstep"
@@ -598,7 +598,11 @@ class GearDynamicsNode(Node):
             self._last_state = msg  # refilled only by the next publish
         self.counts["published"] += 1
         self.gate.published(ns)
-        if self._clock_pub is not None and (s.step // self.publish_every) % self.clock_every == 0:
+        # a 10-ms sim clock by default: a /clock with every 1-ms state would cost each use_sim_time node
+        # (runway, speed_ramp, a recorder) a callback a step (bench/README.md, lockstep); a run that
+        # started over (~/reset, ~/reset_to) has its clock behind the last one
+        last = self._clock_ns
+        if self._clock_pub is not None and (not 0 <= last <= ns or ns - last >= self.clock_period_ns):
             self._publish_clock(ns)
         return True
 

@@ -11,9 +11,9 @@ SPECS = (
     Spec("wheels", "dual", "wheel configuration", choices=("dual", "single")),
     Spec(GEAR_DT_PARAMETER, 0.001, "fixed physics step", "s", 1e-5, 0.01),
     Spec("publish_every", 10, "physics steps per published GearState", "steps", 1, 100000),
-    Spec("clock_every", 1, "fast, lockstep: /clock after every clock_every-th published state (and whenever "
-         "the node waits for an excitation); each /clock costs every use_sim_time node a callback", "states",
-         1, 1000),
+    Spec("clock_period", 0.01, "fast, lockstep: /clock with a published state once this much sim time has passed "
+         "since the last /clock (0: with every state), and whenever the node waits for an excitation; each /clock "
+         "costs every use_sim_time node a callback", "s", 0.0, 1.0),
     Spec("clock_mode", "realtime", "time base of the stepping", choices=("realtime", "fast", "lockstep")),
     Spec("controller_in_loop", False, "lockstep: wait for the steering torque answering each published state"),
     Spec("wait_for_controller", False, "realtime, fast: once a steering torque publisher is there, publish state 0 "
