@@ -303,7 +303,7 @@ def test_realtime_threads_get_sched_fifo_where_allowed_and_the_slice_otherwise(t
 @pytest.mark.timeout(60)
 def test_a_sched_fifo_pacer_that_cannot_keep_up_demotes_itself(tmp_path, probe):
     # 100 kHz ticks (dt 1e-5 s, a state every step) are beyond this machine: a SCHED_FIFO pacer that
-    # never sleeps would hold a core; after PACER_OVERRUN_DEMOTE s it drops to ordinary scheduling
+    # never sleeps would hold a core; after pacing_thread.OVERRUN_WINDOW s it drops to ordinary scheduling
     from nlg_msgs.msg import RunwayExcitation
     if not fifo_allowed():
         pytest.skip('SCHED_FIFO not allowed here')

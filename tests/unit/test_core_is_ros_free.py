@@ -13,8 +13,9 @@ import nlg_sim_pkg.core
 
 CORE = Path(nlg_sim_pkg.core.__file__).parent
 GEAR_PARTS = CORE.parent / "nodes" / "gear"
-# the one part of nodes/gear that is ROS-facing by design: rclpy's private polled subscription
-ROS_FACING_PARTS = {"polled_intake"}
+# the parts of nodes/gear that are ROS-facing by design: rclpy's private polled subscription, and
+# the publishers of /gear/state and /clock
+ROS_FACING_PARTS = {"polled_intake", "state_output"}
 ROS_PACKAGES = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "std_msgs", "std_srvs", "nlg_msgs",
                 "builtin_interfaces", "diagnostic_msgs", "rosgraph_msgs", "sensor_msgs", "rcl_interfaces",
                 "ament_index_python", "launch", "launch_ros", "rosbag2_py"}

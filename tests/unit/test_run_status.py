@@ -2,7 +2,7 @@
 
 import pytest
 
-from nlg_sim_pkg.nodes.gear.run_status import ERROR, OK, WARN, RunView, run_status
+from nlg_sim_pkg.nodes.gear.run_status import ERROR, OK, WARN, RunFigures, RunView, run_status, status_values
 
 RUNNING = dict(lockstep=False, started=True)
 
@@ -42,3 +42,25 @@ def test_a_short_lockstep_wait_is_not_a_stall_but_a_run_not_started_says_what_it
     assert run_status(RunView(lockstep=True, started=False, waiting_for='1 reliable subscriber(s) of /gear/state')) \
         == (WARN, 'waiting for 1 reliable subscriber(s) of /gear/state')
     assert run_status(RunView(**RUNNING, torque_publishers=3))[1].startswith('3 publishers on /gear/steering_torque')
+
+
+def test_status_values_carry_the_window_and_say_nan_where_a_figure_does_not_apply():
+    view = RunView(**RUNNING, excitation_age_s=0.0123, torque_publishers=1)
+    lateness = [0.0001 * k for k in range(1, 101)]  # 0.1 .. 10 ms
+    figures = RunFigures(clock_mode='realtime', step=2500, dt=0.001, real_time_factor=0.99871,
+                         counts=dict(late_ticks=3, rejected_torques=2), lateness_s=lateness,
+                         run_lateness_p99_s=0.0099, run_lateness_max_s=0.01, pacer_scheduling='SCHED_FIFO 50')
+    values = status_values(view, figures)
+    assert values['sim_time_s'] == '2.500000' and values['steps'] == '2500'
+    assert values['real_time_factor'] == '0.9987' and values['late_ticks'] == '3' and values['rejected_torques'] == '2'
+    assert values['tick_lateness_max_ms'] == '10.0000' and float(values['tick_lateness_p50_ms']) == pytest.approx(5.05)
+    assert values['tick_lateness_run_p99_ms'] == '9.900' and values['excitation_age_s'] == '0.012'
+    assert values['pacer_scheduling'] == 'SCHED_FIFO 50' and 'waiting_for' not in values
+    assert all(isinstance(v, str) for v in values.values())
+    # lockstep: no tick lateness, no excitation age, the wait named
+    stalled = RunView(lockstep=True, started=True, waiting_for='the steering torque stamped 1.0 s', waited_s=2.5)
+    values = status_values(stalled, RunFigures(clock_mode='lockstep', step=1000, dt=0.001, real_time_factor=0.0,
+                                               counts={}, shows_wait=True, controller_in_loop=True))
+    assert values['tick_lateness_p99_ms'] == 'nan' and values['excitation_age_s'] == 'nan'
+    assert values['waiting_for'] == 'the steering torque stamped 1.0 s' and values['waiting_s'] == '2.500'
+    assert values['controller_in_loop'] == 'True' and 'pacer_scheduling' not in values

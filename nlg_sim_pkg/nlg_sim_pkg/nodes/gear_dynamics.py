@@ -14,29 +14,23 @@ spelt out once, in docs/nodes.md ("Clock modes", "gear_dynamics").
 
 from __future__ import annotations
 
-import math
 import sys
-import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
-from itertools import chain
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
+from nlg_msgs.msg import RunwayExcitation, SteeringTorque
 from nlg_msgs.srv import ResetTo
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
 from ..core.gear_model import N_STATES, GearModel
 from ..core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
-from ..stamps import set_stamp, stamp_ns, to_ns
+from ..stamps import stamp_ns, to_ns
 from .entry_point import run
 from .gear.input_latches import (
     ExcitationLatch,
@@ -46,44 +40,35 @@ from .gear.input_latches import (
     torque_stamp_refusal,
 )
 from .gear.lockstep_gate import LockstepGate, Wait
+from .gear.pacing_thread import PacingThread
 from .gear.polled_intake import PolledSubscription
-from .gear.realtime_pacer import RealtimePacer, SleepShareWatch
+from .gear.realtime_pacer import RealtimePacer
 from .gear.reset_request import reset_start
-from .gear.run_status import ERROR, OK, WARN, RunView, run_status
+from .gear.run_status import ERROR, OK, WARN, RunFigures, RunView, run_status, status_values
 from .gear.specs import SPECS, stall_refusal
+from .gear.state_output import StateOutput
 from .interfaces import (
-    CLOCK_TOPIC,
     DEPTH,
     DIAGNOSTICS_TOPIC,
     EXCITATION_TOPIC,
     GEAR_DT_PARAMETER,
     GEAR_NODE,
     LOCKSTEP_DEPTH,
-    STATE_FRAME_ID,
     STATE_TOPIC,
     TORQUE_TOPIC,
     diagnostic_array,
     lockstep_qos,
 )
-from .realtime_thread import schedule_ordinary, schedule_realtime
 from .ros_params import declare, help_text, load_parameter_set
 from .tick_lateness import TickLateness
-from .wire import STATE_DOUBLES, StateWire, excitation_parser_agrees_with_rclpy, parse_excitation
+from .wire import excitation_parser_agrees_with_rclpy, parse_excitation
 
 NAME = GEAR_NODE
 FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and services served)
 FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep callback (keeps services served)
 REOFFER_PERIOD = 0.25  # s: a wait this long re-offers what a (re)started peer missed (the state, /clock)
-PACER_TIMER_SLACK_NS = 10_000  # realtime pacing thread: timer slack (Linux default 50 us)
-PACER_SWITCH_INTERVAL = 2e-4  # s, realtime: the longest the executor thread keeps the GIL from the pacer
-PACER_MAX_SLEEP = 0.1  # s: the pacing thread looks at its stop flag at least this often
-PACER_IDLE_POLL = 0.01  # s: before the first excitation (and once diverged) the pacer looks this often
-PACER_OVERRUN_DEMOTE = 1.0  # s: window over which a SCHED_FIFO pacer checks that it sleeps enough
-PACER_MIN_SLEEP_SHARE = 0.05  # a FIFO pacer that slept less than this share of a window demotes itself
 PACER_TAKE_LIMIT = 32  # realtime: torques taken per tick at most (a flood must not stall the pacer)
-PACER_GIVE_WAY = 0.005  # s: the longest a pacer that is behind waits for an executor callback to take the lock
-PACER_GIVE_WAY_POLL = 5e-5  # s: how often it looks meanwhile (each look releases the GIL)
 class GearDynamicsNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
@@ -93,7 +78,6 @@ class GearDynamicsNode(Node):
         self.dt = float(self.params[GEAR_DT_PARAMETER])
         self.dt_ns = to_ns(self.dt)
         self.publish_every = int(self.params["publish_every"])
-        self.clock_period_ns = to_ns(self.params["clock_period"])
         self.mode = self.params["clock_mode"]
         self.fast = self.mode == "fast"
         self.lockstep = self.mode == "lockstep"
@@ -124,33 +108,21 @@ class GearDynamicsNode(Node):
         # lockstep: the offered inputs by stamp, and what the run waits for (and since when)
         self.gate: LockstepGate[RunwayExcitation] = LockstepGate(self.dt_ns, self.publish_every,
                                                                  self.controller_in_loop, EXCITATION_TOPIC, TORQUE_TOPIC)
-        self._clock_ns = -1  # last /clock published
-        self._last_state: object | None = None  # the last GearState published (bytes or the message)
         self._reoffered_wait: Wait | None = None  # the wait re-offered for, and how often
         self._reoffers_of_this_wait = 0
-        # outputs: GearState as CDR bytes packed here (see "wire format"), else one preallocated
-        # message refilled (publish() serialises at once)
-        self._wire: StateWire | None = StateWire(STATE_FRAME_ID)
-        self._state_msg = GearState(check_fields=False)  # fields are set as float/int/bool below
-        self._state_msg.header.frame_id = STATE_FRAME_ID
         self._raw_intake = not (self.fast or self.lockstep) and excitation_parser_agrees_with_rclpy()
-        if not self._wire.agrees_with_rclpy():
-            self._wire = None
-            self.get_logger().warning("GearState CDR packing disagrees with rclpy here: publishing typed messages")
         if not (self.fast or self.lockstep or self._raw_intake):
             self.get_logger().warning("RunwayExcitation CDR reading disagrees with rclpy here: taking typed messages")
-        self._clock_msg = ClockMsg()
         self._inputs_key: tuple[RunwayExcitation, float] | None = None
         self._inputs_cached: StepInputs | None = None
-        self._lock = threading.RLock()  # realtime: start/reset/stepping between executor and pacer
-        self._executor_waiting = threading.Event()  # an executor callback waits for _lock (_executor_lock)
-        self._stop = threading.Event()
-        self._pacer: threading.Thread | None = None
-        self.pacer_scheduling = "not started"  # realtime: what schedule_realtime obtained
-        depth = LOCKSTEP_DEPTH if self.lockstep else DEPTH
-        self._state_pub = self.create_publisher(GearState, STATE_TOPIC, depth)
+        # realtime: the pacing thread; every mode: its lock, shared with the executor callbacks
+        self.pacing = PacingThread(self._next_deadline, self._tick, self.dt * self.publish_every,
+                                   self.params["realtime_priority"], self.params["realtime_slice"],
+                                   self.get_logger().warning, self.get_logger().error,
+                                   lambda: rclpy.ok(context=self.context))
+        self.out = StateOutput(self, LOCKSTEP_DEPTH if self.lockstep else DEPTH, self.fast or self.lockstep,
+                               to_ns(self.params["clock_period"]))
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
-        self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, DEPTH) if (self.fast or self.lockstep) else None
         self._intake = None
         if self.fast or self.lockstep:
             self.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation,
@@ -174,16 +146,14 @@ class GearDynamicsNode(Node):
             self.create_timer(0.001, self._tick, clock=steady)
             # until the first excitation: t = 0 on /clock, so that the sim-time runway and ramp
             # (which follow /clock) publish their first samples
-            self.create_timer(0.05, lambda: None if self.started else self._publish_clock(0, again=True), clock=steady)
+            self.create_timer(0.05, lambda: None if self.started else self.out.clock(0, again=True), clock=steady)
         elif not self.lockstep:
-            sys.setswitchinterval(PACER_SWITCH_INTERVAL)
-            self._pacer = threading.Thread(target=self._pace, name="gear_pacer", daemon=True)
-            self._pacer.start()
+            self.pacing.start()
         else:  # start (and restart after ~/reset) does not wait for a message that may never come
             self.create_timer(0.05, self._lockstep_watch, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.lockstep:
-            self._publish_clock(0)  # t = 0: the runway starts (over) from sample 0
+            self.out.clock(0)  # t = 0: the runway starts (over) from sample 0
         loop = ", controller in the loop" if self.controller_in_loop else ""
         self.get_logger().info(
             f"{self.params['wheels']} wheel, {self.params['torsion']} torsion, dt {self.dt:g} s, state every "
@@ -217,7 +187,7 @@ class GearDynamicsNode(Node):
             return
         self._latch_excitation(msg)
         if not self.started and self._ready():
-            with self._executor_lock():
+            with self.pacing.executor_lock():
                 if not self.started:
                     self._start()
 
@@ -377,8 +347,7 @@ class GearDynamicsNode(Node):
             return False
         now = time.monotonic()
         if self.torque_in.received is None:
-            if now - self._held_offered >= REOFFER_PERIOD and self._last_state is not None:
-                self._state_pub.publish(self._last_state)
+            if now - self._held_offered >= REOFFER_PERIOD and self.out.reoffer():
                 self.counts["reoffered_states"] += 1
                 self._held_offered = now
             return True
@@ -419,96 +388,31 @@ class GearDynamicsNode(Node):
             excitation = gate.take_excitation(k)
             if isinstance(excitation, Wait):
                 gate.stall.set(excitation)
-                self._publish_clock(k * self.dt_ns)
+                self.out.clock(k * self.dt_ns)
                 return
             self.excitation_in.take(excitation)
             self._step(self._inputs(), 1)
         gate.stall.set(None)
 
-    def _pace(self) -> None:
-        """Realtime: sleep to each publication deadline t0 + j n dt, then step what is due."""
-        self.pacer_scheduling = schedule_realtime(self.params["realtime_priority"], self.params["realtime_slice"],
-                                                  PACER_TIMER_SLACK_NS, self.get_logger().warning)
-        period = self.dt * self.publish_every
-        sleep_share = SleepShareWatch(PACER_OVERRUN_DEMOTE, PACER_MIN_SLEEP_SHARE)  # a FIFO pacer must sleep
-        try:
-            while not self._stop.is_set():
-                self._give_way()
-                with self._lock:
-                    if not self.started or self._holding or self._stopped_for_loss:
-                        self._take_excitations()
-                        self._take_torques()
-                    if not self.started and self.excitation is not None and self._ready():
-                        self._start()
-                    running = self.started and self.diverged is None and not self._hold() and not self._stopped()
-                    if running:
-                        deadline = self.pacer.deadline(self.sim.sample.step)
-                now = time.monotonic()
-                if not running:
-                    sleep_share.restart()  # idling is not overrunning
-                    self._stop.wait(min(period, PACER_IDLE_POLL))
-                    continue
-                if sleep_share.starved() and self.pacer_scheduling.startswith("SCHED_FIFO"):
-                    self._demote_pacer()
-                delay = deadline - now
-                if delay > PACER_MAX_SLEEP:
-                    sleep_share.slept(PACER_MAX_SLEEP)
-                    self._stop.wait(PACER_MAX_SLEEP)
-                    continue
-                if delay > 0.0:
-                    sleep_share.slept(delay)
-                    time.sleep(delay)
-                self._give_way()
-                with self._lock:
-                    self._tick()
-        except Exception as exc:
-            if self._stop.is_set() or not rclpy.ok(context=self.context):
-                return  # shutting down: the context went first
-            self.get_logger().error(f"realtime pacing thread failed: {exc!r}")
-            raise
-
-    @contextmanager
-    def _executor_lock(self) -> Iterator[None]:
-        """The lock, taken by an executor callback (diagnostics, reset, start). The pacer gives way
-        to it (_give_way): a pacer that is behind retakes the lock at once after each tick, and a
-        thread waiting on a lock is not served first, so the callback could wait for as long as the
-        pacer stays behind (a run that cannot keep up would then publish no diagnostics)."""
-        self._executor_waiting.set()
-        try:
-            with self._lock:
-                self._executor_waiting.clear()
-                yield
-        finally:
-            self._executor_waiting.clear()
-
-    def _give_way(self) -> None:
-        """Pacer, before it takes the lock: let an executor callback that waits for it go first."""
-        if not self._executor_waiting.is_set():
-            return
-        until = time.monotonic() + PACER_GIVE_WAY
-        while self._executor_waiting.is_set() and time.monotonic() < until:
-            time.sleep(PACER_GIVE_WAY_POLL)
-
-    def _demote_pacer(self) -> None:
-        """The SCHED_FIFO pacer slept less than PACER_MIN_SLEEP_SHARE of a window: it would hold a core."""
-        was = self.pacer_scheduling
-        ordinary = schedule_ordinary(self.params["realtime_slice"], self.get_logger().warning)
-        self.pacer_scheduling = f"{ordinary} (demoted from {was}: could not keep up)"
-        self.get_logger().warning(
-            f"the pacing thread has not kept up with {self.dt * self.publish_every:g} s ticks (asleep less than "
-            f"{PACER_MIN_SLEEP_SHARE:.0%} of {PACER_OVERRUN_DEMOTE:g} s): dropped from {was} to ordinary "
-            "scheduling (it would hold a core); a larger dt or publish_every, or a faster machine, is needed "
-            "for real time")
+    def _next_deadline(self) -> float | None:
+        """Realtime, the pacing thread (lock held): take what arrived while the run does not step, start
+        a run that is ready; the deadline of the next tick, or None while the run does not step."""
+        if not self.started or self._holding or self._stopped_for_loss:
+            self._take_excitations()
+            self._take_torques()
+        if not self.started and self.excitation is not None and self._ready():
+            self._start()
+        if self.started and self.diverged is None and not self._hold() and not self._stopped():
+            return self.pacer.deadline(self.sim.sample.step)
+        return None
 
     def request_stop(self) -> None:
         """From the signal handler (entry_point.run): the pacing thread stops stepping at once, so that
         an executor callback waiting for its lock (and then the spin loop) can end."""
-        self._stop.set()
+        self.pacing.request_stop()
 
     def destroy_node(self) -> None:
-        self._stop.set()
-        if self._pacer is not None and self._pacer is not threading.current_thread():
-            self._pacer.join(timeout=2.0)
+        self.pacing.join(timeout=2.0)
         for intake in (self._intake, self._torque_intake):
             if intake is not None:
                 intake.destroy()
@@ -524,7 +428,7 @@ class GearDynamicsNode(Node):
             while self.sim.sample.step < limit and time.monotonic() < deadline and self._step(inputs, 1):
                 pass
             if self.sim.sample.step >= limit:  # waiting for the runway: let it see where we are
-                self._publish_clock(self.sim.sample.step * self.dt_ns)
+                self.out.clock(self.sim.sample.step * self.dt_ns)
             return
         now = time.monotonic()
         k = self.sim.sample.step
@@ -543,7 +447,7 @@ class GearDynamicsNode(Node):
         """count physics steps; False once diverged (or the node is being destroyed)."""
         if self.torque_stale:
             self.counts["stale_torque_steps"] += count
-        stopping, executor_waits = self._stop.is_set, self._executor_waiting.is_set
+        stopping, executor_waits = self.pacing.stopping, self.pacing.executor_waits
         for _ in range(count):
             if stopping():  # destroy_node waits for the pacer: not for the rest of a long catch-up
                 return False
@@ -564,46 +468,15 @@ class GearDynamicsNode(Node):
         self._publish_diagnostics()
 
     # --- outputs --------------------------------------------------------------------------
-    def _publish_clock(self, ns: int, again: bool = False) -> None:
-        if self._clock_pub is not None and (ns != self._clock_ns or again):
-            set_stamp(self._clock_msg.clock, ns)
-            self._clock_pub.publish(self._clock_msg)
-            self._clock_ns = ns
-
     def _publish(self, s: GearSample) -> bool:
-        x, v, qdd = s.x.tolist(), s.v.tolist(), s.qdd.tolist()
-        hub = s.hub_lateral_acceleration(self.model.params.L)
-        moment, side_force, load = float(s.torsional_moment), float(s.side_force), float(s.vertical_load)
-        # the core stops first; never publish NaN/inf anyway
-        if not all(map(math.isfinite, chain(x, v, qdd, (hub, moment, side_force, load)))):
-            self._diverge(f"non-finite output at step {s.step}")
-            return False
         ns = s.step * self.dt_ns if (self.fast or self.lockstep) else self.pacer.stamp_ns(s.step)
-        # in the order of STATE_DOUBLES (GearState.msg)
-        distance = self.excitation_in.distance()
-        doubles = (float(s.speed), float(distance), *x, *v[:3], qdd[0], hub, moment,
-                   float(s.steering_torque), side_force, load)
-        if self._wire is not None:
-            self._last_state = self._wire.pack(ns, bool(s.free_play_contact), bool(s.wheel_unloaded), doubles, s.step,
-                                               self.run_id)
-            self._state_pub.publish(self._last_state)
-        else:
-            msg = self._state_msg  # check_fields=False: every value below is a Python float/int/bool
-            set_stamp(msg.header.stamp, ns)
-            msg.free_play_contact, msg.wheel_unloaded = bool(s.free_play_contact), bool(s.wheel_unloaded)
-            for name, value in zip(STATE_DOUBLES, doubles):
-                setattr(msg, name, value)
-            msg.step, msg.run_id = s.step, self.run_id
-            self._state_pub.publish(msg)
-            self._last_state = msg  # refilled only by the next publish
+        why_not = self.out.publish(s, ns, self.excitation_in.distance(), s.hub_lateral_acceleration(self.model.params.L),
+                                   self.run_id)
+        if why_not is not None:
+            self._diverge(why_not)
+            return False
         self.counts["published"] += 1
         self.gate.published(ns)
-        # a 10-ms sim clock by default: a /clock with every 1-ms state would cost each use_sim_time node
-        # (runway, speed_ramp, a recorder) a callback a step (bench/README.md, lockstep); a run that
-        # started over (~/reset, ~/reset_to) has its clock behind the last one
-        last = self._clock_ns
-        if self._clock_pub is not None and (not 0 <= last <= ns or ns - last >= self.clock_period_ns):
-            self._publish_clock(ns)
         return True
 
     def _lockstep_watch(self) -> None:
@@ -620,15 +493,14 @@ class GearDynamicsNode(Node):
         if wait is None or self.gate.stall.age() < REOFFER_PERIOD * (self._reoffers_of_this_wait + 1):
             return
         self._reoffers_of_this_wait += 1
-        if wait.topic == TORQUE_TOPIC and self._last_state is not None:
-            self._state_pub.publish(self._last_state)
+        if wait.topic == TORQUE_TOPIC and self.out.reoffer():
             self.counts["reoffered_states"] += 1
         elif wait.topic == EXCITATION_TOPIC:
-            self._publish_clock(self.sim.sample.step * self.dt_ns, again=True)
+            self.out.clock(self.sim.sample.step * self.dt_ns, again=True)
             self.counts["reoffered_clocks"] += 1
 
     def _publish_diagnostics(self) -> None:
-        with self._executor_lock():  # a consistent snapshot; the work below is done outside the lock
+        with self.pacing.executor_lock():  # a consistent snapshot; the work below is done outside the lock
             now = time.monotonic()
             step = self.sim.sample.step
             wall0, step0 = self._window
@@ -638,44 +510,27 @@ class GearDynamicsNode(Node):
             self._update_excitation_loss()
             lost = self.excitation_in.lost
             counts = dict(self.counts)
-        torque_publishers = self.count_publishers(TORQUE_TOPIC)
-        late = np.asarray(lateness) * 1e3
-        run_p99, run_max = run.run_percentile(99.0), run.run_max
-        wait, waited = self.gate.stall.wait, self.gate.stall.age()
-        stall = self.gate.stall.level(self.params["stall_timeout"], self.params["stall_error_timeout"])
+        wait = self.gate.stall.wait
         view = RunView(lockstep=self.lockstep, started=self.started, diverged=self.diverged, excitation_lost=lost,
                        excitation_age_s=self.excitation_in.age(), excitation_loss_policy=self.params["excitation_loss"],
-                       stall_level=stall, waiting_for=wait.what if wait else "", waited_s=waited,
-                       holding=self._holding, torque_stale=self.torque_stale, torque_publishers=torque_publishers,
+                       stall_level=self.gate.stall.level(self.params["stall_timeout"], self.params["stall_error_timeout"]),
+                       waiting_for=wait.what if wait else "", waited_s=self.gate.stall.age(), holding=self._holding,
+                       torque_stale=self.torque_stale, torque_publishers=self.count_publishers(TORQUE_TOPIC),
                        error_after_s=self.params["stall_error_timeout"])
+        figures = RunFigures(clock_mode=self.mode, step=step, dt=self.dt, real_time_factor=rtf, counts=counts,
+                             lateness_s=lateness, run_lateness_p99_s=run.run_percentile(99.0),
+                             run_lateness_max_s=run.run_max,
+                             pacer_scheduling=None if self.fast or self.lockstep else self.pacing.scheduling,
+                             shows_wait=self.lockstep or self.wait_for_controller,
+                             controller_in_loop=self.controller_in_loop)
         level_name, message = run_status(view)
         level = {OK: DiagnosticStatus.OK, WARN: DiagnosticStatus.WARN, ERROR: DiagnosticStatus.ERROR}[level_name]
-        values = {
-            "clock_mode": self.mode, "sim_time_s": f"{step * self.dt:.6f}", "steps": str(step),
-            "real_time_factor": f"{rtf:.4f}", "late_ticks": str(counts["late_ticks"]),
-            "tick_lateness_p50_ms": f"{np.percentile(late, 50):.4f}" if late.size else "nan",
-            "tick_lateness_p99_ms": f"{np.percentile(late, 99):.4f}" if late.size else "nan",
-            "tick_lateness_max_ms": f"{late.max():.4f}" if late.size else "nan",
-            "tick_lateness_run_p99_ms": f"{run_p99 * 1e3:.3f}",  # since start/reset, to 5 us
-            "tick_lateness_run_max_ms": f"{run_max * 1e3:.4f}",
-            "diverged": self.diverged or "",
-            **{k: str(v) for k, v in counts.items() if k != "late_ticks"},
-            "steering_torque_stale": str(self.torque_stale),
-            "steering_torque_publishers": str(torque_publishers),
-            "excitation_age_s": (f"{self.excitation_in.age():.3f}"
-                                 if self.started and not self.lockstep else "nan"),
-        }
-        if self._pacer is not None:
-            values["pacer_scheduling"] = self.pacer_scheduling
-        if self.lockstep or self.wait_for_controller:
-            values["waiting_for"] = wait.what if wait else ""
-            values["waiting_s"] = f"{waited:.3f}"  # how long the current wait has lasted
-            values["controller_in_loop"] = str(self.controller_in_loop)
+        values = status_values(view, figures)
         self._diag_pub.publish(diagnostic_array(NAME, "simulation", level, message, values,
                                                 self.get_clock().now().to_msg()))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        with self._executor_lock():
+        with self.pacing.executor_lock():
             response.success = True
             # fast: the runway starts over at x = 0 with the clock (as a fresh fast run); realtime: the
             # aircraft taxies on, the runway's distance continues; lockstep: the ramp's x(0) = 0
@@ -689,7 +544,7 @@ class GearDynamicsNode(Node):
             response.success, response.message = False, f"reset_to refused: {exc}"
             self.get_logger().warning(response.message)
             return response
-        with self._executor_lock():
+        with self.pacing.executor_lock():
             response.message = self._restart(start.state, start.step, start.distance)
             response.success, response.run_id, response.step = True, self.run_id, self.start_step
         return response
@@ -707,8 +562,8 @@ class GearDynamicsNode(Node):
             self.started, self.diverged = False, None
             self.sim.reset(z0, start_step=start_step)
             self.gate.reset(start_step * self.dt_ns)
-            self._clock_ns = -1
-            self._publish_clock(start_step * self.dt_ns)  # the runway starts over from that sample
+            self.out.clock_ns = -1
+            self.out.clock(start_step * self.dt_ns)  # the runway starts over from that sample
             message = f"reset to {where}; waiting for the excitation stamped {start_step * self.dt:g} s{suffix}"
         elif self.excitation is None:
             self.sim.reset(z0, start_step=start_step)
