@@ -1,0 +1,207 @@
+"""The run of gear_dynamics without ROS (nodes/gear/gear_run.py): what it does with each input, tick
+and reset, driven with a fake clock and fake outputs, no processes. The same behaviours over real DDS
+are in tests/integration/test_nodes_*.py; here each decision is checked on its own."""
+
+from contextlib import nullcontext
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from fake_clock import FakeClock
+
+from nlg_sim_pkg.core.gear_model import N_STATES, GearModel
+from nlg_sim_pkg.core.simulation import GearSimulator, StepInputs
+from nlg_sim_pkg.nodes.gear.gear_run import FAST_LEAD, REOFFER_PERIOD, GearRun, RunIO
+from nlg_sim_pkg.nodes.gear.specs import SPECS
+
+DT = 0.001
+DT_NS = 1_000_000
+
+
+class FakeNode:
+    """The ROS side of a run: records what it publishes; graph counts and queued inputs set by hand."""
+
+    def __init__(self, clock):
+        self.clock, self.states, self.clocks, self.reoffers, self.reports, self.warnings = clock, [], [], 0, 0, []
+        self.reliable_subscribers, self.matched_torques, self.torque_publishers = 1, 1, 1
+        self.queued_excitations, self.queued_torques = [], []
+
+    def io(self):
+        def publish_state(s, ns, distance, hub, run_id):
+            self.states.append(SimpleNamespace(step=s.step, ns=ns, torque=s.steering_torque, run_id=run_id,
+                                               distance=distance, yaw=float(s.x[1])))
+
+        def take(queue):
+            items = list(queue)
+            queue.clear()
+            return items
+
+        return RunIO(publish_state=publish_state, publish_clock=lambda ns, again=False: self.clocks.append(ns),
+                     reoffer_state=self._reoffer, report_now=self._report,
+                     reliable_state_subscribers=lambda: self.reliable_subscribers,
+                     matched_torque_publishers=lambda: self.matched_torques,
+                     torque_publishers=lambda: self.torque_publishers,
+                     take_excitations=lambda: take(self.queued_excitations),
+                     take_torques=lambda limit: take(self.queued_torques), clock=self.clock,
+                     ros_now_ns=lambda: int(self.clock() * 1e9), executor_lock=nullcontext,
+                     executor_waits=lambda: False, stopping=lambda: False,
+                     warn=lambda message, throttle=False: self.warnings.append(message),
+                     info=lambda message: None, error=lambda message: None)
+
+    def _reoffer(self):
+        self.reoffers += 1
+        return bool(self.states)
+
+    def _report(self):
+        self.reports += 1
+
+
+def excitation(x=0.0, speed=10.0, moment=0.0):
+    return SimpleNamespace(speed=speed, acceleration=0.0, distance=x, roll_moment=moment, vertical_force=0.0)
+
+
+def make_run(baseline, mode, yaw=0.01, controller=False, armed=False, **overrides):
+    clock = FakeClock()
+    node = FakeNode(clock)
+    params = {s.name: s.default for s in SPECS} | {'min_subscribers': 1} | overrides
+    z0 = np.zeros(N_STATES)
+    z0[1] = yaw
+    return GearRun(GearModel(baseline.gear), DT, 1, mode, controller, armed, z0, params, node.io()), node, clock
+
+
+def test_lockstep_steps_only_on_the_answer_to_each_state_and_equals_the_core(baseline):
+    run, node, _ = make_run(baseline, 'lockstep', controller=True)
+    for k in range(6):
+        run.offer_excitation(k * DT_NS, excitation(x=10.0 * k * DT))
+    assert [s.step for s in node.states] == [0], 'state 0, then the answer to it is waited for'
+    assert run.gate.stall.wait.topic == '/gear/steering_torque'
+    torques = [5.0, -3.0, 2.5]
+    for k, torque in enumerate(torques):
+        run.offer_torque(k * DT_NS, torque)
+        assert node.states[-1].step == k + 1
+    # state k+1 carries the answer to state k; the physics is the core's, step for step
+    assert [s.torque for s in node.states[1:]] == torques
+    core = GearSimulator(GearModel(baseline.gear), DT, initial_state=run.z0)
+    core.reset(run.z0, inputs=StepInputs(speed=10.0), start_step=0)
+    for torque in torques:
+        sample = core.step(StepInputs(speed=10.0, steering_torque=torque))
+    assert node.states[-1].yaw == sample.x[1]
+    run.offer_torque(77 * DT_NS, 1.0)  # answers no state
+    assert run.counts['unexpected_torques'] == 1 and node.states[-1].step == 3
+
+
+def test_lockstep_does_not_start_before_its_observers_and_the_controller_match(baseline):
+    run, node, _ = make_run(baseline, 'lockstep', controller=True, min_subscribers=2)
+    run.offer_excitation(0, excitation())
+    assert node.states == [] and 'reliable subscriber' in run.gate.stall.wait.what
+    node.reliable_subscribers, node.matched_torques = 2, 0
+    run.lockstep_watch()
+    assert node.states == [] and 'controller_in_loop' in run.gate.stall.wait.what
+    node.matched_torques = 1
+    run.lockstep_watch()
+    assert [s.step for s in node.states] == [0]
+
+
+def test_a_lockstep_wait_re_offers_the_state_then_the_clock_once_a_period(baseline):
+    run, node, clock = make_run(baseline, 'lockstep', controller=True)
+    run.offer_excitation(0, excitation())
+    run.lockstep_watch()
+    assert node.reoffers == 0, 'not before REOFFER_PERIOD'
+    clock.advance(REOFFER_PERIOD + 0.01)
+    run.lockstep_watch()
+    run.lockstep_watch()
+    assert node.reoffers == 1 and run.counts['reoffered_states'] == 1
+    clock.advance(REOFFER_PERIOD)
+    run.lockstep_watch()
+    assert node.reoffers == 2
+    run.offer_torque(0, 0.0)  # answered: the run at t = 0 now waits for the excitation stamped 1 ms
+    clock.advance(REOFFER_PERIOD + 0.01)
+    before = len(node.clocks)
+    run.lockstep_watch()
+    assert run.counts['reoffered_clocks'] == 1 and node.clocks[before:] == [0], '/clock = t_k again, for a new runway'
+
+
+
+def test_an_armed_realtime_run_holds_at_step_0_until_the_first_torque(baseline):
+    run, node, clock = make_run(baseline, 'realtime', armed=True)
+    node.torque_publishers = 0
+    node.queued_excitations.append(excitation())
+    assert run.next_deadline() is None and node.states == [], 'no torque publisher yet'
+    node.torque_publishers = 1
+    assert run.next_deadline() is None and [s.step for s in node.states] == [0], 'state 0 out, holding'
+    clock.advance(0.5)
+    assert run.next_deadline() is None and run.holding and node.reoffers == 1
+    node.queued_torques.append((run.io.ros_now_ns(), 12.0))
+    deadline = run.next_deadline()
+    assert deadline == pytest.approx(clock() + DT), 'the schedule is re-based on the torque'
+    clock.advance(3 * DT)
+    run.tick()
+    assert [s.step for s in node.states] == [0, 1, 2, 3]
+    assert all(s.torque == 12.0 for s in node.states[1:]), 'no step ran uncontrolled'
+
+
+def test_realtime_torques_stamped_too_old_or_in_the_future_are_refused(baseline):
+    run, node, clock = make_run(baseline, 'realtime', steering_timeout=0.1, torque_stamp_tolerance=0.005)
+    node.queued_excitations.append(excitation())
+    run.next_deadline()
+    now = run.io.ros_now_ns()
+    node.queued_torques += [(now - 10**9, 1.0), (now + 10**9, 2.0), (now, 3.0)]
+    clock.advance(DT)
+    run.tick()
+    assert run.counts['rejected_torque_stamps'] == 2 and node.states[-1].torque == 3.0
+
+
+def test_a_lost_excitation_stops_the_run_and_it_goes_on_without_a_burst(baseline):
+    run, node, clock = make_run(baseline, 'realtime', excitation_timeout=0.05, excitation_loss='stop')
+    node.queued_excitations.append(excitation())
+    run.next_deadline()
+    while run.next_deadline() is not None:  # the pacer ticks each 1 ms; no excitation comes: lost after 0.05 s
+        clock.advance(DT)
+        run.tick()
+    assert run.counts['excitation_losses'] == 1 and 45 <= node.states[-1].step <= 55
+    stepped = node.states[-1].step
+    clock.advance(1.0)
+    assert run.next_deadline() is None and node.states[-1].step == stepped, 'stopped: no step'
+    node.queued_excitations.append(excitation(x=1.0))
+    deadline = run.next_deadline()
+    assert deadline is not None and deadline <= clock() + DT, 'back: the schedule is re-based'
+    clock.advance(DT)
+    run.tick()
+    assert node.states[-1].step <= stepped + 2, 'no catch-up burst for the time it stood still'
+
+
+def test_fast_runs_no_further_than_fast_lead_ahead_of_the_newest_excitation(baseline):
+    run, node, _ = make_run(baseline, 'fast')
+    run.offer_excitation(0, excitation())
+    for _ in range(5):
+        run.tick()
+    assert node.states[-1].step == round(FAST_LEAD / DT) and node.clocks[-1] == round(FAST_LEAD / DT) * DT_NS
+    run.offer_excitation(50 * DT_NS, excitation(x=0.5))
+    run.tick()
+    assert node.states[-1].step == 50 + round(FAST_LEAD / DT)
+
+
+def test_a_reset_restarts_from_the_given_state_with_a_new_run_id(baseline):
+    run, node, _ = make_run(baseline, 'lockstep')
+    for k in range(4):
+        run.offer_excitation(k * DT_NS, excitation())
+    assert node.states[-1].step == 3 and node.states[-1].run_id == 0
+    z0 = np.zeros(N_STATES)
+    z0[1] = -0.02
+    message = run.restart(z0, 500, None)
+    assert 'run 1' in message and node.clocks[-1] == 500 * DT_NS, 'the runway starts over at t = 0.5 s'
+    run.offer_excitation(500 * DT_NS, excitation())
+    assert (node.states[-1].step, node.states[-1].run_id, node.states[-1].yaw) == (500, 1, -0.02)
+
+
+def test_a_divergence_stops_the_run_reports_at_once_and_publishes_nothing_more(baseline):
+    run, node, _ = make_run(baseline, 'lockstep', yaw=0.49)
+    run.offer_excitation(0, excitation(speed=10.0, moment=1e9))
+    for k in range(1, 200):
+        run.offer_excitation(k * DT_NS, excitation(speed=10.0, moment=1e9))
+    assert run.diverged is not None and node.reports == 1
+    last = node.states[-1].step
+    run.offer_excitation(200 * DT_NS, excitation())
+    assert node.states[-1].step == last and all(np.isfinite(s.yaw) for s in node.states)
+    view, _ = run.report(torque_publishers=0)
+    assert view.diverged == run.diverged
