@@ -45,7 +45,7 @@ class FakeNode:
                      take_torques=lambda limit: take(self.queued_torques), clock=self.clock,
                      ros_now_ns=lambda: int(self.clock() * 1e9), executor_lock=nullcontext,
                      executor_waits=lambda: False, stopping=lambda: False,
-                     warn=lambda message, throttle=False: self.warnings.append(message),
+                     warn=self.warnings.append,
                      info=lambda message: None, error=lambda message: None)
 
     def _reoffer(self):
@@ -205,3 +205,15 @@ def test_a_divergence_stops_the_run_reports_at_once_and_publishes_nothing_more(b
     assert node.states[-1].step == last and all(np.isfinite(s.yaw) for s in node.states)
     view, _ = run.report(torque_publishers=0)
     assert view.diverged == run.diverged
+
+
+def test_repeated_rejections_are_counted_each_and_warned_once_a_second_per_kind(baseline):
+    run, node, clock = make_run(baseline, 'fast')
+    for _ in range(50):
+        run.offer_torque(0, float('nan'))
+        run.offer_excitation(0, excitation(speed=-1.0))
+    assert run.counts['rejected_torques'] == 50 and run.counts['rejected_excitations'] == 50
+    assert len(node.warnings) == 2, 'one warning per kind, not one silencing the other'
+    clock.advance(1.0)
+    run.offer_torque(0, float('inf'))
+    assert len(node.warnings) == 3 and '51 rejected' in node.warnings[-1]

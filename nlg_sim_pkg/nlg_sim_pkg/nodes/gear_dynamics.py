@@ -75,8 +75,10 @@ class GearDynamicsNode(Node):
         # realtime: the pacing thread; every mode: its lock, shared with the executor callbacks
         log = self.get_logger()
         self.pacing = PacingThread(lambda: self.run.next_deadline(), lambda: self.run.tick(), dt * publish_every,
-                                   p["realtime_priority"], p["realtime_slice"], log.warning, log.error,
+                                   p["realtime_priority"], p["realtime_slice"], log.warning, self._pacer_failed,
                                    lambda: rclpy.ok(context=self.context))
+        self.failed: str | None = None  # the pacing thread failed: the node ends with exit code 1 (entry_point)
+        self.finished = False
         self.out = StateOutput(self, LOCKSTEP_DEPTH if lockstep else DEPTH, not realtime, to_ns(p["clock_period"]))
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
         self._raw_intake = realtime and excitation_parser_agrees_with_rclpy()
@@ -98,16 +100,13 @@ class GearDynamicsNode(Node):
                 SteeringTorque, TORQUE_TOPIC, lambda m: self.run.offer_torque(stamp_ns(m.header.stamp), m.torque),
                 lockstep_qos() if in_loop else LOCKSTEP_DEPTH)
 
-        def warn(message: str, throttle: bool = False) -> None:
-            log.warning(message, throttle_duration_sec=1.0 if throttle else 0.0)
-
         io = RunIO(publish_state=self.out.publish, publish_clock=self.out.clock, reoffer_state=self.out.reoffer,
                    report_now=self._publish_diagnostics, reliable_state_subscribers=self._reliable_state_subscribers,
                    matched_torque_publishers=lambda: self._torque_sub.get_publisher_count() if self._torque_sub else 0,
                    torque_publishers=lambda: self.count_publishers(TORQUE_TOPIC),
                    take_excitations=self._take_excitations, take_torques=self._take_torques, clock=time.monotonic,
                    ros_now_ns=lambda: self.get_clock().now().nanoseconds, executor_lock=self.pacing.executor_lock,
-                   executor_waits=self.pacing.executor_waits, stopping=self.pacing.stopping, warn=warn,
+                   executor_waits=self.pacing.executor_waits, stopping=self.pacing.stopping, warn=log.warning,
                    info=log.info, error=log.error)
         self.run = GearRun(self.model, dt, publish_every, mode, bool(p["controller_in_loop"]),
                            bool(p["wait_for_controller"]), self.initial_state, p, io)
@@ -147,6 +146,12 @@ class GearDynamicsNode(Node):
         assert self._torque_intake is not None
         for msg in self._torque_intake.take(limit=limit):
             yield stamp_ns(msg.header.stamp), msg.torque
+
+    def _pacer_failed(self, reason: str) -> None:
+        """The realtime run cannot go on without its pacing thread: say so and end (exit code 1), so that
+        a supervisor (launch's respawn, systemd) starts a new node rather than one that stands still."""
+        self.get_logger().error(f"{reason}; the node ends (exit code 1)")
+        self.failed, self.finished = reason, True
 
     def request_stop(self) -> None:
         """From the signal handler (entry_point.run): the pacing thread stops stepping at once, so that

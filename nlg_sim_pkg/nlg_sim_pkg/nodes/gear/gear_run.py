@@ -17,6 +17,7 @@ thread ticks at each publication deadline and steps what is due).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
@@ -45,6 +46,7 @@ FAST_SLICE = 0.005  # s of wall time per fast-mode tick (keeps subscriptions and
 FAST_LEAD = 0.02  # s of sim time the fast mode may step beyond the newest excitation's stamp
 LOCKSTEP_SLICE = 2000  # steps at most per lockstep advance (keeps services served)
 REOFFER_PERIOD = 0.25  # s: a wait this long re-offers what a (re)started peer missed (the state, /clock)
+WARN_INTERVAL = 1.0  # s: a repeated warning of one kind (rejected inputs) at most this often
 TAKE_LIMIT = 32  # realtime: torques taken per tick at most (a flood must not stall the pacer)
 COUNTERS = ("rejected_torques", "rejected_excitations", "stale_torque_steps", "late_ticks", "dropped_steps",
             "published", "resets", "unexpected_torques", "torque_take_limit_ticks", "reoffered_states",
@@ -69,7 +71,7 @@ class RunIO:
     executor_lock: Callable[[], AbstractContextManager[Any]]
     executor_waits: Callable[[], bool]  # a callback waits for the lock: a catch-up yields
     stopping: Callable[[], bool]
-    warn: Callable[..., None]  # (message, throttle=False)
+    warn: Callable[[str], None]
     info: Callable[[str], None]
     error: Callable[[str], None]
 
@@ -102,6 +104,7 @@ class GearRun:
                                                                  EXCITATION_TOPIC, TORQUE_TOPIC, clock=io.clock)
         self._reoffered_wait: Wait | None = None  # lockstep: the wait re-offered for, and how often
         self._reoffers_of_this_wait = 0
+        self._warned: dict[str, float] = {}  # kind -> clock s of its last warning
         self._inputs_key: tuple[object, float, bool] | None = None
         self._inputs_cached: StepInputs | None = None
 
@@ -109,13 +112,21 @@ class GearRun:
     def excitation(self) -> ExcitationFields | None:
         return self.excitation_in.excitation
 
+    def _warn_throttled(self, kind: str, message: str) -> None:
+        """A warning of a kind that can repeat at the input rate: at most once per WARN_INTERVAL per
+        kind (the counters say how many there were)."""
+        now = self.io.clock()
+        if now - self._warned.get(kind, -math.inf) >= WARN_INTERVAL:
+            self._warned[kind] = now
+            self.io.warn(message)
+
     # --- inputs -------------------------------------------------------------------------
     def _valid_excitation(self, e: ExcitationFields) -> bool:
         why_not = excitation_refusal(e)
         if why_not is None:
             return True
         self.counts["rejected_excitations"] += 1
-        self.io.warn(f"runway excitation rejected ({why_not}); keeping the last valid one", throttle=True)
+        self._warn_throttled("rejected_excitations", f"runway excitation rejected ({why_not}); keeping the last valid one")
         return False
 
     def offer_excitation(self, stamp_ns: int, e: ExcitationFields) -> None:
@@ -141,7 +152,7 @@ class GearRun:
         why_not = self.excitation_in.distance_refusal(e)
         if why_not is not None:
             self.counts["rejected_excitation_distances"] += 1
-            self.io.warn(why_not, throttle=True)
+            self._warn_throttled("rejected_excitation_distances", why_not)
             return False
         self.excitation_in.take(e)
         return True
@@ -151,8 +162,8 @@ class GearRun:
         if why_not is None:
             return True
         self.counts["rejected_torques"] += 1
-        self.io.warn(f"{why_not}; keeping the last valid one ({self.counts['rejected_torques']} rejected)",
-                     throttle=True)
+        self._warn_throttled("rejected_torques",
+                             f"{why_not}; keeping the last valid one ({self.counts['rejected_torques']} rejected)")
         return False
 
     def offer_torque(self, stamp_ns: int, torque: float) -> None:
@@ -172,8 +183,8 @@ class GearRun:
                                        self.params["torque_stamp_tolerance"])
         if why_not is not None:
             self.counts["rejected_torque_stamps"] += 1
-            self.io.warn(f"steering torque {torque!r} N m rejected: {why_not}; keeping the last valid one "
-                         f"({self.counts['rejected_torque_stamps']} rejected by stamp)", throttle=True)
+            self._warn_throttled("rejected_torque_stamps", f"steering torque {torque!r} N m rejected: {why_not}; keeping "
+                                 f"the last valid one ({self.counts['rejected_torque_stamps']} rejected by stamp)")
             return
         self.torque_in.take(torque)
 
