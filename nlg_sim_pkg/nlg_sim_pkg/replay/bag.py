@@ -13,11 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from ..recording.bag_files import mcap_files
 from ..recording.errors import BagError
 
 
@@ -27,35 +27,6 @@ class Decoded:
     type_name: str  # schema name, e.g. nlg_msgs/msg/GearState
     log_time_ns: int
     message: Any  # mcap_ros2 dynamic message (attributes per field)
-
-
-def mcap_files(bag: Path) -> list[Path]:
-    """The ``.mcap`` files of ``bag`` in recording order."""
-    bag = Path(bag)
-    if bag.is_file():
-        if bag.suffix != ".mcap":
-            raise BagError(f"{bag}: not an .mcap file (give a bag directory or an .mcap file)")
-        return [bag]
-    if not bag.is_dir():
-        raise BagError(f"{bag}: no such bag (give a bag directory with metadata.yaml or an .mcap file)")
-    meta = bag / "metadata.yaml"
-    if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-        except (yaml.YAMLError, KeyError, TypeError) as exc:
-            raise BagError(f"{meta}: not a rosbag2 metadata.yaml ({exc})") from exc
-        if info.get("storage_identifier", "mcap") != "mcap":
-            raise BagError(f"{meta}: storage {info.get('storage_identifier')!r}, only mcap bags replay")
-        files = [bag / p for p in info.get("relative_file_paths") or []]
-        missing = [str(p) for p in files if not p.is_file()]
-        if missing:
-            raise BagError(f"{meta} lists files that are missing: {', '.join(missing)}")
-        if files:
-            return files
-    files = sorted(bag.glob("*.mcap"))
-    if not files:
-        raise BagError(f"{bag}: no .mcap file in this directory")
-    return files
 
 
 def read(bag: Path) -> Iterator[Decoded]:

@@ -1,0 +1,285 @@
+"""One pass over the records of an MCAP file, summary or not: what a crashed, killed or
+disk-full recording still holds.
+
+The seeking readers (``mcap.reader.make_reader`` on a seekable file, rosbags, rosbag2's MCAP
+plugin) start at the footer and the summary; a file left by SIGKILL or power loss has neither,
+and one cut by a full disk may end inside a record.  This scan reads from the start instead
+(as ``mcap recover`` and a streaming reader do): the magic, then record after record (opcode,
+uint64 length, body), until the data section ends (DataEnd), the file ends, or a record is
+incomplete or corrupt (a chunk whose bytes do not decompress to its stated size and CRC, an
+unknown opcode: the zeros power loss can leave).  Every complete chunk is kept with its
+position, so :mod:`.recover` can copy chunks verbatim and index them, :mod:`.bag_info`
+counts them and the replay reads their messages (:meth:`Scan.batches`).
+
+Records inside chunks (schemas, channels, messages) are read too: the mcap writer puts a
+schema and a channel registered while a chunk is open into that chunk.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import struct
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Attachment, Channel, Header, Metadata, Schema
+
+from .errors import BagError
+
+MAGIC = b"\x89MCAP0\r\n"
+_RECORD = struct.Struct("<BQ")  # opcode, body length
+_MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time (after _RECORD)
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
+_OPCODES = frozenset(int(op) for op in Opcode)
+
+
+def decompress(compression: str, data: bytes | memoryview, size: int) -> bytes:
+    """A chunk's records; ValueError if the compression is unknown or the data is damaged."""
+    if compression == "":
+        return bytes(data)
+    if compression == "zstd":
+        import zstandard
+
+        try:
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        except zstandard.ZstdError as exc:
+            raise ValueError(f"zstd: {exc}") from None
+    if compression == "lz4":
+        import lz4.frame
+
+        try:
+            return lz4.frame.decompress(bytes(data))
+        except RuntimeError as exc:
+            raise ValueError(f"lz4: {exc}") from None
+    raise ValueError(f"unknown chunk compression {compression!r}")
+
+
+@dataclass
+class ChunkRef:
+    """A complete chunk: where it is and what it says of itself."""
+
+    offset: int  # of its opcode byte
+    length: int  # of the whole record (opcode, length, body)
+    start_time: int
+    end_time: int
+    compression: str
+    compressed_size: int
+    uncompressed_size: int
+
+
+@dataclass
+class Batch:
+    """The messages of one chunk (or of a run of messages outside chunks), in file order:
+    ``buffer[data_start[i]:data_start[i] + data_length[i]]`` is message i's payload."""
+
+    buffer: bytes
+    channel_id: np.ndarray  # uint16
+    log_time: np.ndarray  # int64 (MCAP stores uint64; nanoseconds fit)
+    publish_time: np.ndarray
+    sequence: np.ndarray  # uint32
+    data_start: np.ndarray  # int64 offsets into buffer
+    data_length: np.ndarray  # int64
+    record_start: np.ndarray  # int64 offset of each message record in buffer (the message index's offset)
+
+
+@dataclass
+class Scan:
+    path: Path
+    size: int
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+    attachments: list[tuple[int, int, Attachment]] = field(default_factory=list)  # (offset, length, record)
+    chunks: list[ChunkRef] = field(default_factory=list)
+    loose_messages: list[tuple[int, int]] = field(default_factory=list)  # (offset, length) outside chunks
+    data_end: int | None = None  # offset of the DataEnd record
+    finalised: bool = False  # DataEnd, summary and footer with the closing magic
+    end: int = 8  # offset after the last complete record of the data section
+    stop: str = ""  # why the scan stopped before the data section ended ('' when it did not)
+    _map: mmap.mmap | None = None
+
+    @property
+    def damaged_bytes(self) -> int:
+        """Bytes after the last complete record that could not be read (0 for a finalised file)."""
+        return 0 if self.finalised or self.data_end is not None else self.size - self.end
+
+    def close(self) -> None:
+        if self._map is not None:
+            self._map.close()
+            self._map = None
+
+    def __enter__(self) -> Scan:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def raw(self, offset: int, length: int) -> memoryview:
+        assert self._map is not None
+        return memoryview(self._map)[offset:offset + length]
+
+    def chunk_records(self, chunk: ChunkRef) -> bytes:
+        view = self.raw(chunk.offset + 9, chunk.length - 9)
+        (_, _, size, _, clen) = _CHUNK_HEAD.unpack_from(view, 0)
+        start = _CHUNK_HEAD.size + clen + 8
+        return decompress(chunk.compression, view[start:], size)
+
+    def batches(self) -> Iterator[Batch]:
+        """Every message, one batch a chunk (and one for the messages outside chunks)."""
+        for chunk in self.chunks:
+            yield messages_of(self.chunk_records(chunk))
+        if self.loose_messages:
+            buffer = b"".join(bytes(self.raw(o, n)) for o, n in self.loose_messages)
+            yield messages_of(buffer)
+
+
+def messages_of(buffer: bytes) -> Batch:
+    """The message records among the records of ``buffer`` (a chunk's content)."""
+    ids, logs, pubs, seqs, starts, lengths, records = [], [], [], [], [], [], []
+    pos, size = 0, len(buffer)
+    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    message = int(Opcode.MESSAGE)
+    while pos + 9 <= size:
+        op, length = unpack_record(buffer, pos)
+        if op == message and length >= _MESSAGE.size:
+            cid, seq, log, pub = unpack_message(buffer, pos + 9)
+            ids.append(cid)
+            seqs.append(seq)
+            logs.append(log)
+            pubs.append(pub)
+            records.append(pos)
+            starts.append(pos + 9 + _MESSAGE.size)
+            lengths.append(length - _MESSAGE.size)
+        pos += 9 + length
+    as64 = lambda v: np.asarray(v, dtype=np.uint64).astype(np.int64)  # noqa: E731
+    return Batch(buffer, np.asarray(ids, dtype=np.uint16), as64(logs), as64(pubs), np.asarray(seqs, dtype=np.uint32),
+                 np.asarray(starts, dtype=np.int64), np.asarray(lengths, dtype=np.int64),
+                 np.asarray(records, dtype=np.int64))
+
+
+def _inner_records(scan: Scan, records: bytes) -> None:
+    """Schemas and channels inside a chunk."""
+    pos = 0
+    while pos + 9 <= len(records):
+        op, length = _RECORD.unpack_from(records, pos)
+        if op == Opcode.SCHEMA or op == Opcode.CHANNEL:
+            _definition(scan, op, memoryview(records)[pos + 9:pos + 9 + length])
+        pos += 9 + length
+
+
+def _definition(scan: Scan, op: int, body: memoryview) -> None:
+    stream = ReadDataStream(_Bytes(body))
+    if op == Opcode.SCHEMA:
+        schema = Schema.read(stream)
+        scan.schemas.setdefault(schema.id, schema)
+    else:
+        channel = Channel.read(stream)
+        scan.channels.setdefault(channel.id, channel)
+
+
+class _Bytes:
+    """A readable stream over a memoryview (ReadDataStream wants ``read``)."""
+
+    def __init__(self, view: memoryview) -> None:
+        self.view, self.pos = view, 0
+
+    def read(self, n: int) -> bytes:
+        out = bytes(self.view[self.pos:self.pos + n])
+        self.pos += len(out)
+        return out
+
+
+def _check_chunk(view: memoryview) -> tuple[ChunkRef, bytes]:
+    start, end, size, crc, clen = _CHUNK_HEAD.unpack_from(view, 0)
+    compression = bytes(view[_CHUNK_HEAD.size:_CHUNK_HEAD.size + clen]).decode("utf-8")
+    data_at = _CHUNK_HEAD.size + clen
+    (dlen,) = struct.unpack_from("<Q", view, data_at)
+    data = view[data_at + 8:data_at + 8 + dlen]
+    if data_at + 8 + dlen > len(view):
+        raise ValueError("chunk data longer than its record")
+    records = decompress(compression, data, size)
+    if len(records) != size:
+        raise ValueError(f"chunk holds {len(records)} bytes, says {size}")
+    if crc and zlib.crc32(records) != crc:
+        raise ValueError("chunk CRC mismatch")
+    return ChunkRef(0, 0, start, end, compression, dlen, size), records
+
+
+def scan(path: str | os.PathLike[str]) -> Scan:
+    """Read ``path`` record by record; BagError if it is not an MCAP file at all."""
+    path = Path(path)
+    try:
+        f = open(path, "rb")
+    except OSError as exc:
+        raise BagError(f"{path}: cannot open ({exc.strerror or exc})") from None
+    with f:
+        size = os.fstat(f.fileno()).st_size
+        head = f.read(len(MAGIC))
+        if head != MAGIC:
+            what = "empty" if size == 0 else f"{size} bytes"
+            raise BagError(f"{path}: not an MCAP file ({what}, no MCAP magic at the start)")
+        result = Scan(path=path, size=size)
+        result._map = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    buf = result._map
+    pos = len(MAGIC)
+    while True:
+        if pos == size:
+            result.stop = f"the file ends after {pos} bytes with no DataEnd, summary or footer"
+            break
+        if pos + 9 > size:
+            result.stop = f"the file ends inside a record header at byte {pos}"
+            break
+        op, length = _RECORD.unpack_from(buf, pos)
+        if op not in _OPCODES or (op == Opcode.HEADER) != (pos == len(MAGIC)):
+            result.stop = f"no valid record at byte {pos} (opcode 0x{op:02x})"
+            break
+        if pos + 9 + length > size:
+            result.stop = f"the file ends inside a {Opcode(op).name.lower()} record at byte {pos}"
+            break
+        body = memoryview(buf)[pos + 9:pos + 9 + length]
+        try:
+            if op == Opcode.HEADER:
+                result.header = Header.read(ReadDataStream(_Bytes(body)))
+            elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                _definition(result, op, body)
+            elif op == Opcode.CHUNK:
+                ref, records = _check_chunk(body)
+                ref.offset, ref.length = pos, 9 + length
+                _inner_records(result, records)
+                result.chunks.append(ref)
+            elif op == Opcode.MESSAGE:
+                result.loose_messages.append((pos, 9 + length))
+            elif op == Opcode.METADATA:
+                result.metadata.append(Metadata.read(ReadDataStream(_Bytes(body))))
+            elif op == Opcode.ATTACHMENT:
+                result.attachments.append((pos, 9 + length, Attachment.read(ReadDataStream(_Bytes(body)))))
+            elif op == Opcode.DATA_END:
+                result.data_end = pos
+                result.end = pos + 9 + length
+                break
+            # message indexes are rebuilt, summary records only come after DataEnd
+        except (ValueError, struct.error, UnicodeDecodeError, KeyError) as exc:
+            result.stop = f"damaged {Opcode(op).name.lower()} record at byte {pos} ({exc})"
+            break
+        pos += 9 + length
+        result.end = pos
+    if result.data_end is not None:
+        result.finalised = _has_footer(buf, size)
+        if not result.finalised:
+            result.stop = "the summary or footer after the data section is incomplete"
+    return result
+
+
+def _has_footer(buf: mmap.mmap, size: int) -> bool:
+    footer = 9 + 20 + len(MAGIC)
+    if size < len(MAGIC) + footer or buf[size - len(MAGIC):size] != MAGIC:
+        return False
+    op, length = _RECORD.unpack_from(buf, size - footer)
+    return op == Opcode.FOOTER and length == 20

@@ -1,0 +1,333 @@
+"""Rebuild the end of an MCAP bag that a crash, a kill or a full disk left open (``nlg-bag recover``).
+
+Like ``ros2 bag reindex`` (which rebuilds ``metadata.yaml``) and ``mcap recover`` (which
+rebuilds the file), in one step: :func:`.mcap_scan.scan` finds every complete chunk, and a new
+file is written that holds
+
+* the magic, the original Header, every Schema and Channel;
+* every complete chunk, copied byte for byte, each followed by MessageIndex records rebuilt from
+  its content (the originals may be missing after the last chunk); messages found outside chunks
+  go into an uncompressed chunk of their own; Metadata and Attachment records are copied, except
+  the ``rosbag2`` metadata record, which is rewritten for what the file now holds;
+* DataEnd, the summary (schemas, channels, Statistics, ChunkIndex, AttachmentIndex and
+  MetadataIndex records, SummaryOffsets), the Footer with its CRC and the closing magic —
+  what ``mcap.writer.Writer.finish`` writes;
+
+and, for a bag directory, a ``metadata.yaml`` (:mod:`.bag_metadata`) listing the topics with
+their QoS and type hash (from the channel metadata rosbag2 stores), counts and times.
+
+In place, the new file is written beside the old one under a temporary name, synced, and then
+renamed over it (``os.replace``: atomic on one file system), so a failure (a full disk again)
+leaves the original as it was.  The bytes after the last complete record are not readable and
+are dropped; the report says how many.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    AttachmentIndex,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Statistics,
+    SummaryOffset,
+)
+
+from . import bag_metadata
+from .bag_files import mcap_files
+from .errors import BagError
+from .mcap_scan import MAGIC, Batch, Scan, messages_of, scan
+
+ROSBAG2_METADATA = "rosbag2"  # the metadata record rosbag2's MCAP plugin writes (serialized_metadata)
+
+
+@dataclass
+class Recovered:
+    """What one file holds after recovery."""
+
+    source: Path
+    target: Path
+    messages: int = 0
+    chunks: int = 0
+    dropped_bytes: int = 0  # unreadable tail of the source
+    was_finalised: bool = False
+    stop: str = ""
+    per_channel: dict[int, int] = field(default_factory=dict)
+    start_ns: int | None = None
+    end_ns: int | None = None
+    scan: Scan | None = None
+
+
+class _Out:
+    """The new file: raw writes with the offset kept."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.file = open(path, "xb")
+        self.offset = 0
+
+    def write(self, data: bytes | memoryview) -> None:
+        self.file.write(data)
+        self.offset += len(data)
+
+    def records(self, *records: object) -> None:
+        builder = RecordBuilder()
+        for record in records:
+            record.write(builder)  # type: ignore[attr-defined]
+        self.write(builder.end())
+
+
+def _message_indexes(batch: Batch, chunk_at: int, out: _Out) -> tuple[dict[int, int], int]:
+    """The MessageIndex records of a chunk, written after it: (offsets per channel, length)."""
+    offsets: dict[int, int] = {}
+    builder = RecordBuilder()
+    first = out.offset
+    for cid in sorted(set(batch.channel_id.tolist())):
+        sel = batch.channel_id == cid
+        offsets[cid] = first + builder.count
+        MessageIndex(cid, list(zip(batch.log_time[sel].tolist(), batch.record_start[sel].tolist()))).write(builder)
+    data = builder.end()
+    out.write(data)
+    return offsets, len(data)
+
+
+def _count(result: Recovered, batch: Batch) -> None:
+    ids, counts = np.unique(batch.channel_id, return_counts=True)
+    for cid, n in zip(ids.tolist(), counts.tolist()):
+        result.per_channel[cid] = result.per_channel.get(cid, 0) + n
+    result.messages += int(batch.channel_id.size)
+    if batch.log_time.size:
+        lo, hi = int(batch.log_time.min()), int(batch.log_time.max())
+        result.start_ns = lo if result.start_ns is None else min(result.start_ns, lo)
+        result.end_ns = hi if result.end_ns is None else max(result.end_ns, hi)
+
+
+def _loose_chunk(s: Scan) -> Chunk | None:
+    if not s.loose_messages:
+        return None
+    records = b"".join(bytes(s.raw(o, n)) for o, n in s.loose_messages)
+    batch = messages_of(records)
+    return Chunk(compression="", data=records, message_start_time=int(batch.log_time.min()),
+                 message_end_time=int(batch.log_time.max()), uncompressed_crc=zlib.crc32(records),
+                 uncompressed_size=len(records))
+
+
+def topics_of(s: Scan, per_channel: dict[int, int]) -> list[bag_metadata.TopicRecord]:
+    """The topics of metadata.yaml, from the channels (QoS and type hash from their metadata)."""
+    topics: dict[str, bag_metadata.TopicRecord] = {}
+    for cid, channel in sorted(s.channels.items()):
+        schema = s.schemas.get(channel.schema_id)
+        try:
+            qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "[]")) or []
+        except yaml.YAMLError:
+            qos = []
+        record = topics.get(channel.topic)
+        if record is None:
+            record = topics[channel.topic] = bag_metadata.TopicRecord(
+                name=channel.topic, type=schema.name if schema else "", offered_qos_profiles=list(qos),
+                type_description_hash=channel.metadata.get("topic_type_hash", ""),
+                serialization_format=channel.message_encoding or "cdr")
+        record.message_count += per_channel.get(cid, 0)
+    return list(topics.values())
+
+
+def information(results: list[Recovered], custom_data: dict[str, str] | None) -> dict:
+    """metadata.yaml's mapping for the recovered files of one bag."""
+    merged: dict[str, bag_metadata.TopicRecord] = {}
+    for r in results:
+        assert r.scan is not None
+        for t in topics_of(r.scan, r.per_channel):
+            if t.name in merged:
+                merged[t.name].message_count += t.message_count
+            else:
+                merged[t.name] = t
+    starts = [r.start_ns for r in results if r.start_ns is not None]
+    ends = [r.end_ns for r in results if r.end_ns is not None]
+    start = min(starts, default=0)
+    info = bag_metadata.bag_information(relative_file=results[0].target.name, topics=list(merged.values()),
+                                        starting_time_ns=start, duration_ns=max(ends, default=start) - start,
+                                        custom_data=custom_data)
+    info["relative_file_paths"] = [r.target.name for r in results]
+    info["files"] = [{"path": r.target.name,
+                      "starting_time": {"nanoseconds_since_epoch": int(r.start_ns or 0)},
+                      "duration": {"nanoseconds": int((r.end_ns or 0) - (r.start_ns or 0))},
+                      "message_count": r.messages} for r in results]
+    return info
+
+
+def rebuild(source: Path, target: Path) -> Recovered:
+    """Write a finalised copy of ``source`` to ``target`` (a new file; see the module docstring)."""
+    result = Recovered(source=source, target=target)
+    s = scan(source)
+    result.scan, result.was_finalised, result.stop = s, s.finalised, s.stop
+    result.dropped_bytes = s.damaged_bytes
+    out = _Out(target)
+    try:
+        _write(s, out, result)
+        out.file.flush()
+        os.fsync(out.file.fileno())
+    except BaseException:
+        out.file.close()
+        target.unlink(missing_ok=True)
+        raise
+    out.file.close()
+    return result
+
+
+def _write(s: Scan, out: _Out, result: Recovered) -> None:
+    header = s.header or Header(profile="", library="")
+    out.write(MAGIC)
+    out.records(header, *(s.schemas[k] for k in sorted(s.schemas)), *(s.channels[k] for k in sorted(s.channels)))
+    chunk_indexes: list[ChunkIndex] = []
+    for ref in s.chunks:
+        at = out.offset
+        out.write(s.raw(ref.offset, ref.length))
+        batch = messages_of(s.chunk_records(ref))
+        offsets, length = _message_indexes(batch, at, out)
+        _count(result, batch)
+        chunk_indexes.append(ChunkIndex(message_start_time=ref.start_time, message_end_time=ref.end_time,
+                                        chunk_start_offset=at, chunk_length=ref.length,
+                                        message_index_offsets=offsets, message_index_length=length,
+                                        compression=ref.compression, compressed_size=ref.compressed_size,
+                                        uncompressed_size=ref.uncompressed_size))
+    loose = _loose_chunk(s)
+    if loose is not None:
+        at = out.offset
+        out.records(loose)
+        batch = messages_of(loose.data)
+        offsets, length = _message_indexes(batch, at, out)
+        _count(result, batch)
+        chunk_indexes.append(ChunkIndex(message_start_time=loose.message_start_time,
+                                        message_end_time=loose.message_end_time, chunk_start_offset=at,
+                                        chunk_length=out.offset - length - at, message_index_offsets=offsets,
+                                        message_index_length=length, compression="",
+                                        compressed_size=len(loose.data), uncompressed_size=len(loose.data)))
+    result.chunks = len(chunk_indexes)
+    attachment_indexes = []
+    for _, _, attachment in s.attachments:
+        at = out.offset
+        out.records(attachment)
+        attachment_indexes.append(AttachmentIndex(offset=at, length=out.offset - at, log_time=attachment.log_time,
+                                                  create_time=attachment.create_time, data_size=len(attachment.data),
+                                                  name=attachment.name, media_type=attachment.media_type))
+    metadata = [m for m in s.metadata if m.name != ROSBAG2_METADATA]
+    if header.profile == "ros2":
+        info = information([result], None)
+        metadata.append(Metadata(name=ROSBAG2_METADATA, metadata={"serialized_metadata": bag_metadata.dump(info)}))
+    metadata_indexes = []
+    for m in metadata:
+        at = out.offset
+        out.records(m)
+        metadata_indexes.append(MetadataIndex(offset=at, length=out.offset - at, name=m.name))
+    out.records(DataEnd(data_section_crc=0))
+    _summary(s, out, result, chunk_indexes, attachment_indexes, metadata_indexes)
+
+
+def _summary(s: Scan, out: _Out, result: Recovered, chunk_indexes: list[ChunkIndex],
+             attachment_indexes: list[AttachmentIndex], metadata_indexes: list[MetadataIndex]) -> None:
+    summary_start = out.offset
+    builder = RecordBuilder()
+    offsets: list[SummaryOffset] = []
+    stats = Statistics(message_count=result.messages, schema_count=len(s.schemas), channel_count=len(s.channels),
+                       attachment_count=len(attachment_indexes), metadata_count=len(metadata_indexes),
+                       chunk_count=len(chunk_indexes), message_start_time=result.start_ns or 0,
+                       message_end_time=result.end_ns or 0,
+                       channel_message_counts=dict(sorted(result.per_channel.items())))
+    groups = [(Opcode.SCHEMA, [s.schemas[k] for k in sorted(s.schemas)]),
+              (Opcode.CHANNEL, [s.channels[k] for k in sorted(s.channels)]),
+              (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, chunk_indexes),
+              (Opcode.ATTACHMENT_INDEX, attachment_indexes), (Opcode.METADATA_INDEX, metadata_indexes)]
+    for opcode, records in groups:
+        if not records:
+            continue
+        start = builder.count
+        for record in records:
+            record.write(builder)
+        offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
+                                     group_length=builder.count - start))
+    offset_start = summary_start + builder.count
+    for o in offsets:
+        o.write(builder)
+    data = builder.end()
+    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offset_start), zlib.crc32(data))
+    out.write(data)
+    out.records(Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=crc))
+    out.write(MAGIC)
+
+
+def _custom_data(directory: Path) -> dict[str, str] | None:
+    """custom_data of an existing metadata.yaml (the recorder's drop count), if it reads."""
+    try:
+        info = yaml.safe_load((directory / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        data = info.get("custom_data")
+        return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else None
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def recover(bag: Path, out: Path | None = None) -> list[Recovered]:
+    """Recover a bag directory (every ``*.mcap``, and ``metadata.yaml``) or one ``.mcap`` file,
+    in place or to ``out`` (a new directory, or a new ``.mcap`` file for a file)."""
+    bag = Path(bag)
+    files = mcap_files(bag, use_metadata=False)
+    if out is not None:
+        out = Path(out)
+        if out.exists():
+            raise BagError(f"--out {out} already exists; give a new path")
+        if bag.is_file() and out.suffix != ".mcap":
+            raise BagError(f"--out {out}: recovering one .mcap file writes one .mcap file (end it in .mcap)")
+    results: list[Recovered] = []
+    try:
+        if bag.is_file():
+            targets = [out if out is not None else bag.with_name(f".{bag.name}.recover")]
+        elif out is not None:
+            out.mkdir(parents=True)
+            targets = [out / f"{out.name}_{i}.mcap" for i in range(len(files))]
+        else:
+            targets = [p.with_name(f".{p.name}.recover") for p in files]
+        for path, target in zip(files, targets):
+            results.append(rebuild(path, target))
+        if out is None:  # every file rebuilt: now swap them in
+            for r in results:
+                os.replace(r.target, r.source)
+                r.target = r.source
+        if not bag.is_file():
+            _write_metadata(out if out is not None else bag,
+                            information(results, _custom_data(bag)))
+        return results
+    except (OSError, BagError) as exc:
+        for r in results:
+            if r.target != r.source and r.target.name.startswith("."):
+                r.target.unlink(missing_ok=True)
+        if isinstance(exc, BagError):
+            raise
+        raise BagError(f"recovering {bag} failed: {exc.strerror or exc} (the original is unchanged)") from None
+    finally:
+        for r in results:
+            if r.scan is not None:
+                r.scan.close()
+
+
+def _write_metadata(directory: Path, info: dict) -> None:
+    path = directory / "metadata.yaml"
+    tmp = directory / ".metadata.yaml.recover"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(bag_metadata.metadata_yaml(info))
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
