@@ -224,7 +224,7 @@ def scan(path: str | os.PathLike[str]) -> Scan:
         head = f.read(len(MAGIC))
         if head != MAGIC:
             what = "empty" if size == 0 else f"{size} bytes"
-            raise BagError(f"{path}: not an MCAP file ({what}, no MCAP magic at the start)")
+            raise BagError(f"{path}: unreadable MCAP: not an MCAP file ({what}, no MCAP magic at the start)")
         result = Scan(path=path, size=size)
         result._map = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
     buf = result._map

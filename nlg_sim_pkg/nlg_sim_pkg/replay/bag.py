@@ -1,48 +1,50 @@
-"""Open a bag and decode every message: a rosbag2 directory (``metadata.yaml`` + ``*.mcap``) or
-one ``.mcap`` file; profile ``ros2``, schemas ``ros2msg``, messages ``cdr``.
+"""Open a bag for replay: a rosbag2 directory (``metadata.yaml`` + ``*.mcap``) or one ``.mcap``
+file; profile ``ros2``, schemas ``ros2msg``, messages ``cdr``.
 
-Reading uses ``mcap``'s reader with ``mcap_ros2``'s decoder factory (which builds a CDR decoder
-from the schema text stored in the file), so no ROS installation and no generated message
-classes are needed: a bag recorded elsewhere with types this machine does not know replays too.
+Every file is read from its start, record by record (:mod:`..recording.mcap_scan`), so a bag
+that was never finalised (a recorder killed, the power lost, the disk full) replays up to its
+last complete chunk, with a one-line warning that says so and how to repair it (``nlg-bag
+recover``).  Messages are decoded from the schema text stored in the file (:mod:`.columns`), so
+no ROS installation and no generated message classes are needed.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
-
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from ..recording.bag_files import mcap_files
 from ..recording.errors import BagError
+from ..recording.mcap_scan import Scan, scan
 
 
-@dataclass(frozen=True)
-class Decoded:
-    topic: str
-    type_name: str  # schema name, e.g. nlg_msgs/msg/GearState
-    log_time_ns: int
-    message: Any  # mcap_ros2 dynamic message (attributes per field)
+def unfinalised(s: Scan) -> str:
+    """Why a scanned file is not finalised ('' if it is)."""
+    return "" if s.finalised else s.stop or "no summary"
 
 
-def read(bag: Path) -> Iterator[Decoded]:
-    """Every message of every file of ``bag``, decoded, in log-time order within each file."""
-    factory = DecoderFactory()
-    for path in mcap_files(bag):
-        try:
-            with open(path, "rb") as stream:
-                reader = make_reader(stream, decoder_factories=[factory])
-                header = reader.get_header()
-                if header.profile not in ("ros2", ""):
-                    raise BagError(f"{path}: MCAP profile {header.profile!r}, want 'ros2'")
-                for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
-                    if channel.message_encoding != "cdr" or schema is None or schema.encoding != "ros2msg":
-                        raise BagError(f"{path}: topic {channel.topic} is {channel.message_encoding}/"
-                                       f"{schema.encoding if schema else 'no schema'}, want cdr/ros2msg")
-                    yield Decoded(channel.topic, schema.name, message.log_time, decoded)
-        except McapError as exc:
-            raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from exc
+def open_scans(bag: Path, warn: Callable[[str], None] | None = None) -> list[Scan]:
+    """The scans of every file of ``bag``; BagError for what cannot replay at all."""
+    bag = Path(bag)
+    scans: list[Scan] = []
+    try:
+        for path in mcap_files(bag):
+            s = scan(path)
+            scans.append(s)
+            profile = s.header.profile if s.header else ""
+            if profile not in ("ros2", ""):
+                raise BagError(f"{path}: MCAP profile {profile!r}, want 'ros2'")
+            for channel in s.channels.values():
+                schema = s.schemas.get(channel.schema_id)
+                if channel.message_encoding != "cdr" or schema is None or schema.encoding != "ros2msg":
+                    raise BagError(f"{path}: topic {channel.topic} is {channel.message_encoding}/"
+                                   f"{schema.encoding if schema else 'no schema'}, want cdr/ros2msg")
+            why = unfinalised(s)
+            if why and warn is not None:
+                warn(f"{path} is not finalised ({why}): read by a streaming scan up to its last complete "
+                     f"chunk ({len(s.chunks)} chunks); 'nlg-bag recover {bag}' rebuilds its index")
+    except BaseException:
+        for s in scans:
+            s.close()
+        raise
+    return scans

@@ -18,28 +18,23 @@ to the earliest of these times over all topics, so it starts at 0 and is a durat
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
 
 from ..nodes.interfaces import numeric_values
+from ..recording import cdr_layout
+from ..recording.errors import BagError
+from ..recording.mcap_scan import Scan
 from ..stamps import stamp_ns, stamp_seconds
-from .bag import Decoded
 
 TIME_TYPES = ("builtin_interfaces/Time", "builtin_interfaces/Duration",
               "builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration")
 DIAGNOSTICS_TYPES = ("diagnostic_msgs/msg/DiagnosticArray", "diagnostic_msgs/DiagnosticArray")
-BLOCK_ROWS = 16384  # rows of a fixed-layout topic gathered before packing into a float64 block
 OTHER_CLOCK_S = 3600.0  # stamps this far from the reference clock are on another clock
-
-
-@dataclass
-class Series:
-    """One numeric field of one topic: the rows (message indices) where it exists and its values."""
-
-    rows: list[int] = field(default_factory=list)
-    values: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -95,105 +90,162 @@ def _diagnostics(message: Any, out: dict[str, float], skipped: set[str]) -> None
         skipped.update(f"{name}/{key}" for key in other)
 
 
-def _fixed_layout(message: Any) -> bool:
-    """True when the type has no variable-length arrays (every message has the same fields)."""
-    for name in _slots(message):
-        value = getattr(message, name)
-        if isinstance(value, (list, tuple, np.ndarray)) or (isinstance(value, bytes) and len(value) != 1):
-            return False
-        if _slots(value) and not _is_time(value) and not _fixed_layout(value):
-            return False
-    return True
+MAX_LAYOUTS = 8  # layouts (frame_id lengths) tried per topic before the rest is decoded one by one
 
 
-def _compile(message: Any) -> tuple[list[str], Callable[[Any], tuple[float, ...]], set[str]]:
-    """For a fixed-layout type: the numeric paths and one function extracting them all."""
-    sample: dict[str, float] = {}
-    skipped: set[str] = set()
-    _flatten(message, "", sample, skipped)
-    paths = list(sample)
-    exprs = []
-    for path in paths:
-        attr = "m." + path
-        probe = message
-        for part in path.split("."):
-            probe = getattr(probe, part)
-        if _is_time(probe):  # stamp_seconds, inlined: the extractor runs once a message
-            exprs.append(f"({attr}.sec + {attr}.nanosec * 1e-9)")
-        elif isinstance(probe, bytes):
-            exprs.append(f"{attr}[0]")
-        else:
-            exprs.append(attr)
-    fn = eval("lambda m: (" + ", ".join(exprs) + ",)")
-    return paths, fn, skipped
+def _same(a: dict[str, float], b: dict[str, float]) -> bool:
+    return a.keys() == b.keys() and all(x == y or (x != x and y != y) for x, y in ((a[k], b[k]) for k in a))
 
 
 class _TopicBuilder:
-    def __init__(self, topic: str, type_name: str, first: Any) -> None:
-        self.topic, self.type_name = topic, type_name
-        self.log: list[int] = []
-        self.stamps: list[int] | None = [] if _is_time(getattr(getattr(first, "header", None), "stamp", None)) else None
-        self.skipped: set[str] = set()
-        self.diagnostics = type_name in DIAGNOSTICS_TYPES
-        self.compiled = None
-        if not self.diagnostics and _fixed_layout(first):
-            paths, fn, skipped = _compile(first)
-            self.compiled = (paths, fn)
-            self.rows: list[tuple[float, ...]] = []  # the latest rows, packed into blocks as they come
-            self.blocks: list[np.ndarray] = []
-            self.skipped |= skipped
-        else:
-            self.sparse: dict[str, Series] = {}
+    """The messages of one topic, decoded batch by batch: a fixed-layout type a whole batch at
+    once (:mod:`..recording.cdr_layout`, checked against ``mcap_ros2``'s decoding of the first
+    message of each layout), any other type (and the rows no layout fits) one message at a time
+    with ``mcap_ros2``'s decoder, which builds its decoder from the schema text: no generated
+    code, any field name."""
 
-    def add(self, log_time_ns: int, message: Any) -> None:
-        row = len(self.log)
-        self.log.append(log_time_ns)
-        if self.stamps is not None:
-            self.stamps.append(stamp_ns(message.header.stamp))
-        if self.compiled is not None:
-            self.rows.append(self.compiled[1](message))
-            if len(self.rows) >= BLOCK_ROWS:  # bounded memory: float64 blocks, not Python tuples
-                self.blocks.append(np.array(self.rows, dtype=np.float64))
-                self.rows = []
-            return
-        out: dict[str, float] = {}
-        if self.diagnostics:
-            _diagnostics(message, out, self.skipped)
-        else:
-            _flatten(message, "", out, self.skipped)
-        for path, value in out.items():
-            series = self.sparse.get(path)
-            if series is None:
-                series = self.sparse[path] = Series()
-            series.rows.append(row)
-            series.values.append(value)
+    def __init__(self, topic: str, schema: Schema) -> None:
+        self.topic, self.type_name, self.schema = topic, schema.name, schema
+        self.text = schema.data.decode("utf-8", errors="replace")
+        self.log: list[np.ndarray] = []
+        self.stamps: list[np.ndarray] = []
+        self.has_stamp: bool | None = None
+        self.rows = 0
+        self.skipped: set[str] = set()
+        self.diagnostics = schema.name in DIAGNOSTICS_TYPES
+        self.layouts: list[cdr_layout.Layout] = []
+        self.fixed = not self.diagnostics  # until a sample shows otherwise
+        self.parts: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+        self._decoder: Callable[[bytes], Any] | None = None
+
+    def decoder(self) -> Callable[[bytes], Any]:
+        if self._decoder is None:
+            try:
+                self._decoder = DecoderFactory().decoder_for("cdr", self.schema)
+            except Exception as exc:  # mcap_ros2 raises its own errors for schemas it cannot build
+                raise BagError(f"topic {self.topic}: schema {self.type_name} cannot be decoded "
+                               f"({type(exc).__name__}: {exc})") from None
+        return self._decoder
+
+    def decode_one(self, data: bytes, log_time: int) -> Any:
+        try:
+            return self.decoder()(data)
+        except BagError:
+            raise
+        except Exception as exc:
+            raise BagError(f"topic {self.topic}: a message at log time {log_time} ns does not decode as "
+                           f"{self.type_name} ({type(exc).__name__}: {exc})") from None
+
+    def _put(self, path: str, rows: np.ndarray, values: np.ndarray) -> None:
+        part = self.parts.get(path)
+        if part is None:
+            part = self.parts[path] = ([], [])
+        part[0].append(rows)
+        part[1].append(values)
+
+    def _new_layout(self, data: bytes, log_time: int) -> cdr_layout.Layout | None:
+        try:
+            found = cdr_layout.layout(self.text, self.type_name, data)
+        except cdr_layout.NotFixed:
+            return None
+        expected: dict[str, float] = {}
+        _flatten(self.decode_one(data, log_time), "", expected, set())
+        got, _ = found.decode(np.frombuffer(data, dtype=np.uint8).reshape(1, -1))
+        if not _same(expected, {k: float(v[0]) for k, v in got.items()}):
+            return None  # the generic decoder reads it otherwise: trust it
+        self.skipped.update(found.strings)
+        return found
+
+    def add(self, buffer: np.ndarray, raw: bytes, starts: np.ndarray, lengths: np.ndarray,
+            log_times: np.ndarray) -> None:
+        """One batch of this topic's messages (payload i at ``raw[starts[i]:starts[i]+lengths[i]]``)."""
+        n = starts.size
+        base = self.rows
+        self.rows += n
+        self.log.append(log_times)
+        stamps = np.zeros(n, dtype=np.int64)
+        todo = np.ones(n, dtype=bool)
+        while self.fixed and todo.any():
+            for lay in self.layouts:
+                sel = np.flatnonzero(todo & (lengths == lay.size))
+                if sel.size == 0:
+                    continue
+                rows = buffer[starts[sel, None] + np.arange(lay.size)]
+                ok = lay.matches(rows)
+                sel, rows = sel[ok], rows[ok]
+                if sel.size:
+                    values, stamp = lay.decode(rows)
+                    for path, column in values.items():
+                        self._put(path, sel + base, column)
+                    if stamp is not None:
+                        stamps[sel] = stamp
+                    self._note_stamp(lay.stamp is not None)
+                    todo[sel] = False
+            if not todo.any() or len(self.layouts) >= MAX_LAYOUTS:
+                break
+            i = int(np.flatnonzero(todo)[0])
+            lay = self._new_layout(raw[starts[i]:starts[i] + lengths[i]], int(log_times[i]))
+            if lay is None:  # not a fixed-layout type, or this row is laid out otherwise: one by one
+                self.fixed = bool(self.layouts)
+                break
+            self.layouts.append(lay)
+        for i in np.flatnonzero(todo).tolist():
+            message = self.decode_one(raw[starts[i]:starts[i] + lengths[i]], int(log_times[i]))
+            stamp = getattr(getattr(message, "header", None), "stamp", None)
+            if _is_time(stamp):
+                stamps[i] = stamp_ns(stamp)
+            self._note_stamp(_is_time(stamp))
+            out: dict[str, float] = {}
+            if self.diagnostics:
+                _diagnostics(message, out, self.skipped)
+            else:
+                _flatten(message, "", out, self.skipped)
+            for path, value in out.items():
+                self._put(path, np.array([base + i], dtype=np.int64), np.array([value], dtype=np.float64))
+        self.stamps.append(stamps)
+
+    def _note_stamp(self, has: bool) -> None:
+        self.has_stamp = has if self.has_stamp is None else (self.has_stamp and has)
 
     def build(self) -> TopicColumns:
-        n = len(self.log)
+        log = np.concatenate(self.log) if self.log else np.zeros(0, dtype=np.int64)
+        stamps = np.concatenate(self.stamps) if self.stamps else np.zeros(0, dtype=np.int64)
+        order = np.argsort(log, kind="stable")  # log-time order, as a seeking reader gives it
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
         fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        if self.compiled is not None:
-            width = len(self.compiled[0])
-            table = np.concatenate(self.blocks + [np.array(self.rows, dtype=np.float64).reshape(-1, width)])
-            every = np.arange(n, dtype=np.int64)
-            for j, path in enumerate(self.compiled[0]):
-                fields[path] = (every, np.ascontiguousarray(table[:, j]))
-        else:
-            for path, series in self.sparse.items():
-                fields[path] = (np.asarray(series.rows, dtype=np.int64), np.asarray(series.values, dtype=np.float64))
-        return TopicColumns(self.topic, self.type_name, np.asarray(self.log, dtype=np.int64),
-                            None if self.stamps is None else np.asarray(self.stamps, dtype=np.int64),
+        for path, (rows, values) in self.parts.items():
+            r = rank[np.concatenate(rows)]
+            v = np.concatenate(values)
+            by_row = np.argsort(r, kind="stable")
+            fields[path] = (r[by_row], np.ascontiguousarray(v[by_row]))
+            rows.clear()
+            values.clear()
+        return TopicColumns(self.topic, self.type_name, log[order], stamps[order] if self.has_stamp else None,
                             fields, self.skipped)
 
 
-def build(messages: Iterable[Decoded]) -> dict[str, TopicColumns]:
-    """Columns per topic, with ``sim_time_ns`` set (see the module docstring)."""
+def build(scans: Iterable[Scan]) -> dict[str, TopicColumns]:
+    """Columns per topic from every message of the scanned files, with ``sim_time_ns`` set (see
+    the module docstring)."""
     builders: dict[str, _TopicBuilder] = {}
-    for m in messages:
-        b = builders.get(m.topic)
-        if b is None:
-            b = builders[m.topic] = _TopicBuilder(m.topic, m.type_name, m.message)
-        b.add(m.log_time_ns, m.message)
-    topics = {name: b.build() for name, b in builders.items()}
+    for s in scans:
+        channel_topic: dict[int, _TopicBuilder | None] = {}
+        for cid, channel in s.channels.items():
+            schema = s.schemas[channel.schema_id]
+            b = builders.get(channel.topic)
+            if b is None:
+                b = builders[channel.topic] = _TopicBuilder(channel.topic, schema)
+            channel_topic[cid] = b if b.type_name == schema.name else None  # a second type on a topic: not replayed
+        for batch in s.batches():
+            buffer = np.frombuffer(batch.buffer, dtype=np.uint8)
+            for cid in np.unique(batch.channel_id).tolist():
+                b = channel_topic.get(cid)
+                if b is None:
+                    continue
+                sel = np.flatnonzero(batch.channel_id == cid)
+                b.add(buffer, batch.buffer, batch.data_start[sel], batch.data_length[sel], batch.log_time[sel])
+    topics = {name: b.build() for name, b in builders.items() if b.rows}
     assign_sim_time(topics)
     return topics
 

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..recording.errors import BagError
 from . import bag, blueprint, columns, send
 
 
@@ -31,15 +33,21 @@ class Report:
         return out
 
 
-def convert(bag_path: Path, rrd: Path, rbl: Path | None = None) -> Report:
+def convert(bag_path: Path, rrd: Path, rbl: Path | None = None,
+            warn: Callable[[str], None] | None = None) -> Report:
     """Read ``bag_path``, write ``rrd`` (recording + blueprint) and ``rbl`` (the blueprint alone)."""
     rrd = Path(rrd)
     rbl = Path(rbl) if rbl is not None else rrd.with_suffix(".rbl")
     report = Report(rrd=rrd, rbl=rbl)
     t0 = time.perf_counter()
-    topics = columns.build(bag.read(Path(bag_path)))
+    scans = bag.open_scans(Path(bag_path), warn)
+    try:
+        topics = columns.build(scans)
+    finally:
+        for s in scans:
+            s.close()
     if not topics:
-        raise bag.BagError(f"{bag_path}: the bag holds no messages")
+        raise BagError(f"{bag_path}: the bag holds no messages")
     t1 = time.perf_counter()
     known = send.facts(topics)
     bp = blueprint.build(topics, known)

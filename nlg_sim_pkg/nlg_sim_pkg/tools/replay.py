@@ -78,7 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         stem = args.bag.resolve().name.removesuffix(".mcap") or "replay"
         rrd = Path(tempfile.mkdtemp(prefix="nlg-replay-")) / f"{stem}.rrd"
     try:
-        report = convert(args.bag, rrd, args.blueprint)
+        report = convert(args.bag, rrd, args.blueprint,
+                         warn=lambda line: print(f"nlg-replay: warning: {line}", file=sys.stderr))
         if not args.quiet:
             print("\n".join(report.lines()))
         if args.screenshot:
