@@ -24,6 +24,7 @@ CONSOLE_SCRIPTS = [
     'shimmy_damper = nlg_sim_pkg.nodes.shimmy_damper:main',
     'nlg-demo = nlg_sim_pkg.tools.demo:main',
     'nlg-replay = nlg_sim_pkg.tools.replay:main',
+    'nlg-bag = nlg_sim_pkg.tools.bag:main',
     'recorder = nlg_sim_pkg.nodes.recorder:main',
 ]
 
