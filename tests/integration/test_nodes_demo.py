@@ -60,10 +60,22 @@ def test_demo_records_a_bag_and_leaves_a_rerun_recording_to_view(tmp_path):
     with mcaps[0].open('rb') as f:
         topics = {channel.topic for channel in make_reader(f).get_summary().channels.values()}
     assert {'/gear/state', '/runway/excitation', '/nlg/speed_command'} <= topics
-    rrd = bag / f'{bag.name}.rrd'
-    assert rrd.stat().st_size > 10_000 and (bag / f'{bag.name}.rbl').is_file()
+    rrd = bag.parent / f'{bag.name}.rrd'  # beside the bag: the bag directory holds only the bag
+    assert rrd.stat().st_size > 10_000 and (bag.parent / f'{bag.name}.rbl').is_file()
+    assert sorted(p.name for p in bag.iterdir()) == ['bag_0.mcap', 'metadata.yaml']
     assert f'nlg-replay {bag} --spawn' in out
     assert not leftover(logs)
+
+
+@pytest.mark.timeout(120)
+def test_demo_prints_the_recorders_own_error_line(tmp_path):
+    (tmp_path / 'afile').write_text('')
+    proc = subprocess.run(demo('--clock', 'lockstep', '--duration', '1.0', '--record', str(tmp_path / 'afile' / 'bag'),
+                               '--log-dir', str(tmp_path / 'logs')),
+                          cwd=tmp_path, capture_output=True, text=True, timeout=110)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    said = [line for line in proc.stdout.splitlines() if 'recorder: error: cannot create output directory' in line]
+    assert said and 'recorder exited with' not in proc.stdout, proc.stdout
 
 
 @pytest.mark.timeout(120)

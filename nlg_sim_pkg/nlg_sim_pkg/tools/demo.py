@@ -138,6 +138,18 @@ class Orchestra:
     def exited(self) -> list[tuple[str, int]]:
         return [(name, p.returncode) for name, p, _ in self.procs if p.poll() is not None]
 
+    def why(self, name: str, code: int) -> str:
+        """What a node that exited with ``code`` said last about it: its own error line
+        (``<name>: error: ...`` or an ``[ERROR]`` log line), else the exit code."""
+        try:
+            text = (self.log_dir / f"{name}.log").read_text(errors="replace")
+        except OSError:
+            text = ""
+        lines = [line.strip() for line in text.splitlines()]
+        said = ([line for line in lines if line.startswith(f"{name}: error:")]
+                or [line for line in lines if "[ERROR]" in line])
+        return said[-1] if said else f"{name} exited with {code}"
+
     def stop(self) -> dict[str, int]:
         for _, p, _ in self.procs:
             if p.poll() is None:
@@ -303,7 +315,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 last_print = now
             gone = orchestra.exited()
             if gone:
-                failure = ", ".join(f"{n} exited with {c}" for n, c in gone)
+                failure = "; ".join(orchestra.why(n, c) for n, c in gone)
                 break
             if watcher.diverged:
                 failure = f"gear_dynamics reports: {watcher.diverged}"
@@ -324,6 +336,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             if watcher is not None:
                 watcher.close()
     bad = {n: c for n, c in codes.items() if c != 0}
+    for name, code in bad.items():
+        if code == -signal.SIGINT:  # our own stop reached it before its handler: nothing of its own to say
+            continue
+        line = orchestra.why(name, code)
+        if line not in failure:
+            print(f"nlg-demo: {line}")
     how = "interrupted" if interrupted else ("stopped: " + failure if failure else "done")
     print(f"nlg-demo: {how}; nodes stopped ({', '.join(f'{n} {c}' for n, c in codes.items())}); logs in {log_dir}")
     if recorder is not None and codes.get("recorder") == 0:
@@ -332,10 +350,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _replay_file(bag: Path) -> None:
-    """Turn the recorded bag into a Rerun recording beside it, and say how to look at it."""
+    """Turn the recorded bag into a Rerun recording beside it (not inside: a bag directory holds
+    only metadata.yaml and its .mcap files, as rosbag2's tools expect), and say how to look at it."""
     from ..replay.convert import convert
 
-    rrd = bag / f"{bag.name}.rrd"
+    rrd = bag.parent / f"{bag.name}.rrd"
     try:
         report = convert(bag, rrd)
     except Exception as exc:  # the bag stays; the replay can be redone with nlg-replay
