@@ -6,11 +6,16 @@ recorder writes them.  Both converters run as the user runs them, in a subproces
 bag: `nlg-replay BAG --save out.rrd` (decode every message from its ros2msg schema, columns,
 send_columns, blueprint) and the pinned viewer binary's `rerun mcap convert BAG.mcap -o out.rrd`
 (Rerun's own importer: ROS 2 reflection decodes each message into one struct column and plots
-only a few standard types; no per-field time series, no blueprint).  Prints wall
-time, peak resident size of the child, output size, and the ratio.  Budget: under 3 minutes.
+only a few standard types; no per-field time series, no blueprint).  Prints, side by side, wall
+time, peak resident size of each child, output size, the time ratio (goal: nlg-replay within 2x
+of rerun mcap convert) and nlg-replay's peak memory against its own .rrd's size (goal: under
+2x), and the load the machine ran under (load average, the busiest other processes).  The two
+converters run alternately ROUNDS times (NLG_BENCH_REPLAY_ROUNDS, 3) so that a burst of other
+load hits both; the ratio is taken of the medians.  Budget: under 3 minutes.
 Set NLG_BENCH_REPLAY_SECONDS for a shorter bag (e.g. 30).
 """
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -21,6 +26,7 @@ from nlg_sim_pkg.replay import synthetic
 from nlg_sim_pkg.tools.replay import viewer_binary
 
 SECONDS = float(os.environ.get("NLG_BENCH_REPLAY_SECONDS", "300"))
+ROUNDS = int(os.environ.get("NLG_BENCH_REPLAY_ROUNDS", "3"))
 RATE = 1000.0
 
 
@@ -46,19 +52,57 @@ def main():
         n_msgs = 2 * (int(SECONDS * RATE) + 1) + int(SECONDS) + 1
         print(f"bag: {SECONDS:.0f} s at {RATE:.0f} Hz, {n_msgs} messages, {mcap.stat().st_size / 1e6:.1f} MB "
               f"(synthesised in {synth:.1f} s)")
-        ours, ours_rss, out = timed([str(Path(sys.prefix) / "bin" / "nlg-replay"), str(tmp / "run"),
-                                      "--save", str(tmp / "ours.rrd")])
-        split = [line.strip() for line in out.splitlines() if line.strip().startswith("time:")]
-        theirs, theirs_rss, out = timed([str(viewer_binary()), "mcap", "convert", str(mcap), "-o", str(tmp / "rerun.rrd")])
-        unresolved = [line for line in out.splitlines() if "cannot be resolved" in line]
-        if unresolved:
-            print("rerun mcap convert could not decode: " + "; ".join(unresolved)[:500])
-        ours_mb, theirs_mb = (tmp / "ours.rrd").stat().st_size / 1e6, (tmp / "rerun.rrd").stat().st_size / 1e6
-        print(f"nlg-replay         : {ours:6.1f} s, {n_msgs / ours / 1e3:6.1f} k msg/s, peak RSS {ours_rss:6.0f} MB, "
-              f".rrd {ours_mb:6.1f} MB ({split[0] if split else ''})")
-        print(f"rerun mcap convert : {theirs:6.1f} s, {n_msgs / theirs / 1e3:6.1f} k msg/s, peak RSS {theirs_rss:6.0f} MB, "
-              f".rrd {theirs_mb:6.1f} MB")
-        print(f"ratio nlg-replay / rerun mcap convert: {ours / theirs:.1f}x the time")
+        ours_cmd = [str(Path(sys.prefix) / "bin" / "nlg-replay"), str(tmp / "run"), "--save", str(tmp / "ours.rrd")]
+        theirs_cmd = [str(viewer_binary()), "mcap", "convert", str(mcap), "-o", str(tmp / "rerun.rrd")]
+        runs = {"nlg-replay": [], "rerun mcap convert": []}
+        split = []
+        print(f"load before: {load()}")
+        for _ in range(ROUNDS):
+            wall, rss, out = timed(ours_cmd)
+            runs["nlg-replay"].append((wall, rss))
+            split = [line.strip() for line in out.splitlines() if line.strip().startswith("time:")]
+            wall, rss, out = timed(theirs_cmd)
+            runs["rerun mcap convert"].append((wall, rss))
+            unresolved = [line for line in out.splitlines() if "cannot be resolved" in line]
+            if unresolved:
+                print("rerun mcap convert could not decode: " + "; ".join(unresolved)[:500])
+        sizes = {"nlg-replay": (tmp / "ours.rrd").stat().st_size / 1e6,
+                 "rerun mcap convert": (tmp / "rerun.rrd").stat().st_size / 1e6}
+        med = {k: (statistics.median(w for w, _ in v), max(r for _, r in v)) for k, v in runs.items()}
+        for name, (wall, rss) in med.items():
+            walls = ", ".join(f"{w:.2f}" for w, _ in runs[name])
+            print(f"{name:19s}: median {wall:6.2f} s ({walls}), {n_msgs / wall / 1e3:6.1f} k msg/s, "
+                  f"peak RSS {rss:6.0f} MB, .rrd {sizes[name]:6.1f} MB"
+                  + (f" ({split[0]})" if name == "nlg-replay" and split else ""))
+        ratio = med["nlg-replay"][0] / med["rerun mcap convert"][0]
+        memory = med["nlg-replay"][1] / sizes["nlg-replay"]
+        print(f"ratio nlg-replay / rerun mcap convert: {ratio:.2f}x the time (goal < 2); "
+              f"nlg-replay peak RSS / its .rrd: {memory:.2f}x (goal < 2)")
+        print(f"load after: {load()}")
+
+
+def load():
+    """Load average and the other processes busy over half a second (their CPU %)."""
+    import psutil
+
+    procs = [p for p in psutil.process_iter(["pid", "name"]) if p.info["pid"] != os.getpid()]
+    for p in procs:
+        try:
+            p.cpu_percent(None)  # the first call starts the measurement
+        except psutil.Error:
+            pass
+    time.sleep(0.5)
+    busy = []
+    for p in procs:
+        try:
+            cpu = p.cpu_percent(None)
+        except psutil.Error:
+            continue
+        if cpu >= 5.0:
+            busy.append((cpu, p.info["name"]))
+    avg = os.getloadavg()
+    top = ", ".join(f"{name} {cpu:.0f}%" for cpu, name in sorted(busy, reverse=True)[:6]) or "none"
+    return f"load average {avg[0]:.2f} {avg[1]:.2f} {avg[2]:.2f} on {os.cpu_count()} cores; busy: {top}"
 
 
 if __name__ == "__main__":

@@ -40,14 +40,17 @@ def convert(bag_path: Path, rrd: Path, rbl: Path | None = None,
     rbl = Path(rbl) if rbl is not None else rrd.with_suffix(".rbl")
     report = Report(rrd=rrd, rbl=rbl)
     t0 = time.perf_counter()
-    scans = bag.open_scans(Path(bag_path), warn)
+    warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
+    scans = bag.open_scans(Path(bag_path), warnings.append)
     try:
         topics = columns.build(scans)
     finally:
         for s in scans:
             s.close()
     if not topics:
-        raise BagError(f"{bag_path}: the bag holds no messages")
+        unfinished = [bag.unfinalised(s) for s in scans if bag.unfinalised(s)]
+        raise BagError(f"{bag_path}: the bag holds no messages"
+                       + (f" (not finalised: {unfinished[0]})" if unfinished else ""))
     t1 = time.perf_counter()
     known = send.facts(topics)
     bp = blueprint.build(topics, known)
@@ -65,4 +68,6 @@ def convert(bag_path: Path, rrd: Path, rbl: Path | None = None,
     report.skipped = {t.topic: sorted(t.skipped) for t in topics.values() if t.skipped}
     spans = [t.sim_time_ns for t in topics.values() if t.count]
     report.duration_s = (max(int(s.max()) for s in spans) - min(int(s.min()) for s in spans)) * 1e-9
+    for line in warnings if warn is not None else ():
+        warn(line)
     return report
