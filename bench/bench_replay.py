@@ -31,7 +31,7 @@ RATE = 1000.0
 
 
 def timed(cmd):
-    """(wall seconds, peak RSS of this child in MB, stdout+stderr)."""
+    """(wall seconds, CPU seconds (user + system, all threads), peak RSS of this child in MB, stdout+stderr)."""
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     out = proc.stdout.read().decode(errors="replace")
@@ -40,7 +40,7 @@ def timed(cmd):
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise SystemExit(f"{cmd[0]} failed ({proc.returncode}):\n{out[-3000:]}")
-    return wall, usage.ru_maxrss / 1024.0, out
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0, out
 
 
 def main():
@@ -58,26 +58,28 @@ def main():
         split = []
         print(f"load before: {load()}")
         for _ in range(ROUNDS):
-            wall, rss, out = timed(ours_cmd)
-            runs["nlg-replay"].append((wall, rss))
+            wall, cpu, rss, out = timed(ours_cmd)
+            runs["nlg-replay"].append((wall, cpu, rss))
             split = [line.strip() for line in out.splitlines() if line.strip().startswith("time:")]
-            wall, rss, out = timed(theirs_cmd)
-            runs["rerun mcap convert"].append((wall, rss))
+            wall, cpu, rss, out = timed(theirs_cmd)
+            runs["rerun mcap convert"].append((wall, cpu, rss))
             unresolved = [line for line in out.splitlines() if "cannot be resolved" in line]
             if unresolved:
                 print("rerun mcap convert could not decode: " + "; ".join(unresolved)[:500])
         sizes = {"nlg-replay": (tmp / "ours.rrd").stat().st_size / 1e6,
                  "rerun mcap convert": (tmp / "rerun.rrd").stat().st_size / 1e6}
-        med = {k: (statistics.median(w for w, _ in v), max(r for _, r in v)) for k, v in runs.items()}
-        for name, (wall, rss) in med.items():
-            walls = ", ".join(f"{w:.2f}" for w, _ in runs[name])
-            print(f"{name:19s}: median {wall:6.2f} s ({walls}), {n_msgs / wall / 1e3:6.1f} k msg/s, "
-                  f"peak RSS {rss:6.0f} MB, .rrd {sizes[name]:6.1f} MB"
+        med = {k: (statistics.median(w for w, _, _ in v), statistics.median(c for _, c, _ in v),
+                   max(r for _, _, r in v)) for k, v in runs.items()}
+        for name, (wall, cpu, rss) in med.items():
+            walls = ", ".join(f"{w:.2f}" for w, _, _ in runs[name])
+            print(f"{name:19s}: median {wall:6.2f} s wall ({walls}), CPU {cpu:6.2f} s, "
+                  f"{n_msgs / wall / 1e3:6.1f} k msg/s, peak RSS {rss:6.0f} MB, .rrd {sizes[name]:6.1f} MB"
                   + (f" ({split[0]})" if name == "nlg-replay" and split else ""))
         ratio = med["nlg-replay"][0] / med["rerun mcap convert"][0]
-        memory = med["nlg-replay"][1] / sizes["nlg-replay"]
-        print(f"ratio nlg-replay / rerun mcap convert: {ratio:.2f}x the time (goal < 2); "
-              f"nlg-replay peak RSS / its .rrd: {memory:.2f}x (goal < 2)")
+        cpu_ratio = med["nlg-replay"][1] / med["rerun mcap convert"][1]
+        memory = med["nlg-replay"][2] / sizes["nlg-replay"]
+        print(f"ratio nlg-replay / rerun mcap convert: {ratio:.2f}x the wall time, {cpu_ratio:.2f}x the CPU time "
+              f"(goal < 2); nlg-replay peak RSS / its .rrd: {memory:.2f}x (goal < 2)")
         print(f"load after: {load()}")
 
 

@@ -71,6 +71,9 @@ class ChunkRef:
     compression: str
     compressed_size: int
     uncompressed_size: int
+    # offsets of its message records when its message indexes list every record of the chunk
+    # (then nothing else is inside and reading needs no walk); None: walk its records
+    message_offsets: np.ndarray | None = None
 
 
 @dataclass
@@ -134,14 +137,45 @@ class Scan:
     def batches(self) -> Iterator[Batch]:
         """Every message, one batch a chunk (and one for the messages outside chunks)."""
         for chunk in self.chunks:
-            yield messages_of(self.chunk_records(chunk))
+            yield messages_of(self.chunk_records(chunk), chunk.message_offsets)
         if self.loose_messages:
             buffer = b"".join(bytes(self.raw(o, n)) for o, n in self.loose_messages)
             yield messages_of(buffer)
 
 
-def messages_of(buffer: bytes) -> Batch:
-    """The message records among the records of ``buffer`` (a chunk's content)."""
+def _gather(buf: np.ndarray, at: np.ndarray, dtype: str) -> np.ndarray:
+    width = np.dtype(dtype).itemsize
+    return buf[at[:, None] + np.arange(width)].view(dtype).reshape(-1)
+
+
+def _indexed(buffer: bytes, offsets: np.ndarray) -> Batch:
+    buf = np.frombuffer(buffer, dtype=np.uint8)
+    lengths = _gather(buf, offsets + 1, "<u8").astype(np.int64)
+    return Batch(buffer, _gather(buf, offsets + 9, "<u2"), _gather(buf, offsets + 15, "<u8").astype(np.int64),
+                 _gather(buf, offsets + 23, "<u8").astype(np.int64), _gather(buf, offsets + 11, "<u4"),
+                 offsets + 9 + _MESSAGE.size, lengths - _MESSAGE.size, offsets)
+
+
+def only_messages(buffer: bytes, offsets: np.ndarray) -> bool:
+    """True when ``offsets`` (sorted) are message records that tile ``buffer`` exactly."""
+    size = len(buffer)
+    if offsets.size == 0 or offsets[0] != 0 or int(offsets[-1]) + 9 > size:
+        return False
+    buf = np.frombuffer(buffer, dtype=np.uint8)
+    if not np.all(buf[offsets] == Opcode.MESSAGE):
+        return False
+    lengths = _gather(buf, offsets + 1, "<u8")
+    if np.any(lengths < _MESSAGE.size) or np.any(lengths > size):
+        return False
+    ends = offsets + 9 + lengths.astype(np.int64)
+    return bool(np.array_equal(ends[:-1], offsets[1:]) and ends[-1] == size)
+
+
+def messages_of(buffer: bytes, offsets: np.ndarray | None = None) -> Batch:
+    """The message records among the records of ``buffer`` (a chunk's content); with
+    ``offsets`` (see :func:`only_messages`) read at once, else record by record."""
+    if offsets is not None:
+        return _indexed(buffer, offsets)
     ids, logs, pubs, seqs, starts, lengths, records = [], [], [], [], [], [], []
     pos, size = 0, len(buffer)
     unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
@@ -229,6 +263,21 @@ def scan(path: str | os.PathLike[str]) -> Scan:
         result._map = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
     buf = result._map
     pos = len(MAGIC)
+    pending: tuple[ChunkRef, bytes] | None = None  # the last chunk, until its message indexes are read
+    indexed: list[np.ndarray] = []
+
+    def settle() -> None:
+        nonlocal pending
+        if pending is not None:
+            ref, records = pending
+            offsets = np.sort(np.concatenate(indexed)) if indexed else np.zeros(0, dtype=np.int64)
+            if only_messages(records, offsets):
+                ref.message_offsets = offsets
+            else:
+                _inner_records(result, records)
+            pending = None
+        indexed.clear()
+
     while True:
         if pos == size:
             result.stop = f"the file ends after {pos} bytes with no DataEnd, summary or footer"
@@ -244,15 +293,22 @@ def scan(path: str | os.PathLike[str]) -> Scan:
             result.stop = f"the file ends inside a {Opcode(op).name.lower()} record at byte {pos}"
             break
         body = memoryview(buf)[pos + 9:pos + 9 + length]
+        if op != Opcode.MESSAGE_INDEX:
+            settle()
         try:
-            if op == Opcode.HEADER:
+            if op == Opcode.MESSAGE_INDEX:
+                if pending is not None and length >= 6:
+                    n = int.from_bytes(body[2:6], "little")
+                    if 6 + n <= length:
+                        indexed.append(np.frombuffer(body[6:6 + n], dtype="<u8").reshape(-1, 2)[:, 1].astype(np.int64))
+            elif op == Opcode.HEADER:
                 result.header = Header.read(ReadDataStream(_Bytes(body)))
             elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
                 _definition(result, op, body)
             elif op == Opcode.CHUNK:
                 ref, records = _check_chunk(body)
                 ref.offset, ref.length = pos, 9 + length
-                _inner_records(result, records)
+                pending = (ref, records)
                 result.chunks.append(ref)
             elif op == Opcode.MESSAGE:
                 result.loose_messages.append((pos, 9 + length))
@@ -264,12 +320,13 @@ def scan(path: str | os.PathLike[str]) -> Scan:
                 result.data_end = pos
                 result.end = pos + 9 + length
                 break
-            # message indexes are rebuilt, summary records only come after DataEnd
+            # summary records only come after DataEnd
         except (ValueError, struct.error, UnicodeDecodeError, KeyError) as exc:
             result.stop = f"damaged {Opcode(op).name.lower()} record at byte {pos} ({exc})"
             break
         pos += 9 + length
         result.end = pos
+    settle()
     if result.data_end is not None:
         result.finalised = _has_footer(buf, size)
         if not result.finalised:
