@@ -214,13 +214,15 @@ class _TopicBuilder:
         rank = np.empty_like(order)
         rank[order] = np.arange(order.size)
         fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        every = np.arange(order.size, dtype=np.int64)  # one array for every field present in every message
         for path, (rows, values) in self.parts.items():
             r = rank[np.concatenate(rows)]
             v = np.concatenate(values)
-            by_row = np.argsort(r, kind="stable")
-            fields[path] = (r[by_row], np.ascontiguousarray(v[by_row]))
             rows.clear()
             values.clear()
+            by_row = np.argsort(r, kind="stable")
+            r = r[by_row]
+            fields[path] = (every if np.array_equal(r, every) else r, np.ascontiguousarray(v[by_row]))
         return TopicColumns(self.topic, self.type_name, log[order], stamps[order] if self.has_stamp else None,
                             fields, self.skipped)
 

@@ -54,11 +54,13 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns]) -> int
     n = 0
     for topic in topics.values():
         every = np.arange(topic.count)
+        shared = _times(topic, None, epoch)  # one pair of time columns for the fields in every message
         for path, (rows, values) in topic.fields.items():
-            sel = None if rows.size == topic.count and np.array_equal(rows, every) else rows
-            rr.send_columns(field_entity(topic.topic, path), indexes=_times(topic, sel, epoch),
+            full = rows.size == topic.count and np.array_equal(rows, every)
+            rr.send_columns(field_entity(topic.topic, path), indexes=shared if full else _times(topic, rows, epoch),
                             columns=rr.Scalars.columns(scalars=values), recording=rec)
             n += 1
+        rec.flush()  # bounded memory: the SDK holds what it has not written (one topic at most, not the bag)
     return n
 
 
@@ -95,8 +97,10 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         rr.log(d.entity, rr.SeriesLines(names=d.label, colors=d.color, widths=1.5), static=True, recording=rec)
         rr.send_columns(d.entity, indexes=_times(topic, rows, epoch),
                         columns=rr.Scalars.columns(scalars=values * d.scale), recording=rec)
+    rec.flush()  # bounded memory, as in send_fields
     if "omega" in known:
         _send_phase_plane(rec, topics[plots.GEAR], epoch, float(known["omega"]), float(known["phase_limit_mm"]))
+        rec.flush()
     if "profile" in known:
         _send_profile(rec, topics[plots.EXCITATION], epoch)
 
