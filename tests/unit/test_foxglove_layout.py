@@ -19,6 +19,21 @@ EXAMPLE = REPO / 'bags' / 'example' / 'example_0.mcap'
 NUMERIC = set(cdr_layout.PRIMITIVES)
 
 
+def schema_fields(types, type_name, prefix='', out=None):
+    """{field path: (kind, is numeric)} of a type, nested types walked."""
+    out = {} if out is None else out
+    for field, (_, desc) in types[type_name][1]:
+        path = f'{prefix}.{field}' if prefix else field
+        if isinstance(desc, str):  # a nested message type
+            out[path] = ('message', False)
+            schema_fields(types, cdr_layout.normalise(desc), path, out)
+        elif isinstance(desc, tuple) and isinstance(desc[0], str):
+            out[path] = (desc[0], desc[0] in NUMERIC)
+        else:
+            out[path] = ('array', False)
+    return out
+
+
 def bag_fields():
     """{topic: {field path: (kind, is numeric)}} from the schemas stored in the example bag."""
     out = {}
@@ -26,22 +41,7 @@ def bag_fields():
         for channel in s.channels.values():
             schema = s.schemas[channel.schema_id]
             name = cdr_layout.normalise(schema.name)
-            types = cdr_layout.parse_types(schema.data.decode(), name)
-            fields = {}
-
-            def walk(type_name, prefix):
-                for field, (_, desc) in types[type_name][1]:
-                    path = f'{prefix}.{field}' if prefix else field
-                    if isinstance(desc, str):  # a nested message type
-                        fields[path] = ('message', False)
-                        walk(cdr_layout.normalise(desc), path)
-                    elif isinstance(desc, tuple) and isinstance(desc[0], str):
-                        fields[path] = (desc[0], desc[0] in NUMERIC)
-                    else:
-                        fields[path] = ('array', False)
-
-            walk(name, '')
-            out[channel.topic] = fields
+            out[channel.topic] = schema_fields(cdr_layout.parse_types(schema.data.decode(), name), name)
     return out
 
 
