@@ -6,6 +6,11 @@
 * :mod:`.bag_writer`: a bag directory: ``<name>_0.mcap`` (profile ``ros2``, chunked, flushed at a
   bounded interval) and its ``metadata.yaml``; no ROS needed.
 * :mod:`.errors`: :class:`~.errors.BagError`, raised by the writer and by the replay's reader.
+* :mod:`.bag_files`: the ``.mcap`` files of a bag directory or a bare file.
+* :mod:`.mcap_scan`: one pass over an MCAP file's records, summary or not (what a crash left).
+* :mod:`.recover`: rebuild the summary, indexes and ``metadata.yaml`` of an unfinalised bag.
+* :mod:`.bag_info`: what a bag holds (``nlg-bag info``).
+* :mod:`.cdr_layout`: the CDR layout of a fixed-layout type as a numpy dtype (vectorised decoding).
 
 The ROS side (raw subscriptions, graph discovery, clock, diagnostics) is
 :mod:`nlg_sim_pkg.nodes.recorder`.

@@ -1,9 +1,10 @@
 """Bag -> Rerun replay (``nlg-replay``), one concept a module, no ROS runtime needed.
 
-- ``bag``: open a rosbag2 directory or an ``.mcap`` file and decode every message
-  (profile ``ros2``, ``ros2msg`` schemas, ``cdr``) with ``mcap`` + ``mcap_ros2``.
-- ``columns``: flatten the decoded messages of each topic into numeric columns (one numpy array
-  per field) and put them on the sim-time and log-time timelines.
+- ``bag``: open a rosbag2 directory or an ``.mcap`` file (profile ``ros2``, ``ros2msg`` schemas,
+  ``cdr``) with the record scan of ``recording.mcap_scan``, finalised or not.
+- ``columns``: decode the messages of each topic into numeric columns (one numpy array per
+  field; fixed-layout types vectorised, others with ``mcap_ros2``) and put them on the sim-time
+  and log-time timelines.
 - ``send``: turn the columns into Rerun entities with ``rr.send_columns`` (one call per field),
   plus the derived views (engineering units, phase plane, runway profile).
 - ``blueprint``: the saved layout (``.rbl``) a landing-gear engineer reads at a glance.
