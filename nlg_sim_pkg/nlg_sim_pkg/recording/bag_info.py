@@ -210,8 +210,17 @@ def info(bag: Path) -> BagInfo:
     return result
 
 
+EPOCH_NS = 10**17  # times beyond ~1973 are wall-clock dates, before: a sim clock from 0
+
+
 def _ns(ns: int | None) -> str:
-    return "-" if ns is None else f"{ns * 1e-9:.3f} s"
+    if ns is None:
+        return "-"
+    if ns > EPOCH_NS:
+        from datetime import datetime, timezone
+
+        return datetime.fromtimestamp(ns * 1e-9, tz=timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+    return f"{ns * 1e-9:.3f} s"
 
 
 def lines(i: BagInfo) -> list[str]:
