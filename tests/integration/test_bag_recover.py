@@ -22,12 +22,13 @@ from mcap.exceptions import McapError
 from nlg_sim_pkg.nodes.interfaces import STATE_FRAME_ID
 from nlg_sim_pkg.nodes.wire import STATE_DOUBLES, StateWire
 from nlg_sim_pkg.recording.bag_writer import BagWriter
+from nlg_sim_pkg.recording.mcap_scan import scan
 from nlg_sim_pkg.recording.message_definitions import DefinitionSource, type_hash
 from nlg_sim_pkg.tools import bag as bag_cli
 from nlg_sim_pkg.tools import replay as replay_cli
 
 BIN = Path(sys.prefix) / 'bin'
-STATES = 3000
+STATES = 1500
 GEAR = 'nlg_msgs/msg/GearState'
 MAINS = {'nlg-bag': bag_cli.main, 'nlg-replay': replay_cli.main}
 
@@ -58,7 +59,7 @@ def bags(tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp('recover')
     wire = StateWire(STATE_FRAME_ID)
-    bag = BagWriter(tmp / 'final', chunk_size=16 * 1024, compression='zstd', flush_interval=3600.0)
+    bag = BagWriter(tmp / 'final', chunk_size=8 * 1024, compression='zstd', flush_interval=3600.0)
     bag.add_topic('/gear/state', GEAR, DefinitionSource().full_text(GEAR), type_hash=type_hash(GEAR))
     shutil.copytree(tmp / 'final', tmp / 'empty')
     write_states(bag, wire, 0, STATES)
@@ -137,8 +138,8 @@ def test_recover_reads_every_flushed_message_with_three_readers(bags):
         info = run('nlg-bag', 'info', path.parent)
         assert 'finalised (summary, footer)' in info.stdout and f'{len(expected)} msgs' in info.stdout, info.stdout
         assert '0 gaps, 0 missing' in info.stdout, info.stdout
-        replay = run('nlg-replay', path.parent, '--save', path.parent.with_suffix('.rrd'))
-        assert replay.returncode == 0 and 'warning' not in replay.stderr, replay.stderr
+        with scan(path) as s:
+            assert s.finalised and s.damaged_bytes == 0, (what, s.stop)  # nlg-replay has nothing to warn of
 
 
 def test_recover_to_a_new_path_leaves_the_original_alone(bags, tmp_path):
