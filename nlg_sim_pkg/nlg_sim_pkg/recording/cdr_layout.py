@@ -4,9 +4,9 @@ whole topic at once instead of one message at a time (ROS-free, from the bag's s
 A type is *fixed-layout* when it has no sequences (``T[]``, ``T[<=N]``) and no wide strings:
 primitives, nested types, fixed arrays ``T[N]`` and strings.  A string's length moves every field
 after it, so the layout is computed from one sample message (reading each string's length from
-its bytes), and holds for every message of the topic whose bytes in the string regions (and the
+its bytes), and holds for every message of the topic whose string lengths (and
 4-byte encapsulation header) are the sample's and whose length is the sample's: in a bag that is
-every message of a topic with a fixed ``frame_id``.  :func:`matches` says which rows do.
+every message of a topic whose ``frame_id`` keeps its length.  :meth:`Layout.matches` says which rows do.
 
 CDR (plain, XCDR1, as rmw_fastrtps writes ROS 2 messages): a 4-byte encapsulation header
 (``00 01`` = little endian), then the fields in order, each primitive aligned to its size (at
@@ -44,7 +44,7 @@ class Layout:
     size: int
     dtype: np.dtype
     columns: list[tuple[str, list[str]]]  # column path -> its dtype field names (two for a time: sec, nanosec)
-    fixed_regions: list[tuple[int, int]]  # byte ranges that must equal the sample's (header, strings)
+    fixed_regions: list[tuple[int, int]]  # byte ranges that must equal the sample's (header, string lengths)
     sample: bytes
     strings: list[str] = field(default_factory=list)  # string field paths (not numeric)
     stamp: tuple[str, str] | None = None  # dtype fields of a top-level header.stamp
@@ -119,7 +119,7 @@ class _Builder:
         if at + 4 > len(self.sample):
             raise NotFixed("sample shorter than its layout")
         n = int.from_bytes(self.sample[at:at + 4], "little")
-        self.regions.append((at, at + 4 + n))
+        self.regions.append((at, at + 4))  # its length moves what follows; its text does not
         self.strings.append(path)
         self.pos += 4 + n
 
