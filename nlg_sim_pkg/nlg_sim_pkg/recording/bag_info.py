@@ -15,6 +15,7 @@ type's fixed layout (:mod:`.cdr_layout`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -217,9 +218,7 @@ def _ns(ns: int | None) -> str:
     if ns is None:
         return "-"
     if ns > EPOCH_NS:
-        from datetime import datetime, timezone
-
-        return datetime.fromtimestamp(ns * 1e-9, tz=timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+        return datetime.fromtimestamp(ns * 1e-9, tz=UTC).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
     return f"{ns * 1e-9:.3f} s"
 
 
