@@ -2,7 +2,8 @@
 bytes (with and without the MCAP magic), bags of std_msgs/String, of fields named after Python
 keywords, of nested and array types, and a bag with no message. Each is one error line and exit
 status 2, or a correct replay (the values read back from the .rrd); never a traceback (main()
-runs in this process, so any exception it lets out fails the test), never a hang (the timeout)."""
+runs in this process, so any exception it lets out fails the test), never a hang (the timeout).
+nlg-bag info and recover get the random files too."""
 from __future__ import annotations
 
 import contextlib
@@ -19,6 +20,7 @@ from rerun.chunk import RrdReader
 
 from nlg_sim_pkg.replay import synthetic
 from nlg_sim_pkg.replay.send import field_entity
+from nlg_sim_pkg.tools import bag as bag_cli
 from nlg_sim_pkg.tools import replay as replay_cli
 
 KEYWORDS = 'float64 lambda\nint32 class\nbool if\nuint8 yield\nstring def\n'
@@ -34,6 +36,14 @@ def replay(*args):
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = replay_cli.main([str(a) for a in args])
     return code, out.getvalue(), err.getvalue()
+
+
+def bag_tool(*args):
+    """(exit status, stderr) of nlg-bag's main() in this process."""
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        code = bag_cli.main([str(a) for a in args])
+    return code, err.getvalue()
 
 
 def assert_error_or_replay(path, tmp_path):
@@ -103,6 +113,35 @@ def test_random_bytes_never_escape_as_a_traceback(tmp_path):
         path = tmp_path / f'random{i}.mcap'
         path.write_bytes(head + body)
         assert_error_or_replay(path, tmp_path)
+        code, err = bag_tool('info', path)
+        assert code == 0 or (code == 2 and len(err.strip().splitlines()) == 1), err
+
+
+def test_unchecked_chunks_of_random_records_never_escape(tmp_path):
+    """Uncompressed chunks without a CRC (nothing to tell noise from data) holding random records,
+    messages of channels never declared, and message records that claim more bytes than there are."""
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import Channel, Chunk, Header, Message, Schema
+
+    rng = random.Random(7)
+    for i in range(20):
+        inner = RecordBuilder()
+        for _ in range(rng.randrange(1, 6)):
+            Message(channel_id=rng.choice([1, 2, 99]), log_time=rng.randrange(10**9), publish_time=0, sequence=0,
+                    data=bytes(rng.randrange(256) for _ in range(rng.randrange(0, 64)))).write(inner)
+        records = inner.end() + bytes(rng.randrange(256) for _ in range(rng.randrange(0, 40)))
+        out = RecordBuilder()
+        Header(profile='ros2', library='fuzz').write(out)
+        Schema(id=1, name='fuzz_msgs/msg/Keywords', encoding='ros2msg', data=KEYWORDS.encode()).write(out)
+        Channel(id=1, topic='/fuzz', message_encoding='cdr', schema_id=1, metadata={}).write(out)
+        Chunk(compression='', data=records, message_start_time=0, message_end_time=0, uncompressed_crc=0,
+              uncompressed_size=len(records)).write(out)
+        path = tmp_path / f'chunk{i}.mcap'
+        path.write_bytes(b'\x89MCAP0\r\n' + out.end())
+        assert_error_or_replay(path, tmp_path)
+        for args in (['info', path], ['recover', path, '--out', tmp_path / f'fixed{i}.mcap']):
+            code, err = bag_tool(*args)
+            assert code == 0 or (code == 2 and len(err.strip().splitlines()) == 1), (args, err)
 
 
 def test_a_bag_of_strings_replays_with_its_strings_named(tmp_path):

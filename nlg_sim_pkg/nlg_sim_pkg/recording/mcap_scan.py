@@ -182,6 +182,8 @@ def messages_of(buffer: bytes, offsets: np.ndarray | None = None) -> Batch:
     message = int(Opcode.MESSAGE)
     while pos + 9 <= size:
         op, length = unpack_record(buffer, pos)
+        if pos + 9 + length > size:  # a record longer than the chunk (unchecked, damaged): the chunk ends here
+            break
         if op == message and length >= _MESSAGE.size:
             cid, seq, log, pub = unpack_message(buffer, pos + 9)
             ids.append(cid)
@@ -203,6 +205,8 @@ def _inner_records(scan: Scan, records: bytes) -> None:
     pos = 0
     while pos + 9 <= len(records):
         op, length = _RECORD.unpack_from(records, pos)
+        if pos + 9 + length > len(records):
+            break
         if op == Opcode.SCHEMA or op == Opcode.CHANNEL:
             _definition(scan, op, memoryview(records)[pos + 9:pos + 9 + length])
         pos += 9 + length
