@@ -84,6 +84,15 @@ def wire_step(data):
     return parse_state_progress(data).step
 
 
+def rosbag2_record(path):
+    """The rosbag2 metadata record inside an MCAP file (what rosbag2's MCAP plugin reads)."""
+    from mcap.reader import make_reader
+
+    with open(path, 'rb') as f:
+        (record,) = [m for m in make_reader(f).iter_metadata() if m.name == 'rosbag2']
+    return yaml.safe_load(record.metadata['serialized_metadata'])
+
+
 def expected_before(chunks, cut):
     return [s for offset, length, steps in chunks if offset + length <= cut for s in steps]
 
@@ -135,6 +144,7 @@ def test_recover_reads_every_flushed_message_with_three_readers(bags):
         assert meta['message_count'] == len(expected), what
         topic = meta['topics_with_message_count'][0]['topic_metadata']
         assert topic['type_description_hash'] == type_hash(GEAR), topic
+        assert rosbag2_record(path)['relative_file_paths'] == [path.name], what  # the final name, not the temp file's
         info = run('nlg-bag', 'info', path.parent)
         assert 'finalised (summary, footer)' in info.stdout and f'{len(expected)} msgs' in info.stdout, info.stdout
         assert '0 gaps, 0 missing' in info.stdout, info.stdout

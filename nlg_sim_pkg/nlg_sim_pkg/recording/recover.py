@@ -62,6 +62,7 @@ class Recovered:
 
     source: Path
     target: Path
+    name: str = ""  # the file's name once in place (target may be a temporary name until then)
     messages: int = 0
     chunks: int = 0
     dropped_bytes: int = 0  # unreadable tail of the source
@@ -159,20 +160,21 @@ def information(results: list[Recovered], custom_data: dict[str, str] | None) ->
     starts = [r.start_ns for r in results if r.start_ns is not None]
     ends = [r.end_ns for r in results if r.end_ns is not None]
     start = min(starts, default=0)
-    info = bag_metadata.bag_information(relative_file=results[0].target.name, topics=list(merged.values()),
+    info = bag_metadata.bag_information(relative_file=results[0].name, topics=list(merged.values()),
                                         starting_time_ns=start, duration_ns=max(ends, default=start) - start,
                                         custom_data=custom_data)
-    info["relative_file_paths"] = [r.target.name for r in results]
-    info["files"] = [{"path": r.target.name,
+    info["relative_file_paths"] = [r.name for r in results]
+    info["files"] = [{"path": r.name,
                       "starting_time": {"nanoseconds_since_epoch": int(r.start_ns or 0)},
                       "duration": {"nanoseconds": int((r.end_ns or 0) - (r.start_ns or 0))},
                       "message_count": r.messages} for r in results]
     return info
 
 
-def rebuild(source: Path, target: Path) -> Recovered:
-    """Write a finalised copy of ``source`` to ``target`` (a new file; see the module docstring)."""
-    result = Recovered(source=source, target=target)
+def rebuild(source: Path, target: Path, name: str | None = None) -> Recovered:
+    """Write a finalised copy of ``source`` to ``target`` (a new file; see the module docstring),
+    to be named ``name`` in the end (``target``'s name by default)."""
+    result = Recovered(source=source, target=target, name=name or target.name)
     s = scan(source)
     result.scan, result.was_finalised, result.stop = s, s.finalised, s.stop
     result.dropped_bytes = s.damaged_bytes
@@ -301,7 +303,7 @@ def recover(bag: Path, out: Path | None = None) -> list[Recovered]:
         else:
             targets = [p.with_name(f".{p.name}.recover") for p in files]
         for path, target in zip(files, targets):
-            results.append(rebuild(path, target))
+            results.append(rebuild(path, target, target.name if out is not None else path.name))
         if out is None:  # every file rebuilt: now swap them in
             for r in results:
                 os.replace(r.target, r.source)
