@@ -1,4 +1,4 @@
-"""``nlg-bag``: look at a bag and repair one a crash left open (no ROS runtime needed).
+"""nlg-bag: look at a bag and repair one a crash left open (no ROS runtime needed).
 
   nlg-bag info BAG               topics, types, counts, rates, sim-time span, GearState.step gaps,
                                  the recorder's drop counts, size, and whether it is finalised
@@ -6,8 +6,8 @@
                                  of a bag left by SIGKILL, power loss or a full disk: in place
                                  (a temp file renamed over the original) or to a new path
 
-BAG is a rosbag2 directory (``metadata.yaml`` + ``*.mcap``) or one ``.mcap`` file.  Any error
-exits with status 2 and one line on stderr.
+BAG is a rosbag2 directory (metadata.yaml + *.mcap) or one .mcap file.  Any error exits with
+status 2 and one line on stderr.  docs/bags.md has the details.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from ..recording.errors import BagError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="nlg-bag", description=__doc__.split("\n\n")[0],
+    p = argparse.ArgumentParser(prog="nlg-bag", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="example: nlg-bag info bags/example; nlg-bag recover bags/demo_x")
     sub = p.add_subparsers(dest="command", required=True, metavar="{info,recover}")
