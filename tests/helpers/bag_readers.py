@@ -29,11 +29,12 @@ def rosbags_steps(bag_dir, topic=STATE):
 
 def seeking_steps(mcap_path, topic=STATE):
     """mcap's seeking reader: raises unless the file has a summary it can seek by."""
-    from mcap.reader import SeekingReader
+    from mcap.reader import SeekingReader, make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     with open(mcap_path, 'rb') as f:
-        reader = SeekingReader(f, decoder_factories=[DecoderFactory()])
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert isinstance(reader, SeekingReader)  # a seekable file: the reader that uses the summary
         assert reader.get_summary() is not None, f'{mcap_path} has no summary'
         return _steps(d for _, _, _, d in reader.iter_decoded_messages(topics=[topic]))
 
