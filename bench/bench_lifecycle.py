@@ -98,7 +98,8 @@ def signal_case(case: tuple, signum: int, work: Path) -> tuple[float, int | str]
 
 ORPHAN_PARENT = """
 import os, subprocess, sys, time
-env = dict(os.environ, {env!r}: str(os.getpid()), PYTHONUNBUFFERED="1")
+env = dict(os.environ, PYTHONUNBUFFERED="1")
+env[{env!r}] = str(os.getpid())
 child = subprocess.Popen([sys.executable, "-m", "nlg_sim_pkg.nodes.{node}", "--ros-args"],
                          stdout=open({log!r}, "w"), stderr=subprocess.STDOUT, env=env, start_new_session=True)
 print(child.pid, flush=True)
