@@ -48,6 +48,14 @@ gear_dynamics:
     torque_stamp_tolerance: 0.05  # [s] realtime, fast: a torque stamped later than now + this is rejected
     excitation_timeout: 1.0  # [s] realtime, fast: no valid excitation this long is a loss, WARN (0: never)
     excitation_loss: hold  # hold | zero | stop: what a lost excitation does to the run
+    torque_limit_mode: reject  # reject | saturate: a torque over max_steering_torque refused, or clipped as an actuator does
+    actuator_delay: 0.0   # [s]     steering actuator: transport delay of the command (whole steps; 0: none)
+    actuator_bandwidth: 0.0  # [Hz] steering actuator: first-order lag (0: none)
+    torque_rate_limit: 0.0  # [N m/s] steering actuator: largest |dT/dt| (0: none)
+    sensor_noise: ""      # sensor model on /gear/state: "field=sigma, ..." (empty: none; true state on /gear/state_true)
+    sensor_quantisation: ""  # sensor model: "field=step, ..." (empty: none)
+    sensor_delay: 0.0     # [s]     sensor model: published values this old (whole publication periods)
+    sensor_seed: 1        # [-]     sensor model: noise seed (with run_id: every run repeatable)
     stall_timeout: 2.0    # [s]     lockstep: one wait longer than this is a stall, WARN on /diagnostics
     stall_error_timeout: 10.0  # [s] lockstep: a stall longer than this is an ERROR (>= stall_timeout)
 

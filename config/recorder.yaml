@@ -10,6 +10,7 @@ recorder:
       - /nlg/speed_command
       - /runway/excitation
       - /gear/state
+      - /gear/state_true    # published only with a sensor model on (gear_dynamics sensor_*)
       - /gear/steering_torque
       - /diagnostics
       - /clock

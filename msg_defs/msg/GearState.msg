@@ -34,7 +34,8 @@ float64 roll_rate              # α̇ [rad/s]
 float64 lateral_acceleration   # ÿ [m/s^2], strut lateral acceleration (the quantity plotted in the paper)
 float64 hub_lateral_acceleration  # ÿ + L·θ̈ [m/s^2], lateral acceleration at the wheel hub (L: caster/trail)
 float64 torsional_moment       # M_θ [N·m], strut torsional moment with free play (Eq. 24)
-float64 steering_torque        # [N·m], steering torque applied about the strut axis, positive in +θ
+float64 steering_torque        # [N·m], steering torque applied about the strut axis, positive in +θ (after the actuator)
+float64 commanded_steering_torque  # [N·m], the controller's command held for this step (before the actuator model)
 float64 tire_side_force        # F_N [N], tire side force from lateral flexibility (Eq. 8)
 float64 vertical_load          # N' = N - F_zex [N], vertical load on the nose gear with the runway excitation
 

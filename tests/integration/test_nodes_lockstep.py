@@ -389,3 +389,38 @@ def test_lockstep_resumes_bit_for_bit_after_the_controller_and_the_runway_are_ki
     resumed = resumable_run(tmp_path, interrupted=True)
     for k in range(RESUME_STEPS + 1):
         assert resumed[k] == whole[k], k
+
+
+@pytest.mark.timeout(120)
+def test_the_damper_sees_the_sensor_model_and_acts_through_the_actuator(tmp_path, deep_probe, repo_root):
+    # lockstep, the damper in the loop: /gear/state is 2 states old and quantised, /gear/state_true
+    # the true state (same stamps); the command the damper sent answers the sensed state, and the
+    # torque on the strut is the command through a 1-step transport delay
+    from nlg_msgs.msg import GearState
+    true_states = []
+    deep_probe.node.create_subscription(GearState, '/gear/state_true', true_states.append, 1000)
+    config, _ = damper_case(repo_root, tmp_path)
+    gear = dict(config_file=str(config), initial_yaw_angle=0.01, controller_in_loop='true', min_subscribers=2,
+                sensor_delay=0.002, sensor_quantisation='yaw_rate=0.001', actuator_delay=0.001)
+    procs = lockstep_nodes(tmp_path, dict(start_speed=10.0, end_speed=10.0, rate=0.0), gear=gear,
+                           runway=dict(config_file=str(config), runway='none'))
+    procs.append(start_node('shimmy_damper', tmp_path, gain=50.0))
+    steps = 300
+    try:
+        done = deep_probe.spin_until(lambda: len(true_states) > steps and deep_probe.states
+                                     and deep_probe.states[-1][1].step >= steps, 60, procs)
+    finally:
+        codes = stop(procs)
+    assert done and codes == [0, 0, 0, 0], tails(procs)
+    sensed = {s.step: s for _, s in deep_probe.states}
+    true = {s.step: s for s in true_states}
+    for k in range(3, steps):
+        assert sensed[k].header.stamp == true[k].header.stamp
+        assert sensed[k].yaw_angle == true[k - 2].yaw_angle, k  # 2 publications old
+        assert sensed[k].yaw_rate == pytest.approx(round(true[k - 2].yaw_rate / 0.001) * 0.001, abs=1e-15)
+        # the damper answered the sensed state k with -50 * its yaw rate (|T| <= its torque_limit 2000 N m):
+        # the command of step k+1
+        answer = max(-2000.0, min(2000.0, -50.0 * sensed[k].yaw_rate))
+        assert true[k + 1].commanded_steering_torque == pytest.approx(answer, rel=1e-12)
+        assert true[k].steering_torque == true[k - 1].commanded_steering_torque  # 1 step of transport delay
+    assert sensed[0].yaw_angle == true[0].yaw_angle == 0.01, 'the delay line starts full of state 0'

@@ -86,7 +86,7 @@ def test_every_gear_and_excitation_field_has_the_published_values(converted, ser
 def test_no_field_is_missing_and_strings_are_reported(converted):
     _, stdout, (_, _, data, _) = converted
     gear = {e for e in data if e.startswith('/gear/state/')}
-    # 16 float64 + 2 bool + step + run_id + header.stamp: every numeric field of GearState.msg
+    # the float64 + 2 bool + step + run_id + header.stamp: every numeric field of GearState.msg
     assert len(gear) == len(synthetic.GEAR_FIELDS) + 5, sorted(gear)
     exc = {e for e in data if e.startswith('/runway/excitation/')}
     assert len(exc) == len(synthetic.EXCITATION_FIELDS) + 2, sorted(exc)

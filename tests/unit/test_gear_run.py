@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from fake_clock import FakeClock
 
+from nlg_sim_pkg.core.actuator import ActuatorSpec
 from nlg_sim_pkg.core.gear_model import N_STATES, GearModel
 from nlg_sim_pkg.core.simulation import GearSimulator, StepInputs
 from nlg_sim_pkg.nodes.gear.gear_run import FAST_LEAD, REOFFER_PERIOD, GearRun, RunIO
@@ -27,9 +28,9 @@ class FakeNode:
         self.queued_excitations, self.queued_torques = [], []
 
     def io(self):
-        def publish_state(s, ns, distance, hub, run_id):
+        def publish_state(s, ns, distance, hub, run_id, commanded):
             self.states.append(SimpleNamespace(step=s.step, ns=ns, torque=s.steering_torque, run_id=run_id,
-                                               distance=distance, yaw=float(s.x[1])))
+                                               distance=distance, yaw=float(s.x[1]), commanded=commanded))
 
         def take(queue):
             items = list(queue)
@@ -60,13 +61,14 @@ def excitation(x=0.0, speed=10.0, moment=0.0):
     return SimpleNamespace(speed=speed, acceleration=0.0, distance=x, roll_moment=moment, vertical_force=0.0)
 
 
-def make_run(baseline, mode, yaw=0.01, controller=False, armed=False, **overrides):
+def make_run(baseline, mode, yaw=0.01, controller=False, armed=False, actuator=None, **overrides):
     clock = FakeClock()
     node = FakeNode(clock)
     params = {s.name: s.default for s in SPECS} | {'min_subscribers': 1} | overrides
     z0 = np.zeros(N_STATES)
     z0[1] = yaw
-    return GearRun(GearModel(baseline.gear), DT, 1, mode, controller, armed, z0, params, node.io()), node, clock
+    return (GearRun(GearModel(baseline.gear), DT, 1, mode, controller, armed, z0, params, node.io(), actuator),
+            node, clock)
 
 
 def test_lockstep_steps_only_on_the_answer_to_each_state_and_equals_the_core(baseline):
@@ -217,3 +219,27 @@ def test_repeated_rejections_are_counted_each_and_warned_once_a_second_per_kind(
     clock.advance(1.0)
     run.offer_torque(0, float('inf'))
     assert len(node.warnings) == 3 and '51 rejected' in node.warnings[-1]
+
+
+def test_saturate_clips_an_over_limit_command_where_reject_holds_the_last_one(baseline):
+    for mode, expected in (('reject', 100.0), ('saturate', 500.0)):
+        run, node, _ = make_run(baseline, 'lockstep', controller=True, max_steering_torque=500.0,
+                                torque_limit_mode=mode)
+        for k in range(3):
+            run.offer_excitation(k * DT_NS, excitation())
+        run.offer_torque(0, 100.0)
+        run.offer_torque(DT_NS, 800.0)
+        assert node.states[-1].torque == expected, mode
+        assert run.counts['rejected_torques'] == (1 if mode == 'reject' else 0)
+
+
+def test_the_actuator_sits_between_the_command_and_the_strut(baseline):
+    # a 3-step transport delay: a torque step commanded at step 1 acts from step 4, and the state
+    # carries both the command and the applied torque
+    run, node, _ = make_run(baseline, 'lockstep', controller=True, actuator=ActuatorSpec(delay=0.003))
+    for k in range(8):
+        run.offer_excitation(k * DT_NS, excitation())
+    for k in range(7):
+        run.offer_torque(k * DT_NS, 0.0 if k == 0 else 40.0)
+    assert [s.commanded for s in node.states[1:8]] == [0.0] + [40.0] * 6
+    assert [s.torque for s in node.states[1:8]] == [0.0] * 4 + [40.0] * 3

@@ -31,6 +31,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 
+from ..core.actuator import ActuatorSpec
 from ..core.gear_model import N_STATES, GearModel
 from ..stamps import stamp_ns, to_ns
 from .entry_point import run
@@ -40,7 +41,8 @@ from .gear.pacing_thread import PacingThread
 from .gear.polled_intake import PolledSubscription
 from .gear.reset_request import reset_start
 from .gear.run_status import ERROR, OK, WARN, run_status, status_values
-from .gear.specs import SPECS, stall_refusal
+from .gear.sensor_model import SensorModel
+from .gear.specs import SPECS, sensor_fields, stall_refusal
 from .gear.state_output import StateOutput
 from .interfaces import (
     DEPTH,
@@ -55,6 +57,7 @@ from .interfaces import (
     lockstep_qos,
 )
 from .ros_params import declare, help_text, load_parameter_set
+from .state_fields import STATE_DOUBLES
 from .wire import excitation_parser_agrees_with_rclpy, parse_excitation
 
 NAME = GEAR_NODE
@@ -79,7 +82,10 @@ class GearDynamicsNode(Node):
                                    lambda: rclpy.ok(context=self.context))
         self.failed: str | None = None  # the pacing thread failed: the node ends with exit code 1 (entry_point)
         self.finished = False
-        self.out = StateOutput(self, LOCKSTEP_DEPTH if lockstep else DEPTH, not realtime, to_ns(p["clock_period"]))
+        noise, steps = sensor_fields(p)
+        sensor = SensorModel(STATE_DOUBLES, noise, steps, round(p["sensor_delay"] / (dt * publish_every)), p["sensor_seed"])
+        self.out = StateOutput(self, LOCKSTEP_DEPTH if lockstep else DEPTH, not realtime, to_ns(p["clock_period"]),
+                               sensor)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
         self._raw_intake = realtime and excitation_parser_agrees_with_rclpy()
         if realtime and not self._raw_intake:
@@ -108,8 +114,10 @@ class GearDynamicsNode(Node):
                    ros_now_ns=lambda: self.get_clock().now().nanoseconds, executor_lock=self.pacing.executor_lock,
                    executor_waits=self.pacing.executor_waits, stopping=self.pacing.stopping, warn=log.warning,
                    info=log.info, error=log.error)
+        actuator = ActuatorSpec(delay=p["actuator_delay"], bandwidth=p["actuator_bandwidth"],
+                                rate_limit=p["torque_rate_limit"])
         self.run = GearRun(self.model, dt, publish_every, mode, bool(p["controller_in_loop"]),
-                           bool(p["wait_for_controller"]), self.initial_state, p, io)
+                           bool(p["wait_for_controller"]), self.initial_state, p, io, actuator)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(ResetTo, "~/reset_to", self._on_reset_to)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -126,8 +134,9 @@ class GearDynamicsNode(Node):
         if lockstep:
             self.out.clock(0)  # t = 0: the runway starts (over) from sample 0
         loop = ", controller in the loop" if self.run.controller_in_loop else ""
+        models = (", actuator model" if self.run.actuator else "") + (", sensor model" if sensor.active else "")
         log.info(f"{p['wheels']} wheel, {p['torsion']} torsion, dt {dt:g} s, state every {publish_every} steps "
-                 f"({1.0 / (dt * publish_every):g} Hz), {mode}{loop}; waiting for {EXCITATION_TOPIC}")
+                 f"({1.0 / (dt * publish_every):g} Hz), {mode}{loop}{models}; waiting for {EXCITATION_TOPIC}")
 
     # --- the ROS side of the run --------------------------------------------------------------
     def _reliable_state_subscribers(self) -> int:

@@ -29,10 +29,12 @@ RECORDER_NODE = "recorder"
 SPEED_COMMAND_TOPIC = "/nlg/speed_command"  # nlg_msgs/SpeedCommand, speed_ramp -> runway
 EXCITATION_TOPIC = "/runway/excitation"  # nlg_msgs/RunwayExcitation, runway -> gear_dynamics
 STATE_TOPIC = "/gear/state"  # nlg_msgs/GearState, gear_dynamics -> controller, observers
+TRUE_STATE_TOPIC = "/gear/state_true"  # nlg_msgs/GearState: the true state, when a sensor model is on
 TORQUE_TOPIC = "/gear/steering_torque"  # nlg_msgs/SteeringTorque, controller -> gear_dynamics
 DIAGNOSTICS_TOPIC = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, every node, about 1 Hz
 CLOCK_TOPIC = "/clock"  # rosgraph_msgs/Clock, gear_dynamics in fast and lockstep modes
-TOPICS = (SPEED_COMMAND_TOPIC, EXCITATION_TOPIC, STATE_TOPIC, TORQUE_TOPIC, DIAGNOSTICS_TOPIC, CLOCK_TOPIC)
+TOPICS = (SPEED_COMMAND_TOPIC, EXCITATION_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC, TORQUE_TOPIC, DIAGNOSTICS_TOPIC,
+          CLOCK_TOPIC)
 
 STATE_FRAME_ID = "nose_gear"  # header.frame_id of GearState
 

@@ -18,22 +18,20 @@ from nlg_msgs.msg import GearState, RunwayExcitation
 from rclpy.serialization import deserialize_message, serialize_message
 
 from ..stamps import split_ns
+from .state_fields import STATE_DOUBLES
 
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian (Fast DDS on x86-64/aarch64)
-STATE_DOUBLES = ("speed", "distance", "lateral_deflection", "yaw_angle", "roll_angle", "tire_lateral_deflection",
-                 "tire_twist", "lateral_velocity", "yaw_rate", "roll_rate", "lateral_acceleration",
-                 "hub_lateral_acceleration", "torsional_moment", "steering_torque", "tire_side_force",
-                 "vertical_load")
 
 
 class StateWire:
-    """GearState as little-endian CDR: header (stamp, frame_id), two bools, 16 float64, uint64 step, uint64 run_id."""
+    """GearState as little-endian CDR: header (stamp, frame_id), two bools, the float64 of STATE_DOUBLES,
+    uint64 step, uint64 run_id."""
 
     def __init__(self, frame_id: str) -> None:
         self.frame_id = frame_id
         frame = frame_id.encode() + b"\x00"
         pad = (-(12 + len(frame) + 2)) % 8  # the float64 are 8-aligned (offsets after the encapsulation)
-        self._struct = struct.Struct(f"<4siII{len(frame)}s??{pad}x16dQQ")
+        self._struct = struct.Struct(f"<4siII{len(frame)}s??{pad}x{len(STATE_DOUBLES)}dQQ")
         self._frame = (len(frame), frame)
 
     def pack(self, ns: int, contact: bool, unloaded: bool, doubles: tuple[float, ...] | list[float],

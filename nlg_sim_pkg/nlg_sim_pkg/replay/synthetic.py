@@ -45,6 +45,7 @@ GEAR_FIELDS = {
     "lateral_velocity": "y_dot", "yaw_rate": "theta_dot", "roll_rate": "alpha_dot",
     "lateral_acceleration": "lateral_acceleration", "hub_lateral_acceleration": "hub_lateral_acceleration",
     "torsional_moment": "torsional_moment", "steering_torque": "steering_torque",
+    "commanded_steering_torque": "commanded_steering_torque",
     "tire_side_force": "side_force", "vertical_load": "vertical_load",
 }
 EXCITATION_FIELDS = {
@@ -80,6 +81,7 @@ def analytic_series(duration: float = 2.0, rate: float = 1000.0) -> dict[str, np
         "alpha_dot": 0.004 * w * env * np.cos(w * t + 0.3),
         "lateral_acceleration": y_ddot, "hub_lateral_acceleration": 1.3 * y_ddot,
         "torsional_moment": -4.0e4 * theta, "steering_torque": 50.0 * np.sin(2 * np.pi * 0.5 * t),
+        "commanded_steering_torque": 55.0 * np.sin(2 * np.pi * 0.5 * t + 0.1),
         "side_force": 9.0e3 * env * np.sin(w * t - 1.1), "vertical_load": 4.0e4 - 800.0 * np.sin(2 * np.pi * distance / 1.3),
         "wheel_unloaded": np.zeros(t.size, dtype=bool),
         "free_play_contact": np.abs(theta) > 0.012,
@@ -93,6 +95,7 @@ def series_from_npz(path: Path) -> dict[str, np.ndarray]:
     t = series["time"]
     series.setdefault("acceleration", np.gradient(series["speed"], t) if t.size > 1 else np.zeros_like(t))
     series.setdefault("steering_torque", np.zeros_like(t))
+    series.setdefault("commanded_steering_torque", series["steering_torque"])
     return series
 
 

@@ -20,11 +20,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping
 from contextlib import AbstractContextManager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from ...core.actuator import ActuatorSpec, SteeringActuator
 from ...core.gear_model import GearModel
 from ...core.simulation import GearSample, GearSimulator, SimulationDiverged, StepInputs
 from ...stamps import to_ns
@@ -57,7 +58,8 @@ COUNTERS = ("rejected_torques", "rejected_excitations", "stale_torque_steps", "l
 class RunIO:
     """What a run needs of the node: outputs, graph queries, clocks, the lock, the log."""
 
-    publish_state: Callable[[GearSample, int, float, float, int], str | None]  # (s, ns, distance, hub, run_id)
+    publish_state: Callable[[GearSample, int, float, float, int, float], str | None]  # (s, ns, distance, hub,
+    # run_id, commanded torque)
     publish_clock: Callable[..., None]  # (ns, again=False)
     reoffer_state: Callable[[], bool]
     report_now: Callable[[], None]  # publish /diagnostics at once (a divergence)
@@ -80,7 +82,8 @@ class GearRun:
     """One gear in one clock mode: start, steps, waits, resets; the node's logic without ROS."""
 
     def __init__(self, model: GearModel, dt: float, publish_every: int, mode: str, controller_in_loop: bool,
-                 wait_for_controller: bool, initial_state: np.ndarray, params: Mapping[str, Any], io: RunIO) -> None:
+                 wait_for_controller: bool, initial_state: np.ndarray, params: Mapping[str, Any], io: RunIO,
+                 actuator: ActuatorSpec | None = None) -> None:
         self.model, self.dt, self.dt_ns, self.publish_every = model, dt, to_ns(dt), publish_every
         self.mode, self.fast, self.lockstep = mode, mode == "fast", mode == "lockstep"
         self.controller_in_loop = controller_in_loop and self.lockstep
@@ -89,6 +92,10 @@ class GearRun:
         self.initial_state = initial_state  # of ~/reset (and the start)
         self.z0, self.start_step, self.run_id = initial_state, 0, 0  # of the current run; +1 at every reset
         self.sim = GearSimulator(model, dt, initial_state=initial_state)
+        # between the held (commanded) torque and the one in the physics (core/actuator.py); None: ideal
+        spec = actuator or ActuatorSpec()
+        self.actuator = None if spec.ideal else SteeringActuator(spec, dt)
+        self.commanded_torque = 0.0  # of the last step taken
         self.excitation_in: ExcitationLatch[ExcitationFields] = ExcitationLatch(io.clock)
         self.torque_in = TorqueLatch(io.clock)
         self._excitation_stamp_ns = 0  # fast: the held excitation's stamp
@@ -157,6 +164,14 @@ class GearRun:
         self.excitation_in.take(e)
         return True
 
+    def _accepted_torque(self, torque: float) -> float | None:
+        """The torque as commanded (torque_limit_mode saturate: clipped to max_steering_torque, as a
+        real actuator does), or None when it is refused (non-finite; or over the limit with reject)."""
+        limit = self.params["max_steering_torque"]
+        if self.params["torque_limit_mode"] == "saturate" and math.isfinite(torque):
+            return max(-limit, min(limit, float(torque)))
+        return float(torque) if self._valid_torque(torque) else None
+
     def _valid_torque(self, torque: float) -> bool:
         why_not = torque_refusal(torque, self.params["max_steering_torque"])
         if why_not is None:
@@ -168,14 +183,14 @@ class GearRun:
 
     def offer_torque(self, stamp_ns: int, torque: float) -> None:
         """A steering torque (lockstep, fast: from the subscription; realtime: taken at each tick)."""
-        valid = self._valid_torque(torque)
+        accepted = self._accepted_torque(torque)
         if self.controller_in_loop:  # lockstep: an answer to a published state (docs/nodes.md, "lockstep")
-            if not self.gate.offer_torque(stamp_ns, float(torque) if valid else None):
+            if not self.gate.offer_torque(stamp_ns, accepted):
                 self.counts["unexpected_torques"] += 1
                 return
             self.advance()
             return
-        if not valid:
+        if accepted is None:
             return
         # now: the ROS time in realtime (the states' stamps), the sim time in fast
         now = self.sim.sample.step * self.dt_ns if self.fast else self.io.ros_now_ns()
@@ -186,7 +201,7 @@ class GearRun:
             self._warn_throttled("rejected_torque_stamps", f"steering torque {torque!r} N m rejected: {why_not}; keeping "
                                  f"the last valid one ({self.counts['rejected_torque_stamps']} rejected by stamp)")
             return
-        self.torque_in.take(torque)
+        self.torque_in.take(accepted)
 
     def _take_inputs(self) -> None:
         """Realtime: the latest valid excitation, and the torques (up to TAKE_LIMIT; each checked, the
@@ -270,7 +285,11 @@ class GearRun:
     def start(self) -> None:
         """Step start_step of the run, from z0, with the held inputs: published; armed, the run holds."""
         k0 = self.start_step
-        self.sim.reset(self.z0, inputs=self._inputs(), start_step=k0)
+        inputs = self._inputs()
+        if self.actuator is not None:  # at rest at the held command (delay line full of it)
+            self.actuator.reset(inputs.steering_torque)
+        self.commanded_torque = inputs.steering_torque
+        self.sim.reset(self.z0, inputs=inputs, start_step=k0)
         self.started, self.diverged = True, None
         self.gate.stall.set(None)
         now = self.pacer.start(k0, self.io.ros_now_ns())  # step k due k dt from now on
@@ -408,8 +427,11 @@ class GearRun:
                 return False
             if executor_waits():  # realtime: a callback waits for the lock: the rest is due at the next tick
                 return True
+            self.commanded_torque = inputs.steering_torque
+            stepped = inputs if self.actuator is None else replace(
+                inputs, steering_torque=self.actuator.step(inputs.steering_torque))
             try:
-                sample = self.sim.step(inputs)
+                sample = self.sim.step(stepped)
             except SimulationDiverged as exc:
                 self._diverge(str(exc))
                 return False
@@ -425,7 +447,8 @@ class GearRun:
     def _publish(self, s: GearSample) -> bool:
         ns = s.step * self.dt_ns if (self.fast or self.lockstep) else self.pacer.stamp_ns(s.step)
         why_not = self.io.publish_state(s, ns, self.excitation_in.distance(),
-                                        s.hub_lateral_acceleration(self.model.params.L), self.run_id)
+                                        s.hub_lateral_acceleration(self.model.params.L), self.run_id,
+                                        self.commanded_torque)
         if why_not is not None:
             self._diverge(why_not)
             return False

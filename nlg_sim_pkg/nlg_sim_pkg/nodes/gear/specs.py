@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from ...core.parameters import Spec
 from ..interfaces import GEAR_DT_PARAMETER
+from ..state_fields import STATE_DOUBLES
+from .sensor_model import field_values
 
 SPECS = (
     Spec("config_file", "", "gear/runway parameter YAML; empty: the shipped baseline.yaml"),
@@ -38,6 +40,19 @@ SPECS = (
     Spec("excitation_loss", "hold", "realtime, fast: on a lost excitation hold the last one, zero its roll "
          "moment and vertical force (speed kept), or stop stepping until it is back",
          choices=("hold", "zero", "stop"), read_only=False),
+    Spec("torque_limit_mode", "reject", "a steering torque with |T| > max_steering_torque is refused (the last "
+         "valid one held) or saturated to +/- max_steering_torque, as a real actuator clips",
+         choices=("reject", "saturate"), read_only=False),
+    Spec("actuator_delay", 0.0, "steering actuator: transport delay of the command (whole steps)", "s", 0.0, 1.0),
+    Spec("actuator_bandwidth", 0.0, "steering actuator: first-order lag bandwidth (0: none)", "Hz", 0.0, 1e4),
+    Spec("torque_rate_limit", 0.0, "steering actuator: largest |dT/dt| (0: none)", "N m/s", 0.0, 1e9),
+    Spec("sensor_noise", "", "sensor model on /gear/state: 'field=sigma, ...' Gaussian noise per GearState float64 "
+         "field, in the field's unit (empty: none); the true state then on /gear/state_true"),
+    Spec("sensor_quantisation", "", "sensor model: 'field=step, ...' rounding per GearState float64 field "
+         "(empty: none)"),
+    Spec("sensor_delay", 0.0, "sensor model: the published values are this old (whole publication periods)",
+         "s", 0.0, 1.0),
+    Spec("sensor_seed", 1, "sensor model: seed of the noise (with run_id: every run repeatable)", "-", 0, 2**31 - 1),
     Spec("stall_timeout", 2.0, "lockstep: a wait for one input longer than this is a stall, WARN on /diagnostics",
          "s", 0.1, 3600.0, read_only=False),
     Spec("stall_error_timeout", 10.0, "lockstep: a stall longer than this is an ERROR on /diagnostics "
@@ -46,8 +61,20 @@ SPECS = (
 
 
 def stall_refusal(values: dict) -> str | None:
-    """The check across parameters (declare's extra_check): the ERROR comes after the WARN."""
+    """The checks across parameters (declare's extra_check): the ERROR comes after the WARN; the
+    sensor model's field lists name GearState float64 fields with non-negative values."""
     if values["stall_error_timeout"] < values["stall_timeout"]:
         return (f"stall_error_timeout = {values['stall_error_timeout']!r} s is below stall_timeout = "
                 f"{values['stall_timeout']!r} s (the ERROR comes after the WARN)")
+    try:
+        sensor_fields(values)
+    except ValueError as exc:
+        return str(exc)
     return None
+
+
+def sensor_fields(values: dict) -> tuple[dict[str, float], dict[str, float]]:
+    """(noise sigma, quantisation step) per field from sensor_noise and sensor_quantisation."""
+    return (field_values(values["sensor_noise"], STATE_DOUBLES, "sensor_noise", "sigma in the field's unit"),
+            field_values(values["sensor_quantisation"], STATE_DOUBLES, "sensor_quantisation",
+                         "step in the field's unit"))
