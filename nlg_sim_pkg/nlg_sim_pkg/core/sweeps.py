@@ -10,6 +10,16 @@ it unloads the wheel (N' <= 0) beside every peak.
 * free play: all pairs advance together through piecewise.FreePlayStepper, exact in each region,
   with the region changes located inside the step.
 
+Start-up (issue 14): a run that starts at rest with the runway's roll moment switched on at
+t = 0 receives a step in M_alpha_ex, and that jolt, not the runway, sets the whole-run peak at
+low speeds. The sweeps can therefore fade the excitation in (`ramp_in` seconds, a quintic
+smoothstep, so that u, u' and u'' start at 0 and the state at rest IS the static solution for
+the input at t = 0) and count peaks only from `settle` seconds on (SettledStart: the
+front ends' default, 1 s with a 0.5 s ramp). The paper leaves the start open; a fade-in is
+chosen over a static initial state because it also matches the input's rate (a static state
+for M(0) still sees the jump of M'(0)) and works unchanged for free play and measured files.
+ramp_in = settle = 0 is the old behaviour (`--from-rest`).
+
 Peaks are exact: the largest |y''| over the samples, raised to the exact maximum inside the
 steps that could hide a higher crest (evaluated on a sub-grid of the exact solution), so that
 the step only has to resolve the input, not hit the crest.
@@ -35,6 +45,53 @@ from .simulation import STATE_BOUNDS
 Progress = Callable[[float], None]
 G_STANDARD = 9.80665
 
+#: Default settling window [s] of the front ends: peaks count from t = 1 s on. The lightest-damped
+#: mode of Table 1 (lateral, zeta_S = 1 % at about 25 Hz) decays by e^-1 in 0.64 s; the fade-in
+#: excites it little, and half the window after the fade-in lets what it does excite decay.
+DEFAULT_SETTLE = 1.0
+#: Default fade-in [s] of the roll excitation: the first half of the settling window.
+DEFAULT_RAMP_IN = 0.5
+
+
+@dataclass(frozen=True)
+class SettledStart:
+    """How every run of a sweep starts and from when its peak counts.
+
+    ramp_in [s]: M_alpha_ex is multiplied by w(t) = 10 s^3 - 15 s^4 + 6 s^5 (s = t / ramp_in,
+    w = 1 after), so the gear at rest is consistent with the input at t = 0; settle [s]: only
+    samples at t >= settle count. SettledStart(0, 0) is the run from rest with the whole-run peak.
+    """
+
+    ramp_in: float = DEFAULT_RAMP_IN
+    settle: float = DEFAULT_SETTLE
+
+    def __post_init__(self) -> None:
+        for name in ("ramp_in", "settle"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} [s] must be finite and >= 0, got {value!r}")
+
+    def check(self, duration: float) -> None:
+        """ValueError unless the settling window leaves part of a run of `duration` s to count."""
+        if not self.settle < duration:
+            raise ValueError(f"settle [s] must be below the run's duration ({duration:g} s), got {self.settle:g}")
+
+    def first_counted(self, step: float) -> int:
+        """Index of the first sample whose |y''| counts."""
+        return int(math.ceil(self.settle / step - 1e-9))
+
+    def fade(self, t: np.ndarray, u: np.ndarray, du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(w u, w' u + w u') at times t [s] (broadcast along the last axis of u, du)."""
+        if self.ramp_in <= 0 or t.size == 0 or t[0] >= self.ramp_in:
+            return u, du
+        s = np.clip(t / self.ramp_in, 0.0, 1.0)
+        w = s**3 * (10 - 15 * s + 6 * s * s)
+        dw = 30 * s * s * (1 - s) ** 2 / self.ramp_in
+        return w * u, dw * u + w * du
+
+
+FROM_REST = SettledStart(ramp_in=0.0, settle=0.0)
+
 
 @dataclass(frozen=True)
 class PeakSweep:
@@ -45,6 +102,7 @@ class PeakSweep:
     duration: float
     step: float
     diverged: np.ndarray | None = None  # (R, S) bool: the run left the model's domain (peak is nan)
+    settling: SettledStart = FROM_REST  # fade-in and settling window the peaks were taken with
 
 
 def refined_peak(values: np.ndarray) -> np.ndarray:
@@ -81,6 +139,7 @@ def linear_peak_sweep(
     step: float = 5e-4,
     nose_load: float | None = None,
     progress: Progress | None = None,
+    settling: SettledStart = FROM_REST,
 ) -> PeakSweep:
     """Peak |y''| of the linear model (N' = N) for every runway x speed, exactly integrated.
 
@@ -90,7 +149,7 @@ def linear_peak_sweep(
     evaluating the exact solution densely inside the steps next to every sampled local maximum
     that could hide it: a band-limited signal (highest frequency f: the fastest mode or the input
     band V w_o) has a sample within cos(pi f h) of every crest, so only local maxima above that
-    share of the run's sampled maximum are refined.
+    share of the run's sampled maximum are refined. `settling`: fade-in and settling window (SettledStart).
     """
     if model.torsion is not Torsion.LINEAR:
         raise ValueError("linear_peak_sweep needs the linear torsion model (free play: free_play_peak_sweep)")
@@ -99,6 +158,8 @@ def linear_peak_sweep(
     p = model.params
     load = p.N if nose_load is None else nose_load
     steps = int(round(duration / step))
+    settling.check(steps * step)
+    first_counted = settling.first_counted(step)
     t = np.arange(steps + 1) * step
     tables = {name: RollMomentGrid.build(runway, float(speeds.max()) * t[-1], p.K_alpha)
               for name, runway in runways.items()}
@@ -111,32 +172,34 @@ def linear_peak_sweep(
         first = tables[names[0]]
         basis = first.basis(x) if all(first.same_grid(tables[n]) for n in names) else None
         inputs = [tables[name].roll_input(x, float(speed), basis) for name in names]
-        u, du = np.array([i[0] for i in inputs]), np.array([i[1] for i in inputs])
+        u, du = settling.fade(t, np.array([i[0] for i in inputs]), np.array([i[1] for i in inputs]))
         response = stepper.response(s, u, du)
         highest = max(float(np.max(np.abs(stepper.eigenvalues[s].imag))) / (2 * np.pi), float(speed) * cutoff)
         threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
-        peaks[:, s] = _exact_peaks(response, u, du, threshold)
+        peaks[:, s] = _exact_peaks(response, u, du, threshold, first_counted)
         for r, name in enumerate(names):
             unloaded[r, s] = tables[name].unloaded_count(x, float(speed), p.N, load, G_STANDARD) / t.size
         if progress is not None:
             progress((s + 1) / speeds.size)
     return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks, unloaded_fraction=unloaded,
-                     duration=steps * step, step=step, diverged=~np.isfinite(peaks))
+                     duration=steps * step, step=step, diverged=~np.isfinite(peaks), settling=settling)
 
 
-def _exact_peaks(response: Response, u: np.ndarray, du: np.ndarray, threshold: float) -> np.ndarray:
-    """max |y''| of each run: the samples, raised to the exact maximum inside the steps beside every
-    sampled local maximum above `threshold` of the run's sampled maximum (and beside both ends)."""
+def _exact_peaks(response: Response, u: np.ndarray, du: np.ndarray, threshold: float, first: int = 0) -> np.ndarray:
+    """max |y''| of each run from sample `first` on: the samples, raised to the exact maximum inside
+    the steps beside every sampled local maximum above `threshold` of the run's sampled maximum
+    (and beside both ends of the counted window; never the step before `first`)."""
     magnitude = np.abs(response.acceleration)  # (R, K+1)
-    top = magnitude.max(axis=1)
+    top = magnitude[:, first:].max(axis=1)
     crest = np.zeros(magnitude.shape, dtype=bool)
     crest[:, 1:-1] = (magnitude[:, 1:-1] >= magnitude[:, :-2]) & (magnitude[:, 1:-1] >= magnitude[:, 2:])
-    crest[:, [0, -1]] = True
+    crest[:, [first, -1]] = True
+    crest[:, :first] = False
     with np.errstate(invalid="ignore"):
         runs, samples = np.nonzero(crest & (magnitude >= threshold * top[:, None]) & np.isfinite(top)[:, None])
     last = magnitude.shape[1] - 1
-    pairs = np.unique(np.stack([np.concatenate([runs[samples > 0], runs[samples < last]]),
-                                np.concatenate([samples[samples > 0] - 1, samples[samples < last]])]), axis=1)
+    pairs = np.unique(np.stack([np.concatenate([runs[samples > first], runs[samples < last]]),
+                                np.concatenate([samples[samples > first] - 1, samples[samples < last]])]), axis=1)
     out = np.where(np.isfinite(top), top, np.inf)
     if pairs.shape[1] == 0:
         return out
@@ -161,12 +224,14 @@ def free_play_peak_sweep(
     settle_fraction: float = 0.0,
     progress: Progress | None = None,
     chunk_steps: int = 500,
+    settling: SettledStart = FROM_REST,
 ) -> PeakSweep:
     """Peak |y''| of the free-play model (N' = N) for every runway x speed, exact piecewise stepping.
 
     A runway of None means no excitation (Fig. 17: free vibration from initial_yaw [rad]). With
     settle_fraction > 0 only the last (1 - settle_fraction) of each run counts: the steady-state
-    (limit-cycle) amplitude instead of the peak over the whole run. Peaks between samples: inside
+    (limit-cycle) amplitude instead of the peak over the whole run; `settling` (SettledStart) fades the
+    runway in and sets a settling window in seconds (the later of the two windows counts). Peaks between samples: inside
     every step that changes region the exact y'' on the stepper's sub-grid (and at the crossing)
     counts; the other steps beside a sampled local maximum above cos(pi f h) of the running peak
     are evaluated on the same sub-grid.
@@ -177,6 +242,7 @@ def free_play_peak_sweep(
     names = tuple(runways)
     p = model.params
     steps = int(round(duration / step))
+    settling.check(steps * step)
     stepper = FreePlayStepper.build(model, speeds, len(names), step)
     length = float(speeds.max()) * steps * step
     tables = {name: RollMomentGrid.build(runway, length, p.K_alpha) for name, runway in runways.items()
@@ -192,14 +258,14 @@ def free_play_peak_sweep(
     eta = stepper.modal(z, rows, region)
     current = _RowTables(stepper, rows, region)
     previous = (current.angle_rows * eta[:, None, :]).real.sum(axis=-1)  # theta, theta' at the step start
-    first_counted = int(round(settle_fraction * steps))
+    first_counted = max(int(round(settle_fraction * steps)), settling.first_counted(step))
     diverged = np.zeros(count, dtype=bool)
     peaks = np.zeros(count)
     bounds = np.array([STATE_BOUNDS[k] for k in ("y", "theta", "alpha", "Delta", "psi")])
     for start in range(0, steps, chunk_steps):
         stop = min(start + chunk_steps, steps)
         t = np.arange(start, stop + 1) * step
-        u, du = _roll_inputs(tables, names, speeds, t)
+        u, du = settling.fade(t, *_roll_inputs(tables, names, speeds, t))
         coefficients = hermite_coefficients(u, du, step)  # (B, 4, K)
         span = stop - start
         history = np.empty((count, eta.shape[1], span + 1), complex)
@@ -245,7 +311,7 @@ def free_play_peak_sweep(
     peaks[diverged] = np.nan
     return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
                      unloaded_fraction=np.full(shape, np.nan), duration=steps * step, step=step,
-                     diverged=diverged.reshape(shape))
+                     diverged=diverged.reshape(shape), settling=settling)
 
 
 class _RowTables:

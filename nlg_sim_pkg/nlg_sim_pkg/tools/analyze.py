@@ -32,8 +32,8 @@ from ..core.sampled_track import EXTENSIONS
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
-from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
-from . import cli_types, plots, runway_report
+from ..core.sweeps import DEFAULT_RAMP_IN, DEFAULT_SETTLE, free_play_peak_sweep, linear_peak_sweep
+from . import cli_types, ensemble_cli, plots, runway_report
 from .lco_summary import branch_summary, describing_curve
 
 KMH = 1.0 / 3.6  # m/s per km/h
@@ -258,15 +258,21 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
         if name == "none" and args.model == "linear":
             raise UsageError("--runways 'none' only with --model free-play")
         runways[name] = _runway(args, ps, name)
-    low, high, count = args.speeds_kmh_range
-    speeds_kmh = np.linspace(low, high, int(count))
+    if args.speeds_kmh is not None:
+        speeds_kmh = np.asarray(args.speeds_kmh)
+    else:
+        low, high, count = args.speeds_kmh_range or [0.0, 300.0, 61.0]
+        speeds_kmh = np.linspace(low, high, int(count))
+    settling = ensemble_cli.settling_of(args)
+    if not settling.settle < args.duration:
+        raise UsageError(f"--settle {settling.settle:g} s must be below --duration {args.duration:g} s")
     bar = _ProgressBar("sweep") if not args.json else None
     if args.model == "linear":
         sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 5e-4,  # type: ignore[arg-type]
-                                  nose_load=ps.runway.N_ng, progress=bar)
+                                  nose_load=ps.runway.N_ng, progress=bar, settling=settling)
     else:
         sweep = free_play_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 5e-4,
-                                     initial_yaw=args.initial_yaw, settle_fraction=args.settle, progress=bar)
+                                     initial_yaw=args.initial_yaw, progress=bar, settling=settling)
     if bar is not None:
         bar.close()
     if args.png:
@@ -280,6 +286,8 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
         "wheel_unloaded_fraction": [[None if np.isnan(v) else v for v in row] for row in sweep.unloaded_fraction.tolist()],
         "duration_s": sweep.duration,
         "step_s": sweep.step,
+        "settle_s": sweep.settling.settle,  # peaks count from t = settle_s on
+        "ramp_in_s": sweep.settling.ramp_in,  # runway faded in over [0, ramp_in_s] (0: from rest, a step)
     }
 
 
@@ -366,13 +374,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     add("params", cmd_params, "the resolved parameter set in SI units, keyed by the paper's symbols")
     p = add("eigen", cmd_eigen, "eigenvalues of the linear first-order system at given speeds")
-    p.add_argument("--speeds-kmh", type=cli_types.speed_list, required=True, help="e.g. 50,100,200")
+    p.add_argument("--speeds-kmh", type=cli_types.speeds, required=True, help="e.g. 50,100,200 or 0:300:31")
     p = add("critical-speed", cmd_critical_speed, "critical shimmy speeds (onsets of instability)")
     p.add_argument("--model", choices=["linear", "in-gap"], default="linear")
     p.add_argument("--max-kmh", type=cli_types.positive, default=600.0)
     p = add("limit-cycle", cmd_limit_cycle,
             "describing-function estimate of the free-play limit cycle (yaw amplitude, frequency) at given speeds")
-    p.add_argument("--speeds-kmh", type=cli_types.speed_list, required=True, help="e.g. 15,54,150")
+    p.add_argument("--speeds-kmh", type=cli_types.speeds, required=True, help="e.g. 15,54,150 or 10:150:15")
     p = add("lco-branch", cmd_lco_branch,
             "free-play limit cycles against speed: exact shooting, pseudo-arclength continuation, Floquet stability")
     p.add_argument("--speeds-kmh", type=cli_types.speed_span, default=[10.0, 300.0], help="LOW:HIGH km/h")
@@ -410,15 +418,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runways", type=lambda t: [x for x in t.split(",") if x], default=["smooth-correlated"],
                    help="comma-separated runway classes or CSV/ERD profile files")
     _runway_source_args(p)
-    p.add_argument("--speeds-kmh-range", type=cli_types.range_spec, default=[0.0, 300.0, 61.0], help="LOW,HIGH,COUNT")
+    sweep_speeds = p.add_mutually_exclusive_group()
+    sweep_speeds.add_argument("--speeds-kmh", type=cli_types.speeds, default=None, help="comma list or A:B:N km/h")
+    sweep_speeds.add_argument("--speeds-kmh-range", type=cli_types.range_spec, default=None,
+                              help="LOW,HIGH,COUNT (default 0,300,61; the same as --speeds-kmh 0:300:61)")
     p.add_argument("--duration", type=cli_types.positive, default=15.0, help="s per run")
     p.add_argument("--step", type=cli_types.positive, default=None,
                    help="s (exact stepping: sets the resolution only; default 5e-4)")
     p.add_argument("--model", choices=["linear", "free-play"], default="linear")
     p.add_argument("--initial-yaw", type=cli_types.finite, default=0.0, help="rad, free-play runs (Fig. 17: e.g. 1e-3)")
-    p.add_argument("--settle", type=cli_types.fraction, default=0.0,
-                   help="share of each run ignored before the peak (0.5: steady-state amplitude)")
+    p.add_argument("--settle", type=cli_types.non_negative, default=None,
+                   help=f"s: peaks count from this time on (default {DEFAULT_SETTLE:g} s, 0 with --from-rest; "
+                        "Fig. 17 steady state: e.g. half the duration)")
+    p.add_argument("--from-rest", action="store_true",
+                   help=f"the old start: at rest with the runway switched on at t = 0 (no {DEFAULT_RAMP_IN:g} s "
+                        "fade-in) and, unless --settle, the whole-run peak")
     p.add_argument("--png", help="plot of the peaks against speed")
+    p = add("ensemble", lambda args: ensemble_cli.cmd_ensemble(args, _load(args)),
+            "peak lateral acceleration over N runway realisations per class: mean, s.e., p5/p50/p95, P(> limit); "
+            "serial, process pool or Dask (docs/ensembles.md)")
+    ensemble_cli.add_arguments(p)
     p = add("reproduce", cmd_reproduce, "regenerate docs/reproduction.md: each claim of the paper vs this model")
     p.add_argument("--out", default=str(Path(__file__).resolve().parents[3] / "docs" / "reproduction.md"))
     p.add_argument("--quick", action="store_true", help="shorter simulations (for tests)")
@@ -466,11 +485,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         result = args.func(args)
-    except (parameters.ParameterError, UsageError, ValueError, OSError) as exc:
+    except (parameters.ParameterError, UsageError, ensemble_cli.EnsembleError, ValueError, OSError) as exc:
         print(f"nlg-analyze {args.command}: error: {exc}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(result, indent=None if args.command == "eigen" else 2, default=_json_default))
+    elif args.command == "ensemble":
+        ensemble_cli.print_text(result)
     else:
         _print_text(result)
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
+import numpy as np
+
 
 def finite(text: str) -> float:
     try:
@@ -52,6 +54,27 @@ def speed_list(text: str) -> list[float]:
     if not values or any(not math.isfinite(v) or v < 0 for v in values):
         raise argparse.ArgumentTypeError(f"speeds must be finite and >= 0 km/h, got {text!r}")
     return values
+
+
+def speeds(text: str) -> list[float]:
+    """Speeds in km/h: a comma list (50,100,200) or an even grid A:B:N (N speeds from A to B, ends included)."""
+    if ":" not in text:
+        return speed_list(text)
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"speeds are a comma list or A:B:N (km/h, km/h, count), got {text!r}")
+    low, high = non_negative(parts[0]), non_negative(parts[1])
+    if not parts[2].isdigit() or int(parts[2]) < 1 or high < low or (int(parts[2]) == 1 and high != low):
+        raise argparse.ArgumentTypeError(f"speed grid A:B:N needs 0 <= A <= B km/h and a whole N >= 1 "
+                                         f"(N = 1 only with A = B), got {text!r}")
+    return [float(v) for v in np.linspace(low, high, int(parts[2]))]  # as sweep's --speeds-kmh-range
+
+
+def count(text: str) -> int:
+    """A whole number >= 1 (realisations, workers, shard sizes)."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
 
 
 def ramp_spec(text: str) -> list[float]:
