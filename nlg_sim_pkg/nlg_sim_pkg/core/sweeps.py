@@ -71,6 +71,14 @@ class SettledStart:
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} [s] must be finite and >= 0, got {value!r}")
 
+    @classmethod
+    def default_for(cls, duration: float, settle: float | None = None) -> SettledStart:
+        """The front ends' start for runs of `duration` s: settle (default DEFAULT_SETTLE, or half of
+        a run shorter than 2 DEFAULT_SETTLE) with the excitation faded in over its first half
+        (at most DEFAULT_RAMP_IN)."""
+        window = min(DEFAULT_SETTLE, duration / 2) if settle is None else settle
+        return cls(ramp_in=min(DEFAULT_RAMP_IN, window / 2), settle=window)
+
     def check(self, duration: float) -> None:
         """ValueError unless the settling window leaves part of a run of `duration` s to count."""
         if not self.settle < duration:

@@ -428,7 +428,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=["linear", "free-play"], default="linear")
     p.add_argument("--initial-yaw", type=cli_types.finite, default=0.0, help="rad, free-play runs (Fig. 17: e.g. 1e-3)")
     p.add_argument("--settle", type=cli_types.non_negative, default=None,
-                   help=f"s: peaks count from this time on (default {DEFAULT_SETTLE:g} s, 0 with --from-rest; "
+                   help=f"s: peaks count from this time on (default {DEFAULT_SETTLE:g} s, half a run shorter than "
+                        f"{2 * DEFAULT_SETTLE:g} s, 0 with --from-rest; "
                         "Fig. 17 steady state: e.g. half the duration)")
     p.add_argument("--from-rest", action="store_true",
                    help=f"the old start: at rest with the runway switched on at t = 0 (no {DEFAULT_RAMP_IN:g} s "

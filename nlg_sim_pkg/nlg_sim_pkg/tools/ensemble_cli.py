@@ -45,7 +45,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=cli_types.positive, default=15.0, help="s per run")
     p.add_argument("--step", type=cli_types.positive, default=5e-4, help="s (exact stepping: the resolution)")
     p.add_argument("--settle", type=cli_types.non_negative, default=None,
-                   help=f"s: peaks count from this time on (default {DEFAULT_SETTLE:g} s, 0 with --from-rest)")
+                   help=f"s: peaks count from this time on (default {DEFAULT_SETTLE:g} s, half a run shorter than "
+                        f"{2 * DEFAULT_SETTLE:g} s, 0 with --from-rest)")
     p.add_argument("--from-rest", action="store_true",
                    help=f"the old start: at rest with the runway switched on at t = 0 (no {DEFAULT_RAMP_IN:g} s fade-in)")
     p.add_argument("--scheduler", default="local",
@@ -61,10 +62,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def settling_of(args: argparse.Namespace) -> SettledStart:
-    """--settle / --from-rest as a SettledStart (sweep and ensemble share the rule)."""
+    """--settle / --from-rest (with --duration) as a SettledStart: sweep and ensemble share the rule."""
     if args.from_rest:
         return FROM_REST if not args.settle else SettledStart(ramp_in=0.0, settle=args.settle)
-    return SettledStart(ramp_in=DEFAULT_RAMP_IN, settle=DEFAULT_SETTLE if args.settle is None else args.settle)
+    return SettledStart.default_for(args.duration, args.settle)
 
 
 def build_spec(args: argparse.Namespace, ps: parameters.ParameterSet, seeds: int | None = None) -> EnsembleSpec:
