@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from ..core.ensemble import EnsembleSpec, Shard, ShardResult, compute_shard
 
 OnResult = Callable[[ShardResult], None]
-#: Seconds to wait for an existing Dask scheduler before giving up (one line, never a hang).
+#: Default seconds to wait for an existing Dask scheduler before giving up (one line, never a hang).
 CONNECT_TIMEOUT = 5.0
 
 
@@ -36,6 +36,7 @@ class Scheduler:
     kind: str  # "serial" | "processes" | "local" | "tcp"
     workers: int | None = None  # processes / local
     address: str | None = None  # tcp
+    connect_timeout: float = CONNECT_TIMEOUT  # s, tcp
 
     def describe(self) -> str:
         if self.kind == "tcp":
@@ -43,13 +44,13 @@ class Scheduler:
         return self.kind if self.workers is None else f"{self.kind}:{self.workers}"
 
 
-def parse(text: str) -> Scheduler:
+def parse(text: str, connect_timeout: float = CONNECT_TIMEOUT) -> Scheduler:
     """serial | processes[:N] | local[:N] | tcp://HOST:PORT (ValueError naming the rule)."""
     if text.startswith("tcp://"):
         host, _, port = text[len("tcp://"):].rpartition(":")
         if not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ValueError(f"--scheduler {text!r}: a Dask address is tcp://HOST:PORT with PORT in 1-65535")
-        return Scheduler("tcp", address=text)
+        return Scheduler("tcp", address=text, connect_timeout=connect_timeout)
     kind, _, count = text.partition(":")
     if kind not in ("serial", "processes", "local") or (count and (not count.isdigit() or int(count) < 1)) \
             or (kind == "serial" and count):
@@ -93,10 +94,10 @@ def _run_dask(spec: EnsembleSpec, todo: list[Shard], scheduler: Scheduler, on_re
             client = Client(cluster)
         else:
             try:
-                client = Client(scheduler.address, timeout=CONNECT_TIMEOUT)
+                client = Client(scheduler.address, timeout=scheduler.connect_timeout)
             except (OSError, TimeoutError) as exc:
                 raise SchedulerError(f"--scheduler {scheduler.address}: no Dask scheduler answered within "
-                                     f"{CONNECT_TIMEOUT:g} s ({type(exc).__name__})") from None
+                                     f"{scheduler.connect_timeout:g} s ({type(exc).__name__})") from None
         with client:
             if not todo:
                 return

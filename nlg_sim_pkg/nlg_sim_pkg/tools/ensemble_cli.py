@@ -51,6 +51,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"the old start: at rest with the runway switched on at t = 0 (no {DEFAULT_RAMP_IN:g} s fade-in)")
     p.add_argument("--scheduler", default="local",
                    help="serial | processes[:N] | local[:N] (Dask LocalCluster on 127.0.0.1) | tcp://HOST:PORT")
+    p.add_argument("--connect-timeout", type=_connect_timeout, default=schedulers.CONNECT_TIMEOUT,
+                   help="s to wait for a tcp:// scheduler (0-10) before giving up")
     p.add_argument("--seeds-per-shard", type=cli_types.count, default=4,
                    help="realisations in one task (one batched sweep call); part of the configuration")
     p.add_argument("--out", help="shard directory: results are written shard by shard and a rerun resumes")
@@ -59,6 +61,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--png", help="mean curves with p5-p95 bands per runway class")
     p.add_argument("--overlay", action="append", default=[], metavar="DIR",
                    help="add the bands of another finished ensemble store (e.g. the other model) to --png")
+
+
+def _connect_timeout(text: str) -> float:
+    value = cli_types.positive(text)
+    if value > 10:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds in (0, 10], got {text!r}")
+    return value
 
 
 def settling_of(args: argparse.Namespace) -> SettledStart:
@@ -109,11 +118,11 @@ class Progress:
             self.stream.write("\n")
 
 
-def run_ensemble(spec: EnsembleSpec, scheduler_text: str, out: str | None,
-                 quiet: bool = False) -> tuple[list[ShardResult], dict[str, Any]]:
+def run_ensemble(spec: EnsembleSpec, scheduler_text: str, out: str | None, quiet: bool = False,
+                 connect_timeout: float = schedulers.CONNECT_TIMEOUT) -> tuple[list[ShardResult], dict[str, Any]]:
     """Every shard of `spec` (from the store where finished), in shard order, and the run's bookkeeping."""
     try:
-        scheduler = schedulers.parse(scheduler_text)
+        scheduler = schedulers.parse(scheduler_text, connect_timeout)
     except ValueError as exc:
         raise EnsembleError(str(exc)) from None
     shards = spec.shards()
@@ -190,7 +199,7 @@ def _nulls(array: np.ndarray) -> Any:
 
 def cmd_ensemble(args: argparse.Namespace, ps: parameters.ParameterSet) -> dict[str, Any]:
     spec = build_spec(args, ps)
-    results, bookkeeping = run_ensemble(spec, args.scheduler, args.out)
+    results, bookkeeping = run_ensemble(spec, args.scheduler, args.out, connect_timeout=args.connect_timeout)
     peaks, diverged, seeds = assemble(spec, results)
     stats = statistics(peaks, diverged, args.limit)
     result: dict[str, Any] = {
