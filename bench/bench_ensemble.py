@@ -1,0 +1,112 @@
+"""Ensemble throughput on 2 workers vs 1 worker (issue 16): run-seconds simulated per wall second.
+
+One ensemble (linear model, 3 runway classes x 31 speeds x 32 realisations x 5 s runs, 4 realisations
+a shard: 24 shards, each one batched sweep call), computed in turn on:
+  dask:1 / dask:2          a Dask LocalCluster (127.0.0.1, no dashboard) of 1 or 2 single-threaded worker
+                           processes, started BEFORE the clock (a cluster is long-lived; its start-up
+                           is printed separately); the shards are submitted and gathered as the CLI does
+  processes:1 / processes:2  the CLI's process pool (pool start-up included)
+The process-pool rounds alternate 1 and 2 workers (1, 2, 1, 2, ...) so that other load hits both;
+the best round of each is compared, and every round is printed. A run-second is one second of one
+constant-speed run simulated (the runs at every speed of every realisation). Also prints the load
+(os.getloadavg) and the CPU the other processes took during the rounds (psutil).
+
+    .venv/bin/python bench/bench_ensemble.py [--rounds N] [--seeds N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import time
+
+import psutil
+
+from nlg_sim_pkg.config_files import config_file
+from nlg_sim_pkg.core import parameters
+from nlg_sim_pkg.core.ensemble import EnsembleSpec, compute_shard
+from nlg_sim_pkg.core.sweeps import SettledStart
+from nlg_sim_pkg.ensemble_run import schedulers
+
+RUNWAYS = ("smooth-correlated", "moderately-rough-correlated", "rough-correlated")
+DURATION = 5.0
+
+
+def spec(seeds: int) -> EnsembleSpec:
+    ps = parameters.load(config_file("baseline.yaml"))
+    return EnsembleSpec(model="linear", runways=RUNWAYS, speeds=tuple(v / 3.6 for v in range(0, 301, 10)),
+                        seeds=seeds, root_seed=1, duration=DURATION, step=5e-4, settling=SettledStart(),
+                        gear=ps.gear, cutoff=ps.runway.omega_o, track_spacing=ps.runway.S_y,
+                        nose_load=ps.runway.N_ng, seeds_per_shard=4)
+
+
+def dask_round(client, ensemble: EnsembleSpec) -> float:  # type: ignore[no-untyped-def]
+    from distributed import as_completed
+
+    started = time.perf_counter()
+    futures = [client.submit(compute_shard, ensemble, shard, pure=False) for shard in ensemble.shards()]
+    for future in as_completed(futures):
+        future.result()
+    return time.perf_counter() - started
+
+
+def pool_round(workers: int, ensemble: EnsembleSpec) -> float:
+    started = time.perf_counter()
+    schedulers.run(ensemble, ensemble.shards(), schedulers.Scheduler("processes", workers=workers), lambda _r: None)
+    return time.perf_counter() - started
+
+
+def others_cpu_seconds() -> float:
+    """CPU seconds used so far by processes outside this benchmark's process tree."""
+    own = {os.getpid(), *(c.pid for c in psutil.Process().children(recursive=True))}
+    total = 0.0
+    for proc in psutil.process_iter(["pid", "cpu_times"]):
+        if proc.info["pid"] not in own and proc.info["cpu_times"] is not None:
+            total += proc.info["cpu_times"].user + proc.info["cpu_times"].system
+    return total
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=2, help="rounds of each worker count (alternating)")
+    parser.add_argument("--seeds", type=int, default=32, help="realisations per runway class")
+    args = parser.parse_args()
+    ensemble = spec(args.seeds)
+    run_seconds = len(ensemble.runways) * len(ensemble.speeds) * ensemble.seeds * ensemble.duration
+    print(f"ensemble: {len(ensemble.runways)} runways x {len(ensemble.speeds)} speeds x {ensemble.seeds} seeds x "
+          f"{DURATION:g} s = {run_seconds:g} run-seconds in {len(ensemble.shards())} shards; "
+          f"{psutil.cpu_count()} CPUs, load before {os.getloadavg()}")
+    from distributed import Client, LocalCluster
+
+    times: dict[str, list[float]] = {}
+    wall0, others0 = time.monotonic(), others_cpu_seconds()
+    for workers in (1, 2):
+        started = time.perf_counter()
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        with Client(cluster) as client:
+            client.wait_for_workers(workers)
+            print(f"dask LocalCluster of {workers} worker(s) up in {time.perf_counter() - started:.1f} s")
+            client.run(lambda: __import__("nlg_sim_pkg.core.ensemble"))  # warm the workers' imports
+            dask_round(client, spec(min(4, args.seeds)))  # and their first call
+            for _ in range(args.rounds):
+                times.setdefault(f"dask:{workers}", []).append(dask_round(client, ensemble))
+        cluster.close()
+    for _ in range(args.rounds):
+        for workers in (1, 2):
+            times.setdefault(f"processes:{workers}", []).append(pool_round(workers, ensemble))
+    wall, others = time.monotonic() - wall0, others_cpu_seconds() - others0
+    print(f"load after {os.getloadavg()}; other processes used {others:.0f} CPU-s in {wall:.0f} s "
+          f"({others / wall:.2f} cores on average)")
+    print(f"{'scheduler':14s} {'best wall [s]':>14s} {'run-s per wall-s':>17s}   all rounds [s]")
+    for name, values in times.items():
+        print(f"{name:14s} {min(values):14.2f} {run_seconds / min(values):17.0f}   "
+              + ", ".join(f"{v:.2f}" for v in values))
+    for engine in ("dask", "processes"):
+        ratio = min(times[f"{engine}:1"]) / min(times[f"{engine}:2"])
+        print(f"{engine}: 2 workers / 1 worker throughput = {ratio:.2f}x (goal >= 1.7x)")
+
+
+if __name__ == "__main__":
+    main()
