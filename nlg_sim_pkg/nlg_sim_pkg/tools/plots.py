@@ -144,21 +144,6 @@ def fig17(speeds_kmh: np.ndarray, amplitude: np.ndarray, diverged: np.ndarray, p
     _save(fig, path)
 
 
-def fig16(speeds_kmh: np.ndarray, runways: tuple[str, ...], linear: np.ndarray, free_play: np.ndarray,
-          path: Path) -> None:
-    """Peak lateral acceleration, linear vs free play, per runway (Fig. 16 analogue)."""
-    fig, ax = plt.subplots(figsize=(9, 5))
-    for r, name in enumerate(runways):
-        line, = ax.semilogy(speeds_kmh, linear[r], lw=1.0, label=f"linear, {name}")
-        ax.semilogy(speeds_kmh, free_play[r], "--", color=line.get_color(), lw=1.0, label=f"free play, {name}")
-    ax.set_xlabel("V [km/h]")
-    ax.set_ylabel("peak |ÿ| [m/s²]")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
-    ax.set_title("Linear vs free play with runway excitation (Fig. 16 analogue), N' = N", fontsize=10)
-    _save(fig, path)
-
-
 def lco_branch(result: dict, df_speeds_kmh: np.ndarray, df_amplitude_over_fp: np.ndarray, path: Path,
                title: str, marks: dict[str, float] | None = None) -> None:
     """Bifurcation diagram: cycle amplitude against speed (stable solid, unstable dashed), folds, the

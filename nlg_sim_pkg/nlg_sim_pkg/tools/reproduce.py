@@ -17,19 +17,24 @@ import yaml
 from scipy.optimize import brentq
 
 from ..core import parameters
+from ..core.ensemble import EnsembleSpec, PeakStatistics, statistics
 from ..core.gear_model import Equations, GearModel, Torsion
 from ..core.lco_branch import lco_branches
 from ..core.parameters import GearParameters, ParameterSet
-from ..core.runway import RunwayRealisation, SpeedRamp, psd_for_class
+from ..core.runway import SpeedRamp
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.stability import critical_speeds, eigenvalues
-from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
+from ..core.sweeps import SettledStart, free_play_peak_sweep
 from . import plots
+from .ensemble_cli import assemble, run_ensemble
+from .ensemble_plots import band_plot
 from .lco_summary import branch_summary, describing_curve
 
 KMH = 1 / 3.6
 TARGET_VCR_KMH = 280.0
+#: Realisations per runway class behind the statistical claims (Figs 13, 16); `--quick` uses 3.
+ENSEMBLE_SEEDS = 16
 
 
 @dataclass(frozen=True)
@@ -92,6 +97,34 @@ def limit_cycles(gear: GearParameters, speeds_kmh: np.ndarray, duration: float) 
                                  duration, step=5e-4, initial_yaw=2 * gear.theta_fp, settle_fraction=2 / 3)
     assert sweep.diverged is not None
     return {"speeds_kmh": speeds_kmh, "amplitude": sweep.peak_lateral_acceleration[0], "diverged": sweep.diverged[0]}
+
+
+@dataclass(frozen=True)
+class EnsemblePeaks:
+    peaks: np.ndarray  # (R, S, N) m/s^2, nan where diverged
+    stats: PeakStatistics
+    unloaded_max: float  # largest share of a run's samples with N' <= 0 (Eq. 4), linear model
+    settle: float  # s
+
+    @property
+    def relative_spread(self) -> float:
+        """Largest half-width of the p5-p95 band relative to the mean."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return float(np.nanmax((self.stats.p95 - self.stats.p5) / (2 * self.stats.mean)))
+
+
+def ensemble_peaks(ps: ParameterSet, model: str, classes: tuple[str, ...], speeds_kmh: np.ndarray, duration: float,
+                   seeds: int, quick: bool) -> EnsemblePeaks:
+    """Peaks of `seeds` realisations per class (root seed 1, docs/ensembles.md), the settled start of the CLI."""
+    settling = SettledStart.default_for(duration)
+    spec = EnsembleSpec(model=model, runways=classes, speeds=tuple(float(v) * KMH for v in speeds_kmh), seeds=seeds,
+                        root_seed=1, duration=duration, step=5e-4, settling=settling, gear=ps.gear,
+                        cutoff=ps.runway.omega_o, track_spacing=ps.runway.S_y, nose_load=ps.runway.N_ng)
+    results, _ = run_ensemble(spec, "serial" if quick else "processes", None, quiet=True)
+    peaks, diverged, _seeds = assemble(spec, results)
+    unloaded = [np.nanmax(r.unloaded_fraction) for r in results if np.isfinite(r.unloaded_fraction).any()]
+    return EnsemblePeaks(peaks=np.where(diverged, np.nan, peaks), stats=statistics(peaks, diverged),
+                         unloaded_max=max(unloaded, default=float("nan")), settle=settling.settle)
 
 
 def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = False) -> list[Claim]:
@@ -178,42 +211,46 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
         "so the free-play oscillation is self-limiting.",
     ))
 
-    # 5. roughness (Fig. 13/16)
-    runways = {n: RunwayRealisation.from_seed(psd_for_class(n, ps.runway.omega_o), ps.runway.S_y, seed=1)
-               for n in ("smooth-correlated", "moderately-rough-correlated", "rough-correlated")}
+    # 5. roughness (Fig. 13/16): statistics over an ensemble of runway realisations (core.ensemble), not one draw
+    seeds = 3 if quick else ENSEMBLE_SEEDS
+    classes = ("smooth-correlated", "moderately-rough-correlated", "rough-correlated")
+    duration = 0.5 if quick else 3.0
     sweep_speeds = np.linspace(20.0, 300.0, 8 if quick else 29)
-    sweep = linear_peak_sweep(GearModel(gear), sweep_speeds * KMH, runways, 0.5 if quick else 3.0, step=5e-4,
-                              nose_load=ps.runway.N_ng)
-    plots.peak_sweep(sweep_speeds, sweep.runways, sweep.peak_lateral_acceleration, sweep.unloaded_fraction,
-                     img / "repro_fig13.png", "linear model, N' = N: peak lateral acceleration")
-    ratio = sweep.peak_lateral_acceleration[2] / sweep.peak_lateral_acceleration[0]
+    fig13 = ensemble_peaks(ps, "linear", classes, sweep_speeds, duration, seeds, quick)
+    band_plot([("linear", classes, sweep_speeds, fig13.stats)], img / "repro_fig13.png",
+              f"linear model, N' = N: peak |ÿ| over {seeds} realisations per class (mean, p5-p95)")
+    ratio = fig13.stats.mean[2] / fig13.stats.mean[0]
     claims.append(Claim(
         "Roughness raises subcritical lateral accelerations", "qualitative (Fig. 13)",
-        f"rough/smooth peak ratio {ratio.min():.2f}-{ratio.max():.2f} at every speed (√(η_rough/η_smooth) = "
-        f"{math.sqrt(0.5e-4 / 1e-6):.2f}); peaks {sweep.peak_lateral_acceleration[0].min():.3g}-"
-        f"{sweep.peak_lateral_acceleration[2].max():.3g} m/s²",
+        f"over {seeds} realisations per class (peaks after {fig13.settle:g} s of {duration:g} s runs): rough/smooth "
+        f"ratio of the mean peaks {ratio.min():.2f}-{ratio.max():.2f} at every speed (√(η_rough/η_smooth) = "
+        f"{math.sqrt(0.5e-4 / 1e-6):.2f}); mean peaks {fig13.stats.mean[0].min():.3g}-"
+        f"{fig13.stats.mean[2].max():.3g} m/s², p5-p95 spread up to ±{100 * fig13.relative_spread:.0f} % of the mean",
         "reproduced qualitatively",
         "The linear response scales with the excitation amplitude, √η_rc at equal ν. Magnitudes depend on the "
         "cut-off ω_o (not in the paper), and Eq. 4 unloads the wheel "
-        f"{100 * sweep.unloaded_fraction.max():.0f} % of the time at the top speed (docs/runway.md).",
+        f"{100 * fig13.unloaded_max:.0f} % of the time at the top speed (docs/runway.md).",
     ))
-    # 6. free play and roughness together (Fig. 16)
+    # 6. free play and roughness together (Fig. 16): the same realisations with and without free play
     fig16_speeds = np.linspace(20.0, 180.0, 5 if quick else 17)
-    both = free_play_peak_sweep(GearModel(gear, torsion=Torsion.FREE_PLAY), fig16_speeds * KMH, runways,
-                                0.5 if quick else 3.0, step=5e-4)
-    linear = linear_peak_sweep(GearModel(gear), fig16_speeds * KMH, runways, 0.5 if quick else 3.0, step=5e-4)
-    plots.fig16(fig16_speeds, linear.runways, linear.peak_lateral_acceleration, both.peak_lateral_acceleration,
-                img / "repro_fig16.png")
-    excess = both.peak_lateral_acceleration / linear.peak_lateral_acceleration
+    linear = ensemble_peaks(ps, "linear", classes, fig16_speeds, duration, seeds, quick)
+    both = ensemble_peaks(ps, "free-play", classes, fig16_speeds, duration, seeds, quick)
+    band_plot([("linear", classes, fig16_speeds, linear.stats), ("free-play", classes, fig16_speeds, both.stats)],
+              img / "repro_fig16.png", f"linear (solid) vs free play (dashed), {seeds} realisations per class, N' = N")
+    excess = both.stats.mean / linear.stats.mean
+    with np.errstate(invalid="ignore"):
+        raised = np.mean(both.peaks > linear.peaks, axis=(1, 2))  # paired: the same realisation and speed
     claims.append(Claim(
         "Free play and roughness together are worse than either (Fig. 16)", "qualitative",
-        "free-play/linear peak ratio per runway: " + "; ".join(
-            f"{name} {excess[r].min():.2f}-{excess[r].max():.2f}" for r, name in enumerate(linear.runways)),
+        f"over {seeds} realisations per class, free-play/linear ratio of the mean peaks per runway: " + "; ".join(
+            f"{name} {excess[r].min():.2f}-{excess[r].max():.2f} (free play higher in {100 * raised[r]:.0f} % of "
+            f"the paired runs)" for r, name in enumerate(classes)),
         "reproduced" if np.nanmin(excess) >= 1.0 else "partly reproduced",
         "Inside the gap the swivel is unrestrained and the in-gap system is unstable, so free play adds its limit "
         "cycle to the forced response; the effect is largest on the smooth runway, where the forced part is small. "
         "Many free-play runs are chaotic (a 1e-12 rad change of the initial yaw moves a 15-s peak by several %, "
-        "docs/physics.md), so the free-play curve scatters from speed to speed by physics, not by numerics.",
+        "docs/physics.md): a single run's peak is one draw, so the claim is judged on means over realisations, "
+        "with the peaks taken after the settling window (the start-up jolt excluded).",
     ))
     out.write_text(render(claims, ps, c1, quick))
     return claims
