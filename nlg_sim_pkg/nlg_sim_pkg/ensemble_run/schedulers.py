@@ -68,15 +68,18 @@ def run(spec: EnsembleSpec, shards: Iterable[Shard], scheduler: Scheduler, on_re
     elif scheduler.kind == "processes":
         if not todo:
             return
-        with ProcessPoolExecutor(max_workers=min(scheduler.workers or os.cpu_count() or 1, len(todo))) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(scheduler.workers or os.cpu_count() or 1, len(todo)))
+        try:
             futures = [pool.submit(compute_shard, spec, shard) for shard in todo]
-            try:
-                for future in as_completed(futures):
-                    on_result(future.result())
-            except BaseException:
-                for future in futures:
-                    future.cancel()
-                raise
+            for future in as_completed(futures):
+                on_result(future.result())
+        except BaseException:  # interrupted: drop the queued shards, stop the workers busy with theirs
+            workers = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in workers:
+                process.terminate()
+            raise
+        pool.shutdown()
     else:
         _run_dask(spec, todo, scheduler, on_result)
 
