@@ -31,7 +31,7 @@ def test_console_script_runs_main_and_passes_on_its_exit_status(venv_prefix: Pat
 def test_help_lists_every_subcommand(analyze) -> None:
     result = analyze("--help")
     assert result.code == 0 and result.err == ""
-    for command in ("params", "eigen", "critical-speed", "limit-cycle", "lco-branch", "stability-map", "simulate", "sweep", "reproduce",
+    for command in ("params", "eigen", "critical-speed", "limit-cycle", "lco-branch", "stability-map", "simulate", "sweep", "ensemble", "reproduce",
                     "profile"):
         assert command in result.out
 

@@ -112,8 +112,9 @@ def test_same_bits_in_process_on_two_processes_and_on_a_dask_cluster(analyze, tm
 
 def test_a_killed_ensemble_resumes_without_recomputing_a_finished_shard(analyze, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    args = ["ensemble", "--runways", "smooth-correlated", "--speeds-kmh", "50:250:5", "--seeds", "12",
-            "--seeds-per-shard", "1", "--duration", "0.5", "--scheduler", "serial", "--json", "--out", str(out)]
+    total = 40  # many small shards: the kill lands part-way whatever the machine's load
+    args = ["ensemble", "--runways", "smooth-correlated", "--speeds-kmh", "50:250:3", "--seeds", str(total),
+            "--seeds-per-shard", "1", "--duration", "0.3", "--scheduler", "serial", "--json", "--out", str(out)]
     proc = subprocess.Popen([str(Path(sys.executable).parent / "nlg-analyze"), *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -123,18 +124,18 @@ def test_a_killed_ensemble_resumes_without_recomputing_a_finished_shard(analyze,
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     finished = len(list((out / "shards").glob("*.parquet")))
-    assert 2 <= finished < 12, finished  # killed part-way
+    assert 2 <= finished < total, finished  # killed part-way
     resumed = analyze(*args)
     assert resumed.code == 0, resumed.err
     shards = resumed.json()["shards"]
-    assert shards["reused"] >= finished and shards["computed"] == 12 - shards["reused"]
+    assert shards["reused"] >= finished and shards["computed"] == total - shards["reused"]
     again = analyze(*args)
-    assert again.json()["shards"] == {"total": 12, "computed": 0, "reused": 12}
+    assert again.json()["shards"] == {"total": total, "computed": 0, "reused": total}
     fresh = analyze(*[a if a != str(out) else str(tmp_path / "fresh") for a in args])
     assert fresh.json()["peak_lateral_acceleration"] == resumed.json()["peak_lateral_acceleration"] \
         == again.json()["peak_lateral_acceleration"]
-    more = analyze(*[a if a != "12" else "14" for a in args])  # more seeds: only the two new shards run
-    assert more.json()["shards"] == {"total": 14, "computed": 2, "reused": 12}
+    more = analyze(*[a if a != str(total) else str(total + 2) for a in args])  # more seeds: only the new shards run
+    assert more.json()["shards"] == {"total": total + 2, "computed": 2, "reused": total}
 
 
 def test_a_store_of_another_configuration_is_refused_naming_the_difference(analyze, tmp_path: Path) -> None:
