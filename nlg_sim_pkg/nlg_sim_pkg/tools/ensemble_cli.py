@@ -77,10 +77,10 @@ def settling_of(args: argparse.Namespace) -> SettledStart:
     return SettledStart.default_for(args.duration, args.settle)
 
 
-def build_spec(args: argparse.Namespace, ps: parameters.ParameterSet, seeds: int | None = None) -> EnsembleSpec:
+def build_spec(args: argparse.Namespace, ps: parameters.ParameterSet) -> EnsembleSpec:
     try:
         return EnsembleSpec(model=args.model, runways=tuple(args.runways),
-                            speeds=tuple(v * KMH for v in args.speeds_kmh), seeds=seeds or args.seeds,
+                            speeds=tuple(v * KMH for v in args.speeds_kmh), seeds=args.seeds,
                             root_seed=args.seed, duration=args.duration, step=args.step, settling=settling_of(args),
                             gear=ps.gear, cutoff=ps.runway.omega_o, track_spacing=ps.runway.S_y,
                             nose_load=ps.runway.N_ng, wheels=args.wheels, tracks=args.tracks,
