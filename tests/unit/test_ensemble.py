@@ -32,7 +32,7 @@ def _wait_for(condition, timeout: float, what: str) -> None:
     while not condition():
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.05)
+        time.sleep(0.02)
 
 
 def test_realisation_seed_is_a_pure_function_of_root_runway_and_index() -> None:
@@ -112,7 +112,7 @@ def test_same_bits_in_process_on_two_processes_and_on_a_dask_cluster(analyze, tm
 
 def test_a_killed_ensemble_resumes_without_recomputing_a_finished_shard(analyze, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    total = 40  # many small shards: the kill lands part-way whatever the machine's load
+    total = 16  # small shards: the kill (polled every 20 ms) lands part-way whatever the load
     args = ["ensemble", "--runways", "smooth-correlated", "--speeds-kmh", "50:250:3", "--seeds", str(total),
             "--seeds-per-shard", "1", "--duration", "0.3", "--scheduler", "serial", "--json", "--out", str(out)]
     proc = subprocess.Popen([str(Path(sys.executable).parent / "nlg-analyze"), *args],
