@@ -9,7 +9,8 @@ a shard: 24 shards, each one batched sweep call), computed in turn on:
 The process-pool rounds alternate 1 and 2 workers (1, 2, 1, 2, ...) so that other load hits both;
 the best round of each is compared, and every round is printed. A run-second is one second of one
 constant-speed run simulated (the runs at every speed of every realisation). Also prints the load
-(os.getloadavg) and the CPU the other processes took during the rounds (psutil).
+(os.getloadavg) and the CPU the rest of the machine took during the rounds (psutil's machine
+total less this process and its reaped workers).
 
     .venv/bin/python bench/bench_ensemble.py [--rounds N] [--seeds N]
 """
@@ -58,13 +59,11 @@ def pool_round(workers: int, ensemble: EnsembleSpec) -> float:
 
 
 def others_cpu_seconds() -> float:
-    """CPU seconds used so far by processes outside this benchmark's process tree."""
-    own = {os.getpid(), *(c.pid for c in psutil.Process().children(recursive=True))}
-    total = 0.0
-    for proc in psutil.process_iter(["pid", "cpu_times"]):
-        if proc.info["pid"] not in own and proc.info["cpu_times"] is not None:
-            total += proc.info["cpu_times"].user + proc.info["cpu_times"].system
-    return total
+    """Busy CPU seconds of the whole machine so far, less this benchmark's own (its reaped workers included)."""
+    machine = psutil.cpu_times()
+    busy = sum(getattr(machine, f, 0.0) for f in ("user", "nice", "system", "irq", "softirq", "steal"))
+    own = os.times()
+    return busy - (own.user + own.system + own.children_user + own.children_system)
 
 
 def main() -> None:
