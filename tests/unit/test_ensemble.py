@@ -76,10 +76,11 @@ def test_a_member_is_the_sweep_of_its_seed(analyze) -> None:
 
 
 @pytest.mark.timeout(180)
-def test_same_bits_in_process_on_two_processes_and_on_a_dask_cluster(analyze, tmp_path: Path) -> None:
+def test_same_bits_in_process_on_two_processes_on_a_local_cluster_and_on_a_dask_cluster(analyze, tmp_path: Path) -> None:
     serial = analyze(*SMALL, "--scheduler", "serial")
     pool = analyze(*SMALL, "--scheduler", "processes:2")
-    assert serial.code == 0 and pool.code == 0, serial.err + pool.err
+    local = analyze(*SMALL, "--scheduler", "local:2")  # a Dask LocalCluster of two worker processes
+    assert serial.code == 0 and pool.code == 0 and local.code == 0, serial.err + pool.err + local.err
     bin_dir = Path(sys.executable).parent
     port = _free_port()
     scheduler_file = tmp_path / "scheduler.json"
@@ -106,7 +107,7 @@ def test_same_bits_in_process_on_two_processes_and_on_a_dask_cluster(analyze, tm
             proc.wait(timeout=30)
     assert cluster.code == 0, cluster.err
     for key in ("peak_lateral_acceleration", "mean", "standard_error", "p5", "p50", "p95", "seeds"):
-        assert serial.json()[key] == pool.json()[key] == cluster.json()[key], key  # bit for bit (JSON floats round-trip)
+        assert serial.json()[key] == pool.json()[key] == local.json()[key] == cluster.json()[key], key  # bit for bit (JSON floats round-trip)
     assert cluster.json()["scheduler"] == f"tcp://127.0.0.1:{port}"
 
 

@@ -85,6 +85,10 @@ def run(spec: EnsembleSpec, shards: Iterable[Shard], scheduler: Scheduler, on_re
 
 
 def _run_dask(spec: EnsembleSpec, todo: list[Shard], scheduler: Scheduler, on_result: OnResult) -> None:
+    # importing distributed and a LocalCluster's nannies set variables (KMP_DUPLICATE_LIB_OK, OMP_NUM_THREADS=1,
+    # PYTHONHASHSEED, ...) in THIS process's environment; put it back afterwards, so that a library call leaves
+    # its caller as it was
+    environment = dict(os.environ)
     from distributed import Client, LocalCluster
     from distributed import as_completed as dask_completed
 
@@ -115,3 +119,6 @@ def _run_dask(spec: EnsembleSpec, todo: list[Shard], scheduler: Scheduler, on_re
     finally:
         if cluster is not None:
             cluster.close()
+        if dict(os.environ) != environment:
+            os.environ.clear()
+            os.environ.update(environment)
