@@ -7,7 +7,7 @@ index, package.xml, the top-level config/*.yaml and launch/*.launch.py under sha
 import glob
 import os
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = 'nlg_sim_pkg'
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -41,11 +41,18 @@ DATA_FILES = [
 ]
 DATA_FILES = [(dest, files) for dest, files in DATA_FILES if files]  # no launch files yet
 
+# The compiled free-play stepping (core/free_play_kernel.py says why C, and how it is loaded).
+# Built by pip (make setup) and by colcon alike; -O3 but no -march=native, so a wheel is portable.
+# optional: without a compiler the package installs and runs the numpy reference.
+EXTENSIONS = [Extension(PACKAGE + '.core._free_play_kernel', sources=[PACKAGE + '/core/free_play_kernel.c'],
+                        extra_compile_args=['-O3'], optional=True)]
+
 
 setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(include=[PACKAGE, PACKAGE + '.*']),
+    ext_modules=EXTENSIONS,
     data_files=DATA_FILES,
     install_requires=['setuptools'],
     zip_safe=False,

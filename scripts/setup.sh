@@ -4,7 +4,7 @@
 #   1. a project-local venv (.venv) from the machine's Python 3.11 or 3.12
 #   2. pip install -r requirements.txt, then fix the ROS wheels' CMake exports (inside the venv)
 #   3. msg_defs/ (the nlg_msgs interface package) built with cmake and installed into the venv
-#   4. nlg_sim_pkg installed editable (console entry points in .venv/bin)
+#   4. nlg_sim_pkg installed editable (console entry points in .venv/bin; compiles its C free-play kernel)
 # A missing tool stops with one line saying what is missing and how to get it; the output of
 # pip and cmake goes to log files under .setup/logs/, whose path is printed on failure.
 #
@@ -35,7 +35,7 @@ hash_of() {
 }
 KEY_REQ=$(hash_of requirements.txt scripts/setup.sh scripts/fix_cmake_exports.py)
 KEY_MSG=$KEY_REQ-$(hash_of msg_defs)
-KEY_PKG=$KEY_REQ-$(hash_of nlg_sim_pkg/setup.py nlg_sim_pkg/setup.cfg nlg_sim_pkg/package.xml)
+KEY_PKG=$KEY_REQ-$(hash_of nlg_sim_pkg/setup.py nlg_sim_pkg/setup.cfg nlg_sim_pkg/package.xml nlg_sim_pkg/nlg_sim_pkg/core/free_play_kernel.c)
 stamp_ok() { [ -x "$VPY" ] && [ "$(cat "$VENV/.nlg-stamp-$1" 2>/dev/null)" = "$2" ]; }
 
 if stamp_ok req "$KEY_REQ" && stamp_ok msg "$KEY_MSG" && stamp_ok pkg "$KEY_PKG"; then

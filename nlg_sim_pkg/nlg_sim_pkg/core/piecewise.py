@@ -20,15 +20,20 @@ a 3-point Gauss-Legendre rule, and the step goes on from that sub-point in the n
 (repeatedly, if theta crosses again). A region left and re-entered between two step ends is not
 seen (the excursion then lasts less than h). The same sub-grid gives the exact lateral
 acceleration inside a step for the peak refinement.
+
+The methods here are the numpy reference. With the C kernel built (free_play_kernel.py: why C,
+how it is built and selected), may_leave, resolve and advance run it instead, row by row with the
+same arithmetic; build(kernel="numpy") or NLG_FREE_PLAY_KERNEL=numpy keeps the reference.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from math import comb
 
 import numpy as np
 
+from . import free_play_kernel
 from .free_play_regions import GAP, MINUS, PLUS, kinds_of
 from .gear_model import THETA, THETA_DOT, Y_DOT, GearModel, Torsion
 from .phi_functions import input_integrals
@@ -80,10 +85,13 @@ class FreePlayStepper:
     projected_decay: np.ndarray  # (S, 2, I+1, 2, W)
     projected_input: np.ndarray  # (S, 2, I+1, 2, 4), y'' row with the feedthrough b[Y_DOT] (sigma/h)^j
     projected_force: np.ndarray  # (S, 2, I+1, 2), y'' row with f[Y_DOT]
+    compiled: free_play_kernel.CompiledKernel | None = None  # the C kernel on these tables; None: numpy
 
     @classmethod
     def build(cls, model: GearModel, speeds: np.ndarray, runways: int, step: float,
-              substeps: int = SUBSTEPS) -> FreePlayStepper:
+              substeps: int = SUBSTEPS, kernel: str | None = None) -> FreePlayStepper:
+        """kernel: "numpy" (the reference) or "compiled"; None: free_play_kernel.chosen()."""
+        kernel = free_play_kernel.chosen(kernel)
         if model.torsion is not Torsion.FREE_PLAY:
             raise ValueError("FreePlayStepper needs the free-play torsion model")
         p = model.params
@@ -128,13 +136,14 @@ class FreePlayStepper:
         projected_input[:, :, :, 1, :] += input_row[:, None, None, None] * (sigma / step)[None, None, :, None] ** np.arange(4)
         projected_force = np.einsum("skim,skqm->skiq", force_response, rows_tq).real
         projected_force[:, :, :, 1] += force_row[:, None, None]
-        return cls(step=step, gap=p.theta_fp, moment=p.K_theta * p.theta_fp,
+        stepper = cls(step=step, gap=p.theta_fp, moment=p.K_theta * p.theta_fp,
                    speed_index=np.tile(np.arange(count), runways), eigenvalues=eigenvalues, to_state=to_state,
                    to_modal=to_modal.reshape(count, 2, width, 8), input_modal=input_modal, force_modal=force_modal,
                    acceleration_weights=acceleration_weights, input_row=input_row, force_row=force_row,
                    decay=decay, input_response=input_response, force_response=force_response,
                    projected_decay=decay[:, :, :, None, :] * rows_tq[:, :, None, :, :],
                    projected_input=projected_input, projected_force=projected_force)
+        return replace(stepper, compiled=free_play_kernel.CompiledKernel(stepper)) if kernel == "compiled" else stepper
 
     # ------------------------------------------------------------------------------------
     @property
@@ -175,6 +184,8 @@ class FreePlayStepper:
     def may_leave(self, region: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         """Steps that may leave `region`: theta ends outside it, or the cubic through (theta, theta')
         at both ends (start, end: (B, 2)) has an extremum outside it (a grazing excursion)."""
+        if self.compiled is not None:
+            return self.compiled.may_leave(region, start, end)
         p0, p1 = start[:, 0], end[:, 0]
         m0, m1 = start[:, 1] * self.step, end[:, 1] * self.step
         c1, c2, c3 = m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1
@@ -222,6 +233,8 @@ class FreePlayStepper:
 
         eta (n, W): state at the step start in `region`; a (n, 4) the step's Hermite coefficients.
         """
+        if self.compiled is not None:
+            return self.compiled.resolve(rows, region, eta, a)
         count, delta = self.substeps, 1.0 / self.substeps
         span = self.step * delta
         eta, region, shifted = eta.copy(), region.copy(), a.copy()
@@ -286,6 +299,46 @@ class FreePlayStepper:
         else:
             raise RuntimeError("free play: more than 16 region changes within one step; use a smaller step")
         return eta, region, peak
+
+    def advance(self, eta: np.ndarray, region: np.ndarray, previous: np.ndarray, coefficients: np.ndarray,
+                u: np.ndarray, counted_from: int, peaks: np.ndarray) -> tuple[np.ndarray, ...]:
+        """K exact steps of every row 0..B-1: the stepping loop of a sweep in one call.
+
+        eta (B, W), region (B,), previous (B, 2) = (theta, theta') at the first sample;
+        coefficients (B, 4, K) the steps' Hermite input coefficients, u (B, K+1) the input samples;
+        peaks (B,) raised by the in-step max |y''| of every region-changing step k >= counted_from.
+        Returns (eta, region, previous, peaks) at the last sample and, per sample, the modal states
+        history (B, W, K+1), regions (B, K+1) int8, event (B, K) (the step changed region) and y''
+        acceleration (B, K+1). A step that may leave its region (may_leave) is resolved exactly.
+        """
+        if self.compiled is not None:
+            return self.compiled.advance(eta, region, previous, coefficients, u, counted_from, peaks)
+        rows, steps = np.arange(eta.shape[0]), coefficients.shape[2]
+        eta, region, previous, peaks = eta.copy(), region.copy(), previous.copy(), peaks.copy()
+        history = np.empty((rows.size, eta.shape[1], steps + 1), complex)
+        regions = np.empty((rows.size, steps + 1), dtype=np.int8)
+        event = np.zeros((rows.size, steps), dtype=bool)
+        acceleration = np.empty((rows.size, steps + 1))
+        for k in range(steps + 1):
+            if k > 0:
+                a = coefficients[:, :, k - 1]
+                pole, gains, force, _ = self.step_tables(rows, region)
+                new = pole * eta + np.einsum("bmj,bj->bm", gains, a) + force * self.torque(region)[:, None]
+                changed = np.flatnonzero(self.may_leave(region, previous, self._angles(new, rows, region)))
+                if changed.size:
+                    new[changed], region[changed], inside = self.resolve(changed, region[changed], eta[changed],
+                                                                         a[changed])
+                    event[changed, k - 1] = True
+                    if k - 1 >= counted_from:
+                        peaks[changed] = np.maximum(peaks[changed], inside)
+                eta, previous = new, self._angles(new, rows, region)
+            history[:, :, k], regions[:, k] = eta, region
+            acceleration[:, k] = self.acceleration(eta, rows, region, u[:, k])
+        return eta, region, previous, peaks, history, regions, event, acceleration
+
+    def _angles(self, eta: np.ndarray, rows: np.ndarray, region: np.ndarray) -> np.ndarray:
+        """(theta, theta') (n, 2) of modal states in `region`."""
+        return (self.step_tables(rows, region)[3] * eta[:, None, :]).real.sum(axis=-1)
 
 
 def _cubic_root(p0: np.ndarray, m0: np.ndarray, p1: np.ndarray, m1: np.ndarray, edge: np.ndarray) -> np.ndarray:

@@ -1,0 +1,147 @@
+"""The compiled kernel of the exact free-play stepping (free_play_kernel.c), loaded with ctypes.
+
+piecewise.FreePlayStepper keeps its numpy methods as the reference; with the kernel built, its
+may_leave, resolve and advance run these C loops instead (one row at a time, the same arithmetic
+in the same order; results agree to rounding, tests/unit/test_free_play_kernel.py).
+NLG_FREE_PLAY_KERNEL selects: "numpy" the reference, "compiled" the kernel (an error if it is not
+built), unset: the kernel if built, else numpy.
+
+Why a C extension and not numba (issue 16):
+* start-up: a user runs `nlg-analyze sweep` as a fresh process. numba compiles the kernel on the
+  first call of every process (seconds for a kernel of this size, beside a 2-7 s sweep) unless
+  cache=True, whose cache goes next to the source (__pycache__) or, where that is read-only as in
+  an installed package, into a per-user directory it must write at first use. A C library is
+  compiled once, at install, and loads in well under a millisecond.
+* dependencies: numba pins llvmlite and an upper bound of numpy; a numpy upgrade (numpy is pinned
+  for ROS) can leave numba refusing to import. The C file needs only the compiler and Python.h,
+  which `make setup` already requires for nlg_msgs.
+* ROS 2: colcon builds an ament_python package through its setup.py, so the Extension there is
+  compiled by `colcon build` (and by `pip install`, editable or not) with no extra step, and on a
+  machine without a compiler the package still works on the numpy path.
+* ctypes rather than the C API: the kernel works on raw arrays the stepper already holds; no
+  argument parsing or reference counting in C, and the file stays a plain loop over rows.
+The library is built as an (empty) extension module so the import system finds it wherever the
+package is installed; it is compiled -O3 without -march=native, so a built wheel is portable.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib
+import os
+from functools import cache
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .gear_model import THETA, THETA_DOT
+
+if TYPE_CHECKING:
+    from .piecewise import FreePlayStepper
+
+ENVIRONMENT = "NLG_FREE_PLAY_KERNEL"
+KERNELS = ("numpy", "compiled")
+TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "acceleration_weights", "input_row",
+          "force_row", "decay", "input_response", "force_response", "projected_decay", "projected_input",
+          "projected_force")
+_REAL = ("input_row", "force_row", "projected_input", "projected_force")
+
+
+class _Tables(ctypes.Structure):
+    _fields_ = ([(name, ctypes.c_int64) for name in ("speeds", "width", "substeps", "theta", "theta_dot")]
+                + [(name, ctypes.c_double) for name in ("step", "gap", "moment")]
+                + [(name, ctypes.c_void_p) for name in TABLES])
+
+
+@cache
+def library() -> ctypes.CDLL | None:
+    """The built kernel, or None if the extension was not compiled."""
+    try:
+        module = importlib.import_module("nlg_sim_pkg.core._free_play_kernel")
+    except ImportError:
+        return None
+    lib = ctypes.CDLL(module.__file__)
+    pointer = ctypes.c_void_p
+    lib.free_play_may_leave.argtypes = [pointer, ctypes.c_int64] + [pointer] * 4
+    lib.free_play_may_leave.restype = None
+    lib.free_play_resolve.argtypes = [pointer, ctypes.c_int64] + [pointer] * 5
+    lib.free_play_resolve.restype = ctypes.c_int64
+    lib.free_play_advance.argtypes = ([pointer, ctypes.c_int64, ctypes.c_int64] + [pointer] * 6 + [ctypes.c_int64]
+                                      + [pointer] * 5)
+    lib.free_play_advance.restype = ctypes.c_int64
+    return lib
+
+
+def chosen(kernel: str | None = None) -> str:
+    """The kernel to use: `kernel`, else $NLG_FREE_PLAY_KERNEL, else "compiled" if built."""
+    name = kernel or os.environ.get(ENVIRONMENT, "").strip() or ("compiled" if library() is not None else "numpy")
+    if name not in KERNELS:
+        raise ValueError(f"{ENVIRONMENT} = {name!r}: expected one of {', '.join(KERNELS)}")
+    if name == "compiled" and library() is None:
+        raise RuntimeError("the compiled free-play kernel is not built (run 'make setup'); "
+                           f"{ENVIRONMENT}=numpy runs the numpy reference")
+    return name
+
+
+def _address(array: np.ndarray) -> int:
+    return array.ctypes.data
+
+
+class CompiledKernel:
+    """The C loops on one stepper's tables (contiguous copies kept alive here)."""
+
+    def __init__(self, stepper: FreePlayStepper) -> None:
+        self.lib = library()
+        self.width = stepper.eigenvalues.shape[-1]
+        self.speed_index = np.ascontiguousarray(stepper.speed_index, dtype=np.int64)
+        self.arrays = {name: np.ascontiguousarray(getattr(stepper, name), dtype=float if name in _REAL else complex)
+                       for name in TABLES}
+        if self.width > 16:
+            raise ValueError(f"free-play kernel: {self.width} modes per region, at most 16")
+        self.tables = _Tables(stepper.eigenvalues.shape[0], self.width, stepper.substeps, THETA, THETA_DOT,
+                              stepper.step, stepper.gap, stepper.moment,
+                              *(_address(self.arrays[name]) for name in TABLES))
+        self.handle = ctypes.addressof(self.tables)
+
+    def may_leave(self, region: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        region = np.ascontiguousarray(region, dtype=np.int64)
+        start, end = (np.ascontiguousarray(x, dtype=float) for x in (start, end))
+        out = np.empty(region.size, dtype=np.uint8)
+        self.lib.free_play_may_leave(self.handle, region.size, *map(_address, (region, start, end, out)))
+        return out.view(bool)
+
+    def resolve(self, rows: np.ndarray, region: np.ndarray, eta: np.ndarray, a: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        speed = np.ascontiguousarray(self.speed_index[rows])
+        region_out = np.array(region, dtype=np.int64)
+        eta_out = np.array(eta, dtype=complex, order="C")
+        a = np.ascontiguousarray(a, dtype=float)
+        peak = np.empty(speed.size)
+        failed = self.lib.free_play_resolve(self.handle, speed.size,
+                                            *map(_address, (speed, region_out, eta_out, a, peak)))
+        _check(failed)
+        return eta_out, region_out.astype(np.asarray(region).dtype, copy=False), peak
+
+    def advance(self, eta: np.ndarray, region: np.ndarray, previous: np.ndarray, coefficients: np.ndarray,
+                u: np.ndarray, counted_from: int, peaks: np.ndarray) -> tuple[np.ndarray, ...]:
+        count, steps = eta.shape[0], coefficients.shape[2]
+        eta = np.array(eta, dtype=complex, order="C")
+        region_out = np.array(region, dtype=np.int64)
+        previous, peaks = (np.array(x, dtype=float, order="C") for x in (previous, peaks))
+        coefficients, u = (np.ascontiguousarray(x, dtype=float) for x in (coefficients, u))
+        history = np.empty((count, self.width, steps + 1), complex)
+        regions = np.empty((count, steps + 1), dtype=np.int8)
+        event = np.empty((count, steps), dtype=np.uint8)
+        acceleration = np.empty((count, steps + 1))
+        speed = self.speed_index[:count]
+        failed = self.lib.free_play_advance(
+            self.handle, count, steps, *map(_address, (speed, eta, region_out, previous, coefficients, u)),
+            counted_from, *map(_address, (peaks, history, regions, event, acceleration)))
+        _check(failed)
+        return (eta, region_out.astype(np.asarray(region).dtype, copy=False), previous, peaks, history, regions,
+                event.view(bool), acceleration)
+
+
+def _check(failed: int) -> None:
+    if failed:
+        raise RuntimeError("free play: more than 16 region changes within one step; use a smaller step")
