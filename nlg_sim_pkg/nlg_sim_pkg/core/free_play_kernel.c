@@ -19,6 +19,7 @@
 #define PLUS 1
 #define MINUS 2
 #define MAX_WIDTH 16 /* modes per region (the gear has 8 states) */
+#define MAX_POINTS 1025 /* sub-points per step, ends included */
 #define MAX_CROSSINGS 16 /* as piecewise.py: more means the step is far too large */
 
 typedef double complex cplx;
@@ -41,6 +42,11 @@ typedef struct {
   const cplx *projected_decay;     /* (S, 2, I+1, 2, W) */
   const double *projected_input;   /* (S, 2, I+1, 2, 4) */
   const double *projected_force;   /* (S, 2, I+1, 2) */
+  /* the projected tables with the sub-points last, so a whole segment is one vectorised pass:
+   * (theta, y'') at sub-point i = sum_m (re[m][i] Re eta_m + im[m][i] Im eta_m) + input + force */
+  const double *scan_decay;        /* (S, 2, 2, 2W, I+1): rows Re(d_m), -Im(d_m) of projected_decay */
+  const double *scan_input;        /* (S, 2, 2, 4, I+1) */
+  const double *scan_force;        /* (S, 2, 2, I+1) */
 } Tables;
 
 static const double GAUSS_NODES[3] = {-0.7745966692414834, 0.0, 0.7745966692414834};
@@ -53,6 +59,12 @@ static double torque_of(int region, double moment) {
 /* np.maximum: NaN from either side wins */
 static double np_max(double a, double b) { return (a >= b || isnan(a)) ? a : b; }
 static double polynomial(const double *a, double r) { return a[0] + r * (a[1] + r * (a[2] + r * a[3])); }
+/* complex products by the plain formula, as numpy forms them (no C99 Annex G NaN recovery, which
+ * puts a branch in every product and keeps gcc from vectorising) */
+static inline cplx cmul(cplx a, cplx b) {
+  return CMPLX(creal(a) * creal(b) - cimag(a) * cimag(b), creal(a) * cimag(b) + cimag(a) * creal(b));
+}
+static inline double real_of_product(cplx a, cplx b) { return creal(a) * creal(b) - cimag(a) * cimag(b); }
 static int64_t table(int64_t s, int kind) { return s * 2 + kind; } /* (S, 2) index */
 
 /* Full modal state at sub-point `offset` of a segment from eta with input coefficients a. */
@@ -63,32 +75,35 @@ static void states(const Tables *t, int64_t sk, int64_t offset, const cplx *eta,
   const cplx *input = t->input_response + row * W * 4;
   for (int64_t m = 0; m < W; ++m) {
     cplx forced = input[4 * m] * a[0] + input[4 * m + 1] * a[1] + input[4 * m + 2] * a[2] + input[4 * m + 3] * a[3];
-    out[m] = decay[m] * eta[m] + forced + force[m] * torque;
+    out[m] = cmul(decay[m], eta[m]) + forced + force[m] * torque;
   }
 }
 
-/* (theta, y'') at sub-point `offset` of a segment (piecewise.py projected). */
-static void projected(const Tables *t, int64_t sk, int64_t offset, const cplx *eta, const double *a, double torque,
-                      double *theta, double *acceleration) {
-  const int64_t W = t->width, row = sk * (t->substeps + 1) + offset;
-  double value[2];
+/* (theta, y'') at the sub-points 0..count-1 of a segment (piecewise.py projected), one pass per table row. */
+static void scan(const Tables *t, int64_t sk, int64_t count, const cplx *eta, const double *a, double torque,
+                 double *theta, double *acceleration) {
+  const int64_t W = t->width, points = t->substeps + 1;
   for (int q = 0; q < 2; ++q) {
-    const cplx *decay = t->projected_decay + (row * 2 + q) * W;
-    const double *input = t->projected_input + (row * 2 + q) * 4;
-    double free = 0.0;
-    for (int64_t m = 0; m < W; ++m) free += creal(decay[m] * eta[m]);
-    value[q] = free + (input[0] * a[0] + input[1] * a[1] + input[2] * a[2] + input[3] * a[3])
-               + t->projected_force[row * 2 + q] * torque;
+    double *out = q == 0 ? theta : acceleration;
+    const double *decay = t->scan_decay + (sk * 2 + q) * 2 * W * points;
+    const double *input = t->scan_input + (sk * 2 + q) * 4 * points, *force = t->scan_force + (sk * 2 + q) * points;
+    for (int64_t i = 0; i < count; ++i) out[i] = 0.0;
+    for (int64_t m = 0; m < W; ++m) {
+      const double re = creal(eta[m]), im = cimag(eta[m]), *row_re = decay + 2 * m * points, *row_im = row_re + points;
+      for (int64_t i = 0; i < count; ++i) out[i] += row_re[i] * re + row_im[i] * im;
+    }
+    for (int j = 0; j < 4; ++j)
+      for (int64_t i = 0; i < count; ++i) out[i] += input[j * points + i] * a[j];
+    for (int64_t i = 0; i < count; ++i) out[i] += force[i] * torque;
   }
-  *theta = value[0];
-  *acceleration = value[1];
 }
 
 static void shift_coefficients(double *a, double start) {
   static const double choose[4][4] = {{1, 0, 0, 0}, {1, 1, 0, 0}, {1, 2, 1, 0}, {1, 3, 3, 1}};
+  const double power[4] = {1.0, start, start * start, start * start * start};
   double out[4] = {0.0, 0.0, 0.0, 0.0};
   for (int j = 0; j < 4; ++j)
-    for (int k = 0; k <= j; ++k) out[k] += a[j] * choose[j][k] * pow(start, j - k);
+    for (int k = 0; k <= j; ++k) out[k] += a[j] * choose[j][k] * power[j - k];
   memcpy(a, out, sizeof out);
 }
 
@@ -136,17 +151,17 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     const int kind = region != GAP;
     const int64_t sk = table(s, kind), last = count - start;
     const double torque = torque_of(region, t->moment);
-    double theta_before = 0.0, theta_after = 0.0, theta, y;
+    double theta_before = 0.0, theta_after = 0.0, thetas[MAX_POINTS], ys[MAX_POINTS];
     int64_t exit = -1;
+    scan(t, sk, last + 1, eta, shifted, torque, thetas, ys);
     for (int64_t k = 0; k <= last; ++k) {
-      projected(t, sk, k, eta, shifted, torque, &theta, &y);
-      if (k >= 1 && region_of(theta, t->gap) != region) {
+      if (k >= 1 && region_of(thetas[k], t->gap) != region) {
         exit = k;
-        theta_after = theta;
+        theta_after = thetas[k];
         break;
       }
-      peak = np_max(peak, fabs(y));
-      theta_before = theta;
+      peak = np_max(peak, fabs(ys[k]));
+      theta_before = thetas[k];
     }
     if (exit < 0) { /* no crossing left: the state at the step end */
       states(t, sk, last, eta, shifted, torque, eta_end);
@@ -163,8 +178,8 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
       states(t, sk, offset, eta, shifted, torque, ends[e]);
       rates[e] = 0.0;
       for (int64_t m = 0; m < W; ++m) {
-        slopes[e][m] = (lam[m] * ends[e][m] + b[m] * u + f[m] * torque) * span;
-        rates[e] += creal(slopes[e][m] * theta_row[m]);
+        slopes[e][m] = (cmul(lam[m], ends[e][m]) + b[m] * u + f[m] * torque) * span;
+        rates[e] += real_of_product(slopes[e][m], theta_row[m]);
       }
     }
     double edge = region == GAP ? (theta_after > 0 ? t->gap : -t->gap) : (region == PLUS ? t->gap : -t->gap);
@@ -177,14 +192,14 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     double u_edge = polynomial(shifted, local * delta);
     const cplx *weights = t->acceleration_weights + sk * W;
     double y_edge = 0.0;
-    for (int64_t m = 0; m < W; ++m) y_edge += creal(at_edge[m] * weights[m]);
+    for (int64_t m = 0; m < W; ++m) y_edge += real_of_product(at_edge[m], weights[m]);
     y_edge += t->input_row[s] * u_edge + t->force_row[s] * torque;
     peak = np_max(peak, fabs(y_edge)); /* y'' is continuous across the edge */
     double z[8];
     for (int j = 0; j < 8; ++j) {
       const cplx *row = t->to_state + (sk * 8 + j) * W;
       z[j] = 0.0;
-      for (int64_t m = 0; m < W; ++m) z[j] += creal(row[m] * at_edge[m]);
+      for (int64_t m = 0; m < W; ++m) z[j] += real_of_product(row[m], at_edge[m]);
     }
     z[t->theta] = edge;
     const int new_region = region == GAP ? (edge > 0 ? PLUS : MINUS) : GAP;
@@ -203,8 +218,8 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
       cplx carried = 0.0, integral = 0.0;
       for (int j = 0; j < 8; ++j) carried += row[j] * z[j];
       for (int q = 0; q < 3; ++q)
-        integral += GAUSS_WEIGHTS[q] * (cexp(lam_new[m] * lags[q]) * (b_new[m] * u_nodes[q] + f_new[m] * new_torque));
-      eta[m] = cexp(lam_new[m] * length) * carried + 0.5 * length * integral;
+        integral += GAUSS_WEIGHTS[q] * cmul(cexp(lam_new[m] * lags[q]), b_new[m] * u_nodes[q] + f_new[m] * new_torque);
+      eta[m] = cmul(cexp(lam_new[m] * length), carried) + 0.5 * length * integral;
     }
     region = new_region;
     start += exit;
@@ -267,9 +282,9 @@ int64_t free_play_advance(const Tables *t, int64_t n, int64_t steps, const int64
         double new_theta = 0.0, new_rate = 0.0;
         for (int64_t m = 0; m < W; ++m) {
           cplx forced = gains[4 * m] * a[0] + gains[4 * m + 1] * a[1] + gains[4 * m + 2] * a[2] + gains[4 * m + 3] * a[3];
-          next[m] = pole[m] * state[m] + forced + force[m] * torque;
-          new_theta += creal(theta_row[m] * next[m]);
-          new_rate += creal(rate_row[m] * next[m]);
+          next[m] = cmul(pole[m], state[m]) + forced + force[m] * torque;
+          new_theta += real_of_product(theta_row[m], next[m]);
+          new_rate += real_of_product(rate_row[m], next[m]);
         }
         event[i * steps + k - 1] = 0;
         if (may_leave_row(t, reg, theta, rate, new_theta, new_rate)) {
@@ -282,8 +297,8 @@ int64_t free_play_advance(const Tables *t, int64_t n, int64_t steps, const int64
           rate_row = t->to_state + (nk * 8 + t->theta_dot) * W;
           new_theta = new_rate = 0.0;
           for (int64_t m = 0; m < W; ++m) {
-            new_theta += creal(theta_row[m] * next[m]);
-            new_rate += creal(rate_row[m] * next[m]);
+            new_theta += real_of_product(theta_row[m], next[m]);
+            new_rate += real_of_product(rate_row[m], next[m]);
           }
           event[i * steps + k - 1] = 1;
           if (k - 1 >= counted_from) top = np_max(top, inside);
@@ -297,7 +312,7 @@ int64_t free_play_advance(const Tables *t, int64_t n, int64_t steps, const int64
       double y = 0.0;
       for (int64_t m = 0; m < W; ++m) {
         h_row[m * (steps + 1) + k] = state[m];
-        y += creal(weights[m] * state[m]);
+        y += real_of_product(weights[m], state[m]);
       }
       regions[i * (steps + 1) + k] = (int8_t)reg;
       acceleration[i * (steps + 1) + k] = y + t->input_row[s] * u_row[k] + t->force_row[s] * torque_of(reg, t->moment);

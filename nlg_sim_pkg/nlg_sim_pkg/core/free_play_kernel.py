@@ -45,12 +45,13 @@ TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "
           "force_row", "decay", "input_response", "force_response", "projected_decay", "projected_input",
           "projected_force")
 _REAL = ("input_row", "force_row", "projected_input", "projected_force")
+SCAN_TABLES = ("scan_decay", "scan_input", "scan_force")
 
 
 class _Tables(ctypes.Structure):
     _fields_ = ([(name, ctypes.c_int64) for name in ("speeds", "width", "substeps", "theta", "theta_dot")]
                 + [(name, ctypes.c_double) for name in ("step", "gap", "moment")]
-                + [(name, ctypes.c_void_p) for name in TABLES])
+                + [(name, ctypes.c_void_p) for name in TABLES + SCAN_TABLES])
 
 
 @cache
@@ -96,11 +97,13 @@ class CompiledKernel:
         self.speed_index = np.ascontiguousarray(stepper.speed_index, dtype=np.int64)
         self.arrays = {name: np.ascontiguousarray(getattr(stepper, name), dtype=float if name in _REAL else complex)
                        for name in TABLES}
-        if self.width > 16:
-            raise ValueError(f"free-play kernel: {self.width} modes per region, at most 16")
+        if self.width > 16 or stepper.substeps > 1024:
+            raise ValueError(f"free-play kernel: {self.width} modes per region (at most 16), {stepper.substeps} "
+                             "sub-steps (at most 1024)")
+        self.arrays.update(_scan_tables(stepper))
         self.tables = _Tables(stepper.eigenvalues.shape[0], self.width, stepper.substeps, THETA, THETA_DOT,
                               stepper.step, stepper.gap, stepper.moment,
-                              *(_address(self.arrays[name]) for name in TABLES))
+                              *(_address(self.arrays[name]) for name in TABLES + SCAN_TABLES))
         self.handle = ctypes.addressof(self.tables)
 
     def may_leave(self, region: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -140,6 +143,16 @@ class CompiledKernel:
         _check(failed)
         return (eta, region_out.astype(np.asarray(region).dtype, copy=False), previous, peaks, history, regions,
                 event.view(bool), acceleration)
+
+
+def _scan_tables(stepper: FreePlayStepper) -> dict[str, np.ndarray]:
+    """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*)."""
+    decay = np.moveaxis(stepper.projected_decay, 2, -1)  # (S, 2, 2, W, I+1)
+    parts = np.stack([decay.real, -decay.imag], axis=4)  # Re(d eta) = Re d Re eta - Im d Im eta
+    shape = decay.shape[:3] + (2 * decay.shape[3], decay.shape[4])
+    return {"scan_decay": np.ascontiguousarray(parts.reshape(shape)),
+            "scan_input": np.ascontiguousarray(np.moveaxis(stepper.projected_input, 2, -1)),
+            "scan_force": np.ascontiguousarray(np.moveaxis(stepper.projected_force, 2, -1))}
 
 
 def _check(failed: int) -> None:
