@@ -7,6 +7,14 @@ Side by side in one run, on the same scenario, compared at EQUAL ACCURACY:
           through the top sample (linear), or the largest sample (free play: the region is chosen
           per step, no crossing refinement: a lower bound on the cost of that update in C)
   scipy   solve_ivp(DOP853) runs on a sample of speeds, scaled to the whole sweep
+Issue 16 goals first (--goals-only stops after them), each sweep through the CLI as a user runs it
+(`nlg-analyze sweep ... --json` in a fresh process, start-up included), side by side:
+  free play vs linear    `--model free-play` at most 2x `--model linear` (the exact piecewise
+                         stepping compiled: core/free_play_kernel.py)
+  linear vs ZOH C loop   `--model linear` at most 0.5x a plain C loop of the zero-order-hold update
+                         z <- Phi z + Gamma u_k at 0.1 ms (gcc -O3 -march=native, built here; its
+                         time only: inputs precomputed), whose peak error is printed beside it
+with the load average before and after. Then the equal-accuracy comparison:
 Accuracy is the largest relative peak difference over all 903 runs against a reference run of
 the core at a finer step (exact stepping converges to the model; the core itself is checked
 against DOP853 in tests/unit/test_sweeps.py). Each implementation runs on a ladder of steps,
@@ -16,7 +24,10 @@ issue's 0.1 %. The ratio at the C loop's coarsest step, whatever its accuracy, i
 
 from __future__ import annotations
 
+import argparse
 import ctypes
+import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -74,6 +85,29 @@ double run(int steps, const double *phi, const double *gam, const double *c, dou
   return peak;
 }
 
+/* zero-order hold: u held over the step, z <- Phi z + Gamma u_k; peak as in run() */
+double run_zoh(int steps, const double *phi, const double *gam, const double *c, double d, const double *u) {
+  double z[8] = {0}, zn[8], peak = fabs(d * u[0]), y1 = d * u[0], y2 = 0.0;
+  for (int k = 0; k < steps; ++k) {
+    for (int i = 0; i < 8; ++i) {
+      double s = gam[i] * u[k];
+      for (int j = 0; j < 8; ++j) s += phi[8 * i + j] * z[j];
+      zn[i] = s;
+    }
+    double y = d * u[k + 1];
+    for (int i = 0; i < 8; ++i) { z[i] = zn[i]; y += c[i] * z[i]; }
+    double a0 = fabs(y2), a1 = fabs(y1), a2 = fabs(y);
+    if (k > 0 && a1 >= a0 && a1 >= a2 && a1 >= peak) {
+      double curv = a0 - 2 * a1 + a2, top = a1;
+      if (curv < 0) top = a1 - (a2 - a0) * (a2 - a0) / (8 * curv);
+      if (top > peak) peak = top;
+    }
+    if (a2 > peak) peak = a2;
+    y2 = y1; y1 = y;
+  }
+  return peak;
+}
+
 /* free play: region chosen at each step start from theta (no crossing-time refinement) */
 double run_free_play(int steps, const double *phi, const double *gam, const double *force,
                      const double *c, double d, double fy, double gap, double moment,
@@ -103,11 +137,14 @@ double run_free_play(int steps, const double *phi, const double *gam, const doub
 POINTER = ctypes.POINTER(ctypes.c_double)
 
 
-def build_c_loop(directory: Path) -> ctypes.CDLL:
-    source, library = directory / "loop.c", directory / "loop.so"
+def build_c_loop(directory: Path, flags: tuple[str, ...] = ("-O2",)) -> ctypes.CDLL:
+    name = "loop" + "".join(flags).replace("-", "_").replace("=", "_")
+    source, library = directory / f"{name}.c", directory / f"{name}.so"
     source.write_text(C_SOURCE)
-    subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(source), "-o", str(library), "-lm"], check=True)
+    subprocess.run(["gcc", *flags, "-shared", "-fPIC", str(source), "-o", str(library), "-lm"], check=True)
     lib = ctypes.CDLL(str(library))
+    lib.run_zoh.restype = ctypes.c_double
+    lib.run_zoh.argtypes = [ctypes.c_int, POINTER, POINTER, POINTER, ctypes.c_double, POINTER]
     lib.run.restype = ctypes.c_double
     lib.run.argtypes = [ctypes.c_int, POINTER, POINTER, POINTER, ctypes.c_double, POINTER, POINTER, ctypes.c_double]
     lib.run_free_play.restype = ctypes.c_double
@@ -136,8 +173,9 @@ def c_args(keep: list, *arrays: np.ndarray) -> list:
 
 
 def c_sweep(lib: ctypes.CDLL, ps: parameters.ParameterSet, tables: dict[str, RollMomentGrid], speeds: np.ndarray,
-            h: float, free_play: bool, duration: float = DURATION) -> tuple[float, np.ndarray]:
-    """Time (C loop only) and peaks of the C loop at step h over the whole sweep."""
+            h: float, free_play: bool, duration: float = DURATION, hold: bool = False) -> tuple[float, np.ndarray]:
+    """Time (C loop only) and peaks of the C loop at step h over the whole sweep (hold: the
+    zero-order-hold update, linear)."""
     steps = int(round(duration / h))
     t = np.arange(steps + 1) * h
     peaks = np.zeros((len(RUNWAYS), speeds.size))
@@ -154,6 +192,11 @@ def c_sweep(lib: ctypes.CDLL, ps: parameters.ParameterSet, tables: dict[str, Rol
                 begin = time.perf_counter()
                 peaks[r, s] = lib.run_free_play(steps, *tables_c, parts[0]["d"], parts[0]["fy"], ps.gear.theta_fp,
                                                 ps.gear.K_theta * ps.gear.theta_fp, *inputs, h)
+            elif hold:  # Gamma of a held input: the gain of the Hermite constant term, int_0^h e^{As} ds b
+                tables_c = c_args(keep, parts[0]["phi"], parts[0]["gamma"][:, 0], parts[0]["row"])
+                inputs = c_args(keep, u)
+                begin = time.perf_counter()
+                peaks[r, s] = lib.run_zoh(steps, *tables_c, parts[0]["d"], *inputs)
             else:
                 tables_c = c_args(keep, parts[0]["phi"], parts[0]["gamma"], parts[0]["row"])
                 inputs = c_args(keep, u, du)
@@ -197,7 +240,61 @@ def compare(label: str, core_runs: list[tuple[float, float, float]], c_runs: lis
           f"{c_runs[0][1] / core[1]:.2f}")
 
 
+ZOH_STEP = 1e-4  # the issue's C loop step
+CLI_LINEAR_GOAL, CLI_FREE_PLAY_GOAL = 0.5, 2.0  # linear / ZOH C loop, free play / linear (issue 16)
+
+
+def load() -> str:
+    return "load average " + "/".join(f"{x:.2f}" for x in os.getloadavg()) + f" ({os.cpu_count()} cores)"
+
+
+def cli_sweep(model: str) -> tuple[float, np.ndarray]:
+    """Wall time and peaks (R, S) of `nlg-analyze sweep` on the bench's scenario, a fresh process."""
+    command = [str(Path(sys.executable).with_name("nlg-analyze")), "sweep", "--runways", ",".join(RUNWAYS),
+               "--seed", "1", "--speeds-kmh-range", f"{SPEEDS_KMH[0]:g},{SPEEDS_KMH[-1]:g},{SPEEDS_KMH.size}",
+               "--duration", f"{DURATION:g}", "--model", model, "--json"]
+    begin = time.perf_counter()
+    result = subprocess.run(command, capture_output=True, text=True, check=True)
+    elapsed = time.perf_counter() - begin
+    return elapsed, np.array(json.loads(result.stdout)["peak_lateral_acceleration_mps2"], dtype=float)
+
+
+def goals(ps: parameters.ParameterSet, runways: dict[str, RunwayRealisation], tables: dict[str, RollMomentGrid],
+          speeds: np.ndarray, rounds: int) -> None:
+    """Issue 16: free play vs linear and linear vs the ZOH C loop, each sweep through the CLI."""
+    model = GearModel(ps.gear)
+    reference = linear_peak_sweep(model, speeds, runways, DURATION, step=LINEAR_STEPS[-1] / 4).peak_lateral_acceleration
+    with tempfile.TemporaryDirectory() as tmp:
+        native = build_c_loop(Path(tmp), ("-O3", "-march=native"))
+        print(f"  goals: {rounds} round(s) of linear CLI, free-play CLI, ZOH C loop; {load()} before")
+        times: dict[str, list[float]] = {"linear": [], "free-play": [], "C": []}
+        for _ in range(rounds):
+            for name in ("linear", "free-play"):
+                elapsed, peaks = cli_sweep(name)
+                times[name].append(elapsed)
+                if name == "linear":
+                    print(f"  linear CLI {elapsed:6.2f} s, peak error {error(peaks, reference):.1e}")
+                else:
+                    print(f"  free-play CLI {elapsed:6.2f} s, {np.count_nonzero(~np.isfinite(peaks))} runs diverged")
+            elapsed, peaks = c_sweep(native, ps, tables, speeds, ZOH_STEP, free_play=False, hold=True)
+            times["C"].append(elapsed)
+            print(f"  ZOH C loop (-O3 -march=native) at {ZOH_STEP:g} s {elapsed:6.2f} s (loop only), "
+                  f"peak error {error(peaks, reference):.1e}")
+    best = {k: min(v) for k, v in times.items()}
+    print(f"  goal free play / linear (CLI, best of {rounds}): {best['free-play'] / best['linear']:.2f} "
+          f"(goal <= {CLI_FREE_PLAY_GOAL:g})")
+    print(f"  goal linear CLI / ZOH C loop (best of {rounds}): {best['linear'] / best['C']:.2f} "
+          f"(goal <= {CLI_LINEAR_GOAL:g})")
+    start = time.perf_counter()
+    subprocess.run([str(Path(sys.executable).with_name("nlg-analyze")), "--help"], capture_output=True, check=True)
+    print(f"  CLI start-up (nlg-analyze --help): {time.perf_counter() - start:.2f} s; {load()} after")
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--goals-only", action="store_true", help="stop after the issue-16 goals")
+    parser.add_argument("--rounds", type=int, default=1, help="rounds of the goal runs (best of them is taken)")
+    options = parser.parse_args()
     ps = parameters.load(config_file("baseline.yaml"))
     model = GearModel(ps.gear)
     runways = {n: RunwayRealisation.from_seed(psd_for_class(n, ps.runway.omega_o), ps.runway.S_y, seed=1) for n in RUNWAYS}
@@ -207,6 +304,9 @@ def main() -> None:
     print(f"bench_sweep: {len(RUNWAYS)} runways x {speeds.size} speeds x {DURATION:g} s, core step {STEP:g} s, "
           f"{systems * steps:.3g} system-steps")
     tables = {n: RollMomentGrid.build(r, speeds.max() * DURATION, ps.gear.K_alpha) for n, r in runways.items()}
+    goals(ps, runways, tables, speeds, options.rounds)
+    if options.goals_only:
+        return
 
     # --- linear ---------------------------------------------------------------------------
     reference = linear_peak_sweep(model, speeds, runways, DURATION, step=LINEAR_STEPS[-1] / 4).peak_lateral_acceleration
