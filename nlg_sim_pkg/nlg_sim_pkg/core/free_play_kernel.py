@@ -29,15 +29,12 @@ from __future__ import annotations
 import ctypes
 import importlib
 import os
+from collections.abc import Mapping
 from functools import cache
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .gear_model import THETA, THETA_DOT
-
-if TYPE_CHECKING:
-    from .piecewise import FreePlayStepper
 
 ENVIRONMENT = "NLG_FREE_PLAY_KERNEL"
 KERNELS = ("numpy", "compiled")
@@ -89,20 +86,21 @@ def _address(array: np.ndarray) -> int:
 
 
 class CompiledKernel:
-    """The C loops on one stepper's tables (contiguous copies kept alive here)."""
+    """The C loops on one FreePlayStepper's tables (named as its fields: TABLES; contiguous copies
+    kept alive here), its speed_index, step h [s], gap theta_fp [rad] and moment K_theta theta_fp [N m]."""
 
-    def __init__(self, stepper: FreePlayStepper) -> None:
+    def __init__(self, tables: Mapping[str, np.ndarray], speed_index: np.ndarray, step: float, gap: float,
+                 moment: float) -> None:
         self.lib = library()
-        self.width = stepper.eigenvalues.shape[-1]
-        self.speed_index = np.ascontiguousarray(stepper.speed_index, dtype=np.int64)
-        self.arrays = {name: np.ascontiguousarray(getattr(stepper, name), dtype=float if name in _REAL else complex)
+        speeds, _, points, self.width = tables["decay"].shape
+        self.speed_index = np.ascontiguousarray(speed_index, dtype=np.int64)
+        self.arrays = {name: np.ascontiguousarray(tables[name], dtype=float if name in _REAL else complex)
                        for name in TABLES}
-        if self.width > 16 or stepper.substeps > 1024:
-            raise ValueError(f"free-play kernel: {self.width} modes per region (at most 16), {stepper.substeps} "
+        if self.width > 16 or points > 1025:
+            raise ValueError(f"free-play kernel: {self.width} modes per region (at most 16), {points - 1} "
                              "sub-steps (at most 1024)")
-        self.arrays.update(_scan_tables(stepper))
-        self.tables = _Tables(stepper.eigenvalues.shape[0], self.width, stepper.substeps, THETA, THETA_DOT,
-                              stepper.step, stepper.gap, stepper.moment,
+        self.arrays.update(_scan_tables(self.arrays))
+        self.tables = _Tables(speeds, self.width, points - 1, THETA, THETA_DOT, step, gap, moment,
                               *(_address(self.arrays[name]) for name in TABLES + SCAN_TABLES))
         self.handle = ctypes.addressof(self.tables)
 
@@ -145,14 +143,14 @@ class CompiledKernel:
                 event.view(bool), acceleration)
 
 
-def _scan_tables(stepper: FreePlayStepper) -> dict[str, np.ndarray]:
+def _scan_tables(tables: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*)."""
-    decay = np.moveaxis(stepper.projected_decay, 2, -1)  # (S, 2, 2, W, I+1)
+    decay = np.moveaxis(tables["projected_decay"], 2, -1)  # (S, 2, 2, W, I+1)
     parts = np.stack([decay.real, -decay.imag], axis=4)  # Re(d eta) = Re d Re eta - Im d Im eta
     shape = decay.shape[:3] + (2 * decay.shape[3], decay.shape[4])
     return {"scan_decay": np.ascontiguousarray(parts.reshape(shape)),
-            "scan_input": np.ascontiguousarray(np.moveaxis(stepper.projected_input, 2, -1)),
-            "scan_force": np.ascontiguousarray(np.moveaxis(stepper.projected_force, 2, -1))}
+            "scan_input": np.ascontiguousarray(np.moveaxis(tables["projected_input"], 2, -1)),
+            "scan_force": np.ascontiguousarray(np.moveaxis(tables["projected_force"], 2, -1))}
 
 
 def _check(failed: int) -> None:

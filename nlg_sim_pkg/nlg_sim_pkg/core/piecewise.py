@@ -143,7 +143,11 @@ class FreePlayStepper:
                    decay=decay, input_response=input_response, force_response=force_response,
                    projected_decay=decay[:, :, :, None, :] * rows_tq[:, :, None, :, :],
                    projected_input=projected_input, projected_force=projected_force)
-        return replace(stepper, compiled=free_play_kernel.CompiledKernel(stepper)) if kernel == "compiled" else stepper
+        if kernel == "numpy":
+            return stepper
+        tables = {name: getattr(stepper, name) for name in free_play_kernel.TABLES}
+        return replace(stepper, compiled=free_play_kernel.CompiledKernel(tables, stepper.speed_index, step, stepper.gap,
+                                                                         stepper.moment))
 
     # ------------------------------------------------------------------------------------
     @property
