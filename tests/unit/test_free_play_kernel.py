@@ -63,7 +63,7 @@ def test_compiled_and_numpy_advance_agree_over_many_region_changes(gear: GearPar
     z[:, THETA] = 2 * gear.theta_fp
     region = reference.region(z[:, THETA])
     eta = reference.modal(z, rows, region)
-    previous = reference._angles(eta, rows, region)
+    previous = reference.angles(eta, rows, region)
     coefficients = hermite_coefficients(u, du, STEP)
     out = {k: s.advance(eta, region, previous, coefficients, u, steps // 2, np.zeros(rows.size))
            for k, s in steppers.items()}

@@ -328,19 +328,19 @@ class FreePlayStepper:
                 a = coefficients[:, :, k - 1]
                 pole, gains, force, _ = self.step_tables(rows, region)
                 new = pole * eta + np.einsum("bmj,bj->bm", gains, a) + force * self.torque(region)[:, None]
-                changed = np.flatnonzero(self.may_leave(region, previous, self._angles(new, rows, region)))
+                changed = np.flatnonzero(self.may_leave(region, previous, self.angles(new, rows, region)))
                 if changed.size:
                     new[changed], region[changed], inside = self.resolve(changed, region[changed], eta[changed],
                                                                          a[changed])
                     event[changed, k - 1] = True
                     if k - 1 >= counted_from:
                         peaks[changed] = np.maximum(peaks[changed], inside)
-                eta, previous = new, self._angles(new, rows, region)
+                eta, previous = new, self.angles(new, rows, region)
             history[:, :, k], regions[:, k] = eta, region
             acceleration[:, k] = self.acceleration(eta, rows, region, u[:, k])
         return eta, region, previous, peaks, history, regions, event, acceleration
 
-    def _angles(self, eta: np.ndarray, rows: np.ndarray, region: np.ndarray) -> np.ndarray:
+    def angles(self, eta: np.ndarray, rows: np.ndarray, region: np.ndarray) -> np.ndarray:
         """(theta, theta') (n, 2) of modal states in `region`."""
         return (self.step_tables(rows, region)[3] * eta[:, None, :]).real.sum(axis=-1)
 
