@@ -28,10 +28,12 @@ import argparse
 import ctypes
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -173,9 +175,10 @@ def c_args(keep: list, *arrays: np.ndarray) -> list:
 
 
 def c_sweep(lib: ctypes.CDLL, ps: parameters.ParameterSet, tables: dict[str, RollMomentGrid], speeds: np.ndarray,
-            h: float, free_play: bool, duration: float = DURATION, hold: bool = False) -> tuple[float, np.ndarray]:
-    """Time (C loop only) and peaks of the C loop at step h over the whole sweep (hold: the
-    zero-order-hold update, linear)."""
+            h: float, free_play: bool, duration: float = DURATION, hold: bool = False,
+            clock: Callable[[], float] = time.perf_counter) -> tuple[float, np.ndarray]:
+    """Time (C loop only, by `clock`) and peaks of the C loop at step h over the whole sweep (hold:
+    the zero-order-hold update, linear)."""
     steps = int(round(duration / h))
     t = np.arange(steps + 1) * h
     peaks = np.zeros((len(RUNWAYS), speeds.size))
@@ -189,20 +192,20 @@ def c_sweep(lib: ctypes.CDLL, ps: parameters.ParameterSet, tables: dict[str, Rol
             if free_play:
                 tables_c = c_args(keep, *(np.stack([p[k] for p in parts]) for k in ("phi", "gamma", "force", "row")))
                 inputs = c_args(keep, u, du)
-                begin = time.perf_counter()
+                begin = clock()
                 peaks[r, s] = lib.run_free_play(steps, *tables_c, parts[0]["d"], parts[0]["fy"], ps.gear.theta_fp,
                                                 ps.gear.K_theta * ps.gear.theta_fp, *inputs, h)
             elif hold:  # Gamma of a held input: the gain of the Hermite constant term, int_0^h e^{As} ds b
                 tables_c = c_args(keep, parts[0]["phi"], parts[0]["gamma"][:, 0], parts[0]["row"])
                 inputs = c_args(keep, u)
-                begin = time.perf_counter()
+                begin = clock()
                 peaks[r, s] = lib.run_zoh(steps, *tables_c, parts[0]["d"], *inputs)
             else:
                 tables_c = c_args(keep, parts[0]["phi"], parts[0]["gamma"], parts[0]["row"])
                 inputs = c_args(keep, u, du)
-                begin = time.perf_counter()
+                begin = clock()
                 peaks[r, s] = lib.run(steps, *tables_c, parts[0]["d"], *inputs, h)
-            elapsed += time.perf_counter() - begin
+            elapsed += clock() - begin
     return elapsed, peaks
 
 
@@ -248,15 +251,20 @@ def load() -> str:
     return "load average " + "/".join(f"{x:.2f}" for x in os.getloadavg()) + f" ({os.cpu_count()} cores)"
 
 
-def cli_sweep(model: str) -> tuple[float, np.ndarray]:
-    """Wall time and peaks (R, S) of `nlg-analyze sweep` on the bench's scenario, a fresh process."""
+def children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def cli_sweep(model: str) -> tuple[float, float, np.ndarray]:
+    """Wall time, CPU time and peaks (R, S) of `nlg-analyze sweep` on the bench's scenario, a fresh process."""
     command = [str(Path(sys.executable).with_name("nlg-analyze")), "sweep", "--runways", ",".join(RUNWAYS),
                "--seed", "1", "--speeds-kmh-range", f"{SPEEDS_KMH[0]:g},{SPEEDS_KMH[-1]:g},{SPEEDS_KMH.size}",
                "--duration", f"{DURATION:g}", "--model", model, "--json"]
-    begin = time.perf_counter()
+    begin, cpu = time.perf_counter(), children_cpu()
     result = subprocess.run(command, capture_output=True, text=True, check=True)
-    elapsed = time.perf_counter() - begin
-    return elapsed, np.array(json.loads(result.stdout)["peak_lateral_acceleration_mps2"], dtype=float)
+    elapsed, cpu = time.perf_counter() - begin, children_cpu() - cpu
+    return elapsed, cpu, np.array(json.loads(result.stdout)["peak_lateral_acceleration_mps2"], dtype=float)
 
 
 def goals(ps: parameters.ParameterSet, runways: dict[str, RunwayRealisation], tables: dict[str, RollMomentGrid],
@@ -267,27 +275,28 @@ def goals(ps: parameters.ParameterSet, runways: dict[str, RunwayRealisation], ta
     with tempfile.TemporaryDirectory() as tmp:
         native = build_c_loop(Path(tmp), ("-O3", "-march=native"))
         print(f"  goals: {rounds} round(s) of linear CLI, free-play CLI, ZOH C loop; {load()} before")
-        times: dict[str, list[float]] = {"linear": [], "free-play": [], "C": []}
+        times: dict[str, list[tuple[float, float]]] = {"linear": [], "free-play": [], "C": []}  # (wall, CPU) s
         for _ in range(rounds):
             for name in ("linear", "free-play"):
-                elapsed, peaks = cli_sweep(name)
-                times[name].append(elapsed)
-                if name == "linear":
-                    print(f"  linear CLI {elapsed:6.2f} s, peak error {error(peaks, reference):.1e}")
-                else:
-                    print(f"  free-play CLI {elapsed:6.2f} s, {np.count_nonzero(~np.isfinite(peaks))} runs diverged")
+                elapsed, cpu, peaks = cli_sweep(name)
+                times[name].append((elapsed, cpu))
+                what = (f"peak error {error(peaks, reference):.1e}" if name == "linear"
+                        else f"{np.count_nonzero(~np.isfinite(peaks))} runs diverged")
+                print(f"  {name} CLI {elapsed:6.2f} s wall, {cpu:6.2f} s CPU, {what}")
             elapsed, peaks = c_sweep(native, ps, tables, speeds, ZOH_STEP, free_play=False, hold=True)
-            times["C"].append(elapsed)
-            print(f"  ZOH C loop (-O3 -march=native) at {ZOH_STEP:g} s {elapsed:6.2f} s (loop only), "
-                  f"peak error {error(peaks, reference):.1e}")
-    best = {k: min(v) for k, v in times.items()}
-    print(f"  goal free play / linear (CLI, best of {rounds}): {best['free-play'] / best['linear']:.2f} "
-          f"(goal <= {CLI_FREE_PLAY_GOAL:g})")
-    print(f"  goal linear CLI / ZOH C loop (best of {rounds}): {best['linear'] / best['C']:.2f} "
-          f"(goal <= {CLI_LINEAR_GOAL:g})")
-    start = time.perf_counter()
+            cpu, _ = c_sweep(native, ps, tables, speeds, ZOH_STEP, free_play=False, hold=True, clock=time.process_time)
+            times["C"].append((elapsed, cpu))
+            print(f"  ZOH C loop (-O3 -march=native) at {ZOH_STEP:g} s {elapsed:6.2f} s wall, {cpu:6.2f} s CPU "
+                  f"(loop only), peak error {error(peaks, reference):.1e}")
+    for index, clock in ((0, "wall"), (1, "CPU")):  # CPU time: the robust figure on a shared machine
+        best = {k: min(run[index] for run in v) for k, v in times.items()}
+        print(f"  goal free play / linear (CLI, {clock}, best of {rounds}): {best['free-play'] / best['linear']:.2f} "
+              f"(goal <= {CLI_FREE_PLAY_GOAL:g}); linear CLI / ZOH C loop: {best['linear'] / best['C']:.2f} "
+              f"(goal <= {CLI_LINEAR_GOAL:g})")
+    start, cpu = time.perf_counter(), children_cpu()
     subprocess.run([str(Path(sys.executable).with_name("nlg-analyze")), "--help"], capture_output=True, check=True)
-    print(f"  CLI start-up (nlg-analyze --help): {time.perf_counter() - start:.2f} s; {load()} after")
+    print(f"  CLI start-up (nlg-analyze --help): {time.perf_counter() - start:.2f} s wall, {children_cpu() - cpu:.2f} s "
+          f"CPU; {load()} after")
 
 
 def main() -> None:
