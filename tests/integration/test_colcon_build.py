@@ -72,3 +72,16 @@ def test_every_console_script_is_installed_and_runs_help(workspace):
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode == 0, f'{exe} --help: rc={proc.returncode}\n{proc.stderr[-2000:]}'
         assert proc.stdout.strip(), f'{exe} --help printed nothing'
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_colcon_compiles_the_free_play_kernel(workspace):
+    # nlg_sim_pkg/setup.py's C extension (core/free_play_kernel.py): built by colcon as by pip
+    install, _ = workspace
+    probe = subprocess.run(
+        [sys.executable, '-c', 'import ctypes; from nlg_sim_pkg.core import _free_play_kernel as k; '
+         'ctypes.CDLL(k.__file__).free_play_advance; print(k.__file__)'],
+        env=install_env(install), capture_output=True, text=True, timeout=60)
+    assert probe.returncode == 0, probe.stderr
+    assert probe.stdout.strip().startswith(str(install)), probe.stdout
