@@ -79,3 +79,6 @@ def test_compiled_and_numpy_advance_agree_over_many_region_changes(gear: GearPar
     np.testing.assert_allclose(peaks_c, peaks_n, rtol=1e-10)
     assert np.count_nonzero(peaks_n) > rows.size // 2  # region changes after steps // 2 raised the peaks
     np.testing.assert_allclose(previous_c, previous_n, rtol=1e-9, atol=1e-12 * np.max(np.abs(previous_n)))
+    again = steppers["compiled"].advance(eta, region, previous, coefficients, u, steps // 2, np.zeros(rows.size),
+                                         out=out["compiled"])
+    assert again[4] is history_c and np.array_equal(again[5], regions_n)  # the arrays reused, refilled

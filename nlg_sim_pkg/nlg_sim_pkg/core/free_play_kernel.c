@@ -79,23 +79,21 @@ static void states(const Tables *t, int64_t sk, int64_t offset, const cplx *eta,
   }
 }
 
-/* (theta, y'') at the sub-points 0..count-1 of a segment (piecewise.py projected), one pass per table row. */
-static void scan(const Tables *t, int64_t sk, int64_t count, const cplx *eta, const double *a, double torque,
-                 double *theta, double *acceleration) {
+/* Row q (0: theta, 1: y'') of the projected values at the sub-points 0..count-1 of a segment
+ * (piecewise.py projected), one vectorised pass per table row. */
+static void scan(const Tables *t, int64_t sk, int q, int64_t count, const cplx *eta, const double *a, double torque,
+                 double *out) {
   const int64_t W = t->width, points = t->substeps + 1;
-  for (int q = 0; q < 2; ++q) {
-    double *out = q == 0 ? theta : acceleration;
-    const double *decay = t->scan_decay + (sk * 2 + q) * 2 * W * points;
-    const double *input = t->scan_input + (sk * 2 + q) * 4 * points, *force = t->scan_force + (sk * 2 + q) * points;
-    for (int64_t i = 0; i < count; ++i) out[i] = 0.0;
-    for (int64_t m = 0; m < W; ++m) {
-      const double re = creal(eta[m]), im = cimag(eta[m]), *row_re = decay + 2 * m * points, *row_im = row_re + points;
-      for (int64_t i = 0; i < count; ++i) out[i] += row_re[i] * re + row_im[i] * im;
-    }
-    for (int j = 0; j < 4; ++j)
-      for (int64_t i = 0; i < count; ++i) out[i] += input[j * points + i] * a[j];
-    for (int64_t i = 0; i < count; ++i) out[i] += force[i] * torque;
+  const double *decay = t->scan_decay + (sk * 2 + q) * 2 * W * points;
+  const double *input = t->scan_input + (sk * 2 + q) * 4 * points, *force = t->scan_force + (sk * 2 + q) * points;
+  for (int64_t i = 0; i < count; ++i) out[i] = 0.0;
+  for (int64_t m = 0; m < W; ++m) {
+    const double re = creal(eta[m]), im = cimag(eta[m]), *row_re = decay + 2 * m * points, *row_im = row_re + points;
+    for (int64_t i = 0; i < count; ++i) out[i] += row_re[i] * re + row_im[i] * im;
   }
+  for (int j = 0; j < 4; ++j)
+    for (int64_t i = 0; i < count; ++i) out[i] += input[j * points + i] * a[j];
+  for (int64_t i = 0; i < count; ++i) out[i] += force[i] * torque;
 }
 
 static void shift_coefficients(double *a, double start) {
@@ -153,16 +151,13 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     const double torque = torque_of(region, t->moment);
     double theta_before = 0.0, theta_after = 0.0, thetas[MAX_POINTS], ys[MAX_POINTS];
     int64_t exit = -1;
-    scan(t, sk, last + 1, eta, shifted, torque, thetas, ys);
-    for (int64_t k = 0; k <= last; ++k) {
-      if (k >= 1 && region_of(thetas[k], t->gap) != region) {
-        exit = k;
-        theta_after = thetas[k];
-        break;
-      }
-      peak = np_max(peak, fabs(ys[k]));
-      theta_before = thetas[k];
-    }
+    scan(t, sk, 0, last + 1, eta, shifted, torque, thetas);
+    for (int64_t k = 1; k <= last && exit < 0; ++k)
+      if (region_of(thetas[k], t->gap) != region) exit = k;
+    const int64_t inside = exit < 0 ? last + 1 : exit; /* the sub-points before the exit */
+    scan(t, sk, 1, inside, eta, shifted, torque, ys); /* y'' only where it counts */
+    for (int64_t k = 0; k < inside; ++k) peak = np_max(peak, fabs(ys[k]));
+    if (exit > 0) theta_before = thetas[exit - 1], theta_after = thetas[exit];
     if (exit < 0) { /* no crossing left: the state at the step end */
       states(t, sk, last, eta, shifted, torque, eta_end);
       *region_end = region;
@@ -207,19 +202,19 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     const double new_torque = torque_of(new_region, t->moment);
     const cplx *lam_new = t->eigenvalues + nk * W, *b_new = t->input_modal + nk * W, *f_new = t->force_modal + nk * W;
     /* carry the new region's state from the crossing to sub-point `exit` (3-point Gauss-Legendre) */
-    double length = (1.0 - frac) * span, u_nodes[3], lags[3];
-    for (int q = 0; q < 3; ++q) {
-      double node = local + (1.0 - frac) * (1.0 + GAUSS_NODES[q]) / 2.0;
-      u_nodes[q] = polynomial(shifted, node * delta);
-      lags[q] = ((double)exit - node) * span;
-    }
+    double length = (1.0 - frac) * span, u_nodes[3];
+    for (int q = 0; q < 3; ++q) u_nodes[q] = polynomial(shifted, (local + (1.0 - frac) * (1.0 + GAUSS_NODES[q]) / 2.0) * delta);
     for (int64_t m = 0; m < W; ++m) {
       const cplx *row = t->to_modal + (nk * W + m) * 8;
       cplx carried = 0.0, integral = 0.0;
+      /* the lags are length (1 - g_q) / 2: e^{lam lag} from e^{lam length / 2} and e^{lam length sqrt(0.6) / 2}
+       * (two exponentials, not four; equal to rounding) */
+      const cplx half = cexp(lam_new[m] * (0.5 * length)), spread = cexp(lam_new[m] * (0.5 * length * GAUSS_NODES[2]));
+      const cplx decays[3] = {cmul(half, spread), half, half / spread};
       for (int j = 0; j < 8; ++j) carried += row[j] * z[j];
       for (int q = 0; q < 3; ++q)
-        integral += GAUSS_WEIGHTS[q] * cmul(cexp(lam_new[m] * lags[q]), b_new[m] * u_nodes[q] + f_new[m] * new_torque);
-      eta[m] = cmul(cexp(lam_new[m] * length), carried) + 0.5 * length * integral;
+        integral += GAUSS_WEIGHTS[q] * cmul(decays[q], b_new[m] * u_nodes[q] + f_new[m] * new_torque);
+      eta[m] = cmul(cmul(half, half), carried) + 0.5 * length * integral;
     }
     region = new_region;
     start += exit;

@@ -124,23 +124,34 @@ class CompiledKernel:
         return eta_out, region_out.astype(np.asarray(region).dtype, copy=False), peak
 
     def advance(self, eta: np.ndarray, region: np.ndarray, previous: np.ndarray, coefficients: np.ndarray,
-                u: np.ndarray, counted_from: int, peaks: np.ndarray) -> tuple[np.ndarray, ...]:
+                u: np.ndarray, counted_from: int, peaks: np.ndarray, out: tuple[np.ndarray, ...] | None = None
+                ) -> tuple[np.ndarray, ...]:
         count, steps = eta.shape[0], coefficients.shape[2]
         eta = np.array(eta, dtype=complex, order="C")
         region_out = np.array(region, dtype=np.int64)
         previous, peaks = (np.array(x, dtype=float, order="C") for x in (previous, peaks))
         coefficients, u = (np.ascontiguousarray(x, dtype=float) for x in (coefficients, u))
-        history = np.empty((count, self.width, steps + 1), complex)
-        regions = np.empty((count, steps + 1), dtype=np.int8)
-        event = np.empty((count, steps), dtype=np.uint8)
-        acceleration = np.empty((count, steps + 1))
+        history, regions, event, acceleration = per_sample_outputs(count, self.width, steps, out)
         speed = self.speed_index[:count]
         failed = self.lib.free_play_advance(
             self.handle, count, steps, *map(_address, (speed, eta, region_out, previous, coefficients, u)),
             counted_from, *map(_address, (peaks, history, regions, event, acceleration)))
         _check(failed)
-        return (eta, region_out.astype(np.asarray(region).dtype, copy=False), previous, peaks, history, regions,
-                event.view(bool), acceleration)
+        return (eta, region_out.astype(np.asarray(region).dtype, copy=False), previous, peaks, history, regions, event,
+                acceleration)
+
+
+def per_sample_outputs(count: int, width: int, steps: int, out: tuple[np.ndarray, ...] | None = None
+                       ) -> tuple[np.ndarray, ...]:
+    """history (B, W, K+1) complex, regions (B, K+1) int8, event (B, K) bool, acceleration (B, K+1)
+    of an advance: the last four arrays of `out` (a previous advance's result) when their shapes fit, so
+    a sweep's chunks reuse their memory (fresh pages of a 36-MB history cost a third of the kernel's time)."""
+    shapes = ((count, width, steps + 1), (count, steps + 1), (count, steps), (count, steps + 1))
+    types = (complex, np.int8, bool, float)
+    if out is not None and all(a.shape == s and a.dtype == t and a.flags.c_contiguous
+                               for a, s, t in zip(out[-4:], shapes, types)):
+        return tuple(out[-4:])
+    return tuple(np.empty(s, dtype=t) for s, t in zip(shapes, types))
 
 
 def _scan_tables(tables: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -305,7 +305,8 @@ class FreePlayStepper:
         return eta, region, peak
 
     def advance(self, eta: np.ndarray, region: np.ndarray, previous: np.ndarray, coefficients: np.ndarray,
-                u: np.ndarray, counted_from: int, peaks: np.ndarray) -> tuple[np.ndarray, ...]:
+                u: np.ndarray, counted_from: int, peaks: np.ndarray, out: tuple[np.ndarray, ...] | None = None
+                ) -> tuple[np.ndarray, ...]:
         """K exact steps of every row 0..B-1: the stepping loop of a sweep in one call.
 
         eta (B, W), region (B,), previous (B, 2) = (theta, theta') at the first sample;
@@ -314,15 +315,14 @@ class FreePlayStepper:
         Returns (eta, region, previous, peaks) at the last sample and, per sample, the modal states
         history (B, W, K+1), regions (B, K+1) int8, event (B, K) (the step changed region) and y''
         acceleration (B, K+1). A step that may leave its region (may_leave) is resolved exactly.
+        out: a previous advance's result, whose per-sample arrays are reused (overwritten) if they fit.
         """
         if self.compiled is not None:
-            return self.compiled.advance(eta, region, previous, coefficients, u, counted_from, peaks)
+            return self.compiled.advance(eta, region, previous, coefficients, u, counted_from, peaks, out)
         rows, steps = np.arange(eta.shape[0]), coefficients.shape[2]
         eta, region, previous, peaks = eta.copy(), region.copy(), previous.copy(), peaks.copy()
-        history = np.empty((rows.size, eta.shape[1], steps + 1), complex)
-        regions = np.empty((rows.size, steps + 1), dtype=np.int8)
-        event = np.zeros((rows.size, steps), dtype=bool)
-        acceleration = np.empty((rows.size, steps + 1))
+        history, regions, event, acceleration = free_play_kernel.per_sample_outputs(rows.size, eta.shape[1], steps, out)
+        event[:] = False
         for k in range(steps + 1):
             if k > 0:
                 a = coefficients[:, :, k - 1]
