@@ -1,9 +1,10 @@
 /* Compiled exact piecewise stepping of the free-play model: the loops of piecewise.py's
  * FreePlayStepper (may_leave, resolve, advance) one row at a time, on the stepper's tables.
  *
- * The numpy methods of piecewise.py are the reference; this file performs the same arithmetic
- * in the same order per row (differences are rounding: einsum's summation order), see
- * free_play_kernel.py for why it is C and how it is built and loaded.
+ * The numpy methods of piecewise.py are the reference; this file evaluates the same formulas per
+ * row, with sums in another order and the Gauss-Legendre exponentials as products of two (the
+ * differences are rounding, tests/unit/test_free_play_kernel.py); see free_play_kernel.py for why
+ * it is C and how it is built and loaded.
  *
  * Layout: every table is C-contiguous as FreePlayStepper holds it; complex tables are
  * double complex (numpy complex128). S speeds, 2 kinds (0 gap, 1 contact), I + 1 sub-points,

@@ -1,20 +1,21 @@
 """The compiled kernel of the exact free-play stepping (free_play_kernel.c), loaded with ctypes.
 
 piecewise.FreePlayStepper keeps its numpy methods as the reference; with the kernel built, its
-may_leave, resolve and advance run these C loops instead (one row at a time, the same arithmetic
-in the same order; results agree to rounding, tests/unit/test_free_play_kernel.py).
+may_leave, resolve and advance run these C loops instead (one row at a time, the same formulas;
+sums in another order: results agree to rounding, tests/unit/test_free_play_kernel.py).
 NLG_FREE_PLAY_KERNEL selects: "numpy" the reference, "compiled" the kernel (an error if it is not
 built), unset: the kernel if built, else numpy.
 
 Why a C extension and not numba (issue 16):
-* start-up: a user runs `nlg-analyze sweep` as a fresh process. numba compiles the kernel on the
-  first call of every process (seconds for a kernel of this size, beside a 2-7 s sweep) unless
+* start-up: a user runs `nlg-analyze sweep` as a fresh process. numba compiles a kernel at its
+  first call in every process (for a kernel of this size, seconds: not measured here) unless
   cache=True, whose cache goes next to the source (__pycache__) or, where that is read-only as in
-  an installed package, into a per-user directory it must write at first use. A C library is
+  an installed package, into a per-user directory it must be able to write. A C library is
   compiled once, at install, and loads in well under a millisecond.
-* dependencies: numba pins llvmlite and an upper bound of numpy; a numpy upgrade (numpy is pinned
-  for ROS) can leave numba refusing to import. The C file needs only the compiler and Python.h,
-  which `make setup` already requires for nlg_msgs.
+* dependencies: numba bounds numpy from above (numba 0.63.1 requires numpy < 2.4 and refuses our
+  pinned 2.4.6 at import; 0.64.0 allows < 2.5, with llvmlite 0.46), so every numpy upgrade (numpy
+  is pinned for ROS) waits for a numba release, and it adds a 56-MB llvmlite wheel. The C file needs
+  only the compiler and Python.h, which `make setup` already requires for nlg_msgs.
 * ROS 2: colcon builds an ament_python package through its setup.py, so the Extension there is
   compiled by `colcon build` (and by `pip install`, editable or not) with no extra step, and on a
   machine without a compiler the package still works on the numpy path.

@@ -23,7 +23,7 @@ acceleration inside a step for the peak refinement.
 
 The methods here are the numpy reference. With the C kernel built (free_play_kernel.py: why C,
 how it is built and selected), may_leave, resolve and advance run it instead, row by row with the
-same arithmetic; build(kernel="numpy") or NLG_FREE_PLAY_KERNEL=numpy keeps the reference.
+same formulas (to rounding); build(kernel="numpy") or NLG_FREE_PLAY_KERNEL=numpy keeps the reference.
 """
 
 from __future__ import annotations
