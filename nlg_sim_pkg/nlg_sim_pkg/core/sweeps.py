@@ -264,41 +264,22 @@ def free_play_peak_sweep(
     z[:, THETA] = initial_yaw
     region = stepper.region(z[:, THETA])
     eta = stepper.modal(z, rows, region)
-    current = _RowTables(stepper, rows, region)
-    previous = (current.angle_rows * eta[:, None, :]).real.sum(axis=-1)  # theta, theta' at the step start
+    previous = stepper.angles(eta, rows, region)  # theta, theta' at the step start
     first_counted = max(int(round(settle_fraction * steps)), settling.first_counted(step))
     diverged = np.zeros(count, dtype=bool)
     peaks = np.zeros(count)
     bounds = np.array([STATE_BOUNDS[k] for k in ("y", "theta", "alpha", "Delta", "psi")])
+    out = None  # the previous chunk's advance: its per-sample arrays are reused
     for start in range(0, steps, chunk_steps):
         stop = min(start + chunk_steps, steps)
         t = np.arange(start, stop + 1) * step
         u, du = settling.fade(t, *_roll_inputs(tables, names, speeds, t))
         coefficients = hermite_coefficients(u, du, step)  # (B, 4, K)
         span = stop - start
-        history = np.empty((count, eta.shape[1], span + 1), complex)
-        regions = np.empty((count, span + 1), dtype=np.int8)
-        event = np.zeros((count, span), dtype=bool)
-        acceleration = np.empty((count, span + 1))
-        history[:, :, 0], regions[:, 0] = eta, region
-        acceleration[:, 0] = current.acceleration(eta, u[:, 0])
-        for k in range(span):
-            a = coefficients[:, :, k]
-            new = current.pole * eta + np.einsum("bmj,bj->bm", current.gains, a) + current.kick
-            angles = (current.angle_rows * new[:, None, :]).real.sum(axis=-1)  # (B, 2): theta, theta'
-            changed = np.flatnonzero(stepper.may_leave(region, previous, angles))
-            if changed.size:
-                end, end_region, inside = stepper.resolve(changed, region[changed], eta[changed], a[changed])
-                new[changed] = end
-                region[changed] = end_region
-                current.update(changed, end_region)
-                angles[changed] = (current.angle_rows[changed] * end[:, None, :]).real.sum(axis=-1)
-                event[changed, k] = True
-                if start + k >= first_counted:
-                    peaks[changed] = np.maximum(peaks[changed], inside)
-            eta, previous = new, angles
-            history[:, :, k + 1], regions[:, k + 1] = eta, region
-            acceleration[:, k + 1] = current.acceleration(eta, u[:, k + 1])
+        # every step of the chunk in one call (the compiled kernel, or its numpy reference): exact in
+        # each region, the region changes located inside the step, event peaks after first_counted
+        out = stepper.advance(eta, region, previous, coefficients, u, first_counted - start, peaks, out)
+        eta, region, previous, peaks, history, regions, event, acceleration = out
         first = max(first_counted - start, 0)
         if first <= span:
             magnitude = np.abs(acceleration[:, first:])
@@ -311,7 +292,6 @@ def free_play_peak_sweep(
             diverged |= escaped
             bad = np.flatnonzero(escaped)
             eta[bad], region[bad] = 0.0, GAP
-            current.update(bad, region[bad])
             previous[bad] = 0.0
         if progress is not None:
             progress(stop / steps)
@@ -320,31 +300,6 @@ def free_play_peak_sweep(
     return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
                      unloaded_fraction=np.full(shape, np.nan), duration=steps * step, step=step,
                      diverged=diverged.reshape(shape), settling=settling)
-
-
-class _RowTables:
-    """The full-step tables of every row for the region it is in (re-gathered when it changes)."""
-
-    def __init__(self, stepper: FreePlayStepper, rows: np.ndarray, region: np.ndarray) -> None:
-        self.stepper = stepper
-        s = stepper.speed_index[rows]
-        self.input_row, self.force_row = stepper.input_row[s], stepper.force_row[s]
-        self.pole, self.gains, self.kick, self.angle_rows, self.weights, self.torque = self._gather(rows, region)
-
-    def _gather(self, rows: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, ...]:
-        st = self.stepper
-        s, kind = st.speed_index[rows], (region != GAP).astype(int)
-        pole, gains, force, angle_rows = st.step_tables(rows, region)
-        torque = st.torque(region)
-        return pole, gains, force * torque[:, None], angle_rows, st.acceleration_weights[s, kind], torque
-
-    def update(self, rows: np.ndarray, region: np.ndarray) -> None:
-        for target, value in zip((self.pole, self.gains, self.kick, self.angle_rows, self.weights, self.torque),
-                                 self._gather(rows, region)):
-            target[rows] = value
-
-    def acceleration(self, eta: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return (self.weights * eta).real.sum(axis=1) + self.input_row * u + self.force_row * self.torque
 
 
 def _refine_free_play(stepper: FreePlayStepper, peaks: np.ndarray, magnitude: np.ndarray, first: int,
