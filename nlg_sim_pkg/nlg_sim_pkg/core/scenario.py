@@ -15,7 +15,7 @@ import numpy as np
 from .gear_model import GearModel
 from .integrators import NewmarkParameters
 from .runway import RunwayProfile, SpeedRamp, excitation
-from .simulation import GearSimulator, SimulationDiverged, StepInputs
+from .simulation import GearSimulator, Integrator, SimulationDiverged, StepInputs
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,8 @@ class Scenario:
     # t of the first step (a multiple of dt): the run covers [start_time, start_time + duration] of
     # the ramp, steps k0..k0+n with t_k = k dt (as the lockstep nodes after ~/reset_to stamp them)
     start_time: float = 0.0
-    scheme: NewmarkParameters = field(default_factory=NewmarkParameters)
+    scheme: NewmarkParameters = field(default_factory=NewmarkParameters)  # of integrator newmark
+    integrator: Integrator = Integrator.EXACT  # the stepper (simulation.py): as the gear_dynamics node's default
     # True: N' = N - F_zex in the stiffness (Eq. 25 as printed). False: N' = N; F_zex and the
     # wheel-unloaded flag are still computed and reported (docs/runway.md: Eq. 4 with the rigid
     # nose-load assumption unloads the wheel often, so a user may want the roll excitation alone).
@@ -105,7 +106,7 @@ def run(scenario: Scenario) -> ScenarioResult:
         return StepInputs(speed=float(inputs["speed"][k]), roll_moment=float(inputs["roll_moment"][k]),
                           vertical_force=vertical)
 
-    sim = GearSimulator(scenario.model, scenario.dt, scenario.scheme)
+    sim = GearSimulator(scenario.model, scenario.dt, scenario.scheme, integrator=scenario.integrator)
     sim.reset(scenario.initial_state, step_inputs(0), start_step=scenario.start_step)
     out = {name: np.zeros(n, dtype=bool if name in ("wheel_unloaded", "free_play_contact") else float)
            for name in SERIES}

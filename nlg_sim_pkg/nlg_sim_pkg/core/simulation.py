@@ -5,7 +5,15 @@ per physics tick with the latest excitation and steering torque, and :func:`simu
 analysis) calls it in a loop with the runway sampled at the same instants — so the live and
 offline runs give the same numbers.
 
-Inputs are the values at the END of the step (t_{n+1}), as the implicit scheme needs them.
+Inputs are the values at the END of the step (t_{n+1}). Two steppers (``integrator``):
+
+* ``exact`` (default): core/exact_stepper.py, the exact response to inputs held over the step.
+  The hold: speed, roll moment and vertical force are held at the MEAN of the step's two end
+  samples (the previous step's inputs and these; second-order accurate for smooth inputs, no
+  half-step lead or lag), the steering torque at the value given for the step (a controller's
+  command answering the state at t_n is applied over [t_n, t_{n+1}], a zero-order hold).
+* ``newmark``: the paper's Newmark-beta (core/integrators.py), equations enforced at t_{n+1}
+  with the end values.
 The simulator refuses to go on from a state that has left the model's domain: non-finite, or
 past a physical bound (:data:`STATE_BOUNDS`); :meth:`step` then raises
 :class:`SimulationDiverged` and keeps the last good sample, and :meth:`reset` starts over.
@@ -15,9 +23,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
+from .exact_stepper import ExactStepper
 from .gear_model import N_STATES, GearModel, Torsion
 from .integrators import NewmarkParameters, NewmarkStepper
 
@@ -25,6 +35,11 @@ from .integrators import NewmarkParameters, NewmarkStepper
 # run is declared diverged: 0.3 m strut deflection, 0.5 rad (29 deg) yaw/roll/twist, 0.3 m tyre.
 STATE_BOUNDS = {"y": 0.3, "theta": 0.5, "alpha": 0.5, "Delta": 0.3, "psi": 0.5}
 _BOUND_VALUES = tuple(STATE_BOUNDS.values())  # of x = state[0:5], in order
+
+
+class Integrator(str, Enum):
+    EXACT = "exact"  # exact response to the held inputs (exact_stepper.py)
+    NEWMARK = "newmark"  # the paper's scheme (integrators.py)
 
 
 class SimulationDiverged(RuntimeError):
@@ -73,7 +88,7 @@ class GearSample:
 
 
 class GearSimulator:
-    """Fixed-step simulator of one gear model (Newmark-beta, the paper's scheme)."""
+    """Fixed-step simulator of one gear model (exact stepping, or the paper's Newmark-beta)."""
 
     def __init__(
         self,
@@ -82,10 +97,14 @@ class GearSimulator:
         scheme: NewmarkParameters | None = None,
         initial_state: np.ndarray | None = None,
         initial_inputs: StepInputs | None = None,
+        integrator: Integrator | str = Integrator.EXACT,
     ) -> None:
         self.model = model
         self.dt = float(dt)
-        self._stepper = NewmarkStepper(model, dt, scheme)
+        self.integrator = Integrator(integrator)
+        self._exact = self.integrator is Integrator.EXACT
+        self._stepper: ExactStepper | NewmarkStepper = (
+            ExactStepper(model, dt) if self._exact else NewmarkStepper(model, dt, scheme))
         self._static_load = model.params.N
         self.reset(initial_state, initial_inputs)
 
@@ -110,6 +129,7 @@ class GearSimulator:
         v = np.concatenate([z0[3:6], rate[6:8]])
         qdd = rate[3:6]
         self._stepper.start(x, v, qdd)
+        self._inputs = inputs  # the previous step's end inputs (the exact stepper holds the mean)
         self.diverged: str | None = None
         self.sample = self._make_sample(start_step * self.dt, int(start_step), inputs)
         return self.sample
@@ -126,7 +146,13 @@ class GearSimulator:
         previous = self.sample
         load = self._static_load - inputs.vertical_force
         saved = self._stepper.state
-        self._stepper.step(inputs.speed, load, inputs.roll_moment, inputs.steering_torque)
+        if self._exact:
+            before = self._inputs
+            held = (0.5 * (before.speed + inputs.speed), self._static_load - 0.5 * (before.vertical_force
+                    + inputs.vertical_force), 0.5 * (before.roll_moment + inputs.roll_moment), inputs.steering_torque)
+            self._stepper.step(held, (inputs.speed, load, inputs.roll_moment, inputs.steering_torque))
+        else:
+            self._stepper.step(inputs.speed, load, inputs.roll_moment, inputs.steering_torque)
         n = previous.step + 1
         time = n * self.dt
         reason = self._divergence(time)
@@ -134,6 +160,7 @@ class GearSimulator:
             self._stepper.state = saved
             self.diverged = reason
             raise SimulationDiverged(reason)
+        self._inputs = inputs
         self.sample = self._make_sample(time, n, inputs)
         return self.sample
 
