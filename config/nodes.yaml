@@ -34,7 +34,8 @@ gear_dynamics:
     torsion: linear       # linear | free-play
     wheels: dual          # dual | single
     dt: 0.001             # [s]     fixed physics step
-    publish_every: 10     # [steps] per /gear/state message (10 at dt 1 ms: 100 Hz)
+    integrator: exact     # exact (response to inputs held over each step) | newmark (the paper's scheme)
+    publish_every: 1      # [steps] per /gear/state message (1 at dt 1 ms: 1 kHz; 10 (100 Hz) aliases the ~80 Hz torsion mode)
     clock_mode: realtime  # realtime | fast | lockstep (owns /clock; see docs/nodes.md "lockstep")
     clock_every: 1        # [states] fast, lockstep: /clock after every clock_every-th published state (and on excitation waits)
     controller_in_loop: false  # lockstep: wait for the torque answering each published state

@@ -120,7 +120,7 @@ def test_bad_parameter_files_exit_2_with_one_line(analyze, tmp_path: Path, chang
 def test_simulate_writes_csv_npz_and_png_and_reports_validity(analyze, tmp_path: Path) -> None:
     npz, csv, png = tmp_path / "run.npz", tmp_path / "run.csv", tmp_path / "run.png"
     args = ["simulate", "--ramp", "50,120,50", "--runway", "rough-correlated", "--model", "free-play",
-            "--duration", "0.5", "--dt", "5e-4", "--json"]
+            "--duration", "0.5", "--dt", "5e-4", "--settle-s", "0", "--json"]
     result = analyze(*args, "--out", str(npz), "--png", str(png))
     assert result.code == 0, result.err
     summary = result.json()
@@ -141,8 +141,8 @@ def test_simulate_writes_csv_npz_and_png_and_reports_validity(analyze, tmp_path:
 def test_simulate_prints_its_summary_as_text_too(analyze) -> None:
     # without --json, the summary is printed line by line (simulate's peak is one number, not a
     # sweep's table of runways by speed)
-    text = analyze("simulate", "--speed-kmh", "100", "--duration", "0.05")
-    data = analyze("simulate", "--speed-kmh", "100", "--duration", "0.05", "--json")
+    text = analyze("simulate", "--speed-kmh", "100", "--duration", "0.05", "--settle-s", "0")
+    data = analyze("simulate", "--speed-kmh", "100", "--duration", "0.05", "--settle-s", "0", "--json")
     assert text.code == 0 and data.code == 0, text.err + data.err
     peak = data.json()["peak_lateral_acceleration_mps2"]
     assert f"peak_lateral_acceleration_mps2: {peak}" in text.out.splitlines()

@@ -20,7 +20,7 @@ def forced(t: float) -> StepInputs:
 
 
 def run(model: GearModel, dt: float, duration: float, z0: np.ndarray, inputs=forced) -> np.ndarray:
-    sim = GearSimulator(model, dt, initial_state=z0, initial_inputs=inputs(0.0))
+    sim = GearSimulator(model, dt, initial_state=z0, initial_inputs=inputs(0.0), integrator="newmark")
     n = int(round(duration / dt))
     states = np.empty((n + 1, 8))
     states[0] = sim.sample.state_vector()
@@ -164,7 +164,8 @@ def test_stepper_equals_the_textbook_newmark_step_with_changing_speed_and_load(g
     dt = 1e-3 if torsion is not Torsion.IN_GAP else 2e-4  # the in-gap gear is unstable: keep it short
     z0 = np.zeros(8)
     z0[1] = 3e-3
-    sim = GearSimulator(model, dt, scheme=scheme, initial_state=z0, initial_inputs=StepInputs(speed=20.0))
+    sim = GearSimulator(model, dt, scheme=scheme, initial_state=z0, initial_inputs=StepInputs(speed=20.0),
+                        integrator="newmark")
     crossings, engaged = 0, bool(sim.sample.free_play_contact)
     for k in range(1, 801):
         inputs = StepInputs(speed=20.0 + 0.05 * k, roll_moment=float(rng.normal(0, 200)),

@@ -68,7 +68,7 @@ def test_linear_sweep_peaks_within_0p1_percent_of_reference_and_1ms_newmark_is_n
     reference = reference_solution(model, t, inputs, np.zeros(8), rtol=1e-10, atol=1e-13)
     peak = refined_peak(reference.rate[None, :, 3])[0]
     assert sweep.peak_lateral_acceleration[0, 0] == pytest.approx(peak, rel=1e-3)
-    sim = GearSimulator(model, 1e-3, initial_inputs=inputs(0.0))
+    sim = GearSimulator(model, 1e-3, initial_inputs=inputs(0.0), integrator="newmark")
     coarse = max(abs(sim.step(inputs(k * 1e-3)).lateral_acceleration) for k in range(1, int(DURATION / 1e-3) + 1))
     assert abs(coarse / peak - 1) > 0.01  # why the sweeps step finer: 1 ms is far too coarse
 

@@ -57,6 +57,13 @@ class ExactStepper:
         # the systems: (in-gap, linear) for free play, the model itself otherwise
         self._kinds = kinds_of(model) if self._free_play else (model, model)
         self._gap, self._moment = p.theta_fp, p.K_theta * p.theta_fp
+        # A(V, N') = A_0 + V A_V + N' A_N exactly (the eliminated tyre rows' and the mass's inverses are
+        # constant, K is affine in V and N'): the end-of-step rates need no elimination per step
+        self._affine = []
+        for kind in self._kinds:
+            base = kind.first_order(0.0, 0.0)
+            self._affine.append((base.state_matrix, kind.first_order(1.0, 0.0).state_matrix - base.state_matrix,
+                                 kind.first_order(0.0, 1.0).state_matrix - base.state_matrix, base.force_matrix))
         self._cache: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         self.region = GAP if self._free_play else PLUS
         self.start(np.zeros(5), np.zeros(5), np.zeros(3))
@@ -115,10 +122,10 @@ class ExactStepper:
     def _finish(self, z: np.ndarray, end: tuple[float, float, float, float]) -> None:
         """The new state with the rates (tyre Delta', psi') and accelerations q'' at t_{n+1} from the end inputs."""
         speed, load, roll, torque = end
-        system = self._kinds[1 if self.region != GAP else 0].first_order(speed, load)
+        a0, av, an, e = self._affine[1 if self.region != GAP else 0]
         forcing = np.zeros(_N_FORCES)
         forcing[_YAW], forcing[2] = torque, -roll
-        rate = system.state_matrix @ z + system.force_matrix @ self._region_forcing(forcing, self.region)
+        rate = (a0 + speed * av + load * an) @ z + e @ self._region_forcing(forcing, self.region)
         state = np.concatenate([z[0:3], z[6:8], z[3:6], rate[6:8], rate[3:6]])
         state.flags.writeable = False
         self.state = state

@@ -106,7 +106,7 @@ class GearDynamicsNode(Node):
         self.z0 = self.initial_state  # of the current run (~/reset_to sets another)
         self.start_step = 0  # of the current run
         self.run_id = 0  # +1 at every reset (GearState.run_id)
-        self.sim = GearSimulator(self.model, self.dt, initial_state=self.z0)
+        self.sim = GearSimulator(self.model, self.dt, initial_state=self.z0, integrator=self.params["integrator"])
         # the inputs held between steps (validated, timed out: nodes/gear/input_latches.py)
         self.excitation_in: ExcitationLatch[RunwayExcitation] = ExcitationLatch()
         self.torque_in = TorqueLatch()

@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from ..core import parameters
 from ..core.describing_function import limit_cycle
 from ..core.fold_curve import fold_curves
 from ..core.free_play_regions import in_gap
-from ..core.gear_model import GearModel, Torsion, WheelConfiguration
+from ..core.gear_model import N_STATES, THETA, GearModel, Torsion, WheelConfiguration
 from ..core.hopf_curve import hopf_curves
 from ..core.lco_branch import lco_branches
 from ..core.parameter_axis import ParameterAxis
@@ -31,7 +32,9 @@ from ..core.runway_source import is_class_name, runway_from_source
 from ..core.sampled_track import EXTENSIONS
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
+from ..core.simulation import Integrator
 from ..core.stability import critical_speeds, eigenvalues
+from ..core.static_start import static_state
 from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
 from . import cli_types, plots, runway_report
 from .lco_summary import branch_summary, describing_curve
@@ -187,8 +190,26 @@ def _ramp(args: argparse.Namespace) -> SpeedRamp:
 def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
     ps = _load(args)
     model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
+    if args.out and Path(args.out).suffix not in (".csv", ".npz"):
+        raise UsageError(f"--out must end in .csv or .npz, got {Path(args.out).name}")
     scenario = Scenario(model, _ramp(args), duration=args.duration, dt=args.dt, runway=_runway(args, ps),
-                        nose_load=ps.runway.N_ng, vertical_coupling=not args.no_vertical_coupling)
+                        nose_load=ps.runway.N_ng, vertical_coupling=not args.no_vertical_coupling,
+                        integrator=Integrator(args.integrator))
+    if not args.settle_s < args.duration:
+        raise UsageError(f"--settle-s {args.settle_s:g} s must be shorter than --duration {args.duration:g} s "
+                         "(the peak is taken after the settling window; --settle-s 0: over the whole run)")
+    start = "rest"
+    z0 = np.zeros(N_STATES)
+    if not args.from_rest:  # the static state of the inputs at t0 (core/static_start.py): no start-up jolt
+        first = {k: float(v[0]) for k, v in scenario.inputs().items()}
+        load = ps.gear.N - first["vertical_force"] if scenario.vertical_coupling else ps.gear.N
+        static = static_state(model, first["speed"], load, first["roll_moment"])
+        if static is not None:
+            z0, start = static, "static"
+        else:
+            start = "rest (no unique static state: speed 0 at t0)"
+    z0[THETA] += args.initial_yaw_angle
+    scenario = replace(scenario, initial_state=z0)
     result = run_scenario(scenario)
     series = result.series
     if args.out:
@@ -203,19 +224,30 @@ def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
             raise UsageError(f"--out must end in .csv or .npz, got {out.name}")
     if args.png:
         plots.time_histories(series, Path(args.png), f"{args.model}, {args.runway}, seed {args.seed}")
+    settled = series["time"] >= series["time"][0] + args.settle_s - 0.5 * args.dt
     return {
         "model": args.model,
         "runway": args.runway,
         "seed": args.seed,
         "dt_s": args.dt,
+        "integrator": args.integrator,
+        "start": start,
+        "initial_yaw_angle_rad": args.initial_yaw_angle,
+        "settle_s": args.settle_s,
         "steps": int(series["time"].size - 1),
         "completed": result.completed,
         "diverged": result.diverged,
-        "peak_lateral_acceleration_mps2": result.peak_lateral_acceleration(),
-        "peak_hub_lateral_acceleration_mps2": float(np.max(np.abs(series["hub_lateral_acceleration"]))),
+        # after the settling window (none left if the run diverged before it: nan)
+        "peak_lateral_acceleration_mps2": _peak(series["lateral_acceleration"], settled),
+        "peak_hub_lateral_acceleration_mps2": _peak(series["hub_lateral_acceleration"], settled),
+        "peak_whole_run_lateral_acceleration_mps2": result.peak_lateral_acceleration(),
         "wheel_unloaded_steps": result.unloaded_steps,
         "first_wheel_unloaded_s": result.first_unloaded_time,
     }
+
+
+def _peak(values: np.ndarray, counted: np.ndarray) -> float:
+    return float(np.max(np.abs(values[counted]))) if counted.any() else float("nan")
 
 
 def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
@@ -394,7 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-folds", action="store_true",
                    help="free play: only the onset curve (the fold curves cost three lco-branch runs to seed)")
     p.add_argument("--png", help="the map")
-    p = add("simulate", cmd_simulate, "one time-domain run (Newmark-beta) at a speed or along a ramp")
+    p = add("simulate", cmd_simulate, "one time-domain run (exact stepping, or Newmark-beta) at a speed or along a ramp")
     speed = p.add_mutually_exclusive_group(required=True)
     speed.add_argument("--speed-kmh", type=cli_types.finite, help="constant speed")
     speed.add_argument("--ramp", type=cli_types.ramp_spec, help="START_KMH,END_KMH,RATE_MPS2[,HOLD_S]")
@@ -402,6 +434,16 @@ def build_parser() -> argparse.ArgumentParser:
     _runway_args(p)
     p.add_argument("--duration", type=cli_types.positive, default=15.0, help="s")
     p.add_argument("--dt", type=cli_types.positive, default=1e-4, help="fixed step, s")
+    p.add_argument("--integrator", choices=[i.value for i in Integrator], default=Integrator.EXACT.value,
+                   help="exact: the exact response to the inputs held over each step (the gear_dynamics node's "
+                        "default); newmark: the paper's Newmark-beta")
+    p.add_argument("--initial-yaw-angle", type=cli_types.finite, default=0.0,
+                   help="rad, added to theta of the start state (a disturbance, as the node's initial_yaw_angle)")
+    p.add_argument("--from-rest", action="store_true",
+                   help="start from rest (the old behaviour: the runway's roll moment is a step at t = 0); default: "
+                        "the gear's static state under the inputs at t = 0")
+    p.add_argument("--settle-s", type=cli_types.non_negative, default=1.0,
+                   help="s at the start excluded from the reported peaks (the start transient; 0: whole run)")
     p.add_argument("--no-vertical-coupling", action="store_true",
                    help="keep N' = N in the stiffness (F_zex still reported, Eq. 4 validity still flagged)")
     p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")

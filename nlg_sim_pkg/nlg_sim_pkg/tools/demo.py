@@ -64,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", choices=("realtime", "fast", "lockstep"), default="realtime")
     p.add_argument("--dt", type=float, default=0.001, help="physics step [s]")
     p.add_argument("--publish-every", type=int, default=None,
-                   help="physics steps per GearState (default 10; 1 with --damper: the damper acts on every step)")
+                   help="physics steps per GearState (default 1: every step, no aliasing of the torsion mode)")
     p.add_argument("--damper", type=float, default=None, metavar="GAIN",
                    help="also run shimmy_damper with this gain [N m s/rad] (in lockstep: in the loop)")
     p.add_argument("--record", default="auto", metavar="DIR",
@@ -246,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     log_dir.mkdir(parents=True, exist_ok=True)
 
     if args.publish_every is None:
-        args.publish_every = 1 if args.damper is not None else 10
+        args.publish_every = 1  # a state every step: 10 (100 Hz) aliased the 74-79 Hz torsion peak to 15-25 Hz
     sim_time = args.clock != "realtime"
     lockstep = args.clock == "lockstep"
     recorder = None if args.record == "no" else _recorder()

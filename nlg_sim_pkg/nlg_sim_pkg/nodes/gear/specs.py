@@ -10,7 +10,14 @@ SPECS = (
     Spec("torsion", "linear", "strut torsion law", choices=("linear", "free-play")),
     Spec("wheels", "dual", "wheel configuration", choices=("dual", "single")),
     Spec(GEAR_DT_PARAMETER, 0.001, "fixed physics step", "s", 1e-5, 0.01),
-    Spec("publish_every", 10, "physics steps per published GearState", "steps", 1, 100000),
+    Spec("integrator", "exact", "stepper: exact (the exact response to the inputs held over each step, "
+         "core/exact_stepper.py) or newmark (the paper's Newmark-beta, second order in dt)",
+         choices=("exact", "newmark")),
+    # 1: a state every step (1 kHz at dt 1 ms). The torsion mode's response peaks at 74-79 Hz (90-150 km/h):
+    # a state every 10 steps (100 Hz, the old default) showed it as a false 15-25 Hz peak (no filter is applied
+    # before the decimation: a larger publish_every aliases what lies above half its rate)
+    Spec("publish_every", 1, "physics steps per published GearState (no low-pass filter before the decimation: "
+         "keep 1 / (dt publish_every) above twice the highest frequency of interest, ~160 Hz)", "steps", 1, 100000),
     Spec("clock_every", 1, "fast, lockstep: /clock after every clock_every-th published state (and whenever "
          "the node waits for an excitation); each /clock costs every use_sim_time node a callback", "states",
          1, 1000),
