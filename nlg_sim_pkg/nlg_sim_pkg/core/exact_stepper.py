@@ -34,7 +34,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import expm, matrix_balance
 
 from .free_play_regions import GAP, MINUS, PLUS, kinds_of
 from .gear_model import N_STATES, THETA, THETA_DOT, GearModel, Torsion
@@ -43,6 +43,7 @@ CACHE_SIZE = 256  # held (V, N', region kind) entries kept; cleared when full (a
 MAX_CROSSINGS = 16  # region changes in one step; more means h is far too large for the free-play motion
 _N_FORCES = 5
 _YAW = 1  # row of the yaw (strut torsion) generalised force
+_DRIVEN = [1, 2]  # the forces that are ever non-zero: yaw (steering, free play) and roll (M_alpha_ex)
 
 
 class ExactStepper:
@@ -60,10 +61,19 @@ class ExactStepper:
         # A(V, N') = A_0 + V A_V + N' A_N exactly (the eliminated tyre rows' and the mass's inverses are
         # constant, K is affine in V and N'): the end-of-step rates need no elimination per step
         self._affine = []
+        # the exponential of [[A h, E h], [0, 0]] after a diagonal similarity by powers of 2 (exact: no rounding)
+        # that balances it: the roll row's K_alpha / I_alpha ~ 1.7e6 1/s^2 makes |A h|_1 ~ 1700 at h = 1 ms (nine
+        # squarings in the Pade scaling), balanced it is ~2 (none): a quarter of the cost, no accuracy lost
+        self._balance = []
         for kind in self._kinds:
             base = kind.first_order(0.0, 0.0)
             self._affine.append((base.state_matrix, kind.first_order(1.0, 0.0).state_matrix - base.state_matrix,
                                  kind.first_order(0.0, 1.0).state_matrix - base.state_matrix, base.force_matrix))
+            typical = kind.first_order(30.0, p.N)
+            block = np.zeros((N_STATES + len(_DRIVEN),) * 2)
+            block[:N_STATES, :N_STATES], block[:N_STATES, N_STATES:] = typical.state_matrix, typical.force_matrix[:, _DRIVEN]
+            scale = matrix_balance(block * self.dt, permute=False, separate=True)[1][0]
+            self._balance.append(scale)
         self._cache: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         self.region = GAP if self._free_play else PLUS
         self.start(np.zeros(5), np.zeros(5), np.zeros(3))
@@ -150,12 +160,15 @@ class ExactStepper:
         key = (speed, load, kind)
         if full and key in self._cache:
             return self._cache[key]
-        system = self._kinds[kind].first_order(speed, load)
-        a, e = system.state_matrix, system.force_matrix
-        block = np.zeros((N_STATES + _N_FORCES, N_STATES + _N_FORCES))
-        block[:N_STATES, :N_STATES], block[:N_STATES, N_STATES:] = a, e
-        exponential = expm(block * span)
-        entry = (exponential[:N_STATES, :N_STATES], exponential[:N_STATES, N_STATES:], a, e)
+        a0, av, an, e = self._affine[kind]
+        a = a0 + speed * av + load * an
+        scale = self._balance[kind]
+        block = np.zeros((N_STATES + len(_DRIVEN),) * 2)
+        block[:N_STATES, :N_STATES], block[:N_STATES, N_STATES:] = a, e[:, _DRIVEN]
+        exponential = expm(block * (span / scale[:, None] * scale[None, :])) * (scale[:, None] / scale[None, :])
+        gamma = np.zeros((N_STATES, _N_FORCES))
+        gamma[:, _DRIVEN] = exponential[:N_STATES, N_STATES:]
+        entry = (exponential[:N_STATES, :N_STATES], gamma, a, e)
         if full:
             if len(self._cache) >= CACHE_SIZE:
                 self._cache.clear()
@@ -175,10 +188,13 @@ class ExactStepper:
             (((self._gap, -1.0, GAP),) if region == PLUS else ((-self._gap, 1.0, GAP),))
         # distance to an edge, positive inside the region: sign * (edge - theta)
 
+        scale = np.append(self._balance[0 if region == GAP else 1][:N_STATES], 1.0)  # balanced as in _matrices
+
         def flow(s: float) -> np.ndarray:
             block = np.zeros((N_STATES + 1, N_STATES + 1))
             block[:N_STATES, :N_STATES], block[:N_STATES, N_STATES] = a, c
-            return (expm(block * s)[:N_STATES] @ np.append(z0, 1.0)) if s > 0 else z0
+            exponential = expm(block * (s / scale[:, None] * scale[None, :])) * (scale[:, None] / scale[None, :])
+            return (exponential[:N_STATES] @ np.append(z0, 1.0)) if s > 0 else z0
 
         best: tuple[float, float, int] | None = None  # (time, edge, new region)
         for edge, sign, target in edges:
