@@ -17,12 +17,14 @@ import yaml
 from scipy.optimize import brentq
 
 from ..core import parameters
+from ..core.decay_rate import fitted_rate
 from ..core.gear_model import Equations, GearModel, Torsion
 from ..core.lco_branch import lco_branches
 from ..core.parameters import GearParameters, ParameterSet
 from ..core.runway import RunwayRealisation, SpeedRamp, psd_for_class
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
+from ..core.single_calibration import single_parameter_calibrations
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
 from . import plots
@@ -79,11 +81,20 @@ def free_response(gear: GearParameters, speed_kmh: float, duration: float, dt: f
 
 
 def growth_rate(series: dict[str, np.ndarray]) -> float:
-    """Envelope growth [1/s] of y between the first and the last quarter of the run."""
-    t, y = series["time"], np.abs(series["y"])
-    quarter = t[-1] / 4
-    early, late = y[t < quarter].max(), y[t > 3 * quarter].max()
-    return math.log(late / early) / (t[-1] - quarter)
+    """Exponential rate [1/s] of y fitted over the last two thirds of the run (core/decay_rate.py: 4-12 s of
+    the 12-s runs), once the faster modes have died out: Re(lambda) of the least-damped mode."""
+    t = series["time"]
+    return fitted_rate(t, series["y"], t[0] + (t[-1] - t[0]) / 3, t[-1])
+
+
+def in_gap_damping_for_onset(gear: GearParameters, target_kmh: float = 60.0) -> float:
+    """C_Sh [N m s/rad] that puts the in-gap system's onset (the free-play cycles' birth) at target_kmh."""
+
+    def miss(c_sh: float) -> float:
+        found = onsets_kmh(GearModel(gear.with_changes(C_Sh=c_sh), torsion=Torsion.IN_GAP), grid_step=0.5)
+        return (found[0][0] if found else 600.0) - target_kmh
+
+    return brentq(miss, 0.0, 100.0, xtol=1e-4)
 
 
 def limit_cycles(gear: GearParameters, speeds_kmh: np.ndarray, duration: float) -> dict[str, Any]:
@@ -107,6 +118,7 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
     preset = baseline_file.parent / "calibrated-vcr280.yaml"
     write_calibrated_preset(baseline_file, c1, preset)
     calibrated = parameters.load(preset).gear
+    singles = [c for c in single_parameter_calibrations(gear, TARGET_VCR_KMH) if c.hits]
     claims.append(Claim(
         "V_Cr of the linear model", "280 km/h",
         ("stable to 600 km/h (scalar Eqs 14-24); the printed Eq. 25 with its slips: "
@@ -114,34 +126,41 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
          + f"; calibrated preset: {TARGET_VCR_KMH:g} km/h at {calibrated_frequency:.1f} Hz"),
         "not reproduced from Table 1" if not scalar else f"differs ({scalar[0][0]:.1f} km/h)",
         (f"No plausible value of the omitted parameters destabilises the corrected equations (docs/parameters.md). "
-         f"Only the tyre lag C1 raised from {gear.C1:g} s to {c1:.4g} s ({c1 / gear.C1:.0f}x, "
-         f"config/calibrated-vcr280.yaml) or K_theta cut to < 8 % gives a crossing; the printed matrix's slips give "
-         f"one at another speed."),
+         f"Every single-parameter change (x 1/1000 to x 1000, core/single_calibration.py) that puts the first "
+         f"onset at {TARGET_VCR_KMH:g} km/h: "
+         + ", ".join(f"{c.parameter} x {c.multiplier:.3g} ({c.onset_kmh:.1f} km/h, {c.frequency_hz:.1f} Hz)"
+                     for c in singles)
+         + f"; the preset uses C1 ({gear.C1:g} s to {c1:.4g} s, config/calibrated-vcr280.yaml). The printed "
+         "matrix's slips give an onset at another speed."),
     ))
 
     # 2. Fig. 12
-    duration = 0.5 if quick else 4.0
+    duration = 3.0 if quick else 12.0
     series = {}
     rates = {}
     for label, g in (("Table 1", gear), ("calibrated", calibrated)):
         for v in (270.0, 288.0):
-            s = free_response(g, v, duration, 1e-4)
+            s = free_response(g, v, duration, 1e-3)
             series[(label, v)] = s
             rates[(label, v)] = (growth_rate(s), float(eigenvalues(GearModel(g), v * KMH).real.max()))
     plots.fig12(series, img / "repro_fig12.png")
     claims.append(Claim(
         "Fig. 12: decays at 270 km/h, grows at 288 km/h", "decay / growth",
-        "; ".join(f"{label}: {v:g} km/h envelope {rates[(label, v)][0]:+.1f} 1/s (max Re λ {rates[(label, v)][1]:+.1f})"
+        "; ".join(f"{label}: {v:g} km/h fitted rate {rates[(label, v)][0]:+.3f} 1/s (max Re λ {rates[(label, v)][1]:+.3f})"
                   for label in ("Table 1", "calibrated") for v in (270.0, 288.0)),
         ("reproduced only by the calibrated preset" if rates[("calibrated", 270.0)][1] < 0 < rates[("calibrated", 288.0)][1]
          else "not reproduced"),
+        f"Rates: the least-squares line through the log of the crests of y over {duration / 3:g}-{duration:g} s of "
+        "a free response from 1 mrad of yaw (core/decay_rate.py; it equals Re λ, tests/unit/test_decay_rate.py). "
         "With Table 1 both speeds are subcritical (all modes damped). The calibrated preset crosses at 280 km/h by "
-        f"construction, but its growth at 288 km/h is slow ({rates[('calibrated', 288.0)][1]:+.2f} 1/s), far from "
+        f"construction, but its growth at 288 km/h is slow ({rates[('calibrated', 288.0)][1]:+.3f} 1/s), far from "
         "the clear divergence of the paper's Fig. 12b.",
     ))
 
     # 3-4. free play (Fig. 17)
     in_gap = onsets_kmh(GearModel(gear, torsion=Torsion.IN_GAP))
+    damper_60 = in_gap_damping_for_onset(gear)
+    zeta_60 = (gear.C_theta + damper_60) / (2 * math.sqrt(gear.K_theta * gear.I))
     speeds = np.array([5.0, 20.0, 60.0, 120.0, 180.0, 240.0]) if quick else np.arange(0.0, 301.0, 20.0)
     speeds[0] = max(speeds[0], 1.0)
     cycles = limit_cycles(gear, speeds, 0.6 if quick else 3.0)
@@ -153,8 +172,11 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
         f"the in-gap system (K_θ = 0) is unstable from {onset_text}; time runs without runway settle on limit "
         f"cycles from there on (Fig. 17 analogue, docs/img/repro_fig17.png)",
         "not reproduced (onset much lower)",
-        "Inside the gap only the tyre restores the swivel; with Table 1's tyre that is unstable almost at once. "
-        "The paper's 60 km/h would need a stiffer in-gap system than Table 1 gives.",
+        "Inside the gap only the tyre restores the swivel; with Table 1's tyre and damping that is unstable almost "
+        f"at once. More torsional damping is enough for the paper's 60 km/h: C_Sh = {damper_60:.2f} N m s/rad "
+        f"(ζ_θ = {100 * zeta_60:.2f} % instead of {100 * gear.C_theta / (2 * math.sqrt(gear.K_theta * gear.I)):g} %) "
+        "puts the in-gap onset there (`nlg-analyze critical-speed --model in-gap` with gear.C_Sh set in a copy of "
+        "the config).",
     ))
     # the same free-play model by exact continuation of its cycles (lco-branch), the paper's speeds marked
     free_play = GearModel(gear, torsion=Torsion.FREE_PLAY)
@@ -192,8 +214,10 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
         f"rough/smooth peak ratio {ratio.min():.2f}-{ratio.max():.2f} at every speed (√(η_rough/η_smooth) = "
         f"{math.sqrt(0.5e-4 / 1e-6):.2f}); peaks {sweep.peak_lateral_acceleration[0].min():.3g}-"
         f"{sweep.peak_lateral_acceleration[2].max():.3g} m/s²",
-        "reproduced qualitatively",
-        "The linear response scales with the excitation amplitude, √η_rc at equal ν. Magnitudes depend on the "
+        "true by construction (linearity), not a finding",
+        "The linear model's response is proportional to the excitation, whose amplitude scales with √η_rc at equal ν "
+        "and seed: the ratio is √(η_rough/η_smooth) at every speed whatever the gear does, so the claim cannot fail "
+        "in this model. What the model adds is the magnitude, which depends on the "
         "cut-off ω_o (not in the paper), and Eq. 4 unloads the wheel "
         f"{100 * sweep.unloaded_fraction.max():.0f} % of the time at the top speed (docs/runway.md).",
     ))
