@@ -81,3 +81,22 @@ def test_exact_run_at_1ms_equals_dop853_of_the_held_inputs(baseline: parameters.
     error = np.max(np.abs(exact - reference), axis=0) / np.max(np.abs(reference), axis=0)
     print(dict(zip(STATES, error)))
     assert np.all(error < 1e-6), dict(zip(STATES, error))
+
+
+def test_numpy_matrix_exponential_equals_scipys_on_the_gears_blocks(baseline: parameters.ParameterSet) -> None:
+    from scipy.linalg import expm as scipy_expm
+
+    from nlg_sim_pkg.core.exact_stepper import _balancing_scale
+    from nlg_sim_pkg.core.matrix_exponential import expm
+
+    for torsion in (Torsion.LINEAR, Torsion.IN_GAP):
+        system = GearModel(baseline.gear, torsion=torsion).first_order(60.0, 0.7 * baseline.gear.N)
+        block = np.zeros((10, 10))
+        block[:8, :8], block[:8, 8:] = system.state_matrix, system.force_matrix[:, 1:3]
+        scale = _balancing_scale(block * 1e-3)
+        balanced = block * 1e-3 / scale[:, None] * scale[None, :]
+        assert np.max(np.sum(np.abs(balanced), axis=0)) < 10.0 < np.max(np.sum(np.abs(block * 1e-3), axis=0))
+        for h in (1e-3, 1e-2, 0.3):  # no squaring, and several
+            want = scipy_expm(block * h)
+            got = expm(block * h / scale[:, None] * scale[None, :]) * (scale[:, None] / scale[None, :])
+            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want)), h

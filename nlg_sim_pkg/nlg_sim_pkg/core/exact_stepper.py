@@ -8,8 +8,9 @@ moment M_alpha_ex (Eq. 5) and the steering torque. With the coefficients held th
                 z' = A_lin z + E (f +/- K_theta theta_fp e_yaw)   theta >= theta_fp / <= -theta_fp
 with f = (0, T_steer, -M_alpha_ex, 0, 0) the held forcing (GearModel.forcing). Each is integrated
 EXACTLY: the exponential of the augmented matrix [[A, E], [0, 0]] h gives Phi = e^{A h} and
-Gamma = int_0^h e^{A s} ds E, and z_{n+1} = Phi z_n + Gamma f (scipy.linalg.expm, Pade with scaling
-and squaring: robust where the modal basis is not, e.g. the in-gap tyre modes meet at 281.68 km/h).
+Gamma = int_0^h e^{A s} ds E, and z_{n+1} = Phi z_n + Gamma f (Pade with scaling and squaring,
+core/matrix_exponential.py: numpy only, as the live node's path must stay; robust where
+the modal basis is not, e.g. the in-gap tyre modes meet at 281.68 km/h).
 
 What is exact and what is not:
 * exact (to rounding): the response of the model to the held inputs, in every region, for any h
@@ -34,10 +35,10 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy.linalg import expm, matrix_balance
 
 from .free_play_regions import GAP, MINUS, PLUS, kinds_of
 from .gear_model import N_STATES, THETA, THETA_DOT, GearModel, Torsion
+from .matrix_exponential import expm
 
 CACHE_SIZE = 256  # held (V, N', region kind) entries kept; cleared when full (a ramp never revisits one)
 MAX_CROSSINGS = 16  # region changes in one step; more means h is far too large for the free-play motion
@@ -72,7 +73,7 @@ class ExactStepper:
             typical = kind.first_order(30.0, p.N)
             block = np.zeros((N_STATES + len(_DRIVEN),) * 2)
             block[:N_STATES, :N_STATES], block[:N_STATES, N_STATES:] = typical.state_matrix, typical.force_matrix[:, _DRIVEN]
-            scale = matrix_balance(block * self.dt, permute=False, separate=True)[1][0]
+            scale = _balancing_scale(block)
             self._balance.append(scale)
         self._cache: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         self.region = GAP if self._free_play else PLUS
@@ -220,6 +221,28 @@ class ExactStepper:
             return None
         time, edge, target = best
         return time, _on_edge(flow(time), edge), target
+
+
+def _balancing_scale(block: np.ndarray, sweeps: int = 20) -> np.ndarray:
+    """Powers of 2 d with D^-1 B D (D = diag d) balanced: each row and column of similar 1-norm
+    (Parlett-Reinsch, as LAPACK's gebal without permutations). Powers of 2: the similarity is exact."""
+    b = np.abs(np.asarray(block, dtype=float))
+    np.fill_diagonal(b, 0.0)
+    d = np.ones(b.shape[0])
+    for _ in range(sweeps):
+        done = True
+        for i in range(b.shape[0]):
+            column = float(np.sum(b[:, i] * d[i] / d))  # of D^-1 B D: entries b_ij d_j / d_i
+            row = float(np.sum(b[i, :] * d / d[i]))
+            if column == 0.0 or row == 0.0:
+                continue
+            f = 2.0 ** round(math.log2(math.sqrt(row / column)))
+            if f != 1.0 and (column * f + row / f) < 0.95 * (column + row):
+                d[i] *= f
+                done = False
+        if done:
+            break
+    return d
 
 
 def _on_edge(z: np.ndarray, edge: float) -> np.ndarray:
