@@ -23,7 +23,7 @@ from .stability import critical_speeds
 
 KMH = 1 / 3.6
 MULTIPLIER_SPAN = 1000.0
-POINTS_PER_DECADE = 4
+POINTS_PER_DECADE = 8  # a dip of the onset to the target narrower than 1/8 decade is missed (I_P: 278.6 km/h at x 19)
 SKIPPED = ("theta_fp", "S_y", "gamma")  # not in the linear model's matrices, or zero (no multiplier moves it)
 
 
