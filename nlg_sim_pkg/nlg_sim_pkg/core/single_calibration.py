@@ -49,14 +49,16 @@ def first_onset(gear: GearParameters, max_kmh: float, grid_kmh: float = 1.0) -> 
 
 
 def single_parameter_calibrations(gear: GearParameters, target_kmh: float = 280.0, max_kmh: float = 600.0,
-                                  tolerance_kmh: float = 1.0) -> list[Calibration]:
-    """Every (parameter, multiplier) that gives a first onset at target_kmh, by parameter name."""
+                                  tolerance_kmh: float = 1.0, names: tuple[str, ...] | None = None
+                                  ) -> list[Calibration]:
+    """Every (parameter, multiplier) that gives a first onset at target_kmh, by parameter name (names: only
+    these parameters; default all)."""
     found: list[Calibration] = []
     exponents = np.linspace(-math.log10(MULTIPLIER_SPAN), math.log10(MULTIPLIER_SPAN),
                             int(2 * math.log10(MULTIPLIER_SPAN) * POINTS_PER_DECADE) + 1)
     for field in fields(GearParameters):
         name, base = field.name, getattr(gear, field.name)
-        if name in SKIPPED or base == 0.0:
+        if name in SKIPPED or base == 0.0 or (names is not None and name not in names):
             continue
 
         def miss(exponent: float, name: str = name, base: float = base) -> float:

@@ -118,7 +118,9 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
     preset = baseline_file.parent / "calibrated-vcr280.yaml"
     write_calibrated_preset(baseline_file, c1, preset)
     calibrated = parameters.load(preset).gear
-    singles = [c for c in single_parameter_calibrations(gear, TARGET_VCR_KMH) if c.hits]
+    # quick (tests): the tyre lag alone; the full scan costs a few hundred critical-speed searches
+    singles = [c for c in single_parameter_calibrations(gear, TARGET_VCR_KMH, names=("C1",) if quick else None)
+               if c.hits]
     claims.append(Claim(
         "V_Cr of the linear model", "280 km/h",
         ("stable to 600 km/h (scalar Eqs 14-24); the printed Eq. 25 with its slips: "
