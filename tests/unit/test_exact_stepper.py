@@ -75,7 +75,7 @@ def test_exact_run_at_1ms_equals_dop853_of_the_held_inputs(baseline: parameters.
     assert series["time"].size == 1001
     assert np.ptp(series["speed"]) > 20 and np.ptp(series["vertical_load"]) > 0.1 * baseline.gear.N
     if torsion is Torsion.FREE_PLAY:
-        assert np.count_nonzero(np.diff(series["free_play_contact"].astype(int))) >= 4
+        assert np.count_nonzero(np.diff(series["free_play_contact"].astype(int))) > 50  # 122: in and out of the gap
     exact = np.column_stack([series[name] for name in STATES])
     reference = held_reference(model, series, z0)
     error = np.max(np.abs(exact - reference), axis=0) / np.max(np.abs(reference), axis=0)
