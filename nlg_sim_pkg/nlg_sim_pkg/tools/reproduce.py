@@ -119,8 +119,8 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
     write_calibrated_preset(baseline_file, c1, preset)
     calibrated = parameters.load(preset).gear
     # quick (tests): the tyre lag alone; the full scan costs a few hundred critical-speed searches
-    singles = [c for c in single_parameter_calibrations(gear, TARGET_VCR_KMH, names=("C1",) if quick else None)
-               if c.hits]
+    scan = single_parameter_calibrations(gear, TARGET_VCR_KMH, names=("C1",) if quick else None)
+    singles, jumps = [c for c in scan if c.hits], [c for c in scan if not c.hits]
     claims.append(Claim(
         "V_Cr of the linear model", "280 km/h",
         ("stable to 600 km/h (scalar Eqs 14-24); the printed Eq. 25 with its slips: "
@@ -132,6 +132,8 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
          f"onset at {TARGET_VCR_KMH:g} km/h: "
          + ", ".join(f"{c.parameter} x {c.multiplier:.3g} ({c.onset_kmh:.1f} km/h, {c.frequency_hz:.1f} Hz)"
                      for c in singles)
+         + "".join(f"; {c.parameter} x {c.multiplier:.3g} makes the onset jump past it (to {c.onset_kmh:.1f} km/h)"
+                   for c in jumps)
          + f"; the preset uses C1 ({gear.C1:g} s to {c1:.4g} s, config/calibrated-vcr280.yaml). The printed "
          "matrix's slips give an onset at another speed."),
     ))
