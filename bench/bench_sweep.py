@@ -248,7 +248,7 @@ def main() -> None:
         scipy_time = (time.perf_counter() - start) * (systems / sample_speeds.size) * (DURATION / sample_duration)
         print(f"  linear, scipy solve_ivp DOP853 (scaled from {sample_speeds.size} x {sample_duration:g} s): "
               f"{scipy_time:8.1f} s; ratio scipy / core: {scipy_time / core_time:8.1f}")
-        sim = GearSimulator(model, 1e-3, initial_inputs=StepInputs(speed=30.0))
+        sim = GearSimulator(model, 1e-3, initial_inputs=StepInputs(speed=30.0), integrator="newmark")
         n = 20000
         start = time.perf_counter()
         for _ in range(n):

@@ -51,7 +51,8 @@ def test_runway_report_of_a_class_compares_with_its_psd(analyze) -> None:
 
 
 def test_simulate_takes_a_profile_file_and_refuses_one_too_short(analyze) -> None:
-    ok = analyze("simulate", "--runway", EXAMPLE, "--speed-kmh", "100", "--duration", "0.2", "--dt", "1e-3", "--json")
+    ok = analyze("simulate", "--runway", EXAMPLE, "--speed-kmh", "100", "--duration", "0.2", "--dt", "1e-3",
+                 "--settle-s", "0", "--json")
     assert ok.code == 0, ok.err
     assert ok.json()["runway"] == EXAMPLE
     short = analyze("simulate", "--runway", EXAMPLE, "--speed-kmh", "300", "--duration", "15", "--json")
