@@ -117,7 +117,7 @@ class GearDynamicsNode(Node):
         actuator = ActuatorSpec(delay=p["actuator_delay"], bandwidth=p["actuator_bandwidth"],
                                 rate_limit=p["torque_rate_limit"])
         self.run = GearRun(self.model, dt, publish_every, mode, bool(p["controller_in_loop"]),
-                           bool(p["wait_for_controller"]), self.initial_state, p, io, actuator)
+                           bool(p["wait_for_controller"]), self.initial_state, p, io, actuator, p["integrator"])
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(ResetTo, "~/reset_to", self._on_reset_to)
         steady = Clock(clock_type=ClockType.STEADY_TIME)

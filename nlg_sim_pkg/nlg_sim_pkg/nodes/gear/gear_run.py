@@ -83,7 +83,7 @@ class GearRun:
 
     def __init__(self, model: GearModel, dt: float, publish_every: int, mode: str, controller_in_loop: bool,
                  wait_for_controller: bool, initial_state: np.ndarray, params: Mapping[str, Any], io: RunIO,
-                 actuator: ActuatorSpec | None = None) -> None:
+                 actuator: ActuatorSpec | None = None, integrator: str = "exact") -> None:
         self.model, self.dt, self.dt_ns, self.publish_every = model, dt, to_ns(dt), publish_every
         self.mode, self.fast, self.lockstep = mode, mode == "fast", mode == "lockstep"
         self.controller_in_loop = controller_in_loop and self.lockstep
@@ -91,7 +91,7 @@ class GearRun:
         self.params, self.io = params, io  # params: the node's live values (changed while running)
         self.initial_state = initial_state  # of ~/reset (and the start)
         self.z0, self.start_step, self.run_id = initial_state, 0, 0  # of the current run; +1 at every reset
-        self.sim = GearSimulator(model, dt, initial_state=initial_state)
+        self.sim = GearSimulator(model, dt, initial_state=initial_state, integrator=integrator)  # exact | newmark
         # between the held (commanded) torque and the one in the physics (core/actuator.py); None: ideal
         spec = actuator or ActuatorSpec()
         self.actuator = None if spec.ideal else SteeringActuator(spec, dt)
