@@ -50,10 +50,12 @@ from nlg_sim_pkg.nodes.interfaces import (
 from nlg_sim_pkg.stamps import stamp_ns
 
 TICKS = os.sysconf("SC_CLK_TCK")
-# (label, controller_in_loop, clock_period): /clock with every state (0) costs every use_sim_time
-# node (runway, speed_ramp) a callback per step; the default 0.01 s is a 10 ms sim clock
-LOCKSTEP_PHASES = (("lockstep+damper", True, 0.01), ("lockstep+damper, clock_period 0", True, 0.0),
-                   ("lockstep", False, 0.01))
+# (label, controller_in_loop, clock_period, integrator): /clock with every state (0) costs every
+# use_sim_time node (runway, speed_ramp) a callback per step; the default 0.01 s is a 10 ms sim clock;
+# the exact stepper (default) costs a matrix exponential a step once N' follows the runway, Newmark not
+LOCKSTEP_PHASES = (("lockstep+damper", True, 0.01, "exact"), ("lockstep+damper, clock_period 0", True, 0.0, "exact"),
+                   ("lockstep+damper, integrator newmark", True, 0.01, "newmark"),
+                   ("lockstep", False, 0.01, "exact"))
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
@@ -368,12 +370,12 @@ def main() -> int:
 
     # 3. lockstep with the damper in the loop (default /clock with every state, then a 10 ms /clock),
     #    then without a controller
-    for label, loop, clock_period in () if args.realtime_only else LOCKSTEP_PHASES:
+    for label, loop, clock_period, integrator in () if args.realtime_only else LOCKSTEP_PHASES:
         probe = Probe()
         try:
             nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
                         clock_mode="lockstep", controller_in_loop=loop, min_subscribers=2 if loop else 1,
-                        clock_period=clock_period)
+                        clock_period=clock_period, integrator=integrator)
             nodes.start("runway", "nlg_sim_pkg.nodes.runway", clock_mode="lockstep", use_sim_time=True)
             nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", use_sim_time=True, start_speed=30.0,
                         end_speed=30.0, rate=0.0)
@@ -467,7 +469,7 @@ def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
 
 
 def report_lockstep(results: dict) -> None:
-    for label, _, _ in LOCKSTEP_PHASES:
+    for label, *_ in LOCKSTEP_PHASES:
         r = results[label]
         steps = [a[1] for a in r["arrivals"]]
         times = np.array([a[0] for a in r["arrivals"]])
