@@ -5,15 +5,26 @@ Writes ``<output_dir>/<name>_0.mcap`` and ``metadata.yaml`` as rosbag2 (Jazzy) d
 ``ros2msg`` (the .msg text with its dependencies concatenated as rosbag2 does), messages ``cdr``
 exactly as received (``raw=True`` subscriptions: no decode/encode), log time = receive time on
 the node clock (the sim clock from /clock with ``use_sim_time:=true``), publish time = the
-publisher's send time. Chunked (zstd, lz4 or none); a received message is in the file within
-``flush_interval`` s, so SIGKILL loses at most that; SIGINT/SIGTERM finish the file (summary,
-index) and metadata.yaml. See nlg_sim_pkg.recording for the file formats.
+publisher's send time. See nlg_sim_pkg.recording for the file formats.
+
+Design after rosbag2's recorder: the subscription callbacks only push the received bytes into a
+double-buffered cache bounded by ``max_cache_size`` bytes (:mod:`..recording.message_cache`); a
+writer thread of its own (:mod:`..recording.cache_consumer`) takes the buffer, compresses the
+chunks (zstd, lz4 or none) and writes them. A chunk is written when it reaches ``chunk_size`` or
+when its oldest message is ``flush_interval`` s old, so SIGKILL loses at most the messages of the
+last ``flush_interval`` (plus the cache's backlog, normally under 50 ms); SIGINT/SIGTERM write
+what the cache holds, then finish the file (summary, index) and metadata.yaml.
 
 A topic is subscribed once a publisher of it appears in the graph (its type and QoS come from
-the publishers: reliable if all of them are, transient-local if all of them are), or at once
-with the type given in ``topic_types`` (``/topic=pkg/msg/Type``). Reports on /diagnostics at 1 Hz:
-messages written, bytes, drops (gaps in the publishers' sequence numbers), topics waiting or
-refused. Bad input (one line, exit 2): an existing output directory without ``overwrite``, one
+the publishers: reliable if all of them are, transient-local if all of them are; history depth
+``queue_depth``, the backlog DDS holds for the recorder), or at once with the type given in
+``topic_types`` (``/topic=pkg/msg/Type``); a publisher of such a topic that offers another type
+(DDS does not match it: nothing of it would be recorded) is reported as an error naming the
+topic and both types. Drops are of two kinds, counted per topic and logged as they happen (at
+most once a second): "lost before the recorder" (a gap in one publisher's sequence numbers,
+:mod:`..recording.sequence_gaps`) and "dropped by the recorder's queue" (the cache was full).
+Reports on /diagnostics at 1 Hz (WARN on drops, ERROR on a type mismatch or a failed write).
+Bad input (one line, exit 2): an existing output directory without ``overwrite``, one
 that cannot be created or written, a malformed or unknown type in ``topic_types``. A type found
 in the graph with no installed definition is refused with one error and the other topics go on.
 A write that fails (disk full) ends the recording with one error (exit 1) and leaves the file
@@ -41,7 +52,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..core.parameters import Spec
 from ..recording import bag_metadata
 from ..recording.bag_writer import BagWriter
+from ..recording.cache_consumer import CacheConsumer
 from ..recording.errors import BagError
+from ..recording.message_cache import CachedMessage, MessageCache
 from ..recording.message_definitions import DefinitionSource, UnknownMessageType, split_type, type_hash
 from .entry_point import run
 from .interfaces import DEPTH, DIAGNOSTICS_TOPIC, RECORDER_NODE, TOPICS, diagnostic_array
@@ -57,13 +70,18 @@ SPECS = (
     Spec("chunk_size", 1048576, "chunk size (uncompressed) at which a chunk is closed", "bytes", 1024, 1 << 30),
     Spec("flush_interval", 1.0, "longest wait of a received message before it is in the file "
          "(what SIGKILL can lose)", "s", 0.01, 60.0),
-    Spec("queue_depth", 1000, "history depth of each subscription", "messages", 1, 100000),
-    Spec("discovery_period", 0.2, "period of the graph check for publishers of topics not yet subscribed",
+    Spec("max_cache_size", 100 * 1024 * 1024, "bound of the message cache between the subscriptions and the "
+         "writer thread (received bytes not yet written); past it messages are dropped by the recorder's queue "
+         "and counted", "bytes", 1024, 1 << 34),
+    Spec("queue_depth", 10000, "KEEP_LAST history depth of each subscription: what DDS holds for the recorder "
+         "while its executor is busy (depth / rate: 10 s at 1 kHz)", "messages", 1, 100000),
+    Spec("discovery_period", 0.2, "period of the graph check for publishers (new topics, their count, their types)",
          "s", 0.01, 10.0),
 )
 TOPIC_TYPES_DESCRIPTION = ("/topic=pkg/msg/Type entries: subscribe at once with that type instead of waiting "
                            "for a publisher [-], any string array")
-DIAGNOSTICS_PERIOD = 1.0  # s
+DIAGNOSTICS_PERIOD = 1.0  # s; also the throttle of the drop warnings
+WRITER_PERIOD_MAX = 0.05  # s: the writer thread takes the cache at least this often
 
 
 def default_output_dir(now: datetime | None = None) -> str:
@@ -108,14 +126,18 @@ def offered_qos(profile: QoSProfile) -> dict[str, Any]:
         avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
 
 
+def gid_text(publisher: Any) -> str:
+    """A publisher's endpoint gid as hex (the first 16 bytes: the DDS GUID)."""
+    return bytes(getattr(publisher, "endpoint_gid", b"") or b"")[:16].hex()
+
+
 class _Topic:
     def __init__(self, name: str, type_name: str) -> None:
         self.name, self.type_name = name, type_name
-        self.received = 0
-        self.drops = 0
-        self.last_sequence: int | None = None
-        self.lost_events = 0
-        self.publishers = 0  # from the graph, every discovery_period
+        self.lost_events = 0  # the RMW's message-lost events (DDS's own count; may overlap the gaps)
+        self.publishers: list[str] = []  # gids, from the graph every discovery_period
+        self.mismatch = ""  # types offered by publishers DDS does not match with this subscription
+        self.reported = (0, 0)  # (lost before, dropped by the queue) at the last warning
 
 
 class RecorderNode(Node):
@@ -155,9 +177,11 @@ class RecorderNode(Node):
         self.refused: dict[str, str] = {}  # topic -> why
         self._raw_subscriptions: list[Any] = []
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)  # not the sim clock: flushes go on if /clock stops
-        self._flush_period = max(0.005, self.params["flush_interval"] / 4.0)
-        self.create_timer(self._flush_period, self._poll_flush, clock=steady)
+        self.cache = MessageCache(self.params["max_cache_size"])
+        writer_period = max(0.005, min(WRITER_PERIOD_MAX, self.params["flush_interval"] / 4.0))
+        self.writer = CacheConsumer(self.cache, self.bag, period=writer_period, on_error=self._fail)
+        self.writer.start()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)  # not the sim clock: reports go on if /clock stops
         self.create_timer(self.params["discovery_period"], self._discover, clock=steady)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=steady)
         self._started = time.monotonic()
@@ -166,7 +190,8 @@ class RecorderNode(Node):
                 self._subscribe(topic, type_name, [])
         self.get_logger().info(
             f"recording {len(self.wanted)} topics to {self.bag.path} ({self.params['compression']}, flush every "
-            f"{self.params['flush_interval']:g} s, log time {'sim' if use_sim_time else 'system'})")
+            f"{self.params['flush_interval']:g} s, cache {self.params['max_cache_size'] / 2**20:g} MiB, "
+            f"log time {'sim' if use_sim_time else 'system'})")
         self._discover()
 
     # --- graph ------------------------------------------------------------------------------
@@ -174,9 +199,7 @@ class RecorderNode(Node):
         if self.finished:
             return
         for state in self.topics.values():
-            count = self.count_publishers(state.name)
-            if count != state.publishers:  # sequence numbers are per publisher: start over
-                state.publishers, state.last_sequence = count, None
+            self._check_publishers(state, self.get_publishers_info_by_topic(state.name))
         pending = [t for t in self.wanted if t not in self.topics and t not in self.refused]
         if not pending:
             return
@@ -192,6 +215,22 @@ class RecorderNode(Node):
                 self._refuse(topic, f"publishers of {topic} disagree on its type ({', '.join(types)})")
                 continue
             self._subscribe(topic, types[0], publishers)
+
+    def _check_publishers(self, state: _Topic, publishers: list[Any]) -> None:
+        """Follow a subscribed topic's publishers: their gids (the sequence streams), their types."""
+        gids = [gid_text(p) for p in publishers if p.topic_type == state.type_name]
+        if gids != state.publishers:
+            state.publishers = gids
+            self.writer.sequences[state.name].prune(len(gids))
+        others = sorted({p.topic_type for p in publishers if p.topic_type != state.type_name})
+        mismatch = ", ".join(others)
+        if mismatch != state.mismatch:
+            state.mismatch = mismatch
+            if mismatch:
+                self.get_logger().error(
+                    f"{state.name}: type mismatch: recording it as {state.type_name} (topic_types) but "
+                    f"{len(publishers) - len(gids)} publisher(s) offer {mismatch}; DDS does not match them and "
+                    f"nothing they publish is recorded: fix topic_types")
 
     def _refuse(self, topic: str, reason: str) -> None:
         self.refused[topic] = reason
@@ -215,52 +254,36 @@ class RecorderNode(Node):
         hashes.discard("INVALID")
         digest = hashes.pop() if len(hashes) == 1 else type_hash(type_name)
         try:
-            self.bag.add_topic(topic, type_name, definition, offered_qos_profiles=offered, type_hash=digest)
+            self.writer.add_topic(topic, type_name, definition, offered_qos_profiles=offered, type_hash=digest)
         except BagError as exc:
             self._fail(str(exc))
             return
         state = _Topic(topic, type_name)
-        state.publishers = len(publishers)
         self.topics[topic] = state
+        self._check_publishers(state, publishers)
+        push, now, cache = self.cache.push, self.get_clock().now, self.cache
+
+        def on_message(data: bytes, info: dict[str, Any], topic: str = topic) -> None:
+            # the whole callback: a time stamp and an append (compression and writes: the writer thread)
+            log_time = now().nanoseconds
+            if not cache.flushing:
+                push(CachedMessage(topic, data, log_time, int(info.get("source_timestamp") or log_time),
+                                   int(info.get("publication_sequence_number") or 0)))
 
         def on_lost(info: Any, state: _Topic = state) -> None:
             state.lost_events += int(getattr(info, "total_count_change", 1))
 
         try:
             events = SubscriptionEventCallbacks(message_lost=on_lost)
-            sub = self.create_subscription(cls, topic, lambda data, info: self._on_message(state, data, info), qos,
-                                           raw=True, event_callbacks=events)
+            sub = self.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
         except Exception:  # message-lost events not supported by this RMW: sequence gaps still count drops
-            sub = self.create_subscription(cls, topic, lambda data, info: self._on_message(state, data, info), qos,
-                                           raw=True)
+            sub = self.create_subscription(cls, topic, on_message, qos, raw=True)
         self._raw_subscriptions.append(sub)
         self.get_logger().info(f"recording {topic} [{type_name}] ({'reliable' if reliable else 'best effort'}, "
-                               f"{len(publishers)} publisher(s))")
-
-    # --- messages ---------------------------------------------------------------------------
-    def _on_message(self, state: _Topic, data: bytes, info: dict[str, Any]) -> None:
-        if self.finished:
-            return
-        log_time = self.get_clock().now().nanoseconds
-        sequence = int(info.get("publication_sequence_number") or 0)
-        state.received += 1
-        if sequence and state.publishers == 1:  # with several publishers the numbers interleave
-            last = state.last_sequence
-            if last is not None and sequence > last + 1:
-                state.drops += sequence - last - 1
-            state.last_sequence = sequence
-        try:
-            self.bag.write(state.name, data, log_time, int(info.get("source_timestamp") or log_time), sequence)
-        except BagError as exc:
-            self._fail(str(exc))
-
-    def _poll_flush(self) -> None:
-        try:
-            self.bag.poll(slack=self._flush_period)
-        except BagError as exc:
-            self._fail(str(exc))
+                               f"depth {self.params['queue_depth']}, {len(publishers)} publisher(s))")
 
     def _fail(self, reason: str) -> None:
+        """A failed write (from the writer thread): one error, then the node ends (exit 1)."""
         if self.failed is None:
             self.failed = reason
             self.get_logger().error(reason)
@@ -268,31 +291,66 @@ class RecorderNode(Node):
         self.finished = True
 
     # --- reports ----------------------------------------------------------------------------
-    def drops(self) -> int:
-        return sum(t.drops + t.lost_events for t in self.topics.values())
+    def drops(self) -> tuple[int, int]:
+        """(lost before the recorder, dropped by the recorder's queue), all topics."""
+        return (sum(self.writer.lost_before(t) for t in self.topics), self.cache.total_dropped())
+
+    def _warn_new_drops(self, queue_drops: dict[str, int]) -> None:
+        """Log the drops since the last report, per topic (called at 1 Hz: the throttle)."""
+        for state in self.topics.values():
+            now = (self.writer.lost_before(state.name), queue_drops.get(state.name, 0))
+            if now == state.reported:
+                continue
+            lost, dropped = now[0] - state.reported[0], now[1] - state.reported[1]
+            state.reported = now
+            parts = []
+            if lost:
+                parts.append(f"{lost} lost before the recorder (gaps in the publishers' sequence numbers: "
+                             f"{self.writer.sequences[state.name].describe()}; a slow or overloaded reader or "
+                             "network; queue_depth bounds what DDS holds)")
+            if dropped:
+                parts.append(f"{dropped} dropped by the recorder's queue (the cache of max_cache_size = "
+                             f"{self.cache.max_bytes} bytes was full: the writer thread did not keep up)")
+            self.get_logger().warning(f"{state.name}: " + "; ".join(parts) + f" (totals {now[0]} and {now[1]})")
 
     def _publish_diagnostics(self) -> None:
         totals = self.bag.totals
+        queue_drops = self.cache.dropped_per_topic()
+        self._warn_new_drops(queue_drops)
         waiting = [t for t in self.wanted if t not in self.topics and t not in self.refused]
-        drops = self.drops()
+        lost, dropped = self.drops()
+        mismatched = {t.name: t for t in self.topics.values() if t.mismatch}
         if self.failed is not None:
             level, message = DiagnosticStatus.ERROR, self.failed
+        elif mismatched:
+            level, message = DiagnosticStatus.ERROR, "; ".join(
+                f"type mismatch on {t.name}: expected {t.type_name}, offered {t.mismatch}" for t in mismatched.values())
         elif self.refused:
             level, message = DiagnosticStatus.WARN, f"not recording {', '.join(sorted(self.refused))}"
-        elif drops:
-            level, message = DiagnosticStatus.WARN, f"{drops} messages dropped before the recorder"
+        elif lost or dropped:
+            level, message = DiagnosticStatus.WARN, (f"{lost} messages lost before the recorder, {dropped} dropped "
+                                                     "by the recorder's queue")
         else:
             level, message = DiagnosticStatus.OK, "recording"
         values = {
             "output": str(self.bag.path), "messages_written": str(totals.flushed_messages),
             "messages_received": str(totals.messages), "bytes_written": str(totals.file_bytes),
-            "payload_bytes": str(totals.payload_bytes), "chunks": str(totals.chunks), "drops": str(drops),
+            "payload_bytes": str(totals.payload_bytes), "chunks": str(totals.chunks), "drops": str(lost + dropped),
+            "lost_before_recorder": str(lost), "dropped_by_queue": str(dropped),
+            "cache_bytes": str(self.cache.backlog_bytes()), "cache_peak_bytes": str(self.cache.peak_bytes),
             "elapsed_s": f"{time.monotonic() - self._started:.3f}",
             "topics_recording": ",".join(self.topics), "topics_waiting": ",".join(waiting),
             "topics_refused": ",".join(sorted(self.refused)),
             **{f"count {t.name}": str(totals.per_topic.get(t.name, 0)) for t in self.topics.values()},
-            **{f"drops {t.name}": f"{t.drops} (sequence gaps), {t.lost_events} (lost events)"
-               for t in self.topics.values() if t.drops or t.lost_events},
+            **{f"publishers {t.name}": ",".join(t.publishers) for t in self.topics.values()},
+            **{f"type_mismatch {t.name}": f"expected {t.type_name}, offered {t.mismatch}"
+               for t in mismatched.values()},
+            **{f"drops {t.name}": (f"{self.writer.lost_before(t.name)} lost before the recorder "
+                                   f"({self.writer.sequences[t.name].describe()}), "
+                                   f"{queue_drops.get(t.name, 0)} dropped by the recorder's queue, "
+                                   f"{t.lost_events} (DDS lost events)")
+               for t in self.topics.values()
+               if self.writer.lost_before(t.name) or queue_drops.get(t.name, 0) or t.lost_events},
         }
         msg = diagnostic_array(NAME, "bag", level, message, values, self.get_clock().now().to_msg())
         try:
@@ -301,10 +359,17 @@ class RecorderNode(Node):
             pass
 
     def close_bag(self) -> None:
-        """Finish the file and metadata.yaml (SIGINT/SIGTERM/end), and say what is in it."""
+        """Write what the cache holds, finish the file and metadata.yaml (SIGINT/SIGTERM/end), and
+        say what is in it."""
         if self.bag.closed:
             return
-        self.bag.custom_data["messages_dropped"] = str(self.drops())  # before the recorder (sequence gaps)
+        if not self.writer.stop():
+            print(f"{NAME}: error: the writer thread did not finish in time; closing the bag without it",
+                  file=sys.stderr)
+        lost, dropped = self.drops()
+        self.bag.custom_data["messages_dropped"] = str(lost + dropped)
+        self.bag.custom_data["messages_lost_before_recorder"] = str(lost)
+        self.bag.custom_data["messages_dropped_by_queue"] = str(dropped)
         try:
             totals = self.bag.close()
         except BagError as exc:
@@ -312,7 +377,8 @@ class RecorderNode(Node):
             print(f"{NAME}: error: {exc}", file=sys.stderr)
             totals = self.bag.totals
         line = (f"{NAME}: {totals.flushed_messages} messages on {len(self.topics)} topics, "
-                f"{totals.file_bytes / 1e6:.3f} MB in {self.bag.path} ({self.drops()} dropped before the recorder)")
+                f"{totals.file_bytes / 1e6:.3f} MB in {self.bag.path} ({lost + dropped} dropped: {lost} lost before "
+                f"the recorder, {dropped} by the recorder's queue)")
         print(line, file=sys.stderr, flush=True)
 
     def destroy_node(self) -> None:

@@ -5,6 +5,10 @@
 * :mod:`.bag_metadata`: the ``metadata.yaml`` rosbag2 Jazzy writes (version 9).
 * :mod:`.bag_writer`: a bag directory: ``<name>_0.mcap`` (profile ``ros2``, chunked, flushed at a
   bounded interval) and its ``metadata.yaml``; no ROS needed.
+* :mod:`.message_cache`: the double buffer (bounded in bytes) between the subscription callbacks
+  and the writer thread, after rosbag2_cpp's ``MessageCache``.
+* :mod:`.cache_consumer`: the writer thread: takes the cache's buffer, writes it into the bag.
+* :mod:`.sequence_gaps`: messages lost before the recorder, as gaps in each publisher's sequence.
 * :mod:`.errors`: :class:`~.errors.BagError`, raised by the writer and by the replay's reader.
 
 The ROS side (raw subscriptions, graph discovery, clock, diagnostics) is

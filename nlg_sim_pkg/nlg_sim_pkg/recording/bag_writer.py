@@ -13,7 +13,11 @@ Bounded loss: a chunk is closed (compressed, written and handed to the OS) when 
 first, so a killed process (SIGKILL) loses at most the messages of the last ``flush_interval``;
 the file then lacks only its summary and footer, and a reader that scans records (``mcap
 recover``, rosbag2's fallback scan, a streaming reader) gets every closed chunk.  The caller
-calls :meth:`BagWriter.poll` periodically (a timer) so that a quiet topic is flushed too.
+calls :meth:`BagWriter.poll` periodically so that a quiet topic is flushed too (the recorder's
+writer thread, :mod:`.cache_consumer`, after each batch it takes from the message cache).  What a
+SIGKILL loses is therefore the open chunk (at most ``flush_interval`` s of messages, fewer when
+``chunk_size`` fills first) plus what still waits in the recorder's cache (its backlog, normally
+one writer period, at most ``max_cache_size`` bytes).
 
 Errors are one line (:class:`BagError`): an output directory that exists (unless ``overwrite``,
 and then only a directory holding nothing but a bag is emptied), one that cannot be created or
@@ -139,7 +143,8 @@ def prepare_directory(directory: Path, overwrite: bool) -> None:
 
 
 class BagWriter:
-    """One bag directory being written.  Not thread-safe: call from one thread (the executor)."""
+    """One bag directory being written.  Not thread-safe: call from one thread at a time (the
+    recorder's writer thread; :class:`.cache_consumer.CacheConsumer` holds a lock around it)."""
 
     def __init__(self, directory: str | os.PathLike[str], *, overwrite: bool = False, compression: str = "zstd",
                  chunk_size: int = 1 << 20, flush_interval: float = 1.0,

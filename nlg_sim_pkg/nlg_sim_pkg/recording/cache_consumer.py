@@ -1,0 +1,91 @@
+"""The recorder's writer thread: takes the message cache's buffer and writes it into the bag.
+
+After rosbag2_cpp's ``cache::CacheConsumer``: one thread, started with the recorder, that loops
+``take`` (the double-buffer swap of :class:`.message_cache.MessageCache`, waiting at most
+``period`` s) -> for each message, account its publisher's sequence number
+(:mod:`.sequence_gaps`) and :meth:`.bag_writer.BagWriter.write` it (which closes, compresses
+and writes a chunk when it is full) -> :meth:`~.bag_writer.BagWriter.poll` (the chunk whose oldest
+message is ``flush_interval`` old is written). So compression and file writes never run on the
+subscription (executor) thread, and the executor only copies bytes into the cache.
+
+The bag is touched by this thread alone while it runs, except :meth:`CacheConsumer.add_topic`,
+which takes the same lock (a channel registered between two writes). A write that fails
+(:class:`.errors.BagError`: disk full) is handed to ``on_error`` once and the thread stops
+writing (the bag cuts itself back to its last complete chunk); the cache is still emptied so the
+producers never block. :meth:`stop` flushes what the cache holds and ends the thread; the caller
+then closes the bag. No ROS here.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from .bag_writer import BagWriter
+from .errors import BagError
+from .message_cache import MessageCache
+from .sequence_gaps import PublisherStreams
+
+
+class CacheConsumer:
+    def __init__(self, cache: MessageCache, bag: BagWriter, *, period: float,
+                 on_error: Callable[[str], None]) -> None:
+        self.cache, self.bag = cache, bag
+        self.period = float(period)
+        self.on_error = on_error
+        self.failed: str | None = None
+        self.sequences: dict[str, PublisherStreams] = {}  # topic -> its publishers' streams
+        self.written = 0  # messages handed to the bag
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._run, name="recorder_writer", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def add_topic(self, name: str, *args: Any, **kwargs: Any) -> int:
+        """BagWriter.add_topic under the writer's lock; the topic's sequence streams start empty."""
+        with self._lock:
+            self.sequences.setdefault(name, PublisherStreams())
+            return self.bag.add_topic(name, *args, **kwargs)
+
+    def lost_before(self, topic: str) -> int:
+        streams = self.sequences.get(topic)
+        return streams.gaps if streams is not None else 0
+
+    def stop(self, timeout: float = 30.0) -> bool:
+        """Take and write what the cache holds, end the thread; False if it did not end in time."""
+        self.cache.begin_flushing()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    def _run(self) -> None:
+        while True:
+            flushing = self.cache.flushing  # read before take: what is pushed before it is in this batch
+            batch = self.cache.take(self.period)
+            with self._lock:
+                if batch and self.failed is None:
+                    self._write(batch)
+                if self.failed is None:
+                    try:
+                        self.bag.poll(slack=self.period)
+                    except BagError as exc:
+                        self._fail(str(exc))
+            if flushing and not batch:
+                return
+
+    def _write(self, batch: list[Any]) -> None:
+        sequences, bag = self.sequences, self.bag
+        try:
+            for message in batch:
+                sequences[message.topic].add(message.sequence)
+                bag.write(message.topic, message.data, message.log_time, message.publish_time, message.sequence)
+                self.written += 1
+        except BagError as exc:
+            self._fail(str(exc))
+
+    def _fail(self, reason: str) -> None:
+        if self.failed is None:
+            self.failed = reason
+            self.on_error(reason)

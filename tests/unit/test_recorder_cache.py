@@ -1,0 +1,115 @@
+"""The recorder's cache, writer thread and drop accounting, without ROS (real BagWriter, real mcap)."""
+from __future__ import annotations
+
+import random
+import threading
+
+import pytest
+from mcap.reader import make_reader
+
+from nlg_sim_pkg.recording.bag_writer import BagWriter
+from nlg_sim_pkg.recording.cache_consumer import CacheConsumer
+from nlg_sim_pkg.recording.message_cache import CachedMessage, MessageCache
+from nlg_sim_pkg.recording.message_definitions import DefinitionSource
+from nlg_sim_pkg.recording.sequence_gaps import PublisherStreams
+
+STRING = bytes.fromhex('000100000400000061626300')  # CDR std_msgs/String 'abc' (12 bytes)
+
+
+def message(k, topic='/t', data=STRING):
+    return CachedMessage(topic, data, k, k, k + 1)
+
+
+def test_the_cache_refuses_past_its_byte_bound_until_the_consumer_swaps():
+    cache = MessageCache(max_bytes=100)
+    accepted = [cache.push(message(k)) for k in range(20)]
+    # rosbag2's rule: accepted while under the bound (9 x 12 = 108 >= 100 after the 9th), then refused
+    assert accepted == [True] * 9 + [False] * 11
+    assert cache.dropped_per_topic() == {'/t': 11} and cache.total_dropped() == 11
+    batch = cache.take(timeout=0.0)
+    assert [m.log_time for m in batch] == list(range(9)), 'order kept, everything pushed before the swap'
+    assert cache.push(message(99)) and cache.backlog_bytes() == 12, 'the swap empties the producer buffer'
+    cache.begin_flushing()
+    assert not cache.push(message(100)) and cache.total_dropped() == 11, 'refused while stopping, not a drop'
+    assert [m.log_time for m in cache.take(timeout=10.0)] == [99] and cache.take(timeout=10.0) == []
+
+
+def test_take_wakes_early_when_half_full_and_waits_otherwise():
+    cache = MessageCache(max_bytes=1000)
+    cache.push(message(0))
+    got = []
+    worker = threading.Thread(target=lambda: got.append(cache.take(timeout=30.0)))
+    worker.start()
+    for k in range(1, 60):  # 60 x 12 = 720 bytes: past half of 1000, the consumer is notified
+        cache.push(message(k))
+    worker.join(20.0)
+    assert not worker.is_alive() and got and len(got[0]) >= 42
+
+
+def test_one_publisher_gaps_are_counted_exactly():
+    streams = PublisherStreams()
+    streams.prune(1)
+    assert [streams.add(s) for s in (5, 6, 7, 10, 11, 15)] == [0, 0, 0, 2, 0, 3]
+    assert streams.gaps == 5 and len(streams.streams) == 1
+    assert streams.add(0) == 0, 'no sequence number given: nothing to count'
+
+
+def interleave(sequences, rng):
+    """Merge per-publisher sequences in a random order that keeps each publisher's own order."""
+    queues = [list(s) for s in sequences]
+    out = []
+    while any(queues):
+        q = rng.choice([q for q in queues if q])
+        out.append(q.pop(0))
+    return out
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_two_publishers_on_one_topic_count_no_gap_across_them(seed):
+    rng = random.Random(seed)
+    a = list(range(1, 10001))
+    b = list(range(1, 10001))  # two publishers started together: their numbers interleave closely
+    streams = PublisherStreams()
+    streams.prune(2)
+    for s in interleave([a, b], rng):
+        streams.add(s)
+    assert streams.gaps == 0 and len(streams.streams) == 2
+    # and with losses: 40 of publisher a's and 25 of b's messages lost, far apart in their numbers
+    lost_a, lost_b = set(range(1000, 10000, 250)), set(range(1300, 10000, 400))
+    streams = PublisherStreams()
+    streams.prune(2)
+    for s in interleave([[s + 50_000 for s in a if s not in lost_a], [s for s in b if s not in lost_b]], rng):
+        streams.add(s)
+    assert streams.gaps == len(lost_a) + len(lost_b)
+    assert sorted(x.gaps for x in streams.streams) == sorted([len(lost_a), len(lost_b)])
+
+
+def test_a_publisher_matched_mid_run_or_restarted_opens_a_stream_not_a_gap():
+    streams = PublisherStreams()
+    streams.prune(1)
+    for s in range(1, 101):
+        streams.add(s)
+    streams.prune(2)  # a second publisher appears, first seen at its 150th message
+    assert [streams.add(s) for s in (150, 101, 151, 102)] == [0, 0, 0, 0]
+    streams.prune(1)  # one of them left; a restarted one numbers from 1 again
+    assert streams.add(1) == 0 and streams.gaps == 0
+    assert len(streams.streams) <= 2
+
+
+def test_the_writer_thread_writes_every_pushed_message_in_order(tmp_path):
+    bag = BagWriter(tmp_path / 'b', flush_interval=0.05, chunk_size=4096)
+    errors = []
+    consumer = CacheConsumer(MessageCache(1 << 20), bag, period=0.01, on_error=errors.append)
+    definition = DefinitionSource().full_text('std_msgs/msg/String')
+    consumer.add_topic('/a', 'std_msgs/msg/String', definition)
+    consumer.add_topic('/b', 'std_msgs/msg/String', definition)
+    consumer.start()
+    n = 5000
+    for k in range(n):
+        assert consumer.cache.push(CachedMessage('/a' if k % 3 else '/b', STRING, k, k, k // 2 + 1))
+    assert consumer.stop(timeout=60.0)
+    totals = bag.close()
+    assert not errors and totals.flushed_messages == n and consumer.written == n
+    with open(bag.path, 'rb') as f:
+        times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert times == list(range(n))
