@@ -482,3 +482,114 @@ def test_the_example_bag_reads_back_with_three_readers(tmp_path):
         assert len(decoded[topic]) > 100, topic
         published[topic] = [(key(topic, m), values(topic, m)) for m in decoded[topic]]
     check_three_readers(EXAMPLE, tmp_path, published)
+
+
+def gear_state(k):
+    msg = GearState(step=k, speed=k * 1e-3)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = k // 1000, (k % 1000) * 1_000_000
+    return msg
+
+
+def last_report(probe):
+    return probe.recorder_status[-1][2] if probe.recorder_status else {}
+
+
+def settled(probe, keys):
+    """The recorder's last two reports agree on keys (it has taken everything sent by then)."""
+    reports = [d for _, _, d in probe.recorder_status[-2:]]
+    return len(reports) == 2 and all(reports[0].get(k) == reports[1].get(k) for k in keys)
+
+
+@pytest.mark.timeout(120)
+def test_drops_are_told_apart_counted_exactly_logged_and_warned(tmp_path):
+    # a reader history of 1 (queue_depth) and a cache of 1 KiB (max_cache_size) under bursts: DDS
+    # overwrites unread messages (lost before the recorder: gaps in the publisher's numbers) and the
+    # full cache refuses some (dropped by the recorder's queue). Every message from the first one in
+    # the bag to the last one sent is then in the bag or counted once, in one of the two kinds.
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/drops', topics=['/gear/state'],
+                                                   topic_types=['/gear/state=nlg_msgs/msg/GearState'],
+                                                   queue_depth=1, max_cache_size=1024, chunk_size=1024,
+                                                   flush_interval=0.2))
+    with Probe(topics=()) as probe:
+        pub = probe.node.create_publisher(GearState, '/gear/state', 10)
+        try:
+            assert probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30, [recorder]), log_of(recorder)
+            k = 0
+            both = lambda: (int(last_report(probe).get('lost_before_recorder', 0)) > 0  # noqa: E731
+                            and int(last_report(probe).get('dropped_by_queue', 0)) > 0)
+            deadline = time.monotonic() + 60
+            while not both() and time.monotonic() < deadline:
+                for _ in range(3000):
+                    pub.publish(gear_state(k))
+                    k += 1
+                probe.spin_until(lambda: False, 0.3, [recorder])
+            assert both(), last_report(probe)
+            for _ in range(20):  # a trickle the recorder takes whole: the last message sent is received
+                pub.publish(gear_state(k))
+                k += 1
+                probe.spin_until(lambda: False, 0.05, [recorder])
+            keys = ('messages_received', 'lost_before_recorder', 'dropped_by_queue')
+            assert probe.spin_until(lambda: settled(probe, keys), 30, [recorder])
+            warn = [(s.level, s.message) for _, s, _ in probe.recorder_status if s.level == b'\x01']
+        finally:
+            codes = stop([recorder])
+    assert codes == [0], log_of(recorder)
+    info = yaml.safe_load((tmp_path / 'bags' / 'drops' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    lost, dropped = (int(info['custom_data'][k]) for k in ('messages_lost_before_recorder', 'messages_dropped_by_queue'))
+    steps = [m.step for m in read_mcap(tmp_path / 'bags' / 'drops')[0]['/gear/state']]
+    assert steps == sorted(set(steps)) and steps[-1] == k - 1, (steps[-5:], k)
+    assert lost > 0 and dropped > 0 and lost + dropped == (k - steps[0]) - len(steps), (lost, dropped, k, steps[0],
+                                                                                         len(steps))
+    assert int(info['custom_data']['messages_dropped']) == lost + dropped
+    assert warn and "lost before the recorder" in warn[-1][1] and "dropped by the recorder's queue" in warn[-1][1]
+    text = log_of(recorder)
+    assert re.search(r"/gear/state: \d+ lost before the recorder \(gaps in the publishers' sequence numbers", text)
+    assert re.search(r"/gear/state: .*\d+ dropped by the recorder's queue \(the cache of max_cache_size = 1024", text)
+    assert 'dropped before the recorder' not in text
+
+
+@pytest.mark.timeout(90)
+def test_two_publishers_on_one_topic_are_counted_apart_without_false_gaps(tmp_path):
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/two', topics=['/gear/state'],
+                                                   topic_types=['/gear/state=nlg_msgs/msg/GearState']))
+    with Probe(topics=()) as probe:
+        pubs = [probe.node.create_publisher(GearState, '/gear/state', 1000) for _ in range(2)]
+        try:
+            assert probe.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs), 30, [recorder])
+            n = 6000
+            for k in range(n):  # their sequence numbers interleave: 1, 1, 2, 2, ...
+                pubs[k % 2].publish(gear_state(k))
+                if k % 200 == 199:
+                    probe.spin_until(lambda: False, 0.02, [recorder])
+            assert probe.spin_until(lambda: int(last_report(probe).get('messages_received', 0)) >= n
+                                    and len(last_report(probe).get('publishers /gear/state', '').split(',')) == 2,
+                                    30, [recorder]), last_report(probe)
+            report = last_report(probe)
+        finally:
+            codes = stop([recorder])
+    assert codes == [0], log_of(recorder)
+    assert report['drops'] == '0' and report['lost_before_recorder'] == '0', report
+    assert all(re.fullmatch(r'[0-9a-f]{32}', g) for g in report['publishers /gear/state'].split(',')), report
+    steps = sorted(m.step for m in read_mcap(tmp_path / 'bags' / 'two')[0]['/gear/state'])
+    assert steps == list(range(n))
+
+
+@pytest.mark.timeout(60)
+def test_a_given_type_the_publishers_do_not_offer_is_an_error_naming_both(tmp_path):
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/wrong', topics=['/gear/state'],
+                                                   topic_types=['/gear/state=std_msgs/msg/String']))
+    with Probe(topics=()) as probe:
+        pub = probe.node.create_publisher(GearState, '/gear/state', 10)
+        try:
+            errors = lambda: [(s, d) for _, s, d in probe.recorder_status if s.level == b'\x02']  # noqa: E731
+            assert probe.spin_until(lambda: bool(errors()), 30, [recorder]), probe.recorder_status[-1:]
+            pub.publish(gear_state(0))
+            status, values = errors()[-1]
+        finally:
+            codes = stop([recorder])
+    assert codes == [0], log_of(recorder)
+    assert 'type mismatch on /gear/state: expected std_msgs/msg/String, offered nlg_msgs/msg/GearState' \
+        in status.message, status.message
+    assert values['type_mismatch /gear/state'] == 'expected std_msgs/msg/String, offered nlg_msgs/msg/GearState'
+    lines = [line for line in log_of(recorder).splitlines() if 'type mismatch' in line]
+    assert len(lines) == 1 and 'std_msgs/msg/String' in lines[0] and 'nlg_msgs/msg/GearState' in lines[0], lines

@@ -74,7 +74,7 @@ def test_two_publishers_on_one_topic_count_no_gap_across_them(seed):
     for s in interleave([a, b], rng):
         streams.add(s)
     assert streams.gaps == 0 and len(streams.streams) == 2
-    # and with losses: 40 of publisher a's and 25 of b's messages lost, far apart in their numbers
+    # and with losses: 36 of publisher a's and 22 of b's messages lost, far apart in their numbers
     lost_a, lost_b = set(range(1000, 10000, 250)), set(range(1300, 10000, 400))
     streams = PublisherStreams()
     streams.prune(2)

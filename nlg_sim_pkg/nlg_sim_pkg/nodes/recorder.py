@@ -56,6 +56,7 @@ from ..recording.cache_consumer import CacheConsumer
 from ..recording.errors import BagError
 from ..recording.message_cache import CachedMessage, MessageCache
 from ..recording.message_definitions import DefinitionSource, UnknownMessageType, split_type, type_hash
+from ..recording.sequence_gaps import PublisherStreams
 from .entry_point import run
 from .interfaces import DEPTH, DIAGNOSTICS_TOPIC, RECORDER_NODE, TOPICS, diagnostic_array
 from .ros_params import StartupError, declare, help_text
@@ -134,6 +135,9 @@ def gid_text(publisher: Any) -> str:
 class _Topic:
     def __init__(self, name: str, type_name: str) -> None:
         self.name, self.type_name = name, type_name
+        # every received message's sequence number, in the callback before the cache: a message the
+        # full cache drops is counted there, not again as a gap here
+        self.streams = PublisherStreams()
         self.lost_events = 0  # the RMW's message-lost events (DDS's own count; may overlap the gaps)
         self.publishers: list[str] = []  # gids, from the graph every discovery_period
         self.mismatch = ""  # types offered by publishers DDS does not match with this subscription
@@ -190,7 +194,7 @@ class RecorderNode(Node):
                 self._subscribe(topic, type_name, [])
         self.get_logger().info(
             f"recording {len(self.wanted)} topics to {self.bag.path} ({self.params['compression']}, flush every "
-            f"{self.params['flush_interval']:g} s, cache {self.params['max_cache_size'] / 2**20:g} MiB, "
+            f"{self.params['flush_interval']:g} s, cache {self.params['max_cache_size']} bytes, "
             f"log time {'sim' if use_sim_time else 'system'})")
         self._discover()
 
@@ -221,7 +225,7 @@ class RecorderNode(Node):
         gids = [gid_text(p) for p in publishers if p.topic_type == state.type_name]
         if gids != state.publishers:
             state.publishers = gids
-            self.writer.sequences[state.name].prune(len(gids))
+            state.streams.prune(len(gids))
         others = sorted({p.topic_type for p in publishers if p.topic_type != state.type_name})
         mismatch = ", ".join(others)
         if mismatch != state.mismatch:
@@ -261,14 +265,16 @@ class RecorderNode(Node):
         state = _Topic(topic, type_name)
         self.topics[topic] = state
         self._check_publishers(state, publishers)
-        push, now, cache = self.cache.push, self.get_clock().now, self.cache
+        push, now, cache, account = self.cache.push, self.get_clock().now, self.cache, state.streams.add
 
         def on_message(data: bytes, info: dict[str, Any], topic: str = topic) -> None:
-            # the whole callback: a time stamp and an append (compression and writes: the writer thread)
+            # the whole callback: a time stamp, the sequence check and an append (compression and
+            # writes: the writer thread)
             log_time = now().nanoseconds
             if not cache.flushing:
-                push(CachedMessage(topic, data, log_time, int(info.get("source_timestamp") or log_time),
-                                   int(info.get("publication_sequence_number") or 0)))
+                sequence = int(info.get("publication_sequence_number") or 0)
+                account(sequence)
+                push(CachedMessage(topic, data, log_time, int(info.get("source_timestamp") or log_time), sequence))
 
         def on_lost(info: Any, state: _Topic = state) -> None:
             state.lost_events += int(getattr(info, "total_count_change", 1))
@@ -293,12 +299,12 @@ class RecorderNode(Node):
     # --- reports ----------------------------------------------------------------------------
     def drops(self) -> tuple[int, int]:
         """(lost before the recorder, dropped by the recorder's queue), all topics."""
-        return (sum(self.writer.lost_before(t) for t in self.topics), self.cache.total_dropped())
+        return (sum(t.streams.gaps for t in self.topics.values()), self.cache.total_dropped())
 
     def _warn_new_drops(self, queue_drops: dict[str, int]) -> None:
         """Log the drops since the last report, per topic (called at 1 Hz: the throttle)."""
         for state in self.topics.values():
-            now = (self.writer.lost_before(state.name), queue_drops.get(state.name, 0))
+            now = (state.streams.gaps, queue_drops.get(state.name, 0))
             if now == state.reported:
                 continue
             lost, dropped = now[0] - state.reported[0], now[1] - state.reported[1]
@@ -306,12 +312,12 @@ class RecorderNode(Node):
             parts = []
             if lost:
                 parts.append(f"{lost} lost before the recorder (gaps in the publishers' sequence numbers: "
-                             f"{self.writer.sequences[state.name].describe()}; a slow or overloaded reader or "
+                             f"{state.streams.describe()}; a slow or overloaded reader or "
                              "network; queue_depth bounds what DDS holds)")
             if dropped:
                 parts.append(f"{dropped} dropped by the recorder's queue (the cache of max_cache_size = "
                              f"{self.cache.max_bytes} bytes was full: the writer thread did not keep up)")
-            self.get_logger().warning(f"{state.name}: " + "; ".join(parts) + f" (totals {now[0]} and {now[1]})")
+            self.get_logger().warning(f"{state.name}: " + "; ".join(parts) + f" (so far {now[0]} lost before the recorder, {now[1]} dropped by its queue)")
 
     def _publish_diagnostics(self) -> None:
         totals = self.bag.totals
@@ -345,12 +351,12 @@ class RecorderNode(Node):
             **{f"publishers {t.name}": ",".join(t.publishers) for t in self.topics.values()},
             **{f"type_mismatch {t.name}": f"expected {t.type_name}, offered {t.mismatch}"
                for t in mismatched.values()},
-            **{f"drops {t.name}": (f"{self.writer.lost_before(t.name)} lost before the recorder "
-                                   f"({self.writer.sequences[t.name].describe()}), "
+            **{f"drops {t.name}": (f"{t.streams.gaps} lost before the recorder "
+                                   f"({t.streams.describe()}), "
                                    f"{queue_drops.get(t.name, 0)} dropped by the recorder's queue, "
                                    f"{t.lost_events} (DDS lost events)")
                for t in self.topics.values()
-               if self.writer.lost_before(t.name) or queue_drops.get(t.name, 0) or t.lost_events},
+               if t.streams.gaps or queue_drops.get(t.name, 0) or t.lost_events},
         }
         msg = diagnostic_array(NAME, "bag", level, message, values, self.get_clock().now().to_msg())
         try:

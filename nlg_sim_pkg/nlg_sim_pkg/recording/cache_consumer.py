@@ -2,8 +2,7 @@
 
 After rosbag2_cpp's ``cache::CacheConsumer``: one thread, started with the recorder, that loops
 ``take`` (the double-buffer swap of :class:`.message_cache.MessageCache`, waiting at most
-``period`` s) -> for each message, account its publisher's sequence number
-(:mod:`.sequence_gaps`) and :meth:`.bag_writer.BagWriter.write` it (which closes, compresses
+``period`` s) -> :meth:`.bag_writer.BagWriter.write` each message (which closes, compresses
 and writes a chunk when it is full) -> :meth:`~.bag_writer.BagWriter.poll` (the chunk whose oldest
 message is ``flush_interval`` old is written). So compression and file writes never run on the
 subscription (executor) thread, and the executor only copies bytes into the cache.
@@ -25,7 +24,6 @@ from typing import Any
 from .bag_writer import BagWriter
 from .errors import BagError
 from .message_cache import MessageCache
-from .sequence_gaps import PublisherStreams
 
 
 class CacheConsumer:
@@ -35,7 +33,6 @@ class CacheConsumer:
         self.period = float(period)
         self.on_error = on_error
         self.failed: str | None = None
-        self.sequences: dict[str, PublisherStreams] = {}  # topic -> its publishers' streams
         self.written = 0  # messages handed to the bag
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._run, name="recorder_writer", daemon=True)
@@ -44,14 +41,9 @@ class CacheConsumer:
         self._thread.start()
 
     def add_topic(self, name: str, *args: Any, **kwargs: Any) -> int:
-        """BagWriter.add_topic under the writer's lock; the topic's sequence streams start empty."""
+        """BagWriter.add_topic under the writer's lock."""
         with self._lock:
-            self.sequences.setdefault(name, PublisherStreams())
             return self.bag.add_topic(name, *args, **kwargs)
-
-    def lost_before(self, topic: str) -> int:
-        streams = self.sequences.get(topic)
-        return streams.gaps if streams is not None else 0
 
     def stop(self, timeout: float = 30.0) -> bool:
         """Take and write what the cache holds, end the thread; False if it did not end in time."""
@@ -76,10 +68,9 @@ class CacheConsumer:
                 return
 
     def _write(self, batch: list[Any]) -> None:
-        sequences, bag = self.sequences, self.bag
+        bag = self.bag
         try:
             for message in batch:
-                sequences[message.topic].add(message.sequence)
                 bag.write(message.topic, message.data, message.log_time, message.publish_time, message.sequence)
                 self.written += 1
         except BagError as exc:
