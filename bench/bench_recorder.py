@@ -3,16 +3,24 @@
 1. BagWriter alone (no DDS): GearState-sized messages per second and MB/s, per compression.
 2. The recorder process recording /gear/state from a publisher process (reliable, loopback) at
    rising rates, 3 s each: received = published and no sequence gap means no drop.
-3. The recorder's resident set size (RSS) at 1 kHz sampled every 30 s up to 2.5 minutes, and the
+3. Under load (``--load-seconds``, default 120 s): the simulator's chain at 1 kHz on every topic
+   (gear_dynamics realtime, a GearState every 1 ms step; runway at 1 kHz; shimmy_damper answering
+   each state with a torque: 1 kHz) and two CPU-bound processes beside, recorded with the
+   recorder's defaults. The bag is then read back with mcap's streaming reader and mcap_ros2's
+   decoder, not with the recorder's counters: the GearState.step numbers must be consecutive from
+   step 0, every state must have its torque (same stamp) and the runway's sequence numbers in the
+   file must have no gap. Prints the load (load average, the burners' and the recorder's CPU).
+4. The recorder's resident set size (RSS) at 1 kHz sampled every 30 s up to 2.5 minutes, and the
    growth per minute (least squares over the last minute) extrapolated to 10 minutes (the issue asks for
    10 min; the bench keeps to ~3 min in all and says what it extrapolated).
 
-Run: ``make bench`` (or ``.venv/bin/python bench/bench_recorder.py`` with
+Run: ``make bench`` (or ``.venv/bin/python bench/bench_recorder.py [--only load] [--load-seconds S]`` with
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a ROS_DOMAIN_ID of your own). Numbers vary with the
 load of the machine; the printed lines say what was measured.
 """
 from __future__ import annotations
 
+import argparse
 import os
 import signal
 import subprocess
@@ -171,15 +179,147 @@ def rss_over_time(tmp: Path) -> None:
           f"{info['message_count']} of {published} messages (sequence gaps {info['custom_data']['messages_dropped']})")
 
 
+BURNER = "while True: pass"  # one CPU-bound process
+WITNESS = textwrap.dedent("""
+    # a second subscriber beside the recorder: the gaps it sees too were lost at the publisher
+    import signal, rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+    from nlg_msgs.msg import RunwayExcitation, SpeedCommand
+    rclpy.init()
+    node = rclpy.create_node('bench_witness')
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+    gaps, last, stop = {}, {}, []
+    def on(topic, info):
+        seq = info['publication_sequence_number']
+        if topic in last and seq > last[topic] + 1:
+            gaps[topic] = gaps.get(topic, 0) + seq - last[topic] - 1
+        last[topic] = seq
+    for topic, cls in (('/runway/excitation', RunwayExcitation), ('/nlg/speed_command', SpeedCommand)):
+        node.create_subscription(cls, topic, lambda m, info, t=topic: on(t, info), qos)
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    while not stop:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print(' '.join(f'{t}={gaps.get(t, 0)}' for t in sorted(last)), flush=True)
+""")
+
+
+def node(name: str, cwd: Path, **values: object) -> subprocess.Popen:
+    args = [str(BIN / name), "--ros-args"]
+    for key, value in values.items():
+        args += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen(args, cwd=cwd, env=env, stdout=open(cwd / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+
+
+def read_back(path: Path) -> dict[str, list[tuple[int, object]]]:
+    """Every message of the file, by a streaming read (no summary needed): {topic: [(sequence, decoded)]}."""
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from mcap_ros2.decoder import DecoderFactory
+
+    factory = DecoderFactory()
+    schemas, channels, decoders, out = {}, {}, {}, {}
+    with open(path, "rb") as f:
+        for record in StreamReader(f, skip_magic=False).records:
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+            elif isinstance(record, Message):
+                channel = channels[record.channel_id]
+                if channel.id not in decoders:
+                    decoders[channel.id] = factory.decoder_for("cdr", schemas[channel.schema_id])
+                out.setdefault(channel.topic, []).append((record.sequence, decoders[channel.id](record.data)))
+    return out
+
+
+def stamp(msg: object) -> tuple[int, int]:
+    return (msg.header.stamp.sec, msg.header.stamp.nanosec)  # type: ignore[attr-defined]
+
+
+def under_load(tmp: Path, seconds: float) -> None:
+    out = tmp / "load"
+    out.mkdir()
+    load_before = os.getloadavg()
+    burners = [subprocess.Popen([sys.executable, "-c", BURNER]) for _ in range(2)]
+    rec = node("recorder", out, output_dir=out / "bag")
+    witness = subprocess.Popen([sys.executable, "-c", WITNESS], stdout=subprocess.PIPE, text=True)
+    chain = []
+    try:
+        time.sleep(1.0)
+        chain = [node("gear_dynamics", out, dt=0.001, publish_every=1, clock_mode="realtime", min_subscribers=2),
+                 node("shimmy_damper", out),
+                 node("runway", out, rate=1000.0, seed=3),
+                 node("speed_ramp", out, start_speed=0.0, end_speed=30.0, rate=0.25, min_subscribers=2)]
+        rec_proc = psutil.Process(rec.pid)
+        cpu0, t0 = rec_proc.cpu_times(), time.monotonic()
+        burn0 = [psutil.Process(b.pid).cpu_times() for b in burners]
+        time.sleep(seconds)
+        cpu1, t1 = rec_proc.cpu_times(), time.monotonic()
+        burn1 = [psutil.Process(b.pid).cpu_times() for b in burners]
+        load_during = os.getloadavg()
+        for proc in reversed(chain):  # the chain stops first: the bag gets its whole end
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+        time.sleep(1.0)
+        info = finish(rec, out / "bag")
+        witness.send_signal(signal.SIGINT)
+        witnessed = witness.communicate(timeout=30)[0].strip()
+    finally:
+        for proc in [*burners, *chain, rec, witness]:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    wall = t1 - t0
+    custom = info["custom_data"]
+    warnings = [line for line in (out / "recorder.log").read_text().splitlines() if "[WARN]" in line]
+    for line in warnings[:5]:
+        print(f"bench_recorder: under load, the recorder warned: {line[:400]}")
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    messages = read_back(out / "bag" / "bag_0.mcap")
+    states = [m for _, m in messages.get("/gear/state", [])]
+    steps = [m.step for m in states]
+    step_gaps = sum(1 for a, b in zip(steps, steps[1:]) if b != a + 1)
+    torque_stamps = {stamp(m) for _, m in messages.get("/gear/steering_torque", [])}
+    state_stamps = [stamp(m) for m in states]
+    answered = sum(1 for s in state_stamps[:-50] if s in torque_stamps)  # the last few may be unanswered at stop
+    runway_seq = [q for q, _ in messages.get("/runway/excitation", [])]
+    runway_gaps = sum(b - a - 1 for a, b in zip(runway_seq, runway_seq[1:]) if b > a + 1)
+    print(f"bench_recorder: under load, {wall:.0f} s: load average {load_before[0]:.2f} before, "
+          f"{load_during[0]:.2f} during (1-min); 2 burners at "
+          f"{', '.join(f'{(b1.user + b1.system - b0.user - b0.system) / wall * 100:.0f} %' for b0, b1 in zip(burn0, burn1))}"
+          f" of a core; recorder at {(cpu1.user + cpu1.system - cpu0.user - cpu0.system) / wall * 100:.0f} % "
+          f"({os.cpu_count()} cores)")
+    print(f"bench_recorder: under load: recorded {', '.join(f'{t} {n}' for t, n in counts.items())}; "
+          f"recorder's counts: {custom['messages_lost_before_recorder']} lost before it, "
+          f"{custom['messages_dropped_by_queue']} dropped by its queue, cache peak "
+          f"{int(custom['cache_peak_bytes']) / 1e3:.1f} kB; a second subscriber beside it saw sequence gaps "
+          f"{witnessed or '(none received)'}")
+    ok = steps and steps[0] == 0 and step_gaps == 0 and answered == max(0, len(states) - 50) and runway_gaps == 0
+    print(f"bench_recorder: under load, read back (mcap stream): GearState.step {steps[0] if steps else '-'}.."
+          f"{steps[-1] if steps else '-'}, {len(steps)} states ({len(steps) / wall:.0f} /s), {step_gaps} breaks in "
+          f"the steps; {answered} of {max(0, len(states) - 50)} states with their torque; runway sequence gaps "
+          f"{runway_gaps} in {len(runway_seq)} -> {'0 messages lost' if ok else 'LOST MESSAGES'}")
+
+
 def main() -> int:
+    parser = argparse.ArgumentParser(description="recorder benchmark")
+    parser.add_argument("--only", choices=("writer", "rate", "load", "rss"), help="run one part only")
+    parser.add_argument("--load-seconds", type=float, default=120.0, help="duration of the run under load [s]")
+    args = parser.parse_args()
     if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
         print("bench_recorder: set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (make bench does)", file=sys.stderr)
         return 2
+    if not args.load_seconds > 0:
+        print("bench_recorder: --load-seconds must be > 0 s", file=sys.stderr)
+        return 2
     t0 = time.monotonic()
+    parts = {"writer": writer_alone, "rate": sustained_rate, "load": lambda tmp: under_load(tmp, args.load_seconds),
+             "rss": rss_over_time}
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
-        writer_alone(Path(tmp))
-        sustained_rate(Path(tmp))
-        rss_over_time(Path(tmp))
+        for name, part in parts.items():
+            if args.only in (None, name):
+                part(Path(tmp))
     print(f"bench_recorder: done in {time.monotonic() - t0:.0f} s")
     return 0
 

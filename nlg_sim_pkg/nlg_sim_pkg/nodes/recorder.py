@@ -376,6 +376,7 @@ class RecorderNode(Node):
         self.bag.custom_data["messages_dropped"] = str(lost + dropped)
         self.bag.custom_data["messages_lost_before_recorder"] = str(lost)
         self.bag.custom_data["messages_dropped_by_queue"] = str(dropped)
+        self.bag.custom_data["cache_peak_bytes"] = str(self.cache.peak_bytes)
         try:
             totals = self.bag.close()
         except BagError as exc:
