@@ -17,6 +17,9 @@ recorder:
     compression: zstd       # zstd | lz4 | none (MCAP chunk compression)
     chunk_size: 1048576     # [bytes] uncompressed size at which a chunk is closed
     flush_interval: 1.0     # [s]     a received message is in the file within this time (what SIGKILL can lose)
-    queue_depth: 1000       # [messages] history depth of each subscription
-    discovery_period: 0.2   # [s]     graph check for publishers of topics not yet subscribed
+    max_cache_size: 104857600  # [bytes] cache between the subscriptions and the writer thread (100 MiB);
+                            #         past it messages are "dropped by the recorder's queue" (counted, logged)
+    queue_depth: 10000      # [messages] KEEP_LAST depth of each subscription: what DDS holds for the recorder
+                            #         while its executor is busy (depth / rate: 10 s at 1 kHz)
+    discovery_period: 0.2   # [s]     graph check: publishers of new topics, their count and their types
     use_sim_time: false     # true: log time from /clock (gear_dynamics clock_mode: fast publishes it)

@@ -44,7 +44,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -59,6 +58,7 @@ from ..recording.message_definitions import DefinitionSource, UnknownMessageType
 from ..recording.sequence_gaps import PublisherStreams
 from .entry_point import run
 from .interfaces import DEPTH, DIAGNOSTICS_TOPIC, RECORDER_NODE, TOPICS, diagnostic_array
+from .recorder_intake import RawIntake
 from .ros_params import StartupError, declare, help_text
 
 NAME = RECORDER_NODE
@@ -83,6 +83,7 @@ TOPIC_TYPES_DESCRIPTION = ("/topic=pkg/msg/Type entries: subscribe at once with 
                            "for a publisher [-], any string array")
 DIAGNOSTICS_PERIOD = 1.0  # s; also the throttle of the drop warnings
 WRITER_PERIOD_MAX = 0.05  # s: the writer thread takes the cache at least this often
+INTAKE_PERIOD = 0.005  # s: the intake thread takes every subscription's queue this often (5 messages at 1 kHz)
 
 
 def default_output_dir(now: datetime | None = None) -> str:
@@ -138,7 +139,6 @@ class _Topic:
         # every received message's sequence number, in the callback before the cache: a message the
         # full cache drops is counted there, not again as a gap here
         self.streams = PublisherStreams()
-        self.lost_events = 0  # the RMW's message-lost events (DDS's own count; may overlap the gaps)
         self.publishers: list[str] = []  # gids, from the graph every discovery_period
         self.mismatch = ""  # types offered by publishers DDS does not match with this subscription
         self.reported = (0, 0)  # (lost before, dropped by the queue) at the last warning
@@ -179,12 +179,14 @@ class RecorderNode(Node):
         self.failed: str | None = None
         self.topics: dict[str, _Topic] = {}
         self.refused: dict[str, str] = {}  # topic -> why
-        self._raw_subscriptions: list[Any] = []
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
         self.cache = MessageCache(self.params["max_cache_size"])
         writer_period = max(0.005, min(WRITER_PERIOD_MAX, self.params["flush_interval"] / 4.0))
         self.writer = CacheConsumer(self.cache, self.bag, period=writer_period, on_error=self._fail)
         self.writer.start()
+        self.intake = RawIntake(INTAKE_PERIOD)
+        self.intake.start()
+        self._use_sim_time = use_sim_time
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # not the sim clock: reports go on if /clock stops
         self.create_timer(self.params["discovery_period"], self._discover, clock=steady)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=steady)
@@ -266,25 +268,20 @@ class RecorderNode(Node):
         self.topics[topic] = state
         self._check_publishers(state, publishers)
         push, now, cache, account = self.cache.push, self.get_clock().now, self.cache, state.streams.add
+        sim_time = self._use_sim_time
 
-        def on_message(data: bytes, info: dict[str, Any], topic: str = topic) -> None:
-            # the whole callback: a time stamp, the sequence check and an append (compression and
-            # writes: the writer thread)
-            log_time = now().nanoseconds
+        def deliver(data: bytes, info: dict[str, Any], topic: str = topic) -> None:
+            # per message, on the intake thread: a time stamp, the sequence check and an append
+            # (compression and writes: the writer thread). Log time: the DDS reception time (system
+            # clock, as the node clock without sim time), or the sim clock when the poll takes it
+            received = int(info.get("received_timestamp") or 0)
+            log_time = now().nanoseconds if sim_time or not received else received
             if not cache.flushing:
                 sequence = int(info.get("publication_sequence_number") or 0)
                 account(sequence)
                 push(CachedMessage(topic, data, log_time, int(info.get("source_timestamp") or log_time), sequence))
 
-        def on_lost(info: Any, state: _Topic = state) -> None:
-            state.lost_events += int(getattr(info, "total_count_change", 1))
-
-        try:
-            events = SubscriptionEventCallbacks(message_lost=on_lost)
-            sub = self.create_subscription(cls, topic, on_message, qos, raw=True, event_callbacks=events)
-        except Exception:  # message-lost events not supported by this RMW: sequence gaps still count drops
-            sub = self.create_subscription(cls, topic, on_message, qos, raw=True)
-        self._raw_subscriptions.append(sub)
+        self.intake.subscribe(self, cls, topic, qos, deliver)
         self.get_logger().info(f"recording {topic} [{type_name}] ({'reliable' if reliable else 'best effort'}, "
                                f"depth {self.params['queue_depth']}, {len(publishers)} publisher(s))")
 
@@ -353,10 +350,8 @@ class RecorderNode(Node):
                for t in mismatched.values()},
             **{f"drops {t.name}": (f"{t.streams.gaps} lost before the recorder "
                                    f"({t.streams.describe()}), "
-                                   f"{queue_drops.get(t.name, 0)} dropped by the recorder's queue, "
-                                   f"{t.lost_events} (DDS lost events)")
-               for t in self.topics.values()
-               if t.streams.gaps or queue_drops.get(t.name, 0) or t.lost_events},
+                                   f"{queue_drops.get(t.name, 0)} dropped by the recorder's queue")
+               for t in self.topics.values() if t.streams.gaps or queue_drops.get(t.name, 0)},
         }
         msg = diagnostic_array(NAME, "bag", level, message, values, self.get_clock().now().to_msg())
         try:
@@ -369,6 +364,7 @@ class RecorderNode(Node):
         say what is in it."""
         if self.bag.closed:
             return
+        self.intake.stop()  # no more messages: what DDS still holds for the recorder is not taken
         if not self.writer.stop():
             print(f"{NAME}: error: the writer thread did not finish in time; closing the bag without it",
                   file=sys.stderr)
