@@ -3,11 +3,12 @@
 Writes ``<output_dir>/<name>_0.mcap`` and ``metadata.yaml`` as rosbag2 (Jazzy) does, so
 ``ros2 bag info`` and ``ros2 bag play`` work on a ROS 2 install: profile ``ros2``, schemas
 ``ros2msg`` (the .msg text with its dependencies concatenated as rosbag2 does), messages ``cdr``
-exactly as received (``raw=True`` subscriptions: no decode/encode), log time = receive time on
-the node clock (the sim clock from /clock with ``use_sim_time:=true``), publish time = the
-publisher's send time. See nlg_sim_pkg.recording for the file formats.
+exactly as received (raw takes: no decode/encode), log time = the DDS reception time (the sim
+clock from /clock with ``use_sim_time:=true``), publish time = the publisher's send time. See
+nlg_sim_pkg.recording for the file formats.
 
-Design after rosbag2's recorder: the subscription callbacks only push the received bytes into a
+Design after rosbag2's recorder: an intake thread (:mod:`.recorder_intake`, not the executor)
+takes the subscriptions' queues every 5 ms and only pushes the received bytes into a
 double-buffered cache bounded by ``max_cache_size`` bytes (:mod:`..recording.message_cache`); a
 writer thread of its own (:mod:`..recording.cache_consumer`) takes the buffer, compresses the
 chunks (zstd, lz4 or none) and writes them. A chunk is written when it reaches ``chunk_size`` or
