@@ -184,7 +184,7 @@ WITNESS = textwrap.dedent("""
     # a second subscriber beside the recorder: the gaps it sees too were lost at the publisher
     import signal, rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
-    from nlg_msgs.msg import RunwayExcitation, SpeedCommand
+    from nlg_msgs.msg import GearState, RunwayExcitation, SpeedCommand
     rclpy.init()
     node = rclpy.create_node('bench_witness')
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
@@ -194,7 +194,8 @@ WITNESS = textwrap.dedent("""
         if topic in last and seq > last[topic] + 1:
             gaps[topic] = gaps.get(topic, 0) + seq - last[topic] - 1
         last[topic] = seq
-    for topic, cls in (('/runway/excitation', RunwayExcitation), ('/nlg/speed_command', SpeedCommand)):
+    for topic, cls in (('/runway/excitation', RunwayExcitation), ('/nlg/speed_command', SpeedCommand),
+                       ('/gear/state', GearState)):
         node.create_subscription(cls, topic, lambda m, info, t=topic: on(t, info), qos)
     signal.signal(signal.SIGINT, lambda *a: stop.append(1))
     while not stop:
@@ -247,7 +248,7 @@ def under_load(tmp: Path, seconds: float) -> None:
     chain = []
     try:
         time.sleep(1.0)
-        chain = [node("gear_dynamics", out, dt=0.001, publish_every=1, clock_mode="realtime", min_subscribers=2),
+        chain = [node("gear_dynamics", out, dt=0.001, publish_every=1, clock_mode="realtime", min_subscribers=3),
                  node("shimmy_damper", out),
                  node("runway", out, rate=1000.0, seed=3),
                  node("speed_ramp", out, start_speed=0.0, end_speed=30.0, rate=0.25, min_subscribers=2)]
@@ -258,9 +259,10 @@ def under_load(tmp: Path, seconds: float) -> None:
         cpu1, t1 = rec_proc.cpu_times(), time.monotonic()
         burn1 = [psutil.Process(b.pid).cpu_times() for b in burners]
         load_during = os.getloadavg()
-        for proc in reversed(chain):  # the chain stops first: the bag gets its whole end
+        for proc in chain:  # the gear first (the damper answers its last states), then the rest, then the recorder
             proc.send_signal(signal.SIGINT)
             proc.wait(timeout=30)
+            time.sleep(2.0 if proc is chain[0] else 0.0)
         time.sleep(1.0)
         info = finish(rec, out / "bag")
         witness.send_signal(signal.SIGINT)
@@ -282,7 +284,7 @@ def under_load(tmp: Path, seconds: float) -> None:
     step_gaps = sum(1 for a, b in zip(steps, steps[1:]) if b != a + 1)
     torque_stamps = {stamp(m) for _, m in messages.get("/gear/steering_torque", [])}
     state_stamps = [stamp(m) for m in states]
-    answered = sum(1 for s in state_stamps[:-50] if s in torque_stamps)  # the last few may be unanswered at stop
+    answered = sum(1 for s in state_stamps if s in torque_stamps)
     runway_seq = [q for q, _ in messages.get("/runway/excitation", [])]
     runway_gaps = sum(b - a - 1 for a, b in zip(runway_seq, runway_seq[1:]) if b > a + 1)
     print(f"bench_recorder: under load, {wall:.0f} s: load average {load_before[0]:.2f} before, "
@@ -295,10 +297,10 @@ def under_load(tmp: Path, seconds: float) -> None:
           f"{custom['messages_dropped_by_queue']} dropped by its queue, cache peak "
           f"{int(custom['cache_peak_bytes']) / 1e3:.1f} kB; a second subscriber beside it saw sequence gaps "
           f"{witnessed or '(none received)'}")
-    ok = steps and steps[0] == 0 and step_gaps == 0 and answered == max(0, len(states) - 50) and runway_gaps == 0
+    ok = steps and steps[0] == 0 and step_gaps == 0 and answered == len(states) and runway_gaps == 0
     print(f"bench_recorder: under load, read back (mcap stream): GearState.step {steps[0] if steps else '-'}.."
           f"{steps[-1] if steps else '-'}, {len(steps)} states ({len(steps) / wall:.0f} /s), {step_gaps} breaks in "
-          f"the steps; {answered} of {max(0, len(states) - 50)} states with their torque; runway sequence gaps "
+          f"the steps; {answered} of {len(states)} states with their torque; runway sequence gaps "
           f"{runway_gaps} in {len(runway_seq)} -> {'0 messages lost' if ok else 'LOST MESSAGES'}")
 
 

@@ -502,13 +502,13 @@ def settled(probe, keys):
 
 @pytest.mark.timeout(120)
 def test_drops_are_told_apart_counted_exactly_logged_and_warned(tmp_path):
-    # a reader history of 1 (queue_depth) and a cache of 1 KiB (max_cache_size) under bursts: DDS
+    # a reader history of 50 (queue_depth) and a cache of 1 KiB (max_cache_size) under bursts: DDS
     # overwrites unread messages (lost before the recorder: gaps in the publisher's numbers) and the
-    # full cache refuses some (dropped by the recorder's queue). Every message from the first one in
+    # full cache refuses some (dropped by the recorder's queue: the intake pushes up to 50 at a time). Every message from the first one in
     # the bag to the last one sent is then in the bag or counted once, in one of the two kinds.
     recorder = start('recorder', tmp_path, *params(output_dir='bags/drops', topics=['/gear/state'],
                                                    topic_types=['/gear/state=nlg_msgs/msg/GearState'],
-                                                   queue_depth=1, max_cache_size=1024, chunk_size=1024,
+                                                   queue_depth=50, max_cache_size=1024, chunk_size=1024,
                                                    flush_interval=0.2))
     with Probe(topics=()) as probe:
         pub = probe.node.create_publisher(GearState, '/gear/state', 10)
@@ -593,3 +593,60 @@ def test_a_given_type_the_publishers_do_not_offer_is_an_error_naming_both(tmp_pa
     assert values['type_mismatch /gear/state'] == 'expected std_msgs/msg/String, offered nlg_msgs/msg/GearState'
     lines = [line for line in log_of(recorder).splitlines() if 'type mismatch' in line]
     assert len(lines) == 1 and 'std_msgs/msg/String' in lines[0] and 'nlg_msgs/msg/GearState' in lines[0], lines
+
+
+def sequences(bag_dir):
+    """{topic: [the publisher's sequence number of each message]} as the file holds them."""
+    from mcap.reader import make_reader
+
+    out = {}
+    with open(next(Path(bag_dir).glob('*.mcap')), 'rb') as f:
+        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append(message.sequence)
+    return out
+
+
+@pytest.mark.timeout(150)
+def test_the_chain_at_1khz_with_a_burner_beside_loses_no_state(tmp_path):
+    # the short version of bench_recorder's run under load: a GearState every 1 ms step, the runway
+    # and the torques at 1 kHz, one CPU-bound process beside; the bag read back (not the recorder's
+    # counters) has every step from 0 and every state's torque. The runway and the speed command
+    # are published with a depth of 10, which a busy machine can outrun: for them the recorder's
+    # count of losses must equal the gaps in the sequence numbers the file holds.
+    burner = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/load'))
+    procs = [recorder]
+    try:
+        with Probe(topics=()) as probe:
+            assert probe.spin_until(lambda: '/diagnostics' in probe.recording(), 30, procs), log_of(recorder)
+            chain = [start('gear_dynamics', tmp_path, *params(dt=0.001, publish_every=1, clock_mode='realtime',
+                                                              min_subscribers=2)),
+                     start('shimmy_damper', tmp_path),
+                     start('runway', tmp_path, *params(rate=1000.0, seed=3)),
+                     start('speed_ramp', tmp_path, *params(end_speed=30.0, rate=1.0, min_subscribers=2))]
+            procs += chain
+            flushed = lambda: int(last_report(probe).get('count /gear/state', 0))  # noqa: E731
+            assert probe.spin_until(lambda: flushed() >= 1500, 90, procs), last_report(probe)
+            # the gear first: the damper answers its last states, the recorder takes them, then the rest
+            assert stop(chain[:1]) == [0], log_of(chain[0])
+            keys = ('count /gear/state', 'count /gear/steering_torque')
+            assert probe.spin_until(lambda: settled(probe, keys), 30, [recorder])
+            assert stop(chain[1:]) == [0] * 3, [log_of(p) for p in chain[1:]]
+    finally:
+        codes = stop(procs)
+        burner.kill()
+        burner.wait()
+    assert codes[0] == 0, log_of(recorder)
+    bag = tmp_path / 'bags' / 'load'
+    decoded = read_mcap(bag)[0]
+    steps = [m.step for m in decoded['/gear/state']]
+    assert steps[0] == 0 and steps == list(range(len(steps))), 'a GearState lost'
+    torques = {key('', m) for m in decoded['/gear/steering_torque']}
+    assert all(key('', m) in torques for m in decoded['/gear/state'][:-10]), 'a torque lost'
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    # (one publisher each; /diagnostics has two, the gear's and the recorder's own, whose numbers interleave)
+    gaps = {t: sum(b - a - 1 for a, b in zip(s, s[1:]) if b > a + 1) for t, s in sequences(bag).items()
+            if t != '/diagnostics'}
+    assert int(info['custom_data']['messages_lost_before_recorder']) == sum(gaps.values()), gaps
+    assert info['custom_data']['messages_dropped_by_queue'] == '0'
+    print(f'1 kHz chain: {len(steps)} states, no step lost; sequence gaps in the file {gaps}')
