@@ -8,13 +8,18 @@
    each state with a torque: 1 kHz) and two CPU-bound processes beside, recorded with the
    recorder's defaults. The bag is then read back with mcap's streaming reader and mcap_ros2's
    decoder, not with the recorder's counters: the GearState.step numbers must be consecutive from
-   step 0, every state must have its torque (same stamp) and the runway's sequence numbers in the
-   file must have no gap. Prints the load (load average, the burners' and the recorder's CPU).
+   step 0 and the torque, runway and speed-command sequence numbers in the file must have no gap
+   (also printed: how many states have their torque, which the damper's own losses lower). A
+   plain rclpy subscriber beside (the witness) counts its own gaps: what it loses too is the
+   machine's load, not the recorder. ``--baseline EXE`` records the same run with another recorder
+   side by side (e.g. main's, for an A/B under the same load). Prints the load (load average, the
+   burners' and the recorders' CPU).
 4. The recorder's resident set size (RSS) at 1 kHz sampled every 30 s up to 2.5 minutes, and the
    growth per minute (least squares over the last minute) extrapolated to 10 minutes (the issue asks for
    10 min; the bench keeps to ~3 min in all and says what it extrapolated).
 
-Run: ``make bench`` (or ``.venv/bin/python bench/bench_recorder.py [--only load] [--load-seconds S]`` with
+Run: ``make bench`` (or ``.venv/bin/python bench/bench_recorder.py [--only load] [--load-seconds S]
+[--baseline OTHER_RECORDER]`` with
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a ROS_DOMAIN_ID of your own). Numbers vary with the
 load of the machine; the printed lines say what was measured.
 """
@@ -204,12 +209,13 @@ WITNESS = textwrap.dedent("""
 """)
 
 
-def node(name: str, cwd: Path, **values: object) -> subprocess.Popen:
-    args = [str(BIN / name), "--ros-args"]
+def node(name: str, cwd: Path, exe: Path | None = None, node_name: str = "", **values: object) -> subprocess.Popen:
+    args = [str(exe or BIN / name), "--ros-args", *(["-r", f"__node:={node_name}"] if node_name else [])]
     for key, value in values.items():
         args += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen(args, cwd=cwd, env=env, stdout=open(cwd / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+    log = cwd / f"{node_name or name}.log"
+    return subprocess.Popen(args, cwd=cwd, env=env, stdout=open(log, "w"), stderr=subprocess.STDOUT)
 
 
 def read_back(path: Path) -> dict[str, list[tuple[int, object]]]:
@@ -238,76 +244,96 @@ def stamp(msg: object) -> tuple[int, int]:
     return (msg.header.stamp.sec, msg.header.stamp.nanosec)  # type: ignore[attr-defined]
 
 
-def under_load(tmp: Path, seconds: float) -> None:
-    out = tmp / "load"
-    out.mkdir()
-    load_before = os.getloadavg()
-    burners = [subprocess.Popen([sys.executable, "-c", BURNER]) for _ in range(2)]
-    rec = node("recorder", out, output_dir=out / "bag")
-    witness = subprocess.Popen([sys.executable, "-c", WITNESS], stdout=subprocess.PIPE, text=True)
-    chain = []
-    try:
-        time.sleep(1.0)
-        chain = [node("gear_dynamics", out, dt=0.001, publish_every=1, clock_mode="realtime", min_subscribers=3),
-                 node("shimmy_damper", out),
-                 node("runway", out, rate=1000.0, seed=3),
-                 node("speed_ramp", out, start_speed=0.0, end_speed=30.0, rate=0.25, min_subscribers=2)]
-        rec_proc = psutil.Process(rec.pid)
-        cpu0, t0 = rec_proc.cpu_times(), time.monotonic()
-        burn0 = [psutil.Process(b.pid).cpu_times() for b in burners]
-        time.sleep(seconds)
-        cpu1, t1 = rec_proc.cpu_times(), time.monotonic()
-        burn1 = [psutil.Process(b.pid).cpu_times() for b in burners]
-        load_during = os.getloadavg()
-        for proc in chain:  # the gear first (the damper answers its last states), then the rest, then the recorder
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=30)
-            time.sleep(2.0 if proc is chain[0] else 0.0)
-        time.sleep(1.0)
-        info = finish(rec, out / "bag")
-        witness.send_signal(signal.SIGINT)
-        witnessed = witness.communicate(timeout=30)[0].strip()
-    finally:
-        for proc in [*burners, *chain, rec, witness]:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-    wall = t1 - t0
+def cpu_share(times: list, wall: float) -> str:
+    """'N %' of a core between two psutil cpu_times samples."""
+    return f"{(times[1].user + times[1].system - times[0].user - times[0].system) / wall * 100:.0f} %"
+
+
+def check_bag(label: str, bag: Path, log: Path, info: dict, cpu: str, wall: float) -> None:
+    """Read one recorder's bag back (streaming) and print what it holds and what it lost."""
     custom = info["custom_data"]
-    warnings = [line for line in (out / "recorder.log").read_text().splitlines() if "[WARN]" in line]
-    for line in warnings[:5]:
-        print(f"bench_recorder: under load, the recorder warned: {line[:400]}")
+    for line in [line for line in log.read_text().splitlines() if "[WARN]" in line][:3]:
+        print(f"bench_recorder: under load, {label} warned: {line[:300]}")
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
-    messages = read_back(out / "bag" / "bag_0.mcap")
+    messages = read_back(next(bag.glob("*.mcap")))
     states = [m for _, m in messages.get("/gear/state", [])]
     steps = [m.step for m in states]
     step_gaps = sum(1 for a, b in zip(steps, steps[1:]) if b != a + 1)
     torque_stamps = {stamp(m) for _, m in messages.get("/gear/steering_torque", [])}
-    state_stamps = [stamp(m) for m in states]
-    answered = sum(1 for s in state_stamps if s in torque_stamps)
-    runway_seq = [q for q, _ in messages.get("/runway/excitation", [])]
-    runway_gaps = sum(b - a - 1 for a, b in zip(runway_seq, runway_seq[1:]) if b > a + 1)
-    print(f"bench_recorder: under load, {wall:.0f} s: load average {load_before[0]:.2f} before, "
-          f"{load_during[0]:.2f} during (1-min); 2 burners at "
-          f"{', '.join(f'{(b1.user + b1.system - b0.user - b0.system) / wall * 100:.0f} %' for b0, b1 in zip(burn0, burn1))}"
-          f" of a core; recorder at {(cpu1.user + cpu1.system - cpu0.user - cpu0.system) / wall * 100:.0f} % "
-          f"({os.cpu_count()} cores)")
-    print(f"bench_recorder: under load: recorded {', '.join(f'{t} {n}' for t, n in counts.items())}; "
-          f"recorder's counts: {custom['messages_lost_before_recorder']} lost before it, "
-          f"{custom['messages_dropped_by_queue']} dropped by its queue, cache peak "
-          f"{int(custom['cache_peak_bytes']) / 1e3:.1f} kB; a second subscriber beside it saw sequence gaps "
-          f"{witnessed or '(none received)'}")
-    ok = steps and steps[0] == 0 and step_gaps == 0 and answered == len(states) and runway_gaps == 0
-    print(f"bench_recorder: under load, read back (mcap stream): GearState.step {steps[0] if steps else '-'}.."
-          f"{steps[-1] if steps else '-'}, {len(steps)} states ({len(steps) / wall:.0f} /s), {step_gaps} breaks in "
-          f"the steps; {answered} of {len(states)} states with their torque; runway sequence gaps "
-          f"{runway_gaps} in {len(runway_seq)} -> {'0 messages lost' if ok else 'LOST MESSAGES'}")
+    answered = sum(1 for m in states if stamp(m) in torque_stamps)
+    gaps = {t: sum(b - a - 1 for a, b in zip(seq, seq[1:]) if b > a + 1)
+            for t in ("/gear/steering_torque", "/runway/excitation", "/nlg/speed_command")
+            for seq in [[q for q, _ in messages.get(t, [])]]}
+    lost = custom.get("messages_lost_before_recorder", "-")
+    dropped = custom.get("messages_dropped_by_queue", "-")
+    peak = f"{int(custom['cache_peak_bytes']) / 1e3:.1f} kB" if "cache_peak_bytes" in custom else "-"
+    print(f"bench_recorder: under load, {label} (CPU {cpu} of a core): recorded "
+          f"{', '.join(f'{t} {n}' for t, n in sorted(counts.items()))}; its counts: dropped {custom['messages_dropped']}"
+          f" ({lost} lost before it, {dropped} by its queue), cache peak {peak}")
+    ok = bool(steps) and steps[0] == 0 and step_gaps == 0 and not any(gaps.values())
+    print(f"bench_recorder: under load, {label}, read back (mcap stream): GearState.step "
+          f"{steps[0] if steps else '-'}..{steps[-1] if steps else '-'}, {len(steps)} states "
+          f"({len(steps) / wall:.0f} /s), {step_gaps} breaks in the steps "
+          f"({(steps[-1] - steps[0] + 1 - len(steps)) if steps else 0} states missing); sequence gaps in the file "
+          f"{', '.join(f'{t} {n}' for t, n in gaps.items())} -> {'0 messages lost' if ok else 'LOST MESSAGES'}; "
+          f"{answered} of {len(states)} states have their torque (the damper's own losses show here)")
+
+
+def under_load(tmp: Path, seconds: float, baseline: Path | None) -> None:
+    out = tmp / "load"
+    out.mkdir()
+    load_before = os.getloadavg()
+    burners = [subprocess.Popen([sys.executable, "-c", BURNER]) for _ in range(2)]
+    recorders = {"this recorder": node("recorder", out, output_dir=out / "bag")}
+    if baseline is not None:  # side by side, same chain, same load
+        recorders["baseline recorder"] = node("recorder", out, exe=baseline, node_name="recorder_baseline",
+                                              output_dir=out / "bag_baseline")
+    witness = subprocess.Popen([sys.executable, "-c", WITNESS], stdout=subprocess.PIPE, text=True)
+    chain: list[subprocess.Popen] = []
+    try:
+        time.sleep(1.0)
+        chain = [node("gear_dynamics", out, dt=0.001, publish_every=1, clock_mode="realtime",
+                      min_subscribers=2 + len(recorders)),  # the recorders, the damper, the witness
+                 node("shimmy_damper", out),
+                 node("runway", out, rate=1000.0, seed=3),
+                 node("speed_ramp", out, start_speed=0.0, end_speed=30.0, rate=0.25, min_subscribers=1 + len(recorders))]
+        watched = {label: psutil.Process(p.pid) for label, p in recorders.items()}
+        watched.update({f"burner {i + 1}": psutil.Process(b.pid) for i, b in enumerate(burners)})
+        cpu0, t0 = {k: p.cpu_times() for k, p in watched.items()}, time.monotonic()
+        time.sleep(seconds)
+        cpu1, t1 = {k: p.cpu_times() for k, p in watched.items()}, time.monotonic()
+        load_during = os.getloadavg()
+        for proc in chain:  # the gear first (the damper answers its last states), then the rest, then the recorders
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+            time.sleep(2.0 if proc is chain[0] else 0.0)
+        time.sleep(1.0)
+        infos = {label: finish(p, out / ("bag" if label == "this recorder" else "bag_baseline"))
+                 for label, p in recorders.items()}
+        witness.send_signal(signal.SIGINT)
+        witnessed = witness.communicate(timeout=30)[0].strip()
+    finally:
+        for proc in [*burners, *chain, *recorders.values(), witness]:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    wall = t1 - t0
+    cpu = {k: cpu_share([cpu0[k], cpu1[k]], wall) for k in watched}
+    print(f"bench_recorder: under load, {wall:.0f} s: load average {load_before[0]:.2f} before, {load_during[0]:.2f} "
+          f"during (1-min), {os.cpu_count()} cores; burners at {cpu['burner 1']}, {cpu['burner 2']} of a core; a "
+          f"plain subscriber beside the recorders saw sequence gaps {witnessed or '(none received)'}")
+    for label in recorders:
+        bag = out / ("bag" if label == "this recorder" else "bag_baseline")
+        log = out / ("recorder.log" if label == "this recorder" else "recorder_baseline.log")
+        check_bag(label, bag, log, infos[label], cpu[label], wall)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description="recorder benchmark")
     parser.add_argument("--only", choices=("writer", "rate", "load", "rss"), help="run one part only")
     parser.add_argument("--load-seconds", type=float, default=120.0, help="duration of the run under load [s]")
+    parser.add_argument("--baseline", type=Path, help="another recorder executable (e.g. main's "
+                        "/work/main/.venv/bin/recorder) recording the same run under load side by side")
     args = parser.parse_args()
     if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
         print("bench_recorder: set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (make bench does)", file=sys.stderr)
@@ -315,8 +341,11 @@ def main() -> int:
     if not args.load_seconds > 0:
         print("bench_recorder: --load-seconds must be > 0 s", file=sys.stderr)
         return 2
+    if args.baseline is not None and not os.access(args.baseline, os.X_OK):
+        print(f"bench_recorder: --baseline {args.baseline} is not an executable", file=sys.stderr)
+        return 2
     t0 = time.monotonic()
-    parts = {"writer": writer_alone, "rate": sustained_rate, "load": lambda tmp: under_load(tmp, args.load_seconds),
+    parts = {"writer": writer_alone, "rate": sustained_rate, "load": lambda tmp: under_load(tmp, args.load_seconds, args.baseline),
              "rss": rss_over_time}
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
         for name, part in parts.items():
