@@ -310,12 +310,14 @@ class RecorderNode(Node):
             parts = []
             if lost:
                 parts.append(f"{lost} lost before the recorder (gaps in the publishers' sequence numbers: "
-                             f"{state.streams.describe()}; a slow or overloaded reader or "
-                             "network; queue_depth bounds what DDS holds)")
+                             f"{state.streams.describe()}; DDS did not deliver them: a publisher's history or "
+                             "the recorder's queue_depth overflowed while it waited for the CPU, or a best-effort "
+                             "sample was lost)")
             if dropped:
                 parts.append(f"{dropped} dropped by the recorder's queue (the cache of max_cache_size = "
                              f"{self.cache.max_bytes} bytes was full: the writer thread did not keep up)")
-            self.get_logger().warning(f"{state.name}: " + "; ".join(parts) + f" (so far {now[0]} lost before the recorder, {now[1]} dropped by its queue)")
+            self.get_logger().warning(f"{state.name}: " + "; ".join(parts)
+                                      + f" (so far {now[0]} lost before the recorder, {now[1]} dropped by its queue)")
 
     def _publish_diagnostics(self) -> None:
         totals = self.bag.totals
