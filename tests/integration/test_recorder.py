@@ -443,6 +443,7 @@ def test_bad_output_and_types_are_refused_in_one_line(tmp_path):
          'message type nlg_msgs/msg/NoSuchType is not installed'),
         (params(output_dir='bags/x', topic_types=['gear_state']), "topic_types entry 'gear_state' is not /topic=pkg/msg/Type"),
         (params(output_dir='bags/x', compression='gzip'), "must be one of 'zstd', 'lz4', 'none'"),
+        (params(output_dir='bags/x', max_cache_size=10), 'parameter max_cache_size [bytes] must be [1024, '),
     ]
     for args, expected in cases:
         proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'recorder'), '--ros-args', *args], cwd=tmp_path,
