@@ -399,10 +399,14 @@ def test_sigkill_keeps_everything_flushed_and_cuts_only_the_end(tmp_path, probe)
 @pytest.mark.timeout(90)
 def test_a_full_disk_is_one_error_and_what_was_written_stays_readable(tmp_path, probe):
     limit = 96 * 1024  # RLIMIT_FSIZE on the recorder: writes past it fail (EFBIG), as on a full disk
+    # chunks of 16 KiB: closed by size, so the first ones are in the file before the limit even when
+    # the recorder, starved, takes a backlog of messages at once (the flush interval alone would
+    # put all of them in one chunk larger than the limit: a stress run kept 0 messages)
     recorder = start('recorder', tmp_path, *params(output_dir='bags/full', flush_interval=0.2, compression='none',
+                                                   chunk_size=16384,
                                                    topic_types=['/gear/state=nlg_msgs/msg/GearState'],
                                                    topics=['/gear/state']), limit_file_size=limit)
-    pub = probe.node.create_publisher(GearState, '/gear/state', 100)
+    pub = probe.node.create_publisher(GearState, '/gear/state', 10000)  # deep: a starved recorder catches up
     try:
         assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, 30, [recorder])
         k = 0
