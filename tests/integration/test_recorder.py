@@ -399,10 +399,14 @@ def test_sigkill_keeps_everything_flushed_and_cuts_only_the_end(tmp_path, probe)
 @pytest.mark.timeout(90)
 def test_a_full_disk_is_one_error_and_what_was_written_stays_readable(tmp_path, probe):
     limit = 96 * 1024  # RLIMIT_FSIZE on the recorder: writes past it fail (EFBIG), as on a full disk
+    # chunks of 16 KiB: closed by size, so the first ones are in the file before the limit even when
+    # the recorder, starved, takes a backlog of messages at once (the flush interval alone would
+    # put all of them in one chunk larger than the limit: a stress run kept 0 messages)
     recorder = start('recorder', tmp_path, *params(output_dir='bags/full', flush_interval=0.2, compression='none',
+                                                   chunk_size=16384,
                                                    topic_types=['/gear/state=nlg_msgs/msg/GearState'],
                                                    topics=['/gear/state']), limit_file_size=limit)
-    pub = probe.node.create_publisher(GearState, '/gear/state', 100)
+    pub = probe.node.create_publisher(GearState, '/gear/state', 10000)  # deep: a starved recorder catches up
     try:
         assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, 30, [recorder])
         k = 0
@@ -443,6 +447,7 @@ def test_bad_output_and_types_are_refused_in_one_line(tmp_path):
          'message type nlg_msgs/msg/NoSuchType is not installed'),
         (params(output_dir='bags/x', topic_types=['gear_state']), "topic_types entry 'gear_state' is not /topic=pkg/msg/Type"),
         (params(output_dir='bags/x', compression='gzip'), "must be one of 'zstd', 'lz4', 'none'"),
+        (params(output_dir='bags/x', max_cache_size=10), 'parameter max_cache_size [bytes] must be [1024, '),
     ]
     for args, expected in cases:
         proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'recorder'), '--ros-args', *args], cwd=tmp_path,
@@ -482,3 +487,172 @@ def test_the_example_bag_reads_back_with_three_readers(tmp_path):
         assert len(decoded[topic]) > 100, topic
         published[topic] = [(key(topic, m), values(topic, m)) for m in decoded[topic]]
     check_three_readers(EXAMPLE, tmp_path, published)
+
+
+def gear_state(k):
+    msg = GearState(step=k, speed=k * 1e-3)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = k // 1000, (k % 1000) * 1_000_000
+    return msg
+
+
+def last_report(probe):
+    return probe.recorder_status[-1][2] if probe.recorder_status else {}
+
+
+def settled(probe, keys):
+    """The recorder's last two reports agree on keys (it has taken everything sent by then)."""
+    reports = [d for _, _, d in probe.recorder_status[-2:]]
+    return len(reports) == 2 and all(reports[0].get(k) == reports[1].get(k) for k in keys)
+
+
+@pytest.mark.timeout(120)
+def test_drops_are_told_apart_counted_exactly_logged_and_warned(tmp_path):
+    # a reader history of 50 (queue_depth) and a cache of 1 KiB (max_cache_size) under bursts: DDS
+    # overwrites unread messages (lost before the recorder: gaps in the publisher's numbers) and the
+    # full cache refuses some (dropped by the recorder's queue: the intake pushes up to 50 at a time). Every message from the first one in
+    # the bag to the last one sent is then in the bag or counted once, in one of the two kinds.
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/drops', topics=['/gear/state'],
+                                                   topic_types=['/gear/state=nlg_msgs/msg/GearState'],
+                                                   queue_depth=50, max_cache_size=1024, chunk_size=1024,
+                                                   flush_interval=0.2))
+    with Probe(topics=()) as probe:
+        pub = probe.node.create_publisher(GearState, '/gear/state', 10)
+        try:
+            assert probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30, [recorder]), log_of(recorder)
+            k = 0
+            both = lambda: (int(last_report(probe).get('lost_before_recorder', 0)) > 0  # noqa: E731
+                            and int(last_report(probe).get('dropped_by_queue', 0)) > 0)
+            deadline = time.monotonic() + 60
+            while not both() and time.monotonic() < deadline:
+                for _ in range(3000):
+                    pub.publish(gear_state(k))
+                    k += 1
+                probe.spin_until(lambda: False, 0.3, [recorder])
+            assert both(), last_report(probe)
+            for _ in range(20):  # a trickle the recorder takes whole: the last message sent is received
+                pub.publish(gear_state(k))
+                k += 1
+                probe.spin_until(lambda: False, 0.05, [recorder])
+            keys = ('messages_received', 'lost_before_recorder', 'dropped_by_queue')
+            assert probe.spin_until(lambda: settled(probe, keys), 30, [recorder])
+            warn = [(s.level, s.message) for _, s, _ in probe.recorder_status if s.level == b'\x01']
+        finally:
+            codes = stop([recorder])
+    assert codes == [0], log_of(recorder)
+    info = yaml.safe_load((tmp_path / 'bags' / 'drops' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    lost, dropped = (int(info['custom_data'][k]) for k in ('messages_lost_before_recorder', 'messages_dropped_by_queue'))
+    steps = [m.step for m in read_mcap(tmp_path / 'bags' / 'drops')[0]['/gear/state']]
+    assert steps == sorted(set(steps)) and steps[-1] == k - 1, (steps[-5:], k)
+    assert lost > 0 and dropped > 0 and lost + dropped == (k - steps[0]) - len(steps), (lost, dropped, k, steps[0],
+                                                                                         len(steps))
+    assert int(info['custom_data']['messages_dropped']) == lost + dropped
+    assert warn and "lost before the recorder" in warn[-1][1] and "dropped by the recorder's queue" in warn[-1][1]
+    text = log_of(recorder)
+    assert re.search(r"/gear/state: \d+ lost before the recorder \(gaps in the publishers' sequence numbers", text)
+    assert re.search(r"/gear/state: .*\d+ dropped by the recorder's queue \(the cache of max_cache_size = 1024", text)
+    assert 'dropped before the recorder' not in text
+
+
+@pytest.mark.timeout(90)
+def test_two_publishers_on_one_topic_are_counted_apart_without_false_gaps(tmp_path):
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/two', topics=['/gear/state'],
+                                                   topic_types=['/gear/state=nlg_msgs/msg/GearState']))
+    with Probe(topics=()) as probe:
+        pubs = [probe.node.create_publisher(GearState, '/gear/state', 1000) for _ in range(2)]
+        try:
+            assert probe.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs), 30, [recorder])
+            n = 6000
+            for k in range(n):  # their sequence numbers interleave: 1, 1, 2, 2, ...
+                pubs[k % 2].publish(gear_state(k))
+                if k % 200 == 199:
+                    probe.spin_until(lambda: False, 0.02, [recorder])
+            assert probe.spin_until(lambda: int(last_report(probe).get('messages_received', 0)) >= n
+                                    and len(last_report(probe).get('publishers /gear/state', '').split(',')) == 2,
+                                    30, [recorder]), last_report(probe)
+            report = last_report(probe)
+        finally:
+            codes = stop([recorder])
+    assert codes == [0], log_of(recorder)
+    assert report['drops'] == '0' and report['lost_before_recorder'] == '0', report
+    assert all(re.fullmatch(r'[0-9a-f]{32}', g) for g in report['publishers /gear/state'].split(',')), report
+    steps = sorted(m.step for m in read_mcap(tmp_path / 'bags' / 'two')[0]['/gear/state'])
+    assert steps == list(range(n))
+
+
+@pytest.mark.timeout(60)
+def test_a_given_type_the_publishers_do_not_offer_is_an_error_naming_both(tmp_path):
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/wrong', topics=['/gear/state'],
+                                                   topic_types=['/gear/state=std_msgs/msg/String']))
+    with Probe(topics=()) as probe:
+        pub = probe.node.create_publisher(GearState, '/gear/state', 10)
+        try:
+            errors = lambda: [(s, d) for _, s, d in probe.recorder_status if s.level == b'\x02']  # noqa: E731
+            assert probe.spin_until(lambda: bool(errors()), 30, [recorder]), probe.recorder_status[-1:]
+            pub.publish(gear_state(0))
+            status, values = errors()[-1]
+        finally:
+            codes = stop([recorder])
+    assert codes == [0], log_of(recorder)
+    assert 'type mismatch on /gear/state: expected std_msgs/msg/String, offered nlg_msgs/msg/GearState' \
+        in status.message, status.message
+    assert values['type_mismatch /gear/state'] == 'expected std_msgs/msg/String, offered nlg_msgs/msg/GearState'
+    lines = [line for line in log_of(recorder).splitlines() if 'type mismatch' in line]
+    assert len(lines) == 1 and 'std_msgs/msg/String' in lines[0] and 'nlg_msgs/msg/GearState' in lines[0], lines
+
+
+def sequences(bag_dir):
+    """{topic: [the publisher's sequence number of each message]} as the file holds them."""
+    from mcap.reader import make_reader
+
+    out = {}
+    with open(next(Path(bag_dir).glob('*.mcap')), 'rb') as f:
+        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append(message.sequence)
+    return out
+
+
+@pytest.mark.timeout(150)
+def test_the_chain_at_1khz_with_a_burner_beside_loses_no_state(tmp_path):
+    # the short version of bench_recorder's run under load: a GearState every 1 ms step, the runway
+    # and the torques at 1 kHz, one CPU-bound process beside; the bag read back (not the recorder's
+    # counters) has every step from 0 and the torques' sequence numbers without a gap. The runway and the speed command
+    # are published with a depth of 10, which a busy machine can outrun: for them the recorder's
+    # count of losses must equal the gaps in the sequence numbers the file holds.
+    burner = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+    recorder = start('recorder', tmp_path, *params(output_dir='bags/load'))
+    procs = [recorder]
+    try:
+        with Probe(topics=()) as probe:
+            assert probe.spin_until(lambda: '/diagnostics' in probe.recording(), 30, procs), log_of(recorder)
+            chain = [start('gear_dynamics', tmp_path, *params(dt=0.001, publish_every=1, clock_mode='realtime',
+                                                              min_subscribers=2)),
+                     start('shimmy_damper', tmp_path),
+                     start('runway', tmp_path, *params(rate=1000.0, seed=3)),
+                     start('speed_ramp', tmp_path, *params(end_speed=30.0, rate=1.0, min_subscribers=2))]
+            procs += chain
+            flushed = lambda: int(last_report(probe).get('count /gear/state', 0))  # noqa: E731
+            assert probe.spin_until(lambda: flushed() >= 1500, 90, procs), last_report(probe)
+            # the gear first: the damper answers its last states, the recorder takes them, then the rest
+            assert stop(chain[:1]) == [0], log_of(chain[0])
+            keys = ('count /gear/state', 'count /gear/steering_torque')
+            assert probe.spin_until(lambda: settled(probe, keys), 30, [recorder])
+            assert stop(chain[1:]) == [0] * 3, [log_of(p) for p in chain[1:]]
+    finally:
+        codes = stop(procs)
+        burner.kill()
+        burner.wait()
+    assert codes[0] == 0, log_of(recorder)
+    bag = tmp_path / 'bags' / 'load'
+    decoded = read_mcap(bag)[0]
+    steps = [m.step for m in decoded['/gear/state']]
+    assert steps[0] == 0 and steps == list(range(len(steps))), 'a GearState lost'
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    # (one publisher each; /diagnostics has two, the gear's and the recorder's own, whose numbers interleave)
+    gaps = {t: sum(b - a - 1 for a, b in zip(s, s[1:]) if b > a + 1) for t, s in sequences(bag).items()
+            if t != '/diagnostics'}
+    # the torques' numbers in the file run without a gap (whether the damper answered every state is
+    # the damper's own matter: under load its subscription drops some, a suite run saw it)
+    assert gaps['/gear/steering_torque'] == 0 and len(decoded['/gear/steering_torque']) > 100, gaps
+    assert int(info['custom_data']['messages_lost_before_recorder']) == sum(gaps.values()), gaps
+    assert info['custom_data']['messages_dropped_by_queue'] == '0'
+    print(f'1 kHz chain: {len(steps)} states, no step lost; sequence gaps in the file {gaps}')
