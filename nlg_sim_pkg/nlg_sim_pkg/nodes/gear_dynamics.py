@@ -52,6 +52,7 @@ from .interfaces import (
     GEAR_NODE,
     LOCKSTEP_DEPTH,
     STATE_TOPIC,
+    STREAM_DEPTH,
     TORQUE_TOPIC,
     diagnostic_array,
     lockstep_qos,
@@ -84,7 +85,7 @@ class GearDynamicsNode(Node):
         self.finished = False
         noise, steps = sensor_fields(p)
         sensor = SensorModel(STATE_DOUBLES, noise, steps, round(p["sensor_delay"] / (dt * publish_every)), p["sensor_seed"])
-        self.out = StateOutput(self, LOCKSTEP_DEPTH if lockstep else DEPTH, not realtime, to_ns(p["clock_period"]),
+        self.out = StateOutput(self, LOCKSTEP_DEPTH if lockstep else STREAM_DEPTH, not realtime, to_ns(p["clock_period"]),
                                sensor)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
         self._raw_intake = realtime and excitation_parser_agrees_with_rclpy()

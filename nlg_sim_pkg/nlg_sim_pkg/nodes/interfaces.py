@@ -54,6 +54,10 @@ def ramp_from_parameters(values: Mapping[str, Any]) -> SpeedRamp:
 
 # --- QoS ------------------------------------------------------------------------------------
 DEPTH = 10  # history depth of the streamed topics (speed command, excitation, /clock, /diagnostics)
+# publisher history of the streams (states, excitations, speed commands): a reliable reader starved of
+# CPU (a recorder on a busy machine) loses what the writer overwrites before it has acknowledged it;
+# 1000 is 1 s of 1-kHz states (memory only: no cost per message)
+STREAM_DEPTH = 1000
 LOCKSTEP_DEPTH = 1000  # messages kept by the lockstep QoS (excitation, state, torque; > the runway's look-ahead)
 ANSWER_LIFESPAN = 5.0  # s: a controller's torque answers are kept for late-matching readers this long
 

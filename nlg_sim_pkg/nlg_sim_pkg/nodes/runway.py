@@ -47,6 +47,7 @@ from .interfaces import (
     SPEED_COMMAND_TOPIC,
     SPEED_RAMP_NODE,
     STATE_TOPIC,
+    STREAM_DEPTH,
     lockstep_qos,
     ramp_from_parameters,
 )
@@ -103,7 +104,7 @@ class RunwayNode(Node):
         self.distance = 0.0
         self.lockstep = self.params["clock_mode"] == "lockstep"
         self._pub = self.create_publisher(RunwayExcitation, EXCITATION_TOPIC,
-                                          lockstep_qos() if self.lockstep else DEPTH)
+                                          lockstep_qos() if self.lockstep else STREAM_DEPTH)
         if self.lockstep:
             self.ramp: SpeedRamp | None = None
             self.dt: float | None = None

@@ -23,7 +23,7 @@ from rclpy.node import Node
 from ..core.parameters import Spec
 from ..stamps import to_seconds
 from .entry_point import run
-from .interfaces import DEPTH, SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, ramp_from_parameters
+from .interfaces import SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, STREAM_DEPTH, ramp_from_parameters
 from .ros_params import declare, help_text
 
 NAME = SPEED_RAMP_NODE
@@ -59,7 +59,7 @@ class SpeedRampNode(Node):
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         if self.sim_time:
             self._start = 0  # sim time: t = 0 is step 0 of the gear node
-        self._pub = self.create_publisher(SpeedCommand, SPEED_COMMAND_TOPIC, DEPTH)
+        self._pub = self.create_publisher(SpeedCommand, SPEED_COMMAND_TOPIC, STREAM_DEPTH)
         self.create_timer(1.0 / self.params["publish_rate"], self._tick)
         if self.sim_time:
             # a timer on sim time fires only once /clock moves, and in fast mode the runway needs the
