@@ -45,7 +45,10 @@ DATA_FILES = [(dest, files) for dest, files in DATA_FILES if files]  # no launch
 # The compiled free-play stepping (core/free_play_kernel.py says why C, and how it is loaded).
 # Built by pip (make setup) and by colcon alike; -O3 but no -march=native, so a wheel is portable.
 # optional: without a compiler the package installs and runs the numpy reference.
+# The same for the matrix exponential of the live node's exact stepper (core/matrix_exponential.py).
 EXTENSIONS = [Extension(PACKAGE + '.core._free_play_kernel', sources=[PACKAGE + '/core/free_play_kernel.c'],
+                        extra_compile_args=['-O3'], optional=True),
+              Extension(PACKAGE + '.core._matrix_exponential', sources=[PACKAGE + '/core/matrix_exponential.c'],
                         extra_compile_args=['-O3'], optional=True)]
 
 

@@ -76,12 +76,14 @@ def test_every_console_script_is_installed_and_runs_help(workspace):
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
-def test_colcon_compiles_the_free_play_kernel(workspace):
-    # nlg_sim_pkg/setup.py's C extension (core/free_play_kernel.py): built by colcon as by pip
+def test_colcon_compiles_the_c_kernels(workspace):
+    # nlg_sim_pkg/setup.py's C extensions (core/free_play_kernel.py, core/matrix_exponential.py): built by
+    # colcon as by pip, loaded from the install space
     install, _ = workspace
-    probe = subprocess.run(
-        [sys.executable, '-c', 'import ctypes; from nlg_sim_pkg.core import _free_play_kernel as k; '
-         'ctypes.CDLL(k.__file__).free_play_advance; print(k.__file__)'],
-        env=install_env(install), capture_output=True, text=True, timeout=60)
-    assert probe.returncode == 0, probe.stderr
-    assert probe.stdout.strip().startswith(str(install)), probe.stdout
+    for module, symbol in (('_free_play_kernel', 'free_play_advance'), ('_matrix_exponential', 'matrix_exponential')):
+        probe = subprocess.run(
+            [sys.executable, '-c', f'import ctypes; from nlg_sim_pkg.core import {module} as k; '
+             f'ctypes.CDLL(k.__file__).{symbol}; print(k.__file__)'],
+            env=install_env(install), capture_output=True, text=True, timeout=60)
+        assert probe.returncode == 0, probe.stderr
+        assert probe.stdout.strip().startswith(str(install)), probe.stdout

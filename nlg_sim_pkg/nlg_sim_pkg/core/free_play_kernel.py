@@ -28,13 +28,13 @@ package is installed; it is compiled -O3 without -march=native, so a built wheel
 from __future__ import annotations
 
 import ctypes
-import importlib
 import os
 from collections.abc import Mapping
 from functools import cache
 
 import numpy as np
 
+from . import compiled_library
 from .gear_model import THETA, THETA_DOT
 
 ENVIRONMENT = "NLG_FREE_PLAY_KERNEL"
@@ -55,11 +55,9 @@ class _Tables(ctypes.Structure):
 @cache
 def library() -> ctypes.CDLL | None:
     """The built kernel, or None if the extension was not compiled."""
-    try:
-        module = importlib.import_module("nlg_sim_pkg.core._free_play_kernel")
-    except ImportError:
+    lib = compiled_library.load("_free_play_kernel")
+    if lib is None:
         return None
-    lib = ctypes.CDLL(module.__file__)
     pointer = ctypes.c_void_p
     lib.free_play_may_leave.argtypes = [pointer, ctypes.c_int64] + [pointer] * 4
     lib.free_play_may_leave.restype = None

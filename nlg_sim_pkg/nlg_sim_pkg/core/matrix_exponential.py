@@ -6,13 +6,22 @@ stepper (exact_stepper.py) needs only this. For ||X||_1 <= THETA_13 the [13/13] 
 to the unit roundoff in exact arithmetic (Higham's backward-error bound); larger X is scaled by 2^-s
 first and the result squared s times. The lower-degree shortcuts of Higham's algorithm are left out (the
 stepper's balanced blocks have norms of about 2, where degree 13 costs two matrix products more).
+
+The same steps are compiled (matrix_exponential.c, built by setup.py as the free-play kernel is, and
+loaded with ctypes): :func:`expm` uses them when built, for the live node's 10 x 10 blocks a few
+microseconds instead of the numpy version's ~50-100 (about a dozen array calls); :func:`expm_numpy`
+stays the reference (the two agree to rounding: tests/unit/test_matrix_exponential_kernel.py).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
+from functools import cache
 
 import numpy as np
+
+from . import compiled_library
 
 THETA_13 = 5.371920351148152
 _PADE_13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
@@ -20,8 +29,37 @@ _PADE_13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 118735
             960960.0, 16380.0, 182.0, 1.0)
 
 
+MAX_COMPILED = 32  # the C version's largest n (fixed-size work arrays)
+
+
+@cache
+def _compiled() -> ctypes.CDLL | None:
+    lib = compiled_library.load("_matrix_exponential")
+    if lib is None:
+        return None
+    lib.matrix_exponential.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+    lib.matrix_exponential.restype = ctypes.c_int
+    return lib
+
+
+def compiled_available() -> bool:
+    return _compiled() is not None
+
+
 def expm(x: np.ndarray) -> np.ndarray:
-    """The matrix exponential of a square real matrix."""
+    """The matrix exponential of a square real matrix (compiled when built, else numpy)."""
+    lib = _compiled()
+    x = np.ascontiguousarray(x, dtype=float)
+    if lib is None or not 1 <= x.shape[0] <= MAX_COMPILED or x.ndim != 2 or x.shape[0] != x.shape[1]:
+        return expm_numpy(x)
+    out = np.empty_like(x)
+    if lib.matrix_exponential(x.shape[0], x.ctypes.data, out.ctypes.data) != 0:
+        return expm_numpy(x)  # a singular Pade denominator: let numpy's solve say so
+    return out
+
+
+def expm_numpy(x: np.ndarray) -> np.ndarray:
+    """The matrix exponential of a square real matrix, numpy alone (the reference)."""
     x = np.asarray(x, dtype=float)
     norm = float(np.max(np.sum(np.abs(x), axis=0))) if x.size else 0.0
     squarings = max(0, math.ceil(math.log2(norm / THETA_13))) if norm > THETA_13 else 0
