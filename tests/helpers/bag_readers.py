@@ -4,6 +4,7 @@ seekable file: the summary's chunk indexes) and nlg-replay's own pipeline,."""
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 from nlg_sim_pkg.replay import bag as replay_bag
@@ -53,6 +54,15 @@ def replay_steps(bag, topic=STATE):
 
 def mcap_of(bag_dir):
     return next(p for p in sorted(Path(bag_dir).glob('*.mcap')) if not p.name.startswith('.'))
+
+
+def age(*paths, seconds=60.0):
+    """Set the files' modification time ``seconds`` back: nlg-bag recover leaves a file modified
+    in the last few seconds alone (a recorder may still be writing it)."""
+    then = time.time() - seconds
+    for p in paths:
+        for f in ([p] if Path(p).is_file() else Path(p).iterdir()):
+            os.utime(f, (then, then))
 
 
 def stray_files(bag_dir):

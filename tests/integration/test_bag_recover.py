@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_readers import mcap_of, replay_steps, rosbags_steps, seeking_steps, stray_files
+from bag_readers import age, mcap_of, replay_steps, rosbags_steps, seeking_steps, stray_files
 from mcap.exceptions import McapError
 
 from nlg_sim_pkg.nodes.interfaces import STATE_FRAME_ID
@@ -104,6 +104,7 @@ def cut_copy(src, dst, size=None, zero=None):
     if zero is not None:
         data[zero[0]:zero[1]] = bytes(zero[1] - zero[0])
     path.write_bytes(bytes(data[:size] if size is not None else data))
+    age(path)
     return path
 
 
@@ -169,6 +170,7 @@ def test_recover_to_a_new_path_leaves_the_original_alone(bags, tmp_path):
 def test_a_bag_with_no_message_recovers_to_an_empty_finalised_bag(bags):
     tmp, _ = bags
     shutil.copytree(tmp / 'empty', tmp / 'e')
+    age(tmp / 'e')
     proc = run('nlg-bag', 'recover', tmp / 'e')
     assert proc.returncode == 0 and '0 messages' in proc.stdout, proc
     assert rosbags_steps(tmp / 'e') == [] and seeking_steps(mcap_of(tmp / 'e')) == []
@@ -210,3 +212,58 @@ def test_the_console_script_runs(bags):
     proc = subprocess.run([str(BIN / 'nlg-bag'), 'info', str(tmp / 'killed')], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 0 and 'NOT finalised' in proc.stdout, proc
+
+
+def test_a_flipped_byte_costs_one_chunk_and_the_rest_is_kept(bags, tmp_path):
+    """One byte flipped inside chunk k of a finalised bag: recover leaves that chunk out (its CRC
+    fails) and keeps every other chunk's messages; replay reads them with a warning."""
+    tmp, chunks = bags
+    k = len(chunks) // 3
+    offset, length, lost = chunks[k]
+    path = cut_copy(tmp / 'final', tmp_path / 'flipped')
+    data = bytearray(path.read_bytes())
+    data[offset + length // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    age(path)
+    expected = [s for i, (_, _, steps) in enumerate(chunks) if i != k for s in steps]
+    replay = run('nlg-replay', path.parent, '--save', tmp_path / 'f.rrd')
+    assert replay.returncode == 0 and 'damaged records skipped' in replay.stderr, replay
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 0 and '1 damaged records skipped' in proc.stdout, proc
+    assert f'{len(expected)} messages in {len(chunks) - 1} chunks' in proc.stdout, proc.stdout
+    assert seeking_steps(path) == expected and rosbags_steps(path.parent) == expected
+    assert len(lost) > 0 and not set(lost) & set(expected)
+
+
+def test_unreadable_bytes_before_the_end_are_not_replaced_in_place(bags, tmp_path):
+    """Bytes the scan cannot frame in the middle (not a cut-off end) may hide data: in place,
+    recover refuses and leaves the file as it was; --out and --force recover what it can read."""
+    tmp, chunks = bags
+    offset, _, _ = chunks[len(chunks) // 2]
+    path = cut_copy(tmp / 'killed', tmp_path / 'garbled')
+    data = bytearray(path.read_bytes())
+    data[offset:offset + 16] = b'\x42' * 16  # an opcode no MCAP version defines
+    path.write_bytes(bytes(data))
+    age(path)
+    before = path.read_bytes()
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 2 and '--out' in proc.stderr and len(proc.stderr.splitlines()) == 1, proc
+    assert path.read_bytes() == before and stray_files(path.parent) == []
+    fixed = run('nlg-bag', 'recover', path.parent, '--out', tmp_path / 'fixed')
+    assert fixed.returncode == 0, fixed
+    assert rosbags_steps(tmp_path / 'fixed') == expected_before(chunks, offset)
+    assert run('nlg-bag', 'recover', path.parent, '--force').returncode == 0
+
+
+def test_a_finalised_intact_file_is_left_as_it_is_and_a_busy_file_is_refused(bags, tmp_path):
+    tmp, _ = bags
+    shutil.copytree(tmp / 'final', tmp_path / 'fin')
+    path = mcap_of(tmp_path / 'fin')
+    before = path.read_bytes()
+    proc = run('nlg-bag', 'recover', tmp_path / 'fin')
+    assert proc.returncode == 0 and 'left as it is' in proc.stdout and 'metadata.yaml' not in proc.stdout, proc
+    assert path.read_bytes() == before
+    busy = cut_copy(tmp / 'killed', tmp_path / 'busy')
+    busy.touch()  # modified just now: a recorder may still be writing it
+    proc = run('nlg-bag', 'recover', busy.parent)
+    assert proc.returncode == 2 and 'may still be writing' in proc.stderr, proc

@@ -1,7 +1,7 @@
 """A real recorder process, SIGKILLed mid-run, and `nlg-bag recover` on what it left: every state
-the file holds (read by the streaming fallback before recovery, a consecutive run of steps) is
-read after recovery by rosbags, mcap's seeking reader, nlg-replay and
-`rerun mcap convert`, and metadata.yaml counts it."""
+the file holds (found independently by mcap's StreamReader in the complete chunks of the killed
+file, and read the same by the streaming fallback before recovery) is read after recovery by
+rosbags, mcap's seeking reader, nlg-replay and `rerun mcap convert`, and metadata.yaml counts it."""
 from __future__ import annotations
 
 import subprocess
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_readers import mcap_of, replay_steps, rosbags_steps, seeking_steps, stray_files
+from bag_readers import age, mcap_of, replay_steps, rosbags_steps, seeking_steps, stray_files
 from mcap.exceptions import McapError
 from node_procs import start_node, stop
 
@@ -50,9 +50,14 @@ def test_a_killed_recorders_bag_recovers_completely(tmp_path):
         stop(others + [recorder])
     assert not (bag / 'metadata.yaml').exists(), 'SIGKILL leaves no time to write metadata.yaml'
     before = replay_steps(bag)
-    assert before and before == list(range(before[0], before[-1] + 1, PUBLISH_EVERY)), before[:20]
+    expected = stream_steps(mcap_of(bag))
+    # the fallback reads what mcap's own reader finds in the complete chunks: states of this run
+    # (a subset of its steps: under load the recorder may drop some) up to the last flushed chunk
+    assert before == expected and len(before) >= STATES, (before[:10], expected[:10])
+    assert all(s % PUBLISH_EVERY == 0 for s in before) and before == sorted(set(before)), before[:20]
     with pytest.raises(McapError):
         seeking_steps(mcap_of(bag))  # no summary: what the seeking readers need
+    age(bag)  # the recorder is dead: the file is not being written (recover refuses a file modified just now)
     assert bag_cli.main(['recover', str(bag)]) == 0
     assert stray_files(bag) == []
     assert rosbags_steps(bag) == before
@@ -62,6 +67,28 @@ def test_a_killed_recorders_bag_recovers_completely(tmp_path):
     counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
     assert counts['/gear/state'] == len(before), counts
     assert rerun_rows(mcap_of(bag), tmp_path / 'rerun.rrd', '/gear/state') == len(before)
+
+
+def stream_steps(path):
+    """GearState steps of the complete chunks, by mcap's StreamReader (record by record from the
+    start, as its `mcap recover` does), up to where the killed file stops reading."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    from nlg_sim_pkg.nodes.wire import parse_state_progress
+
+    topics, steps = {}, []
+    with open(path, 'rb') as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Channel):
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message) and topics.get(record.channel_id) == '/gear/state':
+                    steps.append(parse_state_progress(record.data).step)
+        except (McapError, EOFError):
+            pass  # the cut-off end of a killed file
+    return sorted(steps)
 
 
 def rerun_rows(mcap_path, rrd, entity):

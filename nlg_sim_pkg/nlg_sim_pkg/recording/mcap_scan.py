@@ -5,11 +5,19 @@ The seeking readers (``mcap.reader.make_reader`` on a seekable file, rosbags, ro
 plugin) start at the footer and the summary; a file left by SIGKILL or power loss has neither,
 and one cut by a full disk may end inside a record.  This scan reads from the start instead
 (as ``mcap recover`` and a streaming reader do): the magic, then record after record (opcode,
-uint64 length, body), until the data section ends (DataEnd), the file ends, or a record is
-incomplete or corrupt (a chunk whose bytes do not decompress to its stated size and CRC, an
-unknown opcode: the zeros power loss can leave).  Every complete chunk is kept with its
+uint64 length, body), until the data section ends (DataEnd), the file ends, or the framing breaks (opcode 0x00, the
+zeros power loss can leave, or an opcode no version of MCAP defines).  A record whose framing
+(opcode, length) is intact but whose body is bad (a chunk whose bytes do not decompress to its
+stated size and CRC, a malformed MessageIndex, a Schema shorter than its own strings) is
+skipped and listed in :attr:`Scan.damaged`, and the scan carries on: one flipped byte costs one
+chunk, not the rest of the file.  Records with opcodes 0x80-0xFF (reserved for applications)
+are skipped, as the MCAP spec asks readers to.  Every complete chunk is kept with its
 position, so :mod:`.recover` can copy chunks verbatim and index them, :mod:`.bag_info`
 counts them and the replay reads their messages (:meth:`Scan.batches`).
+
+A chunk may not claim more than :data:`MAX_CHUNK_BYTES` uncompressed, nor more than
+:data:`MAX_RATIO` times its compressed size (above :data:`RATIO_FLOOR`): a hostile file of a few
+hundred bytes must not make the scan allocate what it claims (a "bomb").
 
 Records inside chunks (schemas, channels, messages) are read too: the mcap writer puts a
 schema and a channel registered while a chunk is open into that chunk.
@@ -27,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Header, Metadata, Schema
 
@@ -37,12 +46,33 @@ _RECORD = struct.Struct("<BQ")  # opcode, body length
 _MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time (after _RECORD)
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
 _OPCODES = frozenset(int(op) for op in Opcode)
+APPLICATION_OPCODES = range(0x80, 0x100)  # reserved for applications: skipped
+# Limits on what one chunk may claim to hold uncompressed.  mcap's and rosbag2's writers close a
+# chunk at about 1 MiB (this project's BagWriter: chunk_size, 1 MiB by default); 256 MiB leaves
+# room for any sane setting.  Real message chunks compress 2-50x; zstd reaches ~30000x on zeros.
+MAX_CHUNK_BYTES = 256 << 20
+MAX_RATIO = 1000
+LOOSE_RUN_BYTES = 4 << 20  # messages outside chunks are read (and recovered into chunks) this many bytes at a time
+RATIO_FLOOR = 1 << 20  # below this any ratio is fine (a small chunk of repeated messages)
+# what parsing a damaged body raises (mcap's readers raise EndOfFile for a body shorter than its fields)
+BODY_ERRORS = (ValueError, struct.error, UnicodeDecodeError, KeyError, IndexError, McapError)
+
+
+def check_size(compressed: int, size: int) -> None:
+    """ValueError if a chunk of ``compressed`` bytes claims ``size`` bytes uncompressed beyond the limits."""
+    if size > MAX_CHUNK_BYTES:
+        raise ValueError(f"chunk claims {size} bytes uncompressed, over the {MAX_CHUNK_BYTES >> 20} MiB limit")
+    if size > RATIO_FLOOR and size > MAX_RATIO * compressed:
+        raise ValueError(f"chunk claims {size} bytes uncompressed from {compressed} compressed, "
+                         f"over {MAX_RATIO}x (a decompression bomb?)")
 
 
 def decompress(compression: str, data: bytes | memoryview, size: int) -> bytes:
-    """A chunk's records; ValueError if the compression is unknown or the data is damaged."""
+    """A chunk's records (at most ``size`` bytes, within :func:`check_size`); ValueError if the
+    compression is unknown, the data damaged or the size beyond the limits."""
     if compression == "":
         return bytes(data)
+    check_size(len(data), size)
     if compression == "zstd":
         import zstandard
 
@@ -54,9 +84,10 @@ def decompress(compression: str, data: bytes | memoryview, size: int) -> bytes:
         import lz4.frame
 
         try:
-            return lz4.frame.decompress(bytes(data))
+            out = lz4.frame.LZ4FrameDecompressor().decompress(bytes(data), max_length=size)
         except RuntimeError as exc:
             raise ValueError(f"lz4: {exc}") from None
+        return out
     raise ValueError(f"unknown chunk compression {compression!r}")
 
 
@@ -106,12 +137,29 @@ class Scan:
     finalised: bool = False  # DataEnd, summary and footer with the closing magic
     end: int = 8  # offset after the last complete record of the data section
     stop: str = ""  # why the scan stopped before the data section ended ('' when it did not)
+    # True when it stopped only because the file ends (inside a record, or zeros to the end: a
+    # kill, a full disk, power loss); False when it stopped at bytes it cannot frame
+    truncated: bool = False
+    damaged: list[tuple[int, int, str]] = field(default_factory=list)  # skipped records: (offset, length, why)
+    skipped: int = 0  # application (0x80-0xFF) records skipped
     _map: mmap.mmap | None = None
 
     @property
     def damaged_bytes(self) -> int:
         """Bytes after the last complete record that could not be read (0 for a finalised file)."""
         return 0 if self.finalised or self.data_end is not None else self.size - self.end
+
+    @property
+    def damaged_record_bytes(self) -> int:
+        return sum(n for _, n, _ in self.damaged)
+
+    def damage(self) -> str:
+        """One phrase on the damaged records skipped ('' if none)."""
+        if not self.damaged:
+            return ""
+        first = self.damaged[0]
+        return (f"{len(self.damaged)} damaged records skipped ({self.damaged_record_bytes} bytes; "
+                f"the first at byte {first[0]}: {first[2]})")
 
     def close(self) -> None:
         if self._map is not None:
@@ -138,9 +186,22 @@ class Scan:
         """Every message, one batch a chunk (and one for the messages outside chunks)."""
         for chunk in self.chunks:
             yield messages_of(self.chunk_records(chunk), chunk.message_offsets)
-        if self.loose_messages:
-            buffer = b"".join(bytes(self.raw(o, n)) for o, n in self.loose_messages)
-            yield messages_of(buffer)
+        for run in self.loose_runs():
+            yield messages_of(run)
+
+    def loose_runs(self) -> Iterator[bytes]:
+        """The message records outside chunks, joined in runs of at most :data:`LOOSE_RUN_BYTES`
+        (one record longer than that is a run of its own)."""
+        run: list[bytes] = []
+        size = 0
+        for o, n in self.loose_messages:
+            if run and size + n > LOOSE_RUN_BYTES:
+                yield b"".join(run)
+                run, size = [], 0
+            run.append(bytes(self.raw(o, n)))
+            size += n
+        if run:
+            yield b"".join(run)
 
 
 def _gather(buf: np.ndarray, at: np.ndarray, dtype: str) -> np.ndarray:
@@ -182,7 +243,8 @@ def messages_of(buffer: bytes, offsets: np.ndarray | None = None) -> Batch:
     message = int(Opcode.MESSAGE)
     while pos + 9 <= size:
         op, length = unpack_record(buffer, pos)
-        if pos + 9 + length > size:  # a record longer than the chunk (unchecked, damaged): the chunk ends here
+        # a record longer than the chunk, or opcode 0 (unchecked, damaged; zeros): the chunk ends here
+        if pos + 9 + length > size or op == 0:
             break
         if op == message and length >= _MESSAGE.size:
             cid, seq, log, pub = unpack_message(buffer, pos + 9)
@@ -205,10 +267,13 @@ def _inner_records(scan: Scan, records: bytes) -> None:
     pos = 0
     while pos + 9 <= len(records):
         op, length = _RECORD.unpack_from(records, pos)
-        if pos + 9 + length > len(records):
+        if pos + 9 + length > len(records) or op == 0:
             break
         if op == Opcode.SCHEMA or op == Opcode.CHANNEL:
-            _definition(scan, op, memoryview(records)[pos + 9:pos + 9 + length])
+            try:
+                _definition(scan, op, memoryview(records)[pos + 9:pos + 9 + length])
+            except BODY_ERRORS:
+                pass  # a damaged definition inside a chunk whose CRC was not set: not a definition
         pos += 9 + length
 
 
@@ -242,6 +307,7 @@ def _check_chunk(view: memoryview) -> tuple[ChunkRef, bytes]:
     data = view[data_at + 8:data_at + 8 + dlen]
     if data_at + 8 + dlen > len(view):
         raise ValueError("chunk data longer than its record")
+    check_size(dlen, size)
     records = decompress(compression, data, size)
     if len(records) != size:
         raise ValueError(f"chunk holds {len(records)} bytes, says {size}")
@@ -285,26 +351,35 @@ def scan(path: str | os.PathLike[str]) -> Scan:
     while True:
         if pos == size:
             result.stop = f"the file ends after {pos} bytes with no DataEnd, summary or footer"
+            result.truncated = True
             break
         if pos + 9 > size:
             result.stop = f"the file ends inside a record header at byte {pos}"
+            result.truncated = True
             break
         op, length = _RECORD.unpack_from(buf, pos)
-        if op not in _OPCODES or (op == Opcode.HEADER) != (pos == len(MAGIC)):
+        if op == 0 and _zeros_to_end(buf, pos, size):
+            result.stop = f"zeros from byte {pos} to the end of the file (space allocated, never written)"
+            result.truncated = True
+            break
+        known = op in _OPCODES
+        if not known and op not in APPLICATION_OPCODES or (op == Opcode.HEADER) != (pos == len(MAGIC)):
             result.stop = f"no valid record at byte {pos} (opcode 0x{op:02x})"
             break
         if pos + 9 + length > size:
-            result.stop = f"the file ends inside a {Opcode(op).name.lower()} record at byte {pos}"
+            name = Opcode(op).name.lower() if known else f"0x{op:02x}"
+            result.stop = f"the file ends inside a {name} record at byte {pos}"
+            result.truncated = True
             break
         body = memoryview(buf)[pos + 9:pos + 9 + length]
         if op != Opcode.MESSAGE_INDEX:
             settle()
         try:
-            if op == Opcode.MESSAGE_INDEX:
-                if pending is not None and length >= 6:
-                    n = int.from_bytes(body[2:6], "little")
-                    if 6 + n <= length:
-                        indexed.append(np.frombuffer(body[6:6 + n], dtype="<u8").reshape(-1, 2)[:, 1].astype(np.int64))
+            if not known:
+                result.skipped += 1
+            elif op == Opcode.MESSAGE_INDEX:
+                if pending is not None:
+                    indexed.append(_message_index(body))
             elif op == Opcode.HEADER:
                 result.header = Header.read(ReadDataStream(_Bytes(body)))
             elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
@@ -315,6 +390,8 @@ def scan(path: str | os.PathLike[str]) -> Scan:
                 pending = (ref, records)
                 result.chunks.append(ref)
             elif op == Opcode.MESSAGE:
+                if length < _MESSAGE.size:
+                    raise ValueError(f"a message record of {length} bytes")
                 result.loose_messages.append((pos, 9 + length))
             elif op == Opcode.METADATA:
                 result.metadata.append(Metadata.read(ReadDataStream(_Bytes(body))))
@@ -325,17 +402,51 @@ def scan(path: str | os.PathLike[str]) -> Scan:
                 result.end = pos + 9 + length
                 break
             # summary records only come after DataEnd
-        except (ValueError, struct.error, UnicodeDecodeError, KeyError) as exc:
-            result.stop = f"damaged {Opcode(op).name.lower()} record at byte {pos} ({exc})"
-            break
+        except BODY_ERRORS as exc:  # the framing is intact: skip this record, keep the rest
+            result.damaged.append((pos, 9 + length, f"{Opcode(op).name.lower()} record: {exc or type(exc).__name__}"))
+            if op == Opcode.MESSAGE_INDEX:
+                indexed.append(np.full(1, -1, dtype=np.int64))  # the chunk's walk must not trust its indexes
+            elif op == Opcode.HEADER:
+                result.header = None
         pos += 9 + length
         result.end = pos
     settle()
     if result.data_end is not None:
+        _summary_definitions(result, buf, result.end, size)
         result.finalised = _has_footer(buf, size)
         if not result.finalised:
             result.stop = "the summary or footer after the data section is incomplete"
     return result
+
+
+def _summary_definitions(result: Scan, buf: mmap.mmap, pos: int, size: int) -> None:
+    """Schemas and channels of the summary after DataEnd: those defined inside a chunk that is
+    damaged are repeated there (a finalised file's every definition is)."""
+    while pos + 9 <= size:
+        op, length = _RECORD.unpack_from(buf, pos)
+        if op == Opcode.FOOTER or op == 0 or pos + 9 + length > size:
+            return
+        if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+            try:
+                _definition(result, op, memoryview(buf)[pos + 9:pos + 9 + length])
+            except BODY_ERRORS:
+                pass  # a damaged summary record: the data section's definitions stand
+        pos += 9 + length
+
+
+def _message_index(body: memoryview) -> np.ndarray:
+    """The message offsets of a MessageIndex body (channel id, uint32 byte length, (time, offset) pairs)."""
+    if len(body) < 6:
+        raise ValueError(f"{len(body)} bytes")
+    n = int.from_bytes(body[2:6], "little")
+    if 6 + n > len(body) or n % 16:
+        raise ValueError(f"{n} bytes of entries in a body of {len(body)}")
+    return np.frombuffer(body[6:6 + n], dtype="<u8").reshape(-1, 2)[:, 1].astype(np.int64)
+
+
+def _zeros_to_end(buf: mmap.mmap, pos: int, size: int) -> bool:
+    step = 1 << 20
+    return all(buf[a:min(a + step, size)].count(0) == min(step, size - a) for a in range(pos, size, step))
 
 
 def _has_footer(buf: mmap.mmap, size: int) -> bool:

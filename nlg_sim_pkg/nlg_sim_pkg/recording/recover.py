@@ -16,17 +16,35 @@ file is written that holds
 and, for a bag directory, a ``metadata.yaml`` (:mod:`.bag_metadata`) listing the topics with
 their QoS and type hash (from the channel metadata rosbag2 stores), counts and times.
 
-In place, the new file is written beside the old one under a temporary name, synced, and then
-renamed over it (``os.replace``: atomic on one file system), so a failure (a full disk again)
-leaves the original as it was.  The bytes after the last complete record are not readable and
-are dropped; the report says how many.
+In place, the new file is written beside the old one under a temporary name of its own
+(``.NAME.mcap.XXXX.recover``, created exclusively), with the original's file mode, synced, and
+then renamed over it (``os.replace``: atomic on one file system; the directory is synced after),
+so a failure (a full disk again) leaves the original as it was and removes the temporary file.
+The bytes after the last complete record are not readable and are dropped; the report says how
+many.  A record whose framing is intact but whose body is damaged (see :mod:`.mcap_scan`) is
+left out and counted; every other chunk is kept.
+
+What recovery must never do is lose what a reader could still read, so in place it refuses
+(asks for ``--out NEW``, or ``--force``)
+
+* when the scan stopped before the end of the file at bytes it cannot frame (not a cut-off
+  end: those bytes may hold chunks a better tool could find), and
+* when the file was modified in the last :data:`BUSY_S` seconds (a recorder may still write it);
+
+and a finalised file with no damaged record is left as it is (a bag directory only gets its
+``metadata.yaml`` written if it lacks one).  The rebuilt ``rosbag2`` record keeps the original's
+``custom_data`` (recorder, log time, drops), from the file's own record or else ``metadata.yaml``.
 """
 
 from __future__ import annotations
 
 import os
+import stat
 import struct
+import tempfile
+import time
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,6 +72,8 @@ from .errors import BagError
 from .mcap_scan import MAGIC, Batch, Scan, messages_of, scan
 
 ROSBAG2_METADATA = "rosbag2"  # the metadata record rosbag2's MCAP plugin writes (serialized_metadata)
+BUSY_S = 5.0  # a file modified more recently than this may still be being written: not in place
+TEMP_SUFFIX = ".recover"
 
 
 @dataclass
@@ -68,6 +88,10 @@ class Recovered:
     dropped_bytes: int = 0  # unreadable tail of the source
     was_finalised: bool = False
     stop: str = ""
+    damage: str = ""  # damaged records left out ('' if none)
+    skipped: int = 0  # application records (opcodes 0x80-0xFF) not copied
+    left_as_is: bool = False  # finalised and intact: not rewritten
+    metadata_written: bool = False  # metadata.yaml of its bag directory (re)written
     per_channel: dict[int, int] = field(default_factory=dict)
     start_ns: int | None = None
     end_ns: int | None = None
@@ -77,9 +101,9 @@ class Recovered:
 class _Out:
     """The new file: raw writes with the offset kept."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, file: object) -> None:
         self.path = path
-        self.file = open(path, "xb")
+        self.file = file
         self.offset = 0
 
     def write(self, data: bytes | memoryview) -> None:
@@ -118,14 +142,15 @@ def _count(result: Recovered, batch: Batch) -> None:
         result.end_ns = hi if result.end_ns is None else max(result.end_ns, hi)
 
 
-def _loose_chunk(s: Scan) -> Chunk | None:
-    if not s.loose_messages:
-        return None
-    records = b"".join(bytes(s.raw(o, n)) for o, n in s.loose_messages)
-    batch = messages_of(records)
-    return Chunk(compression="", data=records, message_start_time=int(batch.log_time.min()),
-                 message_end_time=int(batch.log_time.max()), uncompressed_crc=zlib.crc32(records),
-                 uncompressed_size=len(records))
+def _loose_chunks(s: Scan) -> Iterator[Chunk]:
+    """Uncompressed chunks of the messages found outside chunks, a run of a few MiB each."""
+    for records in s.loose_runs():
+        batch = messages_of(records)
+        if batch.log_time.size == 0:
+            continue
+        yield Chunk(compression="", data=records, message_start_time=int(batch.log_time.min()),
+                    message_end_time=int(batch.log_time.max()), uncompressed_crc=zlib.crc32(records),
+                    uncompressed_size=len(records))
 
 
 def topics_of(s: Scan, per_channel: dict[int, int]) -> list[bag_metadata.TopicRecord]:
@@ -171,27 +196,68 @@ def information(results: list[Recovered], custom_data: dict[str, str] | None) ->
     return info
 
 
-def rebuild(source: Path, target: Path, name: str | None = None) -> Recovered:
-    """Write a finalised copy of ``source`` to ``target`` (a new file; see the module docstring),
-    to be named ``name`` in the end (``target``'s name by default)."""
-    result = Recovered(source=source, target=target, name=name or target.name)
-    s = scan(source)
-    result.scan, result.was_finalised, result.stop = s, s.finalised, s.stop
-    result.dropped_bytes = s.damaged_bytes
-    out = _Out(target)
-    try:
-        _write(s, out, result)
-        out.file.flush()
-        os.fsync(out.file.fileno())
-    except BaseException:
-        out.file.close()
-        target.unlink(missing_ok=True)
-        raise
-    out.file.close()
+def _temporary(near: Path) -> tuple[Path, object]:
+    """A new file beside ``near``, created exclusively under a name of its own."""
+    fd, name = tempfile.mkstemp(dir=near.parent, prefix=f".{near.name}.", suffix=TEMP_SUFFIX)
+    return Path(name), os.fdopen(fd, "wb")
+
+
+def _rosbag2_custom_data(s: Scan) -> dict[str, str] | None:
+    """custom_data of the file's own ``rosbag2`` metadata record, if it has one that reads."""
+    for m in s.metadata:
+        if m.name == ROSBAG2_METADATA:
+            try:
+                data = yaml.safe_load(m.metadata["serialized_metadata"])["rosbag2_bagfile_information"]["custom_data"]
+            except (KeyError, TypeError, yaml.YAMLError):
+                return None
+            return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else None
+    return None
+
+
+def _intact(s: Scan) -> bool:
+    return s.finalised and not s.damaged and not s.skipped
+
+
+def _counted(s: Scan, result: Recovered) -> Recovered:
+    for batch in s.batches():
+        _count(result, batch)
+    result.chunks = len(s.chunks) + sum(1 for _ in s.loose_runs())
     return result
 
 
-def _write(s: Scan, out: _Out, result: Recovered) -> None:
+def rebuild(source: Path, target: Path | None, name: str | None = None,
+            custom_data: dict[str, str] | None = None, s: Scan | None = None) -> Recovered:
+    """Write a finalised copy of ``source`` (scanned as ``s``, else now) to ``target`` (a new
+    file; None: a temporary file beside ``source``; see the module docstring), to be named
+    ``name`` in the end (``target``'s name by default)."""
+    s = s if s is not None else scan(source)
+    try:
+        if target is None:
+            target, file = _temporary(source)
+        else:
+            file = open(target, "xb")
+    except BaseException:
+        s.close()
+        raise
+    result = Recovered(source=source, target=target, name=name or target.name)
+    result.scan, result.was_finalised, result.stop = s, s.finalised, s.stop
+    result.dropped_bytes, result.damage, result.skipped = s.damaged_bytes, s.damage(), s.skipped
+    out = _Out(target, file)
+    try:
+        _write(s, out, result, _rosbag2_custom_data(s) or custom_data)
+        file.flush()
+        os.fsync(file.fileno())
+        os.chmod(target, stat.S_IMODE(os.stat(source).st_mode))
+    except BaseException:
+        file.close()
+        target.unlink(missing_ok=True)
+        s.close()
+        raise
+    file.close()
+    return result
+
+
+def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | None) -> None:
     header = s.header or Header(profile="", library="")
     out.write(MAGIC)
     out.records(header, *(s.schemas[k] for k in sorted(s.schemas)), *(s.channels[k] for k in sorted(s.channels)))
@@ -207,8 +273,7 @@ def _write(s: Scan, out: _Out, result: Recovered) -> None:
                                         message_index_offsets=offsets, message_index_length=length,
                                         compression=ref.compression, compressed_size=ref.compressed_size,
                                         uncompressed_size=ref.uncompressed_size))
-    loose = _loose_chunk(s)
-    if loose is not None:
+    for loose in _loose_chunks(s):
         at = out.offset
         out.records(loose)
         batch = messages_of(loose.data)
@@ -229,7 +294,7 @@ def _write(s: Scan, out: _Out, result: Recovered) -> None:
                                                   name=attachment.name, media_type=attachment.media_type))
     metadata = [m for m in s.metadata if m.name != ROSBAG2_METADATA]
     if header.profile == "ros2":
-        info = information([result], None)
+        info = information([result], custom_data)
         metadata.append(Metadata(name=ROSBAG2_METADATA, metadata={"serialized_metadata": bag_metadata.dump(info)}))
     metadata_indexes = []
     for m in metadata:
@@ -282,9 +347,23 @@ def _custom_data(directory: Path) -> dict[str, str] | None:
         return None
 
 
-def recover(bag: Path, out: Path | None = None) -> list[Recovered]:
+def _refusal(path: Path, s: Scan, now: float) -> str:
+    """Why ``path`` must not be replaced in place ('' if it may; an intact file is not replaced)."""
+    if _intact(s):
+        return ""
+    if s.stop and s.data_end is None and not s.truncated:
+        return (f"{path}: the scan stopped before the end of the file ({s.stop}); the {s.size - s.end} bytes "
+                f"after it may hold data this tool cannot read")
+    age = now - os.stat(path).st_mtime
+    if age < BUSY_S:
+        return f"{path} was modified {max(age, 0.0):.1f} s ago (under {BUSY_S:g} s): a recorder may still be writing it"
+    return ""
+
+
+def recover(bag: Path, out: Path | None = None, force: bool = False) -> list[Recovered]:
     """Recover a bag directory (every ``*.mcap``, and ``metadata.yaml``) or one ``.mcap`` file,
-    in place or to ``out`` (a new directory, or a new ``.mcap`` file for a file)."""
+    in place or to ``out`` (a new directory, or a new ``.mcap`` file for a file); in place it
+    refuses what the module docstring says unless ``force``."""
     bag = Path(bag)
     files = mcap_files(bag, use_metadata=False)
     if out is not None:
@@ -293,43 +372,97 @@ def recover(bag: Path, out: Path | None = None) -> list[Recovered]:
             raise BagError(f"--out {out} already exists; give a new path")
         if bag.is_file() and out.suffix != ".mcap":
             raise BagError(f"--out {out}: recovering one .mcap file writes one .mcap file (end it in .mcap)")
+        if not bag.is_file() and out.suffix == ".mcap":
+            raise BagError(f"--out {out}: recovering a bag directory writes a new directory (not a .mcap name)")
     results: list[Recovered] = []
+    scans: list[Scan] = []
+    made: list[Path] = []  # what this call created, removed if it fails
+    custom = None if bag.is_file() else _custom_data(bag)
     try:
-        if bag.is_file():
-            targets = [out if out is not None else bag.with_name(f".{bag.name}.recover")]
-        elif out is not None:
+        scans = [scan(p) for p in files]
+        if out is None and not force:
+            now = time.time()
+            why = next((w for w in (_refusal(p, s, now) for p, s in zip(files, scans)) if w), "")
+            if why:
+                raise BagError(f"{why}: not replaced in place; recover to a new path with --out NEW "
+                               f"(or replace it anyway with --force)")
+        if out is not None and not bag.is_file():
             out.mkdir(parents=True)
-            targets = [out / f"{out.name}_{i}.mcap" for i in range(len(files))]
-        else:
-            targets = [p.with_name(f".{p.name}.recover") for p in files]
-        for path, target in zip(files, targets):
-            results.append(rebuild(path, target, target.name if out is not None else path.name))
+            made.append(out)
+        for i, (path, s) in enumerate(zip(files, scans)):
+            if out is None and _intact(s):
+                results.append(_counted(s, Recovered(source=path, target=path, name=path.name, scan=s,
+                                                     was_finalised=True, left_as_is=True)))
+                continue
+            if out is None:
+                target, name = None, path.name
+            else:
+                target = out if bag.is_file() else out / f"{out.name}_{i}.mcap"
+                name = target.name
+            r = rebuild(path, target, name, custom, s)
+            results.append(r)
+            made.append(r.target)
         if out is None:  # every file rebuilt: now swap them in
             for r in results:
-                os.replace(r.target, r.source)
-                r.target = r.source
+                if r.target != r.source:
+                    os.replace(r.target, r.source)
+                    made.remove(r.target)
+                    r.target = r.source
+            _sync_directory(bag if not bag.is_file() else bag.parent)
         if not bag.is_file():
-            _write_metadata(out if out is not None else bag,
-                            information(results, _custom_data(bag)))
+            directory = out if out is not None else bag
+            if out is not None or not all(r.left_as_is for r in results) or not (bag / "metadata.yaml").is_file():
+                _write_metadata(directory, information(results, custom))
+                for r in results:
+                    r.metadata_written = True
         return results
-    except (OSError, BagError) as exc:
-        for r in results:
-            if r.target != r.source and r.target.name.startswith("."):
-                r.target.unlink(missing_ok=True)
-        if isinstance(exc, BagError):
-            raise
-        raise BagError(f"recovering {bag} failed: {exc.strerror or exc} (the original is unchanged)") from None
+    except BaseException as exc:
+        for p in reversed(made):
+            if p.is_dir():
+                for f in p.iterdir():
+                    f.unlink(missing_ok=True)
+                p.rmdir()
+            else:
+                p.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            where = f" ({exc.filename})" if exc.filename else ""
+            raise BagError(f"recovering {bag} failed: {exc.strerror or exc}{where} "
+                           f"(the original is unchanged)") from None
+        raise
     finally:
-        for r in results:
-            if r.scan is not None:
-                r.scan.close()
+        for s in scans:
+            s.close()
+
+
+def _sync_directory(directory: Path) -> None:
+    """Make the renames durable (a rename is only on disk once its directory is)."""
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _write_metadata(directory: Path, info: dict) -> None:
     path = directory / "metadata.yaml"
-    tmp = directory / ".metadata.yaml.recover"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(bag_metadata.metadata_yaml(info))
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    tmp, file = _temporary(path)
+    try:
+        with file as f:
+            f.write(bag_metadata.metadata_yaml(info).encode("utf-8"))
+            f.flush()
+            os.fsync(f.fileno())
+        if path.exists():
+            os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
+        else:
+            os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _sync_directory(directory)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -43,6 +43,8 @@ def open_scans(bag: Path, warn: Callable[[str], None] | None = None) -> list[Sca
             if why and warn is not None:
                 warn(f"{path} is not finalised ({why}): read by a streaming scan up to its last complete "
                      f"chunk ({len(s.chunks)} chunks); 'nlg-bag recover {bag}' rebuilds its index")
+            if s.damaged and warn is not None:
+                warn(f"{path}: {s.damage()}; the other chunks are read")
     except BaseException:
         for s in scans:
             s.close()

@@ -23,6 +23,8 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from mcap.exceptions import McapError
+
 from ..recording.errors import BagError
 from ..replay import screenshot
 from ..replay.convert import convert
@@ -101,7 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return subprocess.call(cmd)
             except KeyboardInterrupt:
                 return 0
-    except (BagError, screenshot.ScreenshotError, OSError, ValueError) as exc:
+    except (BagError, screenshot.ScreenshotError, OSError, ValueError, McapError) as exc:
         print(f"nlg-replay: error: {exc}", file=sys.stderr)
         return 2
     return 0
