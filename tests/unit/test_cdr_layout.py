@@ -82,3 +82,21 @@ def test_rows_of_another_frame_id_length_do_not_match():
     c = GearState()
     c.header.frame_id = 'wxyz'  # another text of the same length: the same layout
     assert lay.matches(np.frombuffer(serialize_message(c), dtype=np.uint8).reshape(1, -1)).all()
+
+
+def test_a_primitive_array_is_one_sub_array_field():
+    m = AccelWithCovariance()
+    lay = cdr_layout.layout(SOURCE.full_text('geometry_msgs/msg/AccelWithCovariance'),
+                            'geometry_msgs/msg/AccelWithCovariance', serialize_message(m))
+    assert len(lay.dtype.names) == 6 + 1  # the twist's six doubles and the covariance's float64[36]
+    assert sum(path.startswith('covariance[') for path, _ in lay.columns) == 36
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize('text', ['float64[200000000] x', 'Inner[200000000] x\n' + '=' * 80 + '\nMSG: pkg/Inner\nbool b'])
+def test_an_array_larger_than_the_sample_is_not_laid_out_and_does_not_loop(text):
+    """A hostile schema claiming 2e8 elements for a 12-byte message: NotFixed at once (it looped
+    2e8 times, one dtype field each)."""
+    sample = b'\x00\x01\x00\x00' + bytes(8)
+    with pytest.raises(cdr_layout.NotFixed, match='shorter than its layout'):
+        cdr_layout.layout(text, 'pkg/msg/T', sample)

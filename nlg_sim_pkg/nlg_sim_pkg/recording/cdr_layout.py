@@ -43,7 +43,9 @@ class Layout:
     type_name: str
     size: int
     dtype: np.dtype
-    columns: list[tuple[str, list[str]]]  # column path -> its dtype field names (two for a time: sec, nanosec)
+    # column path -> its dtype fields (two for a time: sec, nanosec), each (name, element index
+    # into a primitive array field or None)
+    columns: list[tuple[str, list[tuple[str, int | None]]]]
     fixed_regions: list[tuple[int, int]]  # byte ranges that must equal the sample's (header, string lengths)
     sample: bytes
     strings: list[str] = field(default_factory=list)  # string field paths (not numeric)
@@ -60,12 +62,17 @@ class Layout:
     def decode(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
         """float64 columns of rows that match, and header.stamp in int64 ns (or None)."""
         rec = np.ascontiguousarray(rows).view(self.dtype).reshape(-1)
+
+        def get(ref: tuple[str, int | None]) -> np.ndarray:
+            values = rec[ref[0]]
+            return values if ref[1] is None else values[:, ref[1]]
+
         out: dict[str, np.ndarray] = {}
-        for path, names in self.columns:
-            if len(names) == 2:
-                out[path] = rec[names[0]].astype(np.float64) + rec[names[1]].astype(np.float64) * 1e-9
+        for path, refs in self.columns:
+            if len(refs) == 2:
+                out[path] = get(refs[0]).astype(np.float64) + get(refs[1]).astype(np.float64) * 1e-9
             else:
-                out[path] = rec[names[0]].astype(np.float64)
+                out[path] = get(refs[0]).astype(np.float64)
         stamp = None
         if self.stamp is not None:
             stamp = rec[self.stamp[0]].astype(np.int64) * 1_000_000_000 + rec[self.stamp[1]].astype(np.int64)
@@ -94,7 +101,7 @@ class _Builder:
         self.names: list[str] = []
         self.formats: list[str] = []
         self.offsets: list[int] = []
-        self.columns: list[tuple[str, list[str]]] = []
+        self.columns: list[tuple[str, list[tuple[str, int | None]]]] = []
         self.regions: list[tuple[int, int]] = [(0, ENCAPSULATION)]
         self.strings: list[str] = []
         self.pos = 0  # after the encapsulation header
@@ -102,16 +109,22 @@ class _Builder:
     def _align(self, size: int) -> None:
         self.pos += (-self.pos) % min(size, 8)
 
-    def _primitive(self, kind: str) -> str:
+    def _primitive(self, kind: str, count: int | None = None) -> tuple[str, int | None]:
+        """A primitive field (or a fixed array of ``count``: one numpy sub-array field)."""
         code = PRIMITIVES[kind]
         size = np.dtype(code).itemsize
         self._align(size)
+        n = 1 if count is None else count
+        # before laying out anything: a schema may claim an array far larger than the sample
+        if ENCAPSULATION + self.pos + n * size > len(self.sample):
+            raise NotFixed(f"sample of {len(self.sample)} bytes is shorter than its layout "
+                           f"({kind}[{n}] at byte {ENCAPSULATION + self.pos})")
         name = f"f{len(self.names)}"
         self.names.append(name)
-        self.formats.append(code)
+        self.formats.append(code if count is None else (code, (count,)))
         self.offsets.append(ENCAPSULATION + self.pos)
-        self.pos += size
-        return name
+        self.pos += n * size
+        return name, None
 
     def _string(self, path: str) -> None:
         self._align(4)
@@ -144,7 +157,13 @@ class _Builder:
                 self.message(name, path)
         elif kind == Nodetype.ARRAY:
             inner, count = desc
-            for i in range(count):
+            if inner[0] == Nodetype.BASE and inner[1][0] in PRIMITIVES:
+                name, _ = self._primitive(inner[1][0], count)
+                self.columns.extend((f"{path}[{i}]", [(name, i)]) for i in range(count))
+                return
+            for i in range(count):  # each element takes at least a byte: the sample's length bounds this
+                if ENCAPSULATION + self.pos > len(self.sample):
+                    raise NotFixed(f"sample of {len(self.sample)} bytes is shorter than its layout ({path})")
                 self.element(f"{path}[{i}]", inner)
         else:
             raise NotFixed(f"{path} is a sequence (variable length)")
@@ -172,6 +191,6 @@ def layout(schema_text: str, type_name: str, sample: bytes) -> Layout:
     if not (size <= len(sample) <= size + 3) or not b.names:
         raise NotFixed(f"sample of {len(sample)} bytes, the layout has {size}")
     dtype = np.dtype({"names": b.names, "formats": b.formats, "offsets": b.offsets, "itemsize": len(sample)})
-    stamp = next((names for path, names in b.columns if path == "header.stamp" and len(names) == 2), None)
+    stamp = next((refs for path, refs in b.columns if path == "header.stamp" and len(refs) == 2), None)
     return Layout(root, len(sample), dtype, b.columns, b.regions, bytes(sample), b.strings,
-                  (stamp[0], stamp[1]) if stamp else None)
+                  (stamp[0][0], stamp[1][0]) if stamp else None)
