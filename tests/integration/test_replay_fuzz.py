@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import io
 import random
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +19,6 @@ import pytest
 from mcap_ros2.writer import Writer
 from rerun.chunk import RrdReader
 
-from nlg_sim_pkg.replay import synthetic
 from nlg_sim_pkg.replay.send import field_entity
 from nlg_sim_pkg.tools import bag as bag_cli
 from nlg_sim_pkg.tools import replay as replay_cli
@@ -53,7 +53,7 @@ def assert_error_or_replay(path, tmp_path):
         assert len(lines) == 1 and lines[0].startswith('nlg-replay: error: '), err
     else:
         assert code == 0 and all(line.startswith('nlg-replay: warning: ') for line in lines), (code, err)
-        assert len(lines) <= 1, err
+        assert len(lines) <= 2, err  # not finalised; damaged records skipped
     return code, out
 
 
@@ -79,9 +79,21 @@ def write(path, type_name, text, messages, topic='/fuzz'):
 
 @pytest.fixture(scope='module')
 def real_bag(tmp_path_factory):
+    """A finalised bag of this project's writer: GearStates and /diagnostics in several chunks."""
+    from nlg_sim_pkg.nodes.interfaces import STATE_FRAME_ID
+    from nlg_sim_pkg.nodes.wire import STATE_DOUBLES, StateWire
+    from nlg_sim_pkg.recording.bag_writer import BagWriter
+    from nlg_sim_pkg.recording.message_definitions import DefinitionSource
+
     tmp = tmp_path_factory.mktemp('fuzz')
-    mcap = synthetic.write_bag(tmp / 'r.mcap', synthetic.analytic_series(duration=0.5), bare_mcap=True)
-    return mcap.read_bytes()
+    wire, gear = StateWire(STATE_FRAME_ID), 'nlg_msgs/msg/GearState'
+    bag = BagWriter(tmp / 'r', chunk_size=8 * 1024, compression='zstd', flush_interval=3600.0)
+    bag.add_topic('/gear/state', gear, DefinitionSource().full_text(gear))
+    for k in range(600):
+        bag.write('/gear/state', wire.pack(k * 1_000_000, False, False, [k * 1e-3] * len(STATE_DOUBLES), k, 3),
+                  k * 1_000_000, k * 1_000_000)
+    bag.close()
+    return next((tmp / 'r').glob('*.mcap')).read_bytes()
 
 
 def test_a_six_byte_file_is_one_line(tmp_path):
@@ -90,17 +102,49 @@ def test_a_six_byte_file_is_one_line(tmp_path):
     assert code == 2
 
 
+def chunk_steps(data):
+    """(end offset, GearState steps) of each chunk of a finalised file, by mcap's own chunk reader."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.reader import SeekingReader
+    from mcap.records import Channel, Chunk, Message
+    from mcap.stream_reader import breakup_chunk
+
+    from nlg_sim_pkg.nodes.wire import parse_state_progress
+
+    f = io.BytesIO(data)
+    summary = SeekingReader(f).get_summary()
+    state = {c.id for c in summary.channels.values() if c.topic == '/gear/state'}
+    out = []
+    for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        f.seek(index.chunk_start_offset + 9)
+        records = breakup_chunk(Chunk.read(ReadDataStream(f)))
+        state |= {r.id for r in records if isinstance(r, Channel) and r.topic == '/gear/state'}
+        out.append((index.chunk_start_offset + index.chunk_length,
+                    [parse_state_progress(r.data).step for r in records
+                     if isinstance(r, Message) and r.channel_id in state]))
+    return out
+
+
 def test_a_bag_cut_anywhere_is_an_error_line_or_the_replay_of_its_complete_chunks(real_bag, tmp_path):
+    from bag_readers import replay_steps
+
     rng = random.Random(13)
+    chunks = chunk_steps(real_bag)
+    assert len(chunks) >= 3, len(chunks)
     lengths = sorted({0, 1, 7, 8, 9, 17, 40, 100, 1000, len(real_bag) // 2, len(real_bag) - 1, len(real_bag) - 30,
-                      *(rng.randrange(len(real_bag)) for _ in range(12))})
+                      *(end for end, _ in chunks), *(rng.randrange(len(real_bag)) for _ in range(12))})
     replayed = 0
     for n in lengths:
         path = tmp_path / f'cut{n}.mcap'
         path.write_bytes(real_bag[:n])
         code, out = assert_error_or_replay(path, tmp_path)
-        replayed += code == 0
-    assert replayed >= 2  # the cuts past the first chunk replay what they hold
+        expected = sorted(s for end, steps in chunks if end <= n for s in steps)
+        if code == 0:  # every state of the complete chunks, and nothing else
+            replayed += 1
+            assert sorted(replay_steps(path)) == expected, n
+        else:
+            assert not expected, (n, len(expected))  # an error only when no complete chunk holds a state
+    assert replayed >= len(chunks)
 
 
 def test_random_bytes_never_escape_as_a_traceback(tmp_path):
@@ -199,3 +243,135 @@ def test_the_console_script_gives_one_line_not_a_traceback(tmp_path):
     proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'nlg-replay'), str(tmp_path / 'six.mcap'), '--save',
                            str(tmp_path / 'x.rrd')], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+# --- hostile records: a real opcode, a length that fits, a body that lies -------------------------
+MAGIC = b'\x89MCAP0\r\n'
+CDR = b'\x00\x01\x00\x00'
+
+
+def rec(op, body):
+    return struct.pack('<BQ', op, len(body)) + body
+
+
+def records(*items):
+    from mcap.data_stream import RecordBuilder
+
+    b = RecordBuilder()
+    for item in items:
+        item.write(b)
+    return b.end()
+
+
+def stream_start(schema_text='float64 x', name='pkg/msg/T', topic='/t'):
+    from mcap.records import Channel, Header, Schema
+
+    return MAGIC + records(Header(profile='ros2', library='fuzz'),
+                           Schema(id=1, name=name, encoding='ros2msg', data=schema_text.encode()),
+                           Channel(id=1, topic=topic, message_encoding='cdr', schema_id=1, metadata={}))
+
+
+def message(data, t=1):
+    from mcap.records import Message
+
+    return records(Message(channel_id=1, sequence=0, log_time=t, publish_time=t, data=data))
+
+
+def chunk(compression, compressed, size, crc=0):
+    head = struct.pack('<QQQI', 1, 1, size, crc) + struct.pack('<I', len(compression)) + compression.encode()
+    return rec(0x06, head + struct.pack('<Q', len(compressed)) + compressed)
+
+
+def hostile_files():
+    """name -> (bytes, what `nlg-bag info` must say): the reviewer's files, built here."""
+    import lz4.frame
+    import zstandard
+
+    x = CDR + struct.pack('<d', 1.0)
+    zeros = bytes(1 << 24)
+    zstd_no_size = zstandard.ZstdCompressor(write_content_size=False).compress(message(x))
+    return {
+        'schema shorter than its strings': (MAGIC + rec(0x01, struct.pack('<I', 4) + b'ros2' + bytes(4))
+                                            + rec(0x03, struct.pack('<HI', 1, 0xFFFFFFF0) + b'ab'), 'schema record'),
+        'header shorter than its strings': (MAGIC + rec(0x01, struct.pack('<I', 1000) + b'ro'), 'header record'),
+        'metadata shorter than its strings': (stream_start() + rec(0x0C, struct.pack('<I', 1000) + b'x'),
+                                              'metadata record'),
+        'attachment shorter than its fields': (stream_start() + rec(0x09, struct.pack('<QQ', 1, 1) + b'\x05'),
+                                               'attachment record'),
+        'channel shorter than its strings': (stream_start() + rec(0x04, struct.pack('<HHI', 2, 1, 99) + b'/'),
+                                             'channel record'),
+        'a chunk claiming 1 TiB': (stream_start() + chunk('zstd', zstd_no_size, 1 << 40), 'MiB limit'),
+        'a zstd bomb': (stream_start() + chunk('zstd', zstandard.ZstdCompressor().compress(zeros), len(zeros)),
+                        'decompression bomb'),
+        'an lz4 chunk longer than it says': (stream_start() + chunk('lz4', lz4.frame.compress(zeros), 100),
+                                             'lz4'),
+        'damaged lz4': (stream_start() + chunk('lz4', b'hello', 100), 'lz4'),
+        'a message of 0 bytes': (stream_start() + rec(0x05, b''), 'message record'),
+        'an application record between messages': (stream_start() + message(x) + rec(0x80, b'hi')
+                                                    + message(x, 2), '2 msgs'),
+        'a message index of 5 bytes after a chunk': (stream_start() + chunk('', message(x), len(message(x)))
+                                                     + rec(0x07, struct.pack('<HI', 1, 5) + b'12345')
+                                                     + message(x, 3), '2 msgs'),
+        'an array of 2e8 doubles': (stream_start('float64[200000000] x') + message(x), '1 msgs'),
+        'a DiagnosticArray that is not one': (stream_start('float64 x', 'diagnostic_msgs/msg/DiagnosticArray',
+                                                           '/diagnostics') + message(x), 'not laid out as'),
+        'a DiagnosticArray schema that does not parse': (
+            stream_start('this is not a schema', 'diagnostic_msgs/msg/DiagnosticArray', '/diagnostics')
+            + message(x), 'does not build a decoder'),
+    }
+
+
+def info_text(path):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = bag_cli.main(['info', str(path)])
+    assert code == 0 or (code == 2 and len(err.getvalue().strip().splitlines()) == 1), err.getvalue()
+    return out.getvalue() + err.getvalue()
+
+
+def assert_one_line_or_fine(path, tmp_path, tag):
+    assert_error_or_replay(path, tmp_path)
+    code, err = bag_tool('recover', path, '--out', tmp_path / f'{tag}.fixed.mcap')
+    assert code == 0 or (code == 2 and len(err.strip().splitlines()) == 1), (tag, err)
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize('name', list(hostile_files()))
+def test_a_hostile_record_is_one_line_or_a_note_never_a_traceback_a_hang_or_a_bomb(name, tmp_path):
+    data, said = hostile_files()[name]
+    path = tmp_path / 'h.mcap'
+    path.write_bytes(data)
+    assert said in info_text(path), name
+    assert_one_line_or_fine(path, tmp_path, 'h')
+
+
+@pytest.mark.timeout(60)
+def test_structure_aware_fuzz_never_escapes(tmp_path):
+    """Records with real opcodes and lengths that fit, their bodies valid, truncated or random:
+    Header, Schema, Channel, Metadata, Chunk, Attachment, MessageIndex and Message records."""
+    from mcap.records import Attachment, Channel, Metadata, Schema
+
+    rng = random.Random(1313)
+    x = message(CDR + struct.pack('<d', 2.0))
+    valid = {0x03: records(Schema(id=2, name='p/msg/U', encoding='ros2msg', data=b'float64[3] v'))[9:],
+             0x04: records(Channel(id=2, topic='/u', message_encoding='cdr', schema_id=2, metadata={'a': 'b'}))[9:],
+             0x0C: records(Metadata(name='rosbag2', metadata={'serialized_metadata': 'x: ['}))[9:],
+             0x09: records(Attachment(log_time=1, create_time=1, name='a', media_type='t', data=b'abc'))[9:],
+             0x06: chunk('', x, len(x))[9:], 0x05: x[9:], 0x07: struct.pack('<HI', 1, 16) + bytes(16)}
+    for i in range(40):
+        data = stream_start('float64 x' if i % 3 else 'float64[2000000] x')
+        for _ in range(rng.randrange(1, 6)):
+            op = rng.choice(list(valid))
+            body = valid[op]
+            kind = rng.randrange(3)
+            if kind == 1:
+                body = body[:rng.randrange(len(body))]
+            elif kind == 2:
+                body = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 40)))
+            if op == 0x06 and rng.random() < 0.3:  # a chunk claiming far more than it holds
+                body = struct.pack('<QQQ', 0, 0, rng.choice([1 << 33, 1 << 40, 1 << 62])) + body[24:]
+            data += rec(op, body)
+        path = tmp_path / f's{i}.mcap'
+        path.write_bytes(data)
+        info_text(path)
+        assert_one_line_or_fine(path, tmp_path, f's{i}')

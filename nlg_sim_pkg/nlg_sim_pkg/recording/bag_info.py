@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import cdr_layout
+from . import cdr_layout, ros2_decoder
 from .bag_files import mcap_files
 from .mcap_scan import Scan, scan
 
@@ -71,6 +71,7 @@ class BagInfo:
     metadata_yaml: bool | None = None  # None: a bare .mcap file
     drops: dict[str, str] = field(default_factory=dict)  # the recorder's last report: key -> value
     metadata_drops: str | None = None
+    notes: list[str] = field(default_factory=list)  # what was skipped and why (damaged records, foreign types)
 
     @property
     def finalised(self) -> bool:
@@ -152,27 +153,40 @@ class _Topic:
             t.steps_missing += int(np.sum(diffs[diffs > stride] // stride - 1))
 
 
-def _recorder_report(s: Scan, channel_ids: set[int], out: dict[str, str]) -> None:
-    """The drop counts of the recorder's last /diagnostics status in the file."""
-    from mcap_ros2.decoder import DecoderFactory
-
-    decoders = {}
+def _recorder_report(s: Scan, channel_ids: set[int], out: dict[str, str], notes: list[str]) -> None:
+    """The drop counts of the recorder's last /diagnostics status in the file; a topic whose
+    schema is not a DiagnosticArray's (a foreign type of that name) is skipped with a note."""
+    decoders: dict[int, object] = {}
+    foreign: set[int] = set()
     for batch in s.batches():
         for i in np.flatnonzero(np.isin(batch.channel_id, list(channel_ids))).tolist():
             cid = int(batch.channel_id[i])
+            if cid in foreign:
+                continue
+            channel = s.channels[cid]
             if cid not in decoders:
-                decoders[cid] = DecoderFactory().decoder_for("cdr", s.schemas[s.channels[cid].schema_id])
+                try:
+                    decoders[cid] = ros2_decoder.decoder_for(s.schemas[channel.schema_id])
+                except Exception as exc:  # mcap_ros2 raises its own errors for schema text it cannot build
+                    foreign.add(cid)
+                    notes.append(f"{channel.topic}: its schema does not build a decoder ({type(exc).__name__}); "
+                                 f"no drop report read from it")
+                    continue
             a = int(batch.data_start[i])
             try:
-                msg = decoders[cid](batch.buffer[a:a + int(batch.data_length[i])])
+                msg = decoders[cid](batch.buffer[a:a + int(batch.data_length[i])])  # type: ignore[operator]
+                reports = [{kv.key: kv.value for kv in status.values if kv.key.startswith("drops")}
+                           for status in msg.status if status.name.startswith(RECORDER_STATUS)]
+            except (AttributeError, TypeError):  # a type named DiagnosticArray with other fields
+                foreign.add(cid)
+                notes.append(f"{channel.topic}: not laid out as a DiagnosticArray; no drop report read from it")
+                continue
             except Exception:  # a damaged message: not a report
                 continue
-            for status in msg.status:
-                if status.name.startswith(RECORDER_STATUS):
-                    report = {kv.key: kv.value for kv in status.values if kv.key.startswith("drops")}
-                    if report:
-                        out.clear()
-                        out.update(report)
+            for report in reports:
+                if report:
+                    out.clear()
+                    out.update(report)
 
 
 def info(bag: Path) -> BagInfo:
@@ -207,7 +221,9 @@ def info(bag: Path) -> BagInfo:
                                         batch.log_time[sel])
             for t in topics.values():
                 t.finish()
-            _recorder_report(s, {cid for cid, t in topics.items() if t.diagnostics}, result.drops)
+            _recorder_report(s, {cid for cid, t in topics.items() if t.diagnostics}, result.drops, result.notes)
+            if s.damaged:
+                result.notes.append(f"{path.name}: {s.damage()}")
     return result
 
 
@@ -248,6 +264,7 @@ def lines(i: BagInfo) -> list[str]:
     out.append(f"drops:          {drops}")
     if not i.finalised:
         out.append(f"repair:         nlg-bag recover {i.path}")
+    out.extend(f"note:           {n}" for n in i.notes)
     out.append("topics:")
     width = max((len(t.name) for t in i.topics.values()), default=0)
     for t in i.topics.values():

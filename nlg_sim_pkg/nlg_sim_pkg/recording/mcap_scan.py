@@ -83,10 +83,13 @@ def decompress(compression: str, data: bytes | memoryview, size: int) -> bytes:
     if compression == "lz4":
         import lz4.frame
 
+        d = lz4.frame.LZ4FrameDecompressor()
         try:
-            out = lz4.frame.LZ4FrameDecompressor().decompress(bytes(data), max_length=size)
+            out = d.decompress(bytes(data), max_length=size)
         except RuntimeError as exc:
             raise ValueError(f"lz4: {exc}") from None
+        if not d.eof:
+            raise ValueError(f"lz4: the frame does not end after the {size} bytes the chunk says it holds")
         return out
     raise ValueError(f"unknown chunk compression {compression!r}")
 

@@ -125,7 +125,8 @@ def _message_indexes(batch: Batch, chunk_at: int, out: _Out) -> tuple[dict[int, 
     for cid in sorted(set(batch.channel_id.tolist())):
         sel = batch.channel_id == cid
         offsets[cid] = first + builder.count
-        MessageIndex(cid, list(zip(batch.log_time[sel].tolist(), batch.record_start[sel].tolist()))).write(builder)
+        MessageIndex(cid, list(zip(batch.log_time[sel].view(np.uint64).tolist(),
+                                    batch.record_start[sel].tolist()))).write(builder)
     data = builder.end()
     out.write(data)
     return offsets, len(data)
@@ -137,7 +138,8 @@ def _count(result: Recovered, batch: Batch) -> None:
         result.per_channel[cid] = result.per_channel.get(cid, 0) + n
     result.messages += int(batch.channel_id.size)
     if batch.log_time.size:
-        lo, hi = int(batch.log_time.min()), int(batch.log_time.max())
+        times = batch.log_time.view(np.uint64)  # MCAP's uint64 (a hostile file may use the top bit)
+        lo, hi = int(times.min()), int(times.max())
         result.start_ns = lo if result.start_ns is None else min(result.start_ns, lo)
         result.end_ns = hi if result.end_ns is None else max(result.end_ns, hi)
 
@@ -148,8 +150,9 @@ def _loose_chunks(s: Scan) -> Iterator[Chunk]:
         batch = messages_of(records)
         if batch.log_time.size == 0:
             continue
-        yield Chunk(compression="", data=records, message_start_time=int(batch.log_time.min()),
-                    message_end_time=int(batch.log_time.max()), uncompressed_crc=zlib.crc32(records),
+        times = batch.log_time.view(np.uint64)
+        yield Chunk(compression="", data=records, message_start_time=int(times.min()),
+                    message_end_time=int(times.max()), uncompressed_crc=zlib.crc32(records),
                     uncompressed_size=len(records))
 
 

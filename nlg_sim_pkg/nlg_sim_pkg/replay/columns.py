@@ -23,10 +23,9 @@ from typing import Any
 
 import numpy as np
 from mcap.records import Schema
-from mcap_ros2.decoder import DecoderFactory
 
 from ..nodes.interfaces import numeric_values
-from ..recording import cdr_layout
+from ..recording import cdr_layout, ros2_decoder
 from ..recording.errors import BagError
 from ..recording.mcap_scan import Scan
 from ..stamps import stamp_ns, stamp_seconds
@@ -121,7 +120,7 @@ class _TopicBuilder:
     def decoder(self) -> Callable[[bytes], Any]:
         if self._decoder is None:
             try:
-                self._decoder = DecoderFactory().decoder_for("cdr", self.schema)
+                self._decoder = ros2_decoder.decoder_for(self.schema)
             except Exception as exc:  # mcap_ros2 raises its own errors for schemas it cannot build
                 raise BagError(f"topic {self.topic}: schema {self.type_name} cannot be decoded "
                                f"({type(exc).__name__}: {exc})") from None
@@ -197,8 +196,12 @@ class _TopicBuilder:
             self._note_stamp(_is_time(stamp))
             out: dict[str, float] = {}
             if self.diagnostics:
-                _diagnostics(message, out, self.skipped)
-            else:
+                try:
+                    _diagnostics(message, out, self.skipped)
+                except (AttributeError, TypeError):  # a type named DiagnosticArray with other fields
+                    self.diagnostics = False
+                    out.clear()
+            if not self.diagnostics:
                 _flatten(message, "", out, self.skipped)
             for path, value in out.items():
                 self._put(path, np.array([base + i], dtype=np.int64), np.array([value], dtype=np.float64))
