@@ -267,3 +267,66 @@ def test_a_finalised_intact_file_is_left_as_it_is_and_a_busy_file_is_refused(bag
     busy.touch()  # modified just now: a recorder may still be writing it
     proc = run('nlg-bag', 'recover', busy.parent)
     assert proc.returncode == 2 and 'may still be writing' in proc.stderr, proc
+
+
+def messages_of_file(path):
+    from mcap.reader import make_reader
+
+    with open(path, 'rb') as f:
+        reader = make_reader(f)
+        messages = [(c.topic, m.log_time, m.publish_time, m.sequence, m.data) for _, c, m in reader.iter_messages()]
+        attachments = [(a.name, a.media_type, a.log_time, a.data) for a in reader.iter_attachments()]
+        metadata = [(m.name, m.metadata) for m in reader.iter_metadata() if m.name != 'rosbag2']
+    return messages, attachments, metadata
+
+
+def test_a_finalised_bag_round_trips_with_its_attachments_metadata_and_custom_data(tmp_path):
+    """Rebuilding a finalised bag (--out always rebuilds) keeps every message byte for byte, the
+    attachments and metadata records, and the recorder's custom_data, read from the file's own
+    rosbag2 record (metadata.yaml removed) into the new record and the new metadata.yaml."""
+    wire = StateWire(STATE_FRAME_ID)
+    custom = {'recorder': 'nlg-sim recorder', 'log_time': 'sim', 'messages_dropped': '3'}
+    bag = BagWriter(tmp_path / 'orig', chunk_size=8 * 1024, compression='zstd', custom_data=custom)
+    bag.add_topic('/gear/state', GEAR, DefinitionSource().full_text(GEAR), type_hash=type_hash(GEAR))
+    write_states(bag, wire, 0, 400)
+    bag._writer.add_attachment(create_time=5, log_time=6, name='config.yaml', media_type='text/yaml', data=b'a: 1\n')
+    bag._writer.add_metadata('run', {'damper': 'on'})
+    bag.close()
+    (tmp_path / 'orig' / 'metadata.yaml').unlink()
+    proc = run('nlg-bag', 'recover', tmp_path / 'orig', '--out', tmp_path / 'copy')
+    assert proc.returncode == 0, proc
+    original, copy = mcap_of(tmp_path / 'orig'), mcap_of(tmp_path / 'copy')
+    assert messages_of_file(copy) == messages_of_file(original)
+    got = messages_of_file(copy)
+    assert len(got[0]) == 400 and got[1] and got[2] == [('run', {'damper': 'on'})]
+    assert rosbag2_record(copy)['custom_data'] == custom
+    meta = yaml.safe_load((tmp_path / 'copy' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['custom_data'] == custom
+
+
+def test_a_stale_temporary_file_does_not_block_and_a_failure_leaves_nothing_behind(bags, tmp_path, monkeypatch):
+    import os
+    import stat
+
+    from nlg_sim_pkg.recording import recover
+
+    tmp, _ = bags
+    path = cut_copy(tmp / 'killed', tmp_path / 'k')
+    (path.parent / f'.{path.name}.recover').write_bytes(b'left by an earlier crash')  # the old fixed temp name
+    os.chmod(path, 0o640)
+    age(path)
+    before = path.read_bytes()
+
+    def fail(*_):
+        raise OSError(28, 'No space left on device', str(path))
+
+    monkeypatch.setattr(recover.os, 'replace', fail)
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 2 and str(path) in proc.stderr and 'unchanged' in proc.stderr, proc
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in path.parent.iterdir()) == sorted([path.name, f'.{path.name}.recover'])
+    monkeypatch.undo()
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 0, proc
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o640
+    assert seeking_steps(path) == list(range(STATES))

@@ -92,6 +92,7 @@ class Recovered:
     skipped: int = 0  # application records (opcodes 0x80-0xFF) not copied
     left_as_is: bool = False  # finalised and intact: not rewritten
     metadata_written: bool = False  # metadata.yaml of its bag directory (re)written
+    custom_data: dict[str, str] | None = None  # of its rosbag2 record (the recorder's), kept
     per_channel: dict[int, int] = field(default_factory=dict)
     start_ns: int | None = None
     end_ns: int | None = None
@@ -210,8 +211,10 @@ def _rosbag2_custom_data(s: Scan) -> dict[str, str] | None:
     for m in s.metadata:
         if m.name == ROSBAG2_METADATA:
             try:
-                data = yaml.safe_load(m.metadata["serialized_metadata"])["rosbag2_bagfile_information"]["custom_data"]
-            except (KeyError, TypeError, yaml.YAMLError):
+                info = yaml.safe_load(m.metadata["serialized_metadata"])
+                # rosbag2 serialises the bare BagMetadata mapping (metadata.yaml wraps it in a key)
+                data = info.get("rosbag2_bagfile_information", info)["custom_data"]
+            except (KeyError, TypeError, AttributeError, yaml.YAMLError):
                 return None
             return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else None
     return None
@@ -246,8 +249,9 @@ def rebuild(source: Path, target: Path | None, name: str | None = None,
     result.scan, result.was_finalised, result.stop = s, s.finalised, s.stop
     result.dropped_bytes, result.damage, result.skipped = s.damaged_bytes, s.damage(), s.skipped
     out = _Out(target, file)
+    result.custom_data = _rosbag2_custom_data(s) or custom_data
     try:
-        _write(s, out, result, _rosbag2_custom_data(s) or custom_data)
+        _write(s, out, result, result.custom_data)
         file.flush()
         os.fsync(file.fileno())
         os.chmod(target, stat.S_IMODE(os.stat(source).st_mode))
@@ -395,7 +399,8 @@ def recover(bag: Path, out: Path | None = None, force: bool = False) -> list[Rec
         for i, (path, s) in enumerate(zip(files, scans)):
             if out is None and _intact(s):
                 results.append(_counted(s, Recovered(source=path, target=path, name=path.name, scan=s,
-                                                     was_finalised=True, left_as_is=True)))
+                                                     was_finalised=True, left_as_is=True,
+                                                     custom_data=_rosbag2_custom_data(s))))
                 continue
             if out is None:
                 target, name = None, path.name
@@ -415,7 +420,8 @@ def recover(bag: Path, out: Path | None = None, force: bool = False) -> list[Rec
         if not bag.is_file():
             directory = out if out is not None else bag
             if out is not None or not all(r.left_as_is for r in results) or not (bag / "metadata.yaml").is_file():
-                _write_metadata(directory, information(results, custom))
+                kept = custom or next((r.custom_data for r in results if r.custom_data), None)
+                _write_metadata(directory, information(results, kept))
                 for r in results:
                     r.metadata_written = True
         return results
