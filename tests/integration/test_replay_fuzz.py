@@ -375,3 +375,53 @@ def test_structure_aware_fuzz_never_escapes(tmp_path):
         path.write_bytes(data)
         info_text(path)
         assert_one_line_or_fine(path, tmp_path, f's{i}')
+
+
+def test_a_second_type_on_a_topic_is_said_not_dropped_silently(tmp_path):
+    from mcap.records import Channel, Message, Schema
+
+    path = tmp_path / 'two.mcap'
+    second = records(Schema(id=2, name='pkg/msg/U', encoding='ros2msg', data=b'int32 y'),
+                     Channel(id=2, topic='/t', message_encoding='cdr', schema_id=2, metadata={}))
+    two = b''.join(records(Message(channel_id=c, sequence=0, log_time=t, publish_time=t, data=d))
+                   for c, t, d in ((1, 1, CDR + struct.pack('<d', 1.0)), (2, 2, CDR + struct.pack('<i', 5))))
+    path.write_bytes(stream_start() + second + two)
+    code, _, err = replay(path, '--save', tmp_path / 'two.rrd')
+    assert code == 0 and 'topic /t also carries pkg/msg/U besides pkg/msg/T' in err, err
+
+
+def test_info_into_a_closed_pipe_and_a_directory_recovered_to_a_mcap_name_are_not_tracebacks(real_bag, tmp_path):
+    (tmp_path / 'b').mkdir()
+    (tmp_path / 'b' / 'b_0.mcap').write_bytes(real_bag)
+    import os
+
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before the first line: `nlg-bag info BAG | head -0`
+    try:
+        proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'nlg-bag'), 'info', str(tmp_path / 'b')], stdout=write,
+                              stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write)
+    assert proc.returncode == 0 and proc.stderr == '', proc.stderr
+    code, err = bag_tool('recover', tmp_path / 'b', '--out', tmp_path / 'x.mcap')
+    assert code == 2 and 'new directory' in err and not (tmp_path / 'x.mcap').exists(), err
+
+
+def test_messages_outside_chunks_recover_into_chunks_of_a_few_mib(tmp_path):
+    """Loose (unchunked) messages are read and rebuilt a few MiB at a time, not as one giant chunk."""
+    from mcap.reader import make_reader
+
+    from nlg_sim_pkg.recording.mcap_scan import LOOSE_RUN_BYTES
+
+    payload = CDR + bytes(64 * 1024)
+    n = (LOOSE_RUN_BYTES * 5 // 4) // len(payload)  # a run and a quarter
+    path = tmp_path / 'loose.mcap'
+    path.write_bytes(stream_start('uint8[65536] b') + b''.join(message(payload, t) for t in range(n)))
+    code, err = bag_tool('recover', path, '--out', tmp_path / 'fixed.mcap')
+    assert code == 0, err
+    with open(tmp_path / 'fixed.mcap', 'rb') as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert len(summary.chunk_indexes) == 2, len(summary.chunk_indexes)
+        assert max(c.uncompressed_size for c in summary.chunk_indexes) <= LOOSE_RUN_BYTES
+        assert sum(1 for _ in reader.iter_messages()) == n

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import yaml
@@ -11,7 +12,8 @@ from .errors import BagError
 
 def mcap_files(bag: Path, use_metadata: bool = True) -> list[Path]:
     """The ``.mcap`` files of ``bag`` in recording order: those metadata.yaml lists (when
-    ``use_metadata`` and it lists any), else every ``*.mcap`` of the directory, sorted."""
+    ``use_metadata`` and it lists any), else every ``*.mcap`` of the directory in split order
+    (``bag_2`` before ``bag_10``: :func:`split_order`)."""
     bag = Path(bag)
     if bag.is_file():
         if bag.suffix != ".mcap":
@@ -33,7 +35,14 @@ def mcap_files(bag: Path, use_metadata: bool = True) -> list[Path]:
             raise BagError(f"{meta} lists files that are missing: {', '.join(missing)}")
         if files:
             return files
-    files = sorted(bag.glob("*.mcap"))
+    files = sorted(bag.glob("*.mcap"), key=split_order)
     if not files:
         raise BagError(f"{bag}: no .mcap file in this directory")
     return files
+
+
+def split_order(path: Path) -> tuple:
+    """Sort key of a split bag's files: the numbers in the name compared as numbers (rosbag2
+    names the splits ``NAME_0.mcap``, ``NAME_1.mcap``, ... ``NAME_10.mcap``)."""
+    return tuple((0, int(part), "") if part.isdigit() else (1, 0, part)
+                 for part in re.split(r"(\d+)", path.name) if part)

@@ -386,7 +386,8 @@ def recover(bag: Path, out: Path | None = None, force: bool = False) -> list[Rec
     made: list[Path] = []  # what this call created, removed if it fails
     custom = None if bag.is_file() else _custom_data(bag)
     try:
-        scans = [scan(p) for p in files]
+        for p in files:
+            scans.append(scan(p))  # one by one: a scan that fails leaves the earlier ones to close
         if out is None and not force:
             now = time.time()
             why = next((w for w in (_refusal(p, s, now) for p, s in zip(files, scans)) if w), "")

@@ -230,10 +230,11 @@ class _TopicBuilder:
                             fields, self.skipped)
 
 
-def build(scans: Iterable[Scan]) -> dict[str, TopicColumns]:
+def build(scans: Iterable[Scan], warn: Callable[[str], None] | None = None) -> dict[str, TopicColumns]:
     """Columns per topic from every message of the scanned files, with ``sim_time_ns`` set (see
-    the module docstring)."""
+    the module docstring).  A second type on a topic is not replayed (one line to ``warn``)."""
     builders: dict[str, _TopicBuilder] = {}
+    warned: set[tuple[str, str]] = set()
     for s in scans:
         channel_topic: dict[int, _TopicBuilder | None] = {}
         for cid, channel in s.channels.items():
@@ -242,6 +243,10 @@ def build(scans: Iterable[Scan]) -> dict[str, TopicColumns]:
             if b is None:
                 b = builders[channel.topic] = _TopicBuilder(channel.topic, schema)
             channel_topic[cid] = b if b.type_name == schema.name else None  # a second type on a topic: not replayed
+            if b.type_name != schema.name and (channel.topic, schema.name) not in warned and warn is not None:
+                warned.add((channel.topic, schema.name))
+                warn(f"topic {channel.topic} also carries {schema.name} besides {b.type_name}: "
+                     f"only {b.type_name} is replayed")
         for batch in s.batches():
             buffer = np.frombuffer(batch.buffer, dtype=np.uint8)
             for cid in np.unique(batch.channel_id).tolist():

@@ -43,7 +43,7 @@ def convert(bag_path: Path, rrd: Path, rbl: Path | None = None,
     warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
     scans = bag.open_scans(Path(bag_path), warnings.append)
     try:
-        topics = columns.build(scans)
+        topics = columns.build(scans, warnings.append)
     finally:
         for s in scans:
             s.close()
