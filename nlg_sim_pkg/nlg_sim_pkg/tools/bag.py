@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="{info,recover}")
     i = sub.add_parser("info", help="what a bag holds, and whether it is finalised")
     i.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
-    r = sub.add_parser("recover", help="rebuild the index and metadata.yaml of an unfinalised bag")
+    r = sub.add_parser("recover", help="rebuild the index and metadata.yaml of an unfinalised or damaged bag")
     r.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
     r.add_argument("--out", type=Path, metavar="NEW", help="write the recovered bag here (a new directory, "
                    "or a new .mcap file for a file) instead of in place")
