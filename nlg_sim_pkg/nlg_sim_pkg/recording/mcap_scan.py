@@ -5,8 +5,9 @@ The seeking readers (``mcap.reader.make_reader`` on a seekable file, rosbags, ro
 plugin) start at the footer and the summary; a file left by SIGKILL or power loss has neither,
 and one cut by a full disk may end inside a record.  This scan reads from the start instead
 (as ``mcap recover`` and a streaming reader do): the magic, then record after record (opcode,
-uint64 length, body), until the data section ends (DataEnd), the file ends, or the framing breaks (opcode 0x00, the
-zeros power loss can leave, or an opcode no version of MCAP defines).  A record whose framing
+uint64 length, body), until the data section ends (DataEnd), the file ends, or the framing
+breaks: opcode 0x00 (the zeros power loss leaves; :attr:`Scan.truncated` when they run to the
+end of the file) or an opcode no version of MCAP defines.  A record whose framing
 (opcode, length) is intact but whose body is bad (a chunk whose bytes do not decompress to its
 stated size and CRC, a malformed MessageIndex, a Schema shorter than its own strings) is
 skipped and listed in :attr:`Scan.damaged`, and the scan carries on: one flipped byte costs one
@@ -52,8 +53,8 @@ APPLICATION_OPCODES = range(0x80, 0x100)  # reserved for applications: skipped
 # room for any sane setting.  Real message chunks compress 2-50x; zstd reaches ~30000x on zeros.
 MAX_CHUNK_BYTES = 256 << 20
 MAX_RATIO = 1000
-LOOSE_RUN_BYTES = 4 << 20  # messages outside chunks are read (and recovered into chunks) this many bytes at a time
 RATIO_FLOOR = 1 << 20  # below this any ratio is fine (a small chunk of repeated messages)
+LOOSE_RUN_BYTES = 4 << 20  # messages outside chunks are read (and recovered into chunks) this many bytes at a time
 # what parsing a damaged body raises (mcap's readers raise EndOfFile for a body shorter than its fields)
 BODY_ERRORS = (ValueError, struct.error, UnicodeDecodeError, KeyError, IndexError, McapError)
 
