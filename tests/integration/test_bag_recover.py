@@ -330,3 +330,24 @@ def test_a_stale_temporary_file_does_not_block_and_a_failure_leaves_nothing_behi
     assert proc.returncode == 0, proc
     assert stat.S_IMODE(os.stat(path).st_mode) == 0o640
     assert seeking_steps(path) == list(range(STATES))
+
+
+def test_messages_whose_channel_was_defined_in_a_damaged_chunk_stay_readable(bags, tmp_path):
+    """The writer defines a channel inside the chunk open at the time: when that chunk is damaged
+    in a file with no summary, the later messages of the channel are kept under a placeholder
+    channel (no schema), so mcap's seeking reader still reads every one (it failed on the id)."""
+    from mcap.reader import make_reader
+
+    tmp, chunks = bags
+    offset, length, _ = chunks[0]
+    path = cut_copy(tmp / 'killed', tmp_path / 'lost')
+    data = bytearray(path.read_bytes())
+    data[offset + length // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    age(path)
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 0 and 'definition was lost' in proc.stdout, proc
+    with open(path, 'rb') as f:
+        got = [(c.topic, m.log_time) for _, c, m in make_reader(f).iter_messages()]
+    assert len(got) == sum(len(steps) for _, _, steps in chunks[1:])
+    assert {topic for topic, _ in got} == {'/nlg_bag/lost_channel_1'}, {topic for topic, _ in got}

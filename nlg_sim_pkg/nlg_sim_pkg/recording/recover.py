@@ -54,6 +54,7 @@ from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
     AttachmentIndex,
+    Channel,
     Chunk,
     ChunkIndex,
     DataEnd,
@@ -74,6 +75,7 @@ from .mcap_scan import MAGIC, Batch, Scan, messages_of, scan
 ROSBAG2_METADATA = "rosbag2"  # the metadata record rosbag2's MCAP plugin writes (serialized_metadata)
 BUSY_S = 5.0  # a file modified more recently than this may still be being written: not in place
 TEMP_SUFFIX = ".recover"
+LOST_TOPIC = "/nlg_bag/lost_channel_"  # + id: placeholder topic of a channel whose definition was lost
 
 
 @dataclass
@@ -93,6 +95,8 @@ class Recovered:
     left_as_is: bool = False  # finalised and intact: not rewritten
     metadata_written: bool = False  # metadata.yaml of its bag directory (re)written
     custom_data: dict[str, str] | None = None  # of its rosbag2 record (the recorder's), kept
+    # channel ids of messages whose Channel record was lost (in a damaged chunk) -> message count
+    undefined: dict[int, int] = field(default_factory=dict)
     per_channel: dict[int, int] = field(default_factory=dict)
     start_ns: int | None = None
     end_ns: int | None = None
@@ -133,10 +137,12 @@ def _message_indexes(batch: Batch, chunk_at: int, out: _Out) -> tuple[dict[int, 
     return offsets, len(data)
 
 
-def _count(result: Recovered, batch: Batch) -> None:
+def _count(result: Recovered, batch: Batch, known: dict | None = None) -> None:
     ids, counts = np.unique(batch.channel_id, return_counts=True)
     for cid, n in zip(ids.tolist(), counts.tolist()):
         result.per_channel[cid] = result.per_channel.get(cid, 0) + n
+        if known is not None and cid not in known:
+            result.undefined[cid] = result.undefined.get(cid, 0) + n
     result.messages += int(batch.channel_id.size)
     if batch.log_time.size:
         times = batch.log_time.view(np.uint64)  # MCAP's uint64 (a hostile file may use the top bit)
@@ -274,7 +280,7 @@ def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | 
         out.write(s.raw(ref.offset, ref.length))
         batch = messages_of(s.chunk_records(ref))
         offsets, length = _message_indexes(batch, at, out)
-        _count(result, batch)
+        _count(result, batch, s.channels)
         chunk_indexes.append(ChunkIndex(message_start_time=ref.start_time, message_end_time=ref.end_time,
                                         chunk_start_offset=at, chunk_length=ref.length,
                                         message_index_offsets=offsets, message_index_length=length,
@@ -285,7 +291,7 @@ def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | 
         out.records(loose)
         batch = messages_of(loose.data)
         offsets, length = _message_indexes(batch, at, out)
-        _count(result, batch)
+        _count(result, batch, s.channels)
         chunk_indexes.append(ChunkIndex(message_start_time=loose.message_start_time,
                                         message_end_time=loose.message_end_time, chunk_start_offset=at,
                                         chunk_length=out.offset - length - at, message_index_offsets=offsets,
@@ -317,13 +323,18 @@ def _summary(s: Scan, out: _Out, result: Recovered, chunk_indexes: list[ChunkInd
     summary_start = out.offset
     builder = RecordBuilder()
     offsets: list[SummaryOffset] = []
-    stats = Statistics(message_count=result.messages, schema_count=len(s.schemas), channel_count=len(s.channels),
+    # a channel whose definition was lost with a damaged chunk: a placeholder without a schema, so
+    # the seeking readers can still index its messages (they fail on a channel id they do not know)
+    channels = {**{cid: Channel(id=cid, topic=f"{LOST_TOPIC}{cid}", message_encoding="", schema_id=0,
+                                metadata={"nlg_bag": "definition lost in a damaged record"})
+                   for cid in result.undefined}, **s.channels}
+    stats = Statistics(message_count=result.messages, schema_count=len(s.schemas), channel_count=len(channels),
                        attachment_count=len(attachment_indexes), metadata_count=len(metadata_indexes),
                        chunk_count=len(chunk_indexes), message_start_time=result.start_ns or 0,
                        message_end_time=result.end_ns or 0,
                        channel_message_counts=dict(sorted(result.per_channel.items())))
     groups = [(Opcode.SCHEMA, [s.schemas[k] for k in sorted(s.schemas)]),
-              (Opcode.CHANNEL, [s.channels[k] for k in sorted(s.channels)]),
+              (Opcode.CHANNEL, [channels[k] for k in sorted(channels)]),
               (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, chunk_indexes),
               (Opcode.ATTACHMENT_INDEX, attachment_indexes), (Opcode.METADATA_INDEX, metadata_indexes)]
     for opcode, records in groups:

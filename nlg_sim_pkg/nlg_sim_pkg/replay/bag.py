@@ -36,6 +36,10 @@ def open_scans(bag: Path, warn: Callable[[str], None] | None = None) -> list[Sca
                 raise BagError(f"{path}: MCAP profile {profile!r}, want 'ros2'")
             for channel in s.channels.values():
                 schema = s.schemas.get(channel.schema_id)
+                if channel.schema_id == 0:  # no schema (e.g. nlg-bag recover's placeholder for a lost definition)
+                    if warn is not None:
+                        warn(f"{path}: topic {channel.topic} has no schema: not replayed")
+                    continue
                 if channel.message_encoding != "cdr" or schema is None or schema.encoding != "ros2msg":
                     raise BagError(f"{path}: topic {channel.topic} is {channel.message_encoding}/"
                                    f"{schema.encoding if schema else 'no schema'}, want cdr/ros2msg")

@@ -238,7 +238,9 @@ def build(scans: Iterable[Scan], warn: Callable[[str], None] | None = None) -> d
     for s in scans:
         channel_topic: dict[int, _TopicBuilder | None] = {}
         for cid, channel in s.channels.items():
-            schema = s.schemas[channel.schema_id]
+            schema = s.schemas.get(channel.schema_id)
+            if schema is None:  # a channel without a schema (open_scans said so): not replayed
+                continue
             b = builders.get(channel.topic)
             if b is None:
                 b = builders[channel.topic] = _TopicBuilder(channel.topic, schema)

@@ -58,6 +58,9 @@ def _recover(args: argparse.Namespace) -> list[str]:
         dropped = f", {r.dropped_bytes} unreadable bytes after the last complete record dropped" if r.dropped_bytes else ""
         dropped += f", {r.damage}" if r.damage else ""
         dropped += f", {r.skipped} application records (opcode 0x80-0xff) not copied" if r.skipped else ""
+        if r.undefined:
+            dropped += (f", {sum(r.undefined.values())} messages on channels whose definition was lost "
+                        f"(ids {', '.join(map(str, sorted(r.undefined)))}; kept under {recover.LOST_TOPIC}ID)")
         out.append(f"nlg-bag: {r.source} {what}: {r.messages} messages in {r.chunks} chunks -> {r.target}{dropped}")
     if any(r.metadata_written for r in results):
         out.append(f"nlg-bag: metadata.yaml written in {args.out or args.bag}")
