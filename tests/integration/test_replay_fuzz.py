@@ -292,7 +292,7 @@ def hostile_files():
     zstd_no_size = zstandard.ZstdCompressor(write_content_size=False).compress(message(x))
     return {
         'schema shorter than its strings': (MAGIC + rec(0x01, struct.pack('<I', 4) + b'ros2' + bytes(4))
-                                            + rec(0x03, struct.pack('<HI', 1, 0xFFFFFFF0) + b'ab'), 'schema record'),
+                                            + rec(0x03, struct.pack('<HI', 1, 0xFFFFFFF0) + b'ab'), 'schema record: EndOfFile'),
         'header shorter than its strings': (MAGIC + rec(0x01, struct.pack('<I', 1000) + b'ro'), 'header record'),
         'metadata shorter than its strings': (stream_start() + rec(0x0C, struct.pack('<I', 1000) + b'x'),
                                               'metadata record'),

@@ -407,7 +407,7 @@ def scan(path: str | os.PathLike[str]) -> Scan:
                 break
             # summary records only come after DataEnd
         except BODY_ERRORS as exc:  # the framing is intact: skip this record, keep the rest
-            result.damaged.append((pos, 9 + length, f"{Opcode(op).name.lower()} record: {exc or type(exc).__name__}"))
+            result.damaged.append((pos, 9 + length, f"{Opcode(op).name.lower()} record: {str(exc) or type(exc).__name__}"))
             if op == Opcode.MESSAGE_INDEX:
                 indexed.append(np.full(1, -1, dtype=np.int64))  # the chunk's walk must not trust its indexes
             elif op == Opcode.HEADER:

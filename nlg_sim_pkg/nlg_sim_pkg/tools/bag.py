@@ -75,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         text = bag_info.lines(bag_info.info(args.bag)) if args.command == "info" else _recover(args)
     except (BagError, OSError, ValueError, McapError) as exc:
-        print(f"nlg-bag: error: {exc or type(exc).__name__}", file=sys.stderr)
+        print(f"nlg-bag: error: {str(exc) or type(exc).__name__}", file=sys.stderr)
         return 2
     try:
         print("\n".join(text))
