@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_readers import mcap_of, replay_steps, rosbags_steps, seeking_steps, stray_files
+from bag_readers import age, mcap_of, replay_steps, rosbags_steps, seeking_steps, stray_files
 from mcap.exceptions import McapError
 
 from nlg_sim_pkg.nodes.interfaces import STATE_FRAME_ID
@@ -104,6 +104,7 @@ def cut_copy(src, dst, size=None, zero=None):
     if zero is not None:
         data[zero[0]:zero[1]] = bytes(zero[1] - zero[0])
     path.write_bytes(bytes(data[:size] if size is not None else data))
+    age(path)
     return path
 
 
@@ -169,6 +170,7 @@ def test_recover_to_a_new_path_leaves_the_original_alone(bags, tmp_path):
 def test_a_bag_with_no_message_recovers_to_an_empty_finalised_bag(bags):
     tmp, _ = bags
     shutil.copytree(tmp / 'empty', tmp / 'e')
+    age(tmp / 'e')
     proc = run('nlg-bag', 'recover', tmp / 'e')
     assert proc.returncode == 0 and '0 messages' in proc.stdout, proc
     assert rosbags_steps(tmp / 'e') == [] and seeking_steps(mcap_of(tmp / 'e')) == []
@@ -210,3 +212,142 @@ def test_the_console_script_runs(bags):
     proc = subprocess.run([str(BIN / 'nlg-bag'), 'info', str(tmp / 'killed')], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 0 and 'NOT finalised' in proc.stdout, proc
+
+
+def test_a_flipped_byte_costs_one_chunk_and_the_rest_is_kept(bags, tmp_path):
+    """One byte flipped inside chunk k of a finalised bag: recover leaves that chunk out (its CRC
+    fails) and keeps every other chunk's messages; replay reads them with a warning."""
+    tmp, chunks = bags
+    k = len(chunks) // 3
+    offset, length, lost = chunks[k]
+    path = cut_copy(tmp / 'final', tmp_path / 'flipped')
+    data = bytearray(path.read_bytes())
+    data[offset + length // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    age(path)
+    expected = [s for i, (_, _, steps) in enumerate(chunks) if i != k for s in steps]
+    replay = run('nlg-replay', path.parent, '--save', tmp_path / 'f.rrd')
+    assert replay.returncode == 0 and 'damaged records skipped' in replay.stderr, replay
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 0 and '1 damaged records skipped' in proc.stdout, proc
+    assert f'{len(expected)} messages in {len(chunks) - 1} chunks' in proc.stdout, proc.stdout
+    assert seeking_steps(path) == expected and rosbags_steps(path.parent) == expected
+    assert len(lost) > 0 and not set(lost) & set(expected)
+
+
+def test_unreadable_bytes_before_the_end_are_not_replaced_in_place(bags, tmp_path):
+    """Bytes the scan cannot frame in the middle (not a cut-off end) may hide data: in place,
+    recover refuses and leaves the file as it was; --out and --force recover what it can read."""
+    tmp, chunks = bags
+    offset, _, _ = chunks[len(chunks) // 2]
+    path = cut_copy(tmp / 'killed', tmp_path / 'garbled')
+    data = bytearray(path.read_bytes())
+    data[offset:offset + 16] = b'\x42' * 16  # an opcode no MCAP version defines
+    path.write_bytes(bytes(data))
+    age(path)
+    before = path.read_bytes()
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 2 and '--out' in proc.stderr and len(proc.stderr.splitlines()) == 1, proc
+    assert path.read_bytes() == before and stray_files(path.parent) == []
+    fixed = run('nlg-bag', 'recover', path.parent, '--out', tmp_path / 'fixed')
+    assert fixed.returncode == 0, fixed
+    assert rosbags_steps(tmp_path / 'fixed') == expected_before(chunks, offset)
+    assert run('nlg-bag', 'recover', path.parent, '--force').returncode == 0
+
+
+def test_a_finalised_intact_file_is_left_as_it_is_and_a_busy_file_is_refused(bags, tmp_path):
+    tmp, _ = bags
+    shutil.copytree(tmp / 'final', tmp_path / 'fin')
+    path = mcap_of(tmp_path / 'fin')
+    before = path.read_bytes()
+    proc = run('nlg-bag', 'recover', tmp_path / 'fin')
+    assert proc.returncode == 0 and 'left as it is' in proc.stdout and 'metadata.yaml' not in proc.stdout, proc
+    assert path.read_bytes() == before
+    busy = cut_copy(tmp / 'killed', tmp_path / 'busy')
+    busy.touch()  # modified just now: a recorder may still be writing it
+    proc = run('nlg-bag', 'recover', busy.parent)
+    assert proc.returncode == 2 and 'may still be writing' in proc.stderr, proc
+
+
+def messages_of_file(path):
+    from mcap.reader import make_reader
+
+    with open(path, 'rb') as f:
+        reader = make_reader(f)
+        messages = [(c.topic, m.log_time, m.publish_time, m.sequence, m.data) for _, c, m in reader.iter_messages()]
+        attachments = [(a.name, a.media_type, a.log_time, a.data) for a in reader.iter_attachments()]
+        metadata = [(m.name, m.metadata) for m in reader.iter_metadata() if m.name != 'rosbag2']
+    return messages, attachments, metadata
+
+
+def test_a_finalised_bag_round_trips_with_its_attachments_metadata_and_custom_data(tmp_path):
+    """Rebuilding a finalised bag (--out always rebuilds) keeps every message byte for byte, the
+    attachments and metadata records, and the recorder's custom_data, read from the file's own
+    rosbag2 record (metadata.yaml removed) into the new record and the new metadata.yaml."""
+    wire = StateWire(STATE_FRAME_ID)
+    custom = {'recorder': 'nlg-sim recorder', 'log_time': 'sim', 'messages_dropped': '3'}
+    bag = BagWriter(tmp_path / 'orig', chunk_size=8 * 1024, compression='zstd', custom_data=custom)
+    bag.add_topic('/gear/state', GEAR, DefinitionSource().full_text(GEAR), type_hash=type_hash(GEAR))
+    write_states(bag, wire, 0, 400)
+    bag._writer.add_attachment(create_time=5, log_time=6, name='config.yaml', media_type='text/yaml', data=b'a: 1\n')
+    bag._writer.add_metadata('run', {'damper': 'on'})
+    bag.close()
+    (tmp_path / 'orig' / 'metadata.yaml').unlink()
+    proc = run('nlg-bag', 'recover', tmp_path / 'orig', '--out', tmp_path / 'copy')
+    assert proc.returncode == 0, proc
+    original, copy = mcap_of(tmp_path / 'orig'), mcap_of(tmp_path / 'copy')
+    assert messages_of_file(copy) == messages_of_file(original)
+    got = messages_of_file(copy)
+    assert len(got[0]) == 400 and got[1] and got[2] == [('run', {'damper': 'on'})]
+    assert rosbag2_record(copy)['custom_data'] == custom
+    meta = yaml.safe_load((tmp_path / 'copy' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['custom_data'] == custom
+
+
+def test_a_stale_temporary_file_does_not_block_and_a_failure_leaves_nothing_behind(bags, tmp_path, monkeypatch):
+    import os
+    import stat
+
+    from nlg_sim_pkg.recording import recover
+
+    tmp, _ = bags
+    path = cut_copy(tmp / 'killed', tmp_path / 'k')
+    (path.parent / f'.{path.name}.recover').write_bytes(b'left by an earlier crash')  # the old fixed temp name
+    os.chmod(path, 0o640)
+    age(path)
+    before = path.read_bytes()
+
+    def fail(*_):
+        raise OSError(28, 'No space left on device', str(path))
+
+    monkeypatch.setattr(recover.os, 'replace', fail)
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 2 and str(path) in proc.stderr and 'unchanged' in proc.stderr, proc
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in path.parent.iterdir()) == sorted([path.name, f'.{path.name}.recover'])
+    monkeypatch.undo()
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 0, proc
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o640
+    assert seeking_steps(path) == list(range(STATES))
+
+
+def test_messages_whose_channel_was_defined_in_a_damaged_chunk_stay_readable(bags, tmp_path):
+    """The writer defines a channel inside the chunk open at the time: when that chunk is damaged
+    in a file with no summary, the later messages of the channel are kept under a placeholder
+    channel (no schema), so mcap's seeking reader still reads every one (it failed on the id)."""
+    from mcap.reader import make_reader
+
+    tmp, chunks = bags
+    offset, length, _ = chunks[0]
+    path = cut_copy(tmp / 'killed', tmp_path / 'lost')
+    data = bytearray(path.read_bytes())
+    data[offset + length // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    age(path)
+    proc = run('nlg-bag', 'recover', path.parent)
+    assert proc.returncode == 0 and 'definition was lost' in proc.stdout, proc
+    with open(path, 'rb') as f:
+        got = [(c.topic, m.log_time) for _, c, m in make_reader(f).iter_messages()]
+    assert len(got) == sum(len(steps) for _, _, steps in chunks[1:])
+    assert {topic for topic, _ in got} == {'/nlg_bag/lost_channel_1'}, {topic for topic, _ in got}

@@ -23,10 +23,9 @@ from typing import Any
 
 import numpy as np
 from mcap.records import Schema
-from mcap_ros2.decoder import DecoderFactory
 
 from ..nodes.interfaces import numeric_values
-from ..recording import cdr_layout
+from ..recording import cdr_layout, ros2_decoder
 from ..recording.errors import BagError
 from ..recording.mcap_scan import Scan
 from ..stamps import stamp_ns, stamp_seconds
@@ -121,7 +120,7 @@ class _TopicBuilder:
     def decoder(self) -> Callable[[bytes], Any]:
         if self._decoder is None:
             try:
-                self._decoder = DecoderFactory().decoder_for("cdr", self.schema)
+                self._decoder = ros2_decoder.decoder_for(self.schema)
             except Exception as exc:  # mcap_ros2 raises its own errors for schemas it cannot build
                 raise BagError(f"topic {self.topic}: schema {self.type_name} cannot be decoded "
                                f"({type(exc).__name__}: {exc})") from None
@@ -197,8 +196,12 @@ class _TopicBuilder:
             self._note_stamp(_is_time(stamp))
             out: dict[str, float] = {}
             if self.diagnostics:
-                _diagnostics(message, out, self.skipped)
-            else:
+                try:
+                    _diagnostics(message, out, self.skipped)
+                except (AttributeError, TypeError):  # a type named DiagnosticArray with other fields
+                    self.diagnostics = False
+                    out.clear()
+            if not self.diagnostics:
                 _flatten(message, "", out, self.skipped)
             for path, value in out.items():
                 self._put(path, np.array([base + i], dtype=np.int64), np.array([value], dtype=np.float64))
@@ -227,18 +230,25 @@ class _TopicBuilder:
                             fields, self.skipped)
 
 
-def build(scans: Iterable[Scan]) -> dict[str, TopicColumns]:
+def build(scans: Iterable[Scan], warn: Callable[[str], None] | None = None) -> dict[str, TopicColumns]:
     """Columns per topic from every message of the scanned files, with ``sim_time_ns`` set (see
-    the module docstring)."""
+    the module docstring).  A second type on a topic is not replayed (one line to ``warn``)."""
     builders: dict[str, _TopicBuilder] = {}
+    warned: set[tuple[str, str]] = set()
     for s in scans:
         channel_topic: dict[int, _TopicBuilder | None] = {}
         for cid, channel in s.channels.items():
-            schema = s.schemas[channel.schema_id]
+            schema = s.schemas.get(channel.schema_id)
+            if schema is None:  # a channel without a schema (open_scans said so): not replayed
+                continue
             b = builders.get(channel.topic)
             if b is None:
                 b = builders[channel.topic] = _TopicBuilder(channel.topic, schema)
             channel_topic[cid] = b if b.type_name == schema.name else None  # a second type on a topic: not replayed
+            if b.type_name != schema.name and (channel.topic, schema.name) not in warned and warn is not None:
+                warned.add((channel.topic, schema.name))
+                warn(f"topic {channel.topic} also carries {schema.name} besides {b.type_name}: "
+                     f"only {b.type_name} is replayed")
         for batch in s.batches():
             buffer = np.frombuffer(batch.buffer, dtype=np.uint8)
             for cid in np.unique(batch.channel_id).tolist():
