@@ -9,6 +9,7 @@ speed_ramp:
     end_speed: 30.0       # [m/s]   speed at the end of the ramp, then held
     rate: 2.0             # [m/s^2] with the sign of end_speed - start_speed (0 if they are equal)
     hold_before: 0.0      # [s]     time at start_speed before the ramp
+    segments: ""          # [-]     hold / ramp / brake segments from start_speed, e.g. "hold 1.0; ramp 30.0 2.0; brake 3.0" (core.speed_profile); empty: the ramp above
     publish_rate: 100.0   # [Hz]    of /nlg/speed_command
     on_end: hold          # hold | exit
     min_subscribers: 1    # [-]     wall clock: ramp time starts with this many speed-command subscribers

@@ -473,6 +473,10 @@ class SpeedRamp:
         change = self.end_speed - self.start_speed
         return 0.0 if change == 0 else change / self.rate
 
+    def duration(self) -> float:
+        """Time [s] to the end of the ramp (hold included), as SpeedProfile.duration."""
+        return self.hold_before + self.ramp_duration()
+
     def _times(self, t: ArrayLike) -> tuple[np.ndarray, float, float]:
         time = np.asarray(t, dtype=float)
         _require(bool(np.all(np.isfinite(time)) and np.all(time >= 0)), "t", "s",

@@ -14,6 +14,7 @@ from dataclasses import fields
 from typing import TYPE_CHECKING, Any
 
 from ..core.runway import SpeedRamp
+from ..core.speed_profile import SpeedProfile
 
 if TYPE_CHECKING:
     from diagnostic_msgs.msg import DiagnosticArray
@@ -45,9 +46,32 @@ RAMP_PARAMETERS = tuple(f.name for f in fields(SpeedRamp))  # of speed_ramp: sta
 GEAR_DT_PARAMETER = "dt"  # of gear_dynamics: the physics step, which spaces the lockstep samples
 
 
+# of speed_ramp: a segment profile in core.speed_profile's text form (hold, ramp, brake) from
+# start_speed; empty: the one ramp of RAMP_PARAMETERS. The lockstep runway reads all of them.
+SEGMENTS_PARAMETER = "segments"
+SPEED_PARAMETERS = (*RAMP_PARAMETERS, SEGMENTS_PARAMETER)
+
+
 def ramp_from_parameters(values: Mapping[str, Any]) -> SpeedRamp:
     """The ramp that speed_ramp's parameters describe; ValueError (SpeedRamp's) if it is not one."""
     return SpeedRamp(**{name: values[name] for name in RAMP_PARAMETERS})
+
+
+def speed_schedule_from_parameters(values: Mapping[str, Any]) -> SpeedRamp | SpeedProfile:
+    """The speed schedule of speed_ramp's parameters: the segments when ``segments`` is not
+    empty (from ``start_speed``), else the ramp; ValueError why it is not one."""
+    text = values.get(SEGMENTS_PARAMETER) or ""
+    if text.strip():
+        return SpeedProfile.from_text(float(values["start_speed"]), text)
+    return ramp_from_parameters(values)
+
+
+def describe_schedule(schedule: SpeedRamp | SpeedProfile) -> str:
+    """One line for a log: the ramp, or the segments."""
+    if isinstance(schedule, SpeedProfile):
+        return f"segments from {schedule.start_speed:g} m/s: {schedule.to_text()}"
+    return (f"ramp {schedule.start_speed:g} -> {schedule.end_speed:g} m/s at {schedule.rate:g} m/s^2 "
+            f"after {schedule.hold_before:g} s")
 
 
 # --- QoS ------------------------------------------------------------------------------------

@@ -33,6 +33,7 @@ from ..core.runway import (
     psd_for_class,
 )
 from ..core.runway_source import runway_from_source
+from ..core.speed_profile import SpeedProfile
 from ..core.sampled_track import EXTENSIONS
 from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
@@ -44,11 +45,14 @@ from .interfaces import (
     GEAR_NODE,
     RAMP_PARAMETERS,
     RUNWAY_NODE,
+    SEGMENTS_PARAMETER,
     SPEED_COMMAND_TOPIC,
+    SPEED_PARAMETERS,
     SPEED_RAMP_NODE,
     STATE_TOPIC,
+    describe_schedule,
     lockstep_qos,
-    ramp_from_parameters,
+    speed_schedule_from_parameters,
 )
 from .ros_params import StartupError, declare, help_text, load_parameter_set
 from .wire import StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
@@ -105,7 +109,7 @@ class RunwayNode(Node):
         self._pub = self.create_publisher(RunwayExcitation, EXCITATION_TOPIC,
                                           lockstep_qos() if self.lockstep else DEPTH)
         if self.lockstep:
-            self.ramp: SpeedRamp | None = None
+            self.ramp: SpeedRamp | SpeedProfile | None = None
             self.dt: float | None = None
             self.dt_ns = 0
             self._next = 0  # next sample index to publish
@@ -221,7 +225,7 @@ class RunwayNode(Node):
     # --- lockstep ---------------------------------------------------------------------------
     def _setup(self) -> None:
         """Fetch the ramp and dt (once), then start publishing ahead."""
-        names = {"ramp": list(RAMP_PARAMETERS), "dt": [GEAR_DT_PARAMETER]}
+        names = {"ramp": list(SPEED_PARAMETERS), "dt": [GEAR_DT_PARAMETER]}
         for key, client in self._param_clients.items():
             if key in self._pending or not client.service_is_ready():
                 continue
@@ -233,15 +237,17 @@ class RunwayNode(Node):
         ramp_values = [parameter_value_to_python(v) for v in self._pending["ramp"].result().values]  # type: ignore[union-attr]
         (dt,) = [parameter_value_to_python(v) for v in self._pending["dt"].result().values]  # type: ignore[union-attr]
         try:
-            self.ramp = ramp_from_parameters(dict(zip(RAMP_PARAMETERS, (float(v) for v in ramp_values))))
+            # the ramp's numbers as floats; segments: a string, None from a speed_ramp without it
+            values = dict(zip(RAMP_PARAMETERS, (float(v) for v in ramp_values[:len(RAMP_PARAMETERS)])))
+            values[SEGMENTS_PARAMETER] = ramp_values[len(RAMP_PARAMETERS)] or ""
+            self.ramp = speed_schedule_from_parameters(values)
         except (TypeError, ValueError) as exc:
             self.get_logger().error(f"ramp parameters {ramp_values} of /{self.params['ramp_node']} unusable: {exc}")
             return
         self.dt = float(dt)
         self.dt_ns = to_ns(self.dt)
         self.get_logger().info(
-            f"lockstep: ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
-            f"after {self.ramp.hold_before:g} s, samples every dt = {self.dt:g} s, {self.params['lookahead']} ahead")
+            f"lockstep: {describe_schedule(self.ramp)}, samples every dt = {self.dt:g} s, {self.params['lookahead']} ahead")
         self._publish_ahead()
 
     def _on_clock(self, msg: ClockMsg) -> None:

@@ -1,6 +1,7 @@
 """speed_ramp node: publishes the forward-speed command of a ramp profile (core.runway.SpeedRamp).
 
-Holds start_speed for hold_before, ramps at rate to end_speed, then holds end_speed
+Holds start_speed for hold_before, ramps at rate to end_speed (or, with ``segments``, follows a
+profile of hold / ramp / brake segments from start_speed: core.speed_profile), then holds the end speed
 (on_end: hold) or publishes the final command and exits (on_end: exit). Publishes
 ``nlg_msgs/SpeedCommand`` (speed, acceleration feed-forward) on /nlg/speed_command at
 publish_rate, stamped with the node clock (ROS time, or /clock with use_sim_time). On the ROS
@@ -23,7 +24,14 @@ from rclpy.node import Node
 from ..core.parameters import Spec
 from ..stamps import to_seconds
 from .entry_point import run
-from .interfaces import DEPTH, SPEED_COMMAND_TOPIC, SPEED_RAMP_NODE, ramp_from_parameters
+from .interfaces import (
+    DEPTH,
+    SEGMENTS_PARAMETER,
+    SPEED_COMMAND_TOPIC,
+    SPEED_RAMP_NODE,
+    describe_schedule,
+    speed_schedule_from_parameters,
+)
 from .ros_params import declare, help_text
 
 NAME = SPEED_RAMP_NODE
@@ -33,6 +41,9 @@ SPECS = (
     Spec("rate", 2.0, "ramp acceleration, with the sign of end_speed - start_speed (0 if equal)",
          "m/s^2", -50.0, 50.0),
     Spec("hold_before", 0.0, "time at start_speed before the ramp starts", "s", 0.0, 3600.0),
+    Spec(SEGMENTS_PARAMETER, "", "a profile of segments from start_speed instead of the one ramp, ';'-separated: "
+         "'hold T' [s], 'ramp V RATE' [m/s, m/s^2], 'brake RATE [V]' [m/s^2, m/s; default 0] "
+         "(core.speed_profile); empty: the ramp of the four parameters above"),
     Spec("publish_rate", 100.0, "rate of the speed command", "Hz", 0.1, 1000.0),
     Spec("on_end", "hold", "after the ramp: keep publishing end_speed, or exit", choices=("hold", "exit")),
     Spec("min_subscribers", 1, "wall clock: ramp time starts once the speed command has this many subscribers "
@@ -42,7 +53,7 @@ SPECS = (
 
 def _ramp_refusal(values: dict[str, Any]) -> str | None:
     try:
-        ramp_from_parameters(values)
+        speed_schedule_from_parameters(values)
     except ValueError as exc:
         return str(exc)
     return None
@@ -52,8 +63,8 @@ class SpeedRampNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         self.params = declare(self, SPECS, extra_check=_ramp_refusal)
-        self.ramp = ramp_from_parameters(self.params)
-        self.end_time = self.ramp.hold_before + self.ramp.ramp_duration()
+        self.ramp = speed_schedule_from_parameters(self.params)
+        self.end_time = self.ramp.duration()
         self.finished = False
         self._start: int | None = None  # ns, node clock, at the first tick
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
@@ -66,10 +77,8 @@ class SpeedRampNode(Node):
             # t = 0 command before the gear node starts stepping: send it from a wall-clock timer while
             # sim time stands at 0 (no /clock subscription of our own: it would cost a callback per step)
             self.create_timer(0.05, self._at_time_zero, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(
-            f"ramp {self.ramp.start_speed:g} -> {self.ramp.end_speed:g} m/s at {self.ramp.rate:g} m/s^2 "
-            f"after {self.ramp.hold_before:g} s, then {self.params['on_end']}"
-            + (" (sim time)" if self.sim_time else ""))
+        self.get_logger().info(f"{describe_schedule(self.ramp)}, then {self.params['on_end']}"
+                               + (" (sim time)" if self.sim_time else ""))
 
     def _at_time_zero(self) -> None:
         if self.get_clock().now().nanoseconds == 0:
