@@ -26,6 +26,8 @@ CONSOLE_SCRIPTS = [
     'nlg-replay = nlg_sim_pkg.tools.replay:main',
     'nlg-bag = nlg_sim_pkg.tools.bag:main',
     'recorder = nlg_sim_pkg.nodes.recorder:main',
+    'torque_relay = nlg_sim_pkg.nodes.torque_relay:main',
+    'nlg-scenario = nlg_sim_pkg.tools.scenario:main',
 ]
 
 
@@ -37,6 +39,7 @@ DATA_FILES = [
     ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
     ('share/' + PACKAGE, ['package.xml']),
     ('share/' + PACKAGE + '/config', _files('../config/*.yaml')),
+    ('share/' + PACKAGE + '/config/scenarios', _files('../config/scenarios/*.yaml') + _files('../config/scenarios/*.md')),
     ('share/' + PACKAGE + '/config/runways', _files('../config/runways/*.csv') + _files('../config/runways/*.md')),
     ('share/' + PACKAGE + '/launch', _files('launch/*.launch.py')),
 ]

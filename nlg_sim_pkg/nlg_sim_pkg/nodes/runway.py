@@ -33,8 +33,8 @@ from ..core.runway import (
     psd_for_class,
 )
 from ..core.runway_source import runway_from_source
-from ..core.speed_profile import SpeedProfile
 from ..core.sampled_track import EXTENSIONS
+from ..core.speed_profile import SpeedProfile
 from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
 from .interfaces import (

@@ -1,0 +1,53 @@
+"""The evaluated run as the bag holds it (no ROS: rosbags' reader over the recorder's bag).
+
+The GearStates of one ``run_id`` (a run reset by the initial disturbance leaves the first run's
+states in the bag too), their float64 fields as arrays over t = step dt, their raw CDR bytes (the
+state stream the repeatability test compares), and the gear's divergence message from
+/diagnostics (``diverged: ...``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..nodes.interfaces import DIAGNOSTICS_TOPIC, GEAR_NODE, STATE_TOPIC, statuses_of
+from .schema import FIELD_UNITS
+from .verdict import Run
+
+
+@dataclass(frozen=True)
+class BagRun:
+    run: Run
+    raw_states: list[bytes]  # the CDR bytes of each GearState of the run, in step order
+    other_runs: int  # states of other run_ids in the bag
+
+
+def read(bag: Path, run_id: int, dt: float) -> BagRun:
+    from rosbags.highlevel import AnyReader
+
+    states, raw, other, diverged = [], [], 0, ""
+    with AnyReader([Path(bag)]) as reader:
+        wanted = [c for c in reader.connections if c.topic in (STATE_TOPIC, DIAGNOSTICS_TOPIC)]
+        for connection, _t, data in reader.messages(connections=wanted):
+            msg = reader.deserialize(data, connection.msgtype)
+            if connection.topic == DIAGNOSTICS_TOPIC:
+                for status in statuses_of(GEAR_NODE, msg):
+                    if status.message.startswith("diverged") and not diverged:
+                        diverged = status.message
+            elif int(msg.run_id) == run_id:
+                states.append(msg)
+                raw.append(bytes(data))
+            else:
+                other += 1
+    order = sorted(range(len(states)), key=lambda i: int(states[i].step))
+    keep, seen = [], set()
+    for i in order:  # a lockstep re-offer sends a state twice: once each
+        if int(states[i].step) not in seen:
+            seen.add(int(states[i].step))
+            keep.append(i)
+    time = np.array([int(states[i].step) * dt for i in keep])
+    fields = {name: np.array([float(getattr(states[i], name, np.nan)) for i in keep]) for name in FIELD_UNITS}
+    return BagRun(Run(time=time, fields=fields, diverged=diverged), [raw[i] for i in keep], other)

@@ -1,0 +1,138 @@
+"""nlg-scenario: run HIL test cases written as files, judge them, report pass/fail and why.
+
+``nlg-scenario run FILE.yaml [FILE.yaml ...] [--junit OUT.xml] [--out DIR]`` reads and checks every
+file first (a bad one: one line naming file, key, unit and range, exit 2, nothing started), then
+for each scenario starts the graph on a ROS_DOMAIN_ID of its own with discovery on LOCALHOST,
+runs it with its faults, records the bag, evaluates its criteria from the bag, and writes
+``DIR/<scenario>/`` (bag, plot.png, logs, the parameter files), ``DIR/summary.json``, the summary
+on stdout and, with --junit, one JUnit file with a <testcase> per scenario. Exit code 0 when every
+scenario's verdict is its ``expected_verdict``, 1 when any is not (or could not run), 2 on bad
+input, 130 on Ctrl-C (every node stopped; the reports of the scenarios done are written).
+The file format: docs/scenarios.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import signal
+import sys
+from collections.abc import Sequence
+from datetime import datetime
+from pathlib import Path
+
+from ..scenario import report
+from ..scenario.schema import Scenario, ScenarioError, load
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="nlg-scenario", description=__doc__.strip().splitlines()[0],
+                                epilog="file format: docs/scenarios.md; shipped examples: config/scenarios/")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run scenario files and judge them",
+                       description="Run scenario files, evaluate their criteria, write the reports.")
+    r.add_argument("files", nargs="+", metavar="FILE.yaml", help="scenario files (run in this order)")
+    r.add_argument("--junit", metavar="OUT.xml", help="write one JUnit XML file for all scenarios")
+    r.add_argument("--out", metavar="DIR", help="output directory (default: scenario_runs/<time>)")
+    return p
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "scenario"
+
+
+def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
+    """Run one scenario and evaluate it (KeyboardInterrupt passes through, nodes stopped)."""
+    from ..scenario import bag_run, graph, trace_plot, verdict
+
+    result = graph.run(s, run_dir)
+    r = report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,
+                              wall_time=result.wall_time, sim_time=result.sim_time, logs=str(run_dir / "logs"),
+                              extra={"run_id": result.run_id, "exit_codes": result.exit_codes})
+    if result.node_error and not result.sim_time:
+        r.error = result.node_error
+        return r
+    if result.run_id < 0:
+        r.error = "~/reset_to refused the initial disturbance"
+        return r
+    bag = run_dir / "bag"
+    try:
+        recorded = bag_run.read(bag, result.run_id, s.dt)
+    except Exception as exc:  # a bag that cannot be read: the run is not judged
+        r.error = f"cannot read the bag {bag}: {exc}"
+        return r
+    within = recorded.run.time <= s.duration + 1e-9  # the run goes on past its duration until it is stopped
+    run = verdict.Run(recorded.run.time[within], {k: v[within] for k, v in recorded.run.fields.items()},
+                      recorded.run.diverged or
+                      (result.diverged if result.diverged.startswith("diverged") else ""),
+                      end_reason=result.end_reason)
+    r.outcomes = verdict.evaluate(s, run)
+    r.bag = str(bag)
+    r.sim_time = float(run.time[-1]) if run.time.size else 0.0
+    r.extra["states"] = int(run.time.size)
+    try:
+        r.plot = str(trace_plot.plot(s, run, r.verdict, run_dir / "plot.png"))
+    except Exception as exc:  # the verdict stands without its picture
+        r.extra["plot_error"] = str(exc)
+    return r
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    scenarios: list[Scenario] = []
+    bad = False
+    for name in args.files:
+        try:
+            scenarios.append(load(name))
+        except ScenarioError as exc:
+            print(f"nlg-scenario: error: {exc}", file=sys.stderr)
+            bad = True
+    names = [s.name for s in scenarios]
+    for s in scenarios:
+        if names.count(s.name) > 1:
+            print(f"nlg-scenario: error: {s.path}: name: {s.name!r} is given to {names.count(s.name)} scenarios "
+                  "(each needs its own output directory)", file=sys.stderr)
+            bad = True
+            break
+    if bad:
+        return 2
+    out = Path(args.out or Path("scenario_runs") / f"{datetime.now():%Y_%m_%d-%H_%M_%S}").resolve()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        if args.junit:
+            Path(args.junit).resolve().parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"nlg-scenario: error: cannot create {exc.filename}: {exc.strerror}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # also when started with SIGINT ignored
+    signal.signal(signal.SIGTERM, _terminate)
+    reports: list[report.ScenarioReport] = []
+    interrupted = False
+    for s in scenarios:
+        try:
+            r = judge(s, out / _slug(s.name))
+        except KeyboardInterrupt:
+            interrupted = True
+            r = report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,
+                                      error="interrupted (Ctrl-C): every node stopped")
+        reports.append(r)
+        print("\n".join(r.lines()), flush=True)
+        if interrupted:
+            break
+    report.write_summary(reports, out / "summary.json")
+    if args.junit:
+        report.write_junit(reports, Path(args.junit))
+    ok = sum(r.as_expected for r in reports)
+    print(f"nlg-scenario: {ok} of {len(reports)} scenario(s) as expected; summary {out / 'summary.json'}"
+          + (f", JUnit {args.junit}" if args.junit else ""))
+    if interrupted:
+        return 130
+    return 0 if ok == len(reports) else 1
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+if __name__ == "__main__":
+    sys.exit(main())
