@@ -23,9 +23,10 @@ class BagRun:
     run: Run
     raw_states: list[bytes]  # the CDR bytes of each GearState of the run, in step order
     other_runs: int  # states of other run_ids in the bag
+    missing: int  # states of the run's publication grid between its first and last that the bag lacks
 
 
-def read(bag: Path, run_id: int, dt: float) -> BagRun:
+def read(bag: Path, run_id: int, dt: float, publish_every: int) -> BagRun:
     from rosbags.highlevel import AnyReader
 
     states, raw, other, diverged = [], [], 0, ""
@@ -50,4 +51,6 @@ def read(bag: Path, run_id: int, dt: float) -> BagRun:
             keep.append(i)
     time = np.array([int(states[i].step) * dt for i in keep])
     fields = {name: np.array([float(getattr(states[i], name, np.nan)) for i in keep]) for name in FIELD_UNITS}
-    return BagRun(Run(time=time, fields=fields, diverged=diverged), [raw[i] for i in keep], other)
+    steps = [int(states[i].step) for i in keep]
+    missing = (steps[-1] - steps[0]) // publish_every + 1 - len(steps) if steps else 0
+    return BagRun(Run(time=time, fields=fields, diverged=diverged), [raw[i] for i in keep], other, missing)

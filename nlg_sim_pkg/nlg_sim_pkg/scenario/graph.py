@@ -10,9 +10,12 @@ Sequence: recorder, gear_dynamics, the controller (and the torque relay), runway
 step 0 waits for the watcher, the recorder and the controller to subscribe (``min_subscribers``),
 and in lockstep for the controller's torque publisher (``controller_in_loop``), in realtime and
 fast for its first torque (``wait_for_controller``). With an initial disturbance the runner calls
-``~/reset_to`` once the first run has taken a step (so that no answer to state 0 of the first run
-is still in flight when the new run publishes its own state 0: a lockstep gear could not tell the
-two apart) and the evaluated run is the one the reply names. The run ends when its sim time
+``~/reset_to`` once the first run has passed two ``clock_period`` (and so published a /clock after
+0), and the evaluated run is the one the reply names. Why wait: no answer to state 0 of the first
+run may still be in flight when the new run publishes its own state 0 (a lockstep gear could not
+tell the two apart), and a lockstep runway takes a /clock as a restart only when it goes back: the
+reset's /clock = 0 right after the first /clock = 0 would leave it publishing on, and the gear,
+its buffer cleared, would wait for the sample stamped 0 for good. The run ends when its sim time
 reaches ``duration``, the gear reports a divergence, a node exits, or ``timeout`` (wall) passes.
 """
 
@@ -36,6 +39,7 @@ from ..nodes.interfaces import SEGMENTS_PARAMETER, TORQUE_TOPIC
 from ..tools.demo import Orchestra, Watcher, _executable
 from .schema import Scenario
 
+DEFAULT_CLOCK_PERIOD = 0.01  # s, gear_dynamics' clock_period default (config/nodes.yaml)
 DRAIN_S, QUIET_S, DRAIN_MAX_S = 0.5, 0.5, 5.0  # s of wall time (see _drain)
 DOMAIN_RANGE = range(1, 102)  # ROS_DOMAIN_ID 1..101: the ports of higher ones collide with Linux's ephemeral range
 
@@ -242,7 +246,8 @@ def _signal_runway(orchestra: Orchestra, signum: int) -> None:
 
 
 class _Reset:
-    """~/reset_to with the scenario's initial disturbance, once the first run has taken a step."""
+    """~/reset_to with the scenario's initial disturbance, once the first run has passed two
+    clock periods (module docstring)."""
 
     def __init__(self, watcher: Watcher, s: Scenario) -> None:
         from nlg_msgs.srv import ResetTo
@@ -253,12 +258,14 @@ class _Reset:
                                        start_time=0.0, distance=math.nan)
         self.client = watcher.node.create_client(ResetTo, "/gear_dynamics/reset_to")
         self.future = None
+        clock_period = float(s.gear_parameters.get("clock_period", DEFAULT_CLOCK_PERIOD))
+        self.after_step = max(1, math.ceil(2 * clock_period / s.dt))
         self.run_id: int | None = None
         self.refused = ""
 
     def advance(self, last) -> int:  # type: ignore[no-untyped-def]
         """Call once ready; the run id the reply names once there (-1 before, and when refused)."""
-        if self.future is None and last is not None and last.step >= 1 and self.client.service_is_ready():
+        if self.future is None and last is not None and last.step >= self.after_step and self.client.service_is_ready():
             self.future = self.client.call_async(self.request)
         if self.future is not None and self.future.done():
             reply = self.future.result()
