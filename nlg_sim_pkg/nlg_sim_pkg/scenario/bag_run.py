@@ -1,6 +1,7 @@
 """The evaluated run as the bag holds it (no ROS: rosbags' reader over the recorder's bag).
 
-The GearStates of one ``run_id`` (a run reset by the initial disturbance leaves the first run's
+The GearStates of one ``run_id`` (the true state, /gear/state_true, when the bag holds it: with a
+sensor model on, /gear/state is what the controller saw, noisy, quantised or late) (a run reset by the initial disturbance leaves the first run's
 states in the bag too), their float64 fields as arrays over t = step dt, their raw CDR bytes (the
 state stream the repeatability test compares), and the gear's divergence message from
 /diagnostics (``diverged: ...``).
@@ -17,11 +18,15 @@ from ..nodes.interfaces import DIAGNOSTICS_TOPIC, GEAR_NODE, STATE_TOPIC, status
 from .schema import FIELD_UNITS
 from .verdict import Run
 
+# the gear's true state when its sensor model is on (nodes/interfaces.TRUE_STATE_TOPIC with it)
+TRUE_STATE_TOPIC = "/gear/state_true"
+
 
 @dataclass(frozen=True)
 class BagRun:
     run: Run
     raw_states: list[bytes]  # the CDR bytes of each GearState of the run, in step order
+    topic: str  # the topic they were read from
     other_runs: int  # states of other run_ids in the bag
     missing: int  # states of the run's publication grid between its first and last that the bag lacks
 
@@ -31,7 +36,9 @@ def read(bag: Path, run_id: int, dt: float, publish_every: int) -> BagRun:
 
     states, raw, other, diverged = [], [], 0, ""
     with AnyReader([Path(bag)]) as reader:
-        wanted = [c for c in reader.connections if c.topic in (STATE_TOPIC, DIAGNOSTICS_TOPIC)]
+        topics = {c.topic for c in reader.connections}
+        state_topic = TRUE_STATE_TOPIC if TRUE_STATE_TOPIC in topics else STATE_TOPIC
+        wanted = [c for c in reader.connections if c.topic in (state_topic, DIAGNOSTICS_TOPIC)]
         for connection, _t, data in reader.messages(connections=wanted):
             msg = reader.deserialize(data, connection.msgtype)
             if connection.topic == DIAGNOSTICS_TOPIC:
@@ -53,4 +60,4 @@ def read(bag: Path, run_id: int, dt: float, publish_every: int) -> BagRun:
     fields = {name: np.array([float(getattr(states[i], name, np.nan)) for i in keep]) for name in FIELD_UNITS}
     steps = [int(states[i].step) for i in keep]
     missing = (steps[-1] - steps[0]) // publish_every + 1 - len(steps) if steps else 0
-    return BagRun(Run(time=time, fields=fields, diverged=diverged), [raw[i] for i in keep], other, missing)
+    return BagRun(Run(time=time, fields=fields, diverged=diverged), [raw[i] for i in keep], state_topic, other, missing)

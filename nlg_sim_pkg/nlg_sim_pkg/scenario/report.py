@@ -90,7 +90,7 @@ def junit(reports: list[ScenarioReport], suite: str = "nlg-scenario") -> ET.Elem
             ET.SubElement(case, "error", message=r.error, type="run").text = r.error
         elif not r.as_expected:
             failed = [o.criterion for o in r.outcomes if not o.passed] or ["expected_verdict"]
-            ET.SubElement(case, "failure", message=f"{', '.join(failed)}: {r.why_not()}",
+            ET.SubElement(case, "failure", message=r.why_not(),
                           type=failed[0]).text = "\n".join(r.lines())
         ET.SubElement(case, "system-out").text = "\n".join(r.lines())
     ET.indent(root)
