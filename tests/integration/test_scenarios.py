@@ -1,0 +1,108 @@
+"""nlg-scenario over real DDS on loopback: the shipped scenarios meet their expected verdicts in one
+call (one JUnit file), a lockstep scenario run twice gives bit-identical state streams (and its
+torque dropout window zeroes the torque), and Ctrl-C stops every node and exits 130."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import psutil
+import pytest
+import yaml
+
+from nlg_sim_pkg.nodes.gear.specs import SPECS as GEAR_SPECS
+from nlg_sim_pkg.scenario import bag_run
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / 'config' / 'scenarios'
+NLG_SCENARIO = Path(sys.executable).parent / 'nlg-scenario'
+GEAR_HAS_SENSOR_MODEL = any(s.name == 'sensor_delay' for s in GEAR_SPECS)
+
+
+def _shipped():
+    files = sorted(SCENARIOS.glob('*.yaml'))
+    return [f for f in files if GEAR_HAS_SENSOR_MODEL or 'state_delay' not in f.read_text()]
+
+
+def _run(args, tmp_path, timeout):
+    log = tmp_path / 'nlg-scenario.out'
+    with open(log, 'w') as out:
+        proc = subprocess.run([str(NLG_SCENARIO), 'run', *map(str, args)], cwd=tmp_path, stdout=out,
+                              stderr=subprocess.STDOUT, timeout=timeout, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    return proc.returncode, log.read_text()
+
+
+@pytest.mark.timeout(300)
+def test_the_shipped_scenarios_meet_their_expected_verdicts(tmp_path):
+    files = _shipped()
+    assert len(files) >= 5
+    code, text = _run([*files, '--out', tmp_path / 'out', '--junit', tmp_path / 'junit.xml'], tmp_path, 280)
+    assert code == 0, text
+    suite = ET.parse(tmp_path / 'junit.xml').getroot().find('testsuite')
+    assert suite.get('tests') == str(len(files)) and suite.get('failures') == '0' and suite.get('errors') == '0', text
+    assert [c.get('name') for c in suite.findall('testcase')] == [f.stem for f in files]
+    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    verdicts = {s['name']: s['verdict'] for s in summary['scenarios']}
+    assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'
+    for s in summary['scenarios']:
+        assert Path(s['plot']).is_file() and (Path(s['bag']) / 'metadata.yaml').is_file(), s
+        assert all(c == 0 for c in s['exit_codes'].values()), s  # every node ended cleanly
+    if not GEAR_HAS_SENSOR_MODEL:
+        pytest.skip('delay_margin_*.yaml not run: gear_dynamics has no sensor model yet (issue 12 item 3)')
+
+
+@pytest.mark.timeout(120)
+def test_a_lockstep_scenario_twice_gives_bit_identical_state_streams(tmp_path):
+    doc = yaml.safe_load((SCENARIOS / 'damper_stabilises_unstable_gear.yaml').read_text())
+    doc.update(duration=0.3, criteria=['no_divergence'])
+    doc['faults']['torque_dropouts'] = [{'start': 0.1, 'end': 0.15}]  # the relay zeroes the answers there
+    files = []
+    for name in ('first', 'second'):
+        files.append(tmp_path / f'{name}.yaml')
+        files[-1].write_text(yaml.safe_dump(dict(doc, name=name)))
+    code, text = _run([*files, '--out', tmp_path / 'out'], tmp_path, 110)
+    assert code == 0, text
+    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    runs = [bag_run.read(Path(s['bag']), s['run_id'], 0.001, 1) for s in summary['scenarios']]
+    first, second = runs
+    assert first.missing == 0 and len(first.raw_states) >= 301, (first.missing, len(first.raw_states))
+    n = min(len(first.raw_states), len(second.raw_states))
+    assert first.raw_states[:n] == second.raw_states[:n]  # the CDR bytes of every state, stamps included
+    torque = dict(zip((first.run.time * 1000).round().astype(int), first.run.fields['steering_torque']))
+    # the answer to the state of step k acts on step k+1: zero for the states stamped in [0.1, 0.15) s
+    assert all(torque[k] == 0.0 for k in range(101, 151)), [torque[k] for k in range(99, 153)]
+    assert all(torque[k] != 0.0 for k in range(2, 101)) and torque[151] != 0.0
+
+
+@pytest.mark.timeout(90)
+def test_ctrl_c_stops_every_node_and_exits_130(tmp_path):
+    doc = yaml.safe_load((SCENARIOS / 'freeplay_taxi_ramp.yaml').read_text())
+    doc.update(duration=600.0, name='long')
+    (tmp_path / 'long.yaml').write_text(yaml.safe_dump(doc))
+    out = open(tmp_path / 'out.txt', 'w')
+    proc = subprocess.Popen([str(NLG_SCENARIO), 'run', str(tmp_path / 'long.yaml'), '--out', str(tmp_path / 'o'),
+                             '--junit', str(tmp_path / 'j.xml')], cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        me = psutil.Process(proc.pid)
+        deadline = time.monotonic() + 60
+        nodes = []
+        while time.monotonic() < deadline and len(nodes) < 4:  # recorder, gear, runway, speed_ramp
+            time.sleep(0.2)
+            nodes = me.children()
+        assert len(nodes) == 4, (tmp_path / 'out.txt').read_text()
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out.close()
+    gone, alive = psutil.wait_procs(nodes, timeout=5)
+    assert not alive, alive
+    summary = json.loads((tmp_path / 'o' / 'summary.json').read_text())
+    assert summary['scenarios'][0]['verdict'] == 'error' and 'interrupted' in summary['scenarios'][0]['error']
+    assert ET.parse(tmp_path / 'j.xml').getroot().find('testsuite/testcase/error') is not None
