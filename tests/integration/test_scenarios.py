@@ -23,9 +23,9 @@ NLG_SCENARIO = Path(sys.executable).parent / 'nlg-scenario'
 GEAR_HAS_SENSOR_MODEL = any(s.name == 'sensor_delay' for s in GEAR_SPECS)
 
 
-def _shipped():
-    files = sorted(SCENARIOS.glob('*.yaml'))
-    return [f for f in files if GEAR_HAS_SENSOR_MODEL or 'state_delay' not in f.read_text()]
+def _shipped(delay_margin):
+    """The shipped files: those of the delay-margin pair (they need the gear's sensor model) or the others."""
+    return [f for f in sorted(SCENARIOS.glob('*.yaml')) if ('state_delay' in f.read_text()) == delay_margin]
 
 
 def _run(args, tmp_path, timeout):
@@ -36,23 +36,33 @@ def _run(args, tmp_path, timeout):
     return proc.returncode, log.read_text()
 
 
-@pytest.mark.timeout(300)
-def test_the_shipped_scenarios_meet_their_expected_verdicts(tmp_path):
-    files = _shipped()
-    assert len(files) >= 5
+def _all_as_expected(files, tmp_path):
     code, text = _run([*files, '--out', tmp_path / 'out', '--junit', tmp_path / 'junit.xml'], tmp_path, 280)
     assert code == 0, text
     suite = ET.parse(tmp_path / 'junit.xml').getroot().find('testsuite')
     assert suite.get('tests') == str(len(files)) and suite.get('failures') == '0' and suite.get('errors') == '0', text
     assert [c.get('name') for c in suite.findall('testcase')] == [f.stem for f in files]
     summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
-    verdicts = {s['name']: s['verdict'] for s in summary['scenarios']}
-    assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'
     for s in summary['scenarios']:
         assert Path(s['plot']).is_file() and (Path(s['bag']) / 'metadata.yaml').is_file(), s
-        assert all(c == 0 for c in s['exit_codes'].values()), s  # every node ended cleanly
-    if not GEAR_HAS_SENSOR_MODEL:
-        pytest.skip('delay_margin_*.yaml not run: gear_dynamics has no sensor model yet (issue 12 item 3)')
+        # every node ended cleanly, but for the runway that runway_loss_lockstep kills
+        assert all(c == 0 for n, c in s['exit_codes'].items() if 'killed by the fault' not in n), (s, text)
+    return {s['name']: s['verdict'] for s in summary['scenarios']}
+
+
+@pytest.mark.timeout(300)
+def test_the_shipped_scenarios_meet_their_expected_verdicts(tmp_path):
+    files = _shipped(delay_margin=False)
+    assert len(files) >= 5
+    verdicts = _all_as_expected(files, tmp_path)
+    assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'
+
+
+@pytest.mark.timeout(200)
+@pytest.mark.skipif(not GEAR_HAS_SENSOR_MODEL, reason='gear_dynamics has no sensor model yet (issue 12 item 3)')
+def test_the_delay_margin_pair_flips_its_verdict(tmp_path):
+    files = _shipped(delay_margin=True)
+    assert _all_as_expected(files, tmp_path) == {'delay_margin_10ms': 'fail', 'delay_margin_2ms': 'pass'}
 
 
 @pytest.mark.timeout(120)

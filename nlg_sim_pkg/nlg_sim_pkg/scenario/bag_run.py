@@ -31,7 +31,9 @@ class BagRun:
     missing: int  # states of the run's publication grid between its first and last that the bag lacks
 
 
-def read(bag: Path, run_id: int, dt: float, publish_every: int) -> BagRun:
+def read(bag: Path, run_id: int, dt: float, publish_every: int, until: float = float("inf")) -> BagRun:
+    """The states of run_id up to sim time ``until`` [s] (the run goes on past its duration until
+    the runner stops it; what the recorder missed after it does not count)."""
     from rosbags.highlevel import AnyReader
 
     states, raw, other, diverged = [], [], 0, ""
@@ -52,8 +54,9 @@ def read(bag: Path, run_id: int, dt: float, publish_every: int) -> BagRun:
                 other += 1
     order = sorted(range(len(states)), key=lambda i: int(states[i].step))
     keep, seen = [], set()
+    last_step = until / dt + 1e-6
     for i in order:  # a lockstep re-offer sends a state twice: once each
-        if int(states[i].step) not in seen:
+        if int(states[i].step) not in seen and int(states[i].step) <= last_step:
             seen.add(int(states[i].step))
             keep.append(i)
     time = np.array([int(states[i].step) * dt for i in keep])

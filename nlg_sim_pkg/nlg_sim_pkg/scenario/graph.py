@@ -35,12 +35,28 @@ from typing import IO
 import yaml
 
 from .. import config_files
-from ..nodes.interfaces import SEGMENTS_PARAMETER, TORQUE_TOPIC
+from ..nodes.interfaces import (
+    DIAGNOSTICS_TOPIC,
+    RECORDER_NODE,
+    SEGMENTS_PARAMETER,
+    SPEED_COMMAND_TOPIC,
+    STATE_TOPIC,
+    TORQUE_TOPIC,
+    status_values,
+    statuses_of,
+)
 from ..tools.demo import Orchestra, Watcher, _executable
 from .schema import Scenario
 
 DEFAULT_CLOCK_PERIOD = 0.01  # s, gear_dynamics' clock_period default (config/nodes.yaml)
-DRAIN_S, QUIET_S, DRAIN_MAX_S = 0.5, 0.5, 5.0  # s of wall time (see _drain)
+# What the bag of a run holds: the states (and the true ones of a sensor model), the torques, the
+# speed commands and /diagnostics; not the excitation and /clock, which would triple the messages
+# per step (a lockstep run with a controller steps faster than the recorder takes three messages a
+# step on a busy machine, and a state it misses leaves the run unjudged) and which follow from
+# the run's parameters.yaml, seed and speed profile.
+RECORDED_TOPICS = [STATE_TOPIC, "/gear/state_true", TORQUE_TOPIC, SPEED_COMMAND_TOPIC, DIAGNOSTICS_TOPIC]
+RECORDER_QUEUE_DEPTH = 10000  # messages
+QUIET_S, DRAIN_MAX_S = 0.5, 20.0  # s of wall time (see _drain)
 DOMAIN_RANGE = range(1, 102)  # ROS_DOMAIN_ID 1..101: the ports of higher ones collide with Linux's ephemeral range
 
 
@@ -108,7 +124,10 @@ def node_parameters(s: Scenario, parameters_file: Path, bag: Path, controller_su
     ramp = dict(start_speed=s.speed.start_speed, end_speed=s.speed.start_speed, rate=0.0, hold_before=0.0,
                 use_sim_time=sim_time, min_subscribers=2, **{SEGMENTS_PARAMETER: s.speed.to_text()})
     values = {"gear_dynamics": gear, "runway": runway, "speed_ramp": ramp,
-              "recorder": dict(output_dir=str(bag), overwrite=True, use_sim_time=sim_time),
+              # uncompressed and a deep queue: a recorder that pauses to compress a chunk on a busy
+              # machine lets a fast lockstep run overrun its queue (states lost, the run unjudged)
+              "recorder": dict(output_dir=str(bag), overwrite=True, use_sim_time=sim_time, topics=RECORDED_TOPICS,
+                               compression="none", queue_depth=RECORDER_QUEUE_DEPTH),
               "torque_relay": dict(use_sim_time=sim_time, dt=s.dt,
                                    dropouts=", ".join(f"{w.start!r}:{w.end!r}" for w in s.torque_dropouts))}
     out = {}
@@ -157,6 +176,7 @@ def run(s: Scenario, run_dir: Path, say=print) -> RunResult:
     codes: dict[str, int] = {}
     try:
         watcher = Watcher(s.dt)
+        recorder_count = _RecorderCount(watcher)
         recorder = _executable("recorder", "nlg_sim_pkg.nodes.recorder")
         orchestra.start("recorder", recorder + ros_args)
         orchestra.start("gear_dynamics", _executable("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics") + ros_args)
@@ -202,13 +222,14 @@ def run(s: Scenario, run_dir: Path, say=print) -> RunResult:
                     orchestra.start("runway_restarted", runway_command)
                 loss_done = True
                 say(f"nlg-scenario: {s.name}: runway back at {sim:.4g} s")
-        _drain(watcher, lockstep_running=not end_reason)
+        _drain(watcher, recorder_count, ended=bool(end_reason))
     finally:
         try:
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the clean stop short
             if paused is not None and not loss_done and paused[1] == "stop":
                 _signal_runway(orchestra, signal.SIGCONT)  # a stopped process cannot act on SIGINT
-            codes = orchestra.stop()
+            codes = {(f"{n} (killed by the fault)" if n in expected_gone else n): c
+                     for n, c in orchestra.stop().items()}
         finally:
             signal.signal(signal.SIGINT, signal.default_int_handler)
             if watcher is not None:
@@ -225,18 +246,35 @@ def run(s: Scenario, run_dir: Path, say=print) -> RunResult:
                      sim_time=last.step * s.dt if last is not None and last.run_id == run_id else 0.0)
 
 
-def _drain(watcher: Watcher, lockstep_running: bool) -> None:
-    """Let the recorder catch up before the stop: it receives the states a little after the watcher.
-    A run that goes on (its duration reached) is given DRAIN_S; one that ended (a divergence, a lost
-    node, a timeout) until no state has come for QUIET_S, at most DRAIN_MAX_S."""
-    if lockstep_running:
-        watcher.spin(DRAIN_S)
-        return
+class _RecorderCount:
+    """The number of /gear/state messages the recorder reports (its /diagnostics, about 1 Hz)."""
+
+    def __init__(self, watcher: Watcher) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.states = -1
+        watcher.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
+
+    def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
+        for status in statuses_of(RECORDER_NODE, msg):
+            value = status_values(status).get(f"count {STATE_TOPIC}", "")
+            if value.isdigit():
+                self.states = int(value)
+
+
+def _drain(watcher: Watcher, recorder: _RecorderCount, ended: bool) -> None:
+    """Let the recorder catch up before the stop: on a busy machine it receives the states well
+    after the watcher. Wait until it reports as many /gear/state messages as the watcher had at the
+    end (both subscribe before step 0); after an early end (divergence, a lost node, the timeout)
+    first until no state has come for QUIET_S. At most DRAIN_MAX_S."""
     deadline = time.monotonic() + DRAIN_MAX_S
     count = -1
-    while watcher.count != count and time.monotonic() < deadline:
+    while ended and watcher.count != count and time.monotonic() < deadline:
         count = watcher.count
         watcher.spin(QUIET_S)
+    target = watcher.count
+    while recorder.states < target and time.monotonic() < deadline:
+        watcher.spin(0.1)
 
 
 def _signal_runway(orchestra: Orchestra, signum: int) -> None:

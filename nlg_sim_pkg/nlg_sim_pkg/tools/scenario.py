@@ -57,17 +57,16 @@ def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
         return r
     bag = run_dir / "bag"
     try:
-        recorded = bag_run.read(bag, result.run_id, s.dt, s.publish_every)
+        recorded = bag_run.read(bag, result.run_id, s.dt, s.publish_every, until=s.duration)
     except Exception as exc:  # a bag that cannot be read: the run is not judged
         r.error = f"cannot read the bag {bag}: {exc}"
         return r
     if recorded.missing:  # criteria on a record with holes could pass on what is not there
-        r.error = (f"the bag {bag} lacks {recorded.missing} of the run's states (dropped before the recorder: "
-                   "a state every step of a run without a controller outruns it; raise clock.publish_every)")
+        r.error = (f"the bag {bag} lacks {recorded.missing} of the run's states (dropped before the recorder, "
+                   "which did not keep up: a state every step of a run without a controller outruns it; raise "
+                   "clock.publish_every)")
         return r
-    within = recorded.run.time <= s.duration + 1e-9  # the run goes on past its duration until it is stopped
-    run = verdict.Run(recorded.run.time[within], {k: v[within] for k, v in recorded.run.fields.items()},
-                      recorded.run.diverged or
+    run = verdict.Run(recorded.run.time, recorded.run.fields, recorded.run.diverged or
                       (result.diverged if result.diverged.startswith("diverged") else ""),
                       end_reason=result.end_reason)
     r.outcomes = verdict.evaluate(s, run)
