@@ -10,12 +10,14 @@ import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 import psutil
 import pytest
 import yaml
 
 from nlg_sim_pkg.nodes.gear.specs import SPECS as GEAR_SPECS
 from nlg_sim_pkg.scenario import bag_run
+from nlg_sim_pkg.scenario.schema import load
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / 'config' / 'scenarios'
@@ -56,6 +58,12 @@ def test_the_shipped_scenarios_meet_their_expected_verdicts(tmp_path):
     assert len(files) >= 5
     verdicts = _all_as_expected(files, tmp_path)
     assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'
+    # the taxi ramp's segments reached the lockstep runway: the gear's speed and distance are the profile's
+    taxi = load(SCENARIOS / 'freeplay_taxi_ramp.yaml')
+    run = bag_run.read(tmp_path / 'out' / 'freeplay_taxi_ramp' / 'bag', 0, taxi.dt, taxi.publish_every).run
+    assert run.time[-1] >= taxi.duration and run.fields['speed'].min() == 0.0  # braked to a stop
+    np.testing.assert_allclose(run.fields['speed'], taxi.speed.speed(run.time), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(run.fields['distance'], taxi.speed.distance(run.time), rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.timeout(200)

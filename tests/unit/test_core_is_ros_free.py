@@ -13,6 +13,7 @@ import nlg_sim_pkg.core
 
 CORE = Path(nlg_sim_pkg.core.__file__).parent
 GEAR_PARTS = CORE.parent / "nodes" / "gear"
+SCENARIO = CORE.parent / "scenario"  # nlg-scenario's schema, verdicts, reports (docs/scenarios.md)
 # the parts of nodes/gear that are ROS-facing by design: rclpy's private polled subscription, and
 # the publishers of /gear/state and /clock
 ROS_FACING_PARTS = {"polled_intake", "state_output"}
@@ -41,7 +42,8 @@ def test_core_imports_with_ros_made_unimportable() -> None:
     modules = sorted(f"nlg_sim_pkg.core.{p.stem}" for p in CORE.glob("*.py") if p.stem != "__init__")
     modules += sorted(f"nlg_sim_pkg.nodes.gear.{p.stem}" for p in GEAR_PARTS.glob("*.py")
                       if p.stem not in ROS_FACING_PARTS | {"__init__"})
-    assert len(modules) >= 8 + 6
+    modules += sorted(f"nlg_sim_pkg.scenario.{p.stem}" for p in SCENARIO.glob("*.py") if p.stem != "__init__")
+    assert len(modules) >= 8 + 6 + 5
     blocked = sorted(ROS_PACKAGES)
     code = f"""
 import sys, importlib.abc

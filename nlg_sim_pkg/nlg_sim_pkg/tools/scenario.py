@@ -43,7 +43,8 @@ def _slug(name: str) -> str:
 
 def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
     """Run one scenario and evaluate it (KeyboardInterrupt passes through, nodes stopped)."""
-    from ..scenario import bag_run, graph, trace_plot, verdict
+    from ..scenario import bag_run, trace_plot, verdict
+    from . import scenario_graph as graph
 
     result = graph.run(s, run_dir)
     r = report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,

@@ -45,8 +45,8 @@ from ..nodes.interfaces import (
     status_values,
     statuses_of,
 )
-from ..tools.demo import Orchestra, Watcher, _executable
-from .schema import Scenario
+from ..scenario.schema import Scenario
+from .demo import Orchestra, Watcher, _executable
 
 DEFAULT_CLOCK_PERIOD = 0.01  # s, gear_dynamics' clock_period default (config/nodes.yaml)
 # What the bag of a run holds: the states (and the true ones of a sensor model), the torques, the
