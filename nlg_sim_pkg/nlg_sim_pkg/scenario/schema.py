@@ -308,9 +308,11 @@ def _controller(r: _Reader, value: Any) -> Controller:
     if not (isinstance(words, list) and words and all(isinstance(w, str) for w in words)):
         raise r.fail("controller.command", f"must be a command line (a string or a list of strings), got {command!r}")
     program = words[0]
-    # beside this Python first (a venv's bin/: shimmy_damper, python), then PATH, then beside the file
-    found = (shutil.which(program, path=str(Path(sys.executable).parent)) or shutil.which(program)
-             or _beside(r, program))
+    # beside this Python first (a venv's bin/: shimmy_damper, python), beside the running command (a
+    # ROS 2 install's lib/nlg_sim_pkg, where `ros2 run` finds nlg-scenario), then PATH, then beside the file
+    found = (shutil.which(program, path=str(Path(sys.executable).parent))
+             or shutil.which(program, path=str(Path(sys.argv[0]).resolve().parent))
+             or shutil.which(program) or _beside(r, program))
     if found is None:
         raise r.fail("controller.command", f"no such program: {program} (not beside {sys.executable}, not on "
                      "PATH, not beside the scenario)")
