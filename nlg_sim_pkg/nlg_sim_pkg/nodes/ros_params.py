@@ -63,7 +63,9 @@ def declare(node: Node, specs: Sequence[Spec],
             if reason is not None:
                 return SetParametersResult(successful=False, reason=reason)
             proposed[p.name] = p.value
-        if extra_check is not None and len(proposed) == len(by_name):
+        # after start only: at start the check below refuses the whole set in its own words (here, within
+        # the last declaration, the refusal would be reported as that one parameter's)
+        if extra_check is not None and len(values) == len(by_name):
             reason = extra_check(proposed)
             if reason is not None:
                 return SetParametersResult(successful=False, reason=reason)
