@@ -109,6 +109,17 @@ def test_bad_input_is_one_line_naming_key_unit_and_range(change, words, tmp_path
     assert words in text and "\n" not in text and text.startswith(str(tmp_path / "s.yaml")), text
 
 
+@pytest.mark.parametrize("change, words", BAD[:5], ids=["unknown key", "missing controller", "negative rate",
+                                                       "unknown field", "window outside the run"])
+def test_each_bad_input_of_the_issue_exits_2_with_one_line(change, words, tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(_with(*change)))
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
 def test_the_cli_exits_2_on_bad_input_and_starts_nothing(tmp_path, capsys):
     good = tmp_path / "good.yaml"
     good.write_text(yaml.safe_dump(BASE))
