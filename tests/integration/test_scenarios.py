@@ -52,12 +52,31 @@ def _all_as_expected(files, tmp_path):
     return {s['name']: s['verdict'] for s in summary['scenarios']}
 
 
+def _gear_diagnostic_max(bag, key):
+    from rosbags.highlevel import AnyReader
+
+    from nlg_sim_pkg.nodes.interfaces import GEAR_NODE, status_values, statuses_of
+
+    values = [0.0]
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages([c for c in reader.connections if c.topic == '/diagnostics']):
+            for status in statuses_of(GEAR_NODE, reader.deserialize(raw, connection.msgtype)):
+                value = status_values(status).get(key, '')
+                if value.replace('.', '', 1).isdigit():
+                    values.append(float(value))
+    return max(values)
+
+
 @pytest.mark.timeout(300)
 def test_the_shipped_scenarios_meet_their_expected_verdicts(tmp_path):
     files = _shipped(delay_margin=False)
     assert len(files) >= 5
     verdicts = _all_as_expected(files, tmp_path)
     assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'
+    # the runway losses took effect: the realtime gear declared a loss, the lockstep one re-offered /clock
+    out = tmp_path / 'out'
+    assert _gear_diagnostic_max(out / 'runway_loss_realtime' / 'bag', 'excitation_losses') >= 1
+    assert _gear_diagnostic_max(out / 'runway_loss_lockstep' / 'bag', 'reoffered_clocks') >= 1
     # the taxi ramp's segments reached the lockstep runway: the gear's speed and distance are the profile's
     taxi = load(SCENARIOS / 'freeplay_taxi_ramp.yaml')
     run = bag_run.read(tmp_path / 'out' / 'freeplay_taxi_ramp' / 'bag', 0, taxi.dt, taxi.publish_every).run
