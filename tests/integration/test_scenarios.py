@@ -14,6 +14,7 @@ import numpy as np
 import psutil
 import pytest
 import yaml
+from node_procs import start_node, stop
 
 from nlg_sim_pkg.nodes.gear.specs import SPECS as GEAR_SPECS
 from nlg_sim_pkg.scenario import bag_run
@@ -143,3 +144,18 @@ def test_ctrl_c_stops_every_node_and_exits_130(tmp_path):
     summary = json.loads((tmp_path / 'o' / 'summary.json').read_text())
     assert summary['scenarios'][0]['verdict'] == 'error' and 'interrupted' in summary['scenarios'][0]['error']
     assert ET.parse(tmp_path / 'j.xml').getroot().find('testsuite/testcase/error') is not None
+
+
+@pytest.mark.timeout(90)
+def test_an_external_controller_is_found_in_the_callers_domain(tmp_path):
+    doc = yaml.safe_load((SCENARIOS / 'damper_stabilises_unstable_gear.yaml').read_text())
+    doc.update(name='external', controller='external', duration=0.3,
+               criteria=['no_divergence', {'settles': {'field': 'yaw_angle', 'below': 1e-3, 'after': 0.25}}])
+    (tmp_path / 'external.yaml').write_text(yaml.safe_dump(doc))
+    damper = start_node('shimmy_damper', tmp_path, gain=50.0)  # in this session's ROS_DOMAIN_ID
+    try:
+        code, text = _run([tmp_path / 'external.yaml', '--out', tmp_path / 'out'], tmp_path, 80)
+    finally:
+        stop([damper])
+    assert code == 0, text
+    assert f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}," in text

@@ -14,6 +14,7 @@ The file format: docs/scenarios.md.
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import signal
 import sys
@@ -98,6 +99,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                   "(each needs its own output directory)", file=sys.stderr)
             bad = True
             break
+    domain = os.environ.get("ROS_DOMAIN_ID", "")
+    for s in scenarios:
+        if s.controller.kind == "external" and not (domain.isdigit() and 0 <= int(domain) <= 101):
+            print(f"nlg-scenario: error: {s.path}: controller: external needs ROS_DOMAIN_ID (0..101) set to the "
+                  f"domain the controller runs in, got {domain!r}", file=sys.stderr)
+            bad = True
     if bad:
         return 2
     out = Path(args.out or Path("scenario_runs") / f"{datetime.now():%Y_%m_%d-%H_%M_%S}").resolve()

@@ -83,24 +83,41 @@ def _port_free(domain: int) -> bool:
     return True
 
 
+def _lock(domain: int) -> IO[str] | None:
+    lock_dir = Path(tempfile.gettempdir()) / "nlg-scenario-domains"
+    lock_dir.mkdir(exist_ok=True)
+    handle = open(lock_dir / f"{domain}.lock", "w")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        return None
+    return handle
+
+
+def claim_external_domain() -> tuple[int, IO[str]]:
+    """The caller's ROS_DOMAIN_ID, for a scenario whose controller is ``external``: it runs there
+    already. Held like the others, so that no other nlg-scenario run starts a graph beside it."""
+    domain = int(os.environ["ROS_DOMAIN_ID"])
+    handle = _lock(domain)
+    if handle is None:
+        raise RuntimeError(f"ROS_DOMAIN_ID {domain} (of the external controller) is held by another nlg-scenario run")
+    return domain, handle
+
+
 def claim_domain() -> tuple[int, IO[str]]:
     """A ROS_DOMAIN_ID for one run: not the one this process was given (the caller's, e.g. a test
     session's other nodes), not one another nlg-scenario run holds (a lock file per domain, held
     until the returned file is closed), and none whose discovery port is taken. Starts from one
     derived from the pid, so that parallel runners spread."""
-    lock_dir = Path(tempfile.gettempdir()) / "nlg-scenario-domains"
-    lock_dir.mkdir(exist_ok=True)
     inherited = os.environ.get("ROS_DOMAIN_ID", "")
     start = os.getpid() % len(DOMAIN_RANGE)
     for i in range(len(DOMAIN_RANGE)):
         domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
         if str(domain) == inherited:
             continue
-        handle = open(lock_dir / f"{domain}.lock", "w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
+        handle = _lock(domain)
+        if handle is None:
             continue
         if _port_free(domain):
             return domain, handle
@@ -161,7 +178,7 @@ def run(s: Scenario, run_dir: Path, say=print) -> RunResult:
     params = run_dir / "nodes.yaml"
     params.write_text(yaml.safe_dump(node_parameters(s, parameters_file, bag, s.controller.kind != "none"),
                                      sort_keys=False))
-    domain, lock = claim_domain()
+    domain, lock = claim_external_domain() if s.controller.kind == "external" else claim_domain()
     saved_env = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     say(f"nlg-scenario: {s.name}: ROS_DOMAIN_ID={domain}, discovery LOCALHOST, {s.clock_mode}, "
