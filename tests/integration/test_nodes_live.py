@@ -453,20 +453,26 @@ def test_a_lost_excitation_is_reported_and_its_policy_applies(tmp_path, probe, p
         assert probe.spin_until(lambda: excitation_pub.get_subscription_count() >= 1, 30, procs)
         assert probe.spin_until(lambda: (feed(), len(probe.states) > 20)[1], 30, procs)
         load = probe.states[-1][1].vertical_load  # N - F_zex, F_zex = 500 N
+        # this silence's reports only: a test process starved for 0.3 s while feeding (a busy machine)
+        # is a loss too, counted before this one
+        silent_since = time.monotonic()
         sending[0] = False
-        assert probe.spin_until(lost, 30, procs), probe.diagnostics[-1:]
-        _, status, values = lost()[0]
+        lost_now = lambda: [d for d in lost() if d[0] > silent_since]  # noqa: E731
+        assert probe.spin_until(lost_now, 30, procs), probe.diagnostics[-1:]
+        _, status, values = lost_now()[0]
         assert status.level == DiagnosticStatus.WARN and f'(excitation_loss: {policy})' in status.message
-        assert values['excitation_losses'] == '1', values
+        losses = int(values['excitation_losses'])
+        assert losses >= 1, values
         at_report = len(probe.states)
         if policy == 'stop':  # no step while it is lost: the next report says the same step count
             steps = int(values['steps'])
-            assert probe.spin_until(lambda: lost()[-1] is not lost()[0], 30, procs)
-            assert int(lost()[-1][2]['steps']) == steps
+            assert probe.spin_until(lambda: lost_now()[-1] is not lost_now()[0], 30, procs)
+            assert int(lost_now()[-1][2]['steps']) == steps
         else:  # the run goes on, with the last excitation or with its forces zeroed
             assert probe.spin_until(lambda: len(probe.states) > at_report + 20, 30, procs)
             expected = load if policy == 'hold' else load + 500.0
             assert probe.states[-1][1].vertical_load == pytest.approx(expected, rel=1e-12)
+        assert all(int(d[2]['excitation_losses']) == losses for d in lost_now()), 'one loss, counted once'
         sending[0] = True
         back = lambda: (feed(), probe.diagnostics[-1][1].level == DiagnosticStatus.OK  # noqa: E731
                         and probe.diagnostics[-1][0] > lost()[-1][0])[1]

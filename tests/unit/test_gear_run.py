@@ -113,9 +113,10 @@ def test_a_lockstep_wait_re_offers_the_state_then_the_clock_once_a_period(baseli
     run.lockstep_watch()
     run.lockstep_watch()
     assert node.reoffers == 1 and run.counts['reoffered_states'] == 1
+    assert node.reports == 1, 'the first re-offer of a wait is reported at once'
     clock.advance(REOFFER_PERIOD)
     run.lockstep_watch()
-    assert node.reoffers == 2
+    assert node.reoffers == 2 and node.reports == 1, 'once per wait, not per re-offer'
     run.offer_torque(0, 0.0)  # answered: the run at t = 0 now waits for the excitation stamped 1 ms
     clock.advance(REOFFER_PERIOD + 0.01)
     before = len(node.clocks)
@@ -161,6 +162,8 @@ def test_a_lost_excitation_stops_the_run_and_it_goes_on_without_a_burst(baseline
         clock.advance(DT)
         run.tick()
     assert run.counts['excitation_losses'] == 1 and 45 <= node.states[-1].step <= 55
+    assert node.reports == 1, 'the loss is reported at once'
+
     stepped = node.states[-1].step
     clock.advance(1.0)
     assert run.next_deadline() is None and node.states[-1].step == stepped, 'stopped: no step'

@@ -233,9 +233,10 @@ class GearRun:
                                              steering_torque=torque)
         return self._inputs_cached
 
-    def update_excitation_loss(self) -> None:
+    def update_excitation_loss(self, report: bool = False) -> None:
         """Realtime, fast, once a tick and at each report: whether the excitation is lost (no valid one
-        for excitation_timeout), said and counted once per loss."""
+        for excitation_timeout), said and counted once per loss; from a tick (report) a loss is also
+        reported on /diagnostics at once, not at the next 1-Hz report."""
         if self.lockstep:
             return
         timeout = self.params["excitation_timeout"]
@@ -243,13 +244,15 @@ class GearRun:
         if change == "lost":
             self.counts["excitation_losses"] += 1
             self.io.warn(f"no valid runway excitation for {timeout:g} s (excitation_loss: {self.params['excitation_loss']})")
+            if report:
+                self.io.report_now()
         elif change == "back":
             self.io.info("runway excitation back")
 
     def _stopped(self) -> bool:
         """excitation_loss "stop": True while the excitation is lost (the pacer paused). When it is back
         (or the policy changed) the run goes on where it stopped, the pacer re-based: no catch-up burst."""
-        self.update_excitation_loss()
+        self.update_excitation_loss(report=True)
         if self.params["excitation_loss"] == "stop" and self.excitation_in.lost:
             if not self._stopped_for_loss:
                 self._stopped_for_loss = True
@@ -379,6 +382,10 @@ class GearRun:
         elif wait.topic == EXCITATION_TOPIC:
             self.io.publish_clock(self.sim.sample.step * self.dt_ns, again=True)
             self.counts["reoffered_clocks"] += 1
+        else:
+            return
+        if self._reoffers_of_this_wait == 1:  # a peer was lost: said at once, not at the next 1-Hz report
+            self.io.report_now()
 
     def next_deadline(self) -> float | None:
         """Realtime, the pacing thread (lock held): take what arrived while the run does not step, start
