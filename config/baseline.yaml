@@ -45,3 +45,23 @@ runway:
   N_ng: 10000.0       # N         A    nose load in Eq. 4 (taken equal to N)
   eta_rc: 1.0e-6      # m         T1   roughness constant (0.01e-4)
   nu: 0.5             # cycle/m   T1   correlation constant
+
+# The vertical path from the runway to the gear's load N' = N - F_zex (Eq. 25); core/vertical_path.py,
+# docs/runway.md "Vertical path". Default rigid-eq4: the paper's Eq. 4 (F_zex = N_ng/g Zdd), kept as the
+# default so that every reproduction of the paper's figures runs the paper's model bit for bit; it lets
+# N' go negative (flagged wheel_unloaded: at w_o = 2 cycle/m often, even on the smooth runway at speed).
+# tyre-spring: the physical path (the wheel's unsprung mass on the tyres' K_Zt with the oleo above it,
+# lift-off, N' >= 0 always); the demo runs it. The four numbers below are used by tyre-spring only.
+vertical:
+  vertical_model: rigid-eq4   # -       choice  rigid-eq4 | tyre-spring
+  unsprung_mass: 22.0         # kg      A   axle + wheels + tyres + oleo piston: Table 1's m (the wheel-strut
+                              #             assembly) as the only mass figure the paper gives; the part below
+                              #             the oleo is somewhat lighter (a higher wheel-hop frequency)
+  strut_stiffness: 130000.0   # N/m     A   oleo gas spring at the static stroke, k = n N / h_gas with polytropic
+                              #             index n = 1.3 and an equivalent gas column h_gas = 0.1 m at static
+                              #             (k = 1.3 x 10 kN / 0.1 m); nose heave on oleo + tyres ~1.6 Hz
+  strut_damping: 4000.0       # N s/m   A   linearised oleo orifice damping: ~20 % of critical of that nose
+                              #             heave mode (orifices are sized for landing; the equivalent viscous
+                              #             value at taxi amplitudes is lower and amplitude dependent)
+  tyre_damping: 150.0         # N s/m   A   each tyre: ~5 % of critical of the wheel on both tyres
+                              #             (2 x 150 / (2 sqrt(2 K_Zt m_u))); tyre hysteresis is small

@@ -35,3 +35,9 @@ runway:
   N_ng: 10000.0
   eta_rc: 1.0e-06
   nu: 0.5
+vertical:
+  vertical_model: rigid-eq4
+  unsprung_mass: 22.0
+  strut_stiffness: 130000.0
+  strut_damping: 4000.0
+  tyre_damping: 150.0

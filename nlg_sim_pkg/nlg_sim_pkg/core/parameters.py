@@ -20,6 +20,8 @@ from typing import Any
 
 import yaml
 
+from .vertical_path import VERTICAL_MODELS, VerticalParameters
+
 
 class ParameterError(ValueError):
     """A parameter set was refused: the message names the key, its unit and its range."""
@@ -138,7 +140,18 @@ RUNWAY_SPECS: dict[str, Spec] = _table(
     _key("nu", "cycle/m", 0.0, 100.0, "correlation constant (Eq. 1)"),
 )
 
-SECTIONS: dict[str, dict[str, Spec]] = {"gear": GEAR_SPECS, "runway": RUNWAY_SPECS}
+# The vertical path from the runway to N' = N - F_zex (core/vertical_path.py; K_Zt of each tyre is gear.K_Zt).
+VERTICAL_SPECS: dict[str, Spec] = _table(
+    Spec("vertical_model", "rigid-eq4", "vertical path: Eq. 4 rigid (the paper) or tyre-spring (physical, lift-off)",
+         choices=VERTICAL_MODELS),
+    _key("unsprung_mass", "kg", 0.0, 1e4, "axle, wheels and oleo piston in heave (tyre-spring)", low_open=True),
+    _key("strut_stiffness", "N/m", 0.0, 1e10, "oleo vertical stiffness at the static stroke (tyre-spring)",
+         low_open=True),
+    _key("strut_damping", "N s/m", 0.0, 1e8, "oleo linearised vertical damping (tyre-spring)"),
+    _key("tyre_damping", "N s/m", 0.0, 1e7, "vertical damping of each tyre (tyre-spring)"),
+)
+
+SECTIONS: dict[str, dict[str, Spec]] = {"gear": GEAR_SPECS, "runway": RUNWAY_SPECS, "vertical": VERTICAL_SPECS}
 
 
 @dataclass(frozen=True)
@@ -209,17 +222,18 @@ class RunwayParameters:
 class ParameterSet:
     gear: GearParameters
     runway: RunwayParameters
+    vertical: VerticalParameters  # the vertical path (core/vertical_path.py)
     source: str  # where it was loaded from
 
 
-def validate(document: Any, source: str = "<mapping>") -> dict[str, dict[str, float]]:
+def validate(document: Any, source: str = "<mapping>") -> dict[str, dict[str, Any]]:
     """Check a parsed parameter document: exact key sets, numbers, finite, within range."""
     if not isinstance(document, Mapping):
         raise ParameterError(f"{source}: expected a mapping with sections {sorted(SECTIONS)}")
     extra = set(document) - set(SECTIONS)
     if extra:
         raise ParameterError(f"{source}: unknown section(s) {sorted(extra)}; allowed {sorted(SECTIONS)}")
-    checked: dict[str, dict[str, float]] = {}
+    checked: dict[str, dict[str, Any]] = {}
     for section, specs in SECTIONS.items():
         values = document.get(section)
         if not isinstance(values, Mapping):
@@ -282,7 +296,15 @@ def resolve(document: Any, source: str = "<mapping>") -> ParameterSet:
         S_y=r["S_y"],
         theta_fp=g["theta_fp"],
     )
-    return ParameterSet(gear=gear, runway=RunwayParameters(**r), source=source)
+    v = values["vertical"]
+    if v["vertical_model"] == "tyre-spring" and not g["K_Zt"] > 0:
+        raise ParameterError(f"{source}: gear.K_Zt = {g['K_Zt']!r} N/m must be > 0 with vertical.vertical_model "
+                             "'tyre-spring' (the tyre's vertical stiffness carries the load)")
+    vertical = VerticalParameters(static_load=g["N"], tyre_stiffness=g["K_Zt"], **v)
+    if vertical.vertical_model == "tyre-spring" and not vertical.sprung_mass > 0:
+        raise ParameterError(f"{source}: vertical.unsprung_mass = {v['unsprung_mass']!r} kg must be below "
+                             f"gear.N / g = {g['N'] / 9.80665:g} kg (the sprung mass is the rest of the load)")
+    return ParameterSet(gear=gear, runway=RunwayParameters(**r), vertical=vertical, source=source)
 
 
 def load(path: str | Path) -> ParameterSet:

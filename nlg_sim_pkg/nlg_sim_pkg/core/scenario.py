@@ -16,6 +16,7 @@ from .gear_model import GearModel
 from .integrators import NewmarkParameters
 from .runway import RunwayProfile, SpeedRamp, excitation
 from .simulation import GearSimulator, Integrator, SimulationDiverged, StepInputs
+from .vertical_path import VerticalParameters, tyre_spring_samples
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,10 @@ class Scenario:
     # wheel-unloaded flag are still computed and reported (docs/runway.md: Eq. 4 with the rigid
     # nose-load assumption unloads the wheel often, so a user may want the roll excitation alone).
     vertical_coupling: bool = True
+    # the vertical path (core/vertical_path.py): None or vertical_model rigid-eq4 is Eq. 4 (runway.excitation, as
+    # before, bit for bit); tyre-spring replaces vertical_force by the tyres' F_zex = N - F_l - F_r (N' >= 0) and
+    # adds the series lift_off, left_contact_force, right_contact_force (the same TyreSpringPath as the runway node)
+    vertical: VerticalParameters | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.duration) and self.duration > 0):
@@ -68,10 +73,15 @@ class Scenario:
         p = self.model.params
         e = excitation(self.runway, distance, speed, self.ramp.acceleration(t),
                        roll_stiffness=p.K_alpha, static_load=p.N, nose_load=self.nose_load)
-        return {"time": t, "speed": speed, "distance": distance,
-                "left_elevation": e.left_elevation, "right_elevation": e.right_elevation,
-                "roll_excitation_angle": e.roll_excitation_angle, "roll_moment": e.roll_moment,
-                "vertical_force": e.vertical_force}
+        out = {"time": t, "speed": speed, "distance": distance,
+               "left_elevation": e.left_elevation, "right_elevation": e.right_elevation,
+               "roll_excitation_angle": e.roll_excitation_angle, "roll_moment": e.roll_moment,
+               "vertical_force": e.vertical_force}
+        if self.vertical is not None and self.vertical.vertical_model == "tyre-spring":
+            tyres = tyre_spring_samples(self.vertical, t, e.left_elevation, e.right_elevation)
+            out.update(vertical_force=tyres.vertical_force, lift_off=tyres.lift_off,
+                       left_contact_force=tyres.left_contact_force, right_contact_force=tyres.right_contact_force)
+        return out
 
 
 @dataclass(frozen=True)
@@ -86,6 +96,18 @@ class ScenarioResult:
     @property
     def completed(self) -> bool:
         return self.diverged is None
+
+    @property
+    def lift_off_steps(self) -> int:
+        """Samples with a tyre off the ground (tyre-spring path; 0 with Eq. 4, which has no lift-off)."""
+        return int(np.count_nonzero(self.series["lift_off"])) if "lift_off" in self.series else 0
+
+    @property
+    def first_lift_off_time(self) -> float | None:
+        """t [s] of the first sample with a tyre off the ground (tyre-spring path), or None."""
+        if not self.lift_off_steps:
+            return None
+        return float(self.series["time"][np.argmax(self.series["lift_off"])])
 
     def peak_lateral_acceleration(self) -> float:
         return float(np.max(np.abs(self.series["lateral_acceleration"])))

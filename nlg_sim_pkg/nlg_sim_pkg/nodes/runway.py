@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import replace
 
 import numpy as np
 from nlg_msgs.msg import GearState, RunwayExcitation, SpeedCommand
@@ -34,6 +35,7 @@ from ..core.runway import (
 )
 from ..core.runway_source import runway_from_source
 from ..core.sampled_track import EXTENSIONS
+from ..core.vertical_path import VERTICAL_MODELS, TyreSpringPath
 from ..stamps import set_stamp, stamp_ns, to_ns, to_seconds
 from .entry_point import run
 from .interfaces import (
@@ -68,7 +70,10 @@ SPECS = (
     Spec("units", "", "file: units of unit-less CSV columns (empty: the columns name them)", choices=("", "m", "ft")),
     Spec("extension", "none", "file: past its end none (a run longer than the file is refused at start), "
          "loop or mirror", choices=EXTENSIONS),
-    Spec("config_file", "", "parameter YAML (S_y, omega_o, N_ng, K_alpha, N); empty: shipped baseline.yaml"),
+    Spec("config_file", "", "parameter YAML (S_y, omega_o, N_ng, K_alpha, N, vertical); empty: shipped baseline.yaml"),
+    Spec("vertical_model", "", "vertical path of vertical_force: rigid-eq4 (Eq. 4) or tyre-spring (lift-off, "
+         "N' >= 0; wheel_unloaded then flags a tyre off the ground); empty: the config file's",
+         choices=("", *VERTICAL_MODELS)),
     Spec("rate", 500.0, "rate of the excitation samples (realtime, fast)", "Hz", 1.0, 5000.0),
     Spec("max_speed", 150.0, "largest speed command accepted", "m/s", 0.0, 1000.0, read_only=False),
     Spec("clock_mode", "realtime", "streaming (realtime, fast) or ahead of /clock (lockstep)",
@@ -96,6 +101,15 @@ class RunwayNode(Node):
                                                                                 r.S_y, p["seed"])
         self._past_end = False  # a measured profile without extension: the run went past its end
         self.nose_load = r.N_ng
+        # the vertical path: tyre-spring replaces Eq. 4's vertical_force by the tyres' (core/vertical_path.py), fed
+        # every sample once in time order (a run that starts over starts it over, at rest on its first sample)
+        vertical = pset.vertical if not p["vertical_model"] else replace(pset.vertical, vertical_model=p["vertical_model"])
+        try:
+            self._tyres = TyreSpringPath(vertical) if vertical.vertical_model == "tyre-spring" else None
+        except ValueError as exc:
+            raise StartupError(f"parameter vertical_model 'tyre-spring': {exc}") from None
+        self._vertical_params = vertical
+        self._tyres_next = 0  # lockstep: the next sample index the tyres expect
         self.speed: float | None = None  # latest valid command
         self.acceleration = 0.0
         self.rejected = 0
@@ -208,15 +222,22 @@ class RunwayNode(Node):
             return
         e = excitation(self.runway, self.distance, self.speed, self.acceleration,
                        roll_stiffness=self.gear.K_alpha, static_load=self.gear.N, nose_load=self.nose_load)
+        unloaded, force = bool(e.wheel_unloaded), float(e.vertical_force)
+        if self._tyres is not None:
+            time = to_seconds(now.nanoseconds)
+            if self._tyres.time is not None and not time > self._tyres.time:  # the clock started over (fast: a reset)
+                self._tyres = TyreSpringPath(self._vertical_params)
+            tyres = self._tyres.advance(np.array([time]), e.left_elevation, e.right_elevation)
+            unloaded, force = bool(tyres.lift_off[0]), float(tyres.vertical_force[0])
         msg = RunwayExcitation()
         msg.header.stamp = now.to_msg()
-        msg.wheel_unloaded = bool(e.wheel_unloaded)
+        msg.wheel_unloaded = unloaded
         msg.speed, msg.acceleration, msg.distance = self.speed, self.acceleration, self.distance
         msg.left_elevation = float(e.left_elevation)
         msg.right_elevation = float(e.right_elevation)
         msg.roll_excitation_angle = float(e.roll_excitation_angle)
         msg.roll_moment = float(e.roll_moment)
-        msg.vertical_force = float(e.vertical_force)
+        msg.vertical_force = force
         self._pub.publish(msg)
 
     # --- lockstep ---------------------------------------------------------------------------
@@ -289,10 +310,12 @@ class RunwayNode(Node):
                                       throttle_duration_sec=5.0)
         e = excitation(self.runway, distance, speed, acceleration, roll_stiffness=self.gear.K_alpha,
                        static_load=self.gear.N, nose_load=self.nose_load)
-        columns = zip(index.tolist(), np.asarray(e.wheel_unloaded, dtype=bool).tolist(), speed.tolist(),
+        unloaded, force = e.wheel_unloaded, e.vertical_force
+        if self._tyres is not None:
+            unloaded, force = self._tyre_samples(index, t, e.left_elevation, e.right_elevation)
+        columns = zip(index.tolist(), np.asarray(unloaded, dtype=bool).tolist(), speed.tolist(),
                       acceleration.tolist(), distance.tolist(), *(np.asarray(a, dtype=float).tolist() for a in (
-                          e.left_elevation, e.right_elevation, e.roll_excitation_angle, e.roll_moment,
-                          e.vertical_force)))
+                          e.left_elevation, e.right_elevation, e.roll_excitation_angle, e.roll_moment, force)))
         msg, publish, dt_ns = RunwayExcitation(), self._pub.publish, self.dt_ns
         stamp = msg.header.stamp
         for j, unloaded, v, a, x, left, right, angle, moment, force in columns:
@@ -304,6 +327,17 @@ class RunwayNode(Node):
             msg.left_elevation, msg.right_elevation, msg.roll_excitation_angle = left, right, angle
             msg.roll_moment, msg.vertical_force = moment, force
             publish(msg)
+
+    def _tyre_samples(self, index: np.ndarray, t: np.ndarray, left: np.ndarray, right: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """(lift-off, F_zex) of the tyre-spring path at one chunk's samples: each sample fed once, in order, as
+        core.scenario does over the same samples (a chunk evaluated again after a restart starts the path over)."""
+        if self._tyres is None or int(index[0]) != self._tyres_next:
+            self._tyres = TyreSpringPath(self._vertical_params)
+        self._tyres_next = int(index[-1]) + 1
+        tyres = self._tyres.advance(t, left, right)
+        return tyres.lift_off, tyres.vertical_force
+
 
 def main(args: list[str] | None = None) -> int:
     summary = __doc__.strip().splitlines()[0]

@@ -36,6 +36,7 @@ from ..core.simulation import Integrator
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.static_start import static_state
 from ..core.sweeps import DEFAULT_RAMP_IN, DEFAULT_SETTLE, free_play_peak_sweep, linear_peak_sweep
+from ..core.vertical_path import VERTICAL_MODELS
 from . import cli_types, ensemble_cli, plots, runway_report
 from .lco_summary import branch_summary, describing_curve
 
@@ -192,9 +193,13 @@ def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
     model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
     if args.out and Path(args.out).suffix not in (".csv", ".npz"):
         raise UsageError(f"--out must end in .csv or .npz, got {Path(args.out).name}")
+    vertical = replace(ps.vertical, vertical_model=args.vertical_model) if args.vertical_model else ps.vertical
+    if vertical.vertical_model == "tyre-spring" and not vertical.sprung_mass > 0:
+        raise UsageError(f"--vertical-model tyre-spring: vertical.unsprung_mass {vertical.unsprung_mass:g} kg must be "
+                         f"below gear.N / g = {ps.gear.N / 9.80665:g} kg")
     scenario = Scenario(model, _ramp(args), duration=args.duration, dt=args.dt, runway=_runway(args, ps),
                         nose_load=ps.runway.N_ng, vertical_coupling=not args.no_vertical_coupling,
-                        integrator=Integrator(args.integrator))
+                        integrator=Integrator(args.integrator), vertical=vertical)
     if not args.settle_s < args.duration:
         raise UsageError(f"--settle-s {args.settle_s:g} s must be shorter than --duration {args.duration:g} s "
                          "(the peak is taken after the settling window; --settle-s 0: over the whole run)")
@@ -243,6 +248,10 @@ def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
         "peak_whole_run_lateral_acceleration_mps2": result.peak_lateral_acceleration(),
         "wheel_unloaded_steps": result.unloaded_steps,
         "first_wheel_unloaded_s": result.first_unloaded_time,
+        "vertical_model": vertical.vertical_model,
+        # tyre-spring: samples with a tyre off the ground and the first of them (0 / null with rigid-eq4)
+        "lift_off_steps": result.lift_off_steps,
+        "first_lift_off_s": result.first_lift_off_time,
     }
 
 
@@ -454,6 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="s at the start excluded from the reported peaks (the start transient; 0: whole run)")
     p.add_argument("--no-vertical-coupling", action="store_true",
                    help="keep N' = N in the stiffness (F_zex still reported, Eq. 4 validity still flagged)")
+    p.add_argument("--vertical-model", choices=VERTICAL_MODELS, default=None,
+                   help="vertical path of F_zex (default: the config's vertical.vertical_model): rigid-eq4 (Eq. 4) or "
+                        "tyre-spring (unsprung mass on the tyres under the oleo, lift-off, N' >= 0; docs/runway.md)")
     p.add_argument("--out", help="time histories to FILE.csv or FILE.npz")
     p.add_argument("--png", help="plot of y, theta, Delta, lateral acceleration, speed")
     p = add("sweep", cmd_sweep, "peak lateral acceleration vs speed for runway classes or files (Figs 13/16)")
