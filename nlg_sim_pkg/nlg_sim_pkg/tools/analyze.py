@@ -19,6 +19,7 @@ from scipy.signal import welch
 
 from ..config_files import config_file
 from ..core import parameters
+from ..core.coupled_sweep import DEFAULT_COUPLED_STEP, coupled_peak_sweep, divergence_speeds
 from ..core.describing_function import limit_cycle
 from ..core.fold_curve import fold_curves
 from ..core.free_play_regions import in_gap
@@ -308,7 +309,19 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
     if not settling.settle < args.duration:
         raise UsageError(f"--settle {settling.settle:g} s must be below --duration {args.duration:g} s")
     bar = _ProgressBar("sweep") if not args.json else None
-    if args.model == "linear":
+    vertical = replace(ps.vertical, vertical_model=args.vertical_model) if args.vertical_model else ps.vertical
+    if args.vertical_model and not args.vertical_coupling:
+        raise UsageError("--vertical-model needs --vertical-coupling (without it N' = N: no vertical path enters)")
+    if args.vertical_coupling:
+        if args.initial_yaw or "none" in runways:
+            raise UsageError("--vertical-coupling: runways only (no 'none', no --initial-yaw: N' follows a runway)")
+        if vertical.vertical_model == "tyre-spring" and not vertical.sprung_mass > 0:
+            raise UsageError(f"--vertical-model tyre-spring: vertical.unsprung_mass {vertical.unsprung_mass:g} kg must "
+                             f"be below gear.N / g = {ps.gear.N / 9.80665:g} kg")
+        sweep = coupled_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, vertical,  # type: ignore[arg-type]
+                                   step=args.step or DEFAULT_COUPLED_STEP, nose_load=ps.runway.N_ng,
+                                   settling=settling, progress=bar)
+    elif args.model == "linear":
         sweep = linear_peak_sweep(model, speeds_kmh * KMH, runways, args.duration, step=args.step or 5e-4,  # type: ignore[arg-type]
                                   nose_load=ps.runway.N_ng, progress=bar, settling=settling)
     else:
@@ -317,8 +330,9 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
     if bar is not None:
         bar.close()
     if args.png:
+        coupling = f"N' = N - F_zex ({vertical.vertical_model})" if args.vertical_coupling else "N' = N"
         plots.peak_sweep(speeds_kmh, sweep.runways, sweep.peak_lateral_acceleration, sweep.unloaded_fraction,
-                         Path(args.png), f"{args.model} model, N' = N, {args.duration:g} s per run, seed {args.seed}")
+                         Path(args.png), f"{args.model} model, {coupling}, {args.duration:g} s per run, seed {args.seed}")
     return {
         "model": args.model,
         "speeds_kmh": speeds_kmh.tolist(),
@@ -329,6 +343,13 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
         "step_s": sweep.step,
         "settle_s": sweep.settling.settle,  # peaks count from t = settle_s on
         "ramp_in_s": sweep.settling.ramp_in,  # runway faded in over [0, ramp_in_s] (0: from rest, a step)
+        # N' = N - F_zex in the stiffness (vertical_model's path), or N' = N; with the coupling a run that left the
+        # model's domain is diverged (peak null) and divergence_speed_kmh is the lowest such speed per runway
+        "vertical_coupling": bool(args.vertical_coupling),
+        "vertical_model": vertical.vertical_model if args.vertical_coupling else None,
+        "diverged": sweep.diverged.tolist() if sweep.diverged is not None else None,
+        "divergence_speed_kmh": ({k: None if v is None else v / KMH for k, v in divergence_speeds(sweep).items()}
+                                 if args.vertical_coupling else None),
     }
 
 
@@ -488,6 +509,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--from-rest", action="store_true",
                    help=f"the old start: at rest with the runway switched on at t = 0 (no {DEFAULT_RAMP_IN:g} s "
                         "fade-in) and, unless --settle, the whole-run peak")
+    p.add_argument("--vertical-coupling", action="store_true",
+                   help="N' = N - F_zex in the stiffness at every step (a time-varying system: exact steps with N' held "
+                        f"per step, default --step {DEFAULT_COUPLED_STEP:g} s; slower); default N' = N")
+    p.add_argument("--vertical-model", choices=VERTICAL_MODELS, default=None,
+                   help="with --vertical-coupling: the vertical path (default: the config's vertical.vertical_model)")
     p.add_argument("--png", help="plot of the peaks against speed")
     p = add("ensemble", lambda args: ensemble_cli.cmd_ensemble(args, _load(args)),
             "peak lateral acceleration over N runway realisations per class: mean, s.e., p5/p50/p95, P(> limit); "
