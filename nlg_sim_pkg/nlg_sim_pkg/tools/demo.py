@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import IO
 
 from ..core.runway import SpeedRamp
+from ..core.vertical_path import VERTICAL_MODELS
 from ..nodes.interfaces import (
     DIAGNOSTICS_TOPIC,
     EXCITATION_TOPIC,
@@ -61,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runway", default="smooth-correlated",
                    help="runway class (e.g. smooth-correlated, iso8608-C, houbolt) or profile file (CSV, ERD)")
     p.add_argument("--seed", type=int, default=1, help="runway seed")
+    p.add_argument("--vertical-model", choices=VERTICAL_MODELS, default="tyre-spring",
+                   help="vertical path of N' (docs/runway.md): tyre-spring (the wheel on its tyres under the oleo, "
+                        "lift-off, N' >= 0) or rigid-eq4 (the paper's Eq. 4, which unloads the wheel below zero)")
     p.add_argument("--clock", choices=("realtime", "fast", "lockstep"), default="realtime")
     p.add_argument("--dt", type=float, default=0.001, help="physics step [s]")
     p.add_argument("--publish-every", type=int, default=None,
@@ -173,7 +177,7 @@ class Watcher:
     def __init__(self, dt: float) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        from nlg_msgs.msg import GearState
+        from nlg_msgs.msg import GearState, RunwayExcitation
 
         self.rclpy, self.dt, self.error_level = rclpy, dt, DiagnosticStatus.ERROR
         self.context = rclpy.Context()
@@ -188,6 +192,23 @@ class Watcher:
         self.diverged = ""
         self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, 1000)
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
+        # the runway's wheel_unloaded: with tyre-spring a tyre off the ground (lift-off), with rigid-eq4 N' <= 0
+        self.lift_offs = 0
+        self.first_lift_off: tuple[float, float] | None = None  # (sim time [s], speed [m/s]) of the first
+        self.node.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation, 1000)
+
+    def _on_excitation(self, msg) -> None:  # type: ignore[no-untyped-def]
+        if msg.wheel_unloaded:
+            self.lift_offs += 1
+            if self.first_lift_off is None:
+                self.first_lift_off = (self.sim_time, msg.speed)
+
+    def lift_off_text(self) -> str:
+        """When the wheel first left the ground (the runway's flag), for the progress line and the end."""
+        if self.first_lift_off is None:
+            return "wheel on the ground"
+        t, v = self.first_lift_off
+        return f"wheel off the ground in {self.lift_offs} samples, first at t {t:.2f} s, {v * 3.6:.0f} km/h"
 
     def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
         self.count += 1
@@ -222,7 +243,7 @@ class Watcher:
         rtf = f", RTF {float(self.rtf):.2f}" if self.rtf else ""
         return (f"t {self.sim_time:7.2f} s  V {self.last.speed * 3.6:6.1f} km/h  states {self.count:7d}  "
                 f"|theta| {theta:.2e} rad  |y''| {acc:7.1f} m/s^2  free-play contact {contact:4.0%}  "
-                f"unloaded {self.unloaded}{rtf}")
+                f"unloaded {self.unloaded}, {self.lift_off_text()}{rtf}")
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -267,11 +288,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 clock_mode=args.clock, controller_in_loop=lockstep and args.damper is not None,
                 min_subscribers=subscribers)  # step 0 waits for them (this demo's watcher, recorder, damper)
     runway = dict(config_file=config, runway=args.runway, seed=args.seed, clock_mode=args.clock,
-                  use_sim_time=sim_time, rate=min(5000.0, 1.0 / args.dt))
+                  use_sim_time=sim_time, rate=min(5000.0, 1.0 / args.dt), vertical_model=args.vertical_model)
     # wall clock: the ramp starts when the runway AND the recorder listen (both subscribe to it)
     ramp_params = dict(dataclasses.asdict(ramp), use_sim_time=sim_time, min_subscribers=1 + (recorder is not None))
     print(f"nlg-demo: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, discovery LOCALHOST, {args.clock} clock, "
-          f"{args.torsion} torsion on a {args.runway} runway (seed {args.seed}), ramp "
+          f"{args.torsion} torsion on a {args.runway} runway (seed {args.seed}), {args.vertical_model} vertical path, ramp "
           f"{args.start_kmh:g} -> {args.end_kmh:g} km/h at {args.rate:g} m/s^2 after {args.hold:g} s; "
           f"logs in {log_dir}")
     orchestra = Orchestra(log_dir)
@@ -342,6 +363,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         line = orchestra.why(name, code)
         if line not in failure:
             print(f"nlg-demo: {line}")
+    if watcher is not None:
+        print(f"nlg-demo: {args.vertical_model} vertical path: {watcher.lift_off_text()}")
     how = "interrupted" if interrupted else ("stopped: " + failure if failure else "done")
     print(f"nlg-demo: {how}; nodes stopped ({', '.join(f'{n} {c}' for n, c in codes.items())}); logs in {log_dir}")
     if recorder is not None and codes.get("recorder") == 0:
