@@ -5,6 +5,8 @@ Real node processes on loopback (tests/helpers/node_procs.py). In lockstep the g
 controller_in_loop, the torque answering the state at t_k) has arrived, so a run is
 deterministic: the states equal the offline core's (core.scenario) to rounding.
 """
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -46,17 +48,19 @@ def lockstep_nodes(tmp_path, ramp, gear=None, runway=None):
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize('clock_period, source', [(0.0, 'smooth-correlated'), (0.05, 'config/runways/example-iso8608-B.csv')])
-def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, clock_period, source):
+@pytest.mark.parametrize('clock_period, source, vertical', [(0.0, 'smooth-correlated', 'tyre-spring'),
+                                                             (0.05, 'config/runways/example-iso8608-B.csv', 'rigid-eq4')])
+def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, clock_period, source, vertical):
     # a ramp with both breakpoints off the publish grid, on a seeded smooth runway and on the shipped
     # measured-style profile file (the runway node and the offline core read it alike); with
     # clock_period 0.05 s /clock moves every 50 steps, the runway's whole look-ahead of 50 samples,
-    # so the gear also waits for excitations (and publishes /clock then): same states
+    # so the gear also waits for excitations (and publishes /clock then): same states. The vertical
+    # path: the tyre-spring one (core/vertical_path.py, fed by the runway node) on the seeded runway, Eq. 4 on the file
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
     steps, every = 1500, 5
     runway_source = source if source.endswith('-correlated') else str(repo_root / source)
     procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, clock_period=clock_period),
-                           runway=dict(runway=runway_source, seed=7))
+                           runway=dict(runway=runway_source, seed=7, vertical_model=vertical))
     try:
         done = deep_probe.spin_until(lambda: deep_probe.states and deep_probe.states[-1][1].step >= steps, 60, procs)
     finally:
@@ -69,7 +73,8 @@ def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, c
     pset = parameters.load(repo_root / 'config' / 'baseline.yaml')
     runway = runway_from_source(runway_source, pset.runway.omega_o, pset.runway.S_y, 7)
     offline = run(Scenario(model=GearModel(pset.gear), ramp=SpeedRamp(**ramp), duration=steps * 0.001, dt=0.001,
-                           runway=runway, nose_load=pset.runway.N_ng)).series
+                           runway=runway, nose_load=pset.runway.N_ng,
+                           vertical=replace(pset.vertical, vertical_model=vertical))).series
     index = np.arange(0, steps + 1, every)
     worst = {}
     for field, series in FIELDS.items():
