@@ -193,22 +193,24 @@ class Watcher:
         self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, 1000)
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
         # the runway's wheel_unloaded: with tyre-spring a tyre off the ground (lift-off), with rigid-eq4 N' <= 0
-        self.lift_offs = 0
-        self.first_lift_off: tuple[float, float] | None = None  # (sim time [s], speed [m/s]) of the first
+        self.lift_offs = self.excitations = 0
+        self.first_lift_off: tuple[float, float] | None = None  # (distance [m], speed [m/s]) of the first
         self.node.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation, 1000)
 
     def _on_excitation(self, msg) -> None:  # type: ignore[no-untyped-def]
+        self.excitations += 1
         if msg.wheel_unloaded:
             self.lift_offs += 1
-            if self.first_lift_off is None:
-                self.first_lift_off = (self.sim_time, msg.speed)
+            if self.first_lift_off is None:  # where: the runway's own distance (its stamps lead the states)
+                self.first_lift_off = (msg.distance, msg.speed)
 
     def lift_off_text(self) -> str:
         """When the wheel first left the ground (the runway's flag), for the progress line and the end."""
         if self.first_lift_off is None:
-            return "wheel on the ground"
-        t, v = self.first_lift_off
-        return f"wheel off the ground in {self.lift_offs} samples, first at t {t:.2f} s, {v * 3.6:.0f} km/h"
+            return f"wheel on the ground ({self.excitations} runway samples)"
+        x, v = self.first_lift_off
+        return (f"wheel off the ground in {self.lift_offs} of {self.excitations} runway samples, first at "
+                f"x {x:.1f} m, {v * 3.6:.0f} km/h")
 
     def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
         self.count += 1
