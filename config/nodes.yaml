@@ -21,6 +21,7 @@ runway:
     units: ""             # file: units of unit-less CSV columns, m | ft (empty: the columns name them)
     extension: none       # file: past its end none (refused) | loop | mirror
     config_file: ""       # gear/runway parameter YAML; empty: the shipped baseline.yaml
+    vertical_model: ""    # rigid-eq4 (Eq. 4) | tyre-spring (tyres + oleo, lift-off, N' >= 0) | "" (the config file's)
     rate: 500.0           # [Hz]    of /runway/excitation
     max_speed: 150.0      # [m/s]   speed commands above are rejected
     clock_mode: realtime  # realtime | fast (stream at rate) | lockstep (ahead of /clock; set use_sim_time: true)
