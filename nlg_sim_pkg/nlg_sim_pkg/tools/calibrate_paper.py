@@ -1,6 +1,6 @@
 """Joint calibration to the paper's headline numbers: writes config/calibrated-paper.yaml (core/joint_calibration.py).
 
-One command for a reviewer (a few minutes on one core; seeded, so every run gives the same preset):
+One command for a reviewer (4-8 minutes on one core; seeded, so every run gives the same preset):
 
     .venv/bin/python -m nlg_sim_pkg.tools.calibrate_paper [--config config/baseline.yaml] [--out FILE] [--quick]
 
