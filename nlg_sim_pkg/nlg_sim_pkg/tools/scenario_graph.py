@@ -317,12 +317,20 @@ class _Reset:
         self.after_step = max(1, math.ceil(2 * clock_period / s.dt))
         self.run_id: int | None = None
         self.refused = ""
+        self._run_before: int | None = None  # the run_id of the states when the request went out
 
     def advance(self, last) -> int:  # type: ignore[no-untyped-def]
-        """Call once ready; the run id the reply names once there (-1 before, and when refused)."""
+        """Call once ready; the run id the reply names once there (-1 before, and when refused). A
+        state of a newer run than the one the request was sent in says the same: the reply itself can
+        be lost (a service response goes out before the server has matched the client's response
+        reader, which a busy machine delays), the states cannot (reliable, recorded)."""
         if self.future is None and last is not None and last.step >= self.after_step and self.client.service_is_ready():
             self.future = self.client.call_async(self.request)
-        if self.future is not None and self.future.done():
+            self._run_before = int(last.run_id)
+        if self.future is not None and not self.future.done() and last is not None and self._run_before is not None \
+                and int(last.run_id) > self._run_before:
+            self.run_id = int(last.run_id)
+        elif self.future is not None and self.future.done():
             reply = self.future.result()
             if reply.success:
                 self.run_id = int(reply.run_id)
