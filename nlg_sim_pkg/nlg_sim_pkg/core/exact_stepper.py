@@ -38,6 +38,7 @@ import numpy as np
 
 from .free_play_regions import GAP, MINUS, PLUS, kinds_of
 from .gear_model import N_STATES, THETA, THETA_DOT, GearModel, Torsion
+from .integrators import PackedState
 from .matrix_exponential import expm
 
 CACHE_SIZE = 256  # held (V, N', region kind) entries kept; cleared when full (a ramp never revisits one)
@@ -47,7 +48,7 @@ _YAW = 1  # row of the yaw (strut torsion) generalised force
 _DRIVEN = [1, 2]  # the forces that are ever non-zero: yaw (steering, free play) and roll (M_alpha_ex)
 
 
-class ExactStepper:
+class ExactStepper(PackedState):
     """One exact step dt of the gear with held inputs; state (x (5), x' (5), q'' (3)) as NewmarkStepper's."""
 
     def __init__(self, model: GearModel, dt: float) -> None:
@@ -85,18 +86,6 @@ class ExactStepper:
         self.state.flags.writeable = False
         theta = float(self.state[1])
         self.region = self._region_of(theta) if self._free_play else PLUS
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.state[0:5]
-
-    @property
-    def v(self) -> np.ndarray:
-        return self.state[5:10]
-
-    @property
-    def qdd(self) -> np.ndarray:
-        return self.state[10:13]
 
     def z(self) -> np.ndarray:
         """The 8-state vector (y, theta, alpha, y', theta', alpha', Delta, psi)."""

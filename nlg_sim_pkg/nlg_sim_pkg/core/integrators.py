@@ -46,7 +46,26 @@ def solve_free_play(theta0: float, compliance: float, stiffness: float, gap: flo
     return -stiffness * (theta0 - edge) / (1.0 + stiffness * compliance)
 
 
-class NewmarkStepper:
+class PackedState:
+    """A stepper's state as one read-only vector (x (5), x' (5), q'' (3)): the layout GearSimulator
+    reads from either stepper (Newmark-beta here, exact_stepper.ExactStepper)."""
+
+    state: np.ndarray
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.state[0:5]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.state[5:10]
+
+    @property
+    def qdd(self) -> np.ndarray:
+        return self.state[10:13]
+
+
+class NewmarkStepper(PackedState):
     """One fixed step dt of Newmark-beta for M x'' + C(V) x' + K(V, N') x = f(theta).
 
     The state is one vector s = (x (5), x' (5), q'' (3)); call :meth:`start` with a consistent
@@ -101,18 +120,6 @@ class NewmarkStepper:
     def start(self, x: np.ndarray, v: np.ndarray, qdd: np.ndarray) -> None:
         self.state = np.concatenate([np.asarray(a, dtype=float) for a in (x, v, qdd)])
         self.state.flags.writeable = False
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.state[0:5]
-
-    @property
-    def v(self) -> np.ndarray:
-        return self.state[5:10]
-
-    @property
-    def qdd(self) -> np.ndarray:
-        return self.state[10:13]
 
     def step(
         self,
