@@ -125,11 +125,11 @@ def test_derived_views_are_in_engineering_units(converted, series):
 def test_phase_plane_and_profile_are_sent(converted, series):
     tmp, _, _ = converted
     chunks = [c for c in RrdReader(tmp / 'run.rrd').stream()]
-    traj = [c.to_record_batch() for c in chunks if c.entity_path == '/plots/phase_plane/trajectory'
-            and 'Points2D:positions' in c.to_record_batch().schema.names]
-    pos = np.array([p[0] for b in traj for p in b.column('Points2D:positions').to_pylist()])
-    assert pos.shape == (series['time'].size, 2)
-    np.testing.assert_allclose(pos[:, 0], series['y'] * 1e3, rtol=1e-6, atol=1e-9)  # float32 positions
+    trail = [c.to_record_batch() for c in chunks if c.entity_path == '/plots/phase_plane/trail'
+             and 'LineStrips2D:strips' in c.to_record_batch().schema.names]
+    ends = np.array([s[0][1] for b in trail for s in b.column('LineStrips2D:strips').to_pylist()])
+    assert ends.shape[1] == 2 and ends.shape[0] > 100  # the trail's segments (test_replay_views checks them)
+    np.testing.assert_allclose(np.abs(ends[:, 0]).max(), np.degrees(np.abs(series['theta']).max()), rtol=2e-2)
     assert '/plots/runway_profile/tracks' in {c.entity_path for c in chunks}
 
 

@@ -2,91 +2,149 @@
 
 First tab, "Overview", in three columns:
 - the five DOFs y, θ, α, Δ, ψ (one panel each, mm and deg);
-- lateral acceleration (strut and wheel hub), taxi speed (km/h), runway excitation
+- lateral acceleration (wheel hub and strut), taxi speed (km/h), runway excitation
   M_αex [kN·m] and F_zex [kN];
-- the phase plane ẏ/ω against y (mm; coloured light to dark along time, shown up to the time
-  cursor) and the runway profile under the wheels (both tracks, elevation [mm] against
-  distance [m], the wheels' position at the time cursor in red).
+- the phase plane θ̇/ω against θ (deg; the last few cycles before the time cursor, a line), the
+  peak-vs-speed envelope of |θ| and |ÿ| with the critical speeds (after a ramp), and the runway
+  profile under the wheels (both tracks, the wheels at the time cursor in red).
+Every time-series panel's vertical range is the data's range over all runs plus a margin
+(``plots.axis_range``): nothing is clipped, and the range does not depend on how much of the
+recording the viewer has loaded.  With several runs each panel overlays them, one colour a run.
 Further tabs hold every raw field of each topic (SI units, as recorded), one small panel a field.
 The time panel opens on ``sim_time``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import rerun.blueprint as rrb
 
-from . import plots
-from .columns import TopicColumns
+from . import plots, spatial
 from .send import APPLICATION_ID, SIM_TIME, field_entity
 
 
-def _series_panels(available: set[str]) -> tuple[list[rrb.View], list[rrb.View]]:
+@dataclass(frozen=True)
+class Run:
+    label: str  # "" for a single run
+    prefix: str  # entity prefix, "" for a single run
+    facts: dict[str, object]
+
+
+def _union(ranges: list[tuple[float, float]]) -> tuple[float, float]:
+    return min(r[0] for r in ranges), max(r[1] for r in ranges)
+
+
+def _time_axis(runs: list[Run]) -> rrb.TimeAxis | None:
+    """The whole run on the horizontal axis (0 to the longest run's end), not the viewer's
+    default window (on a 2-minute run, following the end, it showed the last 57 s)."""
+    ends = [float(r.facts["end_s"]) for r in runs if "end_s" in r.facts]
+    if not ends or max(ends) <= 0:
+        return None
+    return rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+                                                 end=rrb.TimeRangeBoundary.absolute(seconds=max(ends))))
+
+
+def _series_panels(runs: list[Run]) -> tuple[list[rrb.View], list[rrb.View]]:
     dofs: list[rrb.View] = []
-    others: dict[str, list[str]] = {}
+    axis_x = _time_axis(runs)
+    panels: dict[str, list[tuple[str, tuple[float, float]]]] = {}
     for d in plots.DERIVED:
-        if d.entity not in available:
-            continue
-        if d.entity.startswith("/plots/dof/"):
-            dofs.append(rrb.TimeSeriesView(name=d.label, origin=d.entity, contents=[d.entity],
-                                           plot_legend=rrb.PlotLegend(visible=False)))
-        else:
-            others.setdefault(d.panel, []).append(d.entity)
-    views = [rrb.TimeSeriesView(name=panel, origin="/", contents=entities,
-                                plot_legend=rrb.PlotLegend(visible=len(entities) > 1, corner="LeftTop"))
-             for panel, entities in others.items()]
-    return dofs, views
+        for run in runs:
+            if d.entity in run.facts["derived"]:  # type: ignore[operator]
+                panels.setdefault(d.panel, []).append((run.prefix + d.entity, run.facts["ranges"][d.entity]))  # type: ignore[index]
+    labels = {d.panel: d.label for d in plots.DERIVED}
+    dof_panels = {d.panel for d in plots.DERIVED if d.entity.startswith("/plots/dof/")}
+    others: list[rrb.View] = []
+    for panel, members in panels.items():
+        entities = [e for e, _ in members]
+        lo, hi = _union([r for _, r in members])
+        dof = panel in dof_panels
+        view = rrb.TimeSeriesView(name=labels[panel] if dof else panel, origin="/", contents=entities,
+                                  axis_x=axis_x, axis_y=rrb.ScalarAxis(range=(lo, hi)),
+                                  plot_legend=rrb.PlotLegend(visible=len(entities) > 1, corner="LeftTop"))
+        (dofs if dof else others).append(view)
+    return dofs, others
 
 
-def _phase_view(facts: dict[str, object]) -> rrb.View:
-    omega = float(facts["omega"])
-    lim = float(facts["phase_limit_mm"]) * 1.15
+def _phase_view(runs: list[Run]) -> rrb.View | None:
+    have = [r for r in runs if "omega" in r.facts]
+    if not have:
+        return None
+    lim = max(float(r.facts["phase_limit_deg"]) for r in have) * 1.15
+    periods = [2 * 3.141592653589793 / float(r.facts["omega"]) for r in have]
+    trail = plots.PHASE_TRAIL_CYCLES * max(periods)
+    freq = ", ".join(f"{1 / p:.2f} Hz" for p in periods)
     return rrb.Spatial2DView(
-        name=f"phase plane: ẏ/ω against y [mm] (ω = 2π·{omega / (2 * 3.141592653589793):.2f} Hz)",
-        origin=plots.PHASE,
+        name=f"phase plane (dθ/dt)/ω against θ [deg], the last {trail:.2g} s (ω = 2π·{freq})",
+        origin="/",
+        contents=[plots.PHASE + "/axes/**"] + [r.prefix + plots.PHASE + "/trail" for r in have],
         visual_bounds=rrb.VisualBounds2D(x_range=[-lim, lim], y_range=[-lim, lim]),
-        # the whole trajectory up to the time cursor (scrub to watch the orbit grow or decay)
-        time_ranges=[rrb.VisibleTimeRange(SIM_TIME, start=rrb.TimeRangeBoundary.infinite(),
+        # a trail: the last few periods of the dominant mode before the time cursor (scrub to
+        # watch the orbit grow or decay), not the whole run on top of itself
+        time_ranges=[rrb.VisibleTimeRange(SIM_TIME, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-trail),
                                           end=rrb.TimeRangeBoundary.cursor_relative())],
         background=rrb.Background(color=(255, 255, 255)),
     )
 
 
-def _profile_view(facts: dict[str, object]) -> rrb.View:
+def _peak_views(runs: list[Run]) -> list[rrb.View]:
+    if not any("peaks" in r.facts for r in runs):
+        return []
+    w, h = spatial.PEAK_HALF_WIDTH, spatial.PEAK_HEIGHT
+    return [rrb.Spatial2DView(name=f"peak {what} against speed", origin=f"{plots.PEAKS}/{key}",
+                              visual_bounds=rrb.VisualBounds2D(x_range=[-1.2 * w, 1.1 * w], y_range=[-1.08 * h, 0.3 * h]),
+                              background=rrb.Background(color=(255, 255, 255)))
+            for key, what in (("theta", "|θ|"), ("lateral_acceleration", "|ÿ|"))]
+
+
+def _profile_view(run: Run) -> rrb.View:
     w = plots.PROFILE_HALF_WINDOW
     return rrb.Spatial2DView(
-        name=f"runway profile under the wheels, ±{w:g} m (left track blue, right orange)",
-        origin=plots.PROFILE,
+        name=f"runway profile under the wheels, ±{w:g} m (left track blue, right orange)"
+             + (f", {run.label}" if run.label else ""),
+        origin=run.prefix + plots.PROFILE,
         visual_bounds=rrb.VisualBounds2D(x_range=[-w * 1.08, w * 1.08], y_range=[-0.62 * w, 0.62 * w]),
         background=rrb.Background(color=(255, 255, 255)),
     )
 
 
-def _raw_tab(topic: TopicColumns) -> rrb.Container:
-    views = [rrb.TimeSeriesView(name=f"{path}", origin=field_entity(topic.topic, path),
-                                contents=[field_entity(topic.topic, path)], plot_legend=rrb.PlotLegend(visible=False))
-             for path in sorted(topic.fields)]
-    return rrb.Grid(contents=views, name=f"{topic.topic} ({topic.type_name.split('/')[-1]}, all fields, SI)")
+def _raw_tab(run: Run, topic: str, type_name: str, paths: list[str]) -> rrb.Container:
+    views = [rrb.TimeSeriesView(name=f"{path}", origin=field_entity(topic, path, run.prefix),
+                                contents=[field_entity(topic, path, run.prefix)], plot_legend=rrb.PlotLegend(visible=False))
+             for path in paths]
+    run_text = f"{run.label}: " if run.label else ""
+    return rrb.Grid(contents=views, name=f"{run_text}{topic} ({type_name.split('/')[-1]}, all fields, SI)")
 
 
-def build(topics: dict[str, TopicColumns], facts: dict[str, object]) -> rrb.Blueprint:
-    available = set(facts.get("derived", []))  # type: ignore[arg-type]
-    dofs, others = _series_panels(available)
-    spatial = []
-    if "omega" in facts:
-        spatial.append(_phase_view(facts))
-    if "profile" in facts:
-        spatial.append(_profile_view(facts))
+def build(runs: list[Run]) -> rrb.Blueprint:
+    """The layout for one run or several overlaid."""
+    dofs, others = _series_panels(runs)
+    spatial_views: list[rrb.View | rrb.Container] = []
+    shares: list[float] = []
+    phase = _phase_view(runs)
+    if phase is not None:
+        spatial_views.append(phase)
+        shares.append(2.8)
+    peaks = _peak_views(runs)
+    if peaks:
+        spatial_views.append(rrb.Horizontal(contents=peaks))
+        shares.append(2.4)
+    profiled = [r for r in runs if "profile" in r.facts]
+    if profiled:
+        spatial_views.append(_profile_view(profiled[0]))
+        shares.append(1.8)
     columns = [c for c in (rrb.Vertical(contents=dofs) if dofs else None,
                            rrb.Vertical(contents=others) if others else None,
-                           rrb.Vertical(contents=spatial, row_shares=[3, 2][: len(spatial)]) if spatial else None)
+                           rrb.Vertical(contents=spatial_views, row_shares=shares) if spatial_views else None)
                if c is not None]
     tabs: list[rrb.Container | rrb.View] = []
     if columns:
         tabs.append(rrb.Horizontal(contents=columns, name="Overview",
                                    column_shares=[1.0, 1.0, 1.25][: len(columns)]))
-    tabs.extend(_raw_tab(t) for t in topics.values() if t.fields)
+    tabs.extend(_raw_tab(run, topic, type_name, paths)
+                for run in runs for topic, type_name, paths in run.facts["raw"])  # type: ignore[attr-defined]
     return rrb.Blueprint(
         rrb.Tabs(contents=tabs, active_tab=0) if tabs else rrb.Tabs(),
         rrb.BlueprintPanel(state="collapsed"),

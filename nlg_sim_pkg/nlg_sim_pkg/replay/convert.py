@@ -1,14 +1,23 @@
-"""Bag -> ``.rrd`` + ``.rbl``: the pipeline behind ``nlg-replay`` (read, columns, send, blueprint)."""
+"""Bag(s) -> ``.rrd`` + ``.rbl``: the pipeline behind ``nlg-replay`` (read, columns, send, blueprint).
+
+Several bags go into one recording, one after the other (each bag's columns are dropped once it
+is sent, so memory stays that of the largest bag): each under its own entity prefix, overlaid by
+the blueprint, which is built and sent last, when every run's ranges are known.
+"""
 
 from __future__ import annotations
 
+import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..recording.errors import BagError
-from . import bag, blueprint, columns, send
+from . import bag, blueprint, columns, critical, send
+
+# One colour a run when runs are overlaid (blue, red, green, purple; the hub line a lighter shade).
+RUN_COLORS = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189))
 
 
 @dataclass
@@ -20,6 +29,7 @@ class Report:
     skipped: dict[str, list[str]] = field(default_factory=dict)  # topic -> non-numeric fields
     seconds: dict[str, float] = field(default_factory=dict)  # phase -> wall time
     duration_s: float = 0.0  # sim time span
+    critical: str = ""  # the critical speeds marked, and from which file
 
     def lines(self) -> list[str]:
         out = [f"nlg-replay: {sum(self.topics.values())} messages on {len(self.topics)} topics, "
@@ -29,18 +39,22 @@ class Report:
             skipped = self.skipped.get(topic)
             out.append(f"  {topic}: {count} messages" + (f"; not numeric, not plotted: {', '.join(sorted(skipped))}"
                                                          if skipped else ""))
+        if self.critical:
+            out.append(f"  {self.critical}")
         out.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items()))
         return out
 
 
-def convert(bag_path: Path, rrd: Path, rbl: Path | None = None,
-            warn: Callable[[str], None] | None = None) -> Report:
-    """Read ``bag_path``, write ``rrd`` (recording + blueprint) and ``rbl`` (the blueprint alone)."""
-    rrd = Path(rrd)
-    rbl = Path(rbl) if rbl is not None else rrd.with_suffix(".rbl")
-    report = Report(rrd=rrd, rbl=rbl)
-    t0 = time.perf_counter()
-    warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
+def run_labels(bags: Sequence[Path]) -> list[str]:
+    """A short, distinct name per bag (its directory or file name), used as its entity prefix."""
+    labels: list[str] = []
+    for i, path in enumerate(bags):
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(path).resolve().name.removesuffix(".mcap")) or f"run{i + 1}"
+        labels.append(name if name not in labels else f"{name}_{i + 1}")
+    return labels
+
+
+def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns]:
     scans = bag.open_scans(Path(bag_path), warnings.append)
     try:
         topics = columns.build(scans)
@@ -51,23 +65,67 @@ def convert(bag_path: Path, rrd: Path, rbl: Path | None = None,
         unfinished = [bag.unfinalised(s) for s in scans if bag.unfinalised(s)]
         raise BagError(f"{bag_path}: the bag holds no messages"
                        + (f" (not finalised: {unfinished[0]})" if unfinished else ""))
-    t1 = time.perf_counter()
-    known = send.facts(topics)
-    bp = blueprint.build(topics, known)
+    return topics
+
+
+def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
+            warn: Callable[[str], None] | None = None, config: Path | None = None) -> Report:
+    """Read the bag(s), write ``rrd`` (recording + blueprint) and ``rbl`` (the blueprint alone).
+    ``config``: the parameter file whose critical speeds the peak-vs-speed view marks (default
+    ``config/baseline.yaml``; see ``critical``)."""
+    bags = [Path(bag_path)] if isinstance(bag_path, (str, Path)) else [Path(b) for b in bag_path]
+    rrd = Path(rrd)
+    rbl = Path(rbl) if rbl is not None else rrd.with_suffix(".rbl")
+    report = Report(rrd=rrd, rbl=rbl)
+    warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
+    several = len(bags) > 1
+    labels = run_labels(bags) if several else [""]
     rrd.parent.mkdir(parents=True, exist_ok=True)
     rec = send.new_recording()
-    rec.save(str(rrd), default_blueprint=bp)
-    report.entities = send.send_fields(rec, topics)
-    send.send_derived(rec, topics, known)
-    rec.flush()
-    rec.disconnect()
-    t2 = time.perf_counter()
+    rec.save(str(rrd))
+    runs: list[blueprint.Run] = []
+    spans: list[float] = []
+    t_read = t_send = 0.0
+    try:
+        for i, (path, label) in enumerate(zip(bags, labels)):
+            t0 = time.perf_counter()
+            topics = _read(path, warnings)
+            t1 = time.perf_counter()
+            known = send.facts(topics)
+            prefix = "/" + label if several else ""
+            color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
+            send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
+            report.entities += send.send_fields(rec, topics, prefix)
+            runs.append(blueprint.Run(label, prefix, known))
+            for t in topics.values():
+                name = f"{label}: {t.topic}" if several else t.topic
+                report.topics[name] = t.count
+                if t.skipped:
+                    report.skipped[name] = sorted(t.skipped)
+            stamps = [t.sim_time_ns for t in topics.values() if t.count]
+            spans.append((max(int(s.max()) for s in stamps) - min(int(s.min()) for s in stamps)) * 1e-9)
+            del topics
+            t_read += t1 - t0
+            t_send += time.perf_counter() - t1
+        t2 = time.perf_counter()
+        marks = None
+        peak_top = [r.facts["peaks"]["speed_range"][1] for r in runs if "peaks" in r.facts]  # type: ignore[index]
+        if peak_top:
+            found = critical.marks(config, max(peak_top) * 1.25)
+            marks = {"linear": found.linear_kmh, "in gap": found.in_gap_kmh}
+            report.critical = ("critical speeds marked [km/h]: " + "; ".join(
+                f"{k} {', '.join(f'{v:.1f}' for v in vs) or 'none'}" for k, vs in marks.items())
+                + f" (from {found.source}, dual wheels)")
+        send.send_shared(rec, [(r.label, RUN_COLORS[i % len(RUN_COLORS)] if several else None, r.facts)
+                               for i, r in enumerate(runs)], marks, str(config or critical.default_config()))
+        bp = blueprint.build(runs)
+        rec.send_blueprint(bp, make_active=True, make_default=True)
+        rec.flush()
+    finally:
+        rec.disconnect()
     blueprint.save(bp, rbl)
-    report.seconds = {"read+decode": t1 - t0, "send+write": t2 - t1}
-    report.topics = {t.topic: t.count for t in topics.values()}
-    report.skipped = {t.topic: sorted(t.skipped) for t in topics.values() if t.skipped}
-    spans = [t.sim_time_ns for t in topics.values() if t.count]
-    report.duration_s = (max(int(s.max()) for s in spans) - min(int(s.min()) for s in spans)) * 1e-9
+    report.seconds = {"read+decode": t_read, "send+write": t_send + time.perf_counter() - t2}
+    report.duration_s = max(spans)
     for line in warnings if warn is not None else ():
         warn(line)
     return report

@@ -26,6 +26,7 @@ class Derived:
     label: str  # series name with its unit, as the legend shows it
     color: tuple[int, int, int]
     panel: str  # views sharing a panel name share a time-series panel
+    width: float = 1.5  # line width [ui points]
 
 
 # The five DOFs (one panel each: their magnitudes differ), lateral acceleration, speed, excitation.
@@ -35,14 +36,23 @@ DERIVED = (
     Derived("/plots/dof/alpha", GEAR, "roll_angle", DEG, "α wheel roll [deg]", (44, 160, 44), "α [deg]"),
     Derived("/plots/dof/Delta", GEAR, "tire_lateral_deflection", 1e3, "Δ tire lateral deflection [mm]", (148, 103, 189), "Δ [mm]"),
     Derived("/plots/dof/psi", GEAR, "tire_twist", DEG, "ψ tire twist [deg]", (140, 86, 75), "ψ [deg]"),
-    Derived("/plots/lateral_acceleration/strut", GEAR, "lateral_acceleration", 1.0, "ÿ strut [m/s²]", (255, 127, 14), "lateral acceleration [m/s²]"),
-    Derived("/plots/lateral_acceleration/hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (127, 127, 127), "lateral acceleration [m/s²]"),
+    # strut first and wider (drawn under), the hub after it, thin and dark blue (drawn over): the
+    # hub's motion is the smaller one, so on top it stays visible (a grey hub line under the
+    # strut's hid in it)
+    Derived("/plots/lateral_acceleration/strut", GEAR, "lateral_acceleration", 1.0, "ÿ strut [m/s²]", (255, 127, 14), "lateral acceleration [m/s²]", 2.2),
+    Derived("/plots/lateral_acceleration/hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (20, 40, 120), "lateral acceleration [m/s²]", 1.0),
     Derived("/plots/speed", GEAR, "speed", 3.6, "V taxi speed [km/h]", (23, 190, 207), "speed [km/h]"),
     Derived("/plots/excitation/roll_moment", EXCITATION, "roll_moment", 1e-3, "M_αex roll moment [kN·m]", (188, 189, 34), "roll excitation M_αex [kN·m]"),
     Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "vertical excitation F_zex [kN]"),
 )
 
 PHASE = "/plots/phase_plane"
+PHASE_TRAIL_CYCLES = 4.0  # the phase plane shows the last 4 periods of the dominant mode before the time cursor
+PHASE_POINTS_PER_CYCLE = 60  # trail resolution: samples kept per period (a smooth line, bounded memory)
+PEAKS = "/plots/peak_vs_speed"
+PEAK_BIN_KMH = 2.0  # speed bins of the peak-vs-speed envelope
+PEAK_MIN_SPAN_KMH = 10.0  # a run whose speed spans less is no ramp: no peak-vs-speed view
+AXIS_MARGIN = 0.08  # fraction of the data's span added above and below a time-series panel's range
 PROFILE = "/plots/runway_profile"
 PROFILE_HALF_WINDOW = 10.0  # m: the profile is shown from 10 m behind to 10 m ahead of the wheels
 PROFILE_WINDOW_POINTS = 400  # points per track and window
@@ -83,3 +93,32 @@ def ticks(extent: float, step: float) -> list[tuple[float, str]]:
     """Tick positions k·step within ±extent (0 excluded), with their labels."""
     n = int(np.floor(extent / step + 1e-9))
     return [(k * step, f"{k * step:g}") for k in range(-n, n + 1) if k != 0]
+
+
+def axis_range(values: np.ndarray, margin: float = AXIS_MARGIN) -> tuple[float, float]:
+    """A panel's vertical range: the data's min..max widened by ``margin`` of the span on each
+    side, so no trace is clipped; a constant signal gets ±5 % of its value (or ±1 at 0) around it."""
+    finite = values[np.isfinite(values)] if values.size else values
+    if finite.size == 0:
+        return -1.0, 1.0
+    lo, hi = float(finite.min()), float(finite.max())
+    span = hi - lo
+    if span <= 1e-12 * max(abs(lo), abs(hi), 1e-300):
+        pad = 0.05 * abs(lo) if lo != 0 else 1.0
+        return lo - pad, hi + pad
+    return lo - margin * span, hi + margin * span
+
+
+def peak_envelope(speed_kmh: np.ndarray, values: np.ndarray, bin_kmh: float = PEAK_BIN_KMH) -> tuple[np.ndarray, np.ndarray]:
+    """max |value| in each speed bin of ``bin_kmh`` (the paper's Fig. 13 form: amplitude against
+    speed along a ramp); returns the bins' centres [km/h] and maxima, empty bins left out."""
+    ok = np.isfinite(speed_kmh) & np.isfinite(values)
+    if not ok.any():
+        return np.zeros(0), np.zeros(0)
+    index = np.floor(speed_kmh[ok] / bin_kmh).astype(np.int64)
+    first = int(index.min())
+    peaks = np.full(int(index.max()) - first + 1, -np.inf)
+    np.maximum.at(peaks, index - first, np.abs(values[ok]))
+    keep = np.isfinite(peaks)
+    centres = (np.arange(peaks.size) + first + 0.5) * bin_kmh
+    return centres[keep], peaks[keep]

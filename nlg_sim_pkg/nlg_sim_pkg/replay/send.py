@@ -1,42 +1,37 @@
 """Columns -> Rerun: every numeric field of every topic as a ``Scalars`` time series, one
-``rr.send_columns`` call per field (no per-message ``log``), plus the derived views of ``plots``.
+``rr.send_columns`` call per field (no per-message ``log``), plus the derived views of ``plots``
+(sent first, so the viewer has the Overview's data before the raw fields).
 
-Timelines: ``sim_time`` (a duration from the first sim stamp, see ``columns``) and ``log_time``
-(the bag's log time: a timestamp when it is wall-clock time, a duration when the recorder logged
-sim-clock time that starts near 0).
+Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
+own prefix (``/<run>/gear/state/...``, ``/<run>/plots/...``); one run alone keeps the plain paths.
+Timelines: see ``timelines``.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import rerun as rr
 
-from . import plots
+from . import plots, spatial
 from .columns import TopicColumns
+from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
 
 APPLICATION_ID = "nlg_sim"
-SIM_TIME, LOG_TIME = "sim_time", "log_time"
-EPOCH_THRESHOLD_NS = 10**17  # log times beyond ~1973 are wall-clock dates, before: a sim clock
+__all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
+           "send_derived", "send_fields"]
+HUB = "/plots/lateral_acceleration/hub"
 
 
-def field_entity(topic: str, path: str) -> str:
-    """``/gear/state`` + ``header.stamp`` -> ``/gear/state/header/stamp`` (parts escaped)."""
-    parts = [p for p in topic.strip("/").split("/") if p]
+def field_entity(topic: str, path: str, prefix: str = "") -> str:
+    """``/gear/state`` + ``header.stamp`` -> ``/gear/state/header/stamp`` (parts escaped), under
+    ``prefix`` (an entity path, e.g. ``/run_a``) when given."""
+    parts = [p for p in prefix.strip("/").split("/") if p] if prefix else []
+    parts.extend(p for p in topic.strip("/").split("/") if p)
     for segment in path.split("/"):
         parts.extend(p for p in segment.split(".") if p)
     return rr.new_entity_path(parts)
-
-
-def _times(topic: TopicColumns, rows: np.ndarray | None, log_is_epoch: bool) -> list[rr.TimeColumn]:
-    sim = topic.sim_time_ns if rows is None else topic.sim_time_ns[rows]
-    log = topic.log_time_ns if rows is None else topic.log_time_ns[rows]
-    log_col = (rr.TimeColumn(LOG_TIME, timestamp=log.astype("datetime64[ns]")) if log_is_epoch
-               else rr.TimeColumn(LOG_TIME, duration=log.astype("timedelta64[ns]")))
-    return [rr.TimeColumn(SIM_TIME, duration=sim.astype("timedelta64[ns]")), log_col]
-
-
-def log_is_epoch(topics: dict[str, TopicColumns]) -> bool:
-    return any(t.count and int(t.log_time_ns.max()) > EPOCH_THRESHOLD_NS for t in topics.values())
 
 
 def new_recording() -> rr.RecordingStream:
@@ -48,149 +43,123 @@ def new_recording() -> rr.RecordingStream:
     return rec
 
 
-def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns]) -> int:
+def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
     """Every numeric field as a time series under its topic; returns the number of entities."""
     epoch = log_is_epoch(topics)
     n = 0
     for topic in topics.values():
         every = np.arange(topic.count)
-        shared = _times(topic, None, epoch)  # one pair of time columns for the fields in every message
+        shared = time_columns(topic, None, epoch)  # one pair of time columns for the fields in every message
         for path, (rows, values) in topic.fields.items():
             full = rows.size == topic.count and np.array_equal(rows, every)
-            rr.send_columns(field_entity(topic.topic, path), indexes=shared if full else _times(topic, rows, epoch),
+            rr.send_columns(field_entity(topic.topic, path, prefix),
+                            indexes=shared if full else time_columns(topic, rows, epoch),
                             columns=rr.Scalars.columns(scalars=values), recording=rec)
             n += 1
         rec.flush()  # bounded memory: the SDK holds what it has not written (one topic at most, not the bag)
     return n
 
 
+def _values(topics: dict[str, TopicColumns], d: plots.Derived) -> tuple[np.ndarray, np.ndarray] | None:
+    topic = topics.get(d.topic)
+    if topic is None or d.field not in topic.fields:
+        return None
+    return topic.fields[d.field]
+
+
 def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
-    """What the derived views and the blueprint need to know before sending: which views have
-    data, ω of the phase plane, the extent of the phase plane and of the runway profile."""
-    out: dict[str, object] = {"derived": [d.entity for d in plots.DERIVED
-                                          if d.topic in topics and d.field in topics[d.topic].fields]}
+    """What the derived views and the blueprint need to know, small enough to keep once the
+    columns are gone: which views have data and their ranges, ω and extent of the phase plane,
+    the peak-vs-speed envelope of a ramp, the raw fields of each topic."""
+    ends = [int(t.sim_time_ns.max()) for t in topics.values() if t.count]
+    out: dict[str, object] = {"derived": [], "ranges": {}, "end_s": max(ends) * 1e-9 if ends else 0.0}
+    for d in plots.DERIVED:
+        found = _values(topics, d)
+        if found is not None:
+            out["derived"].append(d.entity)  # type: ignore[union-attr]
+            out["ranges"][d.entity] = plots.axis_range(found[1] * d.scale)  # type: ignore[index]
     gear = topics.get(plots.GEAR)
-    if gear is not None and {"lateral_deflection", "lateral_velocity"} <= set(gear.fields):
-        rows, y = gear.fields["lateral_deflection"]
-        omega = plots.dominant_angular_frequency(gear.sim_time_ns[rows] * 1e-9, y)
-        y_dot = gear.fields["lateral_velocity"][1]
+    if gear is not None and {"yaw_angle", "yaw_rate"} <= set(gear.fields):
+        rows, theta = gear.fields["yaw_angle"]
+        omega = plots.dominant_angular_frequency(gear.sim_time_ns[rows] * 1e-9, theta)
+        theta_dot = gear.fields["yaw_rate"][1]
         out["omega"] = omega
-        out["phase_limit_mm"] = max(float(np.max(np.abs(y))) if y.size else 0.0,
-                                    float(np.max(np.abs(y_dot))) / omega if y.size else 0.0, 1e-9) * 1e3
+        out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
+                                     float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
+    if gear is not None and {"speed", "yaw_angle", "lateral_acceleration"} <= set(gear.fields):
+        speed_rows, speed = gear.fields["speed"]
+        kmh = speed * 3.6
+        if kmh.size and float(np.ptp(kmh)) >= plots.PEAK_MIN_SPAN_KMH and np.array_equal(speed_rows, gear.fields["yaw_angle"][0]):
+            out["peaks"] = {
+                "speed_range": (float(kmh.min()), float(kmh.max())),
+                "theta": plots.peak_envelope(kmh, gear.fields["yaw_angle"][1] * plots.DEG),
+                "lateral_acceleration": plots.peak_envelope(kmh, gear.fields["lateral_acceleration"][1]),
+            }
     exc = topics.get(plots.EXCITATION)
     if exc is not None and {"distance", "left_elevation", "right_elevation"} <= set(exc.fields):
-        x = exc.fields["distance"][1]
-        z = np.concatenate([exc.fields["left_elevation"][1], exc.fields["right_elevation"][1]]) * 1e3
-        out["profile"] = {"x_min": float(x.min()), "x_max": float(x.max()),
-                          "z_min": float(z.min()), "z_max": float(z.max())}
+        out["profile"] = True
+    out["raw"] = [(t.topic, t.type_name, sorted(t.fields)) for t in topics.values() if t.fields]
     return out
 
 
-def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known: dict[str, object]) -> None:
-    """The /plots views (engineering units, phase plane, runway profile) for the topics present."""
+def series_style(d: plots.Derived, run_color: tuple[int, int, int] | None, run_label: str) -> rr.SeriesLines:
+    """A derived series' line: its own colour for one run; with several runs, the run's colour
+    (the hub line a lighter shade of it, wider, under the strut's) and the run in the name."""
+    if run_color is None:
+        return rr.SeriesLines(names=d.label, colors=d.color, widths=d.width)
+    color = tuple(int(c + 0.55 * (255 - c)) for c in run_color) if d.entity == HUB else run_color
+    return rr.SeriesLines(names=f"{d.label.split(' [')[0]} · {run_label}", colors=color, widths=d.width)
+
+
+def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known: dict[str, object],
+                 prefix: str = "", run_color: tuple[int, int, int] | None = None, run_label: str = "",
+                 profile: bool = True) -> None:
+    """The /plots views (engineering units, the phase-plane trail, the runway profile) for the
+    topics present, under ``prefix``."""
     epoch = log_is_epoch(topics)
     for d in plots.DERIVED:
-        topic = topics.get(d.topic)
-        if topic is None or d.field not in topic.fields:
+        found = _values(topics, d)
+        if found is None:
             continue
-        rows, values = topic.fields[d.field]
-        rr.log(d.entity, rr.SeriesLines(names=d.label, colors=d.color, widths=1.5), static=True, recording=rec)
-        rr.send_columns(d.entity, indexes=_times(topic, rows, epoch),
+        rows, values = found
+        entity = prefix + d.entity
+        rr.log(entity, series_style(d, run_color, run_label), static=True, recording=rec)
+        rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows, epoch),
                         columns=rr.Scalars.columns(scalars=values * d.scale), recording=rec)
     rec.flush()  # bounded memory, as in send_fields
     if "omega" in known:
-        _send_phase_plane(rec, topics[plots.GEAR], epoch, float(known["omega"]), float(known["phase_limit_mm"]))
+        color = run_color if run_color is not None else plots.DERIVED[1].color
+        end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
+        spatial.send_phase_trail(rec, prefix + plots.PHASE + "/trail", topics[plots.GEAR], epoch,
+                                 float(known["omega"]), color, end_ns)
         rec.flush()
-    if "profile" in known:
-        _send_profile(rec, topics[plots.EXCITATION], epoch)
+    if profile and "profile" in known:
+        spatial.send_profile(rec, prefix + plots.PROFILE, topics[plots.EXCITATION], epoch)
 
 
-def _gradient(n: int) -> np.ndarray:
-    """Colours from light blue (start) to dark red (end): the direction of time in the phase plane."""
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    start, end = np.array([158, 202, 225]), np.array([165, 15, 21])
-    rgb = (start + (end - start) * s).astype(np.uint8)
-    return np.hstack([rgb, np.full((n, 1), 255, np.uint8)])
+def critical_note(critical: dict[str, tuple[float, ...]] | None, config: str) -> str:
+    """``V_cr linear -, in gap 11 km/h (baseline)``: every onset speed found, and the file."""
+    if critical is None:
+        return ""
+    parts = [f"{kind} {', '.join(f'{v:.0f}' for v in speeds) or '-'}" for kind, speeds in critical.items()]
+    return f"V_cr {', '.join(parts)} km/h ({Path(config).stem})"
 
 
-def _send_phase_plane(rec: rr.RecordingStream, gear: TopicColumns, epoch: bool, omega: float, limit: float) -> None:
-    rows, y = gear.fields["lateral_deflection"]
-    _, y_dot = gear.fields["lateral_velocity"]
-    # x: y [mm]; vertical: ẏ/ω [mm] (equal scales make a harmonic orbit round), up positive
-    # (2-D views point +y down, hence the minus sign).
-    positions = np.column_stack([y * 1e3, -y_dot / omega * 1e3])
-    traj = plots.PHASE + "/trajectory"
-    rr.log(traj, rr.Points2D.from_fields(radii=rr.Radius.ui_points(1.5)), static=True, recording=rec)
-    rr.send_columns(traj, indexes=_times(gear, rows, epoch),
-                    columns=rr.Points2D.columns(positions=positions, colors=_gradient(len(y))), recording=rec)
-    step = plots.nice_step(limit / 2.0)
-    _send_axes(rec, plots.PHASE + "/axes", x_extent=limit * 1.1, y_extent=limit * 1.1,
-               x_ticks=plots.ticks(limit * 0.95, step), y_ticks=plots.ticks(limit * 0.95, step),
-               x_label="y [mm]", y_label="ẏ/ω [mm]")
-
-
-def _send_axes(rec: rr.RecordingStream, entity: str, *, x_extent: float, y_extent: float,
-               x_ticks: list[tuple[float, str]], y_ticks: list[tuple[float, str]],
-               x_label: str, y_label: str, y_axis_at: float = 0.0,
-               x_label_at: tuple[float, float] | None = None) -> None:
-    """Axes with labelled ticks (2-D views draw no axes of their own): the horizontal one through
-    y = 0, the vertical one at x = ``y_axis_at``.  Ticks are (position in view units, label); +y
-    is drawn upwards (the view's own y points down)."""
-    ink = (40, 40, 40)
-    a = y_axis_at
-    axes = np.array([[[-x_extent, 0.0], [x_extent, 0.0]], [[a, -y_extent], [a, y_extent]]])
-    rr.log(entity + "/lines", rr.LineStrips2D(axes, colors=[(150, 150, 150)], radii=rr.Radius.ui_points(0.6),
-                                              draw_order=50.0), static=True, recording=rec)
-    pts = [(x, 0.0) for x, _ in x_ticks] + [(a, -y) for y, _ in y_ticks]
-    labels = [label for _, label in x_ticks] + [label for _, label in y_ticks]
-    rr.log(entity + "/ticks", rr.Points2D(pts, labels=labels, colors=[ink], radii=rr.Radius.ui_points(2.0),
-                                          show_labels=True, draw_order=60.0), static=True, recording=rec)
-    x_at = x_label_at if x_label_at is not None else (x_extent, 0.0)
-    rr.log(entity + "/names", rr.Points2D([x_at, (a, -y_extent)], labels=[x_label, y_label],
-                                          colors=[ink], radii=rr.Radius.ui_points(0.1), show_labels=True,
-                                          draw_order=60.0), static=True, recording=rec)
-
-
-def _send_profile(rec: rr.RecordingStream, exc: TopicColumns, epoch: bool) -> None:
-    """The profile of both tracks within ±W of the wheels, following them: at each of
-    ``plots.MARKER_UPDATES`` times a pair of line strips (x: distance from the wheels [m], y:
-    elevation, scaled so the profile fills the panel, ticks in mm); the wheels are the red line at 0."""
-    rows, x = exc.fields["distance"]
-    if x.size == 0:
+def send_shared(rec: rr.RecordingStream, runs: list[tuple[str, tuple[int, int, int] | None, dict[str, object]]],
+                critical: dict[str, tuple[float, ...]] | None, config: str = "") -> None:
+    """What all runs share, once every run is sent: the phase plane's axes (the largest extent)
+    and the peak-vs-speed panels (every run's envelope, the critical speeds marked).  ``runs``:
+    (label, colour or None for one run, facts)."""
+    limits = [float(f["phase_limit_deg"]) for _, _, f in runs if "phase_limit_deg" in f]
+    if limits:
+        spatial.send_phase_axes(rec, max(limits))
+    with_peaks = [(label, color, f["peaks"]) for label, color, f in runs if "peaks" in f]
+    if not with_peaks:
         return
-    xs = np.maximum.accumulate(x)  # distance never decreases; guard np.interp against noise
-    zl, zr = exc.fields["left_elevation"][1] * 1e3, exc.fields["right_elevation"][1] * 1e3
-    w = plots.PROFILE_HALF_WINDOW
-    zmax = max(float(np.max(np.abs(np.concatenate([zl, zr])))), 1e-6)
-    k = 0.42 * w / zmax  # view units per mm
-    offsets = np.linspace(-w, w, plots.PROFILE_WINDOW_POINTS)
-    upd = plots.decimate(x.size, plots.MARKER_UPDATES)
-    strips = []
-    for i in upd:
-        grid = xs[i] + offsets
-        inside = (grid >= xs[0]) & (grid <= xs[-1])
-        g = grid[inside]
-        if g.size < 2:
-            g, inside = np.array([xs[i], xs[i]]), np.zeros_like(offsets, bool)
-            rel = np.zeros(2)
-        else:
-            rel = offsets[inside]
-        for z in (zl, zr):
-            strips.append(np.column_stack([rel, -np.interp(g, xs, z) * k]))
-    tracks = plots.PROFILE + "/tracks"
-    rr.log(tracks, rr.LineStrips2D.from_fields(colors=[plots.LEFT_COLOR, plots.RIGHT_COLOR],
-                                               radii=rr.Radius.ui_points(1.5), draw_order=40.0),
-           static=True, recording=rec)
-    rr.send_columns(tracks, indexes=_times(exc, rows[upd], epoch),
-                    columns=rr.LineStrips2D.columns(strips=strips).partition([2] * upd.size), recording=rec)
-    h = 0.5 * w
-    rr.log(plots.PROFILE + "/wheels", rr.LineStrips2D([[[0.0, -h], [0.0, h]]], colors=[plots.WHEEL_COLOR],
-                                                      radii=rr.Radius.ui_points(1.5), labels=["wheels"],
-                                                      show_labels=False, draw_order=45.0),
-           static=True, recording=rec)
-    zstep = plots.nice_step(zmax / 2.0)
-    _send_axes(rec, plots.PROFILE + "/axes", x_extent=w, y_extent=h,
-               x_ticks=[(v, f"{v:g} m") for v, _ in plots.ticks(w * 0.9, plots.nice_step(w / 2.0))],
-               y_ticks=[(v * k, f"{v:g}") for v, _ in plots.ticks(zmax, zstep)],
-               x_label="distance from the wheels [m]", y_label="elevation [mm]", y_axis_at=-w,
-               x_label_at=(0.5 * w, 0.3 * w))
+    lo = min(p["speed_range"][0] for _, _, p in with_peaks)  # type: ignore[index]
+    hi = max(p["speed_range"][1] for _, _, p in with_peaks)  # type: ignore[index]
+    for key, unit, own in (("theta", "|θ| max [deg]", plots.DERIVED[1].color),
+                           ("lateral_acceleration", "|ÿ| max [m/s²]", plots.DERIVED[5].color)):
+        curves = [(label or key, *p[key], color or own) for label, color, p in with_peaks]  # type: ignore[index]
+        spatial.send_peaks(rec, f"{plots.PEAKS}/{key}", curves, (lo, hi), critical or {}, unit,
+                           critical_note(critical, config))

@@ -1,10 +1,12 @@
-"""``nlg-replay BAG``: a recorded bag as a Rerun recording with a saved blueprint.
+"""``nlg-replay BAG [BAG ...]``: recorded bags as a Rerun recording with a saved blueprint.
 
 BAG is a rosbag2 directory (``metadata.yaml`` + ``*.mcap``) or one ``.mcap`` file.  Every numeric
 field of every topic becomes a time series on the ``sim_time`` timeline (a duration from the
 first stamp) and ``log_time``; the blueprint shows the five DOFs, lateral acceleration, speed,
-runway excitation, the phase plane of y against ẏ and the runway profile under the wheels.
-No ROS runtime is used: messages are decoded from the schemas stored in the bag.
+runway excitation, the phase plane of θ against θ̇ (the last few cycles), the peak |θ| and |ÿ|
+against speed after a ramp (with the critical speeds of --config marked) and the runway profile
+under the wheels.  Several bags (e.g. damper on / off) are overlaid in one recording, one colour
+a run.  No ROS runtime is used: messages are decoded from the schemas stored in the bag.
 
   --save out.rrd   write the recording (with its blueprint) and out.rbl (the blueprint alone)
   --spawn          open the native viewer on it (the viewer reads the file; it opens no port)
@@ -45,7 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="nlg-replay", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="example: nlg-replay bags/example --save /tmp/example.rrd --spawn")
-    p.add_argument("bag", type=Path, help="rosbag2 directory (metadata.yaml + *.mcap) or an .mcap file")
+    p.add_argument("bag", type=Path, nargs="+", help="rosbag2 directory (metadata.yaml + *.mcap) or an .mcap "
+                   "file; several: overlaid in one recording")
+    p.add_argument("--config", type=Path, metavar="FILE", help="parameter file the runs used, for the critical "
+                   "speeds marked on the peak-vs-speed view (default: config/baseline.yaml)")
     p.add_argument("--save", type=Path, metavar="OUT.rrd", help="write the recording here (and OUT.rbl)")
     p.add_argument("--blueprint", type=Path, metavar="OUT.rbl", help="where to write the blueprint "
                    "(default: next to the .rrd)")
@@ -75,10 +80,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     rrd = args.save
     if rrd is None:
-        stem = args.bag.resolve().name.removesuffix(".mcap") or "replay"
+        stem = "+".join(b.resolve().name.removesuffix(".mcap") for b in args.bag) or "replay"
         rrd = Path(tempfile.mkdtemp(prefix="nlg-replay-")) / f"{stem}.rrd"
+    if args.config is not None and not args.config.is_file():
+        print(f"nlg-replay: error: --config {args.config}: no such parameter file", file=sys.stderr)
+        return 2
     try:
-        report = convert(args.bag, rrd, args.blueprint,
+        report = convert(args.bag, rrd, args.blueprint, config=args.config,
                          warn=lambda line: print(f"nlg-replay: warning: {line}", file=sys.stderr))
         if not args.quiet:
             print("\n".join(report.lines()))

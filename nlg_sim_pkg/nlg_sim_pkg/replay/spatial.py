@@ -1,0 +1,177 @@
+"""The 2-D views of a replay (Rerun's 2-D views draw no axes of their own, so each draws its axes
+with labelled ticks): the phase plane θ against θ̇/ω as a trail, the peak-vs-speed envelope, the
+runway profile under the wheels.  View units: +y is drawn upwards (the view's own y points
+down, hence the minus signs).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import rerun as rr
+
+from . import plots
+from .columns import TopicColumns
+from .timelines import LOG_TIME, SIM_TIME, time_columns
+
+INK, AXIS_GREY = (40, 40, 40), (150, 150, 150)
+
+
+def send_axes(rec: rr.RecordingStream, entity: str, *, x_extent: float, y_extent: float,
+              x_ticks: list[tuple[float, str]], y_ticks: list[tuple[float, str]],
+              x_label: str, y_label: str, y_axis_at: float = 0.0,
+              x_label_at: tuple[float, float] | None = None, y_from: float | None = None) -> None:
+    """Axes with labelled ticks: the horizontal one through y = 0 from -x_extent to x_extent, the
+    vertical one at x = ``y_axis_at`` from ``y_from`` (default -y_extent) to y_extent.  Ticks are
+    (position in view units, label)."""
+    a = y_axis_at
+    low = -y_extent if y_from is None else y_from
+    axes = np.array([[[-x_extent, 0.0], [x_extent, 0.0]], [[a, -low], [a, -y_extent]]])
+    rr.log(entity + "/lines", rr.LineStrips2D(axes, colors=[AXIS_GREY], radii=rr.Radius.ui_points(0.6),
+                                              draw_order=50.0), static=True, recording=rec)
+    pts = [(x, 0.0) for x, _ in x_ticks] + [(a, -y) for y, _ in y_ticks]
+    labels = [label for _, label in x_ticks] + [label for _, label in y_ticks]
+    rr.log(entity + "/ticks", rr.Points2D(pts, labels=labels, colors=[INK], radii=rr.Radius.ui_points(2.0),
+                                          show_labels=True, draw_order=60.0), static=True, recording=rec)
+    x_at = x_label_at if x_label_at is not None else (x_extent, 0.0)
+    rr.log(entity + "/names", rr.Points2D([x_at, (a, -y_extent)], labels=[x_label, y_label],
+                                          colors=[INK], radii=rr.Radius.ui_points(0.1), show_labels=True,
+                                          draw_order=60.0), static=True, recording=rec)
+
+
+def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, epoch: bool, omega: float,
+                     color: tuple[int, int, int], end_ns: int) -> None:
+    """θ [deg] against θ̇/ω [deg] (equal scales make a harmonic orbit round) as a line: at each
+    kept sample the segment from the previous one, so the view's time range (the last
+    ``plots.PHASE_TRAIL_CYCLES`` periods before the cursor) shows a trail of the last cycles.
+    When the recording goes on after the last state (``end_ns``, other topics), the last trail
+    is sent once more at that time, so the view opened at the end (following) still shows it."""
+    rows, theta = gear.fields["yaw_angle"]
+    _, theta_dot = gear.fields["yaw_rate"]
+    if theta.size < 2:
+        return
+    t = gear.sim_time_ns[rows] * 1e-9
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    period = 2 * np.pi / omega
+    keep = plots.decimate(theta.size, int(np.ceil(theta.size * dt / period * plots.PHASE_POINTS_PER_CYCLE)))
+    p = np.column_stack([theta[keep] * plots.DEG, -theta_dot[keep] / omega * plots.DEG]).astype(np.float32)
+    segments = np.stack([p[:-1], p[1:]], axis=1)  # (n-1, 2 points, xy)
+    rr.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=rr.Radius.ui_points(1.2), draw_order=30.0),
+           static=True, recording=rec)
+    rr.send_columns(entity, indexes=time_columns(gear, rows[keep[1:]], epoch),
+                    columns=rr.LineStrips2D.columns(strips=segments).partition(np.ones(len(segments), dtype=np.int32)),
+                    recording=rec)
+    last_ns = int(gear.sim_time_ns[rows[-1]])
+    if end_ns > last_ns:
+        tail = segments[t[keep[1:]] >= t[-1] - plots.PHASE_TRAIL_CYCLES * period]
+        at = np.array([end_ns], dtype=np.int64)
+        log_at = gear.log_time_ns[rows[-1:]] + (end_ns - last_ns)
+        log_col = (rr.TimeColumn(LOG_TIME, timestamp=log_at.astype("datetime64[ns]")) if epoch
+                   else rr.TimeColumn(LOG_TIME, duration=log_at.astype("timedelta64[ns]")))
+        rr.send_columns(entity, indexes=[rr.TimeColumn(SIM_TIME, duration=at.astype("timedelta64[ns]")), log_col],
+                        columns=rr.LineStrips2D.columns(strips=list(tail)).partition([len(tail)]), recording=rec)
+
+
+def send_phase_axes(rec: rr.RecordingStream, limit_deg: float) -> None:
+    step = plots.nice_step(limit_deg / 2.0)
+    send_axes(rec, plots.PHASE + "/axes", x_extent=limit_deg * 1.1, y_extent=limit_deg * 1.1,
+              x_ticks=plots.ticks(limit_deg * 0.95, step), y_ticks=plots.ticks(limit_deg * 0.95, step),
+              x_label="θ [deg]", y_label="(dθ/dt)/ω [deg]")
+
+
+# The peak-vs-speed panels map speed [km/h] onto ±PEAK_HALF_WIDTH view units and the peak onto
+# 0..PEAK_HEIGHT; the blueprint's visual bounds frame that box.
+PEAK_HALF_WIDTH, PEAK_HEIGHT = 10.0, 6.0
+CRITICAL_COLORS = {"linear": (214, 39, 40), "in gap": (120, 40, 160)}
+
+
+def send_peaks(rec: rr.RecordingStream, entity: str, curves: Sequence[tuple[str, np.ndarray, np.ndarray, tuple[int, int, int]]],
+               speed_range: tuple[float, float], critical: dict[str, Sequence[float]], y_label: str,
+               note: str = "") -> None:
+    """One peak-vs-speed panel: each curve (name, bin centres [km/h], peaks, colour) as a line,
+    the critical speeds inside the range as labelled vertical lines, axes in km/h and the unit,
+    ``note`` (every critical speed and where they come from) written at the top."""
+    lo, hi = speed_range
+    span = max(hi - lo, 1e-9)
+    top = max([float(np.max(p)) for _, _, p, _ in curves if p.size] + [1e-12])
+
+    def x(v: np.ndarray | float) -> np.ndarray:
+        return (np.asarray(v, dtype=float) - lo) / span * 2 * PEAK_HALF_WIDTH - PEAK_HALF_WIDTH
+
+    ky = 0.8 * PEAK_HEIGHT / top  # the highest peak at 80 % of the panel: room for the labels above
+    for i, (name, speeds, peaks, color) in enumerate(curves):
+        if speeds.size == 0:
+            continue
+        line = np.column_stack([x(speeds), -peaks * ky])
+        rr.log(f"{entity}/curve/{i}", rr.LineStrips2D([line], colors=[color], radii=rr.Radius.ui_points(1.3),
+                                                      labels=[name], show_labels=False, draw_order=30.0),
+               static=True, recording=rec)
+    strips, colors, labels = [], [], []
+    for kind, speeds in critical.items():
+        for v in speeds:
+            if lo <= v <= hi:
+                strips.append([[float(x(v)), 0.0], [float(x(v)), -0.85 * PEAK_HEIGHT]])
+                colors.append(CRITICAL_COLORS[kind])
+                labels.append(f"V_cr {kind} {v:.0f}")
+    if strips:
+        rr.log(f"{entity}/critical", rr.LineStrips2D(strips, colors=colors, radii=rr.Radius.ui_points(1.0),
+                                                     labels=labels, show_labels=True, draw_order=35.0),
+               static=True, recording=rec)
+    if note:
+        rr.log(f"{entity}/note", rr.Points2D([(0.0, -1.08 * PEAK_HEIGHT)], labels=[note], colors=[INK],
+                                             radii=rr.Radius.ui_points(0.1), show_labels=True, draw_order=60.0),
+               static=True, recording=rec)
+    v_step = plots.nice_step(span / 3.0)
+    first = np.ceil(lo / v_step) * v_step
+    x_ticks = [(float(x(v)), f"{v:g}") for v in np.arange(first, hi + 1e-9, v_step)]
+    p_step = plots.nice_step(top / 2.0)
+    y_ticks = [(v * ky, f"{v:g}") for v in np.arange(p_step, top * 1.0001, p_step)]
+    send_axes(rec, f"{entity}/axes", x_extent=PEAK_HALF_WIDTH, y_extent=PEAK_HEIGHT, x_ticks=x_ticks,
+              y_ticks=y_ticks, x_label="V [km/h]", y_label=y_label, y_axis_at=-PEAK_HALF_WIDTH,
+              x_label_at=(0.75 * PEAK_HALF_WIDTH, 0.2 * PEAK_HEIGHT), y_from=0.0)
+
+
+def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch: bool) -> None:
+    """The profile of both tracks within ±W of the wheels, following them: at each of
+    ``plots.MARKER_UPDATES`` times a pair of line strips (x: distance from the wheels [m], y:
+    elevation, scaled so the profile fills the panel, ticks in mm); the wheels are the red line at 0."""
+    rows, x = exc.fields["distance"]
+    if x.size == 0:
+        return
+    xs = np.maximum.accumulate(x)  # distance never decreases; guard np.interp against noise
+    zl, zr = exc.fields["left_elevation"][1] * 1e3, exc.fields["right_elevation"][1] * 1e3
+    w = plots.PROFILE_HALF_WINDOW
+    zmax = max(float(np.max(np.abs(np.concatenate([zl, zr])))), 1e-6)
+    k = 0.42 * w / zmax  # view units per mm
+    offsets = np.linspace(-w, w, plots.PROFILE_WINDOW_POINTS)
+    upd = plots.decimate(x.size, plots.MARKER_UPDATES)
+    strips = []
+    for i in upd:
+        grid = xs[i] + offsets
+        inside = (grid >= xs[0]) & (grid <= xs[-1])
+        g = grid[inside]
+        if g.size < 2:
+            g, inside = np.array([xs[i], xs[i]]), np.zeros_like(offsets, bool)
+            rel = np.zeros(2)
+        else:
+            rel = offsets[inside]
+        for z in (zl, zr):
+            strips.append(np.column_stack([rel, -np.interp(g, xs, z) * k]))
+    tracks = entity + "/tracks"
+    rr.log(tracks, rr.LineStrips2D.from_fields(colors=[plots.LEFT_COLOR, plots.RIGHT_COLOR],
+                                               radii=rr.Radius.ui_points(1.5), draw_order=40.0),
+           static=True, recording=rec)
+    rr.send_columns(tracks, indexes=time_columns(exc, rows[upd], epoch),
+                    columns=rr.LineStrips2D.columns(strips=strips).partition([2] * upd.size), recording=rec)
+    h = 0.5 * w
+    rr.log(entity + "/wheels", rr.LineStrips2D([[[0.0, -h], [0.0, h]]], colors=[plots.WHEEL_COLOR],
+                                               radii=rr.Radius.ui_points(1.5), labels=["wheels"],
+                                               show_labels=False, draw_order=45.0),
+           static=True, recording=rec)
+    zstep = plots.nice_step(zmax / 2.0)
+    send_axes(rec, entity + "/axes", x_extent=w, y_extent=h,
+              x_ticks=[(v, f"{v:g} m") for v, _ in plots.ticks(w * 0.9, plots.nice_step(w / 2.0))],
+              y_ticks=[(v * k, f"{v:g}") for v, _ in plots.ticks(zmax, zstep)],
+              x_label="distance from the wheels [m]", y_label="elevation [mm]", y_axis_at=-w,
+              x_label_at=(0.5 * w, 0.3 * w))

@@ -1,0 +1,214 @@
+"""What nlg-replay's views show, read back from the .rrd and the blueprint: every time-series
+panel's vertical range holds its data (nothing clipped, constants not squashed); the phase plane
+is a connected trail θ against (dθ/dt)/ω limited to the last few periods before the cursor; the
+peak-vs-speed envelope of a ramp with the critical speeds of the configuration marked; two runs
+overlaid in one recording, each under its own prefix, one panel per quantity holding both."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun.blueprint as rrb
+from rerun.chunk import RrdReader
+
+from nlg_sim_pkg.replay import bag, blueprint, columns, critical, plots, send, synthetic
+
+NLG_REPLAY = Path(sys.prefix) / 'bin' / 'nlg-replay'
+KMH = 3.6
+
+
+def replay(*args, check=True):
+    proc = subprocess.run([str(NLG_REPLAY), *map(str, args)], capture_output=True, text=True, timeout=120)
+    if check:
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc
+
+
+def slow_ramp(scale_theta=1.0):
+    """The analytic run with the speed ramped 1 -> 5 m/s (3.6 -> 18 km/h: across baseline.yaml's
+    in-gap critical speed, 10.8 km/h), a spike in F_zex and θ scaled by ``scale_theta``."""
+    s = synthetic.analytic_series(duration=2.0, rate=1000.0)
+    s['speed'] = 1.0 + 2.0 * s['time']
+    s['vertical_force'] = s['vertical_force'].copy()
+    s['vertical_force'][1234] = 40.0 * np.abs(s['vertical_force']).max()
+    for k in ('theta', 'theta_dot'):
+        s[k] = s[k] * scale_theta
+    return s
+
+
+def entity_values(rrd, entity, component):
+    """(sim_time ns, values) of one component of one entity, in time order."""
+    times, values = [], []
+    for chunk in RrdReader(rrd).stream():
+        if chunk.entity_path != entity:
+            continue
+        b = chunk.to_record_batch()
+        if component in b.schema.names and 'sim_time' in b.schema.names:
+            times.append(b.column('sim_time').cast(pa.int64()).to_numpy())
+            values.extend(b.column(component).to_pylist())
+    t = np.concatenate(times) if times else np.zeros(0, np.int64)
+    order = np.argsort(t, kind='stable')
+    return t[order], [values[i] for i in order]
+
+
+def static_values(rrd, entity, component):
+    for chunk in RrdReader(rrd).stream():
+        b = chunk.to_record_batch()
+        if chunk.entity_path == entity and component in b.schema.names and 'sim_time' not in b.schema.names:
+            return b.column(component).to_pylist()[0]
+    raise AssertionError(f'{entity} {component} not sent')
+
+
+def views(container):
+    for item in getattr(container, 'contents', []) or []:
+        if isinstance(item, rrb.View):
+            yield item
+        else:
+            yield from views(item)
+
+
+def read_facts(path):
+    scans = bag.open_scans(Path(path), lambda line: None)
+    try:
+        topics = columns.build(scans)
+    finally:
+        for s in scans:
+            s.close()
+    return topics, send.facts(topics)
+
+
+@pytest.fixture(scope='module')
+def ramp_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('views')
+    series = slow_ramp()
+    synthetic.write_bag(tmp / 'ramp', series)
+    proc = replay(tmp / 'ramp', '--save', tmp / 'ramp.rrd')
+    return tmp, series, proc.stdout
+
+
+def test_every_time_series_panel_holds_its_data_with_a_margin(ramp_run):
+    tmp, series, _ = ramp_run
+    topics, known = read_facts(tmp / 'ramp')
+    bp = blueprint.build([blueprint.Run('', '', known)])
+    overview = bp.root_container.contents[0]
+    checked = 0
+    for view in views(overview):
+        if not isinstance(view, rrb.TimeSeriesView):
+            continue
+        lo, hi = view.properties['ScalarAxis'].range.as_arrow_array().to_pylist()[0]
+        values = []
+        for entity in view.contents:
+            d = next(d for d in plots.DERIVED if d.entity == entity)
+            values.append(topics[d.topic].fields[d.field][1] * d.scale)
+            checked += 1
+        values = np.concatenate(values)
+        span = values.max() - values.min()
+        if span > 0:  # every trace inside, with a margin on both sides (the F_zex spike too)
+            assert lo < values.min() - 0.05 * span and hi > values.max() + 0.05 * span, (view.contents, lo, hi)
+            assert hi - lo < 1.5 * span, (view.contents, lo, hi)
+        else:  # a constant is drawn inside a range around it, not on an edge
+            assert lo < values.min() <= values.max() < hi, (view.contents, lo, hi)
+    assert checked == len(plots.DERIVED)
+    assert plots.axis_range(np.full(10, 0.0)) == (-1.0, 1.0)
+    assert plots.axis_range(np.full(10, 300.0)) == (285.0, 315.0)
+
+
+def test_phase_plane_is_a_connected_trail_of_the_last_periods(ramp_run):
+    tmp, series, _ = ramp_run
+    t, strips = entity_values(tmp / 'ramp.rrd', plots.PHASE + '/trail', 'LineStrips2D:strips')
+    segments = np.array([s[0] for s in strips])  # one 2-point strip a row
+    assert segments.shape[1:] == (2, 2) and len(strips) > 100
+    np.testing.assert_allclose(segments[1:, 0], segments[:-1, 1])  # a line: each segment starts where the last ended
+    omega = 2 * np.pi * 8.0  # the analytic mode
+    idx = np.round(t * 1e-6).astype(int)  # 1 kHz samples
+    np.testing.assert_allclose(segments[:, 1, 0], np.degrees(series['theta'][idx]), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(segments[:, 1, 1], -np.degrees(series['theta_dot'][idx]) / omega, rtol=2e-2, atol=1e-3)
+    _, known = read_facts(tmp / 'ramp')
+    assert abs(known['omega'] - omega) < 0.05 * omega
+    (phase,) = [v for v in views(blueprint.build([blueprint.Run('', '', known)]).root_container)
+                if v.name and str(v.name).startswith('phase plane')]
+    assert phase is not None
+
+
+def test_phase_view_time_range_is_the_last_cycles(ramp_run):
+    tmp, _, _ = ramp_run
+    _, known = read_facts(tmp / 'ramp')
+    view = blueprint._phase_view([blueprint.Run('', '', known)])
+    trail_s = plots.PHASE_TRAIL_CYCLES * 2 * np.pi / known['omega']
+    # the same as a range from `trail_s` before the cursor to the cursor (not from -infinity)
+    expected = rrb.Spatial2DView(origin='/', time_ranges=[rrb.VisibleTimeRange(
+        'sim_time', start=rrb.TimeRangeBoundary.cursor_relative(seconds=-trail_s),
+        end=rrb.TimeRangeBoundary.cursor_relative())])
+    whole = rrb.Spatial2DView(origin='/', time_ranges=[rrb.VisibleTimeRange(
+        'sim_time', start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative())])
+    got = view.properties['VisibleTimeRanges'].ranges.as_arrow_array()
+    assert got.equals(expected.properties['VisibleTimeRanges'].ranges.as_arrow_array())
+    assert not got.equals(whole.properties['VisibleTimeRanges'].ranges.as_arrow_array())
+    assert 0.3 < trail_s < 0.7  # 4 periods of the 8 Hz mode
+
+
+def test_peak_vs_speed_envelope_marks_the_in_gap_critical_speed(ramp_run):
+    tmp, series, stdout = ramp_run
+    kmh = series['speed'] * KMH
+    centres, peaks = plots.peak_envelope(kmh, np.degrees(series['theta']))
+    for c, p in zip(centres, peaks):  # brute force: the max |θ| of the samples in each bin
+        inside = (kmh >= c - plots.PEAK_BIN_KMH / 2) & (kmh < c + plots.PEAK_BIN_KMH / 2)
+        assert p == pytest.approx(np.abs(np.degrees(series['theta'][inside])).max())
+    (line,) = static_values(tmp / 'ramp.rrd', plots.PEAKS + '/theta/curve/0', 'LineStrips2D:strips')
+    line = np.array(line)
+    assert line.shape == (centres.size, 2)
+    heights = -line[:, 1]  # up is -y in a 2-D view
+    np.testing.assert_allclose(heights / heights.max(), peaks / peaks.max(), rtol=1e-5)
+    marks = critical.marks(None, 30.0)
+    assert marks.in_gap_kmh and 10.0 < marks.in_gap_kmh[0] < 11.5 and marks.linear_kmh == ()
+    labels = static_values(tmp / 'ramp.rrd', plots.PEAKS + '/theta/critical', 'LineStrips2D:labels')
+    assert labels == [f'V_cr in gap {marks.in_gap_kmh[0]:.0f}']
+    (mark,) = static_values(tmp / 'ramp.rrd', plots.PEAKS + '/theta/critical', 'LineStrips2D:strips')
+    lo, hi = kmh.min(), kmh.max()  # the mark sits where 10.8 km/h is on the speed axis of the curve
+    x_of = np.interp(marks.in_gap_kmh[0], [lo, hi], [-10.0, 10.0])
+    assert mark[0][0] == pytest.approx(x_of, abs=1e-4)
+    assert 'in gap 10.8' in stdout and 'baseline.yaml' in stdout
+
+
+def test_no_peak_view_without_a_ramp(tmp_path):
+    s = synthetic.analytic_series(duration=1.0, rate=200.0)
+    s['speed'] = np.full_like(s['time'], 30.0)
+    synthetic.write_bag(tmp_path / 'steady', s)
+    _, known = read_facts(tmp_path / 'steady')
+    assert 'peaks' not in known
+
+
+def test_two_runs_are_overlaid_one_panel_per_quantity(tmp_path):
+    synthetic.write_bag(tmp_path / 'damper_on', slow_ramp())
+    synthetic.write_bag(tmp_path / 'damper_off', slow_ramp(scale_theta=2.5))
+    proc = replay(tmp_path / 'damper_on', tmp_path / 'damper_off', '--save', tmp_path / 'both.rrd')
+    assert 'damper_on: /gear/state' in proc.stdout and 'damper_off: /gear/state' in proc.stdout
+    expected = slow_ramp()
+    for run, scale in (('damper_on', 1.0), ('damper_off', 2.5)):
+        _, values = entity_values(tmp_path / 'both.rrd', f'/{run}/gear/state/yaw_angle', 'Scalars:scalars')
+        np.testing.assert_array_equal(np.array([v[0] for v in values]), expected['theta'] * scale)
+        _, values = entity_values(tmp_path / 'both.rrd', f'/{run}/plots/dof/theta', 'Scalars:scalars')
+        np.testing.assert_allclose(np.array([v[0] for v in values]), np.degrees(expected['theta'] * scale))
+    # the blueprint (inside the .rrd and in the .rbl): the θ panel holds both runs, its range both
+    runs = [blueprint.Run(r, '/' + r, read_facts(tmp_path / r)[1]) for r in ('damper_on', 'damper_off')]
+    bp = blueprint.build(runs)
+    (theta,) = [v for v in views(bp.root_container) if isinstance(v, rrb.TimeSeriesView)
+                and '/damper_on/plots/dof/theta' in v.contents]
+    assert theta.contents == ['/damper_on/plots/dof/theta', '/damper_off/plots/dof/theta']
+    lo, hi = theta.properties['ScalarAxis'].range.as_arrow_array().to_pylist()[0]
+    assert hi > np.degrees(expected['theta']).max() * 2.5
+    (phase,) = [v for v in views(bp.root_container) if isinstance(v, rrb.Spatial2DView) and 'phase' in str(v.name)]
+    assert phase.contents[1:] == ['/damper_on/plots/phase_plane/trail', '/damper_off/plots/phase_plane/trail']
+    for key in ('theta', 'lateral_acceleration'):
+        static_values(tmp_path / 'both.rrd', f'{plots.PEAKS}/{key}/curve/0', 'LineStrips2D:strips')
+        static_values(tmp_path / 'both.rrd', f'{plots.PEAKS}/{key}/curve/1', 'LineStrips2D:strips')
+    blueprints = RrdReader(tmp_path / 'both.rrd').blueprints()
+    assert [b.application_id for b in blueprints] == ['nlg_sim']
+
+
+def test_a_missing_config_is_one_line(tmp_path):
+    synthetic.write_bag(tmp_path / 'run', synthetic.analytic_series(duration=0.2, rate=100.0))
+    proc = replay(tmp_path / 'run', '--save', tmp_path / 'x.rrd', '--config', tmp_path / 'nope.yaml', check=False)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and '--config' in proc.stderr
