@@ -121,12 +121,12 @@ def test_phase_plane_is_a_connected_trail_of_the_last_periods(ramp_run):
     segments = np.array([s[0] for s in strips])  # one 2-point strip a row
     assert segments.shape[1:] == (2, 2) and len(strips) > 100
     np.testing.assert_allclose(segments[1:, 0], segments[:-1, 1])  # a line: each segment starts where the last ended
-    omega = 2 * np.pi * 8.0  # the analytic mode
+    _, known = read_facts(tmp / 'ramp')
+    omega = known['omega']  # rms(dθ/dt)/rms(θ): the analytic mode's 2π·8 Hz
+    assert abs(omega - 2 * np.pi * 8.0) < 0.02 * omega
     idx = np.round(t * 1e-6).astype(int)  # 1 kHz samples
     np.testing.assert_allclose(segments[:, 1, 0], np.degrees(series['theta'][idx]), rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(segments[:, 1, 1], -np.degrees(series['theta_dot'][idx]) / omega, rtol=2e-2, atol=1e-3)
-    _, known = read_facts(tmp / 'ramp')
-    assert abs(known['omega'] - omega) < 0.05 * omega
+    np.testing.assert_allclose(segments[:, 1, 1], -np.degrees(series['theta_dot'][idx]) / omega, rtol=1e-5, atol=1e-6)
     (phase,) = [v for v in views(blueprint.build([blueprint.Run('', '', known)]).root_container)
                 if v.name and str(v.name).startswith('phase plane')]
     assert phase is not None

@@ -94,7 +94,7 @@ def _peak_views(runs: list[Run]) -> list[rrb.View]:
         return []
     w, h = spatial.PEAK_HALF_WIDTH, spatial.PEAK_HEIGHT
     return [rrb.Spatial2DView(name=f"peak {what} against speed", origin=f"{plots.PEAKS}/{key}",
-                              visual_bounds=rrb.VisualBounds2D(x_range=[-1.2 * w, 1.1 * w], y_range=[-1.08 * h, 0.3 * h]),
+                              visual_bounds=rrb.VisualBounds2D(x_range=[-1.2 * w, 1.1 * w], y_range=[-1.0 * h, 0.55 * h]),
                               background=rrb.Background(color=(255, 255, 255)))
             for key, what in (("theta", "|θ|"), ("lateral_acceleration", "|ÿ|"))]
 

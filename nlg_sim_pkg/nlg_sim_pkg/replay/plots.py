@@ -36,11 +36,11 @@ DERIVED = (
     Derived("/plots/dof/alpha", GEAR, "roll_angle", DEG, "α wheel roll [deg]", (44, 160, 44), "α [deg]"),
     Derived("/plots/dof/Delta", GEAR, "tire_lateral_deflection", 1e3, "Δ tire lateral deflection [mm]", (148, 103, 189), "Δ [mm]"),
     Derived("/plots/dof/psi", GEAR, "tire_twist", DEG, "ψ tire twist [deg]", (140, 86, 75), "ψ [deg]"),
-    # strut first and wider (drawn under), the hub after it, thin and dark blue (drawn over): the
+    # strut first and wider (drawn under), the hub after it, thin and near-white (drawn over): the
     # hub's motion is the smaller one, so on top it stays visible (a grey hub line under the
     # strut's hid in it)
     Derived("/plots/lateral_acceleration/strut", GEAR, "lateral_acceleration", 1.0, "ÿ strut [m/s²]", (255, 127, 14), "lateral acceleration [m/s²]", 2.2),
-    Derived("/plots/lateral_acceleration/hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (20, 40, 120), "lateral acceleration [m/s²]", 1.0),
+    Derived("/plots/lateral_acceleration/hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (235, 235, 235), "lateral acceleration [m/s²]", 1.0),
     Derived("/plots/speed", GEAR, "speed", 3.6, "V taxi speed [km/h]", (23, 190, 207), "speed [km/h]"),
     Derived("/plots/excitation/roll_moment", EXCITATION, "roll_moment", 1e-3, "M_αex roll moment [kN·m]", (188, 189, 34), "roll excitation M_αex [kN·m]"),
     Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "vertical excitation F_zex [kN]"),
@@ -60,16 +60,15 @@ MARKER_UPDATES = 1000  # window positions over the run (the view shows the lates
 LEFT_COLOR, RIGHT_COLOR, WHEEL_COLOR = (31, 119, 180), (255, 127, 14), (214, 39, 40)
 
 
-def dominant_angular_frequency(t: np.ndarray, y: np.ndarray) -> float:
-    """ω [rad/s] of the strongest spectral line of y (the shimmy mode), for a round phase plane."""
-    if y.size < 8 or not np.any(y != y[0]):
-        return 1.0
-    dt = float(np.median(np.diff(t)))
-    spectrum = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(y.size)))
-    freqs = np.fft.rfftfreq(y.size, dt)
-    spectrum[0] = 0.0
-    f = float(freqs[int(np.argmax(spectrum))])
-    return 2 * np.pi * f if f > 0 else 1.0
+def rms_angular_frequency(x: np.ndarray, x_dot: np.ndarray) -> float:
+    """ω = rms(ẋ)/rms(x) [rad/s] (means removed): the frequency that gives x and ẋ/ω the same rms,
+    so the phase plane of x against ẋ/ω is round on average; for a harmonic x it is its angular
+    frequency.  Chosen over the strongest spectral line because it needs no sampling above
+    Nyquist (a 76-Hz recording of a faster θ aliases the spectrum, not ẋ, which the gear node
+    computes) and stays right for a mix of frequencies."""
+    dx, dv = x - x.mean() if x.size else x, x_dot - x_dot.mean() if x_dot.size else x_dot
+    rx, rv = float(np.sqrt(np.mean(dx * dx))) if dx.size else 0.0, float(np.sqrt(np.mean(dv * dv))) if dv.size else 0.0
+    return rv / rx if rx > 0 and rv > 0 and np.isfinite(rv / rx) else 1.0
 
 
 def decimate(n: int, target: int) -> np.ndarray:

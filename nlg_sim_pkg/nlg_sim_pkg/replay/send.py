@@ -81,8 +81,8 @@ def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
     gear = topics.get(plots.GEAR)
     if gear is not None and {"yaw_angle", "yaw_rate"} <= set(gear.fields):
         rows, theta = gear.fields["yaw_angle"]
-        omega = plots.dominant_angular_frequency(gear.sim_time_ns[rows] * 1e-9, theta)
         theta_dot = gear.fields["yaw_rate"][1]
+        omega = plots.rms_angular_frequency(theta, theta_dot)
         out["omega"] = omega
         out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
                                      float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
@@ -108,7 +108,9 @@ def series_style(d: plots.Derived, run_color: tuple[int, int, int] | None, run_l
     if run_color is None:
         return rr.SeriesLines(names=d.label, colors=d.color, widths=d.width)
     color = tuple(int(c + 0.55 * (255 - c)) for c in run_color) if d.entity == HUB else run_color
-    return rr.SeriesLines(names=f"{d.label.split(' [')[0]} · {run_label}", colors=color, widths=d.width)
+    shared = sum(e.panel == d.panel for e in plots.DERIVED) > 1  # the panel's title names a lone quantity
+    name = f"{d.label.split(' [')[0]} · {run_label}" if shared else run_label
+    return rr.SeriesLines(names=name, colors=color, widths=d.width)
 
 
 def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known: dict[str, object],

@@ -114,12 +114,16 @@ def send_peaks(rec: rr.RecordingStream, entity: str, curves: Sequence[tuple[str,
                 strips.append([[float(x(v)), 0.0], [float(x(v)), -0.85 * PEAK_HEIGHT]])
                 colors.append(CRITICAL_COLORS[kind])
                 labels.append(f"V_cr {kind} {v:.0f}")
-    if strips:
+    if strips:  # the lines, and their labels just above their tops (clear of the axis' ticks)
         rr.log(f"{entity}/critical", rr.LineStrips2D(strips, colors=colors, radii=rr.Radius.ui_points(1.0),
-                                                     labels=labels, show_labels=True, draw_order=35.0),
+                                                     labels=labels, show_labels=False, draw_order=35.0),
+               static=True, recording=rec)
+        rr.log(f"{entity}/critical_labels", rr.Points2D([(s[1][0], s[1][1] - 0.05 * PEAK_HEIGHT) for s in strips],
+                                                        labels=labels, colors=colors, radii=rr.Radius.ui_points(0.1),
+                                                        show_labels=True, draw_order=60.0),
                static=True, recording=rec)
     if note:
-        rr.log(f"{entity}/note", rr.Points2D([(0.0, -1.08 * PEAK_HEIGHT)], labels=[note], colors=[INK],
+        rr.log(f"{entity}/note", rr.Points2D([(0.0, 0.42 * PEAK_HEIGHT)], labels=[note], colors=[INK],
                                              radii=rr.Radius.ui_points(0.1), show_labels=True, draw_order=60.0),
                static=True, recording=rec)
     v_step = plots.nice_step(span / 3.0)
