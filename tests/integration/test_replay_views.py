@@ -136,7 +136,8 @@ def test_phase_view_time_range_is_the_last_cycles(ramp_run):
     tmp, _, _ = ramp_run
     _, known = read_facts(tmp / 'ramp')
     view = blueprint._phase_view([blueprint.Run('', '', known)])
-    trail_s = plots.PHASE_TRAIL_CYCLES * 2 * np.pi / known['omega']
+    trail_s = plots.PHASE_TRAIL_CYCLES * 2 * np.pi / known['omega']  # 4 periods: more than 50 samples at 1 kHz
+    assert known['trail_s'] == pytest.approx(trail_s)
     # the same as a range from `trail_s` before the cursor to the cursor (not from -infinity)
     expected = rrb.Spatial2DView(origin='/', time_ranges=[rrb.VisibleTimeRange(
         'sim_time', start=rrb.TimeRangeBoundary.cursor_relative(seconds=-trail_s),
@@ -212,3 +213,10 @@ def test_a_missing_config_is_one_line(tmp_path):
     synthetic.write_bag(tmp_path / 'run', synthetic.analytic_series(duration=0.2, rate=100.0))
     proc = replay(tmp_path / 'run', '--save', tmp_path / 'x.rrd', '--config', tmp_path / 'nope.yaml', check=False)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and '--config' in proc.stderr
+
+
+def test_a_sparse_recording_keeps_fifty_samples_in_the_trail(tmp_path):
+    """States at 40 Hz of the 8 Hz mode: 4 periods would be 20 samples; the trail keeps 50."""
+    synthetic.write_bag(tmp_path / 'sparse', synthetic.analytic_series(duration=3.0, rate=40.0))
+    _, known = read_facts(tmp_path / 'sparse')
+    assert known['trail_s'] == pytest.approx(plots.PHASE_TRAIL_MIN_SAMPLES / 40.0)

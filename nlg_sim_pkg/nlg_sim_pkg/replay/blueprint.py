@@ -74,14 +74,14 @@ def _phase_view(runs: list[Run]) -> rrb.View | None:
         return None
     lim = max(float(r.facts["phase_limit_deg"]) for r in have) * 1.15
     periods = [2 * 3.141592653589793 / float(r.facts["omega"]) for r in have]
-    trail = plots.PHASE_TRAIL_CYCLES * max(periods)
+    trail = max(float(r.facts["trail_s"]) for r in have)
     freq = ", ".join(f"{1 / p:.2f} Hz" for p in periods)
     return rrb.Spatial2DView(
         name=f"phase plane (dθ/dt)/ω against θ [deg], the last {trail:.2g} s (ω = 2π·{freq})",
         origin="/",
         contents=[plots.PHASE + "/axes/**"] + [r.prefix + plots.PHASE + "/trail" for r in have],
         visual_bounds=rrb.VisualBounds2D(x_range=[-lim, lim], y_range=[-lim, lim]),
-        # a trail: the last few periods of the dominant mode before the time cursor (scrub to
+        # a trail: the last few periods (at least 50 samples) before the time cursor (scrub to
         # watch the orbit grow or decay), not the whole run on top of itself
         time_ranges=[rrb.VisibleTimeRange(SIM_TIME, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-trail),
                                           end=rrb.TimeRangeBoundary.cursor_relative())],

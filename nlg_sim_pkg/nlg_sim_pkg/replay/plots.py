@@ -48,6 +48,7 @@ DERIVED = (
 
 PHASE = "/plots/phase_plane"
 PHASE_TRAIL_CYCLES = 4.0  # the phase plane shows the last 4 periods of the dominant mode before the time cursor
+PHASE_TRAIL_MIN_SAMPLES = 50  # ... and at least 50 state samples (a sparse recording, e.g. 76 Hz states of a faster θ)
 PHASE_POINTS_PER_CYCLE = 60  # trail resolution: samples kept per period (a smooth line, bounded memory)
 PEAKS = "/plots/peak_vs_speed"
 PEAK_BIN_KMH = 2.0  # speed bins of the peak-vs-speed envelope

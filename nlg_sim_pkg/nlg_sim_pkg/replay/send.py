@@ -84,6 +84,9 @@ def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
         theta_dot = gear.fields["yaw_rate"][1]
         omega = plots.rms_angular_frequency(theta, theta_dot)
         out["omega"] = omega
+        t = gear.sim_time_ns[rows] * 1e-9
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        out["trail_s"] = max(plots.PHASE_TRAIL_CYCLES * 2 * np.pi / omega, plots.PHASE_TRAIL_MIN_SAMPLES * dt)
         out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
                                      float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
     if gear is not None and {"speed", "yaw_angle", "lateral_acceleration"} <= set(gear.fields):
@@ -133,7 +136,7 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
         spatial.send_phase_trail(rec, prefix + plots.PHASE + "/trail", topics[plots.GEAR], epoch,
-                                 float(known["omega"]), color, end_ns)
+                                 float(known["omega"]), float(known["trail_s"]), color, end_ns)
         rec.flush()
     if profile and "profile" in known:
         spatial.send_profile(rec, prefix + plots.PROFILE, topics[plots.EXCITATION], epoch)

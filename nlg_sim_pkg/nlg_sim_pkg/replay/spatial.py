@@ -41,10 +41,10 @@ def send_axes(rec: rr.RecordingStream, entity: str, *, x_extent: float, y_extent
 
 
 def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, epoch: bool, omega: float,
-                     color: tuple[int, int, int], end_ns: int) -> None:
+                     trail_s: float, color: tuple[int, int, int], end_ns: int) -> None:
     """θ [deg] against θ̇/ω [deg] (equal scales make a harmonic orbit round) as a line: at each
     kept sample the segment from the previous one, so the view's time range (the last
-    ``plots.PHASE_TRAIL_CYCLES`` periods before the cursor) shows a trail of the last cycles.
+    ``plots.PHASE_TRAIL_CYCLES`` periods, ``trail_s``, before the cursor) shows the last cycles.
     When the recording goes on after the last state (``end_ns``, other topics), the last trail
     is sent once more at that time, so the view opened at the end (following) still shows it."""
     rows, theta = gear.fields["yaw_angle"]
@@ -64,7 +64,7 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
                     recording=rec)
     last_ns = int(gear.sim_time_ns[rows[-1]])
     if end_ns > last_ns:
-        tail = segments[t[keep[1:]] >= t[-1] - plots.PHASE_TRAIL_CYCLES * period]
+        tail = segments[t[keep[1:]] >= t[-1] - trail_s]
         at = np.array([end_ns], dtype=np.int64)
         log_at = gear.log_time_ns[rows[-1:]] + (end_ns - last_ns)
         log_col = (rr.TimeColumn(LOG_TIME, timestamp=log_at.astype("datetime64[ns]")) if epoch
@@ -118,7 +118,9 @@ def send_peaks(rec: rr.RecordingStream, entity: str, curves: Sequence[tuple[str,
         rr.log(f"{entity}/critical", rr.LineStrips2D(strips, colors=colors, radii=rr.Radius.ui_points(1.0),
                                                      labels=labels, show_labels=False, draw_order=35.0),
                static=True, recording=rec)
-        rr.log(f"{entity}/critical_labels", rr.Points2D([(s[1][0], s[1][1] - 0.05 * PEAK_HEIGHT) for s in strips],
+        # right of the line's top (a label is centred on its point; left of it, the axis' ticks)
+        rr.log(f"{entity}/critical_labels", rr.Points2D([(s[1][0] + 0.25 * PEAK_HALF_WIDTH, s[1][1] - 0.05 * PEAK_HEIGHT)
+                                                         for s in strips],
                                                         labels=labels, colors=colors, radii=rr.Radius.ui_points(0.1),
                                                         show_labels=True, draw_order=60.0),
                static=True, recording=rec)
@@ -126,7 +128,7 @@ def send_peaks(rec: rr.RecordingStream, entity: str, curves: Sequence[tuple[str,
         rr.log(f"{entity}/note", rr.Points2D([(0.0, 0.42 * PEAK_HEIGHT)], labels=[note], colors=[INK],
                                              radii=rr.Radius.ui_points(0.1), show_labels=True, draw_order=60.0),
                static=True, recording=rec)
-    v_step = plots.nice_step(span / 3.0)
+    v_step = plots.nice_step(span / 2.5)  # 3 to 6 ticks
     first = np.ceil(lo / v_step) * v_step
     x_ticks = [(float(x(v)), f"{v:g}") for v in np.arange(first, hi + 1e-9, v_step)]
     p_step = plots.nice_step(top / 2.0)
