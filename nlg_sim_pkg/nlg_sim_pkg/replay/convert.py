@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..recording.errors import BagError
-from . import bag, blueprint, columns, critical, send
+from . import bag, blueprint, columns, send
 
 # One colour a run when runs are overlaid (blue, red, green, purple; the hub line a lighter shade).
 RUN_COLORS = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189))
@@ -108,16 +108,18 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             t_read += t1 - t0
             t_send += time.perf_counter() - t1
         t2 = time.perf_counter()
-        marks = None
+        marks, marks_source = None, ""
         peak_top = [r.facts["peaks"]["speed_range"][1] for r in runs if "peaks" in r.facts]  # type: ignore[index]
         if peak_top:
+            from . import critical  # core.stability and scipy: loaded only when a ramp is drawn (~0.3 s)
+
             found = critical.marks(config, max(peak_top) * 1.25)
-            marks = {"linear": found.linear_kmh, "in gap": found.in_gap_kmh}
+            marks, marks_source = {"linear": found.linear_kmh, "in gap": found.in_gap_kmh}, found.source
             report.critical = ("critical speeds marked [km/h]: " + "; ".join(
                 f"{k} {', '.join(f'{v:.1f}' for v in vs) or 'none'}" for k, vs in marks.items())
                 + f" (from {found.source}, dual wheels)")
         send.send_shared(rec, [(r.label, RUN_COLORS[i % len(RUN_COLORS)] if several else None, r.facts)
-                               for i, r in enumerate(runs)], marks, str(config or critical.default_config()))
+                               for i, r in enumerate(runs)], marks, marks_source)
         bp = blueprint.build(runs)
         rec.send_blueprint(bp, make_active=True, make_default=True)
         rec.flush()
