@@ -18,6 +18,7 @@ from ..core.gear_model import GearModel, Torsion, WheelConfiguration
 from ..core.stability import critical_speeds
 
 KMH = 1 / 3.6
+MAX_GRID = 400  # speeds of the tracked-eigenvalue grid at most
 
 
 @dataclass(frozen=True)
@@ -37,8 +38,11 @@ def marks(config: Path | None, max_speed_kmh: float,
     source = Path(config) if config is not None else default_config()
     gear = parameters.load(source).gear
     top = max(float(max_speed_kmh), 1.0) * KMH
+    # core.stability's 0.25 m/s grid up to 100 m/s (360 km/h, every real ramp); beyond, at most
+    # MAX_GRID speeds (Brent refines each crossing): the cost stays ~0.1 s for any top speed
+    step = max(0.25, top / MAX_GRID)
     found = {}
     for torsion in (Torsion.LINEAR, Torsion.IN_GAP):
-        crossings = critical_speeds(GearModel(gear, wheels=wheels, torsion=torsion), max_speed=top)
+        crossings = critical_speeds(GearModel(gear, wheels=wheels, torsion=torsion), max_speed=top, grid_step=step)
         found[torsion] = tuple(c.speed_kmh for c in crossings if c.onset)
     return Marks(str(source), found[Torsion.LINEAR], found[Torsion.IN_GAP])
