@@ -36,11 +36,11 @@ DERIVED = (
     Derived("/plots/dof/alpha", GEAR, "roll_angle", DEG, "α wheel roll [deg]", (44, 160, 44), "α [deg]"),
     Derived("/plots/dof/Delta", GEAR, "tire_lateral_deflection", 1e3, "Δ tire lateral deflection [mm]", (148, 103, 189), "Δ [mm]"),
     Derived("/plots/dof/psi", GEAR, "tire_twist", DEG, "ψ tire twist [deg]", (140, 86, 75), "ψ [deg]"),
-    # strut first and wider (drawn under), the hub after it, thin and near-white (drawn over): the
-    # hub's motion is the smaller one, so on top it stays visible (a grey hub line under the
-    # strut's hid in it)
+    # the strut wider (drawn under), the hub thin and near-white (drawn over): the hub's motion is
+    # the smaller one, so on top it stays visible (a grey hub line under the strut's hid in it).
+    # The viewer draws a panel's series in entity-path order, hence "wheel_hub" after "strut".
     Derived("/plots/lateral_acceleration/strut", GEAR, "lateral_acceleration", 1.0, "ÿ strut [m/s²]", (255, 127, 14), "lateral acceleration [m/s²]", 2.2),
-    Derived("/plots/lateral_acceleration/hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (235, 235, 235), "lateral acceleration [m/s²]", 1.0),
+    Derived("/plots/lateral_acceleration/wheel_hub", GEAR, "hub_lateral_acceleration", 1.0, "wheel hub [m/s²]", (235, 235, 235), "lateral acceleration [m/s²]", 1.0),
     Derived("/plots/speed", GEAR, "speed", 3.6, "V taxi speed [km/h]", (23, 190, 207), "speed [km/h]"),
     Derived("/plots/excitation/roll_moment", EXCITATION, "roll_moment", 1e-3, "M_αex roll moment [kN·m]", (188, 189, 34), "roll excitation M_αex [kN·m]"),
     Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "vertical excitation F_zex [kN]"),

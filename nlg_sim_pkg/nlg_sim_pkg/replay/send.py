@@ -21,7 +21,7 @@ from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
 APPLICATION_ID = "nlg_sim"
 __all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
            "send_derived", "send_fields"]
-HUB = "/plots/lateral_acceleration/hub"
+HUB = "/plots/lateral_acceleration/wheel_hub"
 
 
 def field_entity(topic: str, path: str, prefix: str = "") -> str:
