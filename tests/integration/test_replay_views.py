@@ -209,10 +209,16 @@ def test_two_runs_are_overlaid_one_panel_per_quantity(tmp_path):
     assert [b.application_id for b in blueprints] == ['nlg_sim']
 
 
-def test_a_missing_config_is_one_line(tmp_path):
+@pytest.mark.parametrize('content, needle', [(None, 'no such parameter file'), ('gear: {m: 1}\n', 'missing key')])
+def test_a_missing_or_bad_config_is_one_line(tmp_path, content, needle):
     synthetic.write_bag(tmp_path / 'run', synthetic.analytic_series(duration=0.2, rate=100.0))
-    proc = replay(tmp_path / 'run', '--save', tmp_path / 'x.rrd', '--config', tmp_path / 'nope.yaml', check=False)
-    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and '--config' in proc.stderr
+    config = tmp_path / 'params.yaml'
+    if content is not None:
+        config.write_text(content)
+    proc = replay(tmp_path / 'run', '--save', tmp_path / 'x.rrd', '--config', config, check=False)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert '--config' in proc.stderr and needle in proc.stderr
+    assert not (tmp_path / 'x.rrd').exists()  # refused before the bag was read
 
 
 def test_a_sparse_recording_keeps_fifty_samples_in_the_trail(tmp_path):

@@ -25,6 +25,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..core import parameters
 from ..recording.errors import BagError
 from ..replay import screenshot
 from ..replay.convert import convert
@@ -82,9 +83,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if rrd is None:
         stem = "+".join(b.resolve().name.removesuffix(".mcap") for b in args.bag) or "replay"
         rrd = Path(tempfile.mkdtemp(prefix="nlg-replay-")) / f"{stem}.rrd"
-    if args.config is not None and not args.config.is_file():
-        print(f"nlg-replay: error: --config {args.config}: no such parameter file", file=sys.stderr)
-        return 2
+    if args.config is not None:  # checked before the bag is read, not after
+        if not args.config.is_file():
+            print(f"nlg-replay: error: --config {args.config}: no such parameter file", file=sys.stderr)
+            return 2
+        try:
+            parameters.load(args.config)
+        except parameters.ParameterError as exc:
+            print(f"nlg-replay: error: --config {exc}", file=sys.stderr)
+            return 2
     try:
         report = convert(args.bag, rrd, args.blueprint, config=args.config,
                          warn=lambda line: print(f"nlg-replay: warning: {line}", file=sys.stderr))
