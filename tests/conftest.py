@@ -27,7 +27,8 @@ def pytest_configure(config):
 # Rerun conversion, the viewer's screenshot, the suite guard's collect-only): they may run beside
 # the node tests. Every other integration file is in the "dds" group (a new file is, by default).
 NO_DDS = {'test_colcon_build.py', 'test_venv_install.py', 'test_setup_errors.py', 'test_replay.py',
-          'test_replay_viewer.py', 'test_suite_guard.py', 'test_bag_recover.py', 'test_replay_fuzz.py'}
+          'test_replay_viewer.py', 'test_suite_guard.py', 'test_bag_recover.py', 'test_replay_fuzz.py',
+          'test_replay_views.py'}
 
 
 def pytest_collection_modifyitems(config, items):

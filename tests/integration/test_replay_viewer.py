@@ -34,6 +34,7 @@ def colour_pixels(rgb: np.ndarray, colour, tol=12) -> int:
 
 @pytest.mark.slow
 @pytest.mark.timeout(150)
+@pytest.mark.xdist_group('viewer')  # one shot at a time: each uses both cores (llvmpipe)
 def test_screenshot_of_the_replay_is_produced_and_not_blank(headless_viewer, tmp_path):
     synthetic.write_bag(tmp_path / 'run', synthetic.analytic_series(duration=2.0, rate=1000.0))
     png = tmp_path / 'replay.png'
@@ -67,6 +68,7 @@ def test_screenshot_of_the_replay_is_produced_and_not_blank(headless_viewer, tmp
 
 @pytest.mark.slow
 @pytest.mark.timeout(150)
+@pytest.mark.xdist_group('viewer')  # one shot at a time: each uses both cores (llvmpipe)
 def test_two_runs_are_overlaid_in_the_viewer(headless_viewer, tmp_path):
     series = synthetic.analytic_series(duration=2.0, rate=500.0)
     synthetic.write_bag(tmp_path / 'a', series)
