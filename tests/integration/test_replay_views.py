@@ -111,6 +111,8 @@ def test_every_time_series_panel_holds_its_data_with_a_margin(ramp_run):
         else:  # a constant is drawn inside a range around it, not on an edge
             assert lo < values.min() <= values.max() < hi, (view.contents, lo, hi)
     assert checked == len(plots.DERIVED)
+    # drawn with min/max aggregation: the envelope survives more points than pixels (5 = MinMax)
+    assert static_values(tmp / 'ramp.rrd', '/plots/dof/theta', 'SeriesLines:aggregation_policy') == [5]
     assert plots.axis_range(np.full(10, 0.0)) == (-1.0, 1.0)
     assert plots.axis_range(np.full(10, 300.0)) == (285.0, 315.0)
 

@@ -22,6 +22,10 @@ APPLICATION_ID = "nlg_sim"
 __all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
            "send_derived", "send_fields"]
 HUB = "/plots/lateral_acceleration/wheel_hub"
+# Where a panel has more points than pixels the viewer aggregates them; its default, the average,
+# washed a 2-minute run's 4-deg peaks of θ out to a flat line. Min and max keep the envelope:
+# the amplitude is what a shimmy engineer reads.
+AGGREGATION = "MinMax"
 
 
 def field_entity(topic: str, path: str, prefix: str = "") -> str:
@@ -109,11 +113,11 @@ def series_style(d: plots.Derived, run_color: tuple[int, int, int] | None, run_l
     """A derived series' line: its own colour for one run; with several runs, the run's colour
     (the hub line a lighter shade of it, wider, under the strut's) and the run in the name."""
     if run_color is None:
-        return rr.SeriesLines(names=d.label, colors=d.color, widths=d.width)
+        return rr.SeriesLines(names=d.label, colors=d.color, widths=d.width, aggregation_policy=AGGREGATION)
     color = tuple(int(c + 0.55 * (255 - c)) for c in run_color) if d.entity == HUB else run_color
     shared = sum(e.panel == d.panel for e in plots.DERIVED) > 1  # the panel's title names a lone quantity
     name = f"{d.label.split(' [')[0]} · {run_label}" if shared else run_label
-    return rr.SeriesLines(names=name, colors=color, widths=d.width)
+    return rr.SeriesLines(names=name, colors=color, widths=d.width, aggregation_policy=AGGREGATION)
 
 
 def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known: dict[str, object],
