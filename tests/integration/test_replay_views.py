@@ -228,3 +228,12 @@ def test_a_sparse_recording_keeps_fifty_samples_in_the_trail(tmp_path):
     synthetic.write_bag(tmp_path / 'sparse', synthetic.analytic_series(duration=3.0, rate=40.0))
     _, known = read_facts(tmp_path / 'sparse')
     assert known['trail_s'] == pytest.approx(plots.PHASE_TRAIL_MIN_SAMPLES / 40.0)
+
+
+def test_a_bad_second_bag_is_one_line_and_leaves_no_recording(tmp_path):
+    synthetic.write_bag(tmp_path / 'good', synthetic.analytic_series(duration=0.2, rate=100.0))
+    proc = replay(tmp_path / 'good', tmp_path / 'missing', '--save', tmp_path / 'both.rrd', check=False)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert 'no such bag' in proc.stderr and not (tmp_path / 'both.rrd').exists()
+    proc = replay(tmp_path / 'missing', '--save', tmp_path / 'one.rrd', check=False)
+    assert proc.returncode == 2 and not (tmp_path / 'one.rrd').exists()

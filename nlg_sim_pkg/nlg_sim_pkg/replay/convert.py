@@ -80,17 +80,20 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
     warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
     several = len(bags) > 1
     labels = run_labels(bags) if several else [""]
-    rrd.parent.mkdir(parents=True, exist_ok=True)
     rec = send.new_recording()
-    rec.save(str(rrd))
     runs: list[blueprint.Run] = []
     spans: list[float] = []
     t_read = t_send = 0.0
+    saving = False
     try:
         for i, (path, label) in enumerate(zip(bags, labels)):
             t0 = time.perf_counter()
             topics = _read(path, warnings)
             t1 = time.perf_counter()
+            if not saving:  # the file is opened once a bag has been read: a bad first bag writes nothing
+                rrd.parent.mkdir(parents=True, exist_ok=True)
+                rec.save(str(rrd))
+                saving = True
             known = send.facts(topics)
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
@@ -123,8 +126,12 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
         bp = blueprint.build(runs)
         rec.send_blueprint(bp, make_active=True, make_default=True)
         rec.flush()
-    finally:
+    except BaseException:
         rec.disconnect()
+        if saving:  # a later bag failed: no half-written recording is left behind
+            rrd.unlink(missing_ok=True)
+        raise
+    rec.disconnect()
     blueprint.save(bp, rbl)
     report.seconds = {"read+decode": t_read, "send+write": t_send + time.perf_counter() - t2}
     report.duration_s = max(spans)
