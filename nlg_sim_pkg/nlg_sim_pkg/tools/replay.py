@@ -25,7 +25,6 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..core import parameters
 from ..recording.errors import BagError
 from ..replay import screenshot
 from ..replay.convert import convert
@@ -84,6 +83,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         stem = "+".join(b.resolve().name.removesuffix(".mcap") for b in args.bag) or "replay"
         rrd = Path(tempfile.mkdtemp(prefix="nlg-replay-")) / f"{stem}.rrd"
     if args.config is not None:  # checked before the bag is read, not after
+        from ..core import parameters
+
         if not args.config.is_file():
             print(f"nlg-replay: error: --config {args.config}: no such parameter file", file=sys.stderr)
             return 2
