@@ -192,8 +192,9 @@ def test_reproduce_quick_writes_every_claim_and_a_named_calibrated_preset(analyz
     assert result.code == 0, result.err
     report = out.read_text()
     rows = [line for line in report.splitlines() if line.startswith("| ") and "**" in line]
-    assert len(rows) == 7 and all("**" in r for r in rows)
-    for claim in ("280 km/h", "270 km/h", "60 km/h", "183 km/h", "Roughness", "lowers the divergence speed"):
+    assert len(rows) == 8 and all("**" in r for r in rows)
+    for claim in ("280 km/h", "270 km/h", "60 km/h", "183 km/h", "Roughness", "lowers the divergence speed",
+                  "calibrated-paper.yaml", "not reproduced within plausible ranges"):
         assert claim in report
     for figure in ("repro_fig12.png", "repro_fig13.png", "repro_fig16.png", "repro_fig17.png", "repro_bifurcation.png"):
         assert (tmp_path / "img" / figure).read_bytes()[:4] == b"\x89PNG"

@@ -11,7 +11,7 @@ import pytest
 
 from nlg_sim_pkg.config_files import config_file
 from nlg_sim_pkg.core import parameters
-from nlg_sim_pkg.core.coupled_sweep import coupled_peak_sweep
+from nlg_sim_pkg.core.coupled_sweep import DivergenceEnsemble, coupled_peak_sweep, divergence_ensemble
 from nlg_sim_pkg.core.gear_model import GearModel
 from nlg_sim_pkg.core.runway import RunwayProfile, psd_for_class
 from nlg_sim_pkg.core.sweeps import SettledStart, linear_peak_sweep
@@ -57,3 +57,36 @@ def test_sweep_cli_carries_the_coupling(capsys) -> None:
     assert out["diverged"] == [[False]] and out["divergence_speed_kmh"] == {"rough-correlated": None}
     assert 0 < out["wheel_unloaded_fraction"][0][0] < 1  # tyre-spring: the share of samples with a tyre off the ground
     assert analyze.main(["sweep", "--vertical-model", "tyre-spring", "--json"]) == 2
+
+
+def test_divergence_ensemble_statistics_of_known_runs() -> None:
+    # 2 classes x 4 realisations x 3 speeds: "a" diverges in 1 of 4 at speed 1 and in 3 of 4 at speed 2, "b" never
+    speeds = np.array([10.0, 20.0, 30.0])
+    diverged = np.zeros((2, 4, 3), dtype=bool)
+    diverged[0, 0, 1:] = True
+    diverged[0, 1:3, 2] = True
+    ensemble = DivergenceEnsemble(speeds=speeds, classes=("a", "b"), diverged=diverged,
+                                  unloaded_fraction=np.zeros((2, 4, 3)))
+    assert ensemble.fraction.tolist() == [[0.0, 0.25, 0.75], [0.0, 0.0, 0.0]]
+    assert ensemble.divergence_speed("a") == 30.0 and ensemble.divergence_speed("a", share=0.25) == 20.0
+    assert ensemble.divergence_speed("b") is None
+    np.testing.assert_array_equal(ensemble.first_speeds()[0], [20.0, 30.0, 30.0, np.nan])
+    with pytest.raises(ValueError, match="share"):
+        ensemble.divergence_speed("a", share=0.0)
+    with pytest.raises(ValueError, match="realisations"):
+        DivergenceEnsemble(speeds=speeds, classes=("a",), diverged=diverged, unloaded_fraction=diverged * 0.0)
+
+
+def test_divergence_ensemble_stacks_the_realisations_in_order(setup) -> None:
+    ps, model, runways = setup
+    profile = runways["rough-correlated"]
+    other = RunwayProfile.from_seed(psd_for_class("smooth-correlated", ps.runway.omega_o), ps.runway.S_y, seed=3)
+    speeds = np.array([250.0]) * KMH
+    sweeps = [coupled_peak_sweep(model, speeds, {name: runway}, 0.2, ps.vertical, step=5e-4, settling=START)
+              for name, runway in (("rough", profile), ("smooth", other))]
+    ensemble = divergence_ensemble({"rough": sweeps[:1], "smooth": sweeps[1:]})
+    assert ensemble.classes == ("rough", "smooth") and ensemble.diverged.shape == (2, 1, 1)
+    assert [bool(ensemble.diverged[c, 0, 0]) for c in range(2)] == [bool(s.diverged[0, 0]) for s in sweeps]
+    np.testing.assert_array_equal(ensemble.unloaded_fraction[:, 0, 0], [s.unloaded_fraction[0, 0] for s in sweeps])
+    with pytest.raises(ValueError, match="at least one"):
+        divergence_ensemble({"rough": []})

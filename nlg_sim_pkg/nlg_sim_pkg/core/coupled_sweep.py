@@ -15,12 +15,18 @@ Start and peaks as the uncoupled sweeps (SettledStart): M_alpha_ex and F_zex are
 (so the gear at rest is the static solution at t = 0), peaks count from settle on. A run that leaves the
 model's domain (simulation.STATE_BOUNDS) is marked diverged (peak nan): the divergence speed of a runway
 is the lowest speed whose run diverged (divergence_speeds).
+
+Over realisations (DivergenceEnsemble): whether a run diverges at a speed depends on the realisation (a
+rough runway's N' excursions are random), so one realisation's first diverging speed is a draw. The
+ensemble statistic is the fraction of realisations diverged at each speed, and the divergence speed of a
+class is the lowest speed at which at least half of them diverged (the median realisation's, were the
+fraction monotonic in speed: it need not be, which is why the fraction is kept whole).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -102,3 +108,53 @@ def divergence_speeds(sweep: PeakSweep) -> dict[str, float | None]:
         hits = np.flatnonzero(sweep.diverged[r])
         out[name] = float(sweep.speeds[hits[0]]) if hits.size else None
     return out
+
+
+@dataclass(frozen=True)
+class DivergenceEnsemble:
+    """Which runs of realisations x speeds diverged, per runway class (coupled_peak_sweep over each realisation)."""
+
+    speeds: np.ndarray  # (S,) m/s
+    classes: tuple[str, ...]
+    diverged: np.ndarray  # (C, N, S) bool: class x realisation x speed
+    unloaded_fraction: np.ndarray  # (C, N, S) share of samples unloaded (Eq. 4) or with a tyre off (tyre-spring)
+
+    def __post_init__(self) -> None:
+        if self.diverged.ndim != 3 or self.diverged.shape[0] != len(self.classes) \
+                or self.diverged.shape[2] != self.speeds.size or self.diverged.shape[1] < 1:
+            raise ValueError(f"diverged must be (classes {len(self.classes)}, realisations >= 1, speeds "
+                             f"{self.speeds.size}), got {self.diverged.shape}")
+
+    @property
+    def fraction(self) -> np.ndarray:
+        """(C, S) share of the realisations diverged at each speed."""
+        return np.mean(self.diverged, axis=1)
+
+    def first_speeds(self) -> np.ndarray:
+        """(C, N) each realisation's lowest diverging speed [m/s] (nan: none diverged)."""
+        hit = np.any(self.diverged, axis=2)
+        first = np.argmax(self.diverged, axis=2)
+        return np.where(hit, self.speeds[first], np.nan)
+
+    def divergence_speed(self, name: str, share: float = 0.5) -> float | None:
+        """The lowest speed [m/s] at which at least `share` of class `name`'s realisations diverged, or None."""
+        if not 0.0 < share <= 1.0:
+            raise ValueError(f"share must be in (0, 1], got {share}")
+        hits = np.flatnonzero(self.fraction[self.classes.index(name)] >= share)
+        return float(self.speeds[hits[0]]) if hits.size else None
+
+
+def divergence_ensemble(sweeps: Mapping[str, list[PeakSweep]]) -> DivergenceEnsemble:
+    """Stack per class the coupled sweeps of its realisations (each one runway, the same speeds)."""
+    names = tuple(sweeps)
+    if not names or any(not runs for runs in sweeps.values()):
+        raise ValueError("divergence_ensemble: every class needs at least one realisation's sweep")
+    speeds = sweeps[names[0]][0].speeds
+    for runs in sweeps.values():
+        for sweep in runs:
+            if sweep.diverged is None or len(sweep.runways) != 1 or not np.array_equal(sweep.speeds, speeds):
+                raise ValueError("divergence_ensemble: each sweep must be one coupled runway at the same speeds")
+    diverged = np.array([[sweep.diverged[0] for sweep in sweeps[n]] for n in names], dtype=bool)
+    unloaded = np.array([[sweep.unloaded_fraction[0] for sweep in sweeps[n]] for n in names], dtype=float)
+    return DivergenceEnsemble(speeds=np.asarray(speeds, dtype=float), classes=names, diverged=diverged,
+                              unloaded_fraction=unloaded)

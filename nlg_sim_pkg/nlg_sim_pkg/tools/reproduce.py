@@ -8,7 +8,7 @@ report says what it changed and by how much.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,19 +17,21 @@ import yaml
 from scipy.optimize import brentq
 
 from ..core import parameters
-from ..core.coupled_sweep import coupled_peak_sweep, divergence_speeds
 from ..core.decay_rate import fitted_rate
 from ..core.ensemble import EnsembleSpec, PeakStatistics, statistics
 from ..core.gear_model import Equations, GearModel, Torsion
 from ..core.lco_branch import lco_branches
 from ..core.parameters import GearParameters, ParameterSet
-from ..core.runway import RunwayProfile, SpeedRamp, psd_for_class
+from ..core.runway import SpeedRamp
 from ..core.scenario import Scenario
 from ..core.scenario import run as run_scenario
 from ..core.single_calibration import single_parameter_calibrations
 from ..core.stability import critical_speeds, eigenvalues
 from ..core.sweeps import SettledStart, free_play_peak_sweep
 from . import plots
+from .calibration_claim import joint_calibration_claim
+from .claim import Claim
+from .divergence_claim import roughness_lowers_divergence
 from .ensemble_cli import assemble, run_ensemble
 from .ensemble_plots import band_plot
 from .lco_summary import branch_summary, describing_curve
@@ -38,15 +40,6 @@ KMH = 1 / 3.6
 TARGET_VCR_KMH = 280.0
 #: Realisations per runway class behind the statistical claims (Figs 13, 16); `--quick` uses 3.
 ENSEMBLE_SEEDS = 16
-
-
-@dataclass(frozen=True)
-class Claim:
-    claim: str
-    paper: str
-    model: str
-    verdict: str
-    reason: str
 
 
 def onsets_kmh(model: GearModel, max_kmh: float = 600.0, grid_step: float = 0.25) -> list[tuple[float, float]]:
@@ -283,55 +276,9 @@ def reproduce(ps: ParameterSet, baseline_file: Path, out: Path, quick: bool = Fa
         "with the peaks taken after the settling window (the start-up jolt excluded).",
     ))
     claims.append(roughness_lowers_divergence(ps, quick))
+    claims.append(joint_calibration_claim(baseline_file, quick, limit_cycles))
     out.write_text(render(claims, ps, c1, quick))
     return claims
-
-
-def roughness_lowers_divergence(ps: ParameterSet, quick: bool) -> Claim:
-    """The Conclusions' "the critical velocity for divergent response is lowered by runway excitation and is
-    dependent on the runway roughness", with N' = N - F_zex in the stiffness (core/coupled_sweep.py), for both
-    vertical paths (Eq. 4 and tyre-spring), one realisation (seed 1) per class, linear model."""
-    classes = ("smooth-correlated", "rough-correlated")
-    speeds = np.array([250.0]) if quick else np.arange(100.0, 301.0, 25.0)
-    duration = 0.4 if quick else 3.0
-    runways = {name: RunwayProfile.from_seed(psd_for_class(name, ps.runway.omega_o), ps.runway.S_y, seed=1)
-               for name in classes}
-    found: dict[str, dict[str, float | None]] = {}
-    unloaded: dict[str, float] = {}
-    for path in ("rigid-eq4", "tyre-spring"):
-        sweep = coupled_peak_sweep(GearModel(ps.gear), speeds * KMH, runways, duration,
-                                   replace(ps.vertical, vertical_model=path), step=5e-4, nose_load=ps.runway.N_ng,
-                                   settling=SettledStart.default_for(duration))
-        found[path] = {k: None if v is None else v / KMH for k, v in divergence_speeds(sweep).items()}
-        unloaded[path] = float(np.nanmax(sweep.unloaded_fraction[1]))
-
-    def lowered(path: str) -> bool:
-        smooth, rough = found[path]["smooth-correlated"], found[path]["rough-correlated"]
-        return rough is not None and (smooth is None or rough < smooth)
-
-    def text(value: float | None) -> str:
-        return f"{value:.0f} km/h" if value is not None else f"none to {speeds[-1]:.0f} km/h"
-
-    verdict = {(True, True): "reproduced", (True, False): "reproduced only with Eq. 4's rigid path",
-               (False, True): "reproduced only with the tyre-spring path",
-               (False, False): "not reproduced"}[(lowered("rigid-eq4"), lowered("tyre-spring"))]
-    return Claim(
-        "Roughness lowers the divergence speed (Conclusions)", "lowered, roughness dependent",
-        "first diverging speed with N' = N - F_zex (smooth / rough, speeds "
-        f"{speeds[0]:.0f}-{speeds[-1]:.0f} km/h, {duration:g} s runs): "
-        + "; ".join(f"{path}: {text(found[path]['smooth-correlated'])} / {text(found[path]['rough-correlated'])}"
-                    for path in found)
-        + f"; rough runway, share of samples unloaded (Eq. 4: N' <= 0) {100 * unloaded['rigid-eq4']:.0f} %, "
-          f"with a tyre off the ground (tyre-spring) {100 * unloaded['tyre-spring']:.0f} %",
-        verdict,
-        "With N' = N (the sweeps of Figs 13/16) the gear is linear time-invariant and the runway cannot change its "
-        "stability. The paper's conclusion needs N' in the stiffness (Eq. 25: N'(R α − Δ) terms): a parametric "
-        "excitation (`nlg-analyze sweep --vertical-coupling`, core/coupled_sweep.py). With Eq. 4 and ω_o = 2 "
-        "cycle/m N' swings far below zero on the rough runway (a tyre that pulls the gear down), and that "
-        "unphysical load is what destabilises it; the tyre-spring path (docs/runway.md, \"Vertical path\") keeps "
-        "N' >= 0. Diverged: the run left the model's domain (core/simulation.py STATE_BOUNDS) within the run; one "
-        "realisation per class, so a speed is a draw, not a statistic.",
-    )
 
 
 def render(claims: list[Claim], ps: ParameterSet, c1: float, quick: bool) -> str:
