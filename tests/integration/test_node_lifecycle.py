@@ -1,8 +1,11 @@
-"""Every node, in every clock mode it has, ends with exit code 0 on SIGINT and on SIGTERM, and
-its log holds no traceback, abort or FATAL line. (How soon it ends is timing: the test waits up to
+"""Every node, in every clock mode it has, ends with exit code 0 on SIGINT and on SIGTERM, its
+log holds no traceback, abort or FATAL line, and it leaves none of its Fast DDS shared-memory segments
+in /dev/shm (its participant's, read from /proc/PID/maps while it runs). (How soon it ends is timing: the test waits up to
 20 s, the nodes look at their stop flag every 0.1 s.)"""
+import re
 import signal
 import time
+from pathlib import Path
 
 import pytest
 from node_procs import dump_and_kill, start_node
@@ -27,6 +30,23 @@ CASES = {
 STARTED = {'gear_dynamics': 'waiting for', 'runway': 'runway', 'speed_ramp': 'ramp', 'shimmy_damper': 'T = -',
            'recorder': 'topics to'}
 BAD = ('Traceback', 'terminate called', 'FATAL', 'Aborted')
+# a participant's own segment is the one whose lock file ("_el") it holds open; it also maps its peers'
+# segments, and the port segments (fastrtps_portNNNN) are shared by the domain's processes
+OWN_LOCK = re.compile(r'^(/dev/shm/fastrtps_[0-9a-f]{16})_el$')
+
+
+def participant_segments(pid):
+    """The Fast DDS participant segment of process pid, with its lock file."""
+    fds = Path(f'/proc/{pid}/fd')
+    found = set()
+    for fd in fds.iterdir():
+        try:
+            target = fd.readlink()
+        except OSError:  # closed meanwhile
+            continue
+        if (m := OWN_LOCK.match(str(target))):
+            found.add(m.group(1))
+    return {Path(name) for f in found for name in (f, f + '_el')}
 
 
 @pytest.mark.timeout(120)
@@ -44,6 +64,8 @@ def test_every_node_in_every_clock_mode_exits_cleanly_on_a_signal(tmp_path, sign
             assert all(p.poll() is None for p in procs.values()), {c: p.poll() for c, p in procs.items()}
             time.sleep(0.1)
         assert all(up(c) for c in procs), [c for c in procs if not up(c)]
+        segments = {case: participant_segments(p.pid) for case, p in procs.items()}
+        assert all(segments.values()), segments  # each node has one (the shared-memory transport is on)
         for p in procs.values():
             p.send_signal(signum)
         codes = {}
@@ -62,3 +84,5 @@ def test_every_node_in_every_clock_mode_exits_cleanly_on_a_signal(tmp_path, sign
     for case, p in procs.items():
         text = p.log_path.read_text()
         assert not any(bad in text for bad in BAD), (case, text[-3000:])
+    left = {case: sorted(str(f) for f in files if f.exists()) for case, files in segments.items()}
+    assert not any(left.values()), {case: files for case, files in left.items() if files}

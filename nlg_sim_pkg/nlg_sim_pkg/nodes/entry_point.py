@@ -17,6 +17,7 @@ import gc
 import os
 import signal
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Sequence
 
@@ -30,6 +31,8 @@ from .interfaces import PARENT_PID_ENV
 from .ros_params import StartupError
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: s the executor's shutdown may take before the process ends regardless (issue 11: exit within 2 s of a signal)
+EXIT_GRACE = 1.0
 
 
 def die_with_parent() -> None:
@@ -87,6 +90,7 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     die_with_parent()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
+    executor: object = None
     try:
         node = factory()
         holder.append(node)
@@ -122,6 +126,7 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         code = code or 1
     if code == 0 and getattr(node, "failed", None):  # a node that ended on an error it reported (recorder)
         code = 1
+    _release_executor(executor, code)
     _end_process(code)
     return code  # not reached
 
@@ -139,6 +144,25 @@ def _end_process(code: int) -> None:
         except (OSError, ValueError):
             pass
     os._exit(code)
+
+
+def _release_executor(executor: object, code: int) -> None:
+    """Shut the executor down before the process ends: the EventsExecutor holds the DDS participant
+    until then (rclpy.shutdown() alone does not free it), and os._exit skips its destructor, so each
+    node run left its Fast DDS shared-memory segments behind in /dev/shm (~0.5 MB and a lock file a
+    run; 13,900 files and 3.2 GB on this machine after two days of test runs). A shutdown that blocks
+    (the destructors' hang of _end_process) is cut short: the process still ends within EXIT_GRACE."""
+    shutdown = getattr(executor, "shutdown", None)
+    if shutdown is None:
+        return
+    watchdog = threading.Timer(EXIT_GRACE, _end_process, args=(code,))
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        shutdown(timeout_sec=EXIT_GRACE)
+    except Exception:  # a context already gone: nothing left to free
+        pass
+    watchdog.cancel()
 
 
 def _close(node: Node | None, interrupted: bool) -> None:
