@@ -89,16 +89,20 @@ def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, c
 
 
 @pytest.mark.timeout(90)
-def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp_path, deep_probe, repo_root):
+@pytest.mark.parametrize('vertical', ['rigid-eq4', 'tyre-spring'])
+def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp_path, deep_probe, repo_root,
+                                                                             vertical):
     # ~/reset_to mid-run: bad requests are refused in one line each and change nothing; a good one
     # starts run 1 from z0 at t0 = 0.5 s on the same ramp: its states equal the offline core's run
-    # from z0 at t0 (the lockstep == offline equivalence from a non-zero state)
+    # from z0 at t0 (the lockstep == offline equivalence from a non-zero state). tyre-spring (review
+    # s7, defect "reset_to restarts the tyre path at a 32-sample chunk boundary"): step 500 is not a
+    # multiple of the runway's LOCKSTEP_CHUNK, so the path must start at rest on step 500 as offline does
     from nlg_msgs.srv import ResetTo
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
     every, k0, steps = 5, 500, 1000
     z0 = np.array([1e-3, 0.02, -4e-3, 0.01, -0.3, 0.05, 2e-3, -1e-3])  # y, theta, alpha, rates, Delta, psi
     procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, torsion='free-play'),
-                           runway=dict(runway='smooth-correlated', seed=7))
+                           runway=dict(runway='smooth-correlated', seed=7, vertical_model=vertical))
     states = deep_probe.states
     try:
         assert deep_probe.spin_until(lambda: states and states[-1][1].step >= 200, 60, procs), tails(procs)
@@ -127,7 +131,8 @@ def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp
     runway = RunwayRealisation.from_seed(psd_for_class('smooth-correlated', pset.runway.omega_o), pset.runway.S_y, 7)
     offline = run(Scenario(model=GearModel(pset.gear, torsion='free-play'), ramp=SpeedRamp(**ramp),
                            duration=steps * 0.001, dt=0.001, runway=runway, nose_load=pset.runway.N_ng,
-                           initial_state=z0, start_time=k0 * 0.001)).series
+                           initial_state=z0, start_time=k0 * 0.001,
+                           vertical=replace(pset.vertical, vertical_model=vertical))).series
     assert run1[k0].yaw_angle == z0[1] and run1[k0].yaw_rate == z0[4] and run1[k0].tire_twist == z0[7]
     index = np.arange(0, steps + 1, every)
     worst = {}
