@@ -94,9 +94,12 @@ def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp
                                                                              vertical):
     # ~/reset_to mid-run: bad requests are refused in one line each and change nothing; a good one
     # starts run 1 from z0 at t0 = 0.5 s on the same ramp: its states equal the offline core's run
-    # from z0 at t0 (the lockstep == offline equivalence from a non-zero state). tyre-spring (review
-    # s7, defect "reset_to restarts the tyre path at a 32-sample chunk boundary"): step 500 is not a
-    # multiple of the runway's LOCKSTEP_CHUNK, so the path must start at rest on step 500 as offline does
+    # from z0 at t0 (the lockstep == offline equivalence from a non-zero state). tyre-spring, review s7:
+    # (a) step 500 is not a multiple of the runway's LOCKSTEP_CHUNK: the path must start at rest on step
+    # 500 as offline does, not at step 480 (fixed in nodes/runway.py); (b) STILL FAILS: the excitations
+    # the runway published ahead for run 0 (stamps just past run 0's last step) reach run 1, which steps
+    # with them before the runway's new ones arrive (nothing in a RunwayExcitation says its run; with Eq. 4
+    # the values are the same, with the tyre path's memory they are not): see the review report
     from nlg_msgs.srv import ResetTo
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
     every, k0, steps = 5, 500, 1000
@@ -105,7 +108,9 @@ def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp
                            runway=dict(runway='smooth-correlated', seed=7, vertical_model=vertical))
     states = deep_probe.states
     try:
-        assert deep_probe.spin_until(lambda: states and states[-1][1].step >= 200, 60, procs), tails(procs)
+        # past step 600 before the reset to step 500 (back in time): the runway sees /clock go back (a reset
+        # ahead of the run, within the runway's look-ahead, goes unseen by it: defect (b) again)
+        assert deep_probe.spin_until(lambda: states and states[-1][1].step >= 600, 60, procs), tails(procs)
         refusals = {'yaw_angle': reset_to_request(np.r_[0.0, 0.9, np.zeros(6)]),
                     'tire_twist': reset_to_request(np.r_[np.zeros(7), np.nan]),
                     'start_time': reset_to_request(z0, start_time=0.0025),  # off the 5-step publication grid

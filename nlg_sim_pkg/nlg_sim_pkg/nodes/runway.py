@@ -274,8 +274,12 @@ class RunwayNode(Node):
 
     def _on_clock(self, msg: ClockMsg) -> None:
         ns = stamp_ns(msg.clock)
-        if ns < self._clock_ns and self.dt_ns:  # (dt_ns 0: not set up yet, nothing published)
-            self._next = ns // self.dt_ns  # the gear node starts over (~/reset: at 0, ~/reset_to: its start_time)
+        # (dt_ns 0: not set up yet, nothing published). The gear node starts over (~/reset: at 0, ~/reset_to: its
+        # start_time): /clock goes back, or forward past every sample published (the gear waits for each, so
+        # only a new run is there); the tyre path then starts over at rest on that start step (_tyre_samples)
+        if self.dt_ns and (ns < self._clock_ns or ns // self.dt_ns > self._next):
+            self._next = ns // self.dt_ns
+            self._tyres = None
         self._clock_ns = ns
         self._publish_ahead()
 
@@ -317,8 +321,8 @@ class RunwayNode(Node):
         e = excitation(self.runway, distance, speed, acceleration, roll_stiffness=self.gear.K_alpha,
                        static_load=self.gear.N, nose_load=self.nose_load)
         unloaded, force = e.wheel_unloaded, e.vertical_force
-        if self._tyres is not None:
-            unloaded, force = self._tyre_samples(index, t, e.left_elevation, e.right_elevation)
+        if self._vertical_params.vertical_model == "tyre-spring":
+            unloaded, force = self._tyre_samples(index, t, e.left_elevation, e.right_elevation, skip_before)
         columns = zip(index.tolist(), np.asarray(unloaded, dtype=bool).tolist(), speed.tolist(),
                       acceleration.tolist(), distance.tolist(), *(np.asarray(a, dtype=float).tolist() for a in (
                           e.left_elevation, e.right_elevation, e.roll_excitation_angle, e.roll_moment, force)))
@@ -334,15 +338,22 @@ class RunwayNode(Node):
             msg.roll_moment, msg.vertical_force = moment, force
             publish(msg)
 
-    def _tyre_samples(self, index: np.ndarray, t: np.ndarray, left: np.ndarray, right: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
+    def _tyre_samples(self, index: np.ndarray, t: np.ndarray, left: np.ndarray, right: np.ndarray,
+                      skip_before: int) -> tuple[np.ndarray, np.ndarray]:
         """(lift-off, F_zex) of the tyre-spring path at one chunk's samples: each sample fed once, in order, as
-        core.scenario does over the same samples (a chunk evaluated again after a restart starts the path over)."""
+        core.scenario does over the same samples. A run that starts over (~/reset, ~/reset_to, a runway started
+        mid-run) starts the path at rest on its first sample, skip_before, as core.scenario does at start_time
+        (not on the chunk's first sample: those before skip_before are not published, and a path started there
+        differs from the offline run by its transient)."""
+        fed = np.ones(index.size, dtype=bool)
         if self._tyres is None or int(index[0]) != self._tyres_next:
             self._tyres = TyreSpringPath(self._vertical_params)
+            fed = index >= skip_before
         self._tyres_next = int(index[-1]) + 1
-        tyres = self._tyres.advance(t, left, right)
-        return tyres.lift_off, tyres.vertical_force
+        unloaded, force = np.zeros(index.size, dtype=bool), np.zeros(index.size)
+        tyres = self._tyres.advance(t[fed], left[fed], right[fed])
+        unloaded[fed], force[fed] = tyres.lift_off, tyres.vertical_force
+        return unloaded, force
 
 
 def main(args: list[str] | None = None) -> int:
