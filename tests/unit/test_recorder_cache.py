@@ -113,3 +113,51 @@ def test_the_writer_thread_writes_every_pushed_message_in_order(tmp_path):
     with open(bag.path, 'rb') as f:
         times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
     assert times == list(range(n))
+
+
+# --- review s7: defects shown (tests that fail until they are fixed) ---------------------------------
+
+
+class _BrokenBag(BagWriter):
+    """A bag whose write fails with something other than a full disk (a bug, a MemoryError in zstd)."""
+
+    def write(self, *args, **kwargs):
+        raise RuntimeError('boom')
+
+
+def test_a_writer_thread_that_fails_unexpectedly_is_reported_not_silent(tmp_path):
+    # review s7 defect "writer thread dies silently": only BagError was caught, any other exception
+    # ended the thread with no on_error (the recorder's /diagnostics stayed OK while nothing was
+    # written, until the cache filled and the drops were blamed on a writer that "did not keep up")
+    bag = _BrokenBag(tmp_path / 'b', flush_interval=0.05)
+    errors = []
+    consumer = CacheConsumer(MessageCache(1 << 20), bag, period=0.01, on_error=errors.append)
+    consumer.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+    consumer.start()
+    consumer.cache.push(message(0, topic='/a'))
+    assert consumer.stop(timeout=30.0), 'the thread must still drain the cache and end when asked'
+    bag.close()
+    assert errors and 'boom' in errors[0] and consumer.failed == errors[0], errors
+
+
+def test_a_burst_lost_while_a_second_publisher_of_the_topic_is_silent_is_counted():
+    # review s7 defect "first loss uncounted": with two publishers in the graph and one of them not
+    # (yet) publishing, the first gap of the other opened a new stream instead of counting (0 of 100)
+    streams = PublisherStreams()
+    streams.prune(2)
+    for s in [*range(1, 101), *range(201, 301)]:
+        streams.add(s)
+    assert streams.gaps == 100
+
+
+def test_a_restarted_publisher_loss_across_its_old_numbers_is_counted_whole():
+    # review s7 defect "restart undercount": a publisher restarted (numbers from 1 again) whose loss
+    # spans the last number of its previous life: the gap is split between the two streams
+    streams = PublisherStreams()
+    streams.prune(1)
+    for s in range(1, 501):
+        streams.add(s)
+    streams.prune(1)  # the graph: a new gid, still one publisher (its first message not in yet)
+    for s in [*range(1, 491), *range(511, 600)]:
+        streams.add(s)
+    assert streams.gaps == 20
