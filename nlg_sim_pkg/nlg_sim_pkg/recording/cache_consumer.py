@@ -11,7 +11,9 @@ The bag is touched by this thread alone while it runs, except :meth:`CacheConsum
 which takes the same lock (a channel registered between two writes). A write that fails
 (:class:`.errors.BagError`: disk full) is handed to ``on_error`` once and the thread stops
 writing (the bag cuts itself back to its last complete chunk); the cache is still emptied so the
-producers never block. :meth:`stop` flushes what the cache holds and ends the thread; the caller
+producers never block. Any other exception (a bug, a MemoryError in the compressor) is a failure
+too, said the same way: a writer thread that ended silently left the recorder reporting OK while
+nothing was written. :meth:`stop` flushes what the cache holds and ends the thread; the caller
 then closes the bag. No ROS here.
 """
 
@@ -62,8 +64,8 @@ class CacheConsumer:
                 if self.failed is None:
                     try:
                         self.bag.poll(slack=self.period)
-                    except BagError as exc:
-                        self._fail(str(exc))
+                    except Exception as exc:
+                        self._fail(_reason(exc))
             if flushing and not batch:
                 return
 
@@ -73,10 +75,19 @@ class CacheConsumer:
             for message in batch:
                 bag.write(message.topic, message.data, message.log_time, message.publish_time, message.sequence)
                 self.written += 1
-        except BagError as exc:
-            self._fail(str(exc))
+        except Exception as exc:
+            self._fail(_reason(exc))
 
     def _fail(self, reason: str) -> None:
         if self.failed is None:
             self.failed = reason
             self.on_error(reason)
+
+
+def _reason(exc: Exception) -> str:
+    """A failed write's one line: BagError's own (disk full), or any other exception named (the thread goes
+    on emptying the cache either way)."""
+    if isinstance(exc, BagError):
+        return str(exc)
+    return (f"the recorder's writer thread failed: {type(exc).__name__}: {exc}; the bag is closed with the "
+            "messages written before")
