@@ -161,3 +161,42 @@ def test_a_restarted_publisher_loss_across_its_old_numbers_is_counted_whole():
     for s in [*range(1, 491), *range(511, 600)]:
         streams.add(s)
     assert streams.gaps == 20
+
+
+FULL_DISK = '''
+import resource, signal, sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))  # writes past 64 KiB fail (EFBIG): a full disk
+from nlg_sim_pkg.recording.bag_writer import BagWriter
+from nlg_sim_pkg.recording.errors import BagError
+from nlg_sim_pkg.recording.message_definitions import DefinitionSource
+bag = BagWriter(sys.argv[1], compression='none', chunk_size=8192, flush_interval=10.0)
+bag.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+k = 0
+try:
+    while True:
+        bag.write('/a', bytes.fromhex('000100000400000061626300') * 10, k, k, k + 1)
+        k += 1
+except BagError:
+    pass
+try:
+    bag.close()
+except BagError:
+    pass
+print(bag.totals.flushed_messages)
+'''
+
+
+def test_a_full_disk_leaves_a_bag_the_seeking_readers_open(tmp_path):
+    # review s7 defect "disk full not finalised" (issue 13: "the disk-full path finalises what it can"):
+    # the file is cut back to its last complete chunk, which frees the failed chunk's bytes (up to
+    # chunk_size), enough for DataEnd, the summary and the footer; close() writes only metadata.yaml, so
+    # mcap's seeking reader and rosbags refuse the bag ("File end magic is invalid") until nlg-bag recover
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, '-c', FULL_DISK, str(tmp_path / 'full')], capture_output=True, text=True,
+                         timeout=60, check=True)
+    flushed = int(out.stdout.split()[-1])
+    assert flushed > 0
+    with open(next((tmp_path / 'full').glob('*.mcap')), 'rb') as f:
+        assert sum(1 for _ in make_reader(f).iter_messages()) == flushed
