@@ -448,6 +448,12 @@ def test_bad_output_and_types_are_refused_in_one_line(tmp_path):
         (params(output_dir='bags/x', topic_types=['gear_state']), "topic_types entry 'gear_state' is not /topic=pkg/msg/Type"),
         (params(output_dir='bags/x', compression='gzip'), "must be one of 'zstd', 'lz4', 'none'"),
         (params(output_dir='bags/x', max_cache_size=10), 'parameter max_cache_size [bytes] must be [1024, '),
+        # review s7 defect "an invalid topic name": a traceback from rclpy (exit 1) and a bag directory with an
+        # unfinished file left behind (topic_types), or a topic waited for forever (topics)
+        (params(output_dir='bags/x', topics=['/gear state'], topic_types=['/gear state=std_msgs/msg/String']),
+         "topic_types entry '/gear state' is not a valid topic name"),
+        (params(output_dir='bags/x', topics=['/gear/state', '/gear//torque']),
+         "topics entry '/gear//torque' is not a valid topic name"),
     ]
     for args, expected in cases:
         proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'recorder'), '--ros-args', *args], cwd=tmp_path,
