@@ -45,9 +45,11 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from ..core.parameters import Spec
 from ..recording import bag_metadata
@@ -103,6 +105,16 @@ def parse_topic_types(entries: list[str]) -> dict[str, str]:
     return mapping
 
 
+def check_topic_name(key: str, name: str) -> None:
+    """ValueError (one line naming the parameter) unless name is a valid absolute ROS topic name: rclpy
+    would refuse it in the subscription (a traceback after the bag was made), or no publisher could have it."""
+    try:
+        validate_full_topic_name(name)
+    except InvalidTopicNameException as exc:
+        why = str(exc).splitlines()[0].removeprefix("Invalid topic name: ").rstrip(":")
+        raise ValueError(f"{key} entry {name!r} is not a valid topic name ({why})") from None
+
+
 def message_class(type_name: str) -> Any:
     """The Python class of a message type, or UnknownMessageType."""
     package, kind, name = split_type(type_name)
@@ -153,13 +165,16 @@ class RecorderNode(Node):
             "topic_types", Parameter.Type.STRING_ARRAY,
             ParameterDescriptor(type=ParameterType.PARAMETER_STRING_ARRAY, description=TOPIC_TYPES_DESCRIPTION,
                                 read_only=True)).value
-        try:
-            self.topic_types = parse_topic_types(list(raw_types or []))
-        except ValueError as exc:
-            raise StartupError(str(exc)) from None
         self.wanted = list(dict.fromkeys(self.params["topics"]))
         if not self.wanted or any(not t.startswith("/") for t in self.wanted):
             raise StartupError(f"topics must be a non-empty list of absolute topic names, got {self.wanted!r}")
+        try:
+            self.topic_types = parse_topic_types(list(raw_types or []))
+            for key, names in (("topic_types", self.topic_types), ("topics", self.wanted)):
+                for name in names:
+                    check_topic_name(key, name)
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
         self.definitions = DefinitionSource()
         for topic, type_name in self.topic_types.items():  # refuse an unknown given type before creating the bag
             try:
