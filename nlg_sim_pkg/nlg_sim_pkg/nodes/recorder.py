@@ -382,7 +382,7 @@ class RecorderNode(Node):
         say what is in it."""
         if self.bag.closed:
             return
-        self.intake.stop()  # no more messages: what DDS still holds for the recorder is not taken
+        self.intake.stop()  # takes what DDS already holds for the recorder, then no more messages
         if not self.writer.stop():
             print(f"{NAME}: error: the writer thread did not finish in time; closing the bag without it",
                   file=sys.stderr)

@@ -19,6 +19,7 @@ sees them.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -29,6 +30,7 @@ from rclpy.qos import QoSProfile
 from rclpy.type_support import check_is_valid_msg_type
 
 TAKE_LIMIT = 2000  # messages of one topic a pass, so that a flood on one does not hold up the others
+DRAIN_TIMEOUT = 5.0  # s: stop() takes what DDS holds for at most this long (a flood cannot hold the exit)
 
 
 @dataclass
@@ -60,11 +62,17 @@ class RawIntake:
             self._entries.append(_Entry(topic, msg_type, handle, deliver))
 
     def stop(self, timeout: float = 10.0) -> None:
-        """End the thread (after its current pass), then destroy the subscriptions."""
+        """End the thread (after its current pass), take what DDS already holds for the subscriptions
+        (delivered since the last pass: under load up to their depth; for at most DRAIN_TIMEOUT s), then
+        destroy them. Without that last pass a SIGINT lost that backlog, and no sequence gap could show it."""
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout)
+        deadline = time.monotonic() + DRAIN_TIMEOUT
         with self._lock:
+            pending = list(self._entries)
+            while pending and time.monotonic() < deadline:
+                pending = [entry for entry in pending if self._take(entry) == TAKE_LIMIT]
             for entry in self._entries:
                 entry.handle.destroy_when_not_in_use()
             self._entries = []
@@ -77,11 +85,13 @@ class RawIntake:
             self.passes += 1
 
     @staticmethod
-    def _take(entry: _Entry) -> None:
+    def _take(entry: _Entry) -> int:
+        """Take up to TAKE_LIMIT messages of one subscription; how many were taken."""
         handle, msg_type, deliver = entry.handle, entry.msg_type, entry.deliver
-        for _ in range(TAKE_LIMIT):
+        for count in range(TAKE_LIMIT):
             with handle:
                 taken = handle.take_message(msg_type, True)
             if taken is None:
-                return
+                return count
             deliver(taken[0], taken[1])
+        return TAKE_LIMIT
