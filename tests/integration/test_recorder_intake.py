@@ -27,3 +27,34 @@ def test_stop_takes_what_dds_already_holds_for_the_recorder():
         assert probe.spin_until(lambda: len(seen) == n, 30), len(seen)
         intake.stop()
     assert len(got) == n, f'{len(got)} of {n} taken at stop'
+
+
+def test_a_failing_delivery_is_reported_and_the_intake_goes_on():
+    # review s7 defect "intake thread dies silently": an exception in one delivery (or in a take) ended
+    # the intake thread with a traceback on stderr only; the recorder then recorded nothing more and its
+    # /diagnostics stayed OK for good (no message arrives to show a gap, the cache never fills)
+    topic, n = '/review_s7/intake_error', 50
+    with Probe() as probe:
+        got, reports = [], []
+
+        def deliver(data, info):
+            got.append(info)
+            if len(got) == 1:
+                raise RuntimeError('bad message')
+
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        intake = RawIntake(period=0.005)
+        intake.on_error = reports.append
+        intake.start()
+        intake.subscribe(probe.node, GearState, topic, qos, deliver)
+        pub = probe.node.create_publisher(GearState, topic, qos)
+        assert probe.spin_until(lambda: pub.get_subscription_count() >= 1, 30)
+        pub.publish(GearState(step=0))
+        assert probe.spin_until(lambda: got, 30)
+        for k in range(1, n):
+            pub.publish(GearState(step=k))
+        delivered = probe.spin_until(lambda: len(got) == n, 30)
+        count = len(got)  # (stop's last pass would take the rest)
+        intake.stop()
+    assert delivered, f'{count} of {n} delivered by the polling thread: it ended at the first error'
+    assert len(reports) == 1 and topic in reports[0] and 'bad message' in reports[0], reports
