@@ -201,6 +201,8 @@ class RecorderNode(Node):
         self.writer = CacheConsumer(self.cache, self.bag, period=writer_period, on_error=self._fail)
         self.writer.start()
         self.intake = RawIntake(INTAKE_PERIOD)
+        self.intake_errors: list[str] = []  # /diagnostics ERROR while any (a failed take or delivery)
+        self.intake.on_error = self._intake_error
         self.intake.start()
         self._use_sim_time = use_sim_time
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # not the sim clock: reports go on if /clock stops
@@ -309,6 +311,11 @@ class RecorderNode(Node):
             self._publish_diagnostics()
         self.finished = True
 
+    def _intake_error(self, reason: str) -> None:
+        """A take or a delivery failed (from the intake thread): one error line, /diagnostics ERROR from now on."""
+        self.intake_errors.append(reason)
+        self.get_logger().error(reason)
+
     # --- reports ----------------------------------------------------------------------------
     def drops(self) -> tuple[int, int]:
         """(lost before the recorder, dropped by the recorder's queue), all topics."""
@@ -343,6 +350,8 @@ class RecorderNode(Node):
         mismatched = {t.name: t for t in self.topics.values() if t.mismatch}
         if self.failed is not None:
             level, message = DiagnosticStatus.ERROR, self.failed
+        elif self.intake_errors:
+            level, message = DiagnosticStatus.ERROR, "; ".join(self.intake_errors)
         elif mismatched:
             level, message = DiagnosticStatus.ERROR, "; ".join(
                 f"type mismatch on {t.name}: expected {t.type_name}, offered {t.mismatch}" for t in mismatched.values())

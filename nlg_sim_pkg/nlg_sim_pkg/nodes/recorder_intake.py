@@ -49,6 +49,10 @@ class RawIntake:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="recorder_intake", daemon=True)
         self.passes = 0
+        # called (on the intake thread) once per topic with one line when a take or a delivery fails; the
+        # intake goes on with the next message (an exception once ended the thread: nothing more recorded)
+        self.on_error: Callable[[str], None] = lambda reason: None
+        self.failed_topics: set[str] = set()
 
     def start(self) -> None:
         self._thread.start()
@@ -84,14 +88,20 @@ class RawIntake:
                     self._take(entry)
             self.passes += 1
 
-    @staticmethod
-    def _take(entry: _Entry) -> int:
-        """Take up to TAKE_LIMIT messages of one subscription; how many were taken."""
+    def _take(self, entry: _Entry) -> int:
+        """Take up to TAKE_LIMIT messages of one subscription; how many were taken (a failed one counts)."""
         handle, msg_type, deliver = entry.handle, entry.msg_type, entry.deliver
         for count in range(TAKE_LIMIT):
-            with handle:
-                taken = handle.take_message(msg_type, True)
-            if taken is None:
-                return count
-            deliver(taken[0], taken[1])
+            try:
+                with handle:
+                    taken = handle.take_message(msg_type, True)
+                if taken is None:
+                    return count
+                deliver(taken[0], taken[1])
+            except Exception as exc:
+                if entry.topic not in self.failed_topics:
+                    self.failed_topics.add(entry.topic)
+                    self.on_error(f"{entry.topic}: taking a message failed ({type(exc).__name__}: {exc}); "
+                                  "the recorder goes on, that message is not recorded")
+                return count + 1  # this topic's pass ends here (a take that keeps failing does not spin)
         return TAKE_LIMIT
