@@ -142,3 +142,15 @@ def test_vertical_section_is_validated() -> None:
     del document["vertical"]["tyre_damping"]
     with pytest.raises(ParameterError, match=r"missing key vertical.tyre_damping .*N s/m"):
         parameters.resolve(document)
+
+
+def test_the_damping_ratios_the_docs_quote_are_the_paths_own(tyre_spring: VerticalParameters) -> None:
+    # review s7 defect "damping provenance": docs/parameters.md and config/baseline.yaml give strut_damping
+    # 4 kN s/m as "~20 % of critical of the nose heave mode" and tyre_damping as "~5 % of critical of the
+    # wheel hop"; the path's own eigenvalues (both tyres on the ground) give 12.5 % for the heave and 58.6 %
+    # for the wheel hop (the oleo damper, not the tyres, damps the hop)
+    poles = TyreSpringPath(tyre_spring).eigenvalues()
+    poles = sorted(poles[poles.imag > 0], key=abs)
+    heave, hop = (-p.real / abs(p) for p in poles)
+    assert heave == pytest.approx(0.20, abs=0.03)
+    assert hop == pytest.approx(0.05, abs=0.03)
