@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import random
 import threading
+import time
 
 import pytest
 from mcap.reader import make_reader
@@ -200,3 +201,33 @@ def test_a_full_disk_leaves_a_bag_the_seeking_readers_open(tmp_path):
     assert flushed > 0
     with open(next((tmp_path / 'full').glob('*.mcap')), 'rb') as f:
         assert sum(1 for _ in make_reader(f).iter_messages()) == flushed
+
+
+class _SlowBag(BagWriter):
+    """A bag written far slower than it is fed (a disk or a CPU that cannot keep up)."""
+
+    def write(self, *args, **kwargs):
+        time.sleep(0.0005)
+        return super().write(*args, **kwargs)
+
+
+def test_a_writer_that_does_not_finish_in_time_stops_and_counts_what_it_did_not_write(tmp_path):
+    # review s7 defect "close races the writer": recorder.close_bag closes the bag when stop() times out
+    # (30 s: a full 100 MiB cache is about 15 s of writing at the measured 41k msg/s, twice that with the
+    # batch in hand) while the writer thread still writes into it (one message more in the file than
+    # metadata counts, in a trial), and the messages it then refuses were counted as no drop at all
+    bag = _SlowBag(tmp_path / 'b', flush_interval=0.05, chunk_size=4096)
+    consumer = CacheConsumer(MessageCache(1 << 24), bag, period=0.01, on_error=lambda reason: None)
+    consumer.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+    consumer.start()
+    n = 4000
+    for k in range(n):
+        consumer.cache.push(message(k, topic='/a'))
+    assert not consumer.stop(timeout=0.2), 'the slow writer cannot have finished'
+    handed = bag.totals.messages
+    time.sleep(0.3)
+    assert bag.totals.messages == handed, 'the writer went on writing after stop() gave up'
+    totals = bag.close()
+    with open(bag.path, 'rb') as f:
+        assert sum(1 for _ in make_reader(f).iter_messages()) == totals.flushed_messages
+    assert consumer.written + consumer.abandoned == n
