@@ -318,8 +318,9 @@ class RecorderNode(Node):
 
     # --- reports ----------------------------------------------------------------------------
     def drops(self) -> tuple[int, int]:
-        """(lost before the recorder, dropped by the recorder's queue), all topics."""
-        return (sum(t.streams.gaps for t in self.topics.values()), self.cache.total_dropped())
+        """(lost before the recorder, dropped by the recorder's queue: the full cache's, and those a writer
+        that did not finish in time at the end left unwritten), all topics."""
+        return (sum(t.streams.gaps for t in self.topics.values()), self.cache.total_dropped() + self.writer.abandoned)
 
     def _warn_new_drops(self, queue_drops: dict[str, int]) -> None:
         """Log the drops since the last report, per topic (called at 1 Hz: the throttle)."""
@@ -393,8 +394,14 @@ class RecorderNode(Node):
             return
         self.intake.stop()  # takes what DDS already holds for the recorder, then no more messages
         if not self.writer.stop():
-            print(f"{NAME}: error: the writer thread did not finish in time; closing the bag without it",
+            print(f"{NAME}: error: the writer thread did not finish in time: {self.writer.abandoned} messages it "
+                  "had not written are dropped (counted by the recorder's queue); closing the bag with the rest",
                   file=sys.stderr)
+        if self.writer.alive:  # a write hangs in the OS: closing would write into the same file beside it
+            self.failed = self.failed or "the recorder's writer thread hangs in a write"
+            print(f"{NAME}: error: the writer thread hangs in a write; {self.bag.path} is left unfinished "
+                  f"(nlg-bag recover {self.bag.directory} rebuilds its end)", file=sys.stderr, flush=True)
+            return
         lost, dropped = self.drops()
         self.bag.custom_data["messages_dropped"] = str(lost + dropped)
         self.bag.custom_data["messages_lost_before_recorder"] = str(lost)

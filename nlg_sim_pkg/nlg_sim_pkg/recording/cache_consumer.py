@@ -36,6 +36,8 @@ class CacheConsumer:
         self.on_error = on_error
         self.failed: str | None = None
         self.written = 0  # messages handed to the bag
+        self.abandoned = 0  # messages taken but not written because stop() gave up waiting (counted as drops)
+        self._abandon = threading.Event()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._run, name="recorder_writer", daemon=True)
 
@@ -48,16 +50,32 @@ class CacheConsumer:
             return self.bag.add_topic(name, *args, **kwargs)
 
     def stop(self, timeout: float = 30.0) -> bool:
-        """Take and write what the cache holds, end the thread; False if it did not end in time."""
+        """Take and write what the cache holds, end the thread; False if it did not end in time. Then the
+        thread writes no more (the message in hand at most): what it had not written is counted in
+        ``abandoned``, and once it has ended (``alive`` False; a write that hangs in the OS keeps it) the caller
+        may close the bag: the thread no longer touches it."""
         self.cache.begin_flushing()
         if self._thread.is_alive():
             self._thread.join(timeout)
-        return not self._thread.is_alive()
+        if not self._thread.is_alive():
+            return True
+        self._abandon.set()
+        self._thread.join(timeout)  # the message being written, and the swap of what is left (unless a write hangs)
+        return False
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
 
     def _run(self) -> None:
         while True:
             flushing = self.cache.flushing  # read before take: what is pushed before it is in this batch
             batch = self.cache.take(self.period)
+            if self._abandon.is_set():  # stop() gave up waiting: count, do not write
+                self.abandoned += len(batch)
+                if not batch:
+                    return
+                continue
             with self._lock:
                 if batch and self.failed is None:
                     self._write(batch)
@@ -72,7 +90,10 @@ class CacheConsumer:
     def _write(self, batch: list[Any]) -> None:
         bag = self.bag
         try:
-            for message in batch:
+            for k, message in enumerate(batch):
+                if self._abandon.is_set():
+                    self.abandoned += len(batch) - k
+                    return
                 bag.write(message.topic, message.data, message.log_time, message.publish_time, message.sequence)
                 self.written += 1
         except Exception as exc:
