@@ -425,6 +425,9 @@ def test_a_full_disk_is_one_error_and_what_was_written_stays_readable(tmp_path, 
     assert code == 1, text
     errors = [line for line in text.splitlines() if 'failed' in line and 'full_0.mcap' in line]
     assert len(errors) == 1 and 'File too large' in errors[0], text
+    # review s7: the file has no summary after a full disk (the seeking readers refuse it): the line says how to
+    # rebuild it instead of "the bag is closed"
+    assert f"nlg-bag recover {tmp_path / 'bags' / 'full'}" in errors[0], errors[0]
     path = tmp_path / 'bags' / 'full' / 'full_0.mcap'
     assert path.stat().st_size <= limit
     decoded, clean = read_mcap_lenient(path)
