@@ -323,8 +323,11 @@ class BagWriter:
 
     def _fail(self, exc: OSError) -> None:
         lost = self.totals.messages - self.totals.flushed_messages
-        self.error = (f"writing {self.path} failed: {exc.strerror or exc}; the bag is closed with the "
-                      f"{self.totals.flushed_messages} messages written before ({lost} in the last chunk lost)")
+        # the file ends on a complete chunk but has no summary or footer (the seeking readers refuse it until
+        # it is rebuilt; finishing it here would need the space the disk no longer has)
+        self.error = (f"writing {self.path} failed: {exc.strerror or exc}; the file keeps the "
+                      f"{self.totals.flushed_messages} messages written before ({lost} in the last chunk lost) "
+                      f"without its summary: nlg-bag recover {self.directory} rebuilds it")
         try:  # drop the partial record, so the file ends on a complete chunk
             self._file.truncate(self._last_good)
         except OSError:
