@@ -231,3 +231,26 @@ def test_a_writer_that_does_not_finish_in_time_stops_and_counts_what_it_did_not_
     with open(bag.path, 'rb') as f:
         assert sum(1 for _ in make_reader(f).iter_messages()) == totals.flushed_messages
     assert consumer.written + consumer.abandoned == n
+
+
+def test_the_cache_says_how_long_its_oldest_message_has_waited_for_the_writer():
+    # review s7 defect "OK while the writer is stuck": a writer blocked in a write (a stalled disk, NFS) left
+    # /diagnostics OK until the cache filled: 100 MiB at the 1 kHz chain's 0.28 MB/s (GearState 172 B,
+    # RunwayExcitation 84 B, SteeringTorque 28 B a ms) is about 6 minutes with nothing written. The cache
+    # now says how long its oldest message has waited, and the recorder turns WARN past a bound.
+    from fake_clock import FakeClock
+
+    from nlg_sim_pkg.nodes.recorder import writer_stalled
+
+    clock = FakeClock()
+    cache = MessageCache(max_bytes=1 << 20, clock=clock)
+    assert cache.oldest_wait() == 0.0
+    cache.push(message(0))
+    clock.advance(3.0)
+    cache.push(message(1))
+    clock.advance(4.0)
+    assert cache.oldest_wait() == pytest.approx(7.0)
+    cache.take(timeout=0.0)
+    assert cache.oldest_wait() == 0.0
+    assert not writer_stalled(0.2, flush_interval=1.0) and writer_stalled(7.0, flush_interval=1.0)
+    assert not writer_stalled(7.0, flush_interval=10.0), 'a long flush_interval is no stall'
