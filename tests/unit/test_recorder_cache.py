@@ -252,5 +252,5 @@ def test_the_cache_says_how_long_its_oldest_message_has_waited_for_the_writer():
     assert cache.oldest_wait() == pytest.approx(7.0)
     cache.take(timeout=0.0)
     assert cache.oldest_wait() == 0.0
-    assert not writer_stalled(0.2, flush_interval=1.0) and writer_stalled(7.0, flush_interval=1.0)
-    assert not writer_stalled(7.0, flush_interval=10.0), 'a long flush_interval is no stall'
+    # the writer takes the cache every 50 ms at most, whatever flush_interval: seconds of waiting are a stall
+    assert not writer_stalled(0.2) and writer_stalled(7.0)

@@ -87,6 +87,14 @@ TOPIC_TYPES_DESCRIPTION = ("/topic=pkg/msg/Type entries: subscribe at once with 
 DIAGNOSTICS_PERIOD = 1.0  # s; also the throttle of the drop warnings
 WRITER_PERIOD_MAX = 0.05  # s: the writer thread takes the cache at least this often
 INTAKE_PERIOD = 0.005  # s: the intake thread takes every subscription's queue this often (5 messages at 1 kHz)
+# s: a message waiting this long for the writer thread (which takes the cache every WRITER_PERIOD_MAX) is a
+# writer stuck in a write or far behind: /diagnostics WARN (before, OK until the cache filled: minutes)
+WRITER_STALL_S = 5.0
+
+
+def writer_stalled(oldest_wait: float) -> bool:
+    """Whether the cache's oldest message has waited so long that the writer is stuck or far behind."""
+    return oldest_wait > WRITER_STALL_S
 
 
 def default_output_dir(now: datetime | None = None) -> str:
@@ -349,6 +357,7 @@ class RecorderNode(Node):
         waiting = [t for t in self.wanted if t not in self.topics and t not in self.refused]
         lost, dropped = self.drops()
         mismatched = {t.name: t for t in self.topics.values() if t.mismatch}
+        writer_wait = self.cache.oldest_wait()
         if self.failed is not None:
             level, message = DiagnosticStatus.ERROR, self.failed
         elif self.intake_errors:
@@ -358,6 +367,9 @@ class RecorderNode(Node):
                 f"type mismatch on {t.name}: expected {t.type_name}, offered {t.mismatch}" for t in mismatched.values())
         elif self.refused:
             level, message = DiagnosticStatus.WARN, f"not recording {', '.join(sorted(self.refused))}"
+        elif writer_stalled(writer_wait):
+            level, message = DiagnosticStatus.WARN, (f"the writer thread has not taken the cache for {writer_wait:.1f} s "
+                                                     "(a write blocks, or it cannot keep up): nothing is written")
         elif lost or dropped:
             level, message = DiagnosticStatus.WARN, (f"{lost} messages lost before the recorder, {dropped} dropped "
                                                      "by the recorder's queue")
@@ -369,6 +381,7 @@ class RecorderNode(Node):
             "payload_bytes": str(totals.payload_bytes), "chunks": str(totals.chunks), "drops": str(lost + dropped),
             "lost_before_recorder": str(lost), "dropped_by_queue": str(dropped),
             "cache_bytes": str(self.cache.backlog_bytes()), "cache_peak_bytes": str(self.cache.peak_bytes),
+            "writer_wait_s": f"{writer_wait:.3f}",
             "elapsed_s": f"{time.monotonic() - self._started:.3f}",
             "topics_recording": ",".join(self.topics), "topics_waiting": ",".join(waiting),
             "topics_refused": ",".join(sorted(self.refused)),

@@ -20,6 +20,8 @@ consumer takes what is left. No ROS here; thread-safe (one lock, held for a list
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Callable
 from typing import NamedTuple
 
 
@@ -32,7 +34,7 @@ class CachedMessage(NamedTuple):
 
 
 class MessageCache:
-    def __init__(self, max_bytes: int, wake_fraction: float = 0.5) -> None:
+    def __init__(self, max_bytes: int, wake_fraction: float = 0.5, clock: Callable[[], float] = time.monotonic) -> None:
         if max_bytes < 1:
             raise ValueError(f"max_cache_size must be at least 1 byte, got {max_bytes}")
         self.max_bytes = int(max_bytes)
@@ -45,6 +47,8 @@ class MessageCache:
         self._flushing = False
         self.dropped: dict[str, int] = {}  # topic -> messages refused because the cache was full
         self.peak_bytes = 0  # the largest producer buffer taken so far
+        self._clock = clock
+        self._oldest: float | None = None  # clock() of the producer buffer's first message (None: empty)
 
     def push(self, message: CachedMessage) -> bool:
         """Producer side: False (and the topic's drop counted) when the buffer is full or flushing."""
@@ -55,6 +59,8 @@ class MessageCache:
                 self.dropped[message.topic] = self.dropped.get(message.topic, 0) + 1
                 return False
             self._producer.append(message)
+            if self._oldest is None:
+                self._oldest = self._clock()
             self._bytes += len(message.data)
             if self._bytes >= self.max_bytes:
                 self._full = True
@@ -70,7 +76,7 @@ class MessageCache:
                 self._ready.wait(timeout)
             batch, self._producer = self._producer, []
             self.peak_bytes = max(self.peak_bytes, self._bytes)
-            self._bytes, self._full = 0, False
+            self._bytes, self._full, self._oldest = 0, False, None
             return batch
 
     def begin_flushing(self) -> None:
@@ -85,6 +91,12 @@ class MessageCache:
 
     def backlog_bytes(self) -> int:
         return self._bytes
+
+    def oldest_wait(self) -> float:
+        """s the oldest message of the producer buffer has waited for the consumer (0: none waits). The
+        consumer swaps every period, so seconds here say it is stuck in a write or far behind."""
+        oldest = self._oldest
+        return 0.0 if oldest is None else max(0.0, self._clock() - oldest)
 
     def dropped_per_topic(self) -> dict[str, int]:
         with self._lock:
