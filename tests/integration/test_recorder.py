@@ -425,6 +425,9 @@ def test_a_full_disk_is_one_error_and_what_was_written_stays_readable(tmp_path, 
     assert code == 1, text
     errors = [line for line in text.splitlines() if 'failed' in line and 'full_0.mcap' in line]
     assert len(errors) == 1 and 'File too large' in errors[0], text
+    # review s7: the file has no summary after a full disk (the seeking readers refuse it): the line says how to
+    # rebuild it instead of "the bag is closed"
+    assert f"nlg-bag recover {tmp_path / 'bags' / 'full'}" in errors[0], errors[0]
     path = tmp_path / 'bags' / 'full' / 'full_0.mcap'
     assert path.stat().st_size <= limit
     decoded, clean = read_mcap_lenient(path)
@@ -448,6 +451,12 @@ def test_bad_output_and_types_are_refused_in_one_line(tmp_path):
         (params(output_dir='bags/x', topic_types=['gear_state']), "topic_types entry 'gear_state' is not /topic=pkg/msg/Type"),
         (params(output_dir='bags/x', compression='gzip'), "must be one of 'zstd', 'lz4', 'none'"),
         (params(output_dir='bags/x', max_cache_size=10), 'parameter max_cache_size [bytes] must be [1024, '),
+        # review s7 defect "an invalid topic name": a traceback from rclpy (exit 1) and a bag directory with an
+        # unfinished file left behind (topic_types), or a topic waited for forever (topics)
+        (params(output_dir='bags/x', topics=['/gear state'], topic_types=['/gear state=std_msgs/msg/String']),
+         "topic_types entry '/gear state' is not a valid topic name"),
+        (params(output_dir='bags/x', topics=['/gear/state', '/gear//torque']),
+         "topics entry '/gear//torque' is not a valid topic name"),
     ]
     for args, expected in cases:
         proc = subprocess.run([str(Path(sys.prefix) / 'bin' / 'recorder'), '--ros-args', *args], cwd=tmp_path,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import random
 import threading
+import time
 
 import pytest
 from mcap.reader import make_reader
@@ -113,3 +114,143 @@ def test_the_writer_thread_writes_every_pushed_message_in_order(tmp_path):
     with open(bag.path, 'rb') as f:
         times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
     assert times == list(range(n))
+
+
+# --- review s7: defects shown (tests that fail until they are fixed) ---------------------------------
+
+
+class _BrokenBag(BagWriter):
+    """A bag whose write fails with something other than a full disk (a bug, a MemoryError in zstd)."""
+
+    def write(self, *args, **kwargs):
+        raise RuntimeError('boom')
+
+
+def test_a_writer_thread_that_fails_unexpectedly_is_reported_not_silent(tmp_path):
+    # review s7 defect "writer thread dies silently": only BagError was caught, any other exception
+    # ended the thread with no on_error (the recorder's /diagnostics stayed OK while nothing was
+    # written, until the cache filled and the drops were blamed on a writer that "did not keep up")
+    bag = _BrokenBag(tmp_path / 'b', flush_interval=0.05)
+    errors = []
+    consumer = CacheConsumer(MessageCache(1 << 20), bag, period=0.01, on_error=errors.append)
+    consumer.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+    consumer.start()
+    consumer.cache.push(message(0, topic='/a'))
+    assert consumer.stop(timeout=30.0), 'the thread must still drain the cache and end when asked'
+    bag.close()
+    assert errors and 'boom' in errors[0] and consumer.failed == errors[0], errors
+
+
+def test_a_burst_lost_while_a_second_publisher_of_the_topic_is_silent_is_counted():
+    # review s7 defect "first loss uncounted": with two publishers in the graph and one of them not
+    # (yet) publishing, the first gap of the other opened a new stream instead of counting (0 of 100)
+    streams = PublisherStreams()
+    streams.prune(2)
+    for s in [*range(1, 101), *range(201, 301)]:
+        streams.add(s)
+    assert streams.gaps == 100
+
+
+def test_a_restarted_publisher_loss_across_its_old_numbers_is_counted_whole():
+    # review s7 defect "restart undercount": a publisher restarted (numbers from 1 again) whose loss
+    # spans the last number of its previous life: the gap is split between the two streams
+    streams = PublisherStreams()
+    streams.prune(1)
+    for s in range(1, 501):
+        streams.add(s)
+    streams.prune(1)  # the graph: a new gid, still one publisher (its first message not in yet)
+    for s in [*range(1, 491), *range(511, 600)]:
+        streams.add(s)
+    assert streams.gaps == 20
+
+
+FULL_DISK = '''
+import resource, signal, sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))  # writes past 64 KiB fail (EFBIG): a full disk
+from nlg_sim_pkg.recording.bag_writer import BagWriter
+from nlg_sim_pkg.recording.errors import BagError
+from nlg_sim_pkg.recording.message_definitions import DefinitionSource
+bag = BagWriter(sys.argv[1], compression='none', chunk_size=8192, flush_interval=10.0)
+bag.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+k = 0
+try:
+    while True:
+        bag.write('/a', bytes.fromhex('000100000400000061626300') * 10, k, k, k + 1)
+        k += 1
+except BagError:
+    pass
+try:
+    bag.close()
+except BagError:
+    pass
+print(bag.totals.flushed_messages)
+'''
+
+
+def test_a_full_disk_leaves_a_bag_the_seeking_readers_open(tmp_path):
+    # review s7 defect "disk full not finalised" (issue 13: "the disk-full path finalises what it can"):
+    # the file is cut back to its last complete chunk, which frees the failed chunk's bytes (up to
+    # chunk_size), enough for DataEnd, the summary and the footer; close() writes only metadata.yaml, so
+    # mcap's seeking reader and rosbags refuse the bag ("File end magic is invalid") until nlg-bag recover
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, '-c', FULL_DISK, str(tmp_path / 'full')], capture_output=True, text=True,
+                         timeout=60, check=True)
+    flushed = int(out.stdout.split()[-1])
+    assert flushed > 0
+    with open(next((tmp_path / 'full').glob('*.mcap')), 'rb') as f:
+        assert sum(1 for _ in make_reader(f).iter_messages()) == flushed
+
+
+class _SlowBag(BagWriter):
+    """A bag written far slower than it is fed (a disk or a CPU that cannot keep up)."""
+
+    def write(self, *args, **kwargs):
+        time.sleep(0.0005)
+        return super().write(*args, **kwargs)
+
+
+def test_a_writer_that_does_not_finish_in_time_stops_and_counts_what_it_did_not_write(tmp_path):
+    # review s7 defect "close races the writer": recorder.close_bag closes the bag when stop() times out
+    # (30 s: a full 100 MiB cache is about 15 s of writing at the measured 41k msg/s, twice that with the
+    # batch in hand) while the writer thread still writes into it (one message more in the file than
+    # metadata counts, in a trial), and the messages it then refuses were counted as no drop at all
+    bag = _SlowBag(tmp_path / 'b', flush_interval=0.05, chunk_size=4096)
+    consumer = CacheConsumer(MessageCache(1 << 24), bag, period=0.01, on_error=lambda reason: None)
+    consumer.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+    consumer.start()
+    n = 4000
+    for k in range(n):
+        consumer.cache.push(message(k, topic='/a'))
+    assert not consumer.stop(timeout=0.2), 'the slow writer cannot have finished'
+    handed = bag.totals.messages
+    time.sleep(0.3)
+    assert bag.totals.messages == handed, 'the writer went on writing after stop() gave up'
+    totals = bag.close()
+    with open(bag.path, 'rb') as f:
+        assert sum(1 for _ in make_reader(f).iter_messages()) == totals.flushed_messages
+    assert consumer.written + consumer.abandoned == n
+
+
+def test_the_cache_says_how_long_its_oldest_message_has_waited_for_the_writer():
+    # review s7 defect "OK while the writer is stuck": a writer blocked in a write (a stalled disk, NFS) left
+    # /diagnostics OK until the cache filled: 100 MiB at the 1 kHz chain's 0.28 MB/s (GearState 172 B,
+    # RunwayExcitation 84 B, SteeringTorque 28 B a ms) is about 6 minutes with nothing written. The cache
+    # now says how long its oldest message has waited, and the recorder turns WARN past a bound.
+    from fake_clock import FakeClock
+
+    from nlg_sim_pkg.nodes.recorder import writer_stalled
+
+    clock = FakeClock()
+    cache = MessageCache(max_bytes=1 << 20, clock=clock)
+    assert cache.oldest_wait() == 0.0
+    cache.push(message(0))
+    clock.advance(3.0)
+    cache.push(message(1))
+    clock.advance(4.0)
+    assert cache.oldest_wait() == pytest.approx(7.0)
+    cache.take(timeout=0.0)
+    assert cache.oldest_wait() == 0.0
+    # the writer takes the cache every 50 ms at most, whatever flush_interval: seconds of waiting are a stall
+    assert not writer_stalled(0.2) and writer_stalled(7.0)

@@ -45,9 +45,11 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from ..core.parameters import Spec
 from ..recording import bag_metadata
@@ -85,6 +87,14 @@ TOPIC_TYPES_DESCRIPTION = ("/topic=pkg/msg/Type entries: subscribe at once with 
 DIAGNOSTICS_PERIOD = 1.0  # s; also the throttle of the drop warnings
 WRITER_PERIOD_MAX = 0.05  # s: the writer thread takes the cache at least this often
 INTAKE_PERIOD = 0.005  # s: the intake thread takes every subscription's queue this often (5 messages at 1 kHz)
+# s: a message waiting this long for the writer thread (which takes the cache every WRITER_PERIOD_MAX) is a
+# writer stuck in a write or far behind: /diagnostics WARN (before, OK until the cache filled: minutes)
+WRITER_STALL_S = 5.0
+
+
+def writer_stalled(oldest_wait: float) -> bool:
+    """Whether the cache's oldest message has waited so long that the writer is stuck or far behind."""
+    return oldest_wait > WRITER_STALL_S
 
 
 def default_output_dir(now: datetime | None = None) -> str:
@@ -101,6 +111,16 @@ def parse_topic_types(entries: list[str]) -> dict[str, str]:
             raise ValueError(f"topic_types entry {entry!r} is not /topic=pkg/msg/Type")
         mapping[topic] = type_name
     return mapping
+
+
+def check_topic_name(key: str, name: str) -> None:
+    """ValueError (one line naming the parameter) unless name is a valid absolute ROS topic name: rclpy
+    would refuse it in the subscription (a traceback after the bag was made), or no publisher could have it."""
+    try:
+        validate_full_topic_name(name)
+    except InvalidTopicNameException as exc:
+        why = str(exc).splitlines()[0].removeprefix("Invalid topic name: ").rstrip(":")
+        raise ValueError(f"{key} entry {name!r} is not a valid topic name ({why})") from None
 
 
 def message_class(type_name: str) -> Any:
@@ -153,13 +173,16 @@ class RecorderNode(Node):
             "topic_types", Parameter.Type.STRING_ARRAY,
             ParameterDescriptor(type=ParameterType.PARAMETER_STRING_ARRAY, description=TOPIC_TYPES_DESCRIPTION,
                                 read_only=True)).value
-        try:
-            self.topic_types = parse_topic_types(list(raw_types or []))
-        except ValueError as exc:
-            raise StartupError(str(exc)) from None
         self.wanted = list(dict.fromkeys(self.params["topics"]))
         if not self.wanted or any(not t.startswith("/") for t in self.wanted):
             raise StartupError(f"topics must be a non-empty list of absolute topic names, got {self.wanted!r}")
+        try:
+            self.topic_types = parse_topic_types(list(raw_types or []))
+            for key, names in (("topic_types", self.topic_types), ("topics", self.wanted)):
+                for name in names:
+                    check_topic_name(key, name)
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
         self.definitions = DefinitionSource()
         for topic, type_name in self.topic_types.items():  # refuse an unknown given type before creating the bag
             try:
@@ -186,6 +209,8 @@ class RecorderNode(Node):
         self.writer = CacheConsumer(self.cache, self.bag, period=writer_period, on_error=self._fail)
         self.writer.start()
         self.intake = RawIntake(INTAKE_PERIOD)
+        self.intake_errors: list[str] = []  # /diagnostics ERROR while any (a failed take or delivery)
+        self.intake.on_error = self._intake_error
         self.intake.start()
         self._use_sim_time = use_sim_time
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # not the sim clock: reports go on if /clock stops
@@ -294,10 +319,16 @@ class RecorderNode(Node):
             self._publish_diagnostics()
         self.finished = True
 
+    def _intake_error(self, reason: str) -> None:
+        """A take or a delivery failed (from the intake thread): one error line, /diagnostics ERROR from now on."""
+        self.intake_errors.append(reason)
+        self.get_logger().error(reason)
+
     # --- reports ----------------------------------------------------------------------------
     def drops(self) -> tuple[int, int]:
-        """(lost before the recorder, dropped by the recorder's queue), all topics."""
-        return (sum(t.streams.gaps for t in self.topics.values()), self.cache.total_dropped())
+        """(lost before the recorder, dropped by the recorder's queue: the full cache's, and those a writer
+        that did not finish in time at the end left unwritten), all topics."""
+        return (sum(t.streams.gaps for t in self.topics.values()), self.cache.total_dropped() + self.writer.abandoned)
 
     def _warn_new_drops(self, queue_drops: dict[str, int]) -> None:
         """Log the drops since the last report, per topic (called at 1 Hz: the throttle)."""
@@ -326,13 +357,19 @@ class RecorderNode(Node):
         waiting = [t for t in self.wanted if t not in self.topics and t not in self.refused]
         lost, dropped = self.drops()
         mismatched = {t.name: t for t in self.topics.values() if t.mismatch}
+        writer_wait = self.cache.oldest_wait()
         if self.failed is not None:
             level, message = DiagnosticStatus.ERROR, self.failed
+        elif self.intake_errors:
+            level, message = DiagnosticStatus.ERROR, "; ".join(self.intake_errors)
         elif mismatched:
             level, message = DiagnosticStatus.ERROR, "; ".join(
                 f"type mismatch on {t.name}: expected {t.type_name}, offered {t.mismatch}" for t in mismatched.values())
         elif self.refused:
             level, message = DiagnosticStatus.WARN, f"not recording {', '.join(sorted(self.refused))}"
+        elif writer_stalled(writer_wait):
+            level, message = DiagnosticStatus.WARN, (f"the writer thread has not taken the cache for {writer_wait:.1f} s "
+                                                     "(a write blocks, or it cannot keep up): nothing is written")
         elif lost or dropped:
             level, message = DiagnosticStatus.WARN, (f"{lost} messages lost before the recorder, {dropped} dropped "
                                                      "by the recorder's queue")
@@ -344,6 +381,7 @@ class RecorderNode(Node):
             "payload_bytes": str(totals.payload_bytes), "chunks": str(totals.chunks), "drops": str(lost + dropped),
             "lost_before_recorder": str(lost), "dropped_by_queue": str(dropped),
             "cache_bytes": str(self.cache.backlog_bytes()), "cache_peak_bytes": str(self.cache.peak_bytes),
+            "writer_wait_s": f"{writer_wait:.3f}",
             "elapsed_s": f"{time.monotonic() - self._started:.3f}",
             "topics_recording": ",".join(self.topics), "topics_waiting": ",".join(waiting),
             "topics_refused": ",".join(sorted(self.refused)),
@@ -367,10 +405,16 @@ class RecorderNode(Node):
         say what is in it."""
         if self.bag.closed:
             return
-        self.intake.stop()  # no more messages: what DDS still holds for the recorder is not taken
+        self.intake.stop()  # takes what DDS already holds for the recorder, then no more messages
         if not self.writer.stop():
-            print(f"{NAME}: error: the writer thread did not finish in time; closing the bag without it",
+            print(f"{NAME}: error: the writer thread did not finish in time: {self.writer.abandoned} messages it "
+                  "had not written are dropped (counted by the recorder's queue); closing the bag with the rest",
                   file=sys.stderr)
+        if self.writer.alive:  # a write hangs in the OS: closing would write into the same file beside it
+            self.failed = self.failed or "the recorder's writer thread hangs in a write"
+            print(f"{NAME}: error: the writer thread hangs in a write; {self.bag.path} is left unfinished "
+                  f"(nlg-bag recover {self.bag.directory} rebuilds its end)", file=sys.stderr, flush=True)
+            return
         lost, dropped = self.drops()
         self.bag.custom_data["messages_dropped"] = str(lost + dropped)
         self.bag.custom_data["messages_lost_before_recorder"] = str(lost)

@@ -19,6 +19,7 @@ sees them.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -29,6 +30,7 @@ from rclpy.qos import QoSProfile
 from rclpy.type_support import check_is_valid_msg_type
 
 TAKE_LIMIT = 2000  # messages of one topic a pass, so that a flood on one does not hold up the others
+DRAIN_TIMEOUT = 5.0  # s: stop() takes what DDS holds for at most this long (a flood cannot hold the exit)
 
 
 @dataclass
@@ -47,6 +49,10 @@ class RawIntake:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="recorder_intake", daemon=True)
         self.passes = 0
+        # called (on the intake thread) once per topic with one line when a take or a delivery fails; the
+        # intake goes on with the next message (an exception once ended the thread: nothing more recorded)
+        self.on_error: Callable[[str], None] = lambda reason: None
+        self.failed_topics: set[str] = set()
 
     def start(self) -> None:
         self._thread.start()
@@ -60,11 +66,17 @@ class RawIntake:
             self._entries.append(_Entry(topic, msg_type, handle, deliver))
 
     def stop(self, timeout: float = 10.0) -> None:
-        """End the thread (after its current pass), then destroy the subscriptions."""
+        """End the thread (after its current pass), take what DDS already holds for the subscriptions
+        (delivered since the last pass: under load up to their depth; for at most DRAIN_TIMEOUT s), then
+        destroy them. Without that last pass a SIGINT lost that backlog, and no sequence gap could show it."""
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout)
+        deadline = time.monotonic() + DRAIN_TIMEOUT
         with self._lock:
+            pending = list(self._entries)
+            while pending and time.monotonic() < deadline:
+                pending = [entry for entry in pending if self._take(entry) == TAKE_LIMIT]
             for entry in self._entries:
                 entry.handle.destroy_when_not_in_use()
             self._entries = []
@@ -76,12 +88,20 @@ class RawIntake:
                     self._take(entry)
             self.passes += 1
 
-    @staticmethod
-    def _take(entry: _Entry) -> None:
+    def _take(self, entry: _Entry) -> int:
+        """Take up to TAKE_LIMIT messages of one subscription; how many were taken (a failed one counts)."""
         handle, msg_type, deliver = entry.handle, entry.msg_type, entry.deliver
-        for _ in range(TAKE_LIMIT):
-            with handle:
-                taken = handle.take_message(msg_type, True)
-            if taken is None:
-                return
-            deliver(taken[0], taken[1])
+        for count in range(TAKE_LIMIT):
+            try:
+                with handle:
+                    taken = handle.take_message(msg_type, True)
+                if taken is None:
+                    return count
+                deliver(taken[0], taken[1])
+            except Exception as exc:
+                if entry.topic not in self.failed_topics:
+                    self.failed_topics.add(entry.topic)
+                    self.on_error(f"{entry.topic}: taking a message failed ({type(exc).__name__}: {exc}); "
+                                  "the recorder goes on, that message is not recorded")
+                return count + 1  # this topic's pass ends here (a take that keeps failing does not spin)
+        return TAKE_LIMIT
