@@ -61,7 +61,8 @@ vertical:
                               #             index n = 1.3 and an equivalent gas column h_gas = 0.1 m at static
                               #             (k = 1.3 x 10 kN / 0.1 m); nose heave on oleo + tyres ~1.6 Hz
   strut_damping: 4000.0       # N s/m   A   linearised oleo orifice damping: ~20 % of critical of that nose
-                              #             heave mode (orifices are sized for landing; the equivalent viscous
+                              #             heave uncoupled (12.5 % in the coupled path's heave mode; orifices are sized for landing; the equivalent viscous
                               #             value at taxi amplitudes is lower and amplitude dependent)
   tyre_damping: 150.0         # N s/m   A   each tyre: ~5 % of critical of the wheel on both tyres
-                              #             (2 x 150 / (2 sqrt(2 K_Zt m_u))); tyre hysteresis is small
+                              #             (2 x 150 / (2 sqrt(2 K_Zt m_u))); tyre hysteresis is small; the
+                              #             coupled wheel hop is 59 % damped, by the oleo

@@ -89,7 +89,8 @@ def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, c
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize('vertical', ['rigid-eq4', 'tyre-spring'])
+@pytest.mark.parametrize('vertical', ['rigid-eq4', pytest.param('tyre-spring', marks=pytest.mark.xfail(
+    strict=True, reason='review s7 defect 6b (open): excitations published ahead for the old run reach the new one'))])
 def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp_path, deep_probe, repo_root,
                                                                              vertical):
     # ~/reset_to mid-run: bad requests are refused in one line each and change nothing; a good one

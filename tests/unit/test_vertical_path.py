@@ -145,12 +145,17 @@ def test_vertical_section_is_validated() -> None:
 
 
 def test_the_damping_ratios_the_docs_quote_are_the_paths_own(tyre_spring: VerticalParameters) -> None:
-    # review s7 defect "damping provenance": docs/parameters.md and config/baseline.yaml give strut_damping
-    # 4 kN s/m as "~20 % of critical of the nose heave mode" and tyre_damping as "~5 % of critical of the
-    # wheel hop"; the path's own eigenvalues (both tyres on the ground) give 12.5 % for the heave and 58.6 %
-    # for the wheel hop (the oleo damper, not the tyres, damps the hop)
-    poles = TyreSpringPath(tyre_spring).eigenvalues()
+    # docs/parameters.md, docs/runway.md and config/baseline.yaml quote the dampers as fractions of critical
+    # of the UNCOUPLED modes (~20 % heave: the sprung mass on the oleo in series with both tyres; ~5 %: the
+    # wheel on both tyres with the tyre dampers alone) and the COUPLED path's own (its eigenvalues, both tyres
+    # on the ground): heave 12.5 %, wheel hop 59 % (the oleo damper above the wheel damps the hop). Review s7
+    # found the docs quoting the uncoupled values as the modes' own.
+    v = tyre_spring
+    series = v.strut_stiffness * 2 * v.tyre_stiffness / (v.strut_stiffness + 2 * v.tyre_stiffness)
+    assert v.strut_damping / (2 * math.sqrt(v.sprung_mass * series)) == pytest.approx(0.20, abs=0.01)
+    assert 2 * v.tyre_damping / (2 * math.sqrt(v.unsprung_mass * 2 * v.tyre_stiffness)) == pytest.approx(0.05, abs=0.01)
+    poles = TyreSpringPath(v).eigenvalues()
     poles = sorted(poles[poles.imag > 0], key=abs)
     heave, hop = (-p.real / abs(p) for p in poles)
-    assert heave == pytest.approx(0.20, abs=0.03)
-    assert hop == pytest.approx(0.05, abs=0.03)
+    assert heave == pytest.approx(0.125, abs=0.001)
+    assert hop == pytest.approx(0.59, abs=0.005)
