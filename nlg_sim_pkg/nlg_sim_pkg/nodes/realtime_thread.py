@@ -75,7 +75,10 @@ def set_slice(ns: int) -> str | None:
     number = _SYS_SCHED_SETATTR.get(os.uname().machine)
     if number is None:
         return f"no sched_setattr number for {os.uname().machine}"
-    attr = _SchedAttr(size=ctypes.sizeof(_SchedAttr), sched_policy=0, sched_runtime=ns)
+    # sched_nice is set too: the thread's own, so that the call only changes the slice (0 under `nice`
+    # would be a raise of priority, EPERM without CAP_SYS_NICE: the slice was refused in a niced run)
+    attr = _SchedAttr(size=ctypes.sizeof(_SchedAttr), sched_policy=0, sched_nice=os.getpriority(os.PRIO_PROCESS, 0),
+                      sched_runtime=ns)
     libc = ctypes.CDLL(None, use_errno=True)
     if libc.syscall(number, 0, ctypes.byref(attr), 0) != 0:
         return os.strerror(ctypes.get_errno())
