@@ -13,8 +13,15 @@
    user without CAP_SYS_NICE gets: the EEVDF slice).
 3. lockstep with shimmy_damper in the loop (publish_every 1: one state -> torque round trip per
    step): steps per second, per-step loop time p50/p99 at the subscriber, CPU and RSS of each
-   node; at the default clock_period (a 10-ms sim clock) and with /clock after every state
-   (clock_period 0: a callback a step in every use_sim_time node); and lockstep without a controller.
+   node, and each node's CPU time and context switches per step; at the default clock_period (a
+   10-ms sim clock) and with /clock after every state (clock_period 0: a callback a step in every
+   use_sim_time node); with the Newmark integrator; with docs/examples/minimal_controller.py (typed
+   messages, the SingleThreadedExecutor: what a user's own Python controller starts from) in
+   place of shimmy_damper; without the probe's /gear/state subscription (steps/s then from the
+   gear's /diagnostics: what the probe costs the loop); with the Fast DDS writer profile
+   --writer-profile FILE; and lockstep without a controller. --baseline PYTHON runs the damper
+   loop also with the nodes of another checkout (its interpreter, e.g. /work/main/.venv/bin/python),
+   alternating with this one for --lockstep-rounds rounds: old and new code side by side.
 4. restart recovery in that lockstep loop: the damper, then the runway, SIGKILLed and started again
    (--restart-rounds times): from the new process's start to the first new step at the subscriber.
 
@@ -35,6 +42,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,18 +58,60 @@ from nlg_sim_pkg.nodes.interfaces import (
 from nlg_sim_pkg.stamps import stamp_ns
 
 TICKS = os.sysconf("SC_CLK_TCK")
-# (label, controller_in_loop, clock_period, integrator): /clock with every state (0) costs every
-# use_sim_time node (runway, speed_ramp) a callback per step; the default 0.01 s is a 10 ms sim clock;
-# the exact stepper (default) costs a matrix exponential a step once N' follows the runway, Newmark not
-LOCKSTEP_PHASES = (("lockstep+damper", True, 0.01, "exact"), ("lockstep+damper, clock_period 0", True, 0.0, "exact"),
-                   ("lockstep+damper, integrator newmark", True, 0.01, "newmark"),
-                   ("lockstep", False, 0.01, "exact"))
+REPO = Path(__file__).resolve().parents[1]
+MINIMAL_CONTROLLER = REPO / "docs" / "examples" / "minimal_controller.py"
+
+
+@dataclass(frozen=True)
+class LockstepPhase:
+    """One lockstep loop measured: /clock with every state (clock_period 0) costs every use_sim_time
+    node (runway, speed_ramp) a callback per step, the default 0.01 s is a 10 ms sim clock; the exact
+    stepper (default) costs a matrix exponential a step once N' follows the runway, Newmark not."""
+
+    label: str
+    controller: str | None = "damper"  # "damper" (shimmy_damper), "minimal" (the docs' example), None
+    clock_period: float = 0.01
+    integrator: str = "exact"
+    python: str | None = None  # the interpreter of the nodes (another checkout's venv: its code); None: ours
+    env: tuple[tuple[str, str], ...] = ()  # environment of the nodes
+    probe_states: bool = True  # False: the probe does not subscribe to /gear/state (rate from /diagnostics)
+
+
+def lockstep_phases(baseline: str | None, rounds: int, writer_profile: str | None) -> list[LockstepPhase]:
+    phases = []
+    for index in range(rounds):  # old and new code alternate: each pair sees about the same machine
+        tag = f" #{index + 1}" if rounds > 1 else ""
+        phases.append(LockstepPhase(f"lockstep+damper{tag}"))
+        if baseline:
+            phases.append(LockstepPhase(f"lockstep+damper, baseline nodes{tag}", python=baseline))
+    phases += [LockstepPhase("lockstep+damper, clock_period 0", clock_period=0.0),
+               LockstepPhase("lockstep+damper, integrator newmark", integrator="newmark"),
+               LockstepPhase("lockstep+minimal_controller (typed, SingleThreadedExecutor)", controller="minimal"),
+               LockstepPhase("lockstep+damper, no /gear/state probe", probe_states=False)]
+    if writer_profile:
+        phases.append(LockstepPhase("lockstep+damper, writer profile",
+                                    env=(("FASTRTPS_DEFAULT_PROFILES_FILE", writer_profile),)))
+    phases.append(LockstepPhase("lockstep", controller=None))
+    return phases
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
 def cpu_seconds(pid: int) -> float:
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / TICKS  # utime + stime
+
+
+def context_switches(pid: int) -> int:
+    """Voluntary and involuntary context switches of all the process's threads (its wake-ups and preemptions)."""
+    total = 0
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            for line in (task / "status").read_text().splitlines():
+                if line.startswith(("voluntary_ctxt_switches", "nonvoluntary_ctxt_switches")):
+                    total += int(line.split()[1])
+        except (FileNotFoundError, ProcessLookupError):  # a thread that ended meanwhile
+            pass
+    return total
 
 
 def rss_mb(pid: int) -> float:
@@ -118,15 +168,19 @@ class Nodes:
         self.work = work
         self.procs: dict[str, subprocess.Popen[str]] = {}
 
-    def start(self, name: str, module: str | None = None, **params: object) -> None:
-        cmd = ([sys.executable, "-m", module] if module else [sys.executable, str(Path(__file__).resolve()), "--bare"])
+    def start(self, name: str, module: str | None = None, python: str | None = None, script: list[str] | None = None,
+              env: tuple[tuple[str, str], ...] = (), **params: object) -> None:
+        """A node: the module (or the script and its arguments, or this file's --bare), run by python."""
+        python = python or sys.executable
+        cmd = ([python, "-m", module] if module else [python, *script] if script else
+               [python, str(Path(__file__).resolve()), "--bare"])
         if params:
             cmd.append("--ros-args")
             for k, v in params.items():
                 cmd += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
         log = open(self.work / f"{name}.log", "w")
-        self.procs[name] = subprocess.Popen(cmd, cwd=self.work, stdout=subprocess.PIPE if not module else log,
-                                            stderr=log, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        self.procs[name] = subprocess.Popen(cmd, cwd=self.work, stdout=subprocess.PIPE if not (module or script) else log,
+                                            stderr=log, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1", **dict(env)))
 
     def pid(self, name: str) -> int:
         return self.procs[name].pid
@@ -148,7 +202,7 @@ class Nodes:
 
 
 class Probe:
-    def __init__(self) -> None:
+    def __init__(self, states: bool = True) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from nlg_msgs.msg import GearState, SteeringTorque
@@ -164,7 +218,9 @@ class Probe:
         self.executor.add_node(self.node)
         self.arrivals: list[tuple[float, int, float]] = []  # (monotonic, step, steering_torque)
         self.diag: list[dict[str, str]] = []
-        self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, 1000)
+        self.diag_times: list[float] = []  # monotonic arrival of each gear status in diag
+        if states:
+            self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, 1000)
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
         self.torque_pub = None  # made in the realtime phases only (a volatile publisher does not match the
         # lockstep gear's transient-local torque subscription, and would be warned about there)
@@ -182,7 +238,9 @@ class Probe:
             self.applied[msg.steering_torque] = stamp_ns(msg.header.stamp)
 
     def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
-        self.diag.extend(status_values(s) for s in statuses_of(GEAR_NODE, msg))
+        for status in statuses_of(GEAR_NODE, msg):
+            self.diag.append(status_values(status))
+            self.diag_times.append(time.monotonic())
 
     def publish_torques(self) -> None:
         """Make the torque publisher (before the settling spin, so that it has matched when used)."""
@@ -208,6 +266,13 @@ class Probe:
             self.executor.spin_once(timeout_sec=0.05)
         return len(self.arrivals) >= 10
 
+    def wait_steps(self, timeout: float) -> bool:
+        """Without a state subscription: until the gear's /diagnostics say it has stepped."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not any(int(d.get("steps", "0")) > 10 for d in self.diag):
+            self.executor.spin_once(timeout_sec=0.05)
+        return any(int(d.get("steps", "0")) > 10 for d in self.diag)
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
@@ -216,19 +281,24 @@ class Probe:
 
 def measure(nodes: Nodes, probe: Probe, names: list[str], seconds: float, torque_every: float = 0.0) -> dict:
     probe0 = time.process_time()
+    pids = {n: nodes.pid(n) for n in names} | {"probe": os.getpid()}
+    switches0 = {n: context_switches(p) for n, p in pids.items()}
     cpu0 = {n: cpu_seconds(nodes.pid(n)) for n in names}
     rss0 = {n: rss_mb(nodes.pid(n)) for n in names}
     first = len(probe.arrivals)
     probe.diag.clear()
+    probe.diag_times.clear()
     wall0 = time.monotonic()
     probe.spin(seconds, torque_every)
     wall = time.monotonic() - wall0
     cpu = {n: 100.0 * (cpu_seconds(nodes.pid(n)) - cpu0[n]) / wall for n in names}
     cpu["probe"] = 100.0 * (time.process_time() - probe0) / wall
+    switches = {n: (context_switches(p) - switches0[n]) / wall for n, p in pids.items()}  # per second
     rss1 = {n: rss_mb(nodes.pid(n)) for n in names}
     arrivals = probe.arrivals[first:]
     return {"wall": wall, "states": len(arrivals), "arrivals": arrivals, "cpu": cpu, "rss0": rss0, "rss1": rss1,
-            "diag": list(probe.diag)}
+            "diag": list(probe.diag), "diag_times": list(probe.diag_times), "switches": switches,
+            "load": os.getloadavg()[0]}
 
 
 def pct(values: list[float] | np.ndarray, q: float) -> float:
@@ -338,9 +408,21 @@ def main() -> int:
                         help="only the realtime phases and the bare baseline (no lockstep)")
     parser.add_argument("--lockstep-only", action="store_true",
                         help="only the lockstep phases (no realtime, bare or restart phases)")
+    lockstep_options = (  # (flag, type, default, help)
+        ("--lockstep-seconds", float, 10.0, "measured time per lockstep phase [s]"),
+        ("--lockstep-rounds", int, 1, "rounds of the damper loop (alternating with --baseline's) (default 1)"),
+        ("--baseline", str, None, "PYTHON: also run the damper loop with the nodes of this interpreter "
+                                  "(another checkout's venv: its code)"),
+        ("--writer-profile", str, None, "FILE: also run the damper loop with FASTRTPS_DEFAULT_PROFILES_FILE=FILE "
+                                        "for every node"))
+    for flag, kind, default, text in lockstep_options:
+        parser.add_argument(flag, type=kind, default=default, help=text)
     args = parser.parse_args()
-    if args.rounds < 1:
-        parser.error("--rounds must be at least 1")
+    if args.rounds < 1 or args.lockstep_rounds < 1:
+        parser.error("--rounds and --lockstep-rounds must be at least 1")
+    for path in (args.baseline, args.writer_profile):
+        if path and not Path(path).is_file():
+            parser.error(f"{path}: no such file")
     if args.bare:
         return bare_main()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -368,27 +450,10 @@ def main() -> int:
         burner.kill()
         burner.wait()
 
-    # 3. lockstep with the damper in the loop (default /clock with every state, then a 10 ms /clock),
-    #    then without a controller
-    for label, loop, clock_period, integrator in () if args.realtime_only else LOCKSTEP_PHASES:
-        probe = Probe()
-        try:
-            nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
-                        clock_mode="lockstep", controller_in_loop=loop, min_subscribers=2 if loop else 1,
-                        clock_period=clock_period, integrator=integrator)
-            nodes.start("runway", "nlg_sim_pkg.nodes.runway", clock_mode="lockstep", use_sim_time=True)
-            nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", use_sim_time=True, start_speed=30.0,
-                        end_speed=30.0, rate=0.0)
-            names = ["gear_dynamics", "runway", "speed_ramp"]
-            if loop:
-                nodes.start("shimmy_damper", "nlg_sim_pkg.nodes.shimmy_damper", gain=50.0)
-                names.append("shimmy_damper")
-            assert probe.wait_states(60), f"{label}: no GearState within 60 s"
-            probe.spin(1.0)
-            results[label] = measure(nodes, probe, names, 10.0)
-        finally:
-            nodes.stop()
-            probe.close()
+    # 3. lockstep loops (the damper in the loop at the default 10 ms /clock, and variants), then without a controller
+    phases = [] if args.realtime_only else lockstep_phases(args.baseline, args.lockstep_rounds, args.writer_profile)
+    for phase in phases:
+        results[phase.label] = lockstep_phase(nodes, phase, args.lockstep_seconds)
 
     # 4. restarts of the controller and of the runway in a lockstep loop
     restarts = {} if args.realtime_only or args.lockstep_only else restart_phase(nodes, args.restart_rounds)
@@ -410,7 +475,7 @@ def main() -> int:
         print("RSS [MB] realtime phase: " + ", ".join(
             f"{n} {rt['rss0'][n]:.1f} -> {rt['rss1'][n]:.1f}" for n in rt["rss0"]))
     if not args.realtime_only:
-        report_lockstep(results)
+        report_lockstep(results, phases)
         start = process_start_seconds("nlg_sim_pkg.nodes.shimmy_damper")
         for name, times in restarts.items():
             print(f"restart of {name} in a lockstep loop (SIGKILL, new process after a 0.5-s stall): new process "
@@ -468,17 +533,64 @@ def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
           f"max {max(applied, default=float('nan')):.2f} ms")
 
 
-def report_lockstep(results: dict) -> None:
-    for label, *_ in LOCKSTEP_PHASES:
-        r = results[label]
-        steps = [a[1] for a in r["arrivals"]]
-        times = np.array([a[0] for a in r["arrivals"]])
-        rate = (steps[-1] - steps[0]) / (times[-1] - times[0]) if len(steps) > 1 else float("nan")
-        gaps = np.diff(times) * 1e3
-        cpus = ", ".join(f"{n} {c:.0f}%" for n, c in r["cpu"].items())
+def lockstep_phase(nodes: Nodes, phase: LockstepPhase, seconds: float) -> dict:
+    """The gear in lockstep (dt 1 ms, a state every step), the lockstep runway, a constant speed_ramp and
+    the phase's controller; measured for seconds after a 1-s settling spin."""
+    probe = Probe(states=phase.probe_states)
+    loop = phase.controller is not None
+    common = dict(python=phase.python, env=phase.env)
+    try:
+        # min_subscribers: the controller and the probe (reliable); without the probe's subscription, one fewer
+        nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
+                    clock_mode="lockstep", controller_in_loop=loop,
+                    min_subscribers=int(loop) + int(phase.probe_states) or 1,
+                    clock_period=phase.clock_period, integrator=phase.integrator, **common)
+        nodes.start("runway", "nlg_sim_pkg.nodes.runway", clock_mode="lockstep", use_sim_time=True, **common)
+        nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", use_sim_time=True, start_speed=30.0,
+                    end_speed=30.0, rate=0.0, **common)
+        names = ["gear_dynamics", "runway", "speed_ramp"]
+        if phase.controller == "damper":
+            nodes.start("shimmy_damper", "nlg_sim_pkg.nodes.shimmy_damper", gain=50.0, **common)
+            names.append("shimmy_damper")
+        elif phase.controller == "minimal":
+            nodes.start("minimal_controller", script=[str(MINIMAL_CONTROLLER), "50.0"], **common)
+            names.append("minimal_controller")
+        started = probe.wait_states(60) if phase.probe_states else probe.wait_steps(60)
+        assert started, f"{phase.label}: no step within 60 s"
+        probe.spin(1.0)
+        return measure(nodes, probe, names, seconds)
+    finally:
+        nodes.stop()
+        probe.close()
+
+
+def lockstep_rate(r: dict) -> tuple[float, float]:
+    """(steps/s, steps measured): from the states at the probe, or from the gear's /diagnostics
+    (the step count it reports about once a second) when the probe did not subscribe to them."""
+    if r["arrivals"]:
+        steps, times = [a[1] for a in r["arrivals"]], [a[0] for a in r["arrivals"]]
+    else:
+        pairs = [(t, int(d["steps"])) for t, d in zip(r["diag_times"], r["diag"]) if "steps" in d]
+        steps, times = [p[1] for p in pairs], [p[0] for p in pairs]
+    if len(steps) < 2 or times[-1] <= times[0]:
+        return float("nan"), 0.0
+    return (steps[-1] - steps[0]) / (times[-1] - times[0]), float(steps[-1] - steps[0])
+
+
+def report_lockstep(results: dict, phases: list[LockstepPhase]) -> None:
+    print("\nlockstep, dt 1 ms, a state every step; per node: CPU [% of a core], CPU time and context "
+          "switches (all threads) per step")
+    for phase in phases:
+        r = results[phase.label]
+        rate, _ = lockstep_rate(r)
+        gaps = np.diff(np.array([a[0] for a in r["arrivals"]])) * 1e3
+        loop = (f"state-to-state p50 {pct(gaps, 50):.2f} ms, p99 {pct(gaps, 99):.2f} ms" if len(gaps) else
+                "rate from the gear's /diagnostics")
+        per_step = ", ".join(f"{n} {c:.0f}% {1e4 * c / rate:.0f} us {r['switches'][n] / rate:.1f} cs"
+                             for n, c in r["cpu"].items())
         rss = ", ".join(f"{n} {r['rss1'][n]:.0f}" for n in r["rss1"])
-        print(f"{label} (dt 1 ms, a state every step): {rate:.0f} steps/s = {rate / 1000:.2f} x real time; "
-              f"state-to-state p50 {pct(gaps, 50):.2f} ms, p99 {pct(gaps, 99):.2f} ms; CPU {cpus}; RSS [MB] {rss}")
+        print(f"{phase.label}: {rate:.0f} steps/s = {rate / 1000:.2f} x real time (load {r['load']:.1f}); {loop}; "
+              f"{per_step}; RSS [MB] {rss}")
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ class FakeNode:
         self.clock, self.states, self.clocks, self.reoffers, self.reports, self.warnings = clock, [], [], 0, 0, []
         self.reliable_subscribers, self.matched_torques, self.torque_publishers = 1, 1, 1
         self.queued_excitations, self.queued_torques = [], []
+        self.queued_stamped, self.polls = [], []  # lockstep: the intake's (stamp, excitation); poll on/off
 
     def io(self):
         def publish_state(s, ns, distance, hub, run_id, commanded):
@@ -47,7 +48,8 @@ class FakeNode:
                      ros_now_ns=lambda: int(self.clock() * 1e9), executor_lock=nullcontext,
                      executor_waits=lambda: False, stopping=lambda: False,
                      warn=self.warnings.append,
-                     info=lambda message: None, error=lambda message: None)
+                     info=lambda message: None, error=lambda message: None,
+                     take_lockstep_excitations=lambda: take(self.queued_stamped), poll_excitations=self.polls.append)
 
     def _reoffer(self):
         self.reoffers += 1
@@ -90,6 +92,25 @@ def test_lockstep_steps_only_on_the_answer_to_each_state_and_equals_the_core(bas
     assert node.states[-1].yaw == sample.x[1]
     run.offer_torque(77 * DT_NS, 1.0)  # answers no state
     assert run.counts['unexpected_torques'] == 1 and node.states[-1].step == 3
+
+
+def test_lockstep_takes_the_queued_excitations_when_a_step_needs_one_and_polls_only_while_it_waits(baseline):
+    run, node, _ = make_run(baseline, 'lockstep', controller=True)
+    node.queued_stamped += [(k * DT_NS, excitation(x=0.01 * k)) for k in range(3)]
+    run.lockstep_watch()  # the start takes what is queued: step 0, then the wait for its answer (no poll)
+    assert [s.step for s in node.states] == [0] and node.polls == [] and node.queued_stamped == []
+    run.offer_torque(0, 1.0)
+    run.offer_torque(DT_NS, 2.0)  # step 2 published; its answer takes the run to the end of the queue
+    run.offer_torque(2 * DT_NS, 3.0)
+    assert [s.step for s in node.states] == [0, 1, 2] and node.polls == [True], 'polled while it waits'
+    assert run.gate.stall.wait.stamp_ns == 3 * DT_NS and node.clocks[-1] == 2 * DT_NS
+    node.queued_stamped += [(k * DT_NS, excitation(x=0.01 * k)) for k in range(3, 6)]
+    run.advance()  # a poll: the excitation is there, the run goes on and stops polling
+    assert [s.step for s in node.states] == [0, 1, 2, 3] and node.polls == [True, False]
+    assert [s.distance for s in node.states] == [0.0, 0.01, 0.02, 0.03]
+    node.queued_stamped += [(9 * DT_NS, excitation())]
+    run.restart(run.initial_state, 0, None)  # what was queued before a reset is not this run's
+    assert node.queued_stamped == [] and run.gate.first_excitation().stamp_ns == 0
 
 
 def test_lockstep_does_not_start_before_its_observers_and_the_controller_match(baseline):

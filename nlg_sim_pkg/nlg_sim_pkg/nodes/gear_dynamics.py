@@ -59,9 +59,18 @@ from .interfaces import (
 )
 from .ros_params import declare, help_text, load_parameter_set
 from .state_fields import STATE_DOUBLES
-from .wire import excitation_parser_agrees_with_rclpy, parse_excitation
+from .wire import (
+    excitation_parser_agrees_with_rclpy,
+    parse_excitation,
+    parse_stamped_excitation,
+    parse_torque,
+    torque_parser_agrees_with_rclpy,
+)
 
 NAME = GEAR_NODE
+# s: lockstep, the intake is polled this often while the run waits for an excitation (the runway's
+# look-ahead normally has it queued: a wait, and this delay, come only when the runway falls behind)
+EXCITATION_POLL_PERIOD = 0.0005
 LEVELS = {OK: DiagnosticStatus.OK, WARN: DiagnosticStatus.WARN, ERROR: DiagnosticStatus.ERROR}
 
 
@@ -88,24 +97,26 @@ class GearDynamicsNode(Node):
         self.out = StateOutput(self, LOCKSTEP_DEPTH if lockstep else STREAM_DEPTH, not realtime, to_ns(p["clock_period"]),
                                sensor)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
-        self._raw_intake = realtime and excitation_parser_agrees_with_rclpy()
-        if realtime and not self._raw_intake:
-            log.warning("RunwayExcitation CDR reading disagrees with rclpy here: taking typed messages")
-        self._intake = self._torque_intake = self._torque_sub = None
+        # the inputs read from their CDR bytes where that reading agrees with rclpy's (nodes/wire.py)
+        self._raw_intake = excitation_parser_agrees_with_rclpy()
+        self._raw_torque = torque_parser_agrees_with_rclpy()
+        if not (self._raw_intake and self._raw_torque):
+            log.warning("RunwayExcitation or SteeringTorque CDR reading disagrees with rclpy here: taking typed messages")
+        self._intake = self._torque_intake = self._torque_sub = self._excitation_poll = None
         if realtime:  # taken by the pacing thread at each tick, not dispatched by the executor
             self._intake = PolledSubscription(self, RunwayExcitation, EXCITATION_TOPIC, QoSProfile(depth=DEPTH))
             # deep: a burst of torques (bad ones included) must be seen, not dropped by the queue
             self._torque_intake = PolledSubscription(self, SteeringTorque, TORQUE_TOPIC, QoSProfile(depth=LOCKSTEP_DEPTH))
         else:
-            self.create_subscription(RunwayExcitation, EXCITATION_TOPIC,
-                                     lambda m: self.run.offer_excitation(stamp_ns(m.header.stamp), m),
-                                     lockstep_qos() if lockstep else DEPTH)
+            if lockstep:  # taken when the next step needs one, polled only while the run waits for one
+                self._intake = PolledSubscription(self, RunwayExcitation, EXCITATION_TOPIC, lockstep_qos())
+            else:
+                self.create_subscription(RunwayExcitation, EXCITATION_TOPIC, self._on_excitation, DEPTH, raw=True)
             # with a controller in the lockstep loop: transient-local, so that an answer the controller
             # sent before the two endpoints matched still arrives (a lost answer would stall the run)
             in_loop = lockstep and bool(p["controller_in_loop"])
-            self._torque_sub = self.create_subscription(
-                SteeringTorque, TORQUE_TOPIC, lambda m: self.run.offer_torque(stamp_ns(m.header.stamp), m.torque),
-                lockstep_qos() if in_loop else LOCKSTEP_DEPTH)
+            self._torque_sub = self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque,
+                                                        lockstep_qos() if in_loop else LOCKSTEP_DEPTH, raw=True)
 
         io = RunIO(publish_state=self.out.publish, publish_clock=self.out.clock, reoffer_state=self.out.reoffer,
                    report_now=self._publish_diagnostics, reliable_state_subscribers=self._reliable_state_subscribers,
@@ -114,7 +125,8 @@ class GearDynamicsNode(Node):
                    take_excitations=self._take_excitations, take_torques=self._take_torques, clock=time.monotonic,
                    ros_now_ns=lambda: self.get_clock().now().nanoseconds, executor_lock=self.pacing.executor_lock,
                    executor_waits=self.pacing.executor_waits, stopping=self.pacing.stopping, warn=log.warning,
-                   info=log.info, error=log.error)
+                   info=log.info, error=log.error, take_lockstep_excitations=self._take_stamped_excitations,
+                   poll_excitations=self._poll_excitations)
         actuator = ActuatorSpec(delay=p["actuator_delay"], bandwidth=p["actuator_bandwidth"],
                                 rate_limit=p["torque_rate_limit"])
         self.run = GearRun(self.model, dt, publish_every, mode, bool(p["controller_in_loop"]),
@@ -131,6 +143,8 @@ class GearDynamicsNode(Node):
             self.pacing.start()
         else:  # start (and restart after ~/reset) does not wait for a message that may never come
             self.create_timer(0.05, self.run.lockstep_watch, clock=steady)
+            self._excitation_poll = self.create_timer(EXCITATION_POLL_PERIOD, self.run.advance, clock=steady)
+            self._excitation_poll.cancel()  # on while the run waits for an excitation (GearRun._poll)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if lockstep:
             self.out.clock(0)  # t = 0: the runway starts (over) from sample 0
@@ -151,6 +165,37 @@ class GearDynamicsNode(Node):
         raw = self._raw_intake
         for msg in self._intake.take(raw):
             yield (parse_excitation(msg) or deserialize_message(msg, RunwayExcitation)) if raw else msg
+
+    def _take_stamped_excitations(self) -> Iterator[tuple[int, ExcitationFields]]:
+        """Lockstep: (stamp ns, fields) of the excitations queued at the intake, oldest first."""
+        if self._intake is None:
+            return
+        for msg in self._intake.take(self._raw_intake):
+            yield self._stamped_excitation(msg)
+
+    def _stamped_excitation(self, msg: bytes | RunwayExcitation) -> tuple[int, ExcitationFields]:
+        """(stamp ns, fields) of an excitation received as bytes (or typed, where its reading disagrees)."""
+        parsed = parse_stamped_excitation(msg) if isinstance(msg, bytes) and self._raw_intake else None
+        if parsed is None:
+            typed = deserialize_message(msg, RunwayExcitation) if isinstance(msg, bytes) else msg
+            parsed = stamp_ns(typed.header.stamp), typed
+        return parsed
+
+    def _poll_excitations(self, on: bool) -> None:
+        if self._excitation_poll is not None:
+            self._excitation_poll.reset() if on else self._excitation_poll.cancel()
+
+    def _on_excitation(self, data: bytes) -> None:
+        """Fast: an excitation (its CDR bytes) from the subscription."""
+        self.run.offer_excitation(*self._stamped_excitation(data))
+
+    def _on_torque(self, data: bytes) -> None:
+        """Lockstep, fast: a steering torque (its CDR bytes) from the subscription."""
+        parsed = parse_torque(data) if self._raw_torque else None
+        if parsed is None:
+            msg = deserialize_message(data, SteeringTorque)
+            parsed = stamp_ns(msg.header.stamp), msg.torque
+        self.run.offer_torque(*parsed)
 
     def _take_torques(self, limit: int) -> Iterator[tuple[int, float]]:
         assert self._torque_intake is not None

@@ -58,7 +58,7 @@ from .interfaces import (
     speed_schedule_from_parameters,
 )
 from .ros_params import StartupError, declare, help_text, load_parameter_set
-from .wire import StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
+from .wire import ExcitationWire, StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
 
 NAME = RUNWAY_NODE
 LOCKSTEP_CHUNK = 32  # samples evaluated together in lockstep, aligned to multiples of it (bitwise repeatable)
@@ -130,6 +130,10 @@ class RunwayNode(Node):
             self._next = 0  # next sample index to publish
             self._clock_ns = 0  # last /clock seen
             self._pending: dict[str, object] = {}
+            self._wire: ExcitationWire | None = ExcitationWire()  # header.frame_id "", as the typed message
+            if not self._wire.agrees_with_rclpy():
+                self._wire = None
+                self.get_logger().warning("RunwayExcitation CDR packing disagrees with rclpy here: publishing typed messages")
             self._param_clients = {
                 "ramp": self.create_client(GetParameters, f"/{self.params['ramp_node'].lstrip('/')}/get_parameters"),
                 "dt": self.create_client(GetParameters, f"/{self.params['gear_node'].lstrip('/')}/get_parameters"),
@@ -322,7 +326,13 @@ class RunwayNode(Node):
         columns = zip(index.tolist(), np.asarray(unloaded, dtype=bool).tolist(), speed.tolist(),
                       acceleration.tolist(), distance.tolist(), *(np.asarray(a, dtype=float).tolist() for a in (
                           e.left_elevation, e.right_elevation, e.roll_excitation_angle, e.roll_moment, force)))
-        msg, publish, dt_ns = RunwayExcitation(), self._pub.publish, self.dt_ns
+        publish, dt_ns, wire = self._pub.publish, self.dt_ns, self._wire
+        if wire is not None:  # a sample a step: as CDR bytes, not a typed message filled and converted
+            for j, *values in columns:
+                if j >= skip_before:
+                    publish(wire.pack(j * dt_ns, *values))
+            return
+        msg = RunwayExcitation()
         stamp = msg.header.stamp
         for j, unloaded, v, a, x, left, right, angle, moment, force in columns:
             if j < skip_before:

@@ -15,11 +15,13 @@ import sys
 
 from nlg_msgs.msg import GearState, SteeringTorque
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from ..core.parameters import Spec
 from .entry_point import run
 from .interfaces import ANSWER_LIFESPAN, DAMPER_NODE, LOCKSTEP_DEPTH, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
 from .ros_params import declare, help_text
+from .wire import answer_torque, parse_state_yaw_rate, state_answer_agrees_with_rclpy
 
 NAME = DAMPER_NODE
 SPECS = (
@@ -40,13 +42,27 @@ class ShimmyDamperNode(Node):
         super().__init__(NAME)
         self.params = declare(self, SPECS)
         self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, lockstep_qos(lifespan=ANSWER_LIFESPAN))
-        self.create_subscription(GearState, STATE_TOPIC, self._on_state, LOCKSTEP_DEPTH)
+        # on the lockstep critical path: the state read and the answer written as CDR bytes (nodes/wire.py)
+        # where that agrees with rclpy here, else typed messages
+        raw = state_answer_agrees_with_rclpy()
+        self.create_subscription(GearState, STATE_TOPIC, self._on_state_bytes if raw else self._on_state,
+                                 LOCKSTEP_DEPTH, raw=raw)
         self._out = SteeringTorque()
         self.get_logger().info(f"T = -{self.params['gain']:g} N m s/rad * yaw_rate, "
                                f"|T| <= {self.params['torque_limit']:g} N m")
 
+    def _on_state_bytes(self, data: bytes) -> None:
+        """The answer to a state from its bytes: the state's header (its stamp), the torque."""
+        parsed = parse_state_yaw_rate(data)
+        if parsed is None:  # not the layout read here (another encoding): typed
+            self._on_state(deserialize_message(data, GearState))
+            return
+        header, yaw_rate = parsed
+        self._pub.publish(answer_torque(header, damper_torque(yaw_rate, self.params["gain"],
+                                                              self.params["torque_limit"])))
+
     def _on_state(self, msg: GearState) -> None:
-        # on the lockstep critical path: one preallocated reply (publish serialises it at once)
+        # typed: one preallocated reply (publish serialises it at once)
         out = self._out
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id

@@ -76,6 +76,11 @@ class RunIO:
     warn: Callable[[str], None]
     info: Callable[[str], None]
     error: Callable[[str], None]
+    # lockstep: the excitations queued at the node's intake, (stamp ns, fields), taken when the next step
+    # needs one (not dispatched one by one: docs/nodes.md, "lockstep"); and the poll of that intake,
+    # on while the run waits for an excitation (nothing else wakes the run when one arrives)
+    take_lockstep_excitations: Callable[[], Iterable[tuple[int, ExcitationFields]]] = tuple
+    poll_excitations: Callable[[bool], None] = lambda on: None
 
 
 class GearRun:
@@ -114,6 +119,7 @@ class GearRun:
         self._warned: dict[str, float] = {}  # kind -> clock s of its last warning
         self._inputs_key: tuple[object, float, bool] | None = None
         self._inputs_cached: StepInputs | None = None
+        self._polling = False  # lockstep: the intake is polled (the run waits for an excitation)
 
     @property
     def excitation(self) -> ExcitationFields | None:
@@ -138,20 +144,36 @@ class GearRun:
 
     def offer_excitation(self, stamp_ns: int, e: ExcitationFields) -> None:
         """Lockstep, fast: an excitation from the subscription (executor thread)."""
-        valid = self._valid_excitation(e)
         if self.lockstep:
-            offered = e if valid else self.excitation  # an invalid one still answers t_k, with the last valid values
-            if offered is not None:
-                current = self.sim.sample.step * self.dt_ns if self.started else None
-                self.gate.offer_excitation(stamp_ns, offered, current)
+            self._offer_lockstep_excitation(stamp_ns, e)
             self.advance()
             return
-        if valid and self._latch_excitation(e):
+        if self._valid_excitation(e) and self._latch_excitation(e):
             self._excitation_stamp_ns = stamp_ns
         if not self.started and self.excitation is not None and self._ready():
             with self.io.executor_lock():
                 if not self.started:
                     self.start()
+
+    def _offer_lockstep_excitation(self, stamp_ns: int, e: ExcitationFields) -> None:
+        offered = e if self._valid_excitation(e) else self.excitation  # an invalid one still answers t_k, with
+        if offered is not None:  # the last valid values
+            current = self.sim.sample.step * self.dt_ns if self.started else None
+            self.gate.offer_excitation(stamp_ns, offered, current)
+
+    def _pull_excitations(self) -> bool:
+        """Lockstep: offer what the node's intake has queued; True if there was any."""
+        pulled = False
+        for stamp_ns, e in self.io.take_lockstep_excitations():
+            self._offer_lockstep_excitation(stamp_ns, e)
+            pulled = True
+        return pulled
+
+    def _poll(self, on: bool) -> None:
+        """Lockstep: poll the intake (on) while the run waits for an excitation, else not."""
+        if on != self._polling:
+            self._polling = on
+            self.io.poll_excitations(on)
 
     def _latch_excitation(self, e: ExcitationFields) -> bool:
         """Realtime, fast: hold a valid excitation unless it is behind the gear's distance (a runway
@@ -337,8 +359,11 @@ class GearRun:
                                     TORQUE_TOPIC))
                 return
             first = gate.first_excitation()  # stamped start_step dt
+            if isinstance(first, Wait) and self._pull_excitations():
+                first = gate.first_excitation()
             if isinstance(first, Wait):
                 gate.stall.set(first)
+                self._poll(True)
                 return
             self.excitation_in.take(first)
             self.torque_in.take(0.0)
@@ -346,6 +371,7 @@ class GearRun:
         for _ in range(LOCKSTEP_SLICE):
             if self.diverged is not None:
                 gate.stall.set(Wait("reset (diverged)"))
+                self._poll(False)
                 return
             k = self.sim.sample.step
             answer = gate.take_answer(k)
@@ -355,10 +381,15 @@ class GearRun:
             if answer is not None:
                 self.torque_in.take(answer)
             excitation = gate.take_excitation(k)
+            if isinstance(excitation, Wait) and self._pull_excitations():
+                excitation = gate.take_excitation(k)
             if isinstance(excitation, Wait):
                 gate.stall.set(excitation)
                 self.io.publish_clock(k * self.dt_ns)
+                self._poll(True)
                 return
+            if self._polling:
+                self._poll(False)
             self.excitation_in.take(excitation)
             self._step(self._inputs(), 1)
         gate.stall.set(None)
@@ -477,6 +508,8 @@ class GearRun:
         if self.lockstep:
             self.started, self.diverged = False, None
             self.sim.reset(z0, start_step=start_step)
+            for _ in self.io.take_lockstep_excitations():  # queued before the reset: forgotten with the offers
+                pass
             self.gate.reset(start_step * self.dt_ns)
             self.io.publish_clock(start_step * self.dt_ns, again=True)  # the runway starts over from that sample
             message = f"reset to {where}; waiting for the excitation stamped {start_step * self.dt:g} s{suffix}"

@@ -1,10 +1,12 @@
-"""A subscription that the realtime pacing thread takes from itself, not one the executor dispatches.
+"""A subscription that the node takes from itself, not one the executor dispatches.
 
 In realtime the executor thread shares the GIL with the pacer; a callback per excitation (500 Hz)
-and per torque (1 kHz) there would cost the pacer its deadlines. rclpy's own Subscription class
+and per torque (1 kHz) there would cost the pacer its deadlines. In lockstep the runway's samples
+arrive ahead, one per step: a callback each cost the loop more than taking them when the next step
+needs one (bench/README.md, 2026-12-18, "lockstep speed"). rclpy's own Subscription class
 (``rclpy_implementation.Subscription``, the object behind ``Node.create_subscription``) lets the
-pacer take what is queued at its tick. This is the one place that reaches into rclpy's private
-layer (docs/nodes.md, "realtime"); it is used only when the node runs in realtime.
+node take what is queued. This is the one place that reaches into rclpy's private layer
+(docs/nodes.md, "realtime", "lockstep"); it is used for the realtime inputs and the lockstep excitation.
 """
 
 from __future__ import annotations
