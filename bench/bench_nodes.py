@@ -18,8 +18,9 @@
    use_sim_time node); with the Newmark integrator; with docs/examples/minimal_controller.py (typed
    messages, the SingleThreadedExecutor: what a user's own Python controller starts from) in
    place of shimmy_damper; without the probe's /gear/state subscription (steps/s then from the
-   gear's /diagnostics: what the probe costs the loop); with the Fast DDS writer profile
-   --writer-profile FILE; and lockstep without a controller. --baseline PYTHON runs the damper
+   gear's /diagnostics: what the probe costs the loop); with Fast DDS's default writer settings
+   (an empty profile file in FASTRTPS_DEFAULT_PROFILES_FILE: without nodes/writer_profile.py's);
+   and lockstep without a controller. --baseline PYTHON runs the damper
    loop also with the nodes of another checkout (its interpreter, e.g. /work/main/.venv/bin/python),
    alternating with this one for --lockstep-rounds rounds: old and new code side by side.
 4. restart recovery in that lockstep loop: the damper, then the runway, SIGKILLed and started again
@@ -77,7 +78,13 @@ class LockstepPhase:
     probe_states: bool = True  # False: the probe does not subscribe to /gear/state (rate from /diagnostics)
 
 
-def lockstep_phases(baseline: str | None, rounds: int, writer_profile: str | None) -> list[LockstepPhase]:
+# a profile file with no default profile (one unused profile: Fast DDS reports an error for none): the
+# nodes then leave Fast DDS's writer defaults as they are
+NO_PROFILES_XML = ('<?xml version="1.0"?>\n<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>'
+                   '<data_writer profile_name="bench_nodes_unused"/></profiles></dds>\n')
+
+
+def lockstep_phases(baseline: str | None, rounds: int, no_profiles: Path) -> list[LockstepPhase]:
     phases = []
     for index in range(rounds):  # old and new code alternate: each pair sees about the same machine
         tag = f" #{index + 1}" if rounds > 1 else ""
@@ -88,9 +95,8 @@ def lockstep_phases(baseline: str | None, rounds: int, writer_profile: str | Non
                LockstepPhase("lockstep+damper, integrator newmark", integrator="newmark"),
                LockstepPhase("lockstep+minimal_controller (typed, SingleThreadedExecutor)", controller="minimal"),
                LockstepPhase("lockstep+damper, no /gear/state probe", probe_states=False)]
-    if writer_profile:
-        phases.append(LockstepPhase("lockstep+damper, writer profile",
-                                    env=(("FASTRTPS_DEFAULT_PROFILES_FILE", writer_profile),)))
+    phases.append(LockstepPhase("lockstep+damper, Fast DDS writer defaults (no writer profile)",
+                                env=(("FASTRTPS_DEFAULT_PROFILES_FILE", str(no_profiles)),)))
     phases.append(LockstepPhase("lockstep", controller=None))
     return phases
 PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -412,17 +418,14 @@ def main() -> int:
         ("--lockstep-seconds", float, 10.0, "measured time per lockstep phase [s]"),
         ("--lockstep-rounds", int, 1, "rounds of the damper loop (alternating with --baseline's) (default 1)"),
         ("--baseline", str, None, "PYTHON: also run the damper loop with the nodes of this interpreter "
-                                  "(another checkout's venv: its code)"),
-        ("--writer-profile", str, None, "FILE: also run the damper loop with FASTRTPS_DEFAULT_PROFILES_FILE=FILE "
-                                        "for every node"))
+                                  "(another checkout's venv: its code)"))
     for flag, kind, default, text in lockstep_options:
         parser.add_argument(flag, type=kind, default=default, help=text)
     args = parser.parse_args()
     if args.rounds < 1 or args.lockstep_rounds < 1:
         parser.error("--rounds and --lockstep-rounds must be at least 1")
-    for path in (args.baseline, args.writer_profile):
-        if path and not Path(path).is_file():
-            parser.error(f"{path}: no such file")
+    if args.baseline and not Path(args.baseline).is_file():
+        parser.error(f"--baseline {args.baseline}: no such file")
     if args.bare:
         return bare_main()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -451,7 +454,9 @@ def main() -> int:
         burner.wait()
 
     # 3. lockstep loops (the damper in the loop at the default 10 ms /clock, and variants), then without a controller
-    phases = [] if args.realtime_only else lockstep_phases(args.baseline, args.lockstep_rounds, args.writer_profile)
+    no_profiles = work / "no_profiles.xml"
+    no_profiles.write_text(NO_PROFILES_XML)
+    phases = [] if args.realtime_only else lockstep_phases(args.baseline, args.lockstep_rounds, no_profiles)
     for phase in phases:
         results[phase.label] = lockstep_phase(nodes, phase, args.lockstep_seconds)
 

@@ -28,6 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from .interfaces import PARENT_PID_ENV
 from .ros_params import StartupError
+from .writer_profile import use_writer_profile
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -85,6 +86,7 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     # node that does not end is (tests/helpers/node_procs.py sends it before it kills one)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     die_with_parent()
+    use_writer_profile()  # Fast DDS read it when rclpy.init makes the participant (writer_profile.py says why)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
     try:
