@@ -56,6 +56,7 @@ from nlg_sim_pkg.nodes.interfaces import (
     status_values,
     statuses_of,
 )
+from nlg_sim_pkg.nodes.wire import parse_state_progress
 from nlg_sim_pkg.stamps import stamp_ns
 
 TICKS = os.sysconf("SC_CLK_TCK")
@@ -75,7 +76,8 @@ class LockstepPhase:
     integrator: str = "exact"
     python: str | None = None  # the interpreter of the nodes (another checkout's venv: its code); None: ours
     env: tuple[tuple[str, str], ...] = ()  # environment of the nodes
-    probe_states: bool = True  # False: the probe does not subscribe to /gear/state (rate from /diagnostics)
+    probe: str = "raw"  # the probe's /gear/state subscription: "raw" (bytes, the step read from them, as a
+    # recorder takes them), "typed" (a GearState each), "none" (the rate from the gear's /diagnostics)
 
 
 # a profile file with no default profile (one unused profile: Fast DDS reports an error for none): the
@@ -94,7 +96,8 @@ def lockstep_phases(baseline: str | None, rounds: int, no_profiles: Path) -> lis
     phases += [LockstepPhase("lockstep+damper, clock_period 0", clock_period=0.0),
                LockstepPhase("lockstep+damper, integrator newmark", integrator="newmark"),
                LockstepPhase("lockstep+minimal_controller (typed, SingleThreadedExecutor)", controller="minimal"),
-               LockstepPhase("lockstep+damper, no /gear/state probe", probe_states=False)]
+               LockstepPhase("lockstep+damper, typed probe", probe="typed"),
+               LockstepPhase("lockstep+damper, no /gear/state probe", probe="none")]
     phases.append(LockstepPhase("lockstep+damper, Fast DDS writer defaults (no writer profile)",
                                 env=(("FASTRTPS_DEFAULT_PROFILES_FILE", str(no_profiles)),)))
     phases.append(LockstepPhase("lockstep", controller=None))
@@ -208,7 +211,8 @@ class Nodes:
 
 
 class Probe:
-    def __init__(self, states: bool = True) -> None:
+    def __init__(self, states: str = "typed") -> None:
+        """states: how /gear/state is taken, "typed", "raw" (bytes; step and torque read from them) or "none"."""
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from nlg_msgs.msg import GearState, SteeringTorque
@@ -225,8 +229,10 @@ class Probe:
         self.arrivals: list[tuple[float, int, float]] = []  # (monotonic, step, steering_torque)
         self.diag: list[dict[str, str]] = []
         self.diag_times: list[float] = []  # monotonic arrival of each gear status in diag
-        if states:
+        if states == "typed":
             self.node.create_subscription(GearState, STATE_TOPIC, self._on_state, 1000)
+        elif states == "raw":
+            self.node.create_subscription(GearState, STATE_TOPIC, self._on_state_bytes, 1000, raw=True)
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 10)
         self.torque_pub = None  # made in the realtime phases only (a volatile publisher does not match the
         # lockstep gear's transient-local torque subscription, and would be warned about there)
@@ -242,6 +248,11 @@ class Probe:
         if msg.steering_torque in self.sent and msg.steering_torque not in self.seen:
             self.seen[msg.steering_torque] = now
             self.applied[msg.steering_torque] = stamp_ns(msg.header.stamp)
+
+    def _on_state_bytes(self, data: bytes) -> None:
+        progress = parse_state_progress(data)
+        if progress is not None:
+            self.arrivals.append((time.monotonic(), progress.step, float("nan")))
 
     def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
         for status in statuses_of(GEAR_NODE, msg):
@@ -541,14 +552,14 @@ def report_realtime(label: str, rt: dict, bare: dict, seconds: float) -> None:
 def lockstep_phase(nodes: Nodes, phase: LockstepPhase, seconds: float) -> dict:
     """The gear in lockstep (dt 1 ms, a state every step), the lockstep runway, a constant speed_ramp and
     the phase's controller; measured for seconds after a 1-s settling spin."""
-    probe = Probe(states=phase.probe_states)
+    probe = Probe(states=phase.probe)
     loop = phase.controller is not None
     common = dict(python=phase.python, env=phase.env)
     try:
         # min_subscribers: the controller and the probe (reliable); without the probe's subscription, one fewer
         nodes.start("gear_dynamics", "nlg_sim_pkg.nodes.gear_dynamics", dt=0.001, publish_every=1,
                     clock_mode="lockstep", controller_in_loop=loop,
-                    min_subscribers=int(loop) + int(phase.probe_states) or 1,
+                    min_subscribers=int(loop) + int(phase.probe != "none") or 1,
                     clock_period=phase.clock_period, integrator=phase.integrator, **common)
         nodes.start("runway", "nlg_sim_pkg.nodes.runway", clock_mode="lockstep", use_sim_time=True, **common)
         nodes.start("speed_ramp", "nlg_sim_pkg.nodes.speed_ramp", use_sim_time=True, start_speed=30.0,
@@ -560,7 +571,7 @@ def lockstep_phase(nodes: Nodes, phase: LockstepPhase, seconds: float) -> dict:
         elif phase.controller == "minimal":
             nodes.start("minimal_controller", script=[str(MINIMAL_CONTROLLER), "50.0"], **common)
             names.append("minimal_controller")
-        started = probe.wait_states(60) if phase.probe_states else probe.wait_steps(60)
+        started = probe.wait_states(60) if phase.probe != "none" else probe.wait_steps(60)
         assert started, f"{phase.label}: no step within 60 s"
         probe.spin(1.0)
         return measure(nodes, probe, names, seconds)
