@@ -28,9 +28,15 @@ FIELDS = {'lateral_deflection': 'y', 'yaw_angle': 'theta', 'roll_angle': 'alpha'
           'speed': 'speed', 'distance': 'distance'}
 
 
+# the probe's reader history: deeper than a run's states. The probe (a SingleThreadedExecutor in a test
+# process under nice) takes each state later than the lockstep loop makes the next ones; a KEEP_LAST
+# reader that falls its depth behind drops the oldest (the loop runs at 2-3x real time)
+PROBE_DEPTH = 5000
+
+
 @pytest.fixture
 def deep_probe():
-    with Probe(depth=1000) as p:
+    with Probe(depth=PROBE_DEPTH) as p:
         yield p
 
 
@@ -353,7 +359,7 @@ def resumable_run(tmp_path, interrupted, steps=RESUME_STEPS, kill_damper=1000, k
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=5.0, hold_before=0.2)
     gear = dict(initial_yaw_angle=0.01, controller_in_loop='true', min_subscribers=2)
     runway = dict(runway='smooth-correlated', seed=4)
-    with Probe(depth=1000) as probe:
+    with Probe(depth=PROBE_DEPTH) as probe:
         reached = lambda k: probe.states and probe.states[-1][1].step >= k  # noqa: E731
         waits_for = lambda what: probe.diagnostics and probe.diagnostics[-1][2]['waiting_for'].startswith(what)  # noqa: E731
         procs = lockstep_nodes(tmp_path, ramp, gear=gear, runway=runway)
