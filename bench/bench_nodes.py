@@ -110,17 +110,35 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICKS  # utime + stime
 
 
-def context_switches(pid: int) -> int:
-    """Voluntary and involuntary context switches of all the process's threads (its wake-ups and preemptions)."""
-    total = 0
+def thread_kind(pid: int, task: Path, comm: str) -> str:
+    """The main (Python) thread, Fast DDS's event thread (timers), its shared-memory listener, or another."""
+    if task.name == str(pid):
+        return "main"
+    return "dds event" if comm.startswith("dds.ev") else "dds shm" if comm.startswith("dds.shm") else "other"
+
+
+def thread_times(pid: int) -> dict[str, list[float]]:
+    """Per kind of thread (thread_kind): [CPU s, voluntary switches (it slept: a wake-up each),
+    involuntary switches (it was preempted)], summed over the process's threads."""
+    out: dict[str, list[float]] = {}
     for task in Path(f"/proc/{pid}/task").iterdir():
         try:
-            for line in (task / "status").read_text().splitlines():
-                if line.startswith(("voluntary_ctxt_switches", "nonvoluntary_ctxt_switches")):
-                    total += int(line.split()[1])
+            stat = (task / "stat").read_text()
+            status = (task / "status").read_text().splitlines()
         except (FileNotFoundError, ProcessLookupError):  # a thread that ended meanwhile
-            pass
-    return total
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        switches = {line.split(":")[0]: int(line.split()[1]) for line in status if "ctxt_switches" in line}
+        row = out.setdefault(thread_kind(pid, task, stat[stat.index("(") + 1:stat.rindex(")")]), [0.0, 0.0, 0.0])
+        row[0] += (int(fields[11]) + int(fields[12])) / TICKS
+        row[1] += switches.get("voluntary_ctxt_switches", 0)
+        row[2] += switches.get("nonvoluntary_ctxt_switches", 0)
+    return out
+
+
+def context_switches(pid: int) -> int:
+    """Voluntary and involuntary context switches of all the process's threads (its wake-ups and preemptions)."""
+    return round(sum(v + n for _, v, n in thread_times(pid).values()))
 
 
 def rss_mb(pid: int) -> float:
@@ -300,6 +318,7 @@ def measure(nodes: Nodes, probe: Probe, names: list[str], seconds: float, torque
     probe0 = time.process_time()
     pids = {n: nodes.pid(n) for n in names} | {"probe": os.getpid()}
     switches0 = {n: context_switches(p) for n, p in pids.items()}
+    threads0 = {n: thread_times(p) for n, p in pids.items()}
     cpu0 = {n: cpu_seconds(nodes.pid(n)) for n in names}
     rss0 = {n: rss_mb(nodes.pid(n)) for n in names}
     first = len(probe.arrivals)
@@ -311,10 +330,12 @@ def measure(nodes: Nodes, probe: Probe, names: list[str], seconds: float, torque
     cpu = {n: 100.0 * (cpu_seconds(nodes.pid(n)) - cpu0[n]) / wall for n in names}
     cpu["probe"] = 100.0 * (time.process_time() - probe0) / wall
     switches = {n: (context_switches(p) - switches0[n]) / wall for n, p in pids.items()}  # per second
+    threads = {n: {kind: [(a - b) / wall for a, b in zip(row, threads0[n].get(kind, (0.0, 0.0, 0.0)))]
+                   for kind, row in thread_times(p).items()} for n, p in pids.items()}  # per second
     rss1 = {n: rss_mb(nodes.pid(n)) for n in names}
     arrivals = probe.arrivals[first:]
     return {"wall": wall, "states": len(arrivals), "arrivals": arrivals, "cpu": cpu, "rss0": rss0, "rss1": rss1,
-            "diag": list(probe.diag), "diag_times": list(probe.diag_times), "switches": switches,
+            "diag": list(probe.diag), "diag_times": list(probe.diag_times), "switches": switches, "threads": threads,
             "load": os.getloadavg()[0]}
 
 
@@ -607,6 +628,13 @@ def report_lockstep(results: dict, phases: list[LockstepPhase]) -> None:
         rss = ", ".join(f"{n} {r['rss1'][n]:.0f}" for n in r["rss1"])
         print(f"{phase.label}: {rate:.0f} steps/s = {rate / 1000:.2f} x real time (load {r['load']:.1f}); {loop}; "
               f"{per_step}; RSS [MB] {rss}")
+        if phase.label.startswith("lockstep+damper") and phase.probe == "raw" and not phase.env and \
+                phase.clock_period == 0.01 and phase.integrator == "exact":  # the damper loop, ours or the baseline's
+            for name in ("gear_dynamics", "shimmy_damper"):
+                kinds = "; ".join(f"{kind} {1e6 * cpu / rate:.0f} us, {woke / rate:.2f} wake-ups, "
+                                  f"{preempted / rate:.2f} preemptions"
+                                  for kind, (cpu, woke, preempted) in sorted(r["threads"][name].items()) if cpu or woke)
+                print(f"    {name} per step, by thread: {kinds}")
 
 
 if __name__ == "__main__":
