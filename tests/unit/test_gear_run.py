@@ -12,7 +12,7 @@ from fake_clock import FakeClock
 from nlg_sim_pkg.core.actuator import ActuatorSpec
 from nlg_sim_pkg.core.gear_model import N_STATES, GearModel
 from nlg_sim_pkg.core.simulation import GearSimulator, StepInputs
-from nlg_sim_pkg.nodes.gear.gear_run import FAST_LEAD, REOFFER_PERIOD, GearRun, RunIO
+from nlg_sim_pkg.nodes.gear.gear_run import FAST_LEAD, LOCKSTEP_SLICE, REOFFER_PERIOD, GearRun, RunIO
 from nlg_sim_pkg.nodes.gear.specs import SPECS
 
 DT = 0.001
@@ -111,6 +111,15 @@ def test_lockstep_takes_the_queued_excitations_when_a_step_needs_one_and_polls_o
     node.queued_stamped += [(9 * DT_NS, excitation())]
     run.restart(run.initial_state, 0, None)  # what was queued before a reset is not this run's
     assert node.queued_stamped == [] and run.gate.first_excitation().stamp_ns == 0
+
+
+def test_a_lockstep_run_without_a_controller_goes_on_by_the_poll_after_a_slice_of_steps(baseline):
+    run, node, _ = make_run(baseline, 'lockstep', yaw=0.0)
+    node.queued_stamped += [(k * DT_NS, excitation()) for k in range(LOCKSTEP_SLICE + 11)]
+    run.lockstep_watch()
+    assert node.states[-1].step == LOCKSTEP_SLICE and node.polls == [True], 'a slice, then the poll goes on'
+    run.advance()
+    assert node.states[-1].step == LOCKSTEP_SLICE + 10 and run.gate.stall.wait.topic == '/runway/excitation'
 
 
 def test_lockstep_does_not_start_before_its_observers_and_the_controller_match(baseline):

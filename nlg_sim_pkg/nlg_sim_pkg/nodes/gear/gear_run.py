@@ -393,6 +393,7 @@ class GearRun:
             self.excitation_in.take(excitation)
             self._step(self._inputs(), 1)
         gate.stall.set(None)
+        self._poll(True)  # a slice's worth taken, more may be due: the next poll goes on (services served between)
 
     def lockstep_watch(self) -> None:
         """Lockstep, every 50 ms: start (and restart after ~/reset) does not wait for a message that
