@@ -13,7 +13,11 @@ Issue 16 goals first (--goals-only stops after them), each sweep through the CLI
                          stepping compiled: core/free_play_kernel.py)
   linear vs ZOH C loop   `--model linear` at most 0.5x a plain C loop of the zero-order-hold update
                          z <- Phi z + Gamma u_k at 0.1 ms (gcc -O3 -march=native, built here; its
-                         time only: inputs precomputed), whose peak error is printed beside it
+                         time only: inputs precomputed), whose peak error is printed beside it; it is
+                         0.9 % there, not within 0.1 %, so the ratio is printed again against the same
+                         loop at its coarsest step within 0.1 % (ZOH_LADDER, halving from 0.1 ms: the
+                         comparison at equal accuracy, which the issue's "the step at which such a loop's
+                         peaks come within 0.1 %" asked for; bench/README.md gives both)
 with the load average before and after. Then the equal-accuracy comparison:
 Accuracy is the largest relative peak difference over all 903 runs against a reference run of
 the core at a finer step (exact stepping converges to the model; the core itself is checked
@@ -35,6 +39,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -46,7 +51,7 @@ from nlg_sim_pkg.core.gear_model import Y_DOT, GearModel, Torsion
 from nlg_sim_pkg.core.roll_moment_grid import RollMomentGrid
 from nlg_sim_pkg.core.runway import RunwayRealisation, psd_for_class
 from nlg_sim_pkg.core.simulation import GearSimulator, StepInputs
-from nlg_sim_pkg.core.sweeps import free_play_peak_sweep, linear_peak_sweep
+from nlg_sim_pkg.core.sweeps import SettledStart, free_play_peak_sweep, linear_peak_sweep
 
 RUNWAYS = ("smooth-correlated", "moderately-rough-correlated", "rough-correlated")
 SPEEDS_KMH = np.linspace(0.0, 300.0, 301)
@@ -60,6 +65,18 @@ PREDICTABLE_WINDOW = 0.5  # s: free-play accuracy is measured on the first half 
 
 C_SOURCE = r"""
 #include <math.h>
+/* the running peak of |y''| with the newest sample y (y1, y2: the two before it; k: the step just taken):
+   raised by a parabola through a top sample at y1, then by y itself */
+static double track_peak(int k, double peak, double y2, double y1, double y) {
+  double a0 = fabs(y2), a1 = fabs(y1), a2 = fabs(y);
+  if (k > 0 && a1 >= a0 && a1 >= a2 && a1 >= peak) {   /* parabola through the running top sample */
+    double curv = a0 - 2 * a1 + a2, top = a1;
+    if (curv < 0) top = a1 - (a2 - a0) * (a2 - a0) / (8 * curv);
+    if (top > peak) peak = top;
+  }
+  return a2 > peak ? a2 : peak;
+}
+
 /* z <- Phi z + G a_k ; y'' = c.z + d u ; peak |y''| over the run, refined by a parabola. */
 double run(int steps, const double *phi, const double *gam, const double *c, double d,
            const double *u, const double *du, double h) {
@@ -75,13 +92,7 @@ double run(int steps, const double *phi, const double *gam, const double *c, dou
     }
     double y = d * u1;
     for (int i = 0; i < 8; ++i) { z[i] = zn[i]; y += c[i] * z[i]; }
-    double a0 = fabs(y2), a1 = fabs(y1), a2 = fabs(y);
-    if (k > 0 && a1 >= a0 && a1 >= a2 && a1 >= peak) {   /* parabola through the running top sample */
-      double curv = a0 - 2 * a1 + a2, top = a1;
-      if (curv < 0) top = a1 - (a2 - a0) * (a2 - a0) / (8 * curv);
-      if (top > peak) peak = top;
-    }
-    if (a2 > peak) peak = a2;
+    peak = track_peak(k, peak, y2, y1, y);
     y2 = y1; y1 = y;
   }
   return peak;
@@ -98,13 +109,7 @@ double run_zoh(int steps, const double *phi, const double *gam, const double *c,
     }
     double y = d * u[k + 1];
     for (int i = 0; i < 8; ++i) { z[i] = zn[i]; y += c[i] * z[i]; }
-    double a0 = fabs(y2), a1 = fabs(y1), a2 = fabs(y);
-    if (k > 0 && a1 >= a0 && a1 >= a2 && a1 >= peak) {
-      double curv = a0 - 2 * a1 + a2, top = a1;
-      if (curv < 0) top = a1 - (a2 - a0) * (a2 - a0) / (8 * curv);
-      if (top > peak) peak = top;
-    }
-    if (a2 > peak) peak = a2;
+    peak = track_peak(k, peak, y2, y1, y);
     y2 = y1; y1 = y;
   }
   return peak;
@@ -176,13 +181,13 @@ def c_args(keep: list, *arrays: np.ndarray) -> list:
 
 def c_sweep(lib: ctypes.CDLL, ps: parameters.ParameterSet, tables: dict[str, RollMomentGrid], speeds: np.ndarray,
             h: float, free_play: bool, duration: float = DURATION, hold: bool = False,
-            clock: Callable[[], float] = time.perf_counter) -> tuple[float, np.ndarray]:
-    """Time (C loop only, by `clock`) and peaks of the C loop at step h over the whole sweep (hold:
-    the zero-order-hold update, linear)."""
+            clock: Callable[[], float | np.ndarray] = time.perf_counter) -> tuple[Any, np.ndarray]:
+    """Time (C loop only, by `clock`: a float, or an array of several clocks) and peaks of the C loop at
+    step h over the whole sweep (hold: the zero-order-hold update, linear)."""
     steps = int(round(duration / h))
     t = np.arange(steps + 1) * h
     peaks = np.zeros((len(RUNWAYS), speeds.size))
-    elapsed = 0.0
+    elapsed: Any = 0.0
     kinds = (GearModel(ps.gear, torsion=Torsion.IN_GAP), GearModel(ps.gear)) if free_play else (GearModel(ps.gear),)
     for s, speed in enumerate(speeds):
         parts = [discretisation(m, float(speed), h) for m in kinds]
@@ -244,7 +249,16 @@ def compare(label: str, core_runs: list[tuple[float, float, float]], c_runs: lis
 
 
 ZOH_STEP = 1e-4  # the issue's C loop step
+#: the ZOH loop's steps, coarsest first, down to its first within ACCURACY (the step the issue's goal meant:
+#: "at 0.1 ms, the step at which such a loop's peaks come within 0.1 %"; holding u over a step delays it by
+#: h/2, so the error falls about as h and 0.1 ms is not that step: both ratios are printed)
+ZOH_LADDER = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 CLI_LINEAR_GOAL, CLI_FREE_PLAY_GOAL = 0.5, 2.0  # linear / ZOH C loop, free play / linear (issue 16)
+
+
+def both_clocks() -> np.ndarray:
+    """(wall, process CPU) seconds: one C-loop run timed by both."""
+    return np.array([time.perf_counter(), time.process_time()])
 
 
 def load() -> str:
@@ -269,30 +283,52 @@ def cli_sweep(model: str) -> tuple[float, float, np.ndarray]:
 
 def goals(ps: parameters.ParameterSet, runways: dict[str, RunwayRealisation], tables: dict[str, RollMomentGrid],
           speeds: np.ndarray, rounds: int) -> None:
-    """Issue 16: free play vs linear and linear vs the ZOH C loop, each sweep through the CLI."""
+    """Issue 16: free play vs linear and linear vs the ZOH C loop, each sweep through the CLI. The ZOH loop
+    at 0.1 ms (the goal's step) and at its coarsest step within ACCURACY (equal accuracy), both printed."""
     model = GearModel(ps.gear)
-    reference = linear_peak_sweep(model, speeds, runways, DURATION, step=LINEAR_STEPS[-1] / 4).peak_lateral_acceleration
+    fine = LINEAR_STEPS[-1] / 4
+    # the C loops start at rest with the whole-run peak; the CLI with its default settled start
+    reference = linear_peak_sweep(model, speeds, runways, DURATION, step=fine).peak_lateral_acceleration
+    settled = linear_peak_sweep(model, speeds, runways, DURATION, step=fine,
+                                settling=SettledStart.default_for(DURATION)).peak_lateral_acceleration
     with tempfile.TemporaryDirectory() as tmp:
         native = build_c_loop(Path(tmp), ("-O3", "-march=native"))
-        print(f"  goals: {rounds} round(s) of linear CLI, free-play CLI, ZOH C loop; {load()} before")
+        print(f"  goals: {rounds} round(s) of linear CLI, free-play CLI, ZOH C loop at {ZOH_STEP:g} s; {load()} before")
         times: dict[str, list[tuple[float, float]]] = {"linear": [], "free-play": [], "C": []}  # (wall, CPU) s
         for _ in range(rounds):
             for name in ("linear", "free-play"):
                 elapsed, cpu, peaks = cli_sweep(name)
                 times[name].append((elapsed, cpu))
-                what = (f"peak error {error(peaks, reference):.1e}" if name == "linear"
-                        else f"{np.count_nonzero(~np.isfinite(peaks))} runs diverged")
+                what = (f"peak error {error(peaks, settled):.1e} (against the core at {fine:g} s, settled start)"
+                        if name == "linear" else f"{np.count_nonzero(~np.isfinite(peaks))} runs diverged")
                 print(f"  {name} CLI {elapsed:6.2f} s wall, {cpu:6.2f} s CPU, {what}")
-            elapsed, peaks = c_sweep(native, ps, tables, speeds, ZOH_STEP, free_play=False, hold=True)
-            cpu, _ = c_sweep(native, ps, tables, speeds, ZOH_STEP, free_play=False, hold=True, clock=time.process_time)
-            times["C"].append((elapsed, cpu))
-            print(f"  ZOH C loop (-O3 -march=native) at {ZOH_STEP:g} s {elapsed:6.2f} s wall, {cpu:6.2f} s CPU "
-                  f"(loop only), peak error {error(peaks, reference):.1e}")
+            clocks, peaks = c_sweep(native, ps, tables, speeds, ZOH_STEP, free_play=False, hold=True, clock=both_clocks)
+            times["C"].append((float(clocks[0]), float(clocks[1])))
+            zoh_error = error(peaks, reference)
+            print(f"  ZOH C loop (-O3 -march=native) at {ZOH_STEP:g} s {clocks[0]:6.2f} s wall, {clocks[1]:6.2f} s CPU "
+                  f"(loop only), peak error {zoh_error:.1e}")
+        # the ZOH loop's coarsest step within ACCURACY (one run each, down the ladder)
+        within = (ZOH_STEP, min(times["C"]), zoh_error) if zoh_error <= ACCURACY else None
+        for h in ZOH_LADDER[1:]:
+            if within is not None:
+                break
+            clocks, peaks = c_sweep(native, ps, tables, speeds, h, free_play=False, hold=True, clock=both_clocks)
+            err = error(peaks, reference)
+            print(f"  ZOH C loop at {h:g} s {clocks[0]:6.2f} s wall, {clocks[1]:6.2f} s CPU, peak error {err:.1e}")
+            if err <= ACCURACY:
+                within = (h, (float(clocks[0]), float(clocks[1])), err)
     for index, clock in ((0, "wall"), (1, "CPU")):  # CPU time: the robust figure on a shared machine
         best = {k: min(run[index] for run in v) for k, v in times.items()}
         print(f"  goal free play / linear (CLI, {clock}, best of {rounds}): {best['free-play'] / best['linear']:.2f} "
-              f"(goal <= {CLI_FREE_PLAY_GOAL:g}); linear CLI / ZOH C loop: {best['linear'] / best['C']:.2f} "
-              f"(goal <= {CLI_LINEAR_GOAL:g})")
+              f"(goal <= {CLI_FREE_PLAY_GOAL:g}); linear CLI / ZOH C loop at {ZOH_STEP:g} s (error {zoh_error:.1e}): "
+              f"{best['linear'] / best['C']:.2f} (goal <= {CLI_LINEAR_GOAL:g})")
+        if within is None:
+            print(f"  linear CLI / ZOH C loop at equal accuracy ({clock}): the loop does not reach {ACCURACY:.0e} by "
+                  f"{ZOH_LADDER[-1]:g} s")
+        else:
+            print(f"  linear CLI / ZOH C loop at equal accuracy ({clock}; the loop at {within[0]:g} s, its coarsest "
+                  f"step within {ACCURACY:.0e}: error {within[2]:.1e}): {best['linear'] / within[1][index]:.2f} "
+                  f"(goal <= {CLI_LINEAR_GOAL:g})")
     start, cpu = time.perf_counter(), children_cpu()
     subprocess.run([str(Path(sys.executable).with_name("nlg-analyze")), "--help"], capture_output=True, check=True)
     print(f"  CLI start-up (nlg-analyze --help): {time.perf_counter() - start:.2f} s wall, {children_cpu() - cpu:.2f} s "

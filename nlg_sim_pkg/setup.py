@@ -52,6 +52,8 @@ DATA_FILES = [(dest, files) for dest, files in DATA_FILES if files]  # no launch
 EXTENSIONS = [Extension(PACKAGE + '.core._free_play_kernel', sources=[PACKAGE + '/core/free_play_kernel.c'],
                         extra_compile_args=['-O3'], optional=True),
               Extension(PACKAGE + '.core._matrix_exponential', sources=[PACKAGE + '/core/matrix_exponential.c'],
+                        extra_compile_args=['-O3'], optional=True),
+              Extension(PACKAGE + '.core._linear_kernel', sources=[PACKAGE + '/core/linear_kernel.c'],
                         extra_compile_args=['-O3'], optional=True)]
 
 

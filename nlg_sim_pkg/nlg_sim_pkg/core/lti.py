@@ -21,11 +21,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
-from scipy.signal import lfilter
 
 from .gear_model import Y_DOT, GearModel
+from .matrix_exponential import expm
 from .phi_functions import input_integrals
+
+# scipy.signal's lfilter is imported by the numpy paths that use it (response, modal_states), not here:
+# the compiled sweep (linear_kernel.py) needs neither, and importing scipy.signal costs a fresh
+# `nlg-analyze sweep` about 1 s of CPU. expm: the core's own (matrix_exponential.py, the same
+# Pade-13 scaling and squaring as scipy's; equal to rounding), which spares the import of scipy.linalg.
 
 #: Sub-points per step (ends included) where the peak refinement evaluates the exact y''.
 DENSE_POINTS = 17
@@ -132,6 +136,8 @@ class ModalStepper:
         no second term). One real GEMM forms every mode's v; one compiled all-pole lfilter per mode
         runs its recursion for all R runs.
         """
+        from scipy.signal import lfilter
+
         h = self.step
         u, du = np.atleast_2d(u), np.atleast_2d(du)
         runs, steps = u.shape[0], u.shape[1] - 1
@@ -162,6 +168,8 @@ class Response:
         powers p^(L-1-i) and a short recursion over the blocks; the state at a sample adds the
         weighted inputs since its block start (at most L of them).
         """
+        from scipy.signal import lfilter
+
         st = self.stepper
         poles, gains = st.poles[self.index], st.input_gains[self.index] @ HERMITE_FROM_SAMPLES  # (M,), (M, 4)
         count, width, steps = self.ends.shape[0], poles.size, self.ends.shape[2]

@@ -13,6 +13,7 @@ track curvature is kept for the validity flag of Eq. 4: at constant speed the wh
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,11 +60,19 @@ class RollMomentGrid:
         value, slope = hermite_read(self.spacing, self.moment, self.moment_slope, self.moment_curvature, basis)
         return value, speed * slope
 
+    @staticmethod
+    def unloaded_threshold(speed: float, static_load: float, nose_load: float, gravity: float) -> float:
+        """The mean track curvature Z'' [1/m] at and above which N' = N - (N_ng/g) V^2 Z'' <= 0 (Eq. 4):
+        +inf at rest with N > 0 (never unloaded), -inf at rest otherwise."""
+        if speed == 0:
+            return math.inf if static_load > 0 else -math.inf
+        return static_load * gravity / (nose_load * speed * speed)
+
     def unloaded_count(self, x: np.ndarray, speed: float, static_load: float, nose_load: float,
                        gravity: float) -> int:
         """How many of the distances x have N' = N - (N_ng/g) V^2 Z''(x) <= 0 (Eq. 4, at the grid point below x)."""
         if speed == 0:
             return 0 if static_load > 0 else int(np.size(x))
-        threshold = static_load * gravity / (nose_load * speed * speed)
+        threshold = self.unloaded_threshold(speed, static_load, nose_load, gravity)
         index = np.minimum((np.asarray(x) / self.spacing).astype(np.int64), self.mean_curvature.size - 1)
         return int(np.count_nonzero(self.mean_curvature[index] >= threshold))

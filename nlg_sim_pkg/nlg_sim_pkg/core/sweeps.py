@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from . import linear_kernel
 from .free_play_regions import GAP
 from .gear_model import THETA, GearModel, Torsion
 from .lti import ModalStepper, Response, hermite_coefficients
@@ -175,18 +176,27 @@ def linear_peak_sweep(
     peaks = np.zeros((len(names), speeds.size))
     unloaded = np.zeros_like(peaks)
     cutoff = max(r.highest_frequency for r in runways.values())
+    first = tables[names[0]]
+    compiled = linear_kernel.chosen() == "compiled" and all(first.same_grid(tables[n]) for n in names)
+    kernel = linear_kernel.SpeedKernel(stepper, first.spacing, tuple(
+        np.stack([getattr(tables[n], field) for n in names])
+        for field in ("moment", "moment_slope", "moment_curvature", "mean_curvature"))) if compiled else None
     for s, speed in enumerate(speeds):  # the runways at one speed share the system: one response
-        x = speed * t
-        first = tables[names[0]]
-        basis = first.basis(x) if all(first.same_grid(tables[n]) for n in names) else None
-        inputs = [tables[name].roll_input(x, float(speed), basis) for name in names]
-        u, du = settling.fade(t, np.array([i[0] for i in inputs]), np.array([i[1] for i in inputs]))
-        response = stepper.response(s, u, du)
         highest = max(float(np.max(np.abs(stepper.eigenvalues[s].imag))) / (2 * np.pi), float(speed) * cutoff)
         threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))
-        peaks[:, s] = _exact_peaks(response, u, du, threshold, first_counted)
-        for r, name in enumerate(names):
-            unloaded[r, s] = tables[name].unloaded_count(x, float(speed), p.N, load, G_STANDARD) / t.size
+        if kernel is not None:  # the same steps in one C pass per speed (linear_kernel.c)
+            peaks[:, s], counts = kernel.run(s, float(speed), steps, first_counted, settling.ramp_in, threshold,
+                                             first.unloaded_threshold(float(speed), p.N, load, G_STANDARD))
+            unloaded[:, s] = counts / t.size
+        else:
+            x = speed * t
+            basis = first.basis(x) if all(first.same_grid(tables[n]) for n in names) else None
+            inputs = [tables[name].roll_input(x, float(speed), basis) for name in names]
+            u, du = settling.fade(t, np.array([i[0] for i in inputs]), np.array([i[1] for i in inputs]))
+            response = stepper.response(s, u, du)
+            peaks[:, s] = _exact_peaks(response, u, du, threshold, first_counted)
+            for r, name in enumerate(names):
+                unloaded[r, s] = tables[name].unloaded_count(x, float(speed), p.N, load, G_STANDARD) / t.size
         if progress is not None:
             progress((s + 1) / speeds.size)
     return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks, unloaded_fraction=unloaded,

@@ -17,12 +17,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ..core.ensemble import EnsembleSpec, Shard, ShardResult
 
 FORMAT = "nlg-ensemble/1"
+
+
+def _arrow():  # type: ignore[no-untyped-def]
+    """(pyarrow, pyarrow.parquet), imported when a shard is written or read: `nlg-analyze` imports this
+    module for every subcommand, and pyarrow costs about 0.3 s of start-up."""
+    import pyarrow
+    import pyarrow.parquet
+
+    return pyarrow, pyarrow.parquet
 
 
 class StoreMismatch(Exception):
@@ -86,6 +93,7 @@ class ShardStore:
         return [s for s in shards if self.path(s).is_file()]
 
     def write(self, result: ShardResult) -> None:
+        pa, pq = _arrow()
         count, speeds = result.peak_lateral_acceleration.shape
         table = pa.table({
             "runway": pa.array([result.shard.runway] * (count * speeds), pa.string()),
@@ -103,6 +111,7 @@ class ShardStore:
         os.replace(temporary, self.path(result.shard))
 
     def read(self, shard: Shard) -> ShardResult:
+        _, pq = _arrow()
         table = pq.read_table(self.path(shard))
         speeds = len(self.spec.speeds)
         if table.num_rows != shard.count * speeds:
@@ -132,6 +141,7 @@ def _atomic_write(path: Path, data: bytes) -> None:
 def read_store(directory: Path) -> tuple[str, tuple[str, ...], list[float], np.ndarray, np.ndarray]:
     """(model, runways, speeds [m/s], peaks (R, S, N), diverged (R, S, N)) of every realisation in a store,
     N the realisations found for every runway (for plots that overlay stored ensembles)."""
+    pa, pq = _arrow()
     manifest = Path(directory) / "manifest.json"
     try:
         document = json.loads(manifest.read_text())

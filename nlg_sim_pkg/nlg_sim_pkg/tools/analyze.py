@@ -15,31 +15,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.signal import welch
 
+# Only what every subcommand (and the parser) needs is imported here: `nlg-analyze sweep` is run as a
+# fresh process, and matplotlib, scipy.signal/optimize and the continuation code cost about 2 s of CPU
+# to import (python -X importtime; bench/README.md). Each command imports its own heavy modules.
 from ..config_files import config_file
 from ..core import parameters
-from ..core.coupled_sweep import DEFAULT_COUPLED_STEP, coupled_peak_sweep, divergence_speeds
-from ..core.describing_function import limit_cycle
-from ..core.fold_curve import fold_curves
-from ..core.free_play_regions import in_gap
+from ..core.coupled_sweep import DEFAULT_COUPLED_STEP
 from ..core.gear_model import N_STATES, THETA, GearModel, Torsion, WheelConfiguration
-from ..core.hopf_curve import hopf_curves
-from ..core.lco_branch import lco_branches
-from ..core.parameter_axis import ParameterAxis
 from ..core.runway import RUNWAY_CLASS_NAMES, TRACK_CORRELATIONS, RunwayProfile, SpeedRamp, psd_for_class
 from ..core.runway_files import UNITS
 from ..core.runway_source import is_class_name, runway_from_source
 from ..core.sampled_track import EXTENSIONS
-from ..core.scenario import Scenario
-from ..core.scenario import run as run_scenario
 from ..core.simulation import Integrator
-from ..core.stability import critical_speeds, eigenvalues
-from ..core.static_start import static_state
-from ..core.sweeps import DEFAULT_RAMP_IN, DEFAULT_SETTLE, free_play_peak_sweep, linear_peak_sweep
+from ..core.sweeps import DEFAULT_RAMP_IN, DEFAULT_SETTLE
 from ..core.vertical_path import VERTICAL_MODELS
-from . import cli_types, ensemble_cli, plots, runway_report
-from .lco_summary import branch_summary, describing_curve
+from . import cli_types, ensemble_cli, runway_report
 
 KMH = 1.0 / 3.6  # m/s per km/h
 
@@ -62,6 +53,8 @@ def cmd_params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_eigen(args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.stability import eigenvalues
+    
     model = _model(args)
     spectra = [eigenvalues(model, v * KMH) for v in args.speeds_kmh]
     return {
@@ -71,6 +64,8 @@ def cmd_eigen(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_critical_speed(args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.stability import critical_speeds
+    
     torsion = Torsion.LINEAR if args.model == "linear" else Torsion.IN_GAP
     model = _model(args, torsion=torsion)
     crossings = critical_speeds(model, max_speed=args.max_kmh * KMH)
@@ -84,6 +79,8 @@ def cmd_critical_speed(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_limit_cycle(args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.describing_function import limit_cycle
+    
     model = _model(args, torsion=Torsion.FREE_PLAY)
     estimates = [limit_cycle(model, v * KMH) for v in args.speeds_kmh]
     return {
@@ -103,6 +100,12 @@ def _runway(args: argparse.Namespace, ps: parameters.ParameterSet, source: str |
 
 
 def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.free_play_regions import in_gap
+    from ..core.lco_branch import lco_branches
+    from ..core.stability import critical_speeds
+    from . import plots
+    from .lco_summary import branch_summary, describing_curve
+    
     model = _model(args, torsion=Torsion.FREE_PLAY)
     gap = model.params.theta_fp
     low, high = args.speeds_kmh
@@ -125,6 +128,12 @@ def cmd_lco_branch(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_stability_map(args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.fold_curve import fold_curves
+    from ..core.hopf_curve import hopf_curves
+    from ..core.parameter_axis import ParameterAxis
+    from ..core.stability import eigenvalues
+    from . import plots
+    
     source = args.config or config_file("baseline.yaml")
     axis = ParameterAxis(parameters.read_document(source), args.y, str(source))
     low, high = args.y_range if args.y_range is not None else (0.5 * axis.nominal, 1.5 * axis.nominal)
@@ -190,6 +199,11 @@ def _ramp(args: argparse.Namespace) -> SpeedRamp:
 
 
 def cmd_simulate(args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.scenario import Scenario
+    from ..core.scenario import run as run_scenario
+    from ..core.static_start import static_state
+    from . import plots
+    
     ps = _load(args)
     model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
     if args.out and Path(args.out).suffix not in (".csv", ".npz"):
@@ -261,6 +275,10 @@ def _peak(values: np.ndarray, counted: np.ndarray) -> float:
 
 
 def cmd_profile(args: argparse.Namespace) -> dict[str, Any]:
+    from scipy.signal import welch
+    
+    from . import plots
+    
     ps = _load(args)
     if args.runway == "none" or not is_class_name(args.runway):
         raise UsageError("profile needs a runway class other than 'none' (a file: nlg-analyze runway FILE)")
@@ -293,6 +311,9 @@ def _class_label(name: str, psd: object) -> str:
 
 
 def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.coupled_sweep import coupled_peak_sweep, divergence_speeds
+    from ..core.sweeps import free_play_peak_sweep, linear_peak_sweep
+    
     ps = _load(args)
     model = GearModel(ps.gear, wheels=args.wheels, torsion=args.model)
     runways: dict[str, RunwayProfile | None] = {}
@@ -330,6 +351,8 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
     if bar is not None:
         bar.close()
     if args.png:
+        from . import plots
+
         coupling = f"N' = N - F_zex ({vertical.vertical_model})" if args.vertical_coupling else "N' = N"
         plots.peak_sweep(speeds_kmh, sweep.runways, sweep.peak_lateral_acceleration, sweep.unloaded_fraction,
                          Path(args.png), f"{args.model} model, {coupling}, {args.duration:g} s per run, seed {args.seed}")
