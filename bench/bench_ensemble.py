@@ -21,6 +21,7 @@ import argparse
 import logging
 import os
 import time
+from collections.abc import Callable
 
 import psutil
 
@@ -42,20 +43,40 @@ def spec(seeds: int) -> EnsembleSpec:
                         nose_load=ps.runway.N_ng, seeds_per_shard=4)
 
 
-def dask_round(client, ensemble: EnsembleSpec) -> float:  # type: ignore[no-untyped-def]
+def workers_cpu_seconds() -> float:
+    """CPU seconds of this process's descendants: the live ones (Dask's nannies and workers) and the reaped
+    ones (the process pool's workers, once the pool has shut down)."""
+    total = 0.0
+    for child in psutil.Process().children(recursive=True):
+        try:
+            times = child.cpu_times()
+        except psutil.Error:  # ended between the listing and the reading
+            continue
+        total += times.user + times.system
+    own = os.times()
+    return total + own.children_user + own.children_system
+
+
+def timed(work: Callable[[], None]) -> tuple[float, float]:
+    """(wall seconds, the workers' CPU seconds) of one round: CPU / wall is how many workers computed at once."""
+    started, cpu = time.perf_counter(), workers_cpu_seconds()
+    work()
+    return time.perf_counter() - started, workers_cpu_seconds() - cpu
+
+
+def dask_round(client, ensemble: EnsembleSpec) -> tuple[float, float]:  # type: ignore[no-untyped-def]
     from distributed import as_completed
 
-    started = time.perf_counter()
-    futures = [client.submit(compute_shard, ensemble, shard, pure=False) for shard in ensemble.shards()]
-    for future in as_completed(futures):
-        future.result()
-    return time.perf_counter() - started
+    def work() -> None:
+        futures = [client.submit(compute_shard, ensemble, shard, pure=False) for shard in ensemble.shards()]
+        for future in as_completed(futures):
+            future.result()
+    return timed(work)
 
 
-def pool_round(workers: int, ensemble: EnsembleSpec) -> float:
-    started = time.perf_counter()
-    schedulers.run(ensemble, ensemble.shards(), schedulers.Scheduler("processes", workers=workers), lambda _r: None)
-    return time.perf_counter() - started
+def pool_round(workers: int, ensemble: EnsembleSpec) -> tuple[float, float]:
+    return timed(lambda: schedulers.run(ensemble, ensemble.shards(), schedulers.Scheduler("processes", workers=workers),
+                                        lambda _r: None))
 
 
 def others_cpu_seconds() -> float:
@@ -78,7 +99,7 @@ def main() -> None:
           f"{psutil.cpu_count()} CPUs, load before {os.getloadavg()}")
     from distributed import Client, LocalCluster
 
-    times: dict[str, list[float]] = {}
+    times: dict[str, list[tuple[float, float]]] = {}  # (wall, workers' CPU) s a round
     wall0, others0 = time.monotonic(), others_cpu_seconds()
     for workers in (1, 2):
         started = time.perf_counter()
@@ -98,13 +119,17 @@ def main() -> None:
     wall, others = time.monotonic() - wall0, others_cpu_seconds() - others0
     print(f"load after {os.getloadavg()}; other processes used {others:.0f} CPU-s in {wall:.0f} s "
           f"({others / wall:.2f} cores on average)")
-    print(f"{'scheduler':14s} {'best wall [s]':>14s} {'run-s per wall-s':>17s}   all rounds [s]")
+    print(f"{'scheduler':14s} {'best wall [s]':>14s} {'run-s per wall-s':>17s}   all rounds: wall [s] (workers' CPU / "
+          "wall: the workers computing at once)")
     for name, values in times.items():
-        print(f"{name:14s} {min(values):14.2f} {run_seconds / min(values):17.0f}   "
-              + ", ".join(f"{v:.2f}" for v in values))
+        best = min(wall for wall, _ in values)
+        print(f"{name:14s} {best:14.2f} {run_seconds / best:17.0f}   "
+              + ", ".join(f"{wall:.2f} ({cpu / wall:.2f})" for wall, cpu in values))
     for engine in ("dask", "processes"):
-        ratio = min(times[f"{engine}:1"]) / min(times[f"{engine}:2"])
-        print(f"{engine}: 2 workers / 1 worker throughput = {ratio:.2f}x (goal >= 1.7x)")
+        one, two = (min(wall for wall, _ in times[f"{engine}:{n}"]) for n in (1, 2))
+        cpu = [min(c for _, c in times[f"{engine}:{n}"]) for n in (1, 2)]
+        print(f"{engine}: 2 workers / 1 worker throughput = {one / two:.2f}x (goal >= 1.7x); the workers' CPU for the "
+              f"same shards {cpu[0]:.1f} s with 1, {cpu[1]:.1f} s with 2 (best rounds)")
 
 
 if __name__ == "__main__":

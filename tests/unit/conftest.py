@@ -164,7 +164,8 @@ def analyze(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliRun]:
     Fails the test if the command changed process-wide state, and puts cwd and the environment
     back either way so that a leak cannot reach later tests.
     """
-    from nlg_sim_pkg.tools import analyze as cli  # imports plots, which selects the Agg backend
+    from nlg_sim_pkg.tools import analyze as cli
+    from nlg_sim_pkg.tools import plots  # noqa: F401  selects the Agg backend (analyze imports it only to draw)
 
     def run(*argv: str) -> CliRun:
         before = _process_state()

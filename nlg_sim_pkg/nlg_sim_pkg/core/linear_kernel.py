@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import ctypes
 import os
+from collections.abc import Sequence
 from functools import cache
 
 import numpy as np
 
 from . import compiled_library
 from .lti import HERMITE_FROM_SAMPLES, ModalStepper
+from .roll_moment_grid import RollMomentGrid
 
 ENVIRONMENT = "NLG_LINEAR_KERNEL"
 KERNELS = ("numpy", "compiled")
@@ -60,14 +62,22 @@ def chosen(kernel: str | None = None) -> str:
 
 
 class SpeedKernel:
-    """The C pass on a ModalStepper's speeds and R roll-moment grids of one spacing and size, stacked (R, count)."""
+    """The C pass on a ModalStepper's speeds for R roll-moment grids: those of one spacing and size (e.g. the
+    classes of one sweep) stacked (n, count) and run in one call, each other grid in its own (realisations
+    of an ensemble differ in their highest frequency, so in spacing)."""
 
-    def __init__(self, stepper: ModalStepper, spacing: float, grids: tuple[np.ndarray, ...]) -> None:
+    def __init__(self, stepper: ModalStepper, tables: Sequence[RollMomentGrid]) -> None:
         self.lib = library()
         self.stepper = stepper
-        self.spacing = spacing
-        self.grids = tuple(np.ascontiguousarray(g, dtype=float) for g in grids)  # moment, slope, curvature, mean
-        self.runs, self.count = self.grids[0].shape
+        self.runs = len(tables)
+        self.groups: list[tuple[np.ndarray, float, tuple[np.ndarray, ...]]] = []  # (rows, spacing, grids)
+        left = list(range(self.runs))
+        while left:
+            same = [r for r in left if tables[left[0]].same_grid(tables[r])]
+            left = [r for r in left if r not in same]
+            grids = tuple(np.ascontiguousarray(np.stack([getattr(tables[r], field) for r in same]), dtype=float)
+                          for field in ("moment", "moment_slope", "moment_curvature", "mean_curvature"))
+            self.groups.append((np.array(same), tables[same[0]].spacing, grids))
         gains = stepper.input_gains @ HERMITE_FROM_SAMPLES  # (S, M, 4) on (u_k, u_{k+1}, h u'_k, h u'_{k+1})
         # modes padded with zero tables (pole 0, no input, no weight: they stay at 0) to at least WIDTH, the
         # fixed width the C loop is vectorised for; gains mode-last (S, 4, W)
@@ -82,21 +92,24 @@ class SpeedKernel:
 
     def run(self, index: int, speed: float, steps: int, first: int, ramp_in: float, threshold: float,
             unloaded: float) -> tuple[np.ndarray, np.ndarray]:
-        """(peaks (R,), unloaded counts (R,)) of speed `index` (`speed` [m/s]) over `steps` steps, peaks counted from sample
-        `first`; `unloaded`: the mean-curvature bar of Eq. 4 [1/m] (+inf: never, -inf: always)."""
+        """(peaks (R,), unloaded counts (R,)) of speed `index` (`speed` [m/s]) over `steps` steps, peaks counted
+        from sample `first`; `unloaded`: the mean-curvature bar of Eq. 4 [1/m] (+inf: never, -inf: always)."""
         st = self.stepper
         a = self.arrays
-        system = _System(self.count, self.width, st.dense_decay.shape[1], self.spacing,
-                         speed, st.step, ramp_in, float(st.feedthrough[index]), threshold, unloaded,
-                         *(a[name][index].ctypes.data for name in ("pole_real", "pole_imag", "gain_real", "gain_imag",
-                                                                   "weight_real", "weight_imag", "decay_real",
-                                                                   "decay_imag", "dense_input")))
+        tables = [a[name][index].ctypes.data for name in ("pole_real", "pole_imag", "gain_real", "gain_imag",
+                                                          "weight_real", "weight_imag", "decay_real", "decay_imag",
+                                                          "dense_input")]
         peaks = np.empty(self.runs)
         counts = np.empty(self.runs, dtype=np.int64)
-        failed = self.lib.linear_sweep_speed(ctypes.byref(system), self.runs, steps, first,
-                                             *(g.ctypes.data for g in self.grids), peaks.ctypes.data,
-                                             counts.ctypes.data)
-        if failed:
-            raise RuntimeError(f"linear kernel: {self.width} modes, {st.dense_decay.shape[1]} sub-points or "
-                               "the settling index out of its range, or out of memory")
+        for rows, spacing, grids in self.groups:
+            system = _System(grids[0].shape[1], self.width, st.dense_decay.shape[1], spacing, speed, st.step, ramp_in,
+                             float(st.feedthrough[index]), threshold, unloaded, *tables)
+            group_peaks, group_counts = np.empty(rows.size), np.empty(rows.size, dtype=np.int64)
+            failed = self.lib.linear_sweep_speed(ctypes.byref(system), rows.size, steps, first,
+                                                 *(g.ctypes.data for g in grids), group_peaks.ctypes.data,
+                                                 group_counts.ctypes.data)
+            if failed:
+                raise RuntimeError(f"linear kernel: {self.width} modes, {st.dense_decay.shape[1]} sub-points or the "
+                                   "settling index out of its range, or out of memory")
+            peaks[rows], counts[rows] = group_peaks, group_counts
         return peaks, counts

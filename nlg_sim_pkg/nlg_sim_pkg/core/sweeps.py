@@ -177,10 +177,8 @@ def linear_peak_sweep(
     unloaded = np.zeros_like(peaks)
     cutoff = max(r.highest_frequency for r in runways.values())
     first = tables[names[0]]
-    compiled = linear_kernel.chosen() == "compiled" and all(first.same_grid(tables[n]) for n in names)
-    kernel = linear_kernel.SpeedKernel(stepper, first.spacing, tuple(
-        np.stack([getattr(tables[n], field) for n in names])
-        for field in ("moment", "moment_slope", "moment_curvature", "mean_curvature"))) if compiled else None
+    kernel = (linear_kernel.SpeedKernel(stepper, [tables[n] for n in names]) if linear_kernel.chosen() == "compiled"
+              else None)
     for s, speed in enumerate(speeds):  # the runways at one speed share the system: one response
         highest = max(float(np.max(np.abs(stepper.eigenvalues[s].imag))) / (2 * np.pi), float(speed) * cutoff)
         threshold = 0.99 * math.cos(min(math.pi * highest * step, math.pi / 2))

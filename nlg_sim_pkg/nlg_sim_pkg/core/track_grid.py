@@ -29,13 +29,26 @@ def _uniform_evaluate(track: TrackProfile, spacing: float, count: int, block: in
     """
     k = 2 * np.pi * track.spatial_frequency
     weights = np.stack([track.amplitude, 1j * k * track.amplitude, -(k**2) * track.amplitude])  # Z, Z', Z''
-    rotation = np.exp(1j * np.multiply.outer(k * spacing, np.arange(block)))  # (N, block)
+    # e^{j k h m}, m < block, as e^{j k h fine a} e^{j k h b} (m = fine a + b): 2 sqrt(block) exponentials a
+    # component instead of block (their sines and cosines cost twice the GEMM), each entry one product of two
+    # correctly rounded phasors (an ulp or two, as the GEMM's own sums)
+    fine = 1 << (int(block).bit_length() // 2)
+    coarse = -(-block // fine)
+    outer = np.exp(1j * np.multiply.outer(k * spacing, np.arange(coarse) * fine))[:, :, None]  # (N, coarse, 1)
+    inner = np.exp(1j * np.multiply.outer(k * spacing, np.arange(fine)))[:, None, :]  # (N, 1, fine)
+    # the rotations' real and imaginary parts written straight into the stacked (2N, block) right factor
+    stacked = np.empty((2, k.size, coarse, fine))
+    np.multiply(outer.real, inner.real, out=stacked[0])
+    stacked[0] -= outer.imag * inner.imag
+    np.multiply(outer.real, inner.imag, out=stacked[1])
+    stacked[1] += outer.imag * inner.real
+    rotation = stacked.reshape(2 * k.size, coarse * fine)[:, :block]  # rows: Re e^{j k h m}, then Im
     blocks = -(-count // block)
     starts = np.arange(blocks) * (block * spacing)
     phasors = np.exp(1j * (np.multiply.outer(starts, k) + track.phase))  # (blocks, N)
     left = (phasors[:, None, :] * weights[None, :, :]).reshape(blocks * 3, -1)
     # Re(L R) = Re(L) Re(R) - Im(L) Im(R)
-    product = np.hstack([left.real, -left.imag]) @ np.vstack([rotation.real, rotation.imag])
+    product = np.hstack([left.real, -left.imag]) @ rotation
     values = product.reshape(blocks, 3, block).transpose(1, 0, 2).reshape(3, blocks * block)[:, :count]
     return values[0].copy(), values[1].copy(), values[2].copy()
 
