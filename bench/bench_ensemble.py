@@ -6,8 +6,10 @@ a shard: 24 shards, each one batched sweep call), computed in turn on:
                            processes, started BEFORE the clock (a cluster is long-lived; its start-up
                            is printed separately); the shards are submitted and gathered as the CLI does
   processes:1 / processes:2  the CLI's process pool (pool start-up included)
-The process-pool rounds alternate 1 and 2 workers (1, 2, 1, 2, ...) so that other load hits both;
-the best round of each is compared, and every round is printed. A run-second is one second of one
+The rounds alternate 1 and 2 workers (1, 2, 1, 2, ...; both Dask clusters are up throughout) so that
+other load hits both; the best round of each is compared, and every round is printed with the workers'
+CPU seconds over its wall time (about 1 or 2 when the workers get their cores; less when other processes
+take them). A run-second is one second of one
 constant-speed run simulated (the runs at every speed of every realisation). Also prints the load
 (os.getloadavg) and the CPU the rest of the machine took during the rounds (psutil's machine
 total less this process and its reaped workers).
@@ -101,21 +103,26 @@ def main() -> None:
 
     times: dict[str, list[tuple[float, float]]] = {}  # (wall, workers' CPU) s a round
     wall0, others0 = time.monotonic(), others_cpu_seconds()
-    for workers in (1, 2):
+    clusters, clients = {}, {}
+    for workers in (1, 2):  # both clusters up at once, so that their rounds alternate as the pool's do
         started = time.perf_counter()
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
-        with Client(cluster) as client:
-            client.wait_for_workers(workers)
-            print(f"dask LocalCluster of {workers} worker(s) up in {time.perf_counter() - started:.1f} s")
-            client.run(lambda: __import__("nlg_sim_pkg.core.ensemble"))  # warm the workers' imports
-            dask_round(client, spec(min(4, args.seeds)))  # and their first call
-            for _ in range(args.rounds):
-                times.setdefault(f"dask:{workers}", []).append(dask_round(client, ensemble))
-        cluster.close()
-    for _ in range(args.rounds):
+        clusters[workers] = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                         dashboard_address=None, silence_logs=logging.ERROR)
+        clients[workers] = client = Client(clusters[workers])
+        client.wait_for_workers(workers)
+        print(f"dask LocalCluster of {workers} worker(s) up in {time.perf_counter() - started:.1f} s")
+        client.run(lambda: __import__("nlg_sim_pkg.core.ensemble"))  # warm the workers' imports
+        dask_round(client, spec(min(4, args.seeds)))  # and their first call
+    try:
+        for _ in range(args.rounds):  # 1, 2, 1, 2 ... of each engine: load that drifts hits both counts
+            for workers in (1, 2):
+                times.setdefault(f"dask:{workers}", []).append(dask_round(clients[workers], ensemble))
+            for workers in (1, 2):
+                times.setdefault(f"processes:{workers}", []).append(pool_round(workers, ensemble))
+    finally:
         for workers in (1, 2):
-            times.setdefault(f"processes:{workers}", []).append(pool_round(workers, ensemble))
+            clients[workers].close()
+            clusters[workers].close()
     wall, others = time.monotonic() - wall0, others_cpu_seconds() - others0
     print(f"load after {os.getloadavg()}; other processes used {others:.0f} CPU-s in {wall:.0f} s "
           f"({others / wall:.2f} cores on average)")
