@@ -251,8 +251,9 @@ def compare(label: str, core_runs: list[tuple[float, float, float]], c_runs: lis
 ZOH_STEP = 1e-4  # the issue's C loop step
 #: the ZOH loop's steps, coarsest first, down to its first within ACCURACY (the step the issue's goal meant:
 #: "at 0.1 ms, the step at which such a loop's peaks come within 0.1 %"; holding u over a step delays it by
-#: h/2, so the error falls about as h and 0.1 ms is not that step: both ratios are printed)
-ZOH_LADDER = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
+#: h/2, so the error falls about as h (9.0e-3 at 0.1 ms, 1.1e-3 at 12.5 us) and 0.1 ms is not that step: both
+#: ratios are printed). 10 us sits between 12.5 and 6.25 us so that the loop is not charged twice its cost
+ZOH_LADDER = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 1e-5, 6.25e-6)
 CLI_LINEAR_GOAL, CLI_FREE_PLAY_GOAL = 0.5, 2.0  # linear / ZOH C loop, free play / linear (issue 16)
 
 

@@ -77,10 +77,11 @@ def test_every_console_script_is_installed_and_runs_help(workspace):
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_colcon_compiles_the_c_kernels(workspace):
-    # nlg_sim_pkg/setup.py's C extensions (core/free_play_kernel.py, core/matrix_exponential.py): built by
-    # colcon as by pip, loaded from the install space
+    # nlg_sim_pkg/setup.py's C extensions (core/free_play_kernel.py, core/matrix_exponential.py,
+    # core/linear_kernel.py): built by colcon as by pip, loaded from the install space
     install, _ = workspace
-    for module, symbol in (('_free_play_kernel', 'free_play_advance'), ('_matrix_exponential', 'matrix_exponential')):
+    for module, symbol in (('_free_play_kernel', 'free_play_advance'), ('_matrix_exponential', 'matrix_exponential'),
+                           ('_linear_kernel', 'linear_sweep_speed')):
         probe = subprocess.run(
             [sys.executable, '-c', f'import ctypes; from nlg_sim_pkg.core import {module} as k; '
              f'ctypes.CDLL(k.__file__).{symbol}; print(k.__file__)'],
