@@ -11,8 +11,8 @@ import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
 
-from nlg_sim_pkg.replay import synthetic
-from nlg_sim_pkg.replay.send import field_entity
+from nlg_sim_pkg.replay import readback, synthetic
+from nlg_sim_pkg.replay.send import field_entity, topic_entity
 
 NLG_REPLAY = Path(sys.prefix) / 'bin' / 'nlg-replay'
 WALL_EPOCH_NS = 1_765_000_000 * 10**9  # a wall-clock start, December 2025
@@ -26,25 +26,13 @@ def replay(*args, check=True):
 
 
 def read_rrd(path):
-    """entity -> (sim_time ns, log_time raw int64, values), rows sorted by sim time, from every chunk."""
+    """entity of each field -> (sim_time ns, log_time raw int64 or None, values), rows sorted by
+    sim time (a topic's table split into its fields by readback)."""
     reader = RrdReader(path)
     (rec,) = reader.recordings()
-    out, types = {}, {}
-    for chunk in reader.stream():
-        batch = chunk.to_record_batch()
-        if 'Scalars:scalars' not in batch.schema.names:
-            continue
-        types[chunk.entity_path] = (batch.schema.field('sim_time').type, batch.schema.field('log_time').type)
-        sim = batch.column('sim_time').cast(pa.int64()).to_numpy()
-        log = batch.column('log_time').cast(pa.int64()).to_numpy()
-        values = np.array([v[0] for v in batch.column('Scalars:scalars').to_pylist()])
-        prev = out.get(chunk.entity_path)
-        if prev is not None:
-            sim, log, values = (np.concatenate([a, b]) for a, b in zip(prev, (sim, log, values)))
-        out[chunk.entity_path] = (sim, log, values)
-    for entity, (sim, log, values) in out.items():
-        order = np.argsort(sim, kind='stable')
-        out[entity] = (sim[order], log[order], values[order])
+    series = readback.read(path)
+    out = {e: (s.sim_time_ns, s.log_time, s.values) for e, s in series.items()}
+    types = {e: (s.sim_type, s.log_type) for e, s in series.items()}
     return rec, reader.blueprints(), out, types
 
 
@@ -220,3 +208,19 @@ def test_serve_web_binds_127_0_0_1_only(converted):
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def test_a_topic_is_one_entity_and_the_views_have_one_timeline(converted):
+    """A topic's fields are one entity (a series a field: Rerun stores a row id and times per row
+    and entity, so 22 entities cost ~10x one); the derived views carry sim_time only."""
+    tmp, _, _ = converted
+    timelines = {}
+    for chunk in RrdReader(tmp / 'run.rrd').stream():
+        names = chunk.to_record_batch().schema.names
+        if 'Scalars:scalars' in names:
+            timelines.setdefault(chunk.entity_path, set()).update(n for n in ('sim_time', 'log_time') if n in names)
+    gear = topic_entity(synthetic.GEAR_TOPIC)
+    assert timelines[gear] == {'sim_time', 'log_time'}
+    assert field_entity(synthetic.GEAR_TOPIC, 'yaw_angle') not in timelines
+    assert not any(e.startswith(gear + '/') for e in timelines)
+    assert timelines['/plots/dof/theta'] == {'sim_time'}

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap_ros2.writer import Writer
-from rerun.chunk import RrdReader
 
+from nlg_sim_pkg.replay import readback
 from nlg_sim_pkg.replay.send import field_entity
 from nlg_sim_pkg.tools import bag as bag_cli
 from nlg_sim_pkg.tools import replay as replay_cli
@@ -58,13 +58,9 @@ def assert_error_or_replay(path, tmp_path):
 
 
 def values(rrd, entity):
-    got = []
-    for chunk in RrdReader(rrd).stream():
-        if chunk.entity_path == entity:
-            batch = chunk.to_record_batch()
-            if 'Scalars:scalars' in batch.schema.names:
-                got += [v[0] for v in batch.column('Scalars:scalars').to_pylist()]
-    return got
+    """The values of one field in sim-time order (a topic's table split into its fields)."""
+    series = readback.read(rrd).get(entity)
+    return [] if series is None else series.values.tolist()
 
 
 def write(path, type_name, text, messages, topic='/fuzz'):

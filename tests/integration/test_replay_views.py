@@ -13,7 +13,7 @@ import pytest
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from nlg_sim_pkg.replay import bag, blueprint, columns, critical, plots, send, synthetic
+from nlg_sim_pkg.replay import bag, blueprint, columns, critical, plots, readback, send, synthetic
 
 NLG_REPLAY = Path(sys.prefix) / 'bin' / 'nlg-replay'
 KMH = 3.6
@@ -189,11 +189,10 @@ def test_two_runs_are_overlaid_one_panel_per_quantity(tmp_path):
     proc = replay(tmp_path / 'damper_on', tmp_path / 'damper_off', '--save', tmp_path / 'both.rrd')
     assert 'damper_on: /gear/state' in proc.stdout and 'damper_off: /gear/state' in proc.stdout
     expected = slow_ramp()
+    series = readback.read(tmp_path / 'both.rrd')
     for run, scale in (('damper_on', 1.0), ('damper_off', 2.5)):
-        _, values = entity_values(tmp_path / 'both.rrd', f'/{run}/gear/state/yaw_angle', 'Scalars:scalars')
-        np.testing.assert_array_equal(np.array([v[0] for v in values]), expected['theta'] * scale)
-        _, values = entity_values(tmp_path / 'both.rrd', f'/{run}/plots/dof/theta', 'Scalars:scalars')
-        np.testing.assert_allclose(np.array([v[0] for v in values]), np.degrees(expected['theta'] * scale))
+        np.testing.assert_array_equal(series[f'/{run}/gear/state/yaw_angle'].values, expected['theta'] * scale)
+        np.testing.assert_allclose(series[f'/{run}/plots/dof/theta'].values, np.degrees(expected['theta'] * scale))
     # the blueprint (inside the .rrd and in the .rbl): the θ panel holds both runs, its range both
     runs = [blueprint.Run(r, '/' + r, read_facts(tmp_path / r)[1]) for r in ('damper_on', 'damper_off')]
     bp = blueprint.build(runs)

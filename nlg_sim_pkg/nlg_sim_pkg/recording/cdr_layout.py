@@ -59,24 +59,30 @@ class Layout:
             ok &= np.all(rows[:, a:b] == sample[a:b], axis=1)
         return ok
 
-    def decode(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
-        """float64 columns of rows that match, and header.stamp in int64 ns (or None)."""
+    @property
+    def paths(self) -> list[str]:
+        """The column paths, in the order of :meth:`decode_table`'s columns."""
+        return [path for path, _ in self.columns]
+
+    def decode_table(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Rows that match as one float64 table (n, len(columns)), column j = ``paths[j]``, and
+        header.stamp in int64 ns (or None).  One pass a field, no per-row Python."""
         rec = np.ascontiguousarray(rows).view(self.dtype).reshape(-1)
-
-        def get(ref: tuple[str, int | None]) -> np.ndarray:
-            values = rec[ref[0]]
-            return values if ref[1] is None else values[:, ref[1]]
-
-        out: dict[str, np.ndarray] = {}
-        for path, refs in self.columns:
-            if len(refs) == 2:
-                out[path] = get(refs[0]).astype(np.float64) + get(refs[1]).astype(np.float64) * 1e-9
-            else:
-                out[path] = get(refs[0]).astype(np.float64)
+        out = np.empty((rec.size, len(self.columns)), dtype=np.float64)
+        for j, (_, refs) in enumerate(self.columns):
+            name, index = refs[0]
+            out[:, j] = rec[name] if index is None else rec[name][:, index]
+            if len(refs) == 2:  # a Time/Duration: sec + nanosec * 1e-9
+                out[:, j] += rec[refs[1][0]] * 1e-9
         stamp = None
         if self.stamp is not None:
             stamp = rec[self.stamp[0]].astype(np.int64) * 1_000_000_000 + rec[self.stamp[1]].astype(np.int64)
         return out, stamp
+
+    def decode(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
+        """float64 columns (by path) of rows that match, and header.stamp in int64 ns (or None)."""
+        table, stamp = self.decode_table(rows)
+        return {path: table[:, j] for j, path in enumerate(self.paths)}, stamp
 
 
 def parse_types(schema_text: str, type_name: str) -> dict:

@@ -30,7 +30,7 @@ import mmap
 import os
 import struct
 import zlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,6 +54,7 @@ APPLICATION_OPCODES = range(0x80, 0x100)  # reserved for applications: skipped
 MAX_CHUNK_BYTES = 256 << 20
 MAX_RATIO = 1000
 RATIO_FLOOR = 1 << 20  # below this any ratio is fine (a small chunk of repeated messages)
+RELEASE_BYTES = 8 << 20  # the file's pages read are let go every this many bytes (out of the resident set)
 LOOSE_RUN_BYTES = 4 << 20  # messages outside chunks are read (and recovered into chunks) this many bytes at a time
 # what parsing a damaged body raises (mcap's readers raise EndOfFile for a body shorter than its fields)
 BODY_ERRORS = (ValueError, struct.error, UnicodeDecodeError, KeyError, IndexError, McapError)
@@ -209,8 +210,8 @@ class Scan:
 
 
 def _gather(buf: np.ndarray, at: np.ndarray, dtype: str) -> np.ndarray:
-    width = np.dtype(dtype).itemsize
-    return buf[at[:, None] + np.arange(width)].view(dtype).reshape(-1)
+    width = np.dtype(dtype).itemsize  # a row copy a record (no n x width index array)
+    return np.lib.stride_tricks.sliding_window_view(buf, width)[at].view(dtype).reshape(-1)
 
 
 def _indexed(buffer: bytes, offsets: np.ndarray) -> Batch:
@@ -320,8 +321,11 @@ def _check_chunk(view: memoryview) -> tuple[ChunkRef, bytes]:
     return ChunkRef(0, 0, start, end, compression, dlen, size), records
 
 
-def scan(path: str | os.PathLike[str]) -> Scan:
-    """Read ``path`` record by record; BagError if it is not an MCAP file at all."""
+def scan(path: str | os.PathLike[str], on_chunk: Callable[[Scan, Batch], None] | None = None) -> Scan:
+    """Read ``path`` record by record; BagError if it is not an MCAP file at all.  ``on_chunk``
+    (the replay's) gets each complete chunk's messages as the scan reaches them, after the
+    definitions before and inside that chunk: the chunk is decompressed once, for its check and
+    its messages, not again by :meth:`Scan.batches` (messages outside chunks: :meth:`Scan.loose_runs`)."""
     path = Path(path)
     try:
         f = open(path, "rb")
@@ -338,6 +342,7 @@ def scan(path: str | os.PathLike[str]) -> Scan:
     buf = result._map
     pos = len(MAGIC)
     pending: tuple[ChunkRef, bytes] | None = None  # the last chunk, until its message indexes are read
+    released = 0
     indexed: list[np.ndarray] = []
 
     def settle() -> None:
@@ -350,6 +355,8 @@ def scan(path: str | os.PathLike[str]) -> Scan:
             else:
                 _inner_records(result, records)
             pending = None
+            if on_chunk is not None:  # what it raises ends the scan (the map goes with the Scan object)
+                on_chunk(result, messages_of(records, ref.message_offsets))
         indexed.clear()
 
     while True:
@@ -414,6 +421,8 @@ def scan(path: str | os.PathLike[str]) -> Scan:
                 result.header = None
         pos += 9 + length
         result.end = pos
+        if pos - released >= RELEASE_BYTES:
+            released = _release(buf, released, pos)
     settle()
     if result.data_end is not None:
         _summary_definitions(result, buf, result.end, size)
@@ -446,6 +455,16 @@ def _message_index(body: memoryview) -> np.ndarray:
     if 6 + n > len(body) or n % 16:
         raise ValueError(f"{n} bytes of entries in a body of {len(body)}")
     return np.frombuffer(body[6:6 + n], dtype="<u8").reshape(-1, 2)[:, 1].astype(np.int64)
+
+
+def _release(buf: mmap.mmap, start: int, end: int) -> int:
+    """Drop the mapped pages of [start, end) from this process's resident set (a bag read whole
+    counted in its RSS); the page cache keeps them and a later read maps them again."""
+    page = mmap.PAGESIZE
+    a, b = start // page * page, end // page * page
+    if b > a and hasattr(mmap, "MADV_DONTNEED"):
+        buf.madvise(mmap.MADV_DONTNEED, a, b - a)
+    return b
 
 
 def _zeros_to_end(buf: mmap.mmap, pos: int, size: int) -> bool:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..recording.bag_files import mcap_files
 from ..recording.errors import BagError
-from ..recording.mcap_scan import Scan, scan
+from ..recording.mcap_scan import Batch, Scan, scan
 
 
 def unfinalised(s: Scan) -> str:
@@ -23,13 +23,15 @@ def unfinalised(s: Scan) -> str:
     return "" if s.finalised else s.stop or "no summary"
 
 
-def open_scans(bag: Path, warn: Callable[[str], None] | None = None) -> list[Scan]:
-    """The scans of every file of ``bag``; BagError for what cannot replay at all."""
+def open_scans(bag: Path, warn: Callable[[str], None] | None = None,
+               on_chunk: Callable[[Scan, Batch], None] | None = None) -> list[Scan]:
+    """The scans of every file of ``bag``; BagError for what cannot replay at all.  ``on_chunk``:
+    each chunk's messages as the scan reads it (see ``mcap_scan.scan``)."""
     bag = Path(bag)
     scans: list[Scan] = []
     try:
         for path in mcap_files(bag):
-            s = scan(path)
+            s = scan(path, on_chunk)
             scans.append(s)
             profile = s.header.profile if s.header else ""
             if profile not in ("ros2", ""):

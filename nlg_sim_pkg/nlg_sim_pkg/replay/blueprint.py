@@ -10,7 +10,8 @@ First tab, "Overview", in three columns:
 Every time-series panel's vertical range is the data's range over all runs plus a margin
 (``plots.axis_range``): nothing is clipped, and the range does not depend on how much of the
 recording the viewer has loaded.  With several runs each panel overlays them, one colour a run.
-Further tabs hold every raw field of each topic (SI units, as recorded), one small panel a field.
+Further tabs hold every raw field of each topic (SI units, as recorded), one small panel a field
+(a series of the topic's entity, the others hidden).
 The time panel opens on ``sim_time``.
 """
 
@@ -19,10 +20,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import rerun as rr
 import rerun.blueprint as rrb
 
 from . import plots, spatial
-from .send import APPLICATION_ID, SIM_TIME, field_entity
+from .send import APPLICATION_ID, SIM_TIME, field_entity, topic_entity
 
 
 @dataclass(frozen=True)
@@ -110,10 +112,16 @@ def _profile_view(run: Run) -> rrb.View:
     )
 
 
-def _raw_tab(run: Run, topic: str, type_name: str, paths: list[str]) -> rrb.Container:
-    views = [rrb.TimeSeriesView(name=f"{path}", origin=field_entity(topic, path, run.prefix),
-                                contents=[field_entity(topic, path, run.prefix)], plot_legend=rrb.PlotLegend(visible=False))
-             for path in paths]
+def _raw_tab(run: Run, topic: str, type_name: str, table: list[str], others: list[str]) -> rrb.Container:
+    """One small panel a field: a field of the topic's table is its entity with only that
+    series visible (``visible_series``), any other field its own entity."""
+    entity = topic_entity(topic, run.prefix)
+    views = [rrb.TimeSeriesView(name=path, origin=entity, contents=[entity], plot_legend=rrb.PlotLegend(visible=False),
+                                overrides={entity: rr.SeriesLines.from_fields(visible_series=[k == j for k in range(len(table))])})
+             for j, path in sorted(enumerate(table), key=lambda jp: jp[1])]
+    views.extend(rrb.TimeSeriesView(name=path, origin=field_entity(topic, path, run.prefix),
+                                    contents=[field_entity(topic, path, run.prefix)], plot_legend=rrb.PlotLegend(visible=False))
+                 for path in others)
     run_text = f"{run.label}: " if run.label else ""
     return rrb.Grid(contents=views, name=f"{run_text}{topic} ({type_name.split('/')[-1]}, all fields, SI)")
 
@@ -143,8 +151,8 @@ def build(runs: list[Run]) -> rrb.Blueprint:
     if columns:
         tabs.append(rrb.Horizontal(contents=columns, name="Overview",
                                    column_shares=[1.0, 1.0, 1.25][: len(columns)]))
-    tabs.extend(_raw_tab(run, topic, type_name, paths)
-                for run in runs for topic, type_name, paths in run.facts["raw"])  # type: ignore[attr-defined]
+    tabs.extend(_raw_tab(run, topic, type_name, table, others)
+                for run in runs for topic, type_name, table, others in run.facts["raw"])  # type: ignore[attr-defined]
     return rrb.Blueprint(
         rrb.Tabs(contents=tabs, active_tab=0) if tabs else rrb.Tabs(),
         rrb.BlueprintPanel(state="collapsed"),

@@ -6,6 +6,10 @@ seconds), ``lateral_deflection``, ``status[0].level``.  Arrays give one column p
 (``[i]``); strings are not numbers and are skipped, except in ``diagnostic_msgs/DiagnosticArray``,
 where each status's key/value pairs whose value reads as a number become columns
 ``<status name>/<key>`` (and ``<status name>/level``): real-time factor, drops, lateness.
+The fields present in every message of a topic (all of a fixed-layout type's) are kept as one
+float64 table a topic (rows: messages, in log-time order; columns: ``TopicColumns.names``), in
+the blocks the chunks gave, not copied into one array; the others (a diagnostics key that comes
+and goes, a sequence's elements) as ``(rows, values)`` pairs.
 
 Sim time: ``header.stamp`` for messages with a top-level header, else the log time mapped onto
 the stamp clock of the topic with the most stamped messages (the reference); a topic whose stamps
@@ -17,7 +21,7 @@ to the earliest of these times over all topics, so it starts at 0 and is a durat
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,7 +31,7 @@ from mcap.records import Schema
 from ..nodes.interfaces import numeric_values
 from ..recording import cdr_layout, ros2_decoder
 from ..recording.errors import BagError
-from ..recording.mcap_scan import Scan
+from ..recording.mcap_scan import Batch, Scan, messages_of
 from ..stamps import stamp_ns, stamp_seconds
 
 TIME_TYPES = ("builtin_interfaces/Time", "builtin_interfaces/Duration",
@@ -36,19 +40,68 @@ DIAGNOSTICS_TYPES = ("diagnostic_msgs/msg/DiagnosticArray", "diagnostic_msgs/Dia
 OTHER_CLOCK_S = 3600.0  # stamps this far from the reference clock are on another clock
 
 
+class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
+    """``path -> (rows, values)`` over a topic's table and its other fields; a table column is
+    joined from the blocks when first asked for (and kept)."""
+
+    def __init__(self, topic: TopicColumns) -> None:
+        self._topic = topic
+        self._joined: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._every: np.ndarray | None = None
+
+    def __getitem__(self, path: str) -> tuple[np.ndarray, np.ndarray]:
+        t = self._topic
+        if path in t.sparse:
+            return t.sparse[path]
+        got = self._joined.get(path)
+        if got is None:
+            if path not in t.names:
+                raise KeyError(path)
+            j = t.names.index(path)
+            if self._every is None or self._every.size != t.count:
+                self._every = np.arange(t.count, dtype=np.int64)  # the rows of every table column: one array
+            got = self._joined[path] = (self._every, np.concatenate([b[:, j] for b in t.blocks]) if t.blocks
+                                        else np.zeros(0))
+        return got
+
+    def __contains__(self, path: object) -> bool:
+        return path in self._topic.sparse or path in self._topic.names
+
+    def __iter__(self) -> Iterator[str]:
+        yield from self._topic.names
+        yield from self._topic.sparse
+
+    def __len__(self) -> int:
+        return len(self._topic.names) + len(self._topic.sparse)
+
+
 @dataclass
 class TopicColumns:
     topic: str
     type_name: str
     log_time_ns: np.ndarray  # int64, one per message
     stamp_ns: np.ndarray | None  # int64 header.stamp, when the type has a top-level header
-    fields: dict[str, tuple[np.ndarray, np.ndarray]]  # path -> (rows int64, values float64)
+    names: list[str]  # the fields in every message: the columns of each block
+    blocks: list[np.ndarray]  # float64 (rows, len(names)) each; stacked, one row per message in log-time order
+    sparse: dict[str, tuple[np.ndarray, np.ndarray]]  # the other fields: path -> (rows int64, values float64)
     skipped: set[str]  # non-numeric field paths (strings)
     sim_time_ns: np.ndarray | None = None  # int64, relative to the bag's sim-time origin
+
+    def __post_init__(self) -> None:
+        self.fields = _Fields(self)  # every numeric field: path -> (rows, values)
 
     @property
     def count(self) -> int:
         return int(self.log_time_ns.size)
+
+    def release(self, keep: Iterable[str] = ()) -> None:
+        """Let the table go (it has been sent), joining the columns of ``keep`` first: only those
+        stay in ``fields`` (with the other fields)."""
+        kept = [p for p in keep if p in self.names]
+        for path in kept:
+            self.fields[path]
+        self.names = kept
+        self.blocks = []
 
 
 def _is_time(value: Any) -> bool:
@@ -96,12 +149,18 @@ def _same(a: dict[str, float], b: dict[str, float]) -> bool:
     return a.keys() == b.keys() and all(x == y or (x != x and y != y) for x, y in ((a[k], b[k]) for k in a))
 
 
+def _rows(buffer: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
+    """The ``size`` bytes at each of ``starts`` as one contiguous (n, size) uint8 array: a copy
+    of n rows (no n x size index array)."""
+    return np.lib.stride_tricks.sliding_window_view(buffer, size)[starts]
+
+
 class _TopicBuilder:
     """The messages of one topic, decoded batch by batch: a fixed-layout type a whole batch at
-    once (:mod:`..recording.cdr_layout`, checked against ``mcap_ros2``'s decoding of the first
-    message of each layout), any other type (and the rows no layout fits) one message at a time
-    with ``mcap_ros2``'s decoder, which builds its decoder from the schema text: no generated
-    code, any field name."""
+    once into a table (:mod:`..recording.cdr_layout`, checked against ``mcap_ros2``'s decoding
+    of the first message of each layout), any other type (and the rows no layout fits) one
+    message at a time with ``mcap_ros2``'s decoder, which builds its decoder from the schema
+    text: no generated code, any field name."""
 
     def __init__(self, topic: str, schema: Schema) -> None:
         self.topic, self.type_name, self.schema = topic, schema.name, schema
@@ -114,7 +173,9 @@ class _TopicBuilder:
         self.diagnostics = schema.name in DIAGNOSTICS_TYPES
         self.layouts: list[cdr_layout.Layout] = []
         self.fixed = not self.diagnostics  # until a sample shows otherwise
-        self.parts: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+        self.names: list[str] = []  # the layouts' column paths (one type: the same for every layout)
+        self.tables: list[tuple[np.ndarray, np.ndarray]] = []  # (rows, table) decoded by a layout
+        self.parts: dict[str, tuple[list[int], list[float]]] = {}  # decoded one by one: path -> rows, values
         self._decoder: Callable[[bytes], Any] | None = None
 
     def decoder(self) -> Callable[[bytes], Any]:
@@ -135,13 +196,6 @@ class _TopicBuilder:
             raise BagError(f"topic {self.topic}: a message at log time {log_time} ns does not decode as "
                            f"{self.type_name} ({type(exc).__name__}: {exc})") from None
 
-    def _put(self, path: str, rows: np.ndarray, values: np.ndarray) -> None:
-        part = self.parts.get(path)
-        if part is None:
-            part = self.parts[path] = ([], [])
-        part[0].append(rows)
-        part[1].append(values)
-
     def _new_layout(self, data: bytes, log_time: int) -> cdr_layout.Layout | None:
         try:
             found = cdr_layout.layout(self.text, self.type_name, data)
@@ -153,6 +207,8 @@ class _TopicBuilder:
         if not _same(expected, {k: float(v[0]) for k, v in got.items()}):
             return None  # the generic decoder reads it otherwise: trust it
         self.skipped.update(found.strings)
+        if not self.names:
+            self.names = found.paths
         return found
 
     def add(self, buffer: np.ndarray, raw: bytes, starts: np.ndarray, lengths: np.ndarray,
@@ -164,23 +220,25 @@ class _TopicBuilder:
         self.log.append(log_times)
         stamps = np.zeros(n, dtype=np.int64)
         todo = np.ones(n, dtype=bool)
-        while self.fixed and todo.any():
+        left = n
+        while self.fixed and left:
             for lay in self.layouts:
                 sel = np.flatnonzero(todo & (lengths == lay.size))
                 if sel.size == 0:
                     continue
-                rows = buffer[starts[sel, None] + np.arange(lay.size)]
+                rows = _rows(buffer, starts[sel], lay.size)
                 ok = lay.matches(rows)
-                sel, rows = sel[ok], rows[ok]
+                if not ok.all():
+                    sel, rows = sel[ok], rows[ok]
                 if sel.size:
-                    values, stamp = lay.decode(rows)
-                    for path, column in values.items():
-                        self._put(path, sel + base, column)
+                    table, stamp = lay.decode_table(rows)
+                    self.tables.append((sel + base, table))
                     if stamp is not None:
                         stamps[sel] = stamp
                     self._note_stamp(lay.stamp is not None)
                     todo[sel] = False
-            if not todo.any() or len(self.layouts) >= MAX_LAYOUTS:
+                    left -= sel.size
+            if not left or len(self.layouts) >= MAX_LAYOUTS:
                 break
             i = int(np.flatnonzero(todo)[0])
             lay = self._new_layout(raw[starts[i]:starts[i] + lengths[i]], int(log_times[i]))
@@ -188,7 +246,7 @@ class _TopicBuilder:
                 self.fixed = bool(self.layouts)
                 break
             self.layouts.append(lay)
-        for i in np.flatnonzero(todo).tolist():
+        for i in np.flatnonzero(todo).tolist() if left else ():
             message = self.decode_one(raw[starts[i]:starts[i] + lengths[i]], int(log_times[i]))
             stamp = getattr(getattr(message, "header", None), "stamp", None)
             if _is_time(stamp):
@@ -204,7 +262,11 @@ class _TopicBuilder:
             if not self.diagnostics:
                 _flatten(message, "", out, self.skipped)
             for path, value in out.items():
-                self._put(path, np.array([base + i], dtype=np.int64), np.array([value], dtype=np.float64))
+                part = self.parts.get(path)
+                if part is None:
+                    part = self.parts[path] = ([], [])
+                part[0].append(base + i)
+                part[1].append(value)
         self.stamps.append(stamps)
 
     def _note_stamp(self, has: bool) -> None:
@@ -213,53 +275,145 @@ class _TopicBuilder:
     def build(self) -> TopicColumns:
         log = np.concatenate(self.log) if self.log else np.zeros(0, dtype=np.int64)
         stamps = np.concatenate(self.stamps) if self.stamps else np.zeros(0, dtype=np.int64)
-        order = np.argsort(log, kind="stable")  # log-time order, as a seeking reader gives it
+        n = log.size
+        in_order = bool(np.all(log[1:] >= log[:-1]))
+        order = np.arange(n) if in_order else np.argsort(log, kind="stable")  # log-time order, as a seeking reader gives it
         rank = np.empty_like(order)
-        rank[order] = np.arange(order.size)
-        fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        every = np.arange(order.size, dtype=np.int64)  # one array for every field present in every message
+        rank[order] = np.arange(n)
+        stamp_out = (stamps if in_order else stamps[order]) if self.has_stamp else None
+        log_out = log if in_order else log[order]
+        if not self.parts and self.tables and self._tables_in_order(in_order, n):
+            blocks = [t for _, t in self.tables]
+            self.tables = []
+            return TopicColumns(self.topic, self.type_name, log_out, stamp_out, self.names, blocks, {}, self.skipped)
+        fields = self._fields(rank)
+        every = np.arange(n, dtype=np.int64)
+        dense = [p for p, (r, _) in fields.items() if r.size == n and np.array_equal(r, every)]
+        table = np.empty((n, len(dense)), dtype=np.float64)
+        for j, path in enumerate(dense):
+            table[:, j] = fields.pop(path)[1]
+        return TopicColumns(self.topic, self.type_name, log_out, stamp_out, dense, [table] if n else [], fields,
+                            self.skipped)
+
+    def _tables_in_order(self, in_order: bool, n: int) -> bool:
+        """The layouts' tables, stacked, are every message in log-time order (the usual case:
+        one layout, messages in time order): they are the topic's blocks as they are."""
+        if not in_order:
+            return False
+        at = 0
+        for rows, _ in self.tables:
+            if rows[0] != at or rows[-1] != at + rows.size - 1:
+                return False
+            at += rows.size
+        return at == n
+
+    def _fields(self, rank: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Every field as (rows in log-time order, values): the tables split, the one-by-one parts joined."""
+        pieces: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+        for rows, table in self.tables:
+            for j, path in enumerate(self.names):
+                got = pieces.setdefault(path, ([], []))
+                got[0].append(rows)
+                got[1].append(table[:, j])
+        self.tables = []
         for path, (rows, values) in self.parts.items():
+            got = pieces.setdefault(path, ([], []))
+            got[0].append(np.asarray(rows, dtype=np.int64))
+            got[1].append(np.asarray(values, dtype=np.float64))
+        self.parts = {}
+        fields: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for path, (rows, values) in pieces.items():
             r = rank[np.concatenate(rows)]
             v = np.concatenate(values)
-            rows.clear()
-            values.clear()
             by_row = np.argsort(r, kind="stable")
-            r = r[by_row]
-            fields[path] = (every if np.array_equal(r, every) else r, np.ascontiguousarray(v[by_row]))
-        return TopicColumns(self.topic, self.type_name, log[order], stamps[order] if self.has_stamp else None,
-                            fields, self.skipped)
+            fields[path] = (r[by_row], np.ascontiguousarray(v[by_row]))
+        return fields
+
+
+class Collector:
+    """Columns per topic, batch by batch (a chunk as the scan reaches it): ``add`` each batch of
+    a scanned file, then ``finish``.  A second type on a topic is not replayed (one line to
+    ``warn``); a channel the file has not defined yet when its chunk comes (defined in a damaged
+    chunk and repeated in the summary) is decoded once the scan has ended."""
+
+    def __init__(self, warn: Callable[[str], None] | None = None) -> None:
+        self.warn = warn
+        self.builders: dict[str, _TopicBuilder] = {}
+        self.warned: set[tuple[str, str]] = set()
+        self.maps: dict[int, dict[int, _TopicBuilder | None]] = {}  # id(scan) -> channel id -> builder
+        self.later: list[tuple[Scan, Batch]] = []
+
+    def _builder(self, s: Scan, cid: int) -> _TopicBuilder | None:
+        channel = s.channels[cid]
+        schema = s.schemas.get(channel.schema_id)
+        if schema is None or not replayable(s, channel, schema):  # not replayed (bag.open_scans says why)
+            return None
+        b = self.builders.get(channel.topic)
+        if b is None:
+            b = self.builders[channel.topic] = _TopicBuilder(channel.topic, schema)
+        if b.type_name == schema.name:
+            return b
+        if (channel.topic, schema.name) not in self.warned and self.warn is not None:
+            self.warned.add((channel.topic, schema.name))
+            self.warn(f"topic {channel.topic} also carries {schema.name} besides {b.type_name}: "
+                      f"only {b.type_name} is replayed")
+        return None
+
+    def add(self, s: Scan, batch: Batch, final: bool = False) -> None:
+        """One batch of ``s``; ``final``: the file is read to its end (a channel still undefined
+        is not replayed), else the messages of a channel not defined yet wait for ``scanned``."""
+        known = self.maps.setdefault(id(s), {})
+        ids = np.unique(batch.channel_id).tolist()
+        undefined = []
+        for cid in ids:
+            if cid not in known:
+                if cid in s.channels:
+                    known[cid] = self._builder(s, cid)
+                elif not final:
+                    undefined.append(cid)
+        if undefined:
+            sel = np.isin(batch.channel_id, undefined)
+            self.later.append((s, Batch(batch.buffer, *(getattr(batch, f)[sel] for f in _BATCH_COLUMNS))))
+        buffer = np.frombuffer(batch.buffer, dtype=np.uint8)
+        for cid in ids:
+            b = known.get(cid)
+            if b is None:
+                continue
+            sel = np.flatnonzero(batch.channel_id == cid) if len(ids) > 1 else slice(None)
+            b.add(buffer, batch.buffer, batch.data_start[sel], batch.data_length[sel], batch.log_time[sel])
+
+    def scanned(self, s: Scan) -> None:
+        """``s`` is read to its end: its messages outside chunks, and those whose channel came late."""
+        for run in s.loose_runs():
+            self.add(s, messages_of(run))
+        later, self.later = [x for x in self.later if x[0] is s], [x for x in self.later if x[0] is not s]
+        for _, batch in later:
+            self.add(s, batch, final=True)
+
+    def finish(self) -> dict[str, TopicColumns]:
+        topics = {name: b.build() for name, b in self.builders.items() if b.rows}
+        assign_sim_time(topics)
+        return topics
+
+
+_BATCH_COLUMNS = ("channel_id", "log_time", "publish_time", "sequence", "data_start", "data_length", "record_start")
+
+
+def replayable(s: Scan, channel: Any, schema: Schema) -> bool:
+    """A channel the replay decodes: CDR with a ``ros2msg`` schema, in a ``ros2`` (or unnamed)
+    profile file (``bag.open_scans`` refuses the file otherwise, once its scan has ended)."""
+    profile = s.header.profile if s.header else ""
+    return profile in ("ros2", "") and channel.message_encoding == "cdr" and schema.encoding == "ros2msg"
 
 
 def build(scans: Iterable[Scan], warn: Callable[[str], None] | None = None) -> dict[str, TopicColumns]:
-    """Columns per topic from every message of the scanned files, with ``sim_time_ns`` set (see
-    the module docstring).  A second type on a topic is not replayed (one line to ``warn``)."""
-    builders: dict[str, _TopicBuilder] = {}
-    warned: set[tuple[str, str]] = set()
+    """Columns per topic from every message of already scanned files, with ``sim_time_ns`` set
+    (see the module docstring).  A second type on a topic is not replayed (one line to ``warn``)."""
+    c = Collector(warn)
     for s in scans:
-        channel_topic: dict[int, _TopicBuilder | None] = {}
-        for cid, channel in s.channels.items():
-            schema = s.schemas.get(channel.schema_id)
-            if schema is None:  # a channel without a schema (open_scans said so): not replayed
-                continue
-            b = builders.get(channel.topic)
-            if b is None:
-                b = builders[channel.topic] = _TopicBuilder(channel.topic, schema)
-            channel_topic[cid] = b if b.type_name == schema.name else None  # a second type on a topic: not replayed
-            if b.type_name != schema.name and (channel.topic, schema.name) not in warned and warn is not None:
-                warned.add((channel.topic, schema.name))
-                warn(f"topic {channel.topic} also carries {schema.name} besides {b.type_name}: "
-                     f"only {b.type_name} is replayed")
         for batch in s.batches():
-            buffer = np.frombuffer(batch.buffer, dtype=np.uint8)
-            for cid in np.unique(batch.channel_id).tolist():
-                b = channel_topic.get(cid)
-                if b is None:
-                    continue
-                sel = np.flatnonzero(batch.channel_id == cid)
-                b.add(buffer, batch.buffer, batch.data_start[sel], batch.data_length[sel], batch.log_time[sel])
-    topics = {name: b.build() for name, b in builders.items() if b.rows}
-    assign_sim_time(topics)
-    return topics
+            c.add(s, batch, final=True)
+    return c.finish()
 
 
 def assign_sim_time(topics: dict[str, TopicColumns]) -> None:

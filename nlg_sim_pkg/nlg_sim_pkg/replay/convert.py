@@ -55,12 +55,15 @@ def run_labels(bags: Sequence[Path]) -> list[str]:
 
 
 def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns]:
-    scans = bag.open_scans(Path(bag_path), warnings.append)
+    collector = columns.Collector(warnings.append)  # decodes each chunk as the scan reads it: one decompression
+    scans = bag.open_scans(Path(bag_path), warnings.append, on_chunk=collector.add)
     try:
-        topics = columns.build(scans, warnings.append)
+        for s in scans:
+            collector.scanned(s)
     finally:
         for s in scans:
             s.close()
+    topics = collector.finish()
     if not topics:
         unfinished = [bag.unfinalised(s) for s in scans if bag.unfinalised(s)]
         raise BagError(f"{bag_path}: the bag holds no messages"
@@ -97,8 +100,8 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             known = send.facts(topics)
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
+            report.entities += send.send_fields(rec, topics, prefix)  # lets each table go but what the views use
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
-            report.entities += send.send_fields(rec, topics, prefix)
             runs.append(blueprint.Run(label, prefix, known))
             for t in topics.values():
                 name = f"{label}: {t.topic}" if several else t.topic

@@ -1,14 +1,24 @@
-"""Columns -> Rerun: every numeric field of every topic as a ``Scalars`` time series, one
-``rr.send_columns`` call per field (no per-message ``log``), plus the derived views of ``plots``
-(sent first, so the viewer has the Overview's data before the raw fields).
+"""Columns -> Rerun, whole columns with ``rr.send_columns`` (no per-message ``log``):
+
+- each topic's fields present in every message as **one entity**, the topic's path
+  (``/gear/state``), a ``Scalars`` of one value per field a row (series names: the field paths);
+  Rerun stores a row id and a time per row and entity, so one entity for 22 fields costs a
+  tenth of 22 entities.  The fields that come and go (a diagnostics key) are one entity each,
+  under the topic (``/diagnostics/<status>/<key>``);
+- the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent after the raw
+  fields, from the few columns kept: see ``send_fields``).
+
+Rows go in slices of ``SEND_ROWS``, the SDK flushed after each, so what it holds unwritten stays
+small (not a topic, not the bag).
 
 Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
-own prefix (``/<run>/gear/state/...``, ``/<run>/plots/...``); one run alone keeps the plain paths.
+own prefix (``/<run>/gear/state``, ``/<run>/plots/...``); one run alone keeps the plain paths.
 Timelines: see ``timelines``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +30,13 @@ from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
 
 APPLICATION_ID = "nlg_sim"
 __all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
-           "send_derived", "send_fields"]
+           "send_derived", "send_fields", "topic_entity"]
 HUB = "/plots/lateral_acceleration/wheel_hub"
 # Where a panel has more points than pixels the viewer aggregates them; its default, the average,
 # washed a 2-minute run's 4-deg peaks of θ out to a flat line. Min and max keep the envelope:
 # the amplitude is what a shimmy engineer reads.
 AGGREGATION = "MinMax"
+SEND_ROWS = 8192  # rows a send_columns call (then a flush): bounded SDK memory, few calls
 
 
 def field_entity(topic: str, path: str, prefix: str = "") -> str:
@@ -47,20 +58,53 @@ def new_recording() -> rr.RecordingStream:
     return rec
 
 
+def topic_entity(topic: str, prefix: str = "") -> str:
+    """The entity of a topic's table: ``/gear/state`` (under ``prefix``)."""
+    return field_entity(topic, "", prefix)
+
+
+def _slices(n: int) -> list[slice]:
+    return [slice(a, min(a + SEND_ROWS, n)) for a in range(0, n, SEND_ROWS)]
+
+
+def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
+    """The topic's table in consecutive slices of about ``SEND_ROWS`` rows (its blocks joined)."""
+    group: list[np.ndarray] = []
+    start = rows = 0
+    for block in topic.blocks:
+        group.append(block)
+        rows += block.shape[0]
+        if rows >= SEND_ROWS:
+            yield slice(start, start + rows), group[0] if len(group) == 1 else np.concatenate(group)
+            start, rows, group = start + rows, 0, []
+    if group:
+        yield slice(start, start + rows), group[0] if len(group) == 1 else np.concatenate(group)
+
+
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
-    """Every numeric field as a time series under its topic; returns the number of entities."""
+    """Every numeric field as a time series: a topic's table as one entity (one series a field),
+    each other field as its own entity under the topic; returns the number of fields.  Each
+    table is let go once sent, but for the columns the derived views use (``plots.inputs``):
+    memory is the table of one topic less at a time, not the bag plus its sent copy."""
     epoch = log_is_epoch(topics)
+    keep = plots.inputs()
     n = 0
     for topic in topics.values():
-        every = np.arange(topic.count)
-        shared = time_columns(topic, None, epoch)  # one pair of time columns for the fields in every message
-        for path, (rows, values) in topic.fields.items():
-            full = rows.size == topic.count and np.array_equal(rows, every)
-            rr.send_columns(field_entity(topic.topic, path, prefix),
-                            indexes=shared if full else time_columns(topic, rows, epoch),
+        names = list(topic.names)
+        if topic.names and topic.count:
+            entity = topic_entity(topic.topic, prefix)
+            rr.log(entity, rr.SeriesLines(names=topic.names), static=True, recording=rec)
+            for rows, table in _table_slices(topic):
+                rr.send_columns(entity, indexes=time_columns(topic, rows, epoch),
+                                columns=rr.Scalars.columns(scalars=table), recording=rec)
+                rec.flush()  # bounded memory: the SDK holds what it has not written (a slice, not the bag)
+            n += len(names)
+        topic.release(keep.get(topic.topic, ()))
+        for path, (rows, values) in topic.sparse.items():
+            rr.send_columns(field_entity(topic.topic, path, prefix), indexes=time_columns(topic, rows, epoch),
                             columns=rr.Scalars.columns(scalars=values), recording=rec)
             n += 1
-        rec.flush()  # bounded memory: the SDK holds what it has not written (one topic at most, not the bag)
+        rec.flush()
     return n
 
 
@@ -105,7 +149,8 @@ def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
     exc = topics.get(plots.EXCITATION)
     if exc is not None and {"distance", "left_elevation", "right_elevation"} <= set(exc.fields):
         out["profile"] = True
-    out["raw"] = [(t.topic, t.type_name, sorted(t.fields)) for t in topics.values() if t.fields]
+    # the raw tabs: per topic its table's fields (in table order) and its other fields
+    out["raw"] = [(t.topic, t.type_name, list(t.names), sorted(t.sparse)) for t in topics.values() if len(t.fields)]
     return out
 
 
@@ -133,9 +178,10 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         rows, values = found
         entity = prefix + d.entity
         rr.log(entity, series_style(d, run_color, run_label), static=True, recording=rec)
-        rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows, epoch),
-                        columns=rr.Scalars.columns(scalars=values * d.scale), recording=rec)
-    rec.flush()  # bounded memory, as in send_fields
+        for part in _slices(rows.size):
+            rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows[part], epoch, log=False),
+                            columns=rr.Scalars.columns(scalars=values[part] * d.scale), recording=rec)
+            rec.flush()  # bounded memory, as in send_fields
     if "omega" in known:
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)

@@ -13,7 +13,7 @@ import rerun as rr
 
 from . import plots
 from .columns import TopicColumns
-from .timelines import LOG_TIME, SIM_TIME, time_columns
+from .timelines import SIM_TIME, time_columns
 
 INK, AXIS_GREY = (40, 40, 40), (150, 150, 150)
 
@@ -59,17 +59,14 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
     segments = np.stack([p[:-1], p[1:]], axis=1)  # (n-1, 2 points, xy)
     rr.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=rr.Radius.ui_points(1.2), draw_order=30.0),
            static=True, recording=rec)
-    rr.send_columns(entity, indexes=time_columns(gear, rows[keep[1:]], epoch),
+    rr.send_columns(entity, indexes=time_columns(gear, rows[keep[1:]], epoch, log=False),
                     columns=rr.LineStrips2D.columns(strips=segments).partition(np.ones(len(segments), dtype=np.int32)),
                     recording=rec)
     last_ns = int(gear.sim_time_ns[rows[-1]])
     if end_ns > last_ns:
         tail = segments[t[keep[1:]] >= t[-1] - trail_s]
         at = np.array([end_ns], dtype=np.int64)
-        log_at = gear.log_time_ns[rows[-1:]] + (end_ns - last_ns)
-        log_col = (rr.TimeColumn(LOG_TIME, timestamp=log_at.astype("datetime64[ns]")) if epoch
-                   else rr.TimeColumn(LOG_TIME, duration=log_at.astype("timedelta64[ns]")))
-        rr.send_columns(entity, indexes=[rr.TimeColumn(SIM_TIME, duration=at.astype("timedelta64[ns]")), log_col],
+        rr.send_columns(entity, indexes=[rr.TimeColumn(SIM_TIME, duration=at.astype("timedelta64[ns]"))],
                         columns=rr.LineStrips2D.columns(strips=list(tail)).partition([len(tail)]), recording=rec)
 
 
@@ -168,7 +165,7 @@ def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch:
     rr.log(tracks, rr.LineStrips2D.from_fields(colors=[plots.LEFT_COLOR, plots.RIGHT_COLOR],
                                                radii=rr.Radius.ui_points(1.5), draw_order=40.0),
            static=True, recording=rec)
-    rr.send_columns(tracks, indexes=time_columns(exc, rows[upd], epoch),
+    rr.send_columns(tracks, indexes=time_columns(exc, rows[upd], epoch, log=False),
                     columns=rr.LineStrips2D.columns(strips=strips).partition([2] * upd.size), recording=rec)
     h = 0.5 * w
     rr.log(entity + "/wheels", rr.LineStrips2D([[[0.0, -h], [0.0, h]]], colors=[plots.WHEEL_COLOR],
