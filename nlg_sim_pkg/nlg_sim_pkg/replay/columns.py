@@ -22,7 +22,7 @@ to the earliest of these times over all topics, so it starts at 0 and is a durat
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -42,37 +42,38 @@ OTHER_CLOCK_S = 3600.0  # stamps this far from the reference clock are on anothe
 
 class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
     """``path -> (rows, values)`` over a topic's table and its other fields; a table column is
-    joined from the blocks when first asked for (and kept)."""
+    joined from the blocks each time it is asked for (a copy the caller drops when done: the
+    table is not held twice)."""
 
     def __init__(self, topic: TopicColumns) -> None:
         self._topic = topic
-        self._joined: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._every: np.ndarray | None = None
 
     def __getitem__(self, path: str) -> tuple[np.ndarray, np.ndarray]:
         t = self._topic
         if path in t.sparse:
             return t.sparse[path]
-        got = self._joined.get(path)
-        if got is None:
-            if path not in t.names:
-                raise KeyError(path)
-            j = t.names.index(path)
-            if self._every is None or self._every.size != t.count:
-                self._every = np.arange(t.count, dtype=np.int64)  # the rows of every table column: one array
-            got = self._joined[path] = (self._every, np.concatenate([b[:, j] for b in t.blocks]) if t.blocks
-                                        else np.zeros(0))
-        return got
+        if path in t.kept:
+            return t.kept[path]
+        if path not in t.names:
+            raise KeyError(path)
+        j = t.names.index(path)
+        if self._every is None or self._every.size != t.count:
+            self._every = np.arange(t.count, dtype=np.int64)  # the rows of every table column: one array
+        return self._every, np.concatenate([b[:, j] for b in t.blocks]) if t.blocks else np.zeros(0)
 
     def __contains__(self, path: object) -> bool:
-        return path in self._topic.sparse or path in self._topic.names
+        t = self._topic
+        return path in t.sparse or path in t.names or path in t.kept
 
     def __iter__(self) -> Iterator[str]:
-        yield from self._topic.names
-        yield from self._topic.sparse
+        t = self._topic
+        yield from t.names
+        yield from (p for p in t.kept if p not in t.names)
+        yield from t.sparse
 
     def __len__(self) -> int:
-        return len(self._topic.names) + len(self._topic.sparse)
+        return sum(1 for _ in self)
 
 
 @dataclass
@@ -86,6 +87,7 @@ class TopicColumns:
     sparse: dict[str, tuple[np.ndarray, np.ndarray]]  # the other fields: path -> (rows int64, values float64)
     skipped: set[str]  # non-numeric field paths (strings)
     sim_time_ns: np.ndarray | None = None  # int64, relative to the bag's sim-time origin
+    kept: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # table columns kept by release
 
     def __post_init__(self) -> None:
         self.fields = _Fields(self)  # every numeric field: path -> (rows, values)
@@ -95,12 +97,10 @@ class TopicColumns:
         return int(self.log_time_ns.size)
 
     def release(self, keep: Iterable[str] = ()) -> None:
-        """Let the table go (it has been sent), joining the columns of ``keep`` first: only those
-        stay in ``fields`` (with the other fields)."""
-        kept = [p for p in keep if p in self.names]
-        for path in kept:
-            self.fields[path]
-        self.names = kept
+        """Let the table go (it has been sent), its columns of ``keep`` joined first: those and
+        the other fields stay in ``fields``."""
+        self.kept = {p: self.fields[p] for p in keep if p in self.names}
+        self.names = []
         self.blocks = []
 
 

@@ -7,7 +7,10 @@ the blueprint, which is built and sent last, when every run's ranges are known.
 
 from __future__ import annotations
 
+import importlib
 import re
+import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -71,6 +74,17 @@ def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns
     return topics
 
 
+def critical_loaded() -> bool:
+    return f"{__package__}.critical" in sys.modules
+
+
+def _load_critical() -> None:
+    try:
+        importlib.import_module(f"{__package__}.critical")
+    except Exception:  # the main thread's own import, later, says what failed (one line)
+        pass
+
+
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             warn: Callable[[str], None] | None = None, config: Path | None = None) -> Report:
     """Read the bag(s), write ``rrd`` (recording + blueprint) and ``rbl`` (the blueprint alone).
@@ -88,6 +102,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
     spans: list[float] = []
     t_read = t_send = 0.0
     saving = False
+    preload = threading.Thread(target=_load_critical, daemon=True)
     try:
         for i, (path, label) in enumerate(zip(bags, labels)):
             t0 = time.perf_counter()
@@ -98,6 +113,8 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
                 rec.save(str(rrd))
                 saving = True
             known = send.facts(topics)
+            if "peaks" in known and not preload.is_alive() and not critical_loaded():
+                preload.start()  # core.stability + scipy (~0.4 s of CPU) load while the sends wait on the SDK
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
             report.entities += send.send_fields(rec, topics, prefix)  # lets each table go but what the views use
@@ -117,7 +134,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
         marks, marks_source = None, ""
         peak_top = [r.facts["peaks"]["speed_range"][1] for r in runs if "peaks" in r.facts]  # type: ignore[index]
         if peak_top:
-            from . import critical  # core.stability and scipy: loaded only when a ramp is drawn (~0.3 s)
+            from . import critical  # core.stability and scipy: loaded only when a ramp is drawn (~0.4 s)
 
             found = critical.marks(config, max(peak_top) * 1.25)
             marks, marks_source = {"linear": found.linear_kmh, "in gap": found.in_gap_kmh}, found.source

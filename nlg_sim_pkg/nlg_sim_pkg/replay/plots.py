@@ -47,13 +47,12 @@ DERIVED = (
 )
 
 PHASE_FIELDS = ("yaw_angle", "yaw_rate")  # of GEAR: θ and dθ/dt
-PEAK_FIELDS = ("speed", "yaw_angle", "lateral_acceleration")  # of GEAR
 PROFILE_FIELDS = ("distance", "left_elevation", "right_elevation")  # of EXCITATION
 
 
 def inputs() -> dict[str, set[str]]:
-    """topic -> the fields the derived views are computed from."""
-    out: dict[str, set[str]] = {GEAR: {*PHASE_FIELDS, *PEAK_FIELDS}, EXCITATION: set(PROFILE_FIELDS)}
+    """topic -> the fields the derived series, the phase trail and the profile are drawn from."""
+    out: dict[str, set[str]] = {GEAR: set(PHASE_FIELDS), EXCITATION: set(PROFILE_FIELDS)}
     for d in DERIVED:
         out.setdefault(d.topic, set()).add(d.field)
     return out

@@ -84,8 +84,8 @@ def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
     """Every numeric field as a time series: a topic's table as one entity (one series a field),
     each other field as its own entity under the topic; returns the number of fields.  Each
-    table is let go once sent, but for the columns the derived views use (``plots.inputs``):
-    memory is the table of one topic less at a time, not the bag plus its sent copy."""
+    table is let go once sent but for the columns the derived views are drawn from
+    (``plots.inputs``): the bag is not held twice, as a table and as its views' columns."""
     epoch = log_is_epoch(topics)
     keep = plots.inputs()
     n = 0
@@ -127,24 +127,26 @@ def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
             out["derived"].append(d.entity)  # type: ignore[union-attr]
             out["ranges"][d.entity] = plots.axis_range(found[1] * d.scale)  # type: ignore[index]
     gear = topics.get(plots.GEAR)
-    if gear is not None and {"yaw_angle", "yaw_rate"} <= set(gear.fields):
-        rows, theta = gear.fields["yaw_angle"]
-        theta_dot = gear.fields["yaw_rate"][1]
+    have = set(gear.fields) if gear is not None else set()
+    theta_rows, theta = gear.fields["yaw_angle"] if "yaw_angle" in have else (None, None)  # type: ignore[union-attr]
+    if theta is not None and "yaw_rate" in have:
+        theta_dot = gear.fields["yaw_rate"][1]  # type: ignore[union-attr]
         omega = plots.rms_angular_frequency(theta, theta_dot)
         out["omega"] = omega
-        t = gear.sim_time_ns[rows] * 1e-9
+        t = gear.sim_time_ns[theta_rows] * 1e-9  # type: ignore[union-attr]
         dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
         out["trail_s"] = max(plots.PHASE_TRAIL_CYCLES * 2 * np.pi / omega, plots.PHASE_TRAIL_MIN_SAMPLES * dt)
         out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
                                      float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
-    if gear is not None and {"speed", "yaw_angle", "lateral_acceleration"} <= set(gear.fields):
-        speed_rows, speed = gear.fields["speed"]
+        del theta_dot
+    if theta is not None and {"speed", "lateral_acceleration"} <= have:
+        speed_rows, speed = gear.fields["speed"]  # type: ignore[union-attr]
         kmh = speed * 3.6
-        if kmh.size and float(np.ptp(kmh)) >= plots.PEAK_MIN_SPAN_KMH and np.array_equal(speed_rows, gear.fields["yaw_angle"][0]):
+        if kmh.size and float(np.ptp(kmh)) >= plots.PEAK_MIN_SPAN_KMH and np.array_equal(speed_rows, theta_rows):
             out["peaks"] = {
                 "speed_range": (float(kmh.min()), float(kmh.max())),
-                "theta": plots.peak_envelope(kmh, gear.fields["yaw_angle"][1] * plots.DEG),
-                "lateral_acceleration": plots.peak_envelope(kmh, gear.fields["lateral_acceleration"][1]),
+                "theta": plots.peak_envelope(kmh, theta * plots.DEG),
+                "lateral_acceleration": plots.peak_envelope(kmh, gear.fields["lateral_acceleration"][1]),  # type: ignore[union-attr]
             }
     exc = topics.get(plots.EXCITATION)
     if exc is not None and {"distance", "left_elevation", "right_elevation"} <= set(exc.fields):

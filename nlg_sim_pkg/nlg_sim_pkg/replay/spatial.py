@@ -146,21 +146,16 @@ def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch:
     zl, zr = exc.fields["left_elevation"][1] * 1e3, exc.fields["right_elevation"][1] * 1e3
     w = plots.PROFILE_HALF_WINDOW
     zmax = max(float(np.max(np.abs(np.concatenate([zl, zr])))), 1e-6)
-    k = 0.42 * w / zmax  # view units per mm
+    k_mm = 0.42 * w / zmax  # view units per mm
     offsets = np.linspace(-w, w, plots.PROFILE_WINDOW_POINTS)
     upd = plots.decimate(x.size, plots.MARKER_UPDATES)
-    strips = []
-    for i in upd:
-        grid = xs[i] + offsets
-        inside = (grid >= xs[0]) & (grid <= xs[-1])
-        g = grid[inside]
-        if g.size < 2:
-            g, inside = np.array([xs[i], xs[i]]), np.zeros_like(offsets, bool)
-            rel = np.zeros(2)
-        else:
-            rel = offsets[inside]
-        for z in (zl, zr):
-            strips.append(np.column_stack([rel, -np.interp(g, xs, z) * k]))
+    # every window at once: beyond the recorded distance the points stop at its end (clipped)
+    grid = np.clip(xs[upd, None] + offsets[None, :], xs[0], xs[-1])
+    strips = np.empty((upd.size, 2, offsets.size, 2), dtype=np.float32)
+    strips[..., 0] = (grid - xs[upd, None])[:, None, :]
+    for k, z in enumerate((zl, zr)):
+        strips[:, k, :, 1] = -np.interp(grid.ravel(), xs, z).reshape(grid.shape) * k_mm
+    strips = strips.reshape(-1, offsets.size, 2)  # (2 per update: left, right)
     tracks = entity + "/tracks"
     rr.log(tracks, rr.LineStrips2D.from_fields(colors=[plots.LEFT_COLOR, plots.RIGHT_COLOR],
                                                radii=rr.Radius.ui_points(1.5), draw_order=40.0),
@@ -175,6 +170,6 @@ def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch:
     zstep = plots.nice_step(zmax / 2.0)
     send_axes(rec, entity + "/axes", x_extent=w, y_extent=h,
               x_ticks=[(v, f"{v:g} m") for v, _ in plots.ticks(w * 0.9, plots.nice_step(w / 2.0))],
-              y_ticks=[(v * k, f"{v:g}") for v, _ in plots.ticks(zmax, zstep)],
+              y_ticks=[(v * k_mm, f"{v:g}") for v, _ in plots.ticks(zmax, zstep)],
               x_label="distance from the wheels [m]", y_label="elevation [mm]", y_axis_at=-w,
               x_label_at=(0.5 * w, 0.3 * w))

@@ -28,7 +28,7 @@ from pathlib import Path
 from mcap.exceptions import McapError
 
 from ..recording.errors import BagError
-from ..replay import screenshot
+from ..replay import heap, screenshot
 from ..replay.convert import convert
 
 LOCALHOST = "127.0.0.1"
@@ -95,6 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except parameters.ParameterError as exc:
             print(f"nlg-replay: error: --config {exc}", file=sys.stderr)
             return 2
+    heap.return_freed_buffers()  # a table let go once sent leaves the resident set (see replay.heap)
     try:
         report = convert(args.bag, rrd, args.blueprint, config=args.config,
                          warn=lambda line: print(f"nlg-replay: warning: {line}", file=sys.stderr))
