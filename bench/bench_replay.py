@@ -12,7 +12,8 @@ of rerun mcap convert) and nlg-replay's peak memory against its own .rrd's size 
 2x), and the load the machine ran under (load average, the busiest other processes).  The two
 converters run alternately ROUNDS times (NLG_BENCH_REPLAY_ROUNDS, 3) so that a burst of other
 load hits both; the ratio is taken of the medians.  Budget: under 3 minutes.
-Set NLG_BENCH_REPLAY_SECONDS for a shorter bag (e.g. 30).
+Set NLG_BENCH_REPLAY_SECONDS for a shorter bag (e.g. 30), NLG_BENCH_REPLAY_BAG to convert an
+existing bag (a directory or an .mcap) instead of synthesising one.
 """
 import os
 import statistics
@@ -26,6 +27,7 @@ from nlg_sim_pkg.replay import synthetic
 from nlg_sim_pkg.tools.replay import viewer_binary
 
 SECONDS = float(os.environ.get("NLG_BENCH_REPLAY_SECONDS", "300"))
+BAG = os.environ.get("NLG_BENCH_REPLAY_BAG", "")  # an existing bag instead of the synthesised one
 ROUNDS = int(os.environ.get("NLG_BENCH_REPLAY_ROUNDS", "3"))
 RATE = 1000.0
 
@@ -47,22 +49,29 @@ def main():
     with tempfile.TemporaryDirectory(prefix="bench-replay-") as tmp:
         tmp = Path(tmp)
         start = time.perf_counter()
-        mcap = synthetic.write_bag(tmp / "run", synthetic.analytic_series(duration=SECONDS, rate=RATE))
-        synth = time.perf_counter() - start
-        n_msgs = 2 * (int(SECONDS * RATE) + 1) + int(SECONDS) + 1
-        print(f"bag: {SECONDS:.0f} s at {RATE:.0f} Hz, {n_msgs} messages, {mcap.stat().st_size / 1e6:.1f} MB "
-              f"(synthesised in {synth:.1f} s)")
-        ours_cmd = [str(Path(sys.prefix) / "bin" / "nlg-replay"), str(tmp / "run"), "--save", str(tmp / "ours.rrd")]
+        if BAG:
+            bag = Path(BAG)
+            mcap = next(iter(sorted(bag.glob("*.mcap")))) if bag.is_dir() else bag
+            print(f"bag: {bag} (NLG_BENCH_REPLAY_BAG), {mcap.stat().st_size / 1e6:.1f} MB")
+        else:
+            bag = tmp / "run"
+            mcap = synthetic.write_bag(bag, synthetic.analytic_series(duration=SECONDS, rate=RATE))
+            print(f"bag: {SECONDS:.0f} s at {RATE:.0f} Hz, {2 * (int(SECONDS * RATE) + 1) + int(SECONDS) + 1} messages, "
+                  f"{mcap.stat().st_size / 1e6:.1f} MB (synthesised in {time.perf_counter() - start:.1f} s)")
+        ours_cmd = [str(Path(sys.prefix) / "bin" / "nlg-replay"), str(bag), "--save", str(tmp / "ours.rrd")]
         theirs_cmd = [str(viewer_binary()), "mcap", "convert", str(mcap), "-o", str(tmp / "rerun.rrd")]
         runs = {"nlg-replay": [], "rerun mcap convert": []}
         split = []
         print(f"load before: {load()}")
-        for _ in range(ROUNDS):
+        for _ in range(ROUNDS):  # alternating, so that a burst of other load hits both
             wall, cpu, rss, out = timed(ours_cmd)
             runs["nlg-replay"].append((wall, cpu, rss))
             split = [line.strip() for line in out.splitlines() if line.strip().startswith("time:")]
+            n_msgs = int(out.split(" messages on ")[0].rsplit(" ", 1)[-1])
+            print(f"  round: nlg-replay {wall:.2f} s wall, {cpu:.2f} s CPU, {rss:.0f} MB; load {os.getloadavg()[0]:.1f}")
             wall, cpu, rss, out = timed(theirs_cmd)
             runs["rerun mcap convert"].append((wall, cpu, rss))
+            print(f"  round: rerun mcap convert {wall:.2f} s wall, {cpu:.2f} s CPU, {rss:.0f} MB; load {os.getloadavg()[0]:.1f}")
             unresolved = [line for line in out.splitlines() if "cannot be resolved" in line]
             if unresolved:
                 print("rerun mcap convert could not decode: " + "; ".join(unresolved)[:500])
@@ -70,16 +79,21 @@ def main():
                  "rerun mcap convert": (tmp / "rerun.rrd").stat().st_size / 1e6}
         med = {k: (statistics.median(w for w, _, _ in v), statistics.median(c for _, c, _ in v),
                    max(r for _, _, r in v)) for k, v in runs.items()}
+        print(f"{'':19s}  {'wall [s] median (rounds)':>32s}  {'CPU [s]':>8s}  {'k msg/s':>8s}  "
+              f"{'peak RSS [MB]':>13s}  {'.rrd [MB]':>9s}  {'RSS/.rrd':>8s}")
         for name, (wall, cpu, rss) in med.items():
             walls = ", ".join(f"{w:.2f}" for w, _, _ in runs[name])
-            print(f"{name:19s}: median {wall:6.2f} s wall ({walls}), CPU {cpu:6.2f} s, "
-                  f"{n_msgs / wall / 1e3:6.1f} k msg/s, peak RSS {rss:6.0f} MB, .rrd {sizes[name]:6.1f} MB"
-                  + (f" ({split[0]})" if name == "nlg-replay" and split else ""))
+            print(f"{name:19s}  {wall:6.2f} ({walls}){'':>{max(0, 24 - len(walls))}s}  {cpu:8.2f}  "
+                  f"{n_msgs / wall / 1e3:8.1f}  {rss:13.0f}  {sizes[name]:9.1f}  {rss / sizes[name]:8.2f}")
         ratio = med["nlg-replay"][0] / med["rerun mcap convert"][0]
         cpu_ratio = med["nlg-replay"][1] / med["rerun mcap convert"][1]
         memory = med["nlg-replay"][2] / sizes["nlg-replay"]
         print(f"ratio nlg-replay / rerun mcap convert: {ratio:.2f}x the wall time, {cpu_ratio:.2f}x the CPU time "
-              f"(goal < 2); nlg-replay peak RSS / its .rrd: {memory:.2f}x (goal < 2)")
+              f"(goal < 2); {med['nlg-replay'][2] / med['rerun mcap convert'][2]:.2f}x the peak RSS, "
+              f"{sizes['nlg-replay'] / sizes['rerun mcap convert']:.2f}x the .rrd; "
+              f"nlg-replay peak RSS / its .rrd: {memory:.2f}x (goal < 2)")
+        if split:
+            print(f"nlg-replay's own split (last round): {split[0]}")
         print(f"load after: {load()}")
 
 

@@ -113,11 +113,13 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
                 rec.save(str(rrd))
                 saving = True
             known = send.facts(topics)
-            if "peaks" in known and not preload.is_alive() and not critical_loaded():
-                preload.start()  # core.stability + scipy (~0.4 s of CPU) load while the sends wait on the SDK
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
             report.entities += send.send_fields(rec, topics, prefix)  # lets each table go but what the views use
+            if "peaks" in known and not preload.is_alive() and not critical_loaded():
+                # core.stability + scipy (~0.4 s of CPU, ~25 MB) load while the derived views wait on the
+                # SDK's encoder; not earlier: beside the tables it would raise the peak memory
+                preload.start()
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
             runs.append(blueprint.Run(label, prefix, known))
             for t in topics.values():

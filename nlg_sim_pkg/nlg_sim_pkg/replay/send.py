@@ -8,8 +8,8 @@
 - the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent after the raw
   fields, from the few columns kept: see ``send_fields``).
 
-Rows go in slices of ``SEND_ROWS``, the SDK flushed after each, so what it holds unwritten stays
-small (not a topic, not the bag).
+Rows go in slices of ``SEND_ROWS``, the SDK flushed after each (``_Pace``), so what it holds
+unwritten stays small (a few slices, not a topic, not the bag).
 
 Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
 own prefix (``/<run>/gear/state``, ``/<run>/plots/...``); one run alone keeps the plain paths.
@@ -58,6 +58,24 @@ def new_recording() -> rr.RecordingStream:
     return rec
 
 
+class _Pace:
+    """A flush after each slice: waiting for the SDK's encoder every ``DEPTH`` slices only (it
+    encodes and writes the last ones while the next are prepared), so what it holds unwritten
+    stays a few slices."""
+
+    DEPTH = 4
+
+    def __init__(self) -> None:
+        self.sent = 0
+
+    def __call__(self, rec: rr.RecordingStream) -> None:
+        self.sent += 1
+        rec.flush(timeout_sec=1e38 if self.sent % self.DEPTH == 0 else 0.0)
+
+
+pace = _Pace()
+
+
 def topic_entity(topic: str, prefix: str = "") -> str:
     """The entity of a topic's table: ``/gear/state`` (under ``prefix``)."""
     return field_entity(topic, "", prefix)
@@ -97,7 +115,7 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
             for rows, table in _table_slices(topic):
                 rr.send_columns(entity, indexes=time_columns(topic, rows, epoch),
                                 columns=rr.Scalars.columns(scalars=table), recording=rec)
-                rec.flush()  # bounded memory: the SDK holds what it has not written (a slice, not the bag)
+                pace(rec)
             n += len(names)
         topic.release(keep.get(topic.topic, ()))
         for path, (rows, values) in topic.sparse.items():
@@ -183,7 +201,7 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         for part in _slices(rows.size):
             rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows[part], epoch, log=False),
                             columns=rr.Scalars.columns(scalars=values[part] * d.scale), recording=rec)
-            rec.flush()  # bounded memory, as in send_fields
+            pace(rec)
     if "omega" in known:
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
