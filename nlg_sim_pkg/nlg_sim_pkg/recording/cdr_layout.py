@@ -53,27 +53,33 @@ class Layout:
 
     def matches(self, rows: np.ndarray) -> np.ndarray:
         """Which rows (uint8, shape (n, size)) are laid out as the sample."""
+        rows = np.ascontiguousarray(rows)
         ok = np.ones(rows.shape[0], dtype=bool)
         sample = np.frombuffer(self.sample, dtype=np.uint8)
         for a, b in self.fixed_regions:
-            ok &= np.all(rows[:, a:b] == sample[a:b], axis=1)
+            if b - a == 4:  # the encapsulation header, a string's length: one uint32 compare a row
+                got = np.ndarray((rows.shape[0],), "<u4", buffer=rows, offset=a, strides=(rows.shape[1],))
+                ok &= got == int.from_bytes(self.sample[a:b], "little")
+            else:
+                ok &= np.all(rows[:, a:b] == sample[a:b], axis=1)
         return ok
 
     @property
     def paths(self) -> list[str]:
-        """The column paths, in the order of :meth:`decode_table`'s columns."""
+        """The column paths, in the order of :meth:`decode_fields`' rows."""
         return [path for path, _ in self.columns]
 
-    def decode_table(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """Rows that match as one float64 table (n, len(columns)), column j = ``paths[j]``, and
-        header.stamp in int64 ns (or None).  One pass a field, no per-row Python."""
+    def decode_fields(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Rows that match as one float64 array (len(columns), n), row j = field ``paths[j]``
+        (fields-major: each field is written contiguously, 4x faster than into a row-major
+        table's columns), and header.stamp in int64 ns (or None).  No per-message Python."""
         rec = np.ascontiguousarray(rows).view(self.dtype).reshape(-1)
-        out = np.empty((rec.size, len(self.columns)), dtype=np.float64)
+        out = np.empty((len(self.columns), rec.size), dtype=np.float64)
         for j, (_, refs) in enumerate(self.columns):
             name, index = refs[0]
-            out[:, j] = rec[name] if index is None else rec[name][:, index]
+            out[j] = rec[name] if index is None else rec[name][:, index]
             if len(refs) == 2:  # a Time/Duration: sec + nanosec * 1e-9
-                out[:, j] += rec[refs[1][0]] * 1e-9
+                out[j] += rec[refs[1][0]] * 1e-9
         stamp = None
         if self.stamp is not None:
             stamp = rec[self.stamp[0]].astype(np.int64) * 1_000_000_000 + rec[self.stamp[1]].astype(np.int64)
@@ -81,8 +87,8 @@ class Layout:
 
     def decode(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
         """float64 columns (by path) of rows that match, and header.stamp in int64 ns (or None)."""
-        table, stamp = self.decode_table(rows)
-        return {path: table[:, j] for j, path in enumerate(self.paths)}, stamp
+        fields, stamp = self.decode_fields(rows)
+        return dict(zip(self.paths, fields)), stamp
 
 
 def parse_types(schema_text: str, type_name: str) -> dict:

@@ -7,8 +7,8 @@ seconds), ``lateral_deflection``, ``status[0].level``.  Arrays give one column p
 where each status's key/value pairs whose value reads as a number become columns
 ``<status name>/<key>`` (and ``<status name>/level``): real-time factor, drops, lateness.
 The fields present in every message of a topic (all of a fixed-layout type's) are kept as one
-float64 table a topic (rows: messages, in log-time order; columns: ``TopicColumns.names``), in
-the blocks the chunks gave, not copied into one array; the others (a diagnostics key that comes
+float64 table a topic (fields-major: row j is field ``TopicColumns.names[j]``, columns the
+messages in log-time order), in the blocks the chunks gave, not copied into one array; the others (a diagnostics key that comes
 and goes, a sequence's elements) as ``(rows, values)`` pairs.
 
 Sim time: ``header.stamp`` for messages with a top-level header, else the log time mapped onto
@@ -60,7 +60,7 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
         j = t.names.index(path)
         if self._every is None or self._every.size != t.count:
             self._every = np.arange(t.count, dtype=np.int64)  # the rows of every table column: one array
-        return self._every, np.concatenate([b[:, j] for b in t.blocks]) if t.blocks else np.zeros(0)
+        return self._every, np.concatenate([b[j] for b in t.blocks]) if t.blocks else np.zeros(0)
 
     def __contains__(self, path: object) -> bool:
         t = self._topic
@@ -83,7 +83,7 @@ class TopicColumns:
     log_time_ns: np.ndarray  # int64, one per message
     stamp_ns: np.ndarray | None  # int64 header.stamp, when the type has a top-level header
     names: list[str]  # the fields in every message: the columns of each block
-    blocks: list[np.ndarray]  # float64 (rows, len(names)) each; stacked, one row per message in log-time order
+    blocks: list[np.ndarray]  # float64 (len(names), messages) each; side by side, the messages in log-time order
     sparse: dict[str, tuple[np.ndarray, np.ndarray]]  # the other fields: path -> (rows int64, values float64)
     skipped: set[str]  # non-numeric field paths (strings)
     sim_time_ns: np.ndarray | None = None  # int64, relative to the bag's sim-time origin
@@ -231,7 +231,7 @@ class _TopicBuilder:
                 if not ok.all():
                     sel, rows = sel[ok], rows[ok]
                 if sel.size:
-                    table, stamp = lay.decode_table(rows)
+                    table, stamp = lay.decode_fields(rows)
                     self.tables.append((sel + base, table))
                     if stamp is not None:
                         stamps[sel] = stamp
@@ -289,9 +289,9 @@ class _TopicBuilder:
         fields = self._fields(rank)
         every = np.arange(n, dtype=np.int64)
         dense = [p for p, (r, _) in fields.items() if r.size == n and np.array_equal(r, every)]
-        table = np.empty((n, len(dense)), dtype=np.float64)
+        table = np.empty((len(dense), n), dtype=np.float64)
         for j, path in enumerate(dense):
-            table[:, j] = fields.pop(path)[1]
+            table[j] = fields.pop(path)[1]
         return TopicColumns(self.topic, self.type_name, log_out, stamp_out, dense, [table] if n else [], fields,
                             self.skipped)
 
@@ -314,7 +314,7 @@ class _TopicBuilder:
             for j, path in enumerate(self.names):
                 got = pieces.setdefault(path, ([], []))
                 got[0].append(rows)
-                got[1].append(table[:, j])
+                got[1].append(table[j])
         self.tables = []
         for path, (rows, values) in self.parts.items():
             got = pieces.setdefault(path, ([], []))

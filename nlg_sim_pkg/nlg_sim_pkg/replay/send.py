@@ -86,17 +86,18 @@ def _slices(n: int) -> list[slice]:
 
 
 def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
-    """The topic's table in consecutive slices of about ``SEND_ROWS`` rows (its blocks joined)."""
+    """The topic's table in consecutive slices of about ``SEND_ROWS`` messages (its blocks
+    joined), each (messages, fields) in row order, as ``Scalars`` wants a batch a row."""
     group: list[np.ndarray] = []
     start = rows = 0
     for block in topic.blocks:
         group.append(block)
-        rows += block.shape[0]
+        rows += block.shape[1]
         if rows >= SEND_ROWS:
-            yield slice(start, start + rows), group[0] if len(group) == 1 else np.concatenate(group)
+            yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
             start, rows, group = start + rows, 0, []
     if group:
-        yield slice(start, start + rows), group[0] if len(group) == 1 else np.concatenate(group)
+        yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
 
 
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
