@@ -342,6 +342,7 @@ class Collector:
         self.warned: set[tuple[str, str]] = set()
         self.maps: dict[int, dict[int, _TopicBuilder | None]] = {}  # id(scan) -> channel id -> builder
         self.later: list[tuple[Scan, Batch]] = []
+        self.order: dict[str, tuple[int, int]] = {}
 
     def _builder(self, s: Scan, cid: int) -> _TopicBuilder | None:
         channel = s.channels[cid]
@@ -351,6 +352,7 @@ class Collector:
         b = self.builders.get(channel.topic)
         if b is None:
             b = self.builders[channel.topic] = _TopicBuilder(channel.topic, schema)
+            self.order[channel.topic] = (len(self.maps), cid)  # the topics in the files' channel order
         if b.type_name == schema.name:
             return b
         if (channel.topic, schema.name) not in self.warned and self.warn is not None:
@@ -391,7 +393,8 @@ class Collector:
             self.add(s, batch, final=True)
 
     def finish(self) -> dict[str, TopicColumns]:
-        topics = {name: b.build() for name, b in self.builders.items() if b.rows}
+        names = sorted(self.builders, key=self.order.__getitem__)
+        topics = {name: self.builders[name].build() for name in names if self.builders[name].rows}
         assign_sim_time(topics)
         return topics
 
