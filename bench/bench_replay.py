@@ -32,17 +32,33 @@ ROUNDS = int(os.environ.get("NLG_BENCH_REPLAY_ROUNDS", "3"))
 RATE = 1000.0
 
 
+# A child's peak RSS (ru_maxrss) counts what it held before exec: spawned from this process (the
+# bag synthesised in it: ~450 MB) both converters read 453 MB.  A small launcher forks and execs
+# the converter itself and reports the converter's own rusage and wall time.
+LAUNCHER = (
+    "import os, sys, time\n"
+    "t = time.perf_counter()\n"
+    "pid = os.fork()\n"
+    "if pid == 0:\n"
+    "    os.execv(sys.argv[1], sys.argv[1:])\n"
+    "_, status, ru = os.wait4(pid, 0)\n"
+    "sys.stdout.flush()\n"
+    "print(f'\\nRUSAGE {os.waitstatus_to_exitcode(status)} {time.perf_counter() - t} '\n"
+    "      f'{ru.ru_utime + ru.ru_stime} {ru.ru_maxrss}', flush=True)\n"
+)
+
+
 def timed(cmd):
-    """(wall seconds, CPU seconds (user + system, all threads), peak RSS of this child in MB, stdout+stderr)."""
-    start = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    out = proc.stdout.read().decode(errors="replace")
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - start
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        raise SystemExit(f"{cmd[0]} failed ({proc.returncode}):\n{out[-3000:]}")
-    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0, out
+    """(wall seconds, CPU seconds (user + system, all threads and children), peak RSS in MB,
+    stdout+stderr) of ``cmd``, measured by the launcher around it."""
+    proc = subprocess.run([sys.executable, "-I", "-S", "-c", LAUNCHER, *cmd], stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT)
+    out = proc.stdout.decode(errors="replace")
+    line = [x for x in out.splitlines() if x.startswith("RUSAGE ")][-1].split()
+    code, wall, cpu, rss_kb = int(line[1]), float(line[2]), float(line[3]), int(line[4])
+    if code != 0:
+        raise SystemExit(f"{cmd[0]} failed ({code}):\n{out[-3000:]}")
+    return wall, cpu, rss_kb / 1024.0, out
 
 
 def main():
