@@ -13,7 +13,8 @@ of rerun mcap convert) and nlg-replay's peak memory against its own .rrd's size 
 converters run alternately ROUNDS times (NLG_BENCH_REPLAY_ROUNDS, 3) so that a burst of other
 load hits both; the ratio is taken of the medians.  Budget: under 3 minutes.
 Set NLG_BENCH_REPLAY_SECONDS for a shorter bag (e.g. 30), NLG_BENCH_REPLAY_BAG to convert an
-existing bag (a directory or an .mcap) instead of synthesising one.
+existing bag (a directory or an .mcap) instead of synthesising one, NLG_BENCH_REPLAY_BASELINE to
+run another nlg-replay executable (e.g. /work/main/.venv/bin/nlg-replay) in the same rounds.
 """
 import os
 import statistics
@@ -28,6 +29,7 @@ from nlg_sim_pkg.tools.replay import viewer_binary
 
 SECONDS = float(os.environ.get("NLG_BENCH_REPLAY_SECONDS", "300"))
 BAG = os.environ.get("NLG_BENCH_REPLAY_BAG", "")  # an existing bag instead of the synthesised one
+BASELINE = os.environ.get("NLG_BENCH_REPLAY_BASELINE", "")  # another nlg-replay (e.g. main's) side by side
 ROUNDS = int(os.environ.get("NLG_BENCH_REPLAY_ROUNDS", "3"))
 RATE = 1000.0
 
@@ -77,6 +79,9 @@ def main():
         ours_cmd = [str(Path(sys.prefix) / "bin" / "nlg-replay"), str(bag), "--save", str(tmp / "ours.rrd")]
         theirs_cmd = [str(viewer_binary()), "mcap", "convert", str(mcap), "-o", str(tmp / "rerun.rrd")]
         runs = {"nlg-replay": [], "rerun mcap convert": []}
+        if BASELINE:
+            runs["baseline nlg-replay"] = []
+            base_cmd = [BASELINE, str(bag), "--save", str(tmp / "baseline.rrd")]
         split = []
         print(f"load before: {load()}")
         for _ in range(ROUNDS):  # alternating, so that a burst of other load hits both
@@ -88,18 +93,25 @@ def main():
             wall, cpu, rss, out = timed(theirs_cmd)
             runs["rerun mcap convert"].append((wall, cpu, rss))
             print(f"  round: rerun mcap convert {wall:.2f} s wall, {cpu:.2f} s CPU, {rss:.0f} MB; load {os.getloadavg()[0]:.1f}")
+            if BASELINE:
+                wall, cpu, rss, _ = timed(base_cmd)
+                runs["baseline nlg-replay"].append((wall, cpu, rss))
+                print(f"  round: baseline nlg-replay {wall:.2f} s wall, {cpu:.2f} s CPU, {rss:.0f} MB; "
+                      f"load {os.getloadavg()[0]:.1f}")
             unresolved = [line for line in out.splitlines() if "cannot be resolved" in line]
             if unresolved:
                 print("rerun mcap convert could not decode: " + "; ".join(unresolved)[:500])
         sizes = {"nlg-replay": (tmp / "ours.rrd").stat().st_size / 1e6,
                  "rerun mcap convert": (tmp / "rerun.rrd").stat().st_size / 1e6}
+        if BASELINE:
+            sizes["baseline nlg-replay"] = (tmp / "baseline.rrd").stat().st_size / 1e6
         med = {k: (statistics.median(w for w, _, _ in v), statistics.median(c for _, c, _ in v),
                    max(r for _, _, r in v)) for k, v in runs.items()}
-        print(f"{'':19s}  {'wall [s] median (rounds)':>32s}  {'CPU [s]':>8s}  {'k msg/s':>8s}  "
+        print(f"{'':20s}  {'wall [s] median (rounds)':>32s}  {'CPU [s]':>8s}  {'k msg/s':>8s}  "
               f"{'peak RSS [MB]':>13s}  {'.rrd [MB]':>9s}  {'RSS/.rrd':>8s}")
         for name, (wall, cpu, rss) in med.items():
             walls = ", ".join(f"{w:.2f}" for w, _, _ in runs[name])
-            print(f"{name:19s}  {wall:6.2f} ({walls}){'':>{max(0, 24 - len(walls))}s}  {cpu:8.2f}  "
+            print(f"{name:20s}  {wall:6.2f} ({walls}){'':>{max(0, 24 - len(walls))}s}  {cpu:8.2f}  "
                   f"{n_msgs / wall / 1e3:8.1f}  {rss:13.0f}  {sizes[name]:9.1f}  {rss / sizes[name]:8.2f}")
         ratio = med["nlg-replay"][0] / med["rerun mcap convert"][0]
         cpu_ratio = med["nlg-replay"][1] / med["rerun mcap convert"][1]
