@@ -12,6 +12,7 @@ of rerun mcap convert) and nlg-replay's peak memory against its own .rrd's size 
 2x), and the load the machine ran under (load average, the busiest other processes).  The two
 converters run alternately ROUNDS times (NLG_BENCH_REPLAY_ROUNDS, 3) so that a burst of other
 load hits both; the ratio is taken of the medians.  Budget: under 3 minutes.
+`--split`: then where nlg-replay's CPU time goes (imports, phases), in a fresh interpreter.
 Set NLG_BENCH_REPLAY_SECONDS for a shorter bag (e.g. 30), NLG_BENCH_REPLAY_BAG to convert an
 existing bag (a directory or an .mcap) instead of synthesising one, NLG_BENCH_REPLAY_BASELINE to
 run another nlg-replay executable (e.g. /work/main/.venv/bin/nlg-replay) in the same rounds.
@@ -61,6 +62,41 @@ def timed(cmd):
     if code != 0:
         raise SystemExit(f"{cmd[0]} failed ({code}):\n{out[-3000:]}")
     return wall, cpu, rss_kb / 1024.0, out
+
+
+# Where nlg-replay's CPU time goes, in a fresh interpreter: the CLI's imports, core.stability +
+# scipy (the critical speeds), then each phase of convert() (process CPU time: all threads).
+SPLIT = """
+import importlib, sys, time
+c0 = time.process_time()
+import nlg_sim_pkg.tools.replay
+c1 = time.process_time()
+importlib.import_module("nlg_sim_pkg.replay.critical")
+c2 = time.process_time()
+from nlg_sim_pkg.replay import convert, critical, heap, send
+spent = {}
+def timed(mod, name):
+    f = getattr(mod, name)
+    def g(*a, **k):
+        c = time.process_time()
+        try:
+            return f(*a, **k)
+        finally:
+            spent[name] = spent.get(name, 0.0) + time.process_time() - c
+    setattr(mod, name, g)
+for mod, name in ((convert, "_read"), (send, "facts"), (send, "send_fields"), (send, "send_derived"), (critical, "marks")):
+    timed(mod, name)
+heap.return_freed_buffers()
+c3 = time.process_time()
+convert.convert(sys.argv[1], sys.argv[2])
+c4 = time.process_time()
+parts = {"imports (Python, numpy, rerun, mcap, nlg)": c1 - c0, "core.stability + scipy import": c2 - c1,
+         "read + decode": spent["_read"], "facts (ranges, omega, peaks)": spent["facts"],
+         "raw tables sent": spent["send_fields"], "derived views sent": spent["send_derived"],
+         "critical speeds computed": spent["marks"]}
+parts["the rest (blueprint, flush, close)"] = c4 - c3 - sum(spent.values())
+print("CPU split of nlg-replay [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()) + f"; total {c4 - c0:.2f}")
+"""
 
 
 def main():
@@ -123,6 +159,9 @@ def main():
         if split:
             print(f"nlg-replay's own split (last round): {split[0]}")
         print(f"load after: {load()}")
+        if "--split" in sys.argv:
+            print(f"load: {load()}")
+            subprocess.run([sys.executable, "-c", SPLIT, str(bag), str(tmp / "split.rrd")], check=True)
 
 
 def load():
