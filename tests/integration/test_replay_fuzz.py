@@ -421,3 +421,30 @@ def test_messages_outside_chunks_recover_into_chunks_of_a_few_mib(tmp_path):
         assert len(summary.chunk_indexes) == 2, len(summary.chunk_indexes)
         assert max(c.uncompressed_size for c in summary.chunk_indexes) <= LOOSE_RUN_BYTES
         assert sum(1 for _ in reader.iter_messages()) == n
+
+
+def test_a_channel_defined_only_in_a_damaged_chunk_and_the_summary_replays_its_other_chunks(tmp_path):
+    """The mcap writer defines a channel inside the chunk open when it is registered (the first)
+    and repeats it in the summary. With that chunk's CRC broken, the scan reaches later chunks
+    before it knows their channel: the replay, which decodes each chunk as the scan reads it,
+    keeps them until the summary defines the channel, and replays every message but the first
+    chunk's."""
+    from nlg_sim_pkg.recording.mcap_scan import scan
+    from nlg_sim_pkg.replay import convert, synthetic
+
+    n = 8001  # about four 1-MiB chunks (no compression)
+    mcap = synthetic.write_bag(tmp_path / 'run.mcap', synthetic.analytic_series(duration=(n - 1) / 1000),
+                               compression='none', bare_mcap=True)
+    with scan(mcap) as s:
+        first = s.chunks[0]
+        assert len(s.chunks) > 2
+    data = bytearray(mcap.read_bytes())
+    data[first.offset + 9 + 24] ^= 0xFF  # opcode, length; start, end, uncompressed size; then its uint32 CRC
+    mcap.write_bytes(bytes(data))
+    with scan(mcap) as s:
+        assert len(s.damaged) == 1 and s.finalised
+    warnings = []
+    topics = convert._read(mcap, warnings)
+    states = topics[synthetic.GEAR_TOPIC].fields['step'][1]
+    assert 0 < states.size < n and any('damaged' in w for w in warnings), warnings
+    np.testing.assert_array_equal(states, np.arange(n - states.size, n))  # the first chunk's states only are missing
