@@ -22,7 +22,7 @@ to the earliest of these times over all topics, so it starts at 0 and is a durat
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -53,8 +53,6 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
         t = self._topic
         if path in t.sparse:
             return t.sparse[path]
-        if path in t.kept:
-            return t.kept[path]
         if path not in t.names:
             raise KeyError(path)
         j = t.names.index(path)
@@ -64,12 +62,11 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
 
     def __contains__(self, path: object) -> bool:
         t = self._topic
-        return path in t.sparse or path in t.names or path in t.kept
+        return path in t.sparse or path in t.names
 
     def __iter__(self) -> Iterator[str]:
         t = self._topic
         yield from t.names
-        yield from (p for p in t.kept if p not in t.names)
         yield from t.sparse
 
     def __len__(self) -> int:
@@ -87,7 +84,6 @@ class TopicColumns:
     sparse: dict[str, tuple[np.ndarray, np.ndarray]]  # the other fields: path -> (rows int64, values float64)
     skipped: set[str]  # non-numeric field paths (strings)
     sim_time_ns: np.ndarray | None = None  # int64, relative to the bag's sim-time origin
-    kept: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # table columns kept by release
 
     def __post_init__(self) -> None:
         self.fields = _Fields(self)  # every numeric field: path -> (rows, values)
@@ -96,10 +92,8 @@ class TopicColumns:
     def count(self) -> int:
         return int(self.log_time_ns.size)
 
-    def release(self, keep: Iterable[str] = ()) -> None:
-        """Let the table go (it has been sent), its columns of ``keep`` joined first: those and
-        the other fields stay in ``fields``."""
-        self.kept = {p: self.fields[p] for p in keep if p in self.names}
+    def release(self) -> None:
+        """Let the table go (it has been sent): only the other fields stay in ``fields``."""
         self.names = []
         self.blocks = []
 

@@ -115,12 +115,14 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             known = send.facts(topics)
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
-            report.entities += send.send_fields(rec, topics, prefix)  # lets each table go but what the views use
-            if "peaks" in known and not preload.is_alive() and not critical_loaded():
-                # core.stability + scipy (~0.4 s of CPU, ~25 MB) load while the derived views wait on the
-                # SDK's encoder; not earlier: beside the tables it would raise the peak memory
-                preload.start()
+            # the Overview's series first: the viewer, reading the file from its start, draws them
+            # first (a headless shot of a 2-minute bag was taken before the raw tables had loaded)
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
+            report.entities += send.send_fields(rec, topics, prefix)  # lets each table go once sent
+            if "peaks" in known and not preload.is_alive() and not critical_loaded():
+                # core.stability + scipy (~0.4 s of CPU) load while the last slices are written (or the
+                # next bag read); not earlier: beside the tables its ~25 MB raised the peak memory
+                preload.start()
             runs.append(blueprint.Run(label, prefix, known))
             for t in topics.values():
                 name = f"{label}: {t.topic}" if several else t.topic

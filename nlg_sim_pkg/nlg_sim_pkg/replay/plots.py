@@ -46,18 +46,6 @@ DERIVED = (
     Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "vertical excitation F_zex [kN]"),
 )
 
-PHASE_FIELDS = ("yaw_angle", "yaw_rate")  # of GEAR: θ and dθ/dt
-PROFILE_FIELDS = ("distance", "left_elevation", "right_elevation")  # of EXCITATION
-
-
-def inputs() -> dict[str, set[str]]:
-    """topic -> the fields the derived series, the phase trail and the profile are drawn from."""
-    out: dict[str, set[str]] = {GEAR: set(PHASE_FIELDS), EXCITATION: set(PROFILE_FIELDS)}
-    for d in DERIVED:
-        out.setdefault(d.topic, set()).add(d.field)
-    return out
-
-
 PHASE = "/plots/phase_plane"
 PHASE_TRAIL_CYCLES = 4.0  # the phase plane shows the last 4 periods of the dominant mode before the time cursor
 PHASE_TRAIL_MIN_SAMPLES = 50  # ... and at least 50 state samples (a sparse recording, e.g. 76 Hz states of a faster θ)

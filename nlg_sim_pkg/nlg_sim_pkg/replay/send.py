@@ -5,8 +5,8 @@
   Rerun stores a row id and a time per row and entity, so one entity for 22 fields costs a
   tenth of 22 entities.  The fields that come and go (a diagnostics key) are one entity each,
   under the topic (``/diagnostics/<status>/<key>``);
-- the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent after the raw
-  fields, from the few columns kept: see ``send_fields``).
+- the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent first, so the
+  viewer, which reads the file from its start, has the Overview's data before the raw tables).
 
 Rows go in slices of ``SEND_ROWS``, the SDK flushed after each (``_Pace``), so what it holds
 unwritten stays small (a few slices, not a topic, not the bag).
@@ -103,10 +103,9 @@ def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
     """Every numeric field as a time series: a topic's table as one entity (one series a field),
     each other field as its own entity under the topic; returns the number of fields.  Each
-    table is let go once sent but for the columns the derived views are drawn from
-    (``plots.inputs``): the bag is not held twice, as a table and as its views' columns."""
+    table is let go once sent (the derived views are sent before, each column joined from the
+    table and dropped: the bag is not held twice)."""
     epoch = log_is_epoch(topics)
-    keep = plots.inputs()
     n = 0
     for topic in topics.values():
         names = list(topic.names)
@@ -118,7 +117,7 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
                                 columns=rr.Scalars.columns(scalars=table), recording=rec)
                 pace(rec)
             n += len(names)
-        topic.release(keep.get(topic.topic, ()))
+        topic.release()
         for path, (rows, values) in topic.sparse.items():
             rr.send_columns(field_entity(topic.topic, path, prefix), indexes=time_columns(topic, rows, epoch),
                             columns=rr.Scalars.columns(scalars=values), recording=rec)

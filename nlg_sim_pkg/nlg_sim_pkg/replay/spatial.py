@@ -40,6 +40,9 @@ def send_axes(rec: rr.RecordingStream, entity: str, *, x_extent: float, y_extent
                                           draw_order=60.0), static=True, recording=rec)
 
 
+TRAIL_SEND_SEGMENTS = 16384  # trail segments a send_columns call
+
+
 def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, epoch: bool, omega: float,
                      trail_s: float, color: tuple[int, int, int], end_ns: int) -> None:
     """θ [deg] against θ̇/ω [deg] (equal scales make a harmonic orbit round) as a line: at each
@@ -59,9 +62,13 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
     segments = np.stack([p[:-1], p[1:]], axis=1)  # (n-1, 2 points, xy)
     rr.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=rr.Radius.ui_points(1.2), draw_order=30.0),
            static=True, recording=rec)
-    rr.send_columns(entity, indexes=time_columns(gear, rows[keep[1:]], epoch, log=False),
-                    columns=rr.LineStrips2D.columns(strips=segments).partition(np.ones(len(segments), dtype=np.int32)),
-                    recording=rec)
+    at = rows[keep[1:]]
+    for a in range(0, len(segments), TRAIL_SEND_SEGMENTS):  # in parts: the SDK's copies stay small
+        part = segments[a:a + TRAIL_SEND_SEGMENTS]
+        rr.send_columns(entity, indexes=time_columns(gear, at[a:a + TRAIL_SEND_SEGMENTS], epoch, log=False),
+                        columns=rr.LineStrips2D.columns(strips=part).partition(np.ones(len(part), dtype=np.int32)),
+                        recording=rec)
+        rec.flush()
     last_ns = int(gear.sim_time_ns[rows[-1]])
     if end_ns > last_ns:
         tail = segments[t[keep[1:]] >= t[-1] - trail_s]
@@ -135,6 +142,9 @@ def send_peaks(rec: rr.RecordingStream, entity: str, curves: Sequence[tuple[str,
               x_label_at=(0.75 * PEAK_HALF_WIDTH, 0.2 * PEAK_HEIGHT), y_from=0.0)
 
 
+PROFILE_SEND_UPDATES = 250  # window positions a send_columns call
+
+
 def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch: bool) -> None:
     """The profile of both tracks within ±W of the wheels, following them: at each of
     ``plots.MARKER_UPDATES`` times a pair of line strips (x: distance from the wheels [m], y:
@@ -143,25 +153,30 @@ def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch:
     if x.size == 0:
         return
     xs = np.maximum.accumulate(x)  # distance never decreases; guard np.interp against noise
-    zl, zr = exc.fields["left_elevation"][1] * 1e3, exc.fields["right_elevation"][1] * 1e3
+    del x
     w = plots.PROFILE_HALF_WINDOW
-    zmax = max(float(np.max(np.abs(np.concatenate([zl, zr])))), 1e-6)
+    tracks_m = [exc.fields["left_elevation"][1], exc.fields["right_elevation"][1]]  # [m]; few temporaries beside the tables
+    zmax = max(max(float(np.max(np.abs(z))) for z in tracks_m) * 1e3, 1e-6)
     k_mm = 0.42 * w / zmax  # view units per mm
     offsets = np.linspace(-w, w, plots.PROFILE_WINDOW_POINTS)
-    upd = plots.decimate(x.size, plots.MARKER_UPDATES)
-    # every window at once: beyond the recorded distance the points stop at its end (clipped)
-    grid = np.clip(xs[upd, None] + offsets[None, :], xs[0], xs[-1])
-    strips = np.empty((upd.size, 2, offsets.size, 2), dtype=np.float32)
-    strips[..., 0] = (grid - xs[upd, None])[:, None, :]
-    for k, z in enumerate((zl, zr)):
-        strips[:, k, :, 1] = -np.interp(grid.ravel(), xs, z).reshape(grid.shape) * k_mm
-    strips = strips.reshape(-1, offsets.size, 2)  # (2 per update: left, right)
+    upd = plots.decimate(xs.size, plots.MARKER_UPDATES)
     tracks = entity + "/tracks"
     rr.log(tracks, rr.LineStrips2D.from_fields(colors=[plots.LEFT_COLOR, plots.RIGHT_COLOR],
                                                radii=rr.Radius.ui_points(1.5), draw_order=40.0),
            static=True, recording=rec)
-    rr.send_columns(tracks, indexes=time_columns(exc, rows[upd], epoch, log=False),
-                    columns=rr.LineStrips2D.columns(strips=strips).partition([2] * upd.size), recording=rec)
+    for part in range(0, upd.size, PROFILE_SEND_UPDATES):  # a few parts: small temporaries beside the tables
+        at = upd[part:part + PROFILE_SEND_UPDATES]
+        # the windows of these positions at once: beyond the recorded distance the points stop at its end
+        grid = np.clip(xs[at, None] + offsets[None, :], xs[0], xs[-1])
+        strips = np.empty((at.size, 2, offsets.size, 2), dtype=np.float32)  # (left, right) a position
+        strips[..., 0] = (grid - xs[at, None])[:, None, :]
+        for k, z in enumerate(tracks_m):
+            strips[:, k, :, 1] = np.interp(grid, xs, z) * (-1e3 * k_mm)
+        rr.send_columns(tracks, indexes=time_columns(exc, rows[at], epoch, log=False),
+                        columns=rr.LineStrips2D.columns(strips=strips.reshape(-1, offsets.size, 2))
+                        .partition([2] * at.size), recording=rec)
+        rec.flush()
+    del tracks_m, xs
     h = 0.5 * w
     rr.log(entity + "/wheels", rr.LineStrips2D([[[0.0, -h], [0.0, h]]], colors=[plots.WHEEL_COLOR],
                                                radii=rr.Radius.ui_points(1.5), labels=["wheels"],
