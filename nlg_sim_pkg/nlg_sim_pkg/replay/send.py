@@ -1,14 +1,24 @@
-"""Columns -> Rerun: every numeric field of every topic as a ``Scalars`` time series, one
-``rr.send_columns`` call per field (no per-message ``log``), plus the derived views of ``plots``
-(sent first, so the viewer has the Overview's data before the raw fields).
+"""Columns -> Rerun, whole columns with ``rr.send_columns`` (no per-message ``log``):
+
+- each topic's fields present in every message as **one entity**, the topic's path
+  (``/gear/state``), a ``Scalars`` of one value per field a row (series names: the field paths);
+  Rerun stores a row id and a time per row and entity, so one entity for 22 fields costs a
+  tenth of 22 entities.  The fields that come and go (a diagnostics key) are one entity each,
+  under the topic (``/diagnostics/<status>/<key>``);
+- the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent first, so the
+  viewer, which reads the file from its start, has the Overview's data before the raw tables).
+
+Rows go in slices of ``SEND_ROWS``, the SDK flushed after each (``_Pace``), so what it holds
+unwritten stays small (a few slices, not a topic, not the bag).
 
 Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
-own prefix (``/<run>/gear/state/...``, ``/<run>/plots/...``); one run alone keeps the plain paths.
+own prefix (``/<run>/gear/state``, ``/<run>/plots/...``); one run alone keeps the plain paths.
 Timelines: see ``timelines``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +30,13 @@ from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
 
 APPLICATION_ID = "nlg_sim"
 __all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
-           "send_derived", "send_fields"]
+           "send_derived", "send_fields", "topic_entity"]
 HUB = "/plots/lateral_acceleration/wheel_hub"
 # Where a panel has more points than pixels the viewer aggregates them; its default, the average,
 # washed a 2-minute run's 4-deg peaks of θ out to a flat line. Min and max keep the envelope:
 # the amplitude is what a shimmy engineer reads.
 AGGREGATION = "MinMax"
+SEND_ROWS = 8192  # rows a send_columns call (then a flush): bounded SDK memory, few calls
 
 
 def field_entity(topic: str, path: str, prefix: str = "") -> str:
@@ -47,20 +58,71 @@ def new_recording() -> rr.RecordingStream:
     return rec
 
 
+class _Pace:
+    """A flush after each slice: waiting for the SDK's encoder every ``DEPTH`` slices only (it
+    encodes and writes the last ones while the next are prepared), so what it holds unwritten
+    stays a few slices."""
+
+    DEPTH = 4
+
+    def __init__(self) -> None:
+        self.sent = 0
+
+    def __call__(self, rec: rr.RecordingStream) -> None:
+        self.sent += 1
+        rec.flush(timeout_sec=1e38 if self.sent % self.DEPTH == 0 else 0.0)
+
+
+pace = _Pace()
+
+
+def topic_entity(topic: str, prefix: str = "") -> str:
+    """The entity of a topic's table: ``/gear/state`` (under ``prefix``)."""
+    return field_entity(topic, "", prefix)
+
+
+def _slices(n: int) -> list[slice]:
+    return [slice(a, min(a + SEND_ROWS, n)) for a in range(0, n, SEND_ROWS)]
+
+
+def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
+    """The topic's table in consecutive slices of about ``SEND_ROWS`` messages (its blocks
+    joined), each (messages, fields) in row order, as ``Scalars`` wants a batch a row."""
+    group: list[np.ndarray] = []
+    start = rows = 0
+    for block in topic.blocks:
+        group.append(block)
+        rows += block.shape[1]
+        if rows >= SEND_ROWS:
+            yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
+            start, rows, group = start + rows, 0, []
+    if group:
+        yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
+
+
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
-    """Every numeric field as a time series under its topic; returns the number of entities."""
+    """Every numeric field as a time series: a topic's table as one entity (one series a field),
+    each other field as its own entity under the topic; returns the number of fields.  Each
+    table is let go once sent (the derived views are sent before, each column joined from the
+    table and dropped: the bag is not held twice)."""
     epoch = log_is_epoch(topics)
     n = 0
     for topic in topics.values():
-        every = np.arange(topic.count)
-        shared = time_columns(topic, None, epoch)  # one pair of time columns for the fields in every message
-        for path, (rows, values) in topic.fields.items():
-            full = rows.size == topic.count and np.array_equal(rows, every)
-            rr.send_columns(field_entity(topic.topic, path, prefix),
-                            indexes=shared if full else time_columns(topic, rows, epoch),
+        names = list(topic.names)
+        if topic.names and topic.count:
+            entity = topic_entity(topic.topic, prefix)
+            rr.log(entity, rr.SeriesLines(names=topic.names), static=True, recording=rec)
+            for rows, table in _table_slices(topic):
+                rr.send_columns(entity, indexes=time_columns(topic, rows, epoch),
+                                columns=rr.Scalars.columns(scalars=table), recording=rec)
+                pace(rec)
+            n += len(names)
+        topic.release()
+        for path, (rows, values) in topic.sparse.items():
+            rr.send_columns(field_entity(topic.topic, path, prefix), indexes=time_columns(topic, rows, epoch),
                             columns=rr.Scalars.columns(scalars=values), recording=rec)
             n += 1
-        rec.flush()  # bounded memory: the SDK holds what it has not written (one topic at most, not the bag)
+        rec.flush()
     return n
 
 
@@ -83,29 +145,32 @@ def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
             out["derived"].append(d.entity)  # type: ignore[union-attr]
             out["ranges"][d.entity] = plots.axis_range(found[1] * d.scale)  # type: ignore[index]
     gear = topics.get(plots.GEAR)
-    if gear is not None and {"yaw_angle", "yaw_rate"} <= set(gear.fields):
-        rows, theta = gear.fields["yaw_angle"]
-        theta_dot = gear.fields["yaw_rate"][1]
+    have = set(gear.fields) if gear is not None else set()
+    theta_rows, theta = gear.fields["yaw_angle"] if "yaw_angle" in have else (None, None)  # type: ignore[union-attr]
+    if theta is not None and "yaw_rate" in have:
+        theta_dot = gear.fields["yaw_rate"][1]  # type: ignore[union-attr]
         omega = plots.rms_angular_frequency(theta, theta_dot)
         out["omega"] = omega
-        t = gear.sim_time_ns[rows] * 1e-9
+        t = gear.sim_time_ns[theta_rows] * 1e-9  # type: ignore[union-attr]
         dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
         out["trail_s"] = max(plots.PHASE_TRAIL_CYCLES * 2 * np.pi / omega, plots.PHASE_TRAIL_MIN_SAMPLES * dt)
         out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
                                      float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
-    if gear is not None and {"speed", "yaw_angle", "lateral_acceleration"} <= set(gear.fields):
-        speed_rows, speed = gear.fields["speed"]
+        del theta_dot
+    if theta is not None and {"speed", "lateral_acceleration"} <= have:
+        speed_rows, speed = gear.fields["speed"]  # type: ignore[union-attr]
         kmh = speed * 3.6
-        if kmh.size and float(np.ptp(kmh)) >= plots.PEAK_MIN_SPAN_KMH and np.array_equal(speed_rows, gear.fields["yaw_angle"][0]):
+        if kmh.size and float(np.ptp(kmh)) >= plots.PEAK_MIN_SPAN_KMH and np.array_equal(speed_rows, theta_rows):
             out["peaks"] = {
                 "speed_range": (float(kmh.min()), float(kmh.max())),
-                "theta": plots.peak_envelope(kmh, gear.fields["yaw_angle"][1] * plots.DEG),
-                "lateral_acceleration": plots.peak_envelope(kmh, gear.fields["lateral_acceleration"][1]),
+                "theta": plots.peak_envelope(kmh, theta * plots.DEG),
+                "lateral_acceleration": plots.peak_envelope(kmh, gear.fields["lateral_acceleration"][1]),  # type: ignore[union-attr]
             }
     exc = topics.get(plots.EXCITATION)
     if exc is not None and {"distance", "left_elevation", "right_elevation"} <= set(exc.fields):
         out["profile"] = True
-    out["raw"] = [(t.topic, t.type_name, sorted(t.fields)) for t in topics.values() if t.fields]
+    # the raw tabs: per topic its table's fields (in table order) and its other fields
+    out["raw"] = [(t.topic, t.type_name, list(t.names), sorted(t.sparse)) for t in topics.values() if len(t.fields)]
     return out
 
 
@@ -133,9 +198,10 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         rows, values = found
         entity = prefix + d.entity
         rr.log(entity, series_style(d, run_color, run_label), static=True, recording=rec)
-        rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows, epoch),
-                        columns=rr.Scalars.columns(scalars=values * d.scale), recording=rec)
-    rec.flush()  # bounded memory, as in send_fields
+        for part in _slices(rows.size):
+            rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows[part], epoch, log=False),
+                            columns=rr.Scalars.columns(scalars=values[part] * d.scale), recording=rec)
+            pace(rec)
     if "omega" in known:
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
