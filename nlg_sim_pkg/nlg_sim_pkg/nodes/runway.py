@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -61,6 +62,7 @@ from .ros_params import StartupError, declare, help_text, load_parameter_set
 from .wire import StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
 
 NAME = RUNWAY_NODE
+SETUP_RETRY = 1.0  # s: lockstep, a GetParameters request unanswered this long is sent again
 LOCKSTEP_CHUNK = 32  # samples evaluated together in lockstep, aligned to multiples of it (bitwise repeatable)
 # realtime, fast: the gear's distance is taken over when it differs from the runway's by more than
 # this (m) plus FOLLOW_LAG (s) of travel: more than the few ms by which a state lags the excitation
@@ -129,7 +131,9 @@ class RunwayNode(Node):
             self.dt_ns = 0
             self._next = 0  # next sample index to publish
             self._clock_ns = 0  # last /clock seen
+            self._chunks: dict[int, list[tuple]] = {}  # the published chunks ahead of /clock, by first index
             self._pending: dict[str, object] = {}
+            self._asked: dict[str, float] = {}  # monotonic s of each request
             self._param_clients = {
                 "ramp": self.create_client(GetParameters, f"/{self.params['ramp_node'].lstrip('/')}/get_parameters"),
                 "dt": self.create_client(GetParameters, f"/{self.params['gear_node'].lstrip('/')}/get_parameters"),
@@ -249,8 +253,14 @@ class RunwayNode(Node):
         """Fetch the ramp and dt (once), then start publishing ahead."""
         names = {"ramp": list(SPEED_PARAMETERS), "dt": [GEAR_DT_PARAMETER]}
         for key, client in self._param_clients.items():
-            if key in self._pending or not client.service_is_ready():
+            pending, now = self._pending.get(key), time.monotonic()
+            # asked again when unanswered after SETUP_RETRY: a reply can be lost (sent before the
+            # server matched this client's response reader: "failed to send response", a busy machine)
+            if pending is not None and (pending.done() or now - self._asked[key] < SETUP_RETRY):
                 continue
+            if not client.service_is_ready():
+                continue
+            self._asked[key] = now
             self._pending[key] = client.call_async(GetParameters.Request(names=names[key]))
         futures = [self._pending.get(k) for k in self._param_clients]
         if not all(f is not None and f.done() for f in futures):  # type: ignore[union-attr]
@@ -274,9 +284,16 @@ class RunwayNode(Node):
 
     def _on_clock(self, msg: ClockMsg) -> None:
         ns = stamp_ns(msg.clock)
-        if ns < self._clock_ns and self.dt_ns:  # (dt_ns 0: not set up yet, nothing published)
-            self._next = ns // self.dt_ns  # the gear node starts over (~/reset: at 0, ~/reset_to: its start_time)
+        # back: the gear node starts over (~/reset: at 0, ~/reset_to: its start_time); the same again: the
+        # gear re-offers it (a reset to the time it was at, e.g. t = 0 right after the first /clock = 0,
+        # or a wait for an excitation): the samples from there go out again (dt_ns 0: nothing published yet)
+        if ns <= self._clock_ns and self.dt_ns:
+            if ns < self._clock_ns:
+                self._chunks.clear()  # a run from an earlier time: evaluated again (its tyre path starts over)
+            self._next = ns // self.dt_ns
         self._clock_ns = ns
+        for start in [k for k in self._chunks if k + LOCKSTEP_CHUNK <= ns // max(1, self.dt_ns)]:
+            del self._chunks[start]  # behind /clock: no longer an input
         self._publish_ahead()
 
     def _publish_ahead(self) -> None:
@@ -302,14 +319,32 @@ class RunwayNode(Node):
         self._next = end
 
     def _publish_samples(self, index: np.ndarray, skip_before: int) -> None:
-        """Evaluate the samples index (one chunk) and publish those from skip_before on."""
+        """Evaluate the samples index (one chunk), unless published already (then the same values
+        again: a tyre path is not started over by a re-offer), and publish those from skip_before on."""
+        rows = self._chunks.get(int(index[0]))
+        if rows is None:
+            rows = self._chunks[int(index[0])] = self._chunk_rows(index)
+        msg, publish, dt_ns = RunwayExcitation(), self._pub.publish, self.dt_ns
+        stamp = msg.header.stamp
+        for j, unloaded, v, a, x, left, right, angle, moment, force in rows:
+            if j < skip_before:
+                continue
+            set_stamp(stamp, j * dt_ns)
+            msg.wheel_unloaded = unloaded
+            msg.speed, msg.acceleration, msg.distance = v, a, x
+            msg.left_elevation, msg.right_elevation, msg.roll_excitation_angle = left, right, angle
+            msg.roll_moment, msg.vertical_force = moment, force
+            publish(msg)
+
+    def _chunk_rows(self, index: np.ndarray) -> list[tuple]:
+        """The samples of one chunk, a tuple of the message's values each (none past a profile's end)."""
         t = index * self.dt  # as core.scenario: k * dt
         speed, acceleration = self.ramp.speed(t), self.ramp.acceleration(t)
         distance = self.ramp.distance(t)
         if self._beyond_end(float(distance[-1])):  # the chunk's samples within the profile, then none
             keep = distance <= self.runway.length
             if not keep.any():
-                return
+                return []
             index, t, speed, acceleration, distance = (a[keep] for a in (index, t, speed, acceleration, distance))
         if np.any(speed > self.params["max_speed"]):
             self.get_logger().warning(f"ramp speed above max_speed {self.params['max_speed']:g} m/s",
@@ -319,20 +354,9 @@ class RunwayNode(Node):
         unloaded, force = e.wheel_unloaded, e.vertical_force
         if self._tyres is not None:
             unloaded, force = self._tyre_samples(index, t, e.left_elevation, e.right_elevation)
-        columns = zip(index.tolist(), np.asarray(unloaded, dtype=bool).tolist(), speed.tolist(),
-                      acceleration.tolist(), distance.tolist(), *(np.asarray(a, dtype=float).tolist() for a in (
-                          e.left_elevation, e.right_elevation, e.roll_excitation_angle, e.roll_moment, force)))
-        msg, publish, dt_ns = RunwayExcitation(), self._pub.publish, self.dt_ns
-        stamp = msg.header.stamp
-        for j, unloaded, v, a, x, left, right, angle, moment, force in columns:
-            if j < skip_before:
-                continue
-            set_stamp(stamp, j * dt_ns)
-            msg.wheel_unloaded = unloaded
-            msg.speed, msg.acceleration, msg.distance = v, a, x
-            msg.left_elevation, msg.right_elevation, msg.roll_excitation_angle = left, right, angle
-            msg.roll_moment, msg.vertical_force = moment, force
-            publish(msg)
+        return list(zip(index.tolist(), np.asarray(unloaded, dtype=bool).tolist(), speed.tolist(),
+                        acceleration.tolist(), distance.tolist(), *(np.asarray(a, dtype=float).tolist() for a in (
+                            e.left_elevation, e.right_elevation, e.roll_excitation_angle, e.roll_moment, force))))
 
     def _tyre_samples(self, index: np.ndarray, t: np.ndarray, left: np.ndarray, right: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
