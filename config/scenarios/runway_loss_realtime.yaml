@@ -4,9 +4,6 @@
 # runway is continued (SIGCONT); the loop must stay stable through it and after. The gear is the
 # baseline (stable without the damper): on the wall clock a busy machine delays the controller's
 # answers, so the bounds are loose; the deterministic loss is runway_loss_lockstep.yaml.
-# steering_timeout 1 s: the armed start holds at t = 0 re-offering state 0 with its first stamp,
-# and a torque answering it is refused once that stamp is older than steering_timeout (seen on a
-# loaded machine with 0.1 s: the run never started).
 name: runway_loss_realtime
 description: realtime, baseline gear with shimmy_damper on a smooth runway, runway stopped at 0.8 s for 0.6 s
 expected_verdict: pass
@@ -14,7 +11,7 @@ clock: {mode: realtime, dt: 0.001, publish_every: 1}
 duration: 2.0
 gear:
   torsion: linear
-  parameters: {excitation_timeout: 0.2, excitation_loss: zero, steering_timeout: 1.0}
+  parameters: {excitation_timeout: 0.2, excitation_loss: zero}
 runway: {class: smooth-correlated, seed: 2}
 speed: {start: 10.0}
 controller:

@@ -246,3 +246,22 @@ def test_the_actuator_sits_between_the_command_and_the_strut(baseline):
         run.offer_torque(k * DT_NS, 0.0 if k == 0 else 40.0)
     assert [s.commanded for s in node.states[1:8]] == [0.0] + [40.0] * 6
     assert [s.torque for s in node.states[1:8]] == [0.0] * 4 + [40.0] * 3
+
+
+def test_an_armed_realtime_run_takes_the_answer_to_its_held_state_however_old_its_stamp(baseline):
+    # the hold re-offers state 0 with its first stamp; a controller that matched late answers with
+    # that stamp: refused by steering_timeout once older, the run would hold for good (issue 12)
+    run, node, clock = make_run(baseline, 'realtime', armed=True, steering_timeout=0.1)
+    node.queued_excitations.append(excitation())
+    assert run.next_deadline() is None and run.holding
+    stamp = node.states[0].ns
+    clock.advance(0.5)
+    run.next_deadline()
+    assert node.reoffers >= 1
+    node.queued_torques.append((stamp, 12.0))  # 0.5 s old
+    assert run.next_deadline() is not None and not run.holding
+    assert run.counts['rejected_torque_stamps'] == 0
+    node.queued_torques.append((stamp, 7.0))  # the same stamp once the run goes: the age counts again
+    clock.advance(DT)
+    run.tick()
+    assert run.counts['rejected_torque_stamps'] == 1 and node.states[-1].torque == 12.0

@@ -194,8 +194,10 @@ class GearRun:
             return
         # now: the ROS time in realtime (the states' stamps), the sim time in fast
         now = self.sim.sample.step * self.dt_ns if self.fast else self.io.ros_now_ns()
-        why_not = torque_stamp_refusal(stamp_ns, now, self.params["steering_timeout"],
-                                       self.params["torque_stamp_tolerance"])
+        # armed, holding: an answer to the held state 0 acts on the current state, however old its stamp
+        held = self.holding and stamp_ns == self.gate.published_ns  # (docs/nodes.md, "Armed start")
+        why_not = None if held else torque_stamp_refusal(stamp_ns, now, self.params["steering_timeout"],
+                                                         self.params["torque_stamp_tolerance"])
         if why_not is not None:
             self.counts["rejected_torque_stamps"] += 1
             self._warn_throttled("rejected_torque_stamps", f"steering torque {torque!r} N m rejected: {why_not}; keeping "
