@@ -1,6 +1,13 @@
-"""nlg-scenario over real DDS on loopback: the shipped scenarios meet their expected verdicts in one
-call (one JUnit file), a lockstep scenario run twice gives bit-identical state streams (and its
-torque dropout window zeroes the torque), and Ctrl-C stops every node and exits 130."""
+"""nlg-scenario over real DDS on loopback, in one call for the suite: every shipped scenario (a short
+version of each) meets its expected verdict, with one JUnit file; the same lockstep scenario
+started twice gives bit-identical state streams, the second time behind an external controller
+(found in the caller's domain) with its torque dropout window zeroing the torque; and Ctrl-C in
+the middle of runs side by side stops every node and exits 130 with the reports written.
+
+The short versions: each shipped file with its duration (and the times that depend on it: a
+settling window, the runway loss, the speed profile's segments) cut down, so that the whole call
+costs one start of nlg-scenario and a few seconds of sim time; the shipped lengths show the
+same at a leisurely pace (``nlg-scenario run config/scenarios/*.yaml``)."""
 import json
 import os
 import signal
@@ -16,19 +23,53 @@ import pytest
 import yaml
 from node_procs import start_node, stop
 
-from nlg_sim_pkg.nodes.gear.specs import SPECS as GEAR_SPECS
 from nlg_sim_pkg.scenario import bag_run
 from nlg_sim_pkg.scenario.schema import load
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / 'config' / 'scenarios'
 NLG_SCENARIO = Path(sys.executable).parent / 'nlg-scenario'
-GEAR_HAS_SENSOR_MODEL = any(s.name == 'sensor_delay' for s in GEAR_SPECS)
+JOBS = '3'  # runs side by side: each waits for discovery, the recorder, its stop, much of the time
 
 
-def _shipped(delay_margin):
-    """The shipped files: those of the delay-margin pair (they need the gear's sensor model) or the others."""
-    return [f for f in sorted(SCENARIOS.glob('*.yaml')) if ('state_delay' in f.read_text()) == delay_margin]
+def _settles_after(after):
+    def change(doc):
+        for c in doc['criteria']:
+            if isinstance(c, dict) and 'settles' in c:
+                c['settles']['after'] = after
+    return change
+
+
+def _taxi(doc):  # the same speeds in half the time
+    doc['speed']['segments'] = [{'hold': 0.1}, {'ramp': {'to': 25.0, 'rate': 24.0}}, {'hold': 0.15},
+                                {'brake': {'rate': 30.0}}]
+
+
+# stem -> (duration [s], further changes); a shipped file not listed here fails the test
+SHORT = {
+    'damper_stabilises_unstable_gear': (0.3, _settles_after(0.2)),
+    'unstable_gear_without_damper': (0.6, _settles_after(0.5)),  # still diverges (at 0.46 s)
+    'delay_margin_4ms': (0.3, _settles_after(0.25)),
+    'delay_margin_5ms': (0.3, _settles_after(0.25)),
+    'torque_dropout_lockstep': (0.3, _settles_after(0.25)),
+    'runway_loss_lockstep': (0.3, lambda doc: doc['faults']['runway_loss'].update(at=0.1, **{'for': 0.3})),
+    'runway_loss_realtime': (1.0, lambda doc: doc['faults']['runway_loss'].update(at=0.4, **{'for': 0.4})),
+    'freeplay_taxi_ramp': (1.96, _taxi),  # the profile ends at 1.917 s; a state every 4 ms
+}
+
+
+def _short_versions(tmp_path):
+    files = sorted(SCENARIOS.glob('*.yaml'))
+    assert sorted(f.stem for f in files) == sorted(SHORT), 'every shipped scenario needs a short version here'
+    out = []
+    for f in files:
+        doc = yaml.safe_load(f.read_text())
+        duration, change = SHORT[f.stem]
+        doc['duration'] = duration
+        change(doc)
+        out.append(tmp_path / f.name)
+        out[-1].write_text(yaml.safe_dump(doc))
+    return out
 
 
 def _run(args, tmp_path, timeout):
@@ -37,20 +78,6 @@ def _run(args, tmp_path, timeout):
         proc = subprocess.run([str(NLG_SCENARIO), 'run', *map(str, args)], cwd=tmp_path, stdout=out,
                               stderr=subprocess.STDOUT, timeout=timeout, env=dict(os.environ, PYTHONUNBUFFERED='1'))
     return proc.returncode, log.read_text()
-
-
-def _all_as_expected(files, tmp_path):
-    code, text = _run([*files, '--out', tmp_path / 'out', '--junit', tmp_path / 'junit.xml'], tmp_path, 280)
-    assert code == 0, text
-    suite = ET.parse(tmp_path / 'junit.xml').getroot().find('testsuite')
-    assert suite.get('tests') == str(len(files)) and suite.get('failures') == '0' and suite.get('errors') == '0', text
-    assert [c.get('name') for c in suite.findall('testcase')] == [f.stem for f in files]
-    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
-    for s in summary['scenarios']:
-        assert Path(s['plot']).is_file() and (Path(s['bag']) / 'metadata.yaml').is_file(), s
-        # every node ended cleanly, but for the runway that runway_loss_lockstep kills
-        assert all(c == 0 for n, c in s['exit_codes'].items() if 'killed by the fault' not in n), (s, text)
-    return {s['name']: s['verdict'] for s in summary['scenarios']}
 
 
 def _gear_diagnostic_max(bag, key):
@@ -69,93 +96,89 @@ def _gear_diagnostic_max(bag, key):
 
 
 @pytest.mark.timeout(300)
-def test_the_shipped_scenarios_meet_their_expected_verdicts(tmp_path):
-    files = _shipped(delay_margin=False)
-    assert len(files) >= 5
-    verdicts = _all_as_expected(files, tmp_path)
+def test_every_shipped_scenario_and_a_repeat_behind_an_external_controller_in_one_call(tmp_path):
+    files = _short_versions(tmp_path)
+    # the dropout scenario again, its controller the same damper started here (the session's domain)
+    doc = yaml.safe_load((tmp_path / 'torque_dropout_lockstep.yaml').read_text())
+    (tmp_path / 'again_external.yaml').write_text(yaml.safe_dump(dict(doc, name='again_external',
+                                                                      controller='external')))
+    files.append(tmp_path / 'again_external.yaml')
+    damper = start_node('shimmy_damper', tmp_path, gain=50.0)
+    try:
+        code, text = _run([*files, '--out', tmp_path / 'out', '--junit', tmp_path / 'junit.xml', '--jobs', JOBS],
+                          tmp_path, 280)
+    finally:
+        stop([damper])
+    assert code == 0, text
+    suite = ET.parse(tmp_path / 'junit.xml').getroot().find('testsuite')
+    assert suite.get('tests') == str(len(files)) and suite.get('failures') == '0' and suite.get('errors') == '0', text
+    assert [c.get('name') for c in suite.findall('testcase')] == [f.stem for f in files]
+    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    scenarios = {s['name']: s for s in summary['scenarios']}
+    for s in scenarios.values():
+        assert Path(s['plot']).is_file() and (Path(s['bag']) / 'metadata.yaml').is_file(), s
+        # every node ended cleanly, but for the runway that runway_loss_lockstep kills
+        assert all(c == 0 for n, c in s['exit_codes'].items() if 'killed by the fault' not in n), (s, text)
+        assert s['recorder_caught_up'], (s['name'], 'the runner stopped the recorder before it had every state')
+    verdicts = {name: s['verdict'] for name, s in scenarios.items()}
     assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'
+    assert verdicts['delay_margin_4ms'] == 'pass' and verdicts['delay_margin_5ms'] == 'fail'  # the flip, 1-ms apart
+    assert 'diverged' in scenarios['unstable_gear_without_damper']['criteria'][0]['detail']
     # the runway losses took effect: the realtime gear declared a loss, the lockstep one re-offered /clock
     out = tmp_path / 'out'
     assert _gear_diagnostic_max(out / 'runway_loss_realtime' / 'bag', 'excitation_losses') >= 1
     assert _gear_diagnostic_max(out / 'runway_loss_lockstep' / 'bag', 'reoffered_clocks') >= 1
     # the taxi ramp's segments reached the lockstep runway: the gear's speed and distance are the profile's
-    taxi = load(SCENARIOS / 'freeplay_taxi_ramp.yaml')
-    run = bag_run.read(tmp_path / 'out' / 'freeplay_taxi_ramp' / 'bag', 0, taxi.dt, taxi.publish_every).run
+    taxi = load(tmp_path / 'freeplay_taxi_ramp.yaml')
+    run = bag_run.read(out / 'freeplay_taxi_ramp' / 'bag', 0, taxi.dt, taxi.publish_every).run
     assert run.time[-1] >= taxi.duration and run.fields['speed'].min() == 0.0  # braked to a stop
     np.testing.assert_allclose(run.fields['speed'], taxi.speed.speed(run.time), rtol=0, atol=1e-12)
     np.testing.assert_allclose(run.fields['distance'], taxi.speed.distance(run.time), rtol=1e-12, atol=1e-12)
-
-
-@pytest.mark.timeout(200)
-@pytest.mark.skipif(not GEAR_HAS_SENSOR_MODEL, reason='gear_dynamics has no sensor model yet (issue 12 item 3)')
-def test_the_delay_margin_pair_flips_its_verdict(tmp_path):
-    files = _shipped(delay_margin=True)
-    assert _all_as_expected(files, tmp_path) == {'delay_margin_10ms': 'fail', 'delay_margin_2ms': 'pass'}
-
-
-@pytest.mark.timeout(120)
-def test_a_lockstep_scenario_twice_gives_bit_identical_state_streams(tmp_path):
-    doc = yaml.safe_load((SCENARIOS / 'damper_stabilises_unstable_gear.yaml').read_text())
-    doc.update(duration=0.3, criteria=['no_divergence'])
-    doc['faults']['torque_dropouts'] = [{'start': 0.1, 'end': 0.15}]  # the relay zeroes the answers there
-    files = []
-    for name in ('first', 'second'):
-        files.append(tmp_path / f'{name}.yaml')
-        files[-1].write_text(yaml.safe_dump(dict(doc, name=name)))
-    code, text = _run([*files, '--out', tmp_path / 'out'], tmp_path, 110)
-    assert code == 0, text
-    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
-    runs = [bag_run.read(Path(s['bag']), s['run_id'], 0.001, 1) for s in summary['scenarios']]
-    first, second = runs
-    assert first.missing == 0 and len(first.raw_states) >= 301, (first.missing, len(first.raw_states))
-    n = min(len(first.raw_states), len(second.raw_states))
-    assert first.raw_states[:n] == second.raw_states[:n]  # the CDR bytes of every state, stamps included
+    # two starts of the same lockstep scenario: the same CDR bytes, stamps included, state for state
+    first, second = (bag_run.read(Path(scenarios[n]['bag']), scenarios[n]['run_id'], 0.001, 1, until=0.3)
+                     for n in ('torque_dropout_lockstep', 'again_external'))
+    assert first.missing == 0 and len(first.raw_states) == 301, (first.missing, len(first.raw_states))
+    assert first.raw_states == second.raw_states
+    assert f"again_external: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}," in text
     torque = dict(zip((first.run.time * 1000).round().astype(int), first.run.fields['steering_torque']))
     # the answer to the state of step k acts on step k+1: zero for the states stamped in [0.1, 0.15) s
     assert all(torque[k] == 0.0 for k in range(101, 151)), [torque[k] for k in range(99, 153)]
     assert all(torque[k] != 0.0 for k in range(2, 101)) and torque[151] != 0.0
 
 
-@pytest.mark.timeout(90)
-def test_ctrl_c_stops_every_node_and_exits_130(tmp_path):
-    doc = yaml.safe_load((SCENARIOS / 'freeplay_taxi_ramp.yaml').read_text())
-    doc.update(duration=600.0, name='long')
-    (tmp_path / 'long.yaml').write_text(yaml.safe_dump(doc))
+@pytest.mark.timeout(120)
+def test_ctrl_c_in_the_middle_of_runs_side_by_side_stops_every_node_and_exits_130(tmp_path):
+    files = []
+    for name in ('long_a', 'long_b'):
+        doc = yaml.safe_load((SCENARIOS / 'freeplay_taxi_ramp.yaml').read_text())
+        doc.update(duration=600.0, name=name)
+        files.append(tmp_path / f'{name}.yaml')
+        files[-1].write_text(yaml.safe_dump(doc))
     out = open(tmp_path / 'out.txt', 'w')
-    proc = subprocess.Popen([str(NLG_SCENARIO), 'run', str(tmp_path / 'long.yaml'), '--out', str(tmp_path / 'o'),
-                             '--junit', str(tmp_path / 'j.xml')], cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen([str(NLG_SCENARIO), 'run', *map(str, files), '--out', str(tmp_path / 'o'),
+                             '--junit', str(tmp_path / 'j.xml'), '--jobs', '2'], cwd=tmp_path, stdout=out,
+                            stderr=subprocess.STDOUT, env=dict(os.environ, PYTHONUNBUFFERED='1'))
     try:
-        me = psutil.Process(proc.pid)
-        deadline = time.monotonic() + 60
-        nodes = []
-        while time.monotonic() < deadline and len(nodes) < 4:  # recorder, gear, runway, speed_ramp
-            time.sleep(0.2)
-            nodes = me.children()
-        assert len(nodes) == 4, (tmp_path / 'out.txt').read_text()
-        time.sleep(1.0)
+        deadline = time.monotonic() + 90
+        text = ''
+        while time.monotonic() < deadline and text.count('started') < 2 and proc.poll() is None:
+            time.sleep(0.2)  # both runs step: the runner spins its node (where a Ctrl-C once became a traceback)
+            text = (tmp_path / 'out.txt').read_text()
+        assert text.count('started') == 2, text
+        nodes = psutil.Process(proc.pid).children()
+        assert len(nodes) == 8, nodes  # recorder, gear, runway, speed_ramp, twice
+        time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 130
+        assert proc.wait(timeout=60) == 130, (tmp_path / 'out.txt').read_text()
     finally:
         if proc.poll() is None:
             proc.kill()
         out.close()
+    text = (tmp_path / 'out.txt').read_text()
+    assert 'Traceback' not in text, text
     gone, alive = psutil.wait_procs(nodes, timeout=5)
     assert not alive, alive
     summary = json.loads((tmp_path / 'o' / 'summary.json').read_text())
-    assert summary['scenarios'][0]['verdict'] == 'error' and 'interrupted' in summary['scenarios'][0]['error']
-    assert ET.parse(tmp_path / 'j.xml').getroot().find('testsuite/testcase/error') is not None
-
-
-@pytest.mark.timeout(90)
-def test_an_external_controller_is_found_in_the_callers_domain(tmp_path):
-    doc = yaml.safe_load((SCENARIOS / 'damper_stabilises_unstable_gear.yaml').read_text())
-    doc.update(name='external', controller='external', duration=0.3,
-               criteria=['no_divergence', {'settles': {'field': 'yaw_angle', 'below': 1e-3, 'after': 0.25}}])
-    (tmp_path / 'external.yaml').write_text(yaml.safe_dump(doc))
-    damper = start_node('shimmy_damper', tmp_path, gain=50.0)  # in this session's ROS_DOMAIN_ID
-    try:
-        code, text = _run([tmp_path / 'external.yaml', '--out', tmp_path / 'out'], tmp_path, 80)
-    finally:
-        stop([damper])
-    assert code == 0, text
-    assert f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}," in text
+    assert [s['verdict'] for s in summary['scenarios']] == ['error', 'error'], summary
+    assert all('interrupted' in s['error'] for s in summary['scenarios'])
+    assert len(ET.parse(tmp_path / 'j.xml').getroot().findall('testsuite/testcase/error')) == 2

@@ -1,7 +1,8 @@
-"""The expectations of config/scenarios/delay_margin_{2,10}ms.yaml hold in the offline core: the
+"""The expectations of config/scenarios/delay_margin_{4,5}ms.yaml hold in the offline core: the
 Omega = 0.5 gear at 10 m/s with the rate damper (50 N m s/rad) answering each 1-ms state d steps
-late (as a lockstep loop with the gear's sensor_delay = d ms) decays at d = 2 and diverges at d = 10.
-Until the gear's sensor model is on main the scenarios themselves cannot run; this is their check."""
+late (as a lockstep loop with the gear's sensor_delay = d ms) decays for every d up to 4 and grows
+(diverges) for every d from 5 to 10: the verdict flips once, between 4 and 5 steps (an outside
+controller measured a decay at +2 steps, a limit cycle at +5 and divergence at +10)."""
 import numpy as np
 import pytest
 import yaml
@@ -32,7 +33,7 @@ def _delayed_damper_run(delay_steps, gain=50.0, dt=1e-3, steps=1000):
     return np.array(theta), False
 
 
-@pytest.mark.parametrize("delay, decays", [(2, True), (10, False)])
+@pytest.mark.parametrize("delay, decays", [(d, d <= 4) for d in range(11)])
 def test_the_delay_margin_pair(delay, decays):
     theta, diverged = _delayed_damper_run(delay)
     t = np.arange(theta.size) * 1e-3

@@ -19,7 +19,8 @@ BASE = yaml.safe_load((REPO / "config" / "scenarios" / "damper_stabilises_unstab
 def test_scenarios_are_shipped():
     names = {p.stem for p in SHIPPED}
     assert {"damper_stabilises_unstable_gear", "unstable_gear_without_damper", "runway_loss_lockstep",
-            "runway_loss_realtime", "freeplay_taxi_ramp", "delay_margin_2ms", "delay_margin_10ms"} <= names
+            "runway_loss_realtime", "freeplay_taxi_ramp", "delay_margin_4ms", "delay_margin_5ms",
+            "torque_dropout_lockstep"} <= names
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
@@ -83,6 +84,7 @@ BAD = [
     ((("gear", "overrides"), {"gear": {"Omgea": 0.5}}), "gear.overrides.gear.Omgea: unknown key"),
     ((("gear", "overrides"), {"gear": {"Omega": -1.0}}), "gear.overrides: "),
     ((("gear", "parameters"), {"steering_timeout": -1.0}), "gear.parameters.steering_timeout = -1.0 s is outside"),
+    ((("gear", "parameters"), {"steering_timeout": -1}), "gear.parameters.steering_timeout = -1.0 s is outside"),
     ((("gear", "parameters"), {"dt": 0.001}), "gear.parameters.dt: set by the scenario runner from clock.dt"),
     ((("faults", "initial_disturbance"), {"yaw_angle": 0.9}),
      "faults.initial_disturbance.yaw_angle: 0.9 rad is outside [-0.5, 0.5] rad"),
@@ -93,6 +95,8 @@ BAD = [
     ((("runway",), {"class": "bumpy"}), "runway.class: 'bumpy' is not one of"),
     ((("gear", "config"), "no_such_params.yaml"), "gear.config: no such file: no_such_params.yaml"),
     ((("clock", "publish_every"), 1.5), "clock.publish_every: must be an integer in steps"),
+    ((("clock", "publish_every"), 3), "duration: 1.0 s is not a whole number of state periods (clock.dt x "
+                                      "clock.publish_every = 0.003 s)"),
 ]
 
 
@@ -102,7 +106,7 @@ def test_bad_input_is_one_line_naming_key_unit_and_range(change, words, tmp_path
     if words is None:
         schema.parse(doc, tmp_path / "s.yaml")
         doc["faults"]["torque_dropouts"] = [{"start": 0.1, "end": 0.2}]
-        words = "faults.torque_dropouts: needs a controller command"
+        words = "faults.torque_dropouts: needs a controller (a command or external"
     with pytest.raises(schema.ScenarioError) as info:
         schema.parse(doc, tmp_path / "s.yaml")
     text = str(info.value)
@@ -146,3 +150,17 @@ def test_help_starts_nothing(capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(["run", "--help"])
     assert info.value.code == 0 and "--junit" in capsys.readouterr().out
+
+
+def test_a_whole_number_for_a_float_gear_parameter_is_that_float(tmp_path):
+    # YAML reads `steering_timeout: 1` as an int: it was refused ("write 1.0"), with no range said
+    s = schema.parse(_with(("gear", "parameters"), {"steering_timeout": 1, "excitation_timeout": 0}), tmp_path / "s.yaml")
+    assert s.gear_parameters == {"steering_timeout": 1.0, "excitation_timeout": 0.0}
+    assert all(type(v) is float for v in s.gear_parameters.values())
+
+
+@pytest.mark.parametrize("jobs", ["0", "x", "17"])
+def test_a_bad_number_of_jobs_exits_2(jobs, tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["run", str(SHIPPED[0]), "--jobs", jobs, "--out", str(tmp_path / "o")])
+    assert info.value.code == 2 and "--jobs" in capsys.readouterr().err and not (tmp_path / "o").exists()

@@ -1,9 +1,10 @@
 """torque_relay node: the fault-injection relay of nlg-scenario's torque dropouts.
 
-Sits between a controller and gear_dynamics: nlg-scenario remaps the controller's output to
-``/scenario/steering_torque_in`` (``-r /gear/steering_torque:=...``) and this node forwards every
-torque to ``/gear/steering_torque`` with its stamp, except that inside a dropout window it
-forwards 0 N m (the actuator gets no command). It sends 0 rather than nothing so that a lockstep
+Sits between a controller and gear_dynamics: nlg-scenario remaps the gear's torque input to
+``/scenario/steering_torque_relayed`` (``-r /gear/steering_torque:=...`` on the gear's command
+line, so that the controller, whichever it is and however it was started, is left as it is) and
+this node forwards every torque of ``/gear/steering_torque`` there with its stamp, except that
+inside a dropout window it forwards 0 N m (the actuator gets no command). It sends 0 rather than nothing so that a lockstep
 gear with ``controller_in_loop`` still gets its answer and the run stays deterministic; in realtime
 and fast the effect is the same as a lost command once ``steering_timeout`` has passed, without the
 wait. The window is judged on the sim time of the state the torque answers: its stamp, less the
@@ -27,7 +28,7 @@ from .interfaces import ANSWER_LIFESPAN, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
 from .ros_params import StartupError, declare, help_text
 
 NAME = "torque_relay"
-INPUT_TOPIC = "/scenario/steering_torque_in"
+OUTPUT_TOPIC = "/scenario/steering_torque_relayed"  # the gear's torque input, remapped
 SPECS = (
     Spec("dropouts", "", "dropout windows of sim time 'start:end, start:end' [s]; empty: none"),
     Spec("dt", 0.001, "the gear's physics step (stamp to step time)", "s", 1e-5, 0.01),
@@ -61,11 +62,11 @@ class TorqueRelayNode(Node):
         self.dt_ns = to_ns(self.params["dt"])
         self.offset_ns = 0  # stamp - step time of the latest state
         self.dropped = 0
-        self._pub = self.create_publisher(SteeringTorque, TORQUE_TOPIC, lockstep_qos(lifespan=ANSWER_LIFESPAN))
-        self.create_subscription(SteeringTorque, INPUT_TOPIC, self._on_torque, lockstep_qos())
+        self._pub = self.create_publisher(SteeringTorque, OUTPUT_TOPIC, lockstep_qos(lifespan=ANSWER_LIFESPAN))
+        self.create_subscription(SteeringTorque, TORQUE_TOPIC, self._on_torque, lockstep_qos())
         self.create_subscription(GearState, STATE_TOPIC, self._on_state,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.get_logger().info(f"{INPUT_TOPIC} -> {TORQUE_TOPIC}, 0 N m in {self.params['dropouts'] or 'no window'}")
+        self.get_logger().info(f"{TORQUE_TOPIC} -> {OUTPUT_TOPIC}, 0 N m in {self.params['dropouts'] or 'no window'}")
 
     def _on_state(self, msg: GearState) -> None:
         self.offset_ns = stamp_ns(msg.header.stamp) - msg.step * self.dt_ns

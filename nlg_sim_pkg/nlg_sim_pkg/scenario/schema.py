@@ -191,6 +191,10 @@ def parse(document: Any, path: Path) -> Scenario:
     duration = r.number(doc["duration"], "duration", "s", 0.0, 3600.0, low_open=True)
     if duration < 2 * dt * publish_every:
         raise r.fail("duration", f"{duration!r} s is shorter than two states ({2 * dt * publish_every:g} s)")
+    periods = duration / (dt * publish_every)
+    if abs(periods - round(periods)) > 1e-6:  # else no state is published at the end: it is never reached
+        raise r.fail("duration", f"{duration!r} s is not a whole number of state periods (clock.dt x "
+                     f"clock.publish_every = {dt * publish_every:g} s)")
     timeout = r.number(doc.get("timeout", 60.0 + 20.0 * duration), "timeout", "s", 1.0, 86400.0)
     gear = r.mapping(doc.get("gear", {}), "gear", ("config", "overrides", "torsion", "wheels", "parameters"))
     config = r.file(gear.get("config", "baseline.yaml"), "gear.config")
@@ -219,8 +223,9 @@ def parse(document: Any, path: Path) -> Scenario:
         torque_dropouts=_windows(r, faults.get("torque_dropouts", []), duration),
         runway_loss=_runway_loss(r, faults.get("runway_loss"), duration),
         criteria=_criteria(r, doc["criteria"], duration))
-    if scenario.torque_dropouts and scenario.controller.kind != "command":
-        raise r.fail("faults.torque_dropouts", "needs a controller command (the relay sits between it and the gear)")
+    if scenario.torque_dropouts and scenario.controller.kind == "none":
+        raise r.fail("faults.torque_dropouts", "needs a controller (a command or external: the relay sits between "
+                     "it and the gear)")
     return scenario
 
 
@@ -248,15 +253,19 @@ def _gear_parameters(r: _Reader, value: Any, key: str) -> dict[str, Any]:
             if k not in specs:
                 raise r.fail(RESERVED_GEAR_PARAMETERS[k], f"needs the gear_dynamics parameter {k} (its sensor "
                              "model), which this installation's gear_dynamics does not declare")
-    body = r.mapping(value or {}, key, tuple(specs))
+    settable = tuple(k for k in specs if key != "gear.parameters" or k not in RESERVED_GEAR_PARAMETERS)
+    body = dict(r.mapping(value or {}, key, tuple(specs)))
     for k, v in body.items():
         where = f"{key}.{k}" if key == "gear.parameters" else f"{key} (gear_dynamics parameter {k})"
         if key == "gear.parameters" and k in RESERVED_GEAR_PARAMETERS:
-            raise r.fail(where, f"set by the scenario runner from {RESERVED_GEAR_PARAMETERS[k]}")
+            raise r.fail(where, f"set by the scenario runner from {RESERVED_GEAR_PARAMETERS[k]} (settable here: "
+                         f"{', '.join(settable)})")
+        if isinstance(specs[k].default, float) and isinstance(v, int) and not isinstance(v, bool):
+            body[k] = v = float(v)  # YAML's 1 for 1.0: a float parameter in the node's file
         reason = specs[k].refusal(v, where)
         if reason is not None:
             raise ScenarioError(f"{r.path}: {reason}")
-    return dict(body)
+    return body
 
 
 def _parameter_document(r: _Reader, config: Path, overrides: Any) -> dict[str, Any]:

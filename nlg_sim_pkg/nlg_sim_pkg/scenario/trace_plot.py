@@ -1,6 +1,6 @@
 """The PNG of a scenario run's key traces: yaw angle, lateral acceleration, steering torque
 (commanded and applied) and speed against sim time, with the criteria's bounds and the fault
-windows drawn in (no ROS; matplotlib's Agg backend, no display)."""
+windows drawn in (no ROS; matplotlib's Agg canvas, no display)."""
 
 from __future__ import annotations
 
@@ -15,12 +15,10 @@ PANELS = ("yaw_angle", "lateral_acceleration", "steering_torque", "speed")
 
 
 def plot(scenario: Scenario, run: Run, verdict: str, path: Path) -> Path:
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: no global state, so runs side by side (--jobs) may plot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(PANELS), 1, sharex=True, figsize=(9, 8), constrained_layout=True)
+    fig = Figure(figsize=(9, 8), constrained_layout=True)
+    axes = fig.subplots(len(PANELS), 1, sharex=True)
     for ax, name in zip(axes, PANELS):
         values = run.fields.get(name, np.zeros(0))
         ax.plot(run.time[: values.size], values, lw=0.8, label=name)
@@ -41,5 +39,4 @@ def plot(scenario: Scenario, run: Run, verdict: str, path: Path) -> Path:
     axes[-1].set_xlabel("sim time [s]")
     axes[0].set_title(f"{scenario.name}: {verdict} (expected {scenario.expected_verdict})", fontsize=10)
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path

@@ -1,13 +1,14 @@
 """nlg-scenario: run HIL test cases written as files, judge them, report pass/fail and why.
 
-``nlg-scenario run FILE.yaml [FILE.yaml ...] [--junit OUT.xml] [--out DIR]`` reads and checks every
+``nlg-scenario run FILE.yaml [FILE.yaml ...] [--junit OUT.xml] [--out DIR] [--jobs N]`` reads and checks every
 file first (a bad one: one line naming file, key, unit and range, exit 2, nothing started), then
 for each scenario starts the graph on a ROS_DOMAIN_ID of its own with discovery on LOCALHOST,
 runs it with its faults, records the bag, evaluates its criteria from the bag, and writes
 ``DIR/<scenario>/`` (bag, plot.png, logs, the parameter files), ``DIR/summary.json``, the summary
 on stdout and, with --junit, one JUnit file with a <testcase> per scenario. Exit code 0 when every
 scenario's verdict is its ``expected_verdict``, 1 when any is not (or could not run), 2 on bad
-input, 130 on Ctrl-C (every node stopped; the reports of the scenarios done are written).
+input, 130 on Ctrl-C or SIGTERM (every node stopped; the reports of the scenarios done are
+written). ``--jobs N`` runs N scenarios side by side.
 The file format: docs/scenarios.md.
 """
 
@@ -16,14 +17,15 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import signal
 import sys
+import time
 from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
 
 from ..scenario import report
 from ..scenario.schema import Scenario, ScenarioError, load
+from . import scenario_interrupt
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,7 +37,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("files", nargs="+", metavar="FILE.yaml", help="scenario files (run in this order)")
     r.add_argument("--junit", metavar="OUT.xml", help="write one JUnit XML file for all scenarios")
     r.add_argument("--out", metavar="DIR", help="output directory (default: scenario_runs/<time>)")
+    r.add_argument("--jobs", type=_jobs, default=1, metavar="N",
+                   help="scenarios run side by side, each on a ROS_DOMAIN_ID of its own (default 1: one at a "
+                        "time; a busy machine's timing then weighs on realtime runs)")
     return p
+
+
+def _jobs(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= 16:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of scenarios side by side in 1..16")
+    return int(text)
 
 
 def _slug(name: str) -> str:
@@ -47,10 +58,15 @@ def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
     from ..scenario import bag_run, trace_plot, verdict
     from . import scenario_graph as graph
 
-    result = graph.run(s, run_dir)
+    try:
+        result = graph.run(s, run_dir)
+    except graph.RunError as exc:
+        return report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,
+                                     error=f"cannot start the run: {exc}")
     r = report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,
                               wall_time=result.wall_time, sim_time=result.sim_time, logs=str(run_dir / "logs"),
-                              extra={"run_id": result.run_id, "exit_codes": result.exit_codes})
+                              extra={"run_id": result.run_id, "exit_codes": result.exit_codes,
+                                     "recorder_caught_up": result.recorder_caught_up})
     if result.node_error and not result.sim_time:
         r.error = result.node_error
         return r
@@ -80,6 +96,46 @@ def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
     except Exception as exc:  # the verdict stands without its picture
         r.extra["plot_error"] = str(exc)
     return r
+
+
+def _judged(s: Scenario, out: Path) -> report.ScenarioReport | None:
+    """One scenario's report, printed; None when a Ctrl-C came before it started (not run)."""
+    if scenario_interrupt.requested():
+        return None
+    try:
+        r = judge(s, out / _slug(s.name))
+    except KeyboardInterrupt:
+        r = report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,
+                                  error="interrupted (Ctrl-C): every node stopped")
+    print("\n".join(r.lines()), flush=True)
+    return r
+
+
+def _run_all(scenarios: list[Scenario], out: Path, jobs: int) -> list[report.ScenarioReport]:
+    """Every scenario judged, ``jobs`` of them side by side (each in a domain of its own; those with
+    an ``external`` controller one after another, in the caller's domain); the reports in file order."""
+    if jobs == 1:
+        reports = []
+        for s in scenarios:
+            r = _judged(s, out)
+            if r is None:
+                break
+            reports.append(r)
+            if r.error.startswith("interrupted"):
+                break
+        return reports
+    from concurrent.futures import ThreadPoolExecutor
+
+    external = [s for s in scenarios if s.controller.kind == "external"]
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = {id(s): pool.submit(_judged, s, out) for s in scenarios if s.controller.kind != "external"}
+        in_turn = pool.submit(lambda: [_judged(s, out) for s in external])
+        with scenario_interrupt.deferred():  # the main thread waits; each run ends on a Ctrl-C by itself
+            while not all(f.done() for f in [*futures.values(), in_turn]):
+                time.sleep(0.1)
+    done = dict(zip(map(id, external), in_turn.result()))
+    results = [futures[id(s)].result() if id(s) in futures else done[id(s)] for s in scenarios]
+    return [r for r in results if r is not None]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -115,34 +171,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"nlg-scenario: error: cannot create {exc.filename}: {exc.strerror}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # also when started with SIGINT ignored
-    signal.signal(signal.SIGTERM, _terminate)
-    reports: list[report.ScenarioReport] = []
-    interrupted = False
-    for s in scenarios:
-        try:
-            r = judge(s, out / _slug(s.name))
-        except KeyboardInterrupt:
-            interrupted = True
-            r = report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,
-                                      error="interrupted (Ctrl-C): every node stopped")
-        reports.append(r)
-        print("\n".join(r.lines()), flush=True)
-        if interrupted:
-            break
-    report.write_summary(reports, out / "summary.json")
-    if args.junit:
-        report.write_junit(reports, Path(args.junit))
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # this process's own nodes (the runs' watchers)
+    scenario_interrupt.install()  # Ctrl-C and SIGTERM: KeyboardInterrupt, never inside rclpy's C++ code
+    reports = _run_all(scenarios, out, args.jobs)
+    interrupted = scenario_interrupt.requested()
+    with scenario_interrupt.deferred():  # the reports are written whole
+        report.write_summary(reports, out / "summary.json")
+        if args.junit:
+            report.write_junit(reports, Path(args.junit))
     ok = sum(r.as_expected for r in reports)
     print(f"nlg-scenario: {ok} of {len(reports)} scenario(s) as expected; summary {out / 'summary.json'}"
           + (f", JUnit {args.junit}" if args.junit else ""))
     if interrupted:
         return 130
     return 0 if ok == len(reports) else 1
-
-
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":
