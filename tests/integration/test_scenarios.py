@@ -119,7 +119,7 @@ def test_every_shipped_scenario_and_a_repeat_behind_an_external_controller_in_on
         assert Path(s['plot']).is_file() and (Path(s['bag']) / 'metadata.yaml').is_file(), s
         # every node ended cleanly, but for the runway that runway_loss_lockstep kills
         assert all(c == 0 for n, c in s['exit_codes'].items() if 'killed by the fault' not in n), (s, text)
-        assert s['recorder_caught_up'], (s['name'], 'the runner stopped the recorder before it had every state')
+        assert s['recorder_caught_up'], (s['name'], 'the runner stopped the recorder before its reports said it had all')
     verdicts = {name: s['verdict'] for name, s in scenarios.items()}
     assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'
     assert verdicts['delay_margin_4ms'] == 'pass' and verdicts['delay_margin_5ms'] == 'fail'  # the flip, 1-ms apart

@@ -54,7 +54,7 @@ class RunResult:
     exit_codes: dict[str, int]
     wall_time: float
     sim_time: float
-    recorder_caught_up: bool  # the recorder reported every state the runner saw before it was stopped
+    recorder_caught_up: bool  # the recorder's reports said it had taken every state before it was stopped
 
 
 def run(s: Scenario, run_dir: Path, say=print) -> RunResult:
@@ -182,18 +182,27 @@ class _Run:
 
 def _drain(watcher: RunWatcher, ended: bool) -> bool:
     """Let the recorder catch up before the stop: on a busy machine it receives the states well
-    after the watcher. Wait until it reports as many /gear/state messages as the watcher has (both
-    subscribe before step 0; the gear is paused by now); after an early end (divergence, a lost
-    node, the timeout) first until no state has come for QUIET_S. At most DRAIN_MAX_S; whether
-    the recorder caught up."""
+    after the watcher. The gear is paused by now. Wait until the recorder reports as many
+    /gear/state messages as the watcher has, or the same count in two reports in a row (it has
+    taken all it will get: it may have missed a state of the first run, before its subscription
+    matched, which the evaluated run does not need; the bag says whether the run has holes); after
+    an early end (divergence, a lost node, the timeout) first until no state has come for QUIET_S.
+    At most DRAIN_MAX_S; whether the recorder's reports ended the wait."""
     deadline = time.monotonic() + DRAIN_MAX_S
     count = -1
     while ended and watcher.count != count and time.monotonic() < deadline:
         count = watcher.count
         watcher.spin(QUIET_S)
-    while watcher.recorder_states < watcher.count and time.monotonic() < deadline:
+    reports, previous = watcher.recorder_reports, None
+    while time.monotonic() < deadline:
+        if watcher.recorder_states >= watcher.count:
+            return True
+        if watcher.recorder_reports > reports:  # a new report since the pause
+            if watcher.recorder_states == previous:
+                return True
+            reports, previous = watcher.recorder_reports, watcher.recorder_states
         watcher.spin(0.1)
-    return watcher.recorder_states >= watcher.count
+    return False
 
 
 _ERROR_LINE = re.compile(r"^\S+: error: |\[ERROR\]|^\w*(Error|Exception): ")

@@ -53,6 +53,7 @@ class RunWatcher:
         self.last: StateProgress | None = None  # run_id and step of the latest state
         self.diverged = ""  # the gear's ERROR message
         self.recorder_states = -1  # the recorder's count of /gear/state (-1: not reported yet)
+        self.recorder_reports = 0  # how many the recorder has sent
         self._states = PolledSubscription(self.node, GearState, STATE_TOPIC, QoSProfile(depth=STATE_QUEUE))
         self._raw_state = state_progress_parser_agrees_with_rclpy()
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, 50)
@@ -77,6 +78,7 @@ class RunWatcher:
             value = status_values(status).get(f"count {STATE_TOPIC}", "")
             if value.isdigit():
                 self.recorder_states = int(value)
+                self.recorder_reports += 1
 
     def spin(self, seconds: float) -> None:
         """Take what arrives for about ``seconds``; a Ctrl-C meanwhile is raised after it."""
