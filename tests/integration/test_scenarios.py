@@ -29,7 +29,7 @@ from nlg_sim_pkg.scenario.schema import load
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / 'config' / 'scenarios'
 NLG_SCENARIO = Path(sys.executable).parent / 'nlg-scenario'
-JOBS = '3'  # runs side by side: each waits for discovery, the recorder, its stop, much of the time
+JOBS = '4'  # runs side by side: each waits for discovery, the recorder, its stop, much of the time
 
 
 def _settles_after(after):
@@ -103,6 +103,13 @@ def test_every_shipped_scenario_and_a_repeat_behind_an_external_controller_in_on
     (tmp_path / 'again_external.yaml').write_text(yaml.safe_dump(dict(doc, name='again_external',
                                                                       controller='external')))
     files.append(tmp_path / 'again_external.yaml')
+    # the damper case on a runway, kicked at 0.1 s: the kick is added to the state the run has there
+    doc = yaml.safe_load((tmp_path / 'damper_stabilises_unstable_gear.yaml').read_text())
+    doc.update(name='kick_later', duration=0.4, runway={'class': 'smooth-correlated', 'seed': 2},
+               criteria=['no_divergence', {'max_abs': {'field': 'yaw_angle', 'below': 0.02}}])
+    doc['faults']['initial_disturbance'] = {'at': 0.1, 'yaw_angle': 0.01}
+    (tmp_path / 'kick_later.yaml').write_text(yaml.safe_dump(doc))
+    files.append(tmp_path / 'kick_later.yaml')
     damper = start_node('shimmy_damper', tmp_path, gain=50.0)
     try:
         code, text = _run([*files, '--out', tmp_path / 'out', '--junit', tmp_path / 'junit.xml', '--jobs', JOBS],
@@ -144,6 +151,18 @@ def test_every_shipped_scenario_and_a_repeat_behind_an_external_controller_in_on
     # the answer to the state of step k acts on step k+1: zero for the states stamped in [0.1, 0.15) s
     assert all(torque[k] == 0.0 for k in range(101, 151)), [torque[k] for k in range(99, 153)]
     assert all(torque[k] != 0.0 for k in range(2, 101)) and torque[151] != 0.0
+    # the later kick: the evaluated run is the first run up to 0.1 s, then the kicked one from its state
+    kick = scenarios['kick_later']
+    assert kick['run_id'] == 1 and kick['states'] == 401, kick
+    bag = Path(kick['bag'])
+    judged = bag_run.read(bag, 1, 0.001, 1, until=0.4, earlier=(0, 100))
+    assert judged.missing == 0 and judged.run.time.size == 401
+    before = bag_run.read(bag, 0, 0.001, 1).run  # the first run, which went on past 0.1 s until the reset
+    i = int(np.flatnonzero(before.time == 0.1)[0])
+    np.testing.assert_array_equal(judged.run.fields['yaw_rate'][:100], before.fields['yaw_rate'][:100])
+    assert before.fields['yaw_angle'][i] != 0.0  # on a runway: there is a state to add the kick to
+    assert judged.run.fields['yaw_angle'][100] == before.fields['yaw_angle'][i] + 0.01
+    assert judged.run.fields['yaw_rate'][100] == before.fields['yaw_rate'][i]
 
 
 @pytest.mark.timeout(120)

@@ -1,6 +1,7 @@
 """The scenario file schema (no ROS): the shipped files load, every bad input is one line naming
 key, unit and range, and nlg-scenario exits 2 on it without starting anything."""
 import copy
+import re
 from pathlib import Path
 
 import pytest
@@ -164,3 +165,18 @@ def test_a_bad_number_of_jobs_exits_2(jobs, tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(["run", str(SHIPPED[0]), "--jobs", jobs, "--out", str(tmp_path / "o")])
     assert info.value.code == 2 and "--jobs" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_a_kick_after_t0_is_lockstep_on_the_state_grid_inside_the_run(tmp_path):
+    later = _with(("faults", "initial_disturbance"), {"at": 0.25, "yaw_angle": 0.01})
+    s = schema.parse(later, tmp_path / "s.yaml")
+    assert s.disturbance_at == 0.25 and s.disturbance == {"yaw_angle": 0.01}
+    assert schema.parse(BASE, tmp_path / "s.yaml").disturbance_at == 0.0
+    for at, words in ((1.0, "must be before the end of the run"), (0.0005, "not a whole number of state periods"),
+                      (-0.1, "is outside [0, 1] s")):
+        with pytest.raises(schema.ScenarioError, match="faults.initial_disturbance.at: .*" + re.escape(words)):
+            schema.parse(_with(("faults", "initial_disturbance"), {"at": at, "yaw_angle": 0.01}), tmp_path / "s.yaml")
+    realtime = _with(("faults", "initial_disturbance"), {"at": 0.25, "yaw_angle": 0.01})
+    realtime["clock"]["mode"] = "realtime"
+    with pytest.raises(schema.ScenarioError, match="needs clock.mode lockstep"):
+        schema.parse(realtime, tmp_path / "s.yaml")

@@ -31,9 +31,11 @@ class BagRun:
     missing: int  # states of the run's publication grid between its first and last that the bag lacks
 
 
-def read(bag: Path, run_id: int, dt: float, publish_every: int, until: float = float("inf")) -> BagRun:
+def read(bag: Path, run_id: int, dt: float, publish_every: int, until: float = float("inf"),
+         earlier: tuple[int, int] | None = None) -> BagRun:
     """The states of run_id up to sim time ``until`` [s] (the run goes on past its duration until
-    the runner stops it; what the recorder missed after it does not count)."""
+    the runner stops it; what the recorder missed after it does not count); with ``earlier`` =
+    (run, step), a kick after t = 0, the states of that run before that step come first."""
     from rosbags.highlevel import AnyReader
 
     states, raw, other, diverged = [], [], 0, ""
@@ -47,7 +49,8 @@ def read(bag: Path, run_id: int, dt: float, publish_every: int, until: float = f
                 for status in statuses_of(GEAR_NODE, msg):
                     if status.message.startswith("diverged") and not diverged:
                         diverged = status.message
-            elif int(msg.run_id) == run_id:
+            elif int(msg.run_id) == run_id or (earlier is not None and int(msg.run_id) == earlier[0]
+                                                and int(msg.step) < earlier[1]):
                 states.append(msg)
                 raw.append(bytes(data))
             else:

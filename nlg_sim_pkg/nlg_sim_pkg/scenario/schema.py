@@ -107,6 +107,7 @@ class Scenario:
     torque_dropouts: tuple[Window, ...]
     runway_loss: RunwayLoss | None
     criteria: tuple[Criterion, ...] = field(default_factory=tuple)
+    disturbance_at: float = 0.0  # s of sim time: the disturbance is added to the state there (lockstep if > 0)
 
 
 # --- reading helpers: each raises ScenarioError with the key path ---------------------------------
@@ -222,7 +223,8 @@ def parse(document: Any, path: Path) -> Scenario:
         disturbance=_disturbance(r, faults.get("initial_disturbance", {})),
         torque_dropouts=_windows(r, faults.get("torque_dropouts", []), duration),
         runway_loss=_runway_loss(r, faults.get("runway_loss"), duration),
-        criteria=_criteria(r, doc["criteria"], duration))
+        criteria=_criteria(r, doc["criteria"], duration),
+        disturbance_at=_disturbance_at(r, faults.get("initial_disturbance", {}), duration, dt * publish_every, mode))
     if scenario.torque_dropouts and scenario.controller.kind == "none":
         raise r.fail("faults.torque_dropouts", "needs a controller (a command or external: the relay sits between "
                      "it and the gear)")
@@ -334,9 +336,25 @@ def _beside(r: _Reader, program: str) -> str | None:
 
 
 def _disturbance(r: _Reader, value: Any) -> dict[str, float]:
-    body = r.mapping(value or {}, "faults.initial_disturbance", tuple(DISTURBANCE_KEYS))
+    body = r.mapping(value or {}, "faults.initial_disturbance", (*DISTURBANCE_KEYS, "at"))
     return {k: r.number(v, f"faults.initial_disturbance.{k}", DISTURBANCE_KEYS[k][0], -DISTURBANCE_KEYS[k][1],
-                        DISTURBANCE_KEYS[k][1]) for k, v in body.items()}
+                        DISTURBANCE_KEYS[k][1]) for k, v in body.items() if k != "at"}
+
+
+def _disturbance_at(r: _Reader, value: Any, duration: float, period: float, mode: str) -> float:
+    """faults.initial_disturbance.at [s]: when the states are added (0: the run starts from them)."""
+    key = "faults.initial_disturbance.at"
+    at = r.number((value or {}).get("at", 0.0), key, "s", 0.0, duration)
+    if at >= duration:
+        raise r.fail(key, f"{at!r} s must be before the end of the run ({duration!r} s)")
+    if at > 0.0 and mode != "lockstep":
+        raise r.fail(key, f"{at!r} s: a kick after t = 0 needs clock.mode lockstep (the run starts again from the "
+                     "state at that step, which a realtime or fast gear has left behind)")
+    periods = at / period
+    if abs(periods - round(periods)) > 1e-6:
+        raise r.fail(key, f"{at!r} s is not a whole number of state periods ({period:g} s): the kick is added to a "
+                     "published state")
+    return at
 
 
 def _window(r: _Reader, value: Any, key: str, duration: float) -> Window:

@@ -71,11 +71,11 @@ def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
         r.error = result.node_error
         return r
     if result.run_id < 0:
-        r.error = "~/reset_to refused the initial disturbance"
+        r.error = result.end_reason or "~/reset_to refused the disturbance"
         return r
     bag = run_dir / "bag"
     try:
-        recorded = bag_run.read(bag, result.run_id, s.dt, s.publish_every, until=s.duration)
+        recorded = bag_run.read(bag, result.run_id, s.dt, s.publish_every, until=s.duration, earlier=result.earlier)
     except Exception as exc:  # a bag that cannot be read: the run is not judged
         r.error = f"cannot read the bag {bag}: {exc}"
         return r

@@ -55,6 +55,7 @@ class RunResult:
     wall_time: float
     sim_time: float
     recorder_caught_up: bool  # the recorder's reports said it had taken every state before it was stopped
+    earlier: tuple[int, int] | None = None  # a kick after t = 0: (run_id, step), that run's states before it
 
 
 def run(s: Scenario, run_dir: Path, say=print) -> RunResult:
@@ -94,7 +95,7 @@ class _Run:
         self.started = time.monotonic()
 
     def go(self) -> RunResult:
-        s, watcher = self.s, None
+        s, watcher, disturbance = self.s, None, None
         run_id, end_reason, node_error, caught_up = 0, "", "", False
         codes: dict[str, int] = {}
         try:
@@ -107,6 +108,9 @@ class _Run:
                 last = watcher.last
                 if disturbance is not None:
                     run_id = disturbance.advance(last)
+                    if disturbance.refused:
+                        end_reason = f"~/reset_to refused the disturbance: {disturbance.refused}"
+                        break
                 evaluated = last is not None and last.run_id == run_id
                 sim = last.step * s.dt if evaluated else None
                 if evaluated and not announced:
@@ -133,6 +137,8 @@ class _Run:
             with scenario_interrupt.deferred():  # a Ctrl-C now must not cut the clean stop short
                 self.loss.release()
                 self._resume_gear_to_stop()
+                if disturbance is not None:
+                    disturbance.close()
                 codes = {(f"{n} (killed by the fault)" if n == KILLED and self.loss.killed else n): c
                          for n, c in self.orchestra.stop().items()}
                 if watcher is not None:
@@ -141,7 +147,7 @@ class _Run:
         return RunResult(run_id=run_id, end_reason=end_reason, diverged=watcher.diverged if watcher else "",
                          node_error=node_error, exit_codes=codes, wall_time=time.monotonic() - self.started,
                          sim_time=last.step * s.dt if last is not None and last.run_id == run_id else 0.0,
-                         recorder_caught_up=caught_up)
+                         recorder_caught_up=caught_up, earlier=disturbance.earlier if disturbance else None)
 
     def _start(self, name: str, command: list[str]) -> None:
         self.orchestra.start(name, self.env + command)  # env execs the command: the same process
