@@ -85,3 +85,18 @@ def test_a_signal_while_spinning_is_raised_after_the_spin_not_inside_it():
         scenario_interrupt.install()  # the note cleared
         for s, handler in saved.items():
             signals.signal(s, handler)
+
+
+def test_a_domain_held_by_another_run_is_that_scenarios_error_not_a_traceback(tmp_path, monkeypatch):
+    from nlg_sim_pkg.tools import scenario as cli
+
+    domain = str(os.getpid() % 101 + 1)
+    monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+    doc = yaml.safe_load((REPO / "config" / "scenarios" / "damper_stabilises_unstable_gear.yaml").read_text())
+    s = schema.parse(dict(doc, controller="external"), tmp_path / "external.yaml")
+    _, lock = scenario_domain.claim_external_domain()  # another nlg-scenario run holds the caller's domain
+    try:
+        r = cli.judge(s, tmp_path / "run")  # nothing is started: the domain is claimed first
+    finally:
+        lock.close()
+    assert r.verdict == "error" and f"ROS_DOMAIN_ID {domain}" in r.error and "held by another" in r.error, r.error

@@ -128,7 +128,8 @@ class _Run:
                     break
                 if time.monotonic() - self.started > s.timeout:
                     waits = f" at sim time {sim:.4g} s" if sim is not None else " before the run started"
-                    end_reason = f"timeout: {s.timeout:g} s of wall time{waits}"
+                    said = f" (gear_dynamics: {watcher.gear_status})" if watcher.gear_status else ""
+                    end_reason = f"timeout: {s.timeout:g} s of wall time{waits}{said}"
                     break
                 self.loss.advance(sim)
             self._pause_gear()

@@ -52,6 +52,7 @@ class RunWatcher:
         self.count = 0  # states received
         self.last: StateProgress | None = None  # run_id and step of the latest state
         self.diverged = ""  # the gear's ERROR message
+        self.gear_status = ""  # the gear's latest /diagnostics message
         self.recorder_states = -1  # the recorder's count of /gear/state (-1: not reported yet)
         self.recorder_reports = 0  # how many the recorder has sent
         self._states = PolledSubscription(self.node, GearState, STATE_TOPIC, QoSProfile(depth=STATE_QUEUE))
@@ -72,6 +73,7 @@ class RunWatcher:
 
     def _on_diag(self, msg) -> None:  # type: ignore[no-untyped-def]
         for status in statuses_of(GEAR_NODE, msg):
+            self.gear_status = status.message  # e.g. what a run that does not start waits for
             if status.level == self.error_level:
                 self.diverged = status.message
         for status in statuses_of(RECORDER_NODE, msg):
