@@ -180,3 +180,9 @@ def test_a_kick_after_t0_is_lockstep_on_the_state_grid_inside_the_run(tmp_path):
     realtime["clock"]["mode"] = "realtime"
     with pytest.raises(schema.ScenarioError, match="needs clock.mode lockstep"):
         schema.parse(realtime, tmp_path / "s.yaml")
+
+
+def test_a_junit_path_that_is_a_directory_exits_2_before_anything_runs(tmp_path, capsys):
+    # it was found out only when the report was written, after every run, as a traceback
+    assert cli.main(["run", str(SHIPPED[0]), "--junit", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert "--junit" in capsys.readouterr().err and not (tmp_path / "o").exists()

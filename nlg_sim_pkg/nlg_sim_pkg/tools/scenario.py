@@ -161,6 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"nlg-scenario: error: {s.path}: controller: external needs ROS_DOMAIN_ID (0..101) set to the "
                   f"domain the controller runs in, got {domain!r}", file=sys.stderr)
             bad = True
+    if args.junit and Path(args.junit).is_dir():
+        print(f"nlg-scenario: error: --junit {args.junit}: is a directory (give the XML file's path)", file=sys.stderr)
+        bad = True
     if bad:
         return 2
     out = Path(args.out or Path("scenario_runs") / f"{datetime.now():%Y_%m_%d-%H_%M_%S}").resolve()
