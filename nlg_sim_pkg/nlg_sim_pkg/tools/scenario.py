@@ -8,7 +8,7 @@ runs it with its faults, records the bag, evaluates its criteria from the bag, a
 on stdout and, with --junit, one JUnit file with a <testcase> per scenario. Exit code 0 when every
 scenario's verdict is its ``expected_verdict``, 1 when any is not (or could not run), 2 on bad
 input, 130 on Ctrl-C or SIGTERM (every node stopped; the reports of the scenarios done are
-written). ``--jobs N`` runs N scenarios side by side.
+written). ``--jobs N`` runs N lockstep or fast scenarios side by side, the realtime ones alone.
 The file format: docs/scenarios.md.
 """
 
@@ -38,8 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--junit", metavar="OUT.xml", help="write one JUnit XML file for all scenarios")
     r.add_argument("--out", metavar="DIR", help="output directory (default: scenario_runs/<time>)")
     r.add_argument("--jobs", type=_jobs, default=1, metavar="N",
-                   help="scenarios run side by side, each on a ROS_DOMAIN_ID of its own (default 1: one at a "
-                        "time; a busy machine's timing then weighs on realtime runs)")
+                   help="lockstep and fast scenarios run side by side, each on a ROS_DOMAIN_ID of its own "
+                        "(default 1: one at a time); realtime ones run alone, after them")
     return p
 
 
@@ -111,31 +111,37 @@ def _judged(s: Scenario, out: Path) -> report.ScenarioReport | None:
     return r
 
 
+def _one_by_one(scenarios: list[Scenario], out: Path) -> list[report.ScenarioReport | None]:
+    reports: list[report.ScenarioReport | None] = []
+    for s in scenarios:
+        reports.append(_judged(s, out))
+        if reports[-1] is None or reports[-1].error.startswith("interrupted"):
+            break
+    return reports + [None] * (len(scenarios) - len(reports))
+
+
 def _run_all(scenarios: list[Scenario], out: Path, jobs: int) -> list[report.ScenarioReport]:
-    """Every scenario judged, ``jobs`` of them side by side (each in a domain of its own; those with
-    an ``external`` controller one after another, in the caller's domain); the reports in file order."""
+    """Every scenario judged, the reports in file order. With ``jobs`` > 1 the lockstep and fast
+    ones run that many side by side (each in a domain of its own; those with an ``external``
+    controller one after another, in the caller's domain), then the realtime ones alone: their
+    verdict takes in the machine's timing, which the others would load."""
     if jobs == 1:
-        reports = []
-        for s in scenarios:
-            r = _judged(s, out)
-            if r is None:
-                break
-            reports.append(r)
-            if r.error.startswith("interrupted"):
-                break
-        return reports
+        return [r for r in _one_by_one(scenarios, out) if r is not None]
     from concurrent.futures import ThreadPoolExecutor
 
-    external = [s for s in scenarios if s.controller.kind == "external"]
+    external = [s for s in scenarios if s.controller.kind == "external" and s.clock_mode != "realtime"]
+    alone = [s for s in scenarios if s.clock_mode == "realtime"]
+    side_by_side = [s for s in scenarios if s not in external and s not in alone]
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futures = {id(s): pool.submit(_judged, s, out) for s in scenarios if s.controller.kind != "external"}
-        in_turn = pool.submit(lambda: [_judged(s, out) for s in external])
+        futures = {id(s): pool.submit(_judged, s, out) for s in side_by_side}
+        in_turn = pool.submit(_one_by_one, external, out)
         with scenario_interrupt.deferred():  # the main thread waits; each run ends on a Ctrl-C by itself
             while not all(f.done() for f in [*futures.values(), in_turn]):
                 time.sleep(0.1)
-    done = dict(zip(map(id, external), in_turn.result()))
-    results = [futures[id(s)].result() if id(s) in futures else done[id(s)] for s in scenarios]
-    return [r for r in results if r is not None]
+    done = {id(s): f.result() for s, f in zip(side_by_side, futures.values())}
+    done.update(zip(map(id, external), in_turn.result()))
+    done.update(zip(map(id, alone), _one_by_one(alone, out)))
+    return [r for r in (done[id(s)] for s in scenarios) if r is not None]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
