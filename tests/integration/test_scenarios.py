@@ -137,7 +137,9 @@ def test_every_shipped_scenario_and_a_repeat_behind_an_external_controller_in_on
     assert _gear_diagnostic_max(out / 'runway_loss_lockstep' / 'bag', 'reoffered_clocks') >= 1
     # the taxi ramp's segments reached the lockstep runway: the gear's speed and distance are the profile's
     taxi = load(tmp_path / 'freeplay_taxi_ramp.yaml')
-    run = bag_run.read(out / 'freeplay_taxi_ramp' / 'bag', 0, taxi.dt, taxi.publish_every).run
+    # (a lockstep run is judged on one started by a reset once the recorder has states: run 1)
+    assert scenarios['freeplay_taxi_ramp']['run_id'] == 1
+    run = bag_run.read(out / 'freeplay_taxi_ramp' / 'bag', 1, taxi.dt, taxi.publish_every).run
     assert run.time[-1] >= taxi.duration and run.fields['speed'].min() == 0.0  # braked to a stop
     np.testing.assert_allclose(run.fields['speed'], taxi.speed.speed(run.time), rtol=0, atol=1e-12)
     np.testing.assert_allclose(run.fields['distance'], taxi.speed.distance(run.time), rtol=1e-12, atol=1e-12)
@@ -153,11 +155,11 @@ def test_every_shipped_scenario_and_a_repeat_behind_an_external_controller_in_on
     assert all(torque[k] != 0.0 for k in range(2, 101)) and torque[151] != 0.0
     # the later kick: the evaluated run is the first run up to 0.1 s, then the kicked one from its state
     kick = scenarios['kick_later']
-    assert kick['run_id'] == 1 and kick['states'] == 401, kick
+    assert kick['run_id'] == 2 and kick['earlier'] == [1, 100] and kick['states'] == 401, kick
     bag = Path(kick['bag'])
-    judged = bag_run.read(bag, 1, 0.001, 1, until=0.4, earlier=(0, 100))
+    judged = bag_run.read(bag, 2, 0.001, 1, until=0.4, earlier=(1, 100), first_step=0)
     assert judged.missing == 0 and judged.run.time.size == 401
-    before = bag_run.read(bag, 0, 0.001, 1).run  # the first run, which went on past 0.1 s until the reset
+    before = bag_run.read(bag, 1, 0.001, 1).run  # the run kicked, which went on past 0.1 s until the reset
     i = int(np.flatnonzero(before.time == 0.1)[0])
     np.testing.assert_array_equal(judged.run.fields['yaw_rate'][:100], before.fields['yaw_rate'][:100])
     assert before.fields['yaw_angle'][i] != 0.0  # on a runway: there is a state to add the kick to

@@ -32,10 +32,12 @@ class BagRun:
 
 
 def read(bag: Path, run_id: int, dt: float, publish_every: int, until: float = float("inf"),
-         earlier: tuple[int, int] | None = None) -> BagRun:
+         earlier: tuple[int, int] | None = None, first_step: int | None = None) -> BagRun:
     """The states of run_id up to sim time ``until`` [s] (the run goes on past its duration until
     the runner stops it; what the recorder missed after it does not count); with ``earlier`` =
-    (run, step), a kick after t = 0, the states of that run before that step come first."""
+    (run, step), a kick after t = 0, the states of that run before that step come first. Missing:
+    the states of the grid between the first and the last the bag holds, or from ``first_step``
+    (where the run starts: states the recorder missed at the start count too)."""
     from rosbags.highlevel import AnyReader
 
     states, raw, other, diverged = [], [], 0, ""
@@ -65,5 +67,6 @@ def read(bag: Path, run_id: int, dt: float, publish_every: int, until: float = f
     time = np.array([int(states[i].step) * dt for i in keep])
     fields = {name: np.array([float(getattr(states[i], name, np.nan)) for i in keep]) for name in FIELD_UNITS}
     steps = [int(states[i].step) for i in keep]
-    missing = (steps[-1] - steps[0]) // publish_every + 1 - len(steps) if steps else 0
+    first = steps[0] if first_step is None or not steps else min(first_step, steps[0])
+    missing = (steps[-1] - first) // publish_every + 1 - len(steps) if steps else 0
     return BagRun(Run(time=time, fields=fields, diverged=diverged), [raw[i] for i in keep], state_topic, other, missing)

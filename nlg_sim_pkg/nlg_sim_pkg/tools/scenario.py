@@ -65,7 +65,7 @@ def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
                                      error=f"cannot start the run: {exc}")
     r = report.ScenarioReport(name=s.name, file=str(s.path), expected_verdict=s.expected_verdict,
                               wall_time=result.wall_time, sim_time=result.sim_time, logs=str(run_dir / "logs"),
-                              extra={"run_id": result.run_id, "exit_codes": result.exit_codes,
+                              extra={"run_id": result.run_id, "earlier": result.earlier, "exit_codes": result.exit_codes,
                                      "recorder_caught_up": result.recorder_caught_up})
     if result.node_error and not result.sim_time:
         r.error = result.node_error
@@ -75,7 +75,8 @@ def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
         return r
     bag = run_dir / "bag"
     try:
-        recorded = bag_run.read(bag, result.run_id, s.dt, s.publish_every, until=s.duration, earlier=result.earlier)
+        recorded = bag_run.read(bag, result.run_id, s.dt, s.publish_every, until=s.duration, earlier=result.earlier,
+                                first_step=0)  # every evaluated run starts at t = 0
     except Exception as exc:  # a bag that cannot be read: the run is not judged
         r.error = f"cannot read the bag {bag}: {exc}"
         return r

@@ -1,10 +1,19 @@
-"""The disturbance of a scenario: ``~/reset_to`` with its states added to the state at ``at``
-(``faults.initial_disturbance``; at t = 0 the run starts from them: a θ kick at rest).
+"""The start of the evaluated run and the disturbance of a scenario: ``~/reset_to`` with its
+states added to the state at ``at`` (``faults.initial_disturbance``; at t = 0 the run starts from
+them: a θ kick at rest).
 
-At t = 0 the request goes out once the first run has published a state after step 0; at a later
-``at`` (lockstep), once it has published one after that step, whose true state (``/gear/state_true``
-with a sensor model on) is kept: the new run starts there, at that step, from that state plus
-the disturbance, so the evaluated run is the first run up to the kick and the new one from it.
+In lockstep the evaluated run is never the first one: the gear starts once its subscribers are
+in the graph, which is before DDS has matched them, and the recorder can miss the first states
+(seen: 22 of them). So the runner resets the gear (``~/reset``, or ``~/reset_to`` with a
+disturbance at t = 0) once the recorder has reported a state of the first run: every state of
+the next run reaches it (reliable, a deep queue). In realtime and fast, where a reset would
+shift the run against the wall clock or the runway's own distance, only a disturbance resets.
+
+The request goes out once the run before has published a state after step 0; at a later ``at``
+(lockstep), once the run started so has published one after that step, whose true state
+(``/gear/state_true`` with a sensor model on) is kept: the new run starts there, at that step,
+from that state plus the disturbance, so the evaluated run is that run up to the kick and the
+new one from it.
 Why after that step: the gear has then taken the controller's answer to the state of the kick's
 step, and a controller's answers arrive in the order it sent them, so no answer of the first run
 can be taken for one of the new run (stamped alike). The evaluated run is the one the reply names
@@ -21,7 +30,13 @@ from ..nodes.interfaces import STATE_TOPIC, TRUE_STATE_TOPIC
 from ..scenario.schema import Scenario
 
 RESET_SERVICE = "/gear_dynamics/reset_to"
+PLAIN_RESET_SERVICE = "/gear_dynamics/reset"
 SENSOR_PARAMETERS = ("sensor_noise", "sensor_quantisation", "sensor_delay")
+
+
+def needed(s: Scenario) -> bool:
+    """Whether the evaluated run is started by a reset (module docstring)."""
+    return bool(s.disturbance) or s.clock_mode == "lockstep"
 
 
 class Disturbance:
@@ -29,6 +44,7 @@ class Disturbance:
         from nlg_msgs.msg import GearState
         from nlg_msgs.srv import ResetTo
         from rclpy.qos import QoSProfile
+        from std_srvs.srv import Trigger
 
         from ..nodes.gear.polled_intake import PolledSubscription
         from ..nodes.gear.reset_request import RESET_TO_STATE
@@ -36,6 +52,9 @@ class Disturbance:
         self.s, self.fields, self._request_type, self._state_type = s, RESET_TO_STATE, ResetTo.Request, GearState
         self.at_step = round(s.disturbance_at / s.dt)
         self.client = node.create_client(ResetTo, RESET_SERVICE)
+        # the run before the evaluated one (or before the kick's): a plain ~/reset, the node's own start state
+        plain = s.clock_mode == "lockstep" and (not s.disturbance or self.at_step > 0)
+        self._first = (node.create_client(Trigger, PLAIN_RESET_SERVICE), Trigger.Request()) if plain else None
         sensed = any(s.gear_parameters.get(k) for k in SENSOR_PARAMETERS)
         self._states = PolledSubscription(node, GearState, TRUE_STATE_TOPIC if sensed else STATE_TOPIC,
                                           QoSProfile(depth=1000)) if self.at_step else None
@@ -44,6 +63,7 @@ class Disturbance:
         self.run_id: int | None = None  # the evaluated run's; -1: refused
         self.refused = ""
         self.run_before: int | None = None  # the run_id of the states when the request went out
+        self.kicked_run: int | None = None  # a kick after t = 0: the run it was added to
 
     def _capture(self, run_id: int) -> None:
         from rclpy.serialization import deserialize_message
@@ -59,27 +79,42 @@ class Disturbance:
             if run == run_id and step == self.at_step:
                 self.base = msg or deserialize_message(bytes(data), self._state_type)
 
-    def advance(self, last) -> int:  # type: ignore[no-untyped-def]
-        """Call once ready; the run id the reply names once there (-1 before, and when refused)."""
+    def advance(self, last, recorder_states: int) -> int:  # type: ignore[no-untyped-def]
+        """Call once ready; the run id of the evaluated run once known (-1 before, and when refused).
+        recorder_states: the recorder's count of states (-1 before its first report)."""
         if self.future is None and last is not None:
-            self._capture(int(last.run_id))
-            if last.step > self.at_step and self.base is None:
+            if self._first is not None:  # the plain reset, once the recorder has states
+                if last.step > 0 and recorder_states > 0 and self._first[0].service_is_ready():
+                    self.future = self._first[0].call_async(self._first[1])
+                    self.run_before = int(last.run_id)
+                return -1
+            ready = last.step > self.at_step and (not self.at_step or int(last.run_id) == self.kicked_run)
+            if self.at_step and self.kicked_run is not None:
+                self._capture(self.kicked_run)
+            if ready and self.base is None:
                 self.refused = f"the state of step {self.at_step} (the kick's) was not received"
                 self.run_id = -1
-            elif last.step > self.at_step and self.client.service_is_ready():
+            elif ready and (recorder_states > 0 or self.at_step) and self.client.service_is_ready():
                 self.future = self.client.call_async(self._request())
                 self.run_before = int(last.run_id)
-        if self.future is not None and not self.future.done() and last is not None and self.run_before is not None \
-                and int(last.run_id) > self.run_before:
-            self.run_id = int(last.run_id)
-        elif self.future is not None and self.future.done():
+        started = None  # the run the request started: the reply's, or that of a newer state (module docstring)
+        if self.future is not None and self.future.done():
             reply = self.future.result()
-            if reply.success:
-                self.run_id = int(reply.run_id)
-            else:
-                self.refused = reply.message
-                self.run_id = -1
-        return -1 if self.run_id is None else self.run_id
+            if not reply.success:
+                self.refused, self.run_id = reply.message, -1
+                return -1
+            started = int(getattr(reply, "run_id", -1))
+        if last is not None and self.run_before is not None and int(last.run_id) > self.run_before:
+            started = int(last.run_id) if started is None or started < 0 else started
+        if started is None or started < 0:
+            return -1 if self.run_id is None else self.run_id
+        if self._first is not None and self.at_step:  # the plain reset done: the kick comes on that run
+            self._first, self.future, self.kicked_run, self.run_before = None, None, started, None
+            return -1
+        if self._first is not None:  # the plain reset started the evaluated run
+            self._first = None
+        self.run_id = started
+        return self.run_id
 
     def _request(self):  # type: ignore[no-untyped-def]
         return self._request_type(**{k: float(getattr(self.base, k)) + float(self.s.disturbance.get(k, 0.0))
@@ -87,8 +122,8 @@ class Disturbance:
 
     @property
     def earlier(self) -> tuple[int, int] | None:
-        """(run_id, step): the first run's states before that step belong to the evaluated run (a later kick)."""
-        return (self.run_before, self.at_step) if self.at_step and self.run_before is not None else None
+        """(run_id, step): that run's states before that step belong to the evaluated run (a later kick)."""
+        return (self.kicked_run, self.at_step) if self.at_step and self.kicked_run is not None else None
 
     def close(self) -> None:
         if self._states is not None:

@@ -8,12 +8,15 @@ run's own node (scenario_watch) follows /gear/state and /diagnostics.
 Sequence: recorder, gear_dynamics, the controller (and the torque relay), runway, speed_ramp;
 step 0 waits for the watcher, the recorder and the controller to subscribe (``min_subscribers``),
 and in lockstep for the controller's torque publisher (``controller_in_loop``), in realtime and
-fast for its first torque (``wait_for_controller``). The initial disturbance is scenario_disturbance's
-``~/reset_to``, the runway loss scenario_faults'. The run ends when its sim time reaches
+fast for its first torque (``wait_for_controller``). The evaluated run (in lockstep always one
+started by a reset, once the recorder has states) and the disturbance are scenario_disturbance's,
+the runway loss scenario_faults'. The run ends when its sim time reaches
 ``duration``, the gear reports an ERROR (a divergence), a node exits, or ``timeout`` (wall)
-passes. At the end the gear is paused (SIGSTOP): its graph, which would otherwise step on (a
-lockstep run with no one to stop it runs ten times its duration while the recorder catches up),
-falls quiet, so the recorder gets the states of the run, and the runner's count of them, at once.
+passes. At the end the runway is paused (SIGSTOP): a lockstep gear, which would otherwise step on
+(with no one to stop it, ten times its duration while the recorder catches up), waits for its
+next excitation, so the graph falls quiet and the recorder catches up at once. Not the gear: a
+paused publisher cannot resend a state its reliable reader missed (the recorder then lacked the
+end of the run for good, seen under load).
 """
 
 from __future__ import annotations
@@ -30,13 +33,13 @@ import yaml
 from ..scenario.schema import Scenario
 from . import scenario_interrupt
 from .demo import Orchestra, _executable
-from .scenario_disturbance import Disturbance
+from .scenario_disturbance import Disturbance, needed
 from .scenario_domain import claim_domain, claim_external_domain
 from .scenario_faults import KILLED, RunwayLossSchedule
 from .scenario_params import gear_remapping, node_parameters
 from .scenario_watch import RunWatcher
 
-QUIET_S, DRAIN_MAX_S = 0.5, 20.0  # s of wall time (see _drain)
+QUIET_S, QUIET_MAX_S, DRAIN_MAX_S = 0.5, 2.0, 20.0  # s of wall time (see _drain)
 GEAR = "gear_dynamics"
 ENV = shutil.which("env") or "/usr/bin/env"
 
@@ -91,7 +94,7 @@ class _Run:
         self.runway_command = _executable("runway", "nlg_sim_pkg.nodes.runway") + ros_args
         self.loss = RunwayLossSchedule(s.runway_loss, self._signal_runway, self._restart_runway,
                                        lambda text: say(f"nlg-scenario: {s.name}: {text}"))
-        self.paused = False  # the gear, at the end
+        self.paused = False  # the runway, at the end
         self.started = time.monotonic()
 
     def go(self) -> RunResult:
@@ -101,13 +104,13 @@ class _Run:
         try:
             watcher = RunWatcher(self.domain)
             self._start_nodes()
-            disturbance = Disturbance(watcher.node, s) if s.disturbance else None
+            disturbance = Disturbance(watcher.node, s) if needed(s) else None
             announced = False
             while True:
                 watcher.spin(0.05)
                 last = watcher.last
                 if disturbance is not None:
-                    run_id = disturbance.advance(last)
+                    run_id = disturbance.advance(last, watcher.recorder_states)
                     if disturbance.refused:
                         end_reason = f"~/reset_to refused the disturbance: {disturbance.refused}"
                         break
@@ -132,12 +135,12 @@ class _Run:
                     end_reason = f"timeout: {s.timeout:g} s of wall time{waits}{said}"
                     break
                 self.loss.advance(sim)
-            self._pause_gear()
+            self._pause_runway()
             caught_up = _drain(watcher, ended=bool(end_reason))
         finally:
             with scenario_interrupt.deferred():  # a Ctrl-C now must not cut the clean stop short
                 self.loss.release()
-                self._resume_gear_to_stop()
+                self._resume_runway_to_stop()
                 if disturbance is not None:
                     disturbance.close()
                 codes = {(f"{n} (killed by the fault)" if n == KILLED and self.loss.killed else n): c
@@ -174,37 +177,38 @@ class _Run:
     def _restart_runway(self) -> None:
         self._start("runway_restarted", self.runway_command)
 
-    def _pause_gear(self) -> None:
-        for proc in self._procs(GEAR):
+    def _pause_runway(self) -> None:
+        for proc in self._procs("runway") + self._procs("runway_restarted"):
             proc.send_signal(signal.SIGSTOP)
             self.paused = True
 
-    def _resume_gear_to_stop(self) -> None:
-        """A paused gear gets its SIGINT first, then SIGCONT: it stops without another step's worth of work."""
+    def _resume_runway_to_stop(self) -> None:
+        """A paused runway gets its SIGINT first, then SIGCONT: it stops without publishing on."""
         if self.paused:
-            for proc in self._procs(GEAR):
+            for proc in self._procs("runway") + self._procs("runway_restarted"):
                 proc.send_signal(signal.SIGINT)
                 proc.send_signal(signal.SIGCONT)
 
 
 def _drain(watcher: RunWatcher, ended: bool) -> bool:
     """Let the recorder catch up before the stop: on a busy machine it receives the states well
-    after the watcher. The gear is paused by now. Wait until the recorder reports as many
-    /gear/state messages as the watcher has, or the same count in two reports in a row (it has
-    taken all it will get: it may have missed a state of the first run, before its subscription
-    matched, which the evaluated run does not need; the bag says whether the run has holes); after
-    an early end (divergence, a lost node, the timeout) first until no state has come for QUIET_S.
+    after the watcher. The runway is paused by now (so is a lockstep gear). After an early end (a
+    divergence, a lost node, the timeout) first until no state has come for QUIET_S (at most
+    QUIET_MAX_S: a realtime gear publishes on). Then until the recorder reports as many
+    /gear/state messages as the watcher had by then, or the same count in two reports in a row
+    (it has taken all it will get: it may have missed a state of the first run, before its
+    subscription matched, which is not judged; the bag says whether the judged run has holes).
     At most DRAIN_MAX_S; whether the recorder's reports ended the wait."""
     deadline = time.monotonic() + DRAIN_MAX_S
-    count = -1
-    while ended and watcher.count != count and time.monotonic() < deadline:
+    quiet_until, count = time.monotonic() + QUIET_MAX_S, -1
+    while ended and watcher.count != count and time.monotonic() < quiet_until:
         count = watcher.count
         watcher.spin(QUIET_S)
-    reports, previous = watcher.recorder_reports, None
+    reports, previous, target = watcher.recorder_reports, None, watcher.count
     while time.monotonic() < deadline:
-        if watcher.recorder_states >= watcher.count:
+        if watcher.recorder_states >= target:
             return True
-        if watcher.recorder_reports > reports:  # a new report since the pause
+        if watcher.recorder_reports > reports:  # a new report since then
             if watcher.recorder_states == previous:
                 return True
             reports, previous = watcher.recorder_reports, watcher.recorder_states
