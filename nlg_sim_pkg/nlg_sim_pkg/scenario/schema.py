@@ -107,6 +107,7 @@ class Scenario:
     torque_dropouts: tuple[Window, ...]
     runway_loss: RunwayLoss | None
     criteria: tuple[Criterion, ...] = field(default_factory=tuple)
+    disturbance_at: float = 0.0  # s of sim time: the disturbance is added to the state there (lockstep if > 0)
 
 
 # --- reading helpers: each raises ScenarioError with the key path ---------------------------------
@@ -191,6 +192,10 @@ def parse(document: Any, path: Path) -> Scenario:
     duration = r.number(doc["duration"], "duration", "s", 0.0, 3600.0, low_open=True)
     if duration < 2 * dt * publish_every:
         raise r.fail("duration", f"{duration!r} s is shorter than two states ({2 * dt * publish_every:g} s)")
+    periods = duration / (dt * publish_every)
+    if abs(periods - round(periods)) > 1e-6:  # else no state is published at the end: it is never reached
+        raise r.fail("duration", f"{duration!r} s is not a whole number of state periods (clock.dt x "
+                     f"clock.publish_every = {dt * publish_every:g} s)")
     timeout = r.number(doc.get("timeout", 60.0 + 20.0 * duration), "timeout", "s", 1.0, 86400.0)
     gear = r.mapping(doc.get("gear", {}), "gear", ("config", "overrides", "torsion", "wheels", "parameters"))
     config = r.file(gear.get("config", "baseline.yaml"), "gear.config")
@@ -218,9 +223,11 @@ def parse(document: Any, path: Path) -> Scenario:
         disturbance=_disturbance(r, faults.get("initial_disturbance", {})),
         torque_dropouts=_windows(r, faults.get("torque_dropouts", []), duration),
         runway_loss=_runway_loss(r, faults.get("runway_loss"), duration),
-        criteria=_criteria(r, doc["criteria"], duration))
-    if scenario.torque_dropouts and scenario.controller.kind != "command":
-        raise r.fail("faults.torque_dropouts", "needs a controller command (the relay sits between it and the gear)")
+        criteria=_criteria(r, doc["criteria"], duration),
+        disturbance_at=_disturbance_at(r, faults.get("initial_disturbance", {}), duration, dt * publish_every, mode))
+    if scenario.torque_dropouts and scenario.controller.kind == "none":
+        raise r.fail("faults.torque_dropouts", "needs a controller (a command or external: the relay sits between "
+                     "it and the gear)")
     return scenario
 
 
@@ -248,15 +255,19 @@ def _gear_parameters(r: _Reader, value: Any, key: str) -> dict[str, Any]:
             if k not in specs:
                 raise r.fail(RESERVED_GEAR_PARAMETERS[k], f"needs the gear_dynamics parameter {k} (its sensor "
                              "model), which this installation's gear_dynamics does not declare")
-    body = r.mapping(value or {}, key, tuple(specs))
+    settable = tuple(k for k in specs if key != "gear.parameters" or k not in RESERVED_GEAR_PARAMETERS)
+    body = dict(r.mapping(value or {}, key, tuple(specs)))
     for k, v in body.items():
         where = f"{key}.{k}" if key == "gear.parameters" else f"{key} (gear_dynamics parameter {k})"
         if key == "gear.parameters" and k in RESERVED_GEAR_PARAMETERS:
-            raise r.fail(where, f"set by the scenario runner from {RESERVED_GEAR_PARAMETERS[k]}")
+            raise r.fail(where, f"set by the scenario runner from {RESERVED_GEAR_PARAMETERS[k]} (settable here: "
+                         f"{', '.join(settable)})")
+        if isinstance(specs[k].default, float) and isinstance(v, int) and not isinstance(v, bool):
+            body[k] = v = float(v)  # YAML's 1 for 1.0: a float parameter in the node's file
         reason = specs[k].refusal(v, where)
         if reason is not None:
             raise ScenarioError(f"{r.path}: {reason}")
-    return dict(body)
+    return body
 
 
 def _parameter_document(r: _Reader, config: Path, overrides: Any) -> dict[str, Any]:
@@ -325,9 +336,25 @@ def _beside(r: _Reader, program: str) -> str | None:
 
 
 def _disturbance(r: _Reader, value: Any) -> dict[str, float]:
-    body = r.mapping(value or {}, "faults.initial_disturbance", tuple(DISTURBANCE_KEYS))
+    body = r.mapping(value or {}, "faults.initial_disturbance", (*DISTURBANCE_KEYS, "at"))
     return {k: r.number(v, f"faults.initial_disturbance.{k}", DISTURBANCE_KEYS[k][0], -DISTURBANCE_KEYS[k][1],
-                        DISTURBANCE_KEYS[k][1]) for k, v in body.items()}
+                        DISTURBANCE_KEYS[k][1]) for k, v in body.items() if k != "at"}
+
+
+def _disturbance_at(r: _Reader, value: Any, duration: float, period: float, mode: str) -> float:
+    """faults.initial_disturbance.at [s]: when the states are added (0: the run starts from them)."""
+    key = "faults.initial_disturbance.at"
+    at = r.number((value or {}).get("at", 0.0), key, "s", 0.0, duration)
+    if at >= duration:
+        raise r.fail(key, f"{at!r} s must be before the end of the run ({duration!r} s)")
+    if at > 0.0 and mode != "lockstep":
+        raise r.fail(key, f"{at!r} s: a kick after t = 0 needs clock.mode lockstep (the run starts again from the "
+                     "state at that step, which a realtime or fast gear has left behind)")
+    periods = at / period
+    if abs(periods - round(periods)) > 1e-6:
+        raise r.fail(key, f"{at!r} s is not a whole number of state periods ({period:g} s): the kick is added to a "
+                     "published state")
+    return at
 
 
 def _window(r: _Reader, value: Any, key: str, duration: float) -> Window:
