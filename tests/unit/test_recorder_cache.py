@@ -285,3 +285,21 @@ def test_the_cache_says_how_long_its_oldest_message_has_waited_for_the_writer():
     assert cache.oldest_wait() == 0.0
     # the writer takes the cache every 50 ms at most, whatever flush_interval: seconds of waiting are a stall
     assert not writer_stalled(0.2) and writer_stalled(7.0)
+
+
+def test_the_writer_threads_failure_touches_only_what_is_safe_from_another_thread():
+    # review s7 defect "_fail races the executor": recorder._fail (on the writer thread) published the report,
+    # iterating self.topics while the executor could add a topic; the RuntimeError there left finished False
+    # (the node went on without writing). Now it sets failed and finished and logs, nothing else: any other
+    # attribute of this stand-in for the node raises
+    from types import SimpleNamespace
+
+    from nlg_sim_pkg.nodes.recorder import RecorderNode
+
+    logged = []
+    node = SimpleNamespace(failed=None, finished=False,
+                           get_logger=lambda: SimpleNamespace(error=logged.append))
+    RecorderNode._fail(node, 'writing x failed: No space left on device')
+    RecorderNode._fail(node, 'a second failure')
+    assert node.finished and node.failed == 'writing x failed: No space left on device'
+    assert logged == [node.failed]

@@ -312,12 +312,14 @@ class RecorderNode(Node):
                                f"depth {self.params['queue_depth']}, {len(publishers)} publisher(s))")
 
     def _fail(self, reason: str) -> None:
-        """A failed write (from the writer thread): one error, then the node ends (exit 1)."""
+        """A failed write (from the writer thread): one error, then the node ends (exit 1). It touches only
+        ``failed``, ``finished`` and the logger: the executor owns the rest (publishing the report here
+        iterated ``topics`` while the executor could add one, and the RuntimeError left ``finished`` False);
+        the final ERROR report goes out from :meth:`close_bag`, on the main thread."""
+        self.finished = True
         if self.failed is None:
             self.failed = reason
             self.get_logger().error(reason)
-            self._publish_diagnostics()
-        self.finished = True
 
     def _intake_error(self, reason: str) -> None:
         """A take or a delivery failed (from the intake thread): one error line, /diagnostics ERROR from now on."""
@@ -415,6 +417,8 @@ class RecorderNode(Node):
             print(f"{NAME}: error: the writer thread hangs in a write; {self.bag.path} is left unfinished "
                   f"(nlg-bag recover {self.bag.directory} rebuilds its end)", file=sys.stderr, flush=True)
             return
+        if self.failed is not None:  # the writer thread's failure, reported from this thread (see _fail)
+            self._publish_diagnostics()
         lost, dropped = self.drops()
         self.bag.custom_data["messages_dropped"] = str(lost + dropped)
         self.bag.custom_data["messages_lost_before_recorder"] = str(lost)
