@@ -425,17 +425,23 @@ def test_a_full_disk_is_one_error_and_what_was_written_stays_readable(tmp_path, 
     assert code == 1, text
     errors = [line for line in text.splitlines() if 'failed' in line and 'full_0.mcap' in line]
     assert len(errors) == 1 and 'File too large' in errors[0], text
-    # review s7: the file has no summary after a full disk (the seeking readers refuse it): the line says how to
-    # rebuild it instead of "the bag is closed"
-    assert f"nlg-bag recover {tmp_path / 'bags' / 'full'}" in errors[0], errors[0]
+    # review s7 / issue 13 "the disk-full path finalises what it can": the file is cut back to its last chunk and
+    # finished in the room that frees (summary, footer), so the line says what it kept and that it opens as it is
+    kept = re.search(r'the file is finished with the (\d+) messages written before', errors[0])
+    assert kept and 'the bag opens as it is' in errors[0], errors[0]
     path = tmp_path / 'bags' / 'full' / 'full_0.mcap'
     assert path.stat().st_size <= limit
     decoded, clean = read_mcap_lenient(path)
-    assert clean, 'the file must end on a complete record (cut back to the last chunk)'
+    assert clean, 'the file must end on a complete record'
     steps = [m.step for m in decoded['/gear/state']]
     assert steps and steps == list(range(steps[0], steps[0] + len(steps))), 'a gap-free run of what was written'
+    assert len(steps) == int(kept.group(1)), (len(steps), errors[0])
     info = yaml.safe_load((path.parent / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['message_count'] == len(steps), (info['message_count'], len(steps))
+    from mcap.reader import make_reader
+    with open(path, 'rb') as f:  # the seeking reader (summary, chunk indexes), and rosbags (metadata.yaml + summary)
+        assert sum(1 for _ in make_reader(f).iter_messages()) == len(steps)
+    assert [m.step for m in read_rosbags(path.parent)[0]['/gear/state']] == steps
 
 
 def test_bad_output_and_types_are_refused_in_one_line(tmp_path):

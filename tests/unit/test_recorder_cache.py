@@ -303,3 +303,35 @@ def test_the_writer_threads_failure_touches_only_what_is_safe_from_another_threa
     RecorderNode._fail(node, 'a second failure')
     assert node.finished and node.failed == 'writing x failed: No space left on device'
     assert logged == [node.failed]
+
+
+NO_ROOM = '''
+import os, resource, signal, sys
+from nlg_sim_pkg.recording.finalise import finalise
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+size = os.stat(sys.argv[1]).st_size
+resource.setrlimit(resource.RLIMIT_FSIZE, (size + 40, size + 40))  # 40 bytes left: not even a footer and a magic
+done = finalise(sys.argv[1])
+print(done.recovered.messages, done.dropped_chunks, done.dropped_messages)
+'''
+
+
+def test_with_no_room_for_the_summary_the_last_chunks_are_dropped_to_make_it(tmp_path):
+    # issue 13, "the disk-full path finalises what it can": a file of whole chunks (a recorder cut back after
+    # a full disk) with 40 bytes of room left: the end (summary ~1 KB) fits only once the last chunks are cut
+    import subprocess
+    import sys
+    bag = BagWriter(tmp_path / 'b', compression='none', chunk_size=1 << 20, flush_interval=60.0)
+    bag.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+    for k in range(400):
+        bag.write('/a', STRING * 20, k, k, k + 1)  # 240 B each
+        if k % 20 == 19:
+            bag.flush()  # 20 chunks of 20 messages, ~5 KB each
+    out = subprocess.run([sys.executable, '-c', NO_ROOM, str(bag.path)], capture_output=True, text=True,
+                         timeout=60, check=True)
+    kept, dropped_chunks, dropped = map(int, out.stdout.split())
+    assert dropped_chunks >= 1 and kept + dropped == 400 and kept == 20 * (20 - dropped_chunks)
+    with open(bag.path, 'rb') as f:
+        reader = make_reader(f)
+        assert reader.get_summary().statistics.message_count == kept
+        assert [m.log_time for _, _, m in reader.iter_messages()] == list(range(kept))

@@ -28,8 +28,8 @@ Reports on /diagnostics at 1 Hz (WARN on drops, ERROR on a type mismatch or a fa
 Bad input (one line, exit 2): an existing output directory without ``overwrite``, one
 that cannot be created or written, a malformed or unknown type in ``topic_types``. A type found
 in the graph with no installed definition is refused with one error and the other topics go on.
-A write that fails (disk full) ends the recording with one error (exit 1) and leaves the file
-cut at its last complete chunk: everything written before stays readable.
+A write that fails (disk full) ends the recording with one error (exit 1): the file is cut at its
+last complete chunk and finished there (:mod:`..recording.finalise`), so it opens as it is.
 Parameters, QoS and diagnostics keys: docs/nodes.md ("recorder").
 """
 

@@ -13,6 +13,8 @@
 * :mod:`.bag_files`: the ``.mcap`` files of a bag directory or a bare file.
 * :mod:`.mcap_scan`: one pass over an MCAP file's records, summary or not (what a crash left).
 * :mod:`.recover`: rebuild the summary, indexes and ``metadata.yaml`` of an unfinalised bag.
+* :mod:`.finalise`: finish in place the file a failed write (a full disk) left: the end
+  :mod:`.recover` writes, appended after the chunks already there.
 * :mod:`.bag_info`: what a bag holds (``nlg-bag info``).
 * :mod:`.cdr_layout`: the CDR layout of a fixed-layout type as a numpy dtype (vectorised decoding).
 

@@ -22,7 +22,9 @@ one writer period, at most ``max_cache_size`` bytes).
 Errors are one line (:class:`BagError`): an output directory that exists (unless ``overwrite``,
 and then only a directory holding nothing but a bag is emptied), one that cannot be created or
 written, and a failed write (disk full, file size limit).  After a failed write the file is cut
-back to the end of the last complete chunk, so everything flushed before stays readable, and
+back to the end of the last complete chunk, so everything flushed before stays readable, and then
+finished in place in the space that freed (:mod:`.finalise`: DataEnd, summary, footer; the last
+chunks dropped if even that does not fit), so the seeking readers open it as it is;
 ``metadata.yaml`` lists exactly what is in the file.
 
 No ROS here: the recorder node feeds it raw CDR bytes; the benchmark and tests can drive it alone.
@@ -41,6 +43,7 @@ from mcap.writer import CompressionType, Writer
 
 from . import bag_metadata
 from .errors import BagError
+from .finalise import Finalised, finalise
 
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 PROFILE = "ros2"
@@ -257,7 +260,8 @@ class BagWriter:
     def close(self) -> Totals:
         """Finish the file (last chunk, rosbag2 record, summary, footer) and write metadata.yaml.
 
-        After a failure, only metadata.yaml is (re)written, for what the file holds.  Raises
+        After a failure (the file already finished by :mod:`.finalise`, or left on its chunks when that
+        failed too), only metadata.yaml is (re)written, for what the file holds.  Raises
         BagError if finishing fails (the data flushed before stays readable).
         """
         if self.closed:
@@ -323,16 +327,43 @@ class BagWriter:
 
     def _fail(self, exc: OSError) -> None:
         lost = self.totals.messages - self.totals.flushed_messages
-        # the file ends on a complete chunk but has no summary or footer (the seeking readers refuse it until
-        # it is rebuilt; finishing it here would need the space the disk no longer has)
-        self.error = (f"writing {self.path} failed: {exc.strerror or exc}; the file keeps the "
-                      f"{self.totals.flushed_messages} messages written before ({lost} in the last chunk lost) "
-                      f"without its summary: nlg-bag recover {self.directory} rebuilds it")
-        try:  # drop the partial record, so the file ends on a complete chunk
+        failed = f"writing {self.path} failed: {exc.strerror or exc}"
+        try:  # drop the partial record, so the file ends on a complete chunk (which frees its bytes)
             self._file.truncate(self._last_good)
         except OSError:
             pass
         self.totals.file_bytes = self._last_good
+        try:  # then end it (summary, footer) in the room that freed, dropping the last chunks if it is too small
+            done = finalise(self.path, dict(self.custom_data))
+        except BagError as why:
+            self.error = (f"{failed}; the file keeps the {self.totals.flushed_messages} messages written before "
+                          f"({lost} in the last chunk lost) without its summary ({why}): "
+                          f"nlg-bag recover {self.directory} rebuilds it")
+            return
+        self._keep(done)
+        chunks = "chunk" if done.dropped_chunks == 1 else f"{done.dropped_chunks} chunks"
+        dropped = (f", {done.dropped_messages} more in the last {chunks} dropped to make room for the summary"
+                   if done.dropped_chunks else "")
+        self.error = (f"{failed}; the file is finished with the {self.totals.flushed_messages} messages written "
+                      f"before ({lost} in the last chunk lost{dropped}): the bag opens as it is")
+        try:
+            self._write_metadata_yaml()
+        except OSError as why:
+            self.error += (f"; metadata.yaml not written ({why.strerror or why}): nlg-bag recover {self.directory} "
+                           "writes it")
+
+    def _keep(self, done: Finalised) -> None:
+        """The totals and times after finalise(): what the finished file holds (fewer chunks if it dropped some)."""
+        kept = done.recovered
+        by_id = {channel.channel_id: name for name, channel in self._channels.items()}
+        self.totals.per_topic = {name: 0 for name in self._channels}
+        for cid, count in kept.per_channel.items():
+            if cid in by_id:
+                self.totals.per_topic[by_id[cid]] += count
+        self.totals.flushed_messages = kept.messages
+        self.totals.chunks = kept.chunks
+        self.totals.file_bytes = os.stat(self.path).st_size
+        self._flushed = _Span(kept.start_ns, kept.end_ns)
 
     def _write_metadata_yaml(self) -> None:
         text = bag_metadata.metadata_yaml(self.information())

@@ -109,6 +109,9 @@ class ChunkRef:
     # offsets of its message records when its message indexes list every record of the chunk
     # (then nothing else is inside and reading needs no walk); None: walk its records
     message_offsets: np.ndarray | None = None
+    # its MessageIndex records as they are in the file (channel id -> offset; their bytes after the chunk)
+    index_offsets: dict[int, int] = field(default_factory=dict)
+    index_length: int = 0
 
 
 @dataclass
@@ -384,6 +387,9 @@ def scan(path: str | os.PathLike[str]) -> Scan:
             elif op == Opcode.MESSAGE_INDEX:
                 if pending is not None:
                     indexed.append(_message_index(body))
+                    ref = pending[0]
+                    ref.index_offsets[int.from_bytes(body[0:2], "little")] = pos
+                    ref.index_length = pos + 9 + length - (ref.offset + ref.length)
             elif op == Opcode.HEADER:
                 result.header = Header.read(ReadDataStream(_Bytes(body)))
             elif op in (Opcode.SCHEMA, Opcode.CHANNEL):

@@ -103,7 +103,7 @@ class Recovered:
     scan: Scan | None = None
 
 
-class _Out:
+class RecordOutput:
     """The new file: raw writes with the offset kept."""
 
     def __init__(self, path: Path, file: object) -> None:
@@ -122,7 +122,7 @@ class _Out:
         self.write(builder.end())
 
 
-def _message_indexes(batch: Batch, chunk_at: int, out: _Out) -> tuple[dict[int, int], int]:
+def _message_indexes(batch: Batch, chunk_at: int, out: RecordOutput) -> tuple[dict[int, int], int]:
     """The MessageIndex records of a chunk, written after it: (offsets per channel, length)."""
     offsets: dict[int, int] = {}
     builder = RecordBuilder()
@@ -137,7 +137,7 @@ def _message_indexes(batch: Batch, chunk_at: int, out: _Out) -> tuple[dict[int, 
     return offsets, len(data)
 
 
-def _count(result: Recovered, batch: Batch, known: dict | None = None) -> None:
+def count_batch(result: Recovered, batch: Batch, known: dict | None = None) -> None:
     ids, counts = np.unique(batch.channel_id, return_counts=True)
     for cid, n in zip(ids.tolist(), counts.tolist()):
         result.per_channel[cid] = result.per_channel.get(cid, 0) + n
@@ -232,7 +232,7 @@ def _intact(s: Scan) -> bool:
 
 def _counted(s: Scan, result: Recovered) -> Recovered:
     for batch in s.batches():
-        _count(result, batch)
+        count_batch(result, batch)
     result.chunks = len(s.chunks) + sum(1 for _ in s.loose_runs())
     return result
 
@@ -254,7 +254,7 @@ def rebuild(source: Path, target: Path | None, name: str | None = None,
     result = Recovered(source=source, target=target, name=name or target.name)
     result.scan, result.was_finalised, result.stop = s, s.finalised, s.stop
     result.dropped_bytes, result.damage, result.skipped = s.damaged_bytes, s.damage(), s.skipped
-    out = _Out(target, file)
+    out = RecordOutput(target, file)
     result.custom_data = _rosbag2_custom_data(s) or custom_data
     try:
         _write(s, out, result, result.custom_data)
@@ -270,7 +270,7 @@ def rebuild(source: Path, target: Path | None, name: str | None = None,
     return result
 
 
-def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | None) -> None:
+def _write(s: Scan, out: RecordOutput, result: Recovered, custom_data: dict[str, str] | None) -> None:
     header = s.header or Header(profile="", library="")
     out.write(MAGIC)
     out.records(header, *(s.schemas[k] for k in sorted(s.schemas)), *(s.channels[k] for k in sorted(s.channels)))
@@ -280,7 +280,7 @@ def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | 
         out.write(s.raw(ref.offset, ref.length))
         batch = messages_of(s.chunk_records(ref))
         offsets, length = _message_indexes(batch, at, out)
-        _count(result, batch, s.channels)
+        count_batch(result, batch, s.channels)
         chunk_indexes.append(ChunkIndex(message_start_time=ref.start_time, message_end_time=ref.end_time,
                                         chunk_start_offset=at, chunk_length=ref.length,
                                         message_index_offsets=offsets, message_index_length=length,
@@ -291,7 +291,7 @@ def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | 
         out.records(loose)
         batch = messages_of(loose.data)
         offsets, length = _message_indexes(batch, at, out)
-        _count(result, batch, s.channels)
+        count_batch(result, batch, s.channels)
         chunk_indexes.append(ChunkIndex(message_start_time=loose.message_start_time,
                                         message_end_time=loose.message_end_time, chunk_start_offset=at,
                                         chunk_length=out.offset - length - at, message_index_offsets=offsets,
@@ -305,8 +305,18 @@ def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | 
         attachment_indexes.append(AttachmentIndex(offset=at, length=out.offset - at, log_time=attachment.log_time,
                                                   create_time=attachment.create_time, data_size=len(attachment.data),
                                                   name=attachment.name, media_type=attachment.media_type))
-    metadata = [m for m in s.metadata if m.name != ROSBAG2_METADATA]
-    if header.profile == "ros2":
+    write_end(s, out, result, chunk_indexes, attachment_indexes, [m for m in s.metadata if m.name != ROSBAG2_METADATA],
+              custom_data)
+
+
+def write_end(s: Scan, out: RecordOutput, result: Recovered, chunk_indexes: list[ChunkIndex],
+              attachment_indexes: list[AttachmentIndex], metadata: list[Metadata],
+              custom_data: dict[str, str] | None, rosbag2: bool = True) -> None:
+    """What ends the data section and the file, after its chunks and attachments: the ``metadata``
+    records and a new ``rosbag2`` one (profile ``ros2``, unless not ``rosbag2``), DataEnd, the
+    summary and the footer."""
+    metadata = list(metadata)
+    if rosbag2 and s.header is not None and s.header.profile == "ros2":
         info = information([result], custom_data)
         metadata.append(Metadata(name=ROSBAG2_METADATA, metadata={"serialized_metadata": bag_metadata.dump(info)}))
     metadata_indexes = []
@@ -318,7 +328,7 @@ def _write(s: Scan, out: _Out, result: Recovered, custom_data: dict[str, str] | 
     _summary(s, out, result, chunk_indexes, attachment_indexes, metadata_indexes)
 
 
-def _summary(s: Scan, out: _Out, result: Recovered, chunk_indexes: list[ChunkIndex],
+def _summary(s: Scan, out: RecordOutput, result: Recovered, chunk_indexes: list[ChunkIndex],
              attachment_indexes: list[AttachmentIndex], metadata_indexes: list[MetadataIndex]) -> None:
     summary_start = out.offset
     builder = RecordBuilder()
@@ -433,7 +443,7 @@ def recover(bag: Path, out: Path | None = None, force: bool = False) -> list[Rec
             directory = out if out is not None else bag
             if out is not None or not all(r.left_as_is for r in results) or not (bag / "metadata.yaml").is_file():
                 kept = custom or next((r.custom_data for r in results if r.custom_data), None)
-                _write_metadata(directory, information(results, kept))
+                write_metadata(directory, information(results, kept))
                 for r in results:
                     r.metadata_written = True
         return results
@@ -464,7 +474,7 @@ def _sync_directory(directory: Path) -> None:
         os.close(fd)
 
 
-def _write_metadata(directory: Path, info: dict) -> None:
+def write_metadata(directory: Path, info: dict) -> None:
     path = directory / "metadata.yaml"
     tmp, file = _temporary(path)
     try:
