@@ -18,7 +18,8 @@ recorder:
     compression: zstd       # zstd | lz4 | none (MCAP chunk compression)
     chunk_size: 1048576     # [bytes] uncompressed size at which a chunk is closed
     flush_interval: 1.0     # [s]     a received message is in the file within this time (what SIGKILL can lose)
-    max_cache_size: 104857600  # [bytes] cache between the subscriptions and the writer thread (100 MiB);
+    max_cache_size: 104857600  # [bytes] memory of the cache between the subscriptions and the writer thread
+                            #         (100 MiB; a message counts as its payload + 240 B);
                             #         past it messages are "dropped by the recorder's queue" (counted, logged)
     queue_depth: 10000      # [messages] KEEP_LAST depth of each subscription: what DDS holds for the recorder
                             #         while its executor is busy (depth / rate: 10 s at 1 kHz)

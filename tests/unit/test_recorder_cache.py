@@ -335,3 +335,28 @@ def test_with_no_room_for_the_summary_the_last_chunks_are_dropped_to_make_it(tmp
         reader = make_reader(f)
         assert reader.get_summary().statistics.message_count == kept
         assert [m.log_time for _, _, m in reader.iter_messages()] == list(range(kept))
+
+
+def test_the_cache_bound_is_the_memory_its_messages_take():
+    # review s7 item "max_cache_size bounds message bytes, not memory": tracemalloc showed ~325 B of memory per
+    # 84-B message, so a full cache held 3.8 times its bound. Counted with the measured overhead per message, a
+    # full cache's memory is its bound (within 10 %), for small messages as for large
+    import os
+    import tracemalloc
+
+    from nlg_sim_pkg.recording.message_cache import MESSAGE_OVERHEAD_BYTES
+
+    base = time.time_ns()
+    for size in (28, 84, 1000):
+        cache = MessageCache(max_bytes=1 << 20, overhead=MESSAGE_OVERHEAD_BYTES)
+        tracemalloc.start()
+        try:
+            before = tracemalloc.get_traced_memory()[0]
+            k = 0
+            # as the recorder's intake makes them: a new bytes object, receive and send times in ns, a sequence
+            while cache.push(CachedMessage('/t', os.urandom(size), base + k * 1000, base + k * 1000 - 7, 1000 + k)):
+                k += 1
+            used = tracemalloc.get_traced_memory()[0] - before
+        finally:
+            tracemalloc.stop()
+        assert 0.9 < used / cache.max_bytes < 1.1, (size, k, used)

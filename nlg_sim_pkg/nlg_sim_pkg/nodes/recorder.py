@@ -56,7 +56,7 @@ from ..recording import bag_metadata
 from ..recording.bag_writer import BagWriter
 from ..recording.cache_consumer import CacheConsumer
 from ..recording.errors import BagError
-from ..recording.message_cache import CachedMessage, MessageCache
+from ..recording.message_cache import MESSAGE_OVERHEAD_BYTES, CachedMessage, MessageCache
 from ..recording.message_definitions import DefinitionSource, UnknownMessageType, split_type, type_hash
 from ..recording.sequence_gaps import PublisherStreams
 from .entry_point import run
@@ -74,9 +74,9 @@ SPECS = (
     Spec("chunk_size", 1048576, "chunk size (uncompressed) at which a chunk is closed", "bytes", 1024, 1 << 30),
     Spec("flush_interval", 1.0, "longest wait of a received message before it is in the file "
          "(what SIGKILL can lose)", "s", 0.01, 60.0),
-    Spec("max_cache_size", 100 * 1024 * 1024, "bound of the message cache between the subscriptions and the "
-         "writer thread (received bytes not yet written); past it messages are dropped by the recorder's queue "
-         "and counted", "bytes", 1024, 1 << 34),
+    Spec("max_cache_size", 100 * 1024 * 1024, "bound of the memory the message cache between the subscriptions "
+         "and the writer thread holds (messages received, not yet written: each its payload + 240 bytes); past it "
+         "messages are dropped by the recorder's queue and counted", "bytes", 1024, 1 << 34),
     Spec("queue_depth", 10000, "KEEP_LAST history depth of each subscription: what DDS holds for the recorder "
          "while its executor is busy (depth / rate: 10 s at 1 kHz)", "messages", 1, 100000),
     Spec("discovery_period", 0.2, "period of the graph check for publishers (new topics, their count, their types)",
@@ -204,7 +204,7 @@ class RecorderNode(Node):
         self.topics: dict[str, _Topic] = {}
         self.refused: dict[str, str] = {}  # topic -> why
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
-        self.cache = MessageCache(self.params["max_cache_size"])
+        self.cache = MessageCache(self.params["max_cache_size"], overhead=MESSAGE_OVERHEAD_BYTES)
         writer_period = max(0.005, min(WRITER_PERIOD_MAX, self.params["flush_interval"] / 4.0))
         self.writer = CacheConsumer(self.cache, self.bag, period=writer_period, on_error=self._fail)
         self.writer.start()

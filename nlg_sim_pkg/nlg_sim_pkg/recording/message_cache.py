@@ -6,8 +6,13 @@ producer buffer; the writer thread (:mod:`.cache_consumer`) :meth:`MessageCache.
 buffer by swapping it for an empty one (a "greedy consumer": it gets everything pushed so far at
 once) and compresses and writes it with no lock held, while the callbacks fill the other buffer.
 
-Bound: ``max_bytes`` of message payload waiting in the producer buffer, as rosbag2's
-``--max-cache-size``. As in rosbag2's ``MessageCacheBuffer::push``, a message is accepted while the
+Bound: ``max_bytes`` waiting in the producer buffer, as rosbag2's ``--max-cache-size``, but of
+memory, not only of payload: each message is counted as its payload plus ``overhead`` bytes (the
+recorder passes :data:`MESSAGE_OVERHEAD_BYTES`, what a cached message costs beside its payload in
+CPython: the bytes object's header, the :class:`CachedMessage` tuple, its three integers and the
+list slot; measured with tracemalloc, 238 B whatever the payload size, 28 B to 10 kB; so an 84-B
+message takes 322 B, and a bound of payload alone held 3.8 times its size for such messages).
+``overhead=0`` counts payload alone (rosbag2's rule). As in rosbag2's ``MessageCacheBuffer::push``, a message is accepted while the
 buffer holds less than the bound (so one message larger than the bound still goes through), and
 once the bound is passed every push is refused until the next swap. A refused message is counted
 per topic (:attr:`MessageCache.dropped`): "dropped by the recorder's queue", which says the writer
@@ -33,11 +38,18 @@ class CachedMessage(NamedTuple):
     sequence: int  # the publisher's sequence number (0: unknown)
 
 
+# bytes of memory a cached message takes beside its payload (CPython 3.11, 64-bit; see the module docstring;
+# tests/unit/test_recorder_cache.py measures it again)
+MESSAGE_OVERHEAD_BYTES = 240
+
+
 class MessageCache:
-    def __init__(self, max_bytes: int, wake_fraction: float = 0.5, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, max_bytes: int, wake_fraction: float = 0.5, clock: Callable[[], float] = time.monotonic,
+                 overhead: int = 0) -> None:
         if max_bytes < 1:
             raise ValueError(f"max_cache_size must be at least 1 byte, got {max_bytes}")
         self.max_bytes = int(max_bytes)
+        self.overhead = int(overhead)  # bytes counted per message beside its payload
         self._wake_bytes = max(1, int(self.max_bytes * wake_fraction))  # the consumer is woken early from here
         self._lock = threading.Lock()
         self._ready = threading.Condition(self._lock)
@@ -61,7 +73,7 @@ class MessageCache:
             self._producer.append(message)
             if self._oldest is None:
                 self._oldest = self._clock()
-            self._bytes += len(message.data)
+            self._bytes += len(message.data) + self.overhead
             if self._bytes >= self.max_bytes:
                 self._full = True
             if self._bytes >= self._wake_bytes:
