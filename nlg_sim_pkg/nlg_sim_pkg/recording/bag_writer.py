@@ -335,7 +335,7 @@ class BagWriter:
         self.totals.file_bytes = self._last_good
         try:  # then end it (summary, footer) in the room that freed, dropping the last chunks if it is too small
             done = finalise(self.path, dict(self.custom_data))
-        except BagError as why:
+        except Exception as why:  # BagError, or anything else: it must not hide the failed write's own line
             self.error = (f"{failed}; the file keeps the {self.totals.flushed_messages} messages written before "
                           f"({lost} in the last chunk lost) without its summary ({why}): "
                           f"nlg-bag recover {self.directory} rebuilds it")
