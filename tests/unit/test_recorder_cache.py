@@ -91,10 +91,41 @@ def test_a_publisher_matched_mid_run_or_restarted_opens_a_stream_not_a_gap():
     for s in range(1, 101):
         streams.add(s)
     streams.prune(2)  # a second publisher appears, first seen at its 150th message
-    assert [streams.add(s) for s in (150, 101, 151, 102)] == [0, 0, 0, 0]
+    # the jump to 150 is counted at once (49: it may be a loss) and taken back when 101 continues the old stream
+    assert [streams.add(s) for s in (150, 101, 151, 102)] == [49, -49, 0, 0]
+    assert streams.gaps == 0 and sorted(s.last for s in streams.streams) == [102, 151]
     streams.prune(1)  # one of them left; a restarted one numbers from 1 again
     assert streams.add(1) == 0 and streams.gaps == 0
     assert len(streams.streams) <= 2
+
+
+def test_a_loss_of_one_of_two_publishers_with_close_numbers_is_counted_on_its_own_stream():
+    # b's jump 498 -> 502 first looks like a's (500 -> 502, 1 lost); a's 501 then continues a's old number:
+    # that 1 is taken back and the jump given to b, with b's own 3 lost
+    streams = PublisherStreams()
+    streams.prune(2)
+    for k in range(1, 501):
+        streams.add(k)  # a
+        if k < 499:
+            streams.add(k)  # b
+    for s in (502, 501, 503, 502, 504, 503):  # b lost 499..501; a goes on from 501
+        streams.add(s)
+    assert streams.gaps == 3
+    assert sorted((x.received, x.gaps) for x in streams.streams) == [(501, 3), (503, 0)]
+
+
+def test_add_and_prune_exclude_each_other():
+    # review s7 defect "prune races add": prune (executor thread) replaced the stream list while add (intake
+    # thread) appended to it, without a lock: a stream, and the gaps it would count, could be lost
+    streams = PublisherStreams()
+    done = []
+    with streams._lock:
+        worker = threading.Thread(target=lambda: done.append((streams.add(1), streams.prune(1))))
+        worker.start()
+        worker.join(0.2)
+        assert not done, 'add ran while another thread held the streams'
+    worker.join(20.0)
+    assert done and len(streams.streams) == 1
 
 
 def test_the_writer_thread_writes_every_pushed_message_in_order(tmp_path):
@@ -257,3 +288,78 @@ def test_the_cache_says_how_long_its_oldest_message_has_waited_for_the_writer():
     assert cache.oldest_wait() == 0.0
     # the writer takes the cache every 50 ms at most, whatever flush_interval: seconds of waiting are a stall
     assert not writer_stalled(0.2) and writer_stalled(7.0)
+
+
+def test_the_writer_threads_failure_touches_only_what_is_safe_from_another_thread():
+    # review s7 defect "_fail races the executor": recorder._fail (on the writer thread) published the report,
+    # iterating self.topics while the executor could add a topic; the RuntimeError there left finished False
+    # (the node went on without writing). Now it sets failed and finished and logs, nothing else: any other
+    # attribute of this stand-in for the node raises
+    from types import SimpleNamespace
+
+    from nlg_sim_pkg.nodes.recorder import RecorderNode
+
+    logged = []
+    node = SimpleNamespace(failed=None, finished=False,
+                           get_logger=lambda: SimpleNamespace(error=logged.append))
+    RecorderNode._fail(node, 'writing x failed: No space left on device')
+    RecorderNode._fail(node, 'a second failure')
+    assert node.finished and node.failed == 'writing x failed: No space left on device'
+    assert logged == [node.failed]
+
+
+NO_ROOM = '''
+import os, resource, signal, sys
+from nlg_sim_pkg.recording.finalise import finalise
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+size = os.stat(sys.argv[1]).st_size
+resource.setrlimit(resource.RLIMIT_FSIZE, (size + 40, size + 40))  # 40 bytes left: not even a footer and a magic
+done = finalise(sys.argv[1])
+print(done.recovered.messages, done.dropped_chunks, done.dropped_messages)
+'''
+
+
+def test_with_no_room_for_the_summary_the_last_chunks_are_dropped_to_make_it(tmp_path):
+    # issue 13, "the disk-full path finalises what it can": a file of whole chunks (a recorder cut back after
+    # a full disk) with 40 bytes of room left: the end (summary ~1 KB) fits only once the last chunks are cut
+    import subprocess
+    import sys
+    bag = BagWriter(tmp_path / 'b', compression='none', chunk_size=1 << 20, flush_interval=60.0)
+    bag.add_topic('/a', 'std_msgs/msg/String', DefinitionSource().full_text('std_msgs/msg/String'))
+    for k in range(400):
+        bag.write('/a', STRING * 20, k, k, k + 1)  # 240 B each
+        if k % 20 == 19:
+            bag.flush()  # 20 chunks of 20 messages, ~5 KB each
+    out = subprocess.run([sys.executable, '-c', NO_ROOM, str(bag.path)], capture_output=True, text=True,
+                         timeout=60, check=True)
+    kept, dropped_chunks, dropped = map(int, out.stdout.split())
+    assert dropped_chunks >= 1 and kept + dropped == 400 and kept == 20 * (20 - dropped_chunks)
+    with open(bag.path, 'rb') as f:
+        reader = make_reader(f)
+        assert reader.get_summary().statistics.message_count == kept
+        assert [m.log_time for _, _, m in reader.iter_messages()] == list(range(kept))
+
+
+def test_the_cache_bound_is_the_memory_its_messages_take():
+    # review s7 item "max_cache_size bounds message bytes, not memory": tracemalloc showed ~325 B of memory per
+    # 84-B message, so a full cache held 3.8 times its bound. Counted with the measured overhead per message, a
+    # full cache's memory is its bound (within 10 %), for small messages as for large
+    import os
+    import tracemalloc
+
+    from nlg_sim_pkg.recording.message_cache import MESSAGE_OVERHEAD_BYTES
+
+    base = time.time_ns()
+    for size in (28, 84, 1000):
+        cache = MessageCache(max_bytes=1 << 20, overhead=MESSAGE_OVERHEAD_BYTES)
+        tracemalloc.start()
+        try:
+            before = tracemalloc.get_traced_memory()[0]
+            k = 0
+            # as the recorder's intake makes them: a new bytes object, receive and send times in ns, a sequence
+            while cache.push(CachedMessage('/t', os.urandom(size), base + k * 1000, base + k * 1000 - 7, 1000 + k)):
+                k += 1
+            used = tracemalloc.get_traced_memory()[0] - before
+        finally:
+            tracemalloc.stop()
+        assert 0.9 < used / cache.max_bytes < 1.1, (size, k, used)

@@ -28,8 +28,8 @@ Reports on /diagnostics at 1 Hz (WARN on drops, ERROR on a type mismatch or a fa
 Bad input (one line, exit 2): an existing output directory without ``overwrite``, one
 that cannot be created or written, a malformed or unknown type in ``topic_types``. A type found
 in the graph with no installed definition is refused with one error and the other topics go on.
-A write that fails (disk full) ends the recording with one error (exit 1) and leaves the file
-cut at its last complete chunk: everything written before stays readable.
+A write that fails (disk full) ends the recording with one error (exit 1): the file is cut at its
+last complete chunk and finished there (:mod:`..recording.finalise`), so it opens as it is.
 Parameters, QoS and diagnostics keys: docs/nodes.md ("recorder").
 """
 
@@ -56,7 +56,7 @@ from ..recording import bag_metadata
 from ..recording.bag_writer import BagWriter
 from ..recording.cache_consumer import CacheConsumer
 from ..recording.errors import BagError
-from ..recording.message_cache import CachedMessage, MessageCache
+from ..recording.message_cache import MESSAGE_OVERHEAD_BYTES, CachedMessage, MessageCache
 from ..recording.message_definitions import DefinitionSource, UnknownMessageType, split_type, type_hash
 from ..recording.sequence_gaps import PublisherStreams
 from .entry_point import run
@@ -74,9 +74,9 @@ SPECS = (
     Spec("chunk_size", 1048576, "chunk size (uncompressed) at which a chunk is closed", "bytes", 1024, 1 << 30),
     Spec("flush_interval", 1.0, "longest wait of a received message before it is in the file "
          "(what SIGKILL can lose)", "s", 0.01, 60.0),
-    Spec("max_cache_size", 100 * 1024 * 1024, "bound of the message cache between the subscriptions and the "
-         "writer thread (received bytes not yet written); past it messages are dropped by the recorder's queue "
-         "and counted", "bytes", 1024, 1 << 34),
+    Spec("max_cache_size", 100 * 1024 * 1024, "bound of the memory the message cache between the subscriptions "
+         "and the writer thread holds (messages received, not yet written: each its payload + 240 bytes); past it "
+         "messages are dropped by the recorder's queue and counted", "bytes", 1024, 1 << 34),
     Spec("queue_depth", 10000, "KEEP_LAST history depth of each subscription: what DDS holds for the recorder "
          "while its executor is busy (depth / rate: 10 s at 1 kHz)", "messages", 1, 100000),
     Spec("discovery_period", 0.2, "period of the graph check for publishers (new topics, their count, their types)",
@@ -204,7 +204,7 @@ class RecorderNode(Node):
         self.topics: dict[str, _Topic] = {}
         self.refused: dict[str, str] = {}  # topic -> why
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DEPTH)
-        self.cache = MessageCache(self.params["max_cache_size"])
+        self.cache = MessageCache(self.params["max_cache_size"], overhead=MESSAGE_OVERHEAD_BYTES)
         writer_period = max(0.005, min(WRITER_PERIOD_MAX, self.params["flush_interval"] / 4.0))
         self.writer = CacheConsumer(self.cache, self.bag, period=writer_period, on_error=self._fail)
         self.writer.start()
@@ -312,12 +312,14 @@ class RecorderNode(Node):
                                f"depth {self.params['queue_depth']}, {len(publishers)} publisher(s))")
 
     def _fail(self, reason: str) -> None:
-        """A failed write (from the writer thread): one error, then the node ends (exit 1)."""
+        """A failed write (from the writer thread): one error, then the node ends (exit 1). It touches only
+        ``failed``, ``finished`` and the logger: the executor owns the rest (publishing the report here
+        iterated ``topics`` while the executor could add one, and the RuntimeError left ``finished`` False);
+        the final ERROR report goes out from :meth:`close_bag`, on the main thread."""
+        self.finished = True
         if self.failed is None:
             self.failed = reason
             self.get_logger().error(reason)
-            self._publish_diagnostics()
-        self.finished = True
 
     def _intake_error(self, reason: str) -> None:
         """A take or a delivery failed (from the intake thread): one error line, /diagnostics ERROR from now on."""
@@ -415,6 +417,8 @@ class RecorderNode(Node):
             print(f"{NAME}: error: the writer thread hangs in a write; {self.bag.path} is left unfinished "
                   f"(nlg-bag recover {self.bag.directory} rebuilds its end)", file=sys.stderr, flush=True)
             return
+        if self.failed is not None:  # the writer thread's failure, reported from this thread (see _fail)
+            self._publish_diagnostics()
         lost, dropped = self.drops()
         self.bag.custom_data["messages_dropped"] = str(lost + dropped)
         self.bag.custom_data["messages_lost_before_recorder"] = str(lost)
