@@ -93,10 +93,8 @@ class PublisherStreams:
         with self._lock:
             self._count += 1
             recent = self._recent
-            if recent is not None and recent.last + 1 == sequence:  # the common case, inline
-                recent.last, recent.used = sequence, self._count
-                recent.received += 1
-                return 0
+            if recent is not None and recent.last + 1 == sequence:  # the common case
+                return self._continue(recent, sequence)
             for stream in self.streams:
                 if stream.last + 1 == sequence:
                     return self._continue(stream, sequence)
