@@ -95,18 +95,17 @@ def test_lockstep_run_equals_the_offline_core(tmp_path, deep_probe, repo_root, c
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize('vertical', ['rigid-eq4', pytest.param('tyre-spring', marks=pytest.mark.xfail(
-    strict=True, reason='review s7 defect 6b (open): excitations published ahead for the old run reach the new one'))])
+@pytest.mark.parametrize('vertical', ['rigid-eq4', 'tyre-spring'])
 def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp_path, deep_probe, repo_root,
                                                                              vertical):
     # ~/reset_to mid-run: bad requests are refused in one line each and change nothing; a good one
     # starts run 1 from z0 at t0 = 0.5 s on the same ramp: its states equal the offline core's run
     # from z0 at t0 (the lockstep == offline equivalence from a non-zero state). tyre-spring, review s7:
     # (a) step 500 is not a multiple of the runway's LOCKSTEP_CHUNK: the path must start at rest on step
-    # 500 as offline does, not at step 480 (fixed in nodes/runway.py); (b) STILL FAILS: the excitations
-    # the runway published ahead for run 0 (stamps just past run 0's last step) reach run 1, which steps
-    # with them before the runway's new ones arrive (nothing in a RunwayExcitation says its run; with Eq. 4
-    # the values are the same, with the tyre path's memory they are not): see the review report
+    # 500 as offline does, not at step 480 (fixed in nodes/runway.py); (b) the excitations the runway
+    # published ahead for run 0 (stamps just past run 0's last step) must not reach run 1 (with Eq. 4 the
+    # values are the same, with the tyre path's memory they are not): the gear drops what it queued at the
+    # reset, and the gate what arrives before the new run's first sample (nodes/gear/lockstep_gate.py)
     from nlg_msgs.srv import ResetTo
     ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.3)
     every, k0, steps = 5, 500, 1000

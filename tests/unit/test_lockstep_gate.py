@@ -127,3 +127,24 @@ def test_a_run_reset_to_a_later_start_takes_that_stamp_first_and_steps_on_from_i
     assert g.take_answer(3) == Wait('steering torque stamped 0.003000 s (step 3)', '/gear/steering_torque', 3 * DT)
     assert g.offer_torque(3 * DT, 2.5) and g.take_answer(3) == 2.5
     assert g.take_excitation(3) == 'e4'
+
+
+def test_after_a_reset_the_old_runs_excitations_in_flight_are_dropped_until_the_new_runs_first():
+    # the runway published run 0's samples up to 9 dt ahead; a ~/reset_to 3 dt of a run under way: those of
+    # them that arrive after the reset (stamps 7-9: the new run would reach them) are run 0's and dropped,
+    # until the runway's first sample of the new run, stamped 3 dt; from it on every sample is taken
+    g = gate(every=1)
+    g.reset(3 * DT, new_run=True)
+    for j in range(7, 10):
+        g.offer_excitation(j * DT, f'old{j}', None)
+    for j in range(3, 10):
+        g.offer_excitation(j * DT, f'new{j}', None)
+    assert g.first_excitation() == 'new3'
+    g.published(3 * DT)
+    assert g.offer_torque(3 * DT, 0.0) and g.take_answer(3) == 0.0
+    assert g.take_excitation(3) == 'new4'
+    assert g._excitations[9 * DT] == 'new9'  # not run 0's
+    # the first start (no run before it) takes what comes
+    fresh = gate(every=1)
+    fresh.offer_excitation(5 * DT, 'e5', None)
+    assert fresh._excitations == {5 * DT: 'e5'}

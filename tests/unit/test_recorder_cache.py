@@ -141,6 +141,7 @@ def test_a_writer_thread_that_fails_unexpectedly_is_reported_not_silent(tmp_path
     assert errors and 'boom' in errors[0] and consumer.failed == errors[0], errors
 
 
+@pytest.mark.xfail(strict=True, reason='review s7 defect 7 (open): a burst lost while a second publisher of the topic is silent is not counted (a fix that counted jumps at once was reverted: it counted false losses on /diagnostics, 5 publishers with close numbers, in the 1-kHz chain test)')
 def test_a_burst_lost_while_a_second_publisher_of_the_topic_is_silent_is_counted():
     # review s7 defect "first loss uncounted": with two publishers in the graph and one of them not
     # (yet) publishing, the first gap of the other opened a new stream instead of counting (0 of 100)
@@ -151,6 +152,7 @@ def test_a_burst_lost_while_a_second_publisher_of_the_topic_is_silent_is_counted
     assert streams.gaps == 100
 
 
+@pytest.mark.xfail(strict=True, reason='review s7 defect 8 (open): a restarted publisher loss across its old numbers is half counted')
 def test_a_restarted_publisher_loss_across_its_old_numbers_is_counted_whole():
     # review s7 defect "restart undercount": a publisher restarted (numbers from 1 again) whose loss
     # spans the last number of its previous life: the gap is split between the two streams

@@ -66,23 +66,23 @@ def test_a_controller_that_refuses_its_parameters_is_reported_with_its_own_error
 def test_a_signal_while_spinning_is_raised_after_the_spin_not_inside_it():
     import signal as signals
 
-    from nlg_sim_pkg.tools import scenario_interrupt
+    from nlg_sim_pkg.tools import deferred_interrupt
 
     saved = {s: signals.getsignal(s) for s in (signals.SIGINT, signals.SIGTERM)}
     try:
-        scenario_interrupt.install()
-        with scenario_interrupt.deferred():  # where rclpy's C++ code runs: noted only
+        deferred_interrupt.install()
+        with deferred_interrupt.deferred():  # where rclpy's C++ code runs: noted only
             os.kill(os.getpid(), signals.SIGTERM)
-            assert scenario_interrupt.requested()
-            scenario_interrupt.check()  # still deferred: nothing raised
+            assert deferred_interrupt.requested()
+            deferred_interrupt.check()  # still deferred: nothing raised
         with pytest.raises(KeyboardInterrupt):
-            scenario_interrupt.check()
+            deferred_interrupt.check()
         with pytest.raises(KeyboardInterrupt):  # outside a deferred block: at once, as Python's default
             os.kill(os.getpid(), signals.SIGINT)
             for _ in range(1000):
                 pass
     finally:
-        scenario_interrupt.install()  # the note cleared
+        deferred_interrupt.install()  # the note cleared
         for s, handler in saved.items():
             signals.signal(s, handler)
 

@@ -42,6 +42,7 @@ from ..nodes.interfaces import (
     status_values,
     statuses_of,
 )
+from . import deferred_interrupt
 
 STOP_WAIT = 5.0  # s after SIGINT before a node is killed
 
@@ -228,9 +229,13 @@ class Watcher:
                 self.diverged = status.message
 
     def spin(self, seconds: float) -> None:
+        """Spin for `seconds`; a Ctrl-C or SIGTERM meanwhile is raised between spins, never inside
+        rclpy's take (deferred_interrupt says why)."""
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=max(0.0, deadline - time.monotonic()))
+            with deferred_interrupt.deferred():
+                self.executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+            deferred_interrupt.check()
 
     @property
     def sim_time(self) -> float:
@@ -251,10 +256,6 @@ class Watcher:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
-
-
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -299,9 +300,9 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"logs in {log_dir}")
     orchestra = Orchestra(log_dir)
     # Ctrl-C stops the run cleanly even where it was started with SIGINT ignored (a background job
-    # of a non-interactive shell inherits SIG_IGN, and Python then keeps it)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _terminate)  # `kill`/`timeout`: the same clean stop as Ctrl-C
+    # of a non-interactive shell inherits SIG_IGN, and Python then keeps it); `kill`/`timeout`
+    # (SIGTERM): the same clean stop
+    deferred_interrupt.install()
     watcher: Watcher | None = None
     interrupted = False
     failure = ""

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from ..scenario import report
 from ..scenario.schema import Scenario, ScenarioError, load
-from . import scenario_interrupt
+from . import deferred_interrupt
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,7 +101,7 @@ def judge(s: Scenario, run_dir: Path) -> report.ScenarioReport:
 
 def _judged(s: Scenario, out: Path) -> report.ScenarioReport | None:
     """One scenario's report, printed; None when a Ctrl-C came before it started (not run)."""
-    if scenario_interrupt.requested():
+    if deferred_interrupt.requested():
         return None
     try:
         r = judge(s, out / _slug(s.name))
@@ -136,7 +136,7 @@ def _run_all(scenarios: list[Scenario], out: Path, jobs: int) -> list[report.Sce
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         futures = {id(s): pool.submit(_judged, s, out) for s in side_by_side}
         in_turn = pool.submit(_one_by_one, external, out)
-        with scenario_interrupt.deferred():  # the main thread waits; each run ends on a Ctrl-C by itself
+        with deferred_interrupt.deferred():  # the main thread waits; each run ends on a Ctrl-C by itself
             while not all(f.done() for f in [*futures.values(), in_turn]):
                 time.sleep(0.1)
     done = {id(s): f.result() for s, f in zip(side_by_side, futures.values())}
@@ -182,10 +182,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"nlg-scenario: error: cannot create {exc.filename}: {exc.strerror}", file=sys.stderr)
         return 2
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # this process's own nodes (the runs' watchers)
-    scenario_interrupt.install()  # Ctrl-C and SIGTERM: KeyboardInterrupt, never inside rclpy's C++ code
+    deferred_interrupt.install()  # Ctrl-C and SIGTERM: KeyboardInterrupt, never inside rclpy's C++ code
     reports = _run_all(scenarios, out, args.jobs)
-    interrupted = scenario_interrupt.requested()
-    with scenario_interrupt.deferred():  # the reports are written whole
+    interrupted = deferred_interrupt.requested()
+    with deferred_interrupt.deferred():  # the reports are written whole
         report.write_summary(reports, out / "summary.json")
         if args.junit:
             report.write_junit(reports, Path(args.junit))

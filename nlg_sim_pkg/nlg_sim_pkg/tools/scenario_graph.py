@@ -31,7 +31,7 @@ from pathlib import Path
 import yaml
 
 from ..scenario.schema import Scenario
-from . import scenario_interrupt
+from . import deferred_interrupt
 from .demo import Orchestra, _executable
 from .scenario_disturbance import Disturbance, needed
 from .scenario_domain import claim_domain, claim_external_domain
@@ -138,7 +138,7 @@ class _Run:
             self._pause_runway()
             caught_up = _drain(watcher, ended=bool(end_reason))
         finally:
-            with scenario_interrupt.deferred():  # a Ctrl-C now must not cut the clean stop short
+            with deferred_interrupt.deferred():  # a Ctrl-C now must not cut the clean stop short
                 self.loss.release()
                 self._resume_runway_to_stop()
                 if disturbance is not None:

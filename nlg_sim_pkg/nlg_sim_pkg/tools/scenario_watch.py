@@ -7,7 +7,7 @@ CDR bytes, and only the latest is read (nodes/wire.parse_state_progress): a call
 (a message a step), and nlg-demo's subscription to every excitation besides, let the runner's
 node fall behind on a busy machine, and its /diagnostics queue then never got its turn (the
 recorder's count was never seen and every run waited out the drain limit). Spinning defers
-Ctrl-C (scenario_interrupt).
+Ctrl-C (deferred_interrupt).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from ..nodes.interfaces import (
     statuses_of,
 )
 from ..nodes.wire import StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
-from . import scenario_interrupt
+from . import deferred_interrupt
 
 STATE_QUEUE = 1000  # states the subscription holds between two spins
 
@@ -86,10 +86,10 @@ class RunWatcher:
         """Take what arrives for about ``seconds``; a Ctrl-C meanwhile is raised after it."""
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
-            with scenario_interrupt.deferred():
+            with deferred_interrupt.deferred():
                 self.executor.spin_once(timeout_sec=min(0.02, max(0.0, deadline - time.monotonic())))
                 self._take_states()
-            scenario_interrupt.check()
+            deferred_interrupt.check()
 
     def close(self) -> None:
         self._states.destroy()

@@ -513,7 +513,7 @@ class GearRun:
             self.sim.reset(z0, start_step=start_step)
             for _ in self.io.take_lockstep_excitations():  # queued before the reset: forgotten with the offers
                 pass
-            self.gate.reset(start_step * self.dt_ns)
+            self.gate.reset(start_step * self.dt_ns, new_run=True)
             self.io.publish_clock(start_step * self.dt_ns, again=True)  # the runway starts over from that sample
             message = f"reset to {where}; waiting for the excitation stamped {start_step * self.dt:g} s{suffix}"
         elif self.excitation is None:

@@ -62,9 +62,18 @@ class LockstepGate(Generic[E]):
         self.stall = StallWatch(clock)
         self.reset()
 
-    def reset(self, start_ns: int = 0) -> None:
-        """Forget every offer (a run starting over at start_ns, t = 0 unless ~/reset_to said otherwise)."""
+    def reset(self, start_ns: int = 0, new_run: bool = False) -> None:
+        """Forget every offer (a run starting over at start_ns, t = 0 unless ~/reset_to said otherwise).
+
+        new_run (a ~/reset or ~/reset_to of a run under way): excitations are taken again only from the
+        one stamped start_ns on. The runway published ahead for the old run, and what of that was still
+        in flight at the reset arrives after it with stamps the new run will reach (a tyre-spring path has
+        memory: those values are not the new run's). The runway starts over with the sample stamped
+        start_ns (it sees /clock go back, or repeat), and one writer's samples arrive in order, so
+        everything before that one is the old run's. (A reset forward in time within the runway's
+        look-ahead is not seen by the runway at all: that run waits for start_ns, a stall said as such.)"""
         self.start_ns = start_ns
+        self._awaiting_start = new_run
         self._excitations: dict[int, E] = {}
         self._torques: dict[int, float] = {}
         self.answered_ns = -1  # stamp of the last state whose answer was taken
@@ -73,7 +82,12 @@ class LockstepGate(Generic[E]):
     # --- offers -----------------------------------------------------------------------------
     def offer_excitation(self, stamp_ns: int, excitation: E, current_ns: int | None) -> None:
         """An excitation stamped stamp_ns; current_ns the time of the step the run is at (None before
-        step 0). One at or before the current step can no longer be an input and is dropped."""
+        step 0). One at or before the current step can no longer be an input and is dropped, as is one
+        that came before the new run's first after a reset (reset)."""
+        if self._awaiting_start:
+            if stamp_ns != self.start_ns:
+                return  # the old run's, in flight at the reset
+            self._awaiting_start = False
         if current_ns is None or stamp_ns > current_ns:
             self._excitations[stamp_ns] = excitation
 

@@ -1,9 +1,9 @@
-"""Ctrl-C and SIGTERM of nlg-scenario: a KeyboardInterrupt, raised only where Python code runs.
+"""Ctrl-C and SIGTERM of nlg-scenario and nlg-demo: a KeyboardInterrupt, raised only where Python code runs.
 
 A signal handler that raises at once can raise inside rclpy's executor, in the middle of a
 pybind11 call that takes a message: rclpy then turns the KeyboardInterrupt into a RuntimeError
 ("Unable to convert call argument '0' to Python object"), which escapes as a traceback with exit
-code 1, no summary and no JUnit file. So while the runner spins its node the handler only
+code 1, no summary and no JUnit file (nlg-demo: a traceback and exit 1 instead of its clean stop). So while a tool spins its node the handler only
 notes the signal (``deferred``), and the spin loop raises the KeyboardInterrupt between two
 short spins (``check``); anywhere else it raises at once, as Python's default handler does.
 Scenarios run side by side (``--jobs``) each spin in a thread of their own: the note stays, so
