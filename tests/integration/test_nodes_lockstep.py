@@ -444,4 +444,7 @@ def test_the_damper_sees_the_sensor_model_and_acts_through_the_actuator(tmp_path
         answer = max(-2000.0, min(2000.0, -50.0 * sensed[k].yaw_rate))
         assert true[k + 1].commanded_steering_torque == pytest.approx(answer, rel=1e-12)
         assert true[k].steering_torque == true[k - 1].commanded_steering_torque  # 1 step of transport delay
-    assert sensed[0].yaw_angle == true[0].yaw_angle == 0.01, 'the delay line starts full of state 0'
+    # the delay line starts full of state 0: the sensed states 0-2 all show its yaw angle (the probe's own
+    # /gear/state_true subscription, made beside the gear's start, may match after state 0: not compared)
+    assert sensed[0].yaw_angle == sensed[1].yaw_angle == sensed[2].yaw_angle == 0.01, 'the delay line starts full of state 0'
+    assert true[3].yaw_angle != 0.01  # (the true state moves on: the check above is the delay's)

@@ -103,8 +103,12 @@ def test_same_bits_in_process_on_two_processes_on_a_local_cluster_and_on_a_dask_
     finally:
         for proc in reversed(procs):
             proc.terminate()
-        for proc in procs:
-            proc.wait(timeout=30)
+        for proc in procs:  # a worker that is slow to close under load (the CI saw 30 s pass) is killed: the
+            try:  # teardown is not what this test judges
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
     assert cluster.code == 0, cluster.err
     for key in ("peak_lateral_acceleration", "mean", "standard_error", "p5", "p50", "p95", "seeds"):
         assert serial.json()[key] == pool.json()[key] == local.json()[key] == cluster.json()[key], key  # bit for bit (JSON floats round-trip)
