@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import importlib
+import os
 
 
 def load(module: str) -> ctypes.CDLL | None:
@@ -18,3 +19,18 @@ def load(module: str) -> ctypes.CDLL | None:
     except ImportError:
         return None
     return ctypes.CDLL(found.__file__)
+
+
+KERNELS = ("numpy", "compiled")  # the numpy reference, the C kernel
+
+
+def choose(kernel: str | None, environment: str, built: bool, what: str) -> str:
+    """The kernel to use: `kernel`, else $environment, else "compiled" if built (what: the kernel's name for
+    the error, e.g. "linear")."""
+    name = kernel or os.environ.get(environment, "").strip() or ("compiled" if built else "numpy")
+    if name not in KERNELS:
+        raise ValueError(f"{environment} = {name!r}: expected one of {', '.join(KERNELS)}")
+    if name == "compiled" and not built:
+        raise RuntimeError(f"the compiled {what} kernel is not built (run 'make setup'); "
+                           f"{environment}=numpy runs the numpy reference")
+    return name

@@ -28,7 +28,6 @@ package is installed; it is compiled -O3 without -march=native, so a built wheel
 from __future__ import annotations
 
 import ctypes
-import os
 from collections.abc import Mapping
 from functools import cache
 
@@ -38,7 +37,7 @@ from . import compiled_library
 from .gear_model import THETA, THETA_DOT
 
 ENVIRONMENT = "NLG_FREE_PLAY_KERNEL"
-KERNELS = ("numpy", "compiled")
+KERNELS = compiled_library.KERNELS
 TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "acceleration_weights", "input_row",
           "force_row", "decay", "input_response", "force_response", "projected_decay", "projected_input",
           "projected_force")
@@ -71,13 +70,7 @@ def library() -> ctypes.CDLL | None:
 
 def chosen(kernel: str | None = None) -> str:
     """The kernel to use: `kernel`, else $NLG_FREE_PLAY_KERNEL, else "compiled" if built."""
-    name = kernel or os.environ.get(ENVIRONMENT, "").strip() or ("compiled" if library() is not None else "numpy")
-    if name not in KERNELS:
-        raise ValueError(f"{ENVIRONMENT} = {name!r}: expected one of {', '.join(KERNELS)}")
-    if name == "compiled" and library() is None:
-        raise RuntimeError("the compiled free-play kernel is not built (run 'make setup'); "
-                           f"{ENVIRONMENT}=numpy runs the numpy reference")
-    return name
+    return compiled_library.choose(kernel, ENVIRONMENT, library() is not None, "free-play")
 
 
 def _address(array: np.ndarray) -> int:

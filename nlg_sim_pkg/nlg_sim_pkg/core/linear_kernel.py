@@ -15,7 +15,6 @@ the same reasons hold here.
 from __future__ import annotations
 
 import ctypes
-import os
 from collections.abc import Sequence
 from functools import cache
 
@@ -26,7 +25,7 @@ from .lti import HERMITE_FROM_SAMPLES, ModalStepper
 from .roll_moment_grid import RollMomentGrid
 
 ENVIRONMENT = "NLG_LINEAR_KERNEL"
-KERNELS = ("numpy", "compiled")
+KERNELS = compiled_library.KERNELS
 WIDTH = 6  # linear_kernel.c's fixed vector width of modes
 
 
@@ -52,13 +51,7 @@ def library() -> ctypes.CDLL | None:
 
 def chosen(kernel: str | None = None) -> str:
     """The kernel to use: `kernel`, else $NLG_LINEAR_KERNEL, else "compiled" if built."""
-    name = kernel or os.environ.get(ENVIRONMENT, "").strip() or ("compiled" if library() is not None else "numpy")
-    if name not in KERNELS:
-        raise ValueError(f"{ENVIRONMENT} = {name!r}: expected one of {', '.join(KERNELS)}")
-    if name == "compiled" and library() is None:
-        raise RuntimeError("the compiled linear kernel is not built (run 'make setup'); "
-                           f"{ENVIRONMENT}=numpy runs the numpy reference")
-    return name
+    return compiled_library.choose(kernel, ENVIRONMENT, library() is not None, "linear")
 
 
 class SpeedKernel:
