@@ -54,7 +54,10 @@ EXTENSIONS = [Extension(PACKAGE + '.core._free_play_kernel', sources=[PACKAGE + 
               Extension(PACKAGE + '.core._matrix_exponential', sources=[PACKAGE + '/core/matrix_exponential.c'],
                         extra_compile_args=['-O3'], optional=True),
               Extension(PACKAGE + '.core._linear_kernel', sources=[PACKAGE + '/core/linear_kernel.c'],
-                        extra_compile_args=['-O3'], optional=True)]
+                        extra_compile_args=['-O3'], optional=True),
+              # the nodes' teardown deadline (nodes/exit_deadline.py says why it is C)
+              Extension(PACKAGE + '.nodes._exit_deadline', sources=[PACKAGE + '/nodes/exit_deadline.c'],
+                        extra_compile_args=['-O2'], optional=True)]
 
 
 setup(

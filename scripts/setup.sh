@@ -35,7 +35,8 @@ hash_of() {
 }
 KEY_REQ=$(hash_of requirements.txt scripts/setup.sh scripts/fix_cmake_exports.py)
 KEY_MSG=$KEY_REQ-$(hash_of msg_defs)
-KEY_PKG=$KEY_REQ-$(hash_of nlg_sim_pkg/setup.py nlg_sim_pkg/setup.cfg nlg_sim_pkg/package.xml nlg_sim_pkg/nlg_sim_pkg/core/free_play_kernel.c nlg_sim_pkg/nlg_sim_pkg/core/matrix_exponential.c nlg_sim_pkg/nlg_sim_pkg/core/linear_kernel.c)
+# every C source of the package's extensions (setup.py EXTENSIONS): a changed one is rebuilt
+KEY_PKG=$KEY_REQ-$(hash_of nlg_sim_pkg/setup.py nlg_sim_pkg/setup.cfg nlg_sim_pkg/package.xml $(cd "$ROOT" && find nlg_sim_pkg/nlg_sim_pkg -name '*.c' | LC_ALL=C sort))
 stamp_ok() { [ -x "$VPY" ] && [ "$(cat "$VENV/.nlg-stamp-$1" 2>/dev/null)" = "$2" ]; }
 
 if stamp_ok req "$KEY_REQ" && stamp_ok msg "$KEY_MSG" && stamp_ok pkg "$KEY_PKG"; then

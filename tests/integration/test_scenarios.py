@@ -72,6 +72,16 @@ def _short_versions(tmp_path):
     return out
 
 
+def _log_tails(logs, names, lines=40):
+    """The last lines of the named nodes' logs (a node killed at the stop wrote its stacks there first)."""
+    out = []
+    for name in names:
+        path = logs / f'{name.split(" ")[0]}.log'
+        text = path.read_text(errors='replace').splitlines() if path.is_file() else ['(no log)']
+        out.append(f'--- {path}\n' + '\n'.join(text[-lines:]))
+    return '\n'.join(out)
+
+
 def _run(args, tmp_path, timeout):
     log = tmp_path / 'nlg-scenario.out'
     with open(log, 'w') as out:
@@ -125,7 +135,8 @@ def test_every_shipped_scenario_and_a_repeat_behind_an_external_controller_in_on
     for s in scenarios.values():
         assert Path(s['plot']).is_file() and (Path(s['bag']) / 'metadata.yaml').is_file(), s
         # every node ended cleanly, but for the runway that runway_loss_lockstep kills
-        assert all(c == 0 for n, c in s['exit_codes'].items() if 'killed by the fault' not in n), (s, text)
+        unclean = {n: c for n, c in s['exit_codes'].items() if c != 0 and 'killed by the fault' not in n}
+        assert not unclean, (s['name'], unclean, _log_tails(Path(s['bag']).parent / 'logs', unclean))
         assert s['recorder_caught_up'], (s['name'], 'the runner stopped the recorder before its reports said it had all')
     verdicts = {name: s['verdict'] for name, s in scenarios.items()}
     assert verdicts['unstable_gear_without_damper'] == 'fail' and verdicts['damper_stabilises_unstable_gear'] == 'pass'

@@ -12,10 +12,10 @@ import importlib
 import os
 
 
-def load(module: str) -> ctypes.CDLL | None:
-    """The shared library of nlg_sim_pkg.core.<module>, or None if it was not built."""
+def load(module: str, package: str = "nlg_sim_pkg.core") -> ctypes.CDLL | None:
+    """The shared library of <package>.<module>, or None if it was not built."""
     try:
-        found = importlib.import_module(f"nlg_sim_pkg.core.{module}")
+        found = importlib.import_module(f"{package}.{module}")
     except ImportError:
         return None
     return ctypes.CDLL(found.__file__)

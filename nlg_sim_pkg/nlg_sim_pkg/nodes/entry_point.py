@@ -2,7 +2,9 @@
 
 Jazzy's ``rclpy.init()`` returns None (no context manager, see tests/helpers/dds_peer.py), so
 init and shutdown are explicit here, and the process ends in run() itself (_end_process) once
-the node is destroyed and rclpy shut down. Exit codes: 0 on a normal end (SIGINT, SIGTERM, an
+the node is destroyed and rclpy shut down; that teardown (after the node's own ``finish()``, if it
+has one) is bounded by a deadline that holds even where rclpy blocks holding the GIL
+(exit_deadline.py). Exit codes: 0 on a normal end (SIGINT, SIGTERM, an
 external shutdown, also when the executor reports the shut-down context as an RCLError, or a
 node that finishes, e.g. speed_ramp with on_end: exit), 2 when the node refuses its parameters
 or files (:class:`StartupError`, one line on stderr), 1 when the node ended on an error it
@@ -17,7 +19,6 @@ import gc
 import os
 import signal
 import sys
-import threading
 import traceback
 from collections.abc import Callable, Sequence
 
@@ -27,12 +28,13 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from . import exit_deadline
 from .interfaces import PARENT_PID_ENV
 from .ros_params import StartupError
 from .writer_profile import use_writer_profile
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
-#: s the executor's shutdown may take before the process ends regardless (issue 11: exit within 2 s of a signal)
+#: s the executor's shutdown waits for a spin in progress (none is, by then)
 EXIT_GRACE = 1.0
 
 
@@ -121,14 +123,22 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
         if not (interrupted or not rclpy.ok()):
             traceback.print_exc()
         code = 0 if (interrupted or not rclpy.ok()) else 1
+    finish = getattr(node, "finish", None)  # the node's own last work (the recorder's bag), not bounded here
+    if finish is not None:
+        try:
+            finish()
+        except Exception:
+            traceback.print_exc()
+            code = code or 1
+    if code == 0 and getattr(node, "failed", None):  # a node that ended on an error it reported (recorder)
+        code = 1
+    exit_deadline.arm(name, code)  # what follows is rclpy's and Fast DDS's teardown: bounded (exit_deadline.py)
+    _release_executor(executor)
     try:
         _close(node, bool(interrupted))
     except Exception:
         traceback.print_exc()
         code = code or 1
-    if code == 0 and getattr(node, "failed", None):  # a node that ended on an error it reported (recorder)
-        code = 1
-    _release_executor(executor, code)
     _end_process(code)
     return code  # not reached
 
@@ -148,23 +158,20 @@ def _end_process(code: int) -> None:
     os._exit(code)
 
 
-def _release_executor(executor: object, code: int) -> None:
-    """Shut the executor down before the process ends: the EventsExecutor holds the DDS participant
-    until then (rclpy.shutdown() alone does not free it), and os._exit skips its destructor, so each
-    node run left its Fast DDS shared-memory segments behind in /dev/shm (~0.5 MB and a lock file a
-    run; 13,900 files and 3.2 GB on this machine after two days of test runs). A shutdown that blocks
-    (the destructors' hang of _end_process) is cut short: the process still ends within EXIT_GRACE."""
+def _release_executor(executor: object) -> None:
+    """Shut the executor down before the node is destroyed (rclpy's order: it takes its callbacks off
+    entities that still exist). The EventsExecutor also holds the DDS participant until then
+    (rclpy.shutdown() alone does not free it), and os._exit skips its destructor, so each node run
+    left its Fast DDS shared-memory segments behind in /dev/shm (~0.5 MB and a lock file a run;
+    13,900 files and 3.2 GB on this machine after two days of test runs). A shutdown that blocks is
+    cut short by the teardown deadline (exit_deadline.py)."""
     shutdown = getattr(executor, "shutdown", None)
     if shutdown is None:
         return
-    watchdog = threading.Timer(EXIT_GRACE, _end_process, args=(code,))
-    watchdog.daemon = True
-    watchdog.start()
     try:
         shutdown(timeout_sec=EXIT_GRACE)
     except Exception:  # a context already gone: nothing left to free
         pass
-    watchdog.cancel()
 
 
 def _close(node: Node | None, interrupted: bool) -> None:

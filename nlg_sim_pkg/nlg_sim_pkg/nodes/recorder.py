@@ -435,6 +435,10 @@ class RecorderNode(Node):
                 f"the recorder, {dropped} by the recorder's queue)")
         print(line, file=sys.stderr, flush=True)
 
+    def finish(self) -> None:
+        """The recorder's last work at its end (entry_point.run, before the bounded teardown): the bag."""
+        self.close_bag()
+
     def destroy_node(self) -> None:
         self.close_bag()
         super().destroy_node()

@@ -45,6 +45,7 @@ from ..nodes.interfaces import (
 from . import deferred_interrupt
 
 STOP_WAIT = 5.0  # s after SIGINT before a node is killed
+STACK_WAIT = 0.5  # s for a node to write its stacks (SIGUSR1) before the kill
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -165,8 +166,14 @@ class Orchestra:
             try:
                 p.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
+                # every thread's stack to the node's log first (SIGUSR1: nodes/entry_point.py), so that
+                # a node that does not end says where it was
+                p.send_signal(signal.SIGUSR1)
+                try:
+                    p.wait(timeout=STACK_WAIT)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait(timeout=5)
             codes[name] = p.returncode
             log.close()
         return codes
