@@ -524,3 +524,30 @@ def test_a_restarted_runway_continues_the_gears_distance_and_reset_to_moves_it(t
     assert all(b.distance >= a.distance for a, b in zip(run1, run1[1:])), 'the distance went back in run 1'
     assert "the gear's" in (tmp_path / 'again' / 'runway.log').read_text(), 'the new runway took over'
     assert_finite(states)
+
+
+@pytest.mark.timeout(90)
+def test_the_realtime_runway_makes_up_the_samples_a_stopped_process_missed(tmp_path, probe):
+    # SIGSTOP for 60 ms (a process that got no CPU; rcl drops a late timer's missed periods): every
+    # sample of the 200-Hz grid is still published, each stamped with its own time (nodes/sample_grid.py)
+    import signal
+
+    from nlg_msgs.msg import RunwayExcitation
+    stamps = []
+    probe.node.create_subscription(RunwayExcitation, '/runway/excitation', lambda m: stamps.append(stamp_ns(m.header.stamp)),
+                                   1000)
+    procs = [start_node('speed_ramp', tmp_path, start_speed=10.0, end_speed=10.0),
+             start_node('runway', tmp_path, rate=200.0)]
+    try:
+        assert probe.spin_until(lambda: len(stamps) >= 40, 30, procs), 'no runway samples'
+        procs[1].send_signal(signal.SIGSTOP)
+        time.sleep(0.06)
+        stopped_at = len(stamps)
+        procs[1].send_signal(signal.SIGCONT)
+        assert probe.spin_until(lambda: len(stamps) >= stopped_at + 40, 30, procs)
+    finally:
+        procs[1].send_signal(signal.SIGCONT)
+        codes = stop(procs)
+    assert codes == [0, 0]
+    around = np.diff(stamps[stopped_at - 10: stopped_at + 30])  # 50 ms before the stop to 150 ms after it
+    assert np.all(around == 5_000_000), around

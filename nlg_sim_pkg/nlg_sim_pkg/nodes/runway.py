@@ -2,7 +2,8 @@
 
 Publishes ``nlg_msgs/RunwayExcitation`` on /runway/excitation, stamped with the sample's time.
 Streaming (realtime, fast): integrates the distance from the speed command and samples at
-``rate`` (on /clock in fast mode). Lockstep: reads the ramp from speed_ramp's parameters and dt
+``rate`` (realtime: every sample of a fixed grid, the late ones made up, sample_grid.py; on
+/clock in fast mode). Lockstep: reads the ramp from speed_ramp's parameters and dt
 from gear_dynamics', and publishes the samples t_j = j dt ahead of /clock, exactly as
 core.scenario computes them. Details and QoS: docs/nodes.md ("runway", "The runway in lockstep").
 """
@@ -22,7 +23,6 @@ from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ..core.parameters import Spec
@@ -59,6 +59,7 @@ from .interfaces import (
     speed_schedule_from_parameters,
 )
 from .ros_params import StartupError, declare, help_text, load_parameter_set
+from .sample_grid import SampleGrid
 from .wire import ExcitationWire, StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
 
 NAME = RUNWAY_NODE
@@ -164,8 +165,10 @@ class RunwayNode(Node):
             # stands still never fires: the samples follow /clock (one per 1/rate of sim time, from t = 0)
             self._period_ns = int(round(1e9 / self.params["rate"]))
             self.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_sim_clock, DEPTH)
-        else:
-            self.create_timer(1.0 / self.params["rate"], self._tick)
+        else:  # realtime: every sample of a fixed grid, the late ones made up (sample_grid.py)
+            self._grid = SampleGrid(int(round(1e9 / self.params["rate"])))
+            self._skipped_said = 0
+            self.create_timer(1.0 / self.params["rate"], self._on_timer)
         self.get_logger().info(f"runway {self.describe()}, {self.params['rate']:g} Hz")
 
     def describe(self) -> str:
@@ -221,36 +224,52 @@ class RunwayNode(Node):
             self._last_time = None  # distance, which its next state says (_on_gear_state)
         # t = 0 repeats until the gear node starts: answer each (the first may precede the match)
         if self._last_time is None or ns == 0 or ns - self._last_time >= self._period_ns:
-            self._tick(ns)
+            self._publish_stream([ns])
 
-    def _tick(self, now_ns: int | None = None) -> None:
-        if self.speed is None:
+    def _on_timer(self) -> None:
+        self._publish_stream(self._grid.due(self.get_clock().now().nanoseconds))
+        if self._grid.skipped > self._skipped_said:
+            self._skipped_said = self._grid.skipped
+            self.get_logger().warning(f"{self._grid.skipped} samples skipped so far: the runway got no CPU for "
+                                      "more than 0.1 s (those are not made up)", throttle_duration_sec=1.0)
+
+    def _publish_stream(self, stamps: list[int]) -> None:
+        """The samples at the given times [ns] (increasing), evaluated in one vectorised call: a burst
+        of late samples costs little more than one (the sum of cosines dominates a sample's cost)."""
+        if self.speed is None or not stamps:
             return
-        now = self.get_clock().now() if now_ns is None else Time(nanoseconds=now_ns)
-        if self._last_time is not None:
-            self.distance += 0.5 * (self._last_speed + self.speed) * to_seconds(now.nanoseconds - self._last_time)
-        self._last_time, self._last_speed = now.nanoseconds, self.speed
-        if self._beyond_end(self.distance):
+        distances = []
+        for ns in stamps:
+            if self._last_time is not None:
+                self.distance += 0.5 * (self._last_speed + self.speed) * to_seconds(ns - self._last_time)
+            self._last_time, self._last_speed = ns, self.speed
+            if self._beyond_end(self.distance):
+                break
+            distances.append(self.distance)
+        if not distances:
             return
-        e = excitation(self.runway, self.distance, self.speed, self.acceleration,
+        stamps = stamps[: len(distances)]
+        e = excitation(self.runway, np.array(distances), self.speed, self.acceleration,
                        roll_stiffness=self.gear.K_alpha, static_load=self.gear.N, nose_load=self.nose_load)
-        unloaded, force = bool(e.wheel_unloaded), float(e.vertical_force)
+        unloaded, force = e.wheel_unloaded, e.vertical_force
         if self._tyres is not None:
-            time = to_seconds(now.nanoseconds)
-            if self._tyres.time is not None and not time > self._tyres.time:  # the clock started over (fast: a reset)
+            times = np.array([to_seconds(ns) for ns in stamps])
+            if self._tyres.time is not None and not times[0] > self._tyres.time:  # the clock started over (fast: a reset)
                 self._tyres = TyreSpringPath(self._vertical_params)
-            tyres = self._tyres.advance(np.array([time]), e.left_elevation, e.right_elevation)
-            unloaded, force = bool(tyres.lift_off[0]), float(tyres.vertical_force[0])
+            tyres = self._tyres.advance(times, e.left_elevation, e.right_elevation)
+            unloaded, force = tyres.lift_off, tyres.vertical_force
         msg = RunwayExcitation()
-        msg.header.stamp = now.to_msg()
-        msg.wheel_unloaded = unloaded
-        msg.speed, msg.acceleration, msg.distance = self.speed, self.acceleration, self.distance
-        msg.left_elevation = float(e.left_elevation)
-        msg.right_elevation = float(e.right_elevation)
-        msg.roll_excitation_angle = float(e.roll_excitation_angle)
-        msg.roll_moment = float(e.roll_moment)
-        msg.vertical_force = force
-        self._pub.publish(msg)
+        msg.speed, msg.acceleration = self.speed, self.acceleration
+        for j, ns in enumerate(stamps):
+            set_stamp(msg.header.stamp, ns)
+            msg.wheel_unloaded = bool(unloaded[j])
+            msg.distance = distances[j]
+            msg.left_elevation = float(e.left_elevation[j])
+            msg.right_elevation = float(e.right_elevation[j])
+            msg.roll_excitation_angle = float(e.roll_excitation_angle[j])
+            msg.roll_moment = float(e.roll_moment[j])
+            msg.vertical_force = float(force[j])
+            self._pub.publish(msg)  # serialised at once: the one message is reused
 
     # --- lockstep ---------------------------------------------------------------------------
     def _setup(self) -> None:
