@@ -59,12 +59,12 @@ from .interfaces import (
     speed_schedule_from_parameters,
 )
 from .ros_params import StartupError, declare, help_text, load_parameter_set
+from .runway_lookahead import CHUNK, Lookahead
 from .sample_grid import SampleGrid
 from .wire import ExcitationWire, StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
 
 NAME = RUNWAY_NODE
 SETUP_RETRY = 1.0  # s: lockstep, a GetParameters request unanswered this long is sent again
-LOCKSTEP_CHUNK = 32  # samples evaluated together in lockstep, aligned to multiples of it (bitwise repeatable)
 # realtime, fast: the gear's distance is taken over when it differs from the runway's by more than
 # this (m) plus FOLLOW_LAG (s) of travel: more than the few ms by which a state lags the excitation
 FOLLOW_MARGIN, FOLLOW_LAG = 0.5, 0.25
@@ -130,9 +130,9 @@ class RunwayNode(Node):
             self.ramp: SpeedRamp | SpeedProfile | None = None
             self.dt: float | None = None
             self.dt_ns = 0
-            self._next = 0  # next sample index to publish
-            self._clock_ns = 0  # last /clock seen
-            self._chunks: dict[int, list[tuple]] = {}  # the published chunks ahead of /clock, by first index
+            self._clock_ns = 0  # last /clock seen (before the set-up too)
+            self._plan: Lookahead | None = None  # which samples go out when (runway_lookahead.py), once dt is known
+            self._chunks: dict[int, list[tuple]] = {}  # the evaluated chunks ahead of /clock, by first index
             self._pending: dict[str, object] = {}
             self._wire: ExcitationWire | None = ExcitationWire()  # header.frame_id "", as the typed message
             if not self._wire.agrees_with_rclpy():
@@ -301,50 +301,33 @@ class RunwayNode(Node):
             return
         self.dt = float(dt)
         self.dt_ns = to_ns(self.dt)
+        self._plan = Lookahead(self.dt_ns, int(self.params["lookahead"]))
+        self._plan.clock_ns = self._clock_ns
         self.get_logger().info(
             f"lockstep: {describe_schedule(self.ramp)}, samples every dt = {self.dt:g} s, {self.params['lookahead']} ahead")
         self._publish_ahead()
 
     def _on_clock(self, msg: ClockMsg) -> None:
-        ns = stamp_ns(msg.clock)
-        # (dt_ns 0: not set up yet, nothing published). A new run of the gear node (~/reset: at 0, ~/reset_to:
-        # its start_time): /clock goes back, or forward past every sample published (the gear waits for each, so
-        # only a new run is there): evaluated again, the tyre path started over at rest on that start step
-        # (_tyre_samples). The same /clock again: the gear re-offers it (a reset to the time it was at, e.g.
-        # t = 0 right after the first /clock = 0, or a wait for an excitation): the samples from there go out
-        # again, the same values from the chunks already evaluated (a re-offer does not restart the tyre path)
-        if self.dt_ns and (ns < self._clock_ns or ns // self.dt_ns > self._next):
+        """/clock read by runway_lookahead's rules: a new run of the gear evaluates its samples again (the
+        tyre path started over at rest on its start step, _tyre_samples), a re-offer publishes them again."""
+        self._clock_ns = ns = stamp_ns(msg.clock)
+        if self._plan is None:  # not set up yet: nothing published
+            return
+        new_run, forgotten = self._plan.on_clock(ns)
+        if new_run:
             self._chunks.clear()
-            self._next = ns // self.dt_ns
             self._tyres = None
-        elif self.dt_ns and ns == self._clock_ns:
-            self._next = ns // self.dt_ns
-        self._clock_ns = ns
-        for start in [k for k in self._chunks if k + LOCKSTEP_CHUNK <= ns // max(1, self.dt_ns)]:
-            del self._chunks[start]  # behind /clock: no longer an input
+        for start in forgotten:
+            self._chunks.pop(start, None)
         self._publish_ahead()
 
     def _publish_ahead(self) -> None:
-        """Top the samples up to ``lookahead`` ahead of /clock, once half of it is used.
-
-        The samples are evaluated in chunks of LOCKSTEP_CHUNK, aligned to multiples of it in the
-        sample index: vectorised evaluation (BLAS sums, SIMD transcendentals) may round a value
-        differently with its place in the array, so every sample is always computed in the same
-        chunk, whatever the timing of /clock, and a runway restarted mid-run publishes the same
-        bits. A batch is published from one reused message (publish serialises it at once)."""
-        if self.ramp is None or self.dt is None:
+        """The chunks due (runway_lookahead.py: up to ``lookahead`` ahead of /clock once half of it is used),
+        each published from one reused message (publish serialises it at once)."""
+        if self.ramp is None or self._plan is None:
             return
-        lookahead = int(self.params["lookahead"])
-        # samples before /clock can no longer be an input (a runway restarted mid-run starts here)
-        self._next = max(self._next, self._clock_ns // self.dt_ns)
-        last = self._clock_ns // self.dt_ns + lookahead
-        if last - self._next + 1 < max(1, lookahead // 2):
-            return
-        first = self._next // LOCKSTEP_CHUNK * LOCKSTEP_CHUNK
-        end = (last // LOCKSTEP_CHUNK + 1) * LOCKSTEP_CHUNK  # exclusive
-        for start in range(first, end, LOCKSTEP_CHUNK):
-            self._publish_samples(np.arange(start, start + LOCKSTEP_CHUNK), skip_before=self._next)
-        self._next = end
+        for due in self._plan.due():
+            self._publish_samples(np.arange(due.start, due.start + CHUNK), skip_before=due.skip_before)
 
     def _publish_samples(self, index: np.ndarray, skip_before: int) -> None:
         """Evaluate the samples index (one chunk), unless published already (then the same values
