@@ -1,57 +1,104 @@
-/* A deadline for a node's teardown that needs no Python: a detached thread that sleeps, writes a
- * line to stderr and ends the process with _exit(code) (nodes/exit_deadline.py says why).
+/* A deadline for a node's teardown that needs no Python: a detached thread that watches the
+ * teardown and, once it has stopped making progress, writes a line to stderr, has every thread's
+ * stack written (SIGUSR1, faulthandler's handler, when one is installed) and ends the process with
+ * _exit(code) (nodes/exit_deadline.py says why).
  *
  * The teardown of rclpy and Fast DDS (destroying the entities, the executor, the participant)
  * runs in C++ and can block there while holding the GIL; a Python timer thread then never runs,
- * so only a thread that does not need the interpreter can still end the process.
+ * so only a thread that does not need the interpreter can still end the process. Blocked means no
+ * progress: after `grace` seconds the process is ended once it used less than IDLE_CPU seconds of
+ * CPU over the last WINDOW seconds (a teardown that is only slow, on a loaded machine, still gets
+ * CPU and is let finish), and after `limit` seconds in any case.
  */
 #include <Python.h>
 #include <errno.h>
 #include <pthread.h>
+#include <signal.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
 
+#define POLL 0.05      /* s between looks */
+#define WINDOW 1.0     /* s over which the CPU used is measured */
+#define IDLE_CPU 0.02  /* s of CPU in WINDOW below which the teardown makes no progress */
+#define SAMPLES 64     /* ring of CPU readings: > WINDOW / POLL */
+#define STACKS_WAIT 0.3 /* s for the stacks to be written before the end */
+
 static struct {
-  struct timespec wait;
+  double grace, limit;
   int code;
   char line[512];
 } deadline;
 static pthread_once_t armed = PTHREAD_ONCE_INIT;
 static int started = -1; /* 0 once the thread runs, else the pthread error */
 
-static void *wait_then_exit(void *unused) {
-  (void)unused;
-  struct timespec left = deadline.wait;
+static double seconds_of(clockid_t clock) {
+  struct timespec t;
+  clock_gettime(clock, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void pause_for(double seconds) {
+  struct timespec left = {(time_t)seconds, (long)((seconds - (double)(time_t)seconds) * 1e9)};
   while (nanosleep(&left, &left) != 0 && errno == EINTR) {
+  }
+}
+
+static void *watch(void *unused) {
+  (void)unused;
+  const double start = seconds_of(CLOCK_MONOTONIC);
+  double at[SAMPLES], cpu[SAMPLES];
+  int count = 0;
+  for (;;) {
+    pause_for(POLL);
+    const double now = seconds_of(CLOCK_MONOTONIC), used = seconds_of(CLOCK_PROCESS_CPUTIME_ID);
+    at[count % SAMPLES] = now, cpu[count % SAMPLES] = used;
+    ++count;
+    if (now - start >= deadline.limit) break;
+    if (now - start < deadline.grace) continue;
+    /* the oldest reading at least WINDOW ago */
+    int back = -1;
+    for (int k = 1; k < count && k < SAMPLES; ++k) {
+      const int i = (count - 1 - k) % SAMPLES;
+      if (now - at[i] >= WINDOW) {
+        back = i;
+        break;
+      }
+    }
+    if (back >= 0 && used - cpu[back] < IDLE_CPU) break;
   }
   size_t length = strlen(deadline.line);
   if (length > 0 && write(STDERR_FILENO, deadline.line, length) < 0) { /* nothing left to tell it to */
+  }
+  struct sigaction handler;
+  if (sigaction(SIGUSR1, NULL, &handler) == 0 && handler.sa_handler != SIG_DFL && handler.sa_handler != SIG_IGN) {
+    kill(getpid(), SIGUSR1); /* faulthandler's handler writes every thread's stack, without the GIL */
+    pause_for(STACKS_WAIT);
   }
   _exit(deadline.code);
   return NULL;
 }
 
-static void start(void) {
+static void start_watch(void) {
   pthread_attr_t attributes;
   pthread_t thread;
   pthread_attr_init(&attributes);
   pthread_attr_setdetachstate(&attributes, PTHREAD_CREATE_DETACHED);
-  started = pthread_create(&thread, &attributes, wait_then_exit, NULL);
+  started = pthread_create(&thread, &attributes, watch, NULL);
   pthread_attr_destroy(&attributes);
 }
 
-/* End the process with `code` after `seconds`, writing `line` to stderr first. Once a process (a
- * second call changes nothing). Returns 0, or the error of pthread_create. */
-int exit_deadline_arm(double seconds, int code, const char *line) {
+/* End the process with `code` once the teardown makes no progress after `grace` s, or after `limit` s,
+ * writing `line` to stderr first. Once a process (a second call changes nothing). Returns 0, or the
+ * error of pthread_create. */
+int exit_deadline_arm(double grace, double limit, int code, const char *line) {
   if (started == -1) {
-    if (seconds < 0.0) seconds = 0.0;
-    deadline.wait.tv_sec = (time_t)seconds;
-    deadline.wait.tv_nsec = (long)((seconds - (double)deadline.wait.tv_sec) * 1e9);
+    deadline.grace = grace > 0.0 ? grace : 0.0;
+    deadline.limit = limit > deadline.grace ? limit : deadline.grace;
     deadline.code = code;
     strncpy(deadline.line, line ? line : "", sizeof deadline.line - 1);
   }
-  pthread_once(&armed, start);
+  pthread_once(&armed, start_watch);
   return started;
 }
 

@@ -67,10 +67,38 @@ def _start_xvfb() -> tuple[subprocess.Popen, str]:
     return proc, f":{display}"
 
 
+#: a shot that shows data has coloured pixels (the traces; Rerun's own UI is grey but for a few icons)
+COLOURED_CHROMA = 60  # max - min of a pixel's RGB above which it is coloured
+DATA_FRACTION = 0.005  # of a shot's pixels coloured: data is drawn (a good shot of a replay: 4 %)
+
+
+def shows_data(png: Path) -> bool:
+    """Whether the shot has the coloured pixels of drawn traces (not only the viewer's grey frame)."""
+    import numpy as np
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(png).convert("RGB")).astype(np.int16)
+    return float(np.mean(rgb.max(axis=-1) - rgb.min(axis=-1) > COLOURED_CHROMA)) > DATA_FRACTION
+
+
 def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x900", timeout: float = 85.0) -> float:
-    """Run ``viewer --screenshot-to png rrd rbl`` under a private Xvfb; returns the seconds taken."""
+    """Run ``viewer --screenshot-to png rrd rbl`` under a private Xvfb; returns the seconds taken.
+
+    Rerun's screenshotter shoots ten frames after start-up, whatever the viewer has loaded by then;
+    on a loaded machine that was once before the recordings were in (the panels empty). A shot that
+    shows no data (shows_data) is taken again while the timeout leaves time for it."""
     import time
 
+    start = time.perf_counter()
+    while True:
+        _shoot(viewer, rrd, rbl, png, window, timeout - (time.perf_counter() - start))
+        taken = time.perf_counter() - start
+        if shows_data(png) or taken > timeout / 2:
+            return taken
+
+
+def _shoot(viewer: Path, rrd: Path, rbl: Path, png: Path, window: str, timeout: float) -> None:
+    """One shot."""
     missing = missing_packages()
     if missing:
         raise ScreenshotError(f"the headless viewer needs {', '.join(missing)}: "
@@ -80,7 +108,6 @@ def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x9
     if png.exists():
         png.unlink()
     xvfb, display = _start_xvfb()
-    start = time.perf_counter()
     try:
         with tempfile.TemporaryDirectory(prefix="nlg-replay-shot-") as home:
             env = dict(os.environ, DISPLAY=display, XDG_RUNTIME_DIR=home,
@@ -107,4 +134,3 @@ def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x9
             xvfb.wait(timeout=10)
         except subprocess.TimeoutExpired:
             xvfb.kill()
-    return time.perf_counter() - start
