@@ -175,6 +175,19 @@ def test_peak_vs_speed_envelope_marks_the_in_gap_critical_speed(ramp_run):
     assert 'in gap 10.8' in stdout and 'baseline.yaml' in stdout
 
 
+def test_the_critical_speeds_are_marked_without_scipy(ramp_run):
+    # scipy's import (~0.4 s of CPU) was a sixth of a 5-minute bag's replay: core.stability's
+    # scan needs numpy alone now; the whole CLI on a ramp (the marks drawn) imports no scipy
+    tmp, _, _ = ramp_run
+    proc = subprocess.run([sys.executable, '-X', 'importtime', '-m', 'nlg_sim_pkg.tools.replay', str(tmp / 'ramp'),
+                           '--save', str(tmp / 'no_scipy.rrd')], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert 'in gap 10.8' in proc.stdout
+    imported = {line.rsplit('|', 1)[-1].strip() for line in proc.stderr.splitlines() if line.startswith('import time:')}
+    assert 'nlg_sim_pkg.core.stability' in imported
+    assert not any(name.split('.')[0] == 'scipy' for name in imported)
+
+
 def test_no_peak_view_without_a_ramp(tmp_path):
     s = synthetic.analytic_series(duration=1.0, rate=200.0)
     s['speed'] = np.full_like(s['time'], 30.0)

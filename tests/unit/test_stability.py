@@ -75,3 +75,52 @@ def test_printed_eq25_slips_alone_create_an_instability(gear: GearParameters, in
     speed_kmh, frequency = derived
     assert onsets[0].speed_kmh == pytest.approx(speed_kmh, rel=1e-7)
     assert onsets[0].frequency == pytest.approx(frequency, rel=1e-7)
+
+
+def _tracked_by_sequential_assignment(model: GearModel, speeds: np.ndarray) -> np.ndarray:
+    """The tracking as it was: each spectrum matched to the tracked previous one by scipy."""
+    from scipy.optimize import linear_sum_assignment
+
+    out = [eigenvalues(model, speeds[0])]
+    for v in speeds[1:]:
+        current = eigenvalues(model, v)
+        out.append(current[linear_sum_assignment(np.abs(out[-1][:, None] - current[None, :]))[1]])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("torsion", [Torsion.LINEAR, Torsion.IN_GAP])
+def test_vectorised_tracking_equals_the_sequential_assignment(gear: GearParameters, torsion: Torsion) -> None:
+    # the grid up to 400 km/h holds the step where two real eigenvalues (~-600 1/s) become a
+    # complex pair: equally near both members, nearest neighbours are ambiguous there
+    model = GearModel(gear, torsion=torsion)
+    speeds = np.linspace(0.0, 400 / 3.6, 445)
+    reference = _tracked_by_sequential_assignment(model, speeds)
+    assert np.array_equal(tracked_eigenvalues(model, speeds), reference)
+    assert np.any(np.diff((reference.imag == 0).sum(axis=1)) < 0)  # a real pair becomes complex
+
+
+def test_ambiguous_steps_are_matched_as_scipy_did() -> None:
+    # two modes meeting exactly on a grid speed (both equally near both) and one far away
+    class Crossing:
+        def first_order(self, speeds, vertical_load=None):
+            a = np.zeros(np.shape(speeds) + (8, 8))
+            for k, values in enumerate((-1.0 + np.asarray(speeds), 1.0 - np.asarray(speeds))):
+                a[..., k, k] = values
+            for k in range(2, 8):
+                a[..., k, k] = -10.0 * k
+            return type("System", (), {"state_matrix": a})()
+
+    model = Crossing()
+    speeds = np.linspace(0.0, 2.0, 5)
+    assert np.array_equal(tracked_eigenvalues(model, speeds), _tracked_by_sequential_assignment(model, speeds))
+
+
+def test_the_refined_onset_is_brents_root_to_1e9(gear: GearParameters) -> None:
+    # was scipy's brentq (xtol 1e-9) on the tracked mode's real part; the bisection finds the same root
+    from scipy.optimize import brentq
+
+    model = GearModel(gear, torsion=Torsion.IN_GAP)
+    onset = [c for c in critical_speeds(model, max_speed=100.0) if c.onset][0]
+    low = np.floor(onset.speed / 0.25) * 0.25
+    root = brentq(lambda v: eigenvalues(model, v).real.max() - 1e-7, low, low + 0.25, xtol=1e-9)
+    assert abs(onset.speed - root) < 2e-9

@@ -69,7 +69,8 @@ class Torsion(str, Enum):
 
 @dataclass(frozen=True)
 class SecondOrderSystem:
-    """M x'' + C x' + K x = f for one speed and vertical load (5x5 each)."""
+    """M x'' + C x' + K x = f for one speed and vertical load (5x5 each; C and K stacked,
+    (..., 5, 5), for arrays of speeds or loads)."""
 
     mass: np.ndarray
     damping: np.ndarray
@@ -80,8 +81,8 @@ class SecondOrderSystem:
 class FirstOrderSystem:
     """z' = A z + E f: the exact reduction of the singular-mass system (8 states, 5 forces)."""
 
-    state_matrix: np.ndarray  # A, 8x8
-    force_matrix: np.ndarray  # E, 8x5
+    state_matrix: np.ndarray  # A, 8x8 (stacked, (..., 8, 8), for arrays of speeds or loads)
+    force_matrix: np.ndarray  # E, 8x5 (..., 8, 5)
 
 
 def free_play_moment(theta: np.ndarray | float, stiffness: float, gap: float) -> np.ndarray:
@@ -193,6 +194,8 @@ class GearModel:
     def second_order(self, speed: float, vertical_load: float | None = None) -> SecondOrderSystem:
         """M, C(V), K(V, N') of the corrected Eq. 25; N' defaults to the static load N."""
         load = self.params.N if vertical_load is None else vertical_load
+        if np.ndim(speed) or np.ndim(load):  # arrays of speeds / loads: one matrix each (stacked)
+            speed, load = np.asarray(speed, dtype=float)[..., None, None], np.asarray(load, dtype=float)[..., None, None]
         return SecondOrderSystem(
             mass=self._mass.copy(),
             damping=self._damping_0 + speed * self._damping_v,
@@ -209,25 +212,27 @@ class GearModel:
         system = self.second_order(speed, vertical_load)
         m, c, k = system.mass, system.damping, system.stiffness
         q, r = slice(0, 3), slice(3, 5)
-        c_rr_inv = np.linalg.inv(c[r, r])
+        # ``...``: one system, or a stack of them (arrays of speeds: every matrix at once)
+        c_rr_inv = np.linalg.inv(c[..., r, r])
         # r' = c_rr_inv (f_r - C_rq q' - K_rq q - K_rr r)
-        rdot_q = -c_rr_inv @ k[r, q]
-        rdot_qd = -c_rr_inv @ c[r, q]
-        rdot_r = -c_rr_inv @ k[r, r]
-        rdot_f = np.hstack([np.zeros((2, 3)), c_rr_inv])
+        rdot_q = -c_rr_inv @ k[..., r, q]
+        rdot_qd = -c_rr_inv @ c[..., r, q]
+        rdot_r = -c_rr_inv @ k[..., r, r]
+        rdot_f = np.concatenate([np.zeros(c_rr_inv.shape[:-1] + (3,)), c_rr_inv], axis=-1)
         m_inv = np.linalg.inv(m[q, q])
-        c_qr = c[q, r]
-        qdd_q = -m_inv @ (k[q, q] + c_qr @ rdot_q)
-        qdd_qd = -m_inv @ (c[q, q] + c_qr @ rdot_qd)
-        qdd_r = -m_inv @ (k[q, r] + c_qr @ rdot_r)
+        c_qr = c[..., q, r]
+        qdd_q = -m_inv @ (k[..., q, q] + c_qr @ rdot_q)
+        qdd_qd = -m_inv @ (c[..., q, q] + c_qr @ rdot_qd)
+        qdd_r = -m_inv @ (k[..., q, r] + c_qr @ rdot_r)
         qdd_f = m_inv @ (np.hstack([np.eye(3), np.zeros((3, 2))]) - c_qr @ rdot_f)
-        a = np.zeros((N_STATES, N_STATES))
-        e = np.zeros((N_STATES, 5))
-        a[0:3, 3:6] = np.eye(3)
-        a[3:6, 0:3], a[3:6, 3:6], a[3:6, 6:8] = qdd_q, qdd_qd, qdd_r
-        a[6:8, 0:3], a[6:8, 3:6], a[6:8, 6:8] = rdot_q, rdot_qd, rdot_r
-        e[3:6] = qdd_f
-        e[6:8] = rdot_f
+        stack = np.broadcast_shapes(c.shape[:-2], k.shape[:-2])
+        a = np.zeros(stack + (N_STATES, N_STATES))
+        e = np.zeros(stack + (N_STATES, 5))
+        a[..., 0:3, 3:6] = np.eye(3)
+        a[..., 3:6, 0:3], a[..., 3:6, 3:6], a[..., 3:6, 6:8] = qdd_q, qdd_qd, qdd_r
+        a[..., 6:8, 0:3], a[..., 6:8, 3:6], a[..., 6:8, 6:8] = rdot_q, rdot_qd, rdot_r
+        e[..., 3:6, :] = qdd_f
+        e[..., 6:8, :] = rdot_f
         return FirstOrderSystem(state_matrix=a, force_matrix=e)
 
     def torsional_moment(self, theta: np.ndarray | float) -> np.ndarray:

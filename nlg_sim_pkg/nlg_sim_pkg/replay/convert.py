@@ -7,10 +7,7 @@ the blueprint, which is built and sent last, when every run's ranges are known.
 
 from __future__ import annotations
 
-import importlib
 import re
-import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -74,17 +71,6 @@ def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns
     return topics
 
 
-def critical_loaded() -> bool:
-    return f"{__package__}.critical" in sys.modules
-
-
-def _load_critical() -> None:
-    try:
-        importlib.import_module(f"{__package__}.critical")
-    except Exception:  # the main thread's own import, later, says what failed (one line)
-        pass
-
-
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             warn: Callable[[str], None] | None = None, config: Path | None = None) -> Report:
     """Read the bag(s), write ``rrd`` (recording + blueprint) and ``rbl`` (the blueprint alone).
@@ -102,7 +88,6 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
     spans: list[float] = []
     t_read = t_send = 0.0
     saving = False
-    preload = threading.Thread(target=_load_critical, daemon=True)
     try:
         for i, (path, label) in enumerate(zip(bags, labels)):
             t0 = time.perf_counter()
@@ -119,10 +104,6 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             # first (a headless shot of a 2-minute bag was taken before the raw tables had loaded)
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
             report.entities += send.send_fields(rec, topics, prefix)  # lets each table go once sent
-            if "peaks" in known and not preload.is_alive() and not critical_loaded():
-                # core.stability + scipy (~0.4 s of CPU) load while the last slices are written (or the
-                # next bag read); not earlier: beside the tables its ~25 MB raised the peak memory
-                preload.start()
             runs.append(blueprint.Run(label, prefix, known))
             for t in topics.values():
                 name = f"{label}: {t.topic}" if several else t.topic
@@ -138,7 +119,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
         marks, marks_source = None, ""
         peak_top = [r.facts["peaks"]["speed_range"][1] for r in runs if "peaks" in r.facts]  # type: ignore[index]
         if peak_top:
-            from . import critical  # core.stability and scipy: loaded only when a ramp is drawn (~0.4 s)
+            from . import critical  # the parameter file and core.stability: only when a ramp is drawn
 
             found = critical.marks(config, max(peak_top) * 1.25)
             marks, marks_source = {"linear": found.linear_kmh, "in gap": found.in_gap_kmh}, found.source

@@ -39,7 +39,7 @@ def marks(config: Path | None, max_speed_kmh: float,
     gear = parameters.load(source).gear
     top = max(float(max_speed_kmh), 1.0) * KMH
     # core.stability's 0.25 m/s grid up to 100 m/s (360 km/h, every real ramp); beyond, at most
-    # MAX_GRID speeds (Brent refines each crossing): the cost stays ~0.1 s for any top speed
+    # MAX_GRID speeds (a bisection refines each crossing): the cost stays ~0.03 s for any top speed
     step = max(0.25, top / MAX_GRID)
     found = {}
     for torsion in (Torsion.LINEAR, Torsion.IN_GAP):
