@@ -7,14 +7,18 @@ the blueprint, which is built and sent last, when every run's ranges are known.
 
 from __future__ import annotations
 
+import os
 import re
+import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..recording.errors import BagError
-from . import bag, blueprint, columns, send
+from . import bag, columns, reader
+from .facts import facts
 
 # One colour a run when runs are overlaid (blue, red, green, purple; the hub line a lighter shade).
 RUN_COLORS = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189))
@@ -30,6 +34,7 @@ class Report:
     seconds: dict[str, float] = field(default_factory=dict)  # phase -> wall time
     duration_s: float = 0.0  # sim time span
     critical: str = ""  # the critical speeds marked, and from which file
+    read_in_child: float = 0.0  # CPU seconds of the child that read the first bag (0: read here)
 
     def lines(self) -> list[str]:
         out = [f"nlg-replay: {sum(self.topics.values())} messages on {len(self.topics)} topics, "
@@ -41,7 +46,9 @@ class Report:
                                                          if skipped else ""))
         if self.critical:
             out.append(f"  {self.critical}")
-        out.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items()))
+        out.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items())
+                   + (f" (the first bag read by a child process, {self.read_in_child:.2f} s of CPU, while "
+                      f"Rerun loaded)" if self.read_in_child else ""))
         return out
 
 
@@ -71,6 +78,21 @@ def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns
     return topics
 
 
+def read_run(bag_path: Path, warnings: list[str]) -> tuple[dict[str, columns.TopicColumns], dict[str, object]]:
+    """A bag's columns and their ``facts`` (what the child of ``reader`` does)."""
+    topics = _read(bag_path, warnings)
+    return topics, facts(topics)
+
+
+def _may_fork() -> bool:
+    """Fork the first bag's reading only before Rerun (or rclpy) is loaded and while no other
+    Python thread runs: a child forked beside threads that hold locks (Rerun's, DDS's) could hang
+    on them (numpy's OpenBLAS pool is fork-safe: it has its own fork handlers); a caller that has
+    loaded Rerun already gains nothing from it."""
+    return hasattr(os, "fork") and threading.active_count() == 1 and not any(
+        name in sys.modules for name in ("rerun", "rclpy"))
+
+
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             warn: Callable[[str], None] | None = None, config: Path | None = None) -> Report:
     """Read the bag(s), write ``rrd`` (recording + blueprint) and ``rbl`` (the blueprint alone).
@@ -83,21 +105,30 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
     warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
     several = len(bags) > 1
     labels = run_labels(bags) if several else [""]
-    rec = send.new_recording()
+    t0 = time.perf_counter()
+    first = reader.Pending(read_run, bags[0]) if _may_fork() else None  # read while Rerun loads
+    rec = None
     runs: list[blueprint.Run] = []
     spans: list[float] = []
     t_read = t_send = 0.0
     saving = False
     try:
+        from . import blueprint, send  # Rerun (~0.45 s of imports): beside the child's reading
+
+        rec = send.new_recording()
         for i, (path, label) in enumerate(zip(bags, labels)):
-            t0 = time.perf_counter()
-            topics = _read(path, warnings)
+            if i == 0 and first is not None:
+                (topics, known), said = first.result()
+                warnings.extend(said)
+                report.read_in_child = first.cpu_s
+            else:
+                t0 = time.perf_counter()
+                topics, known = read_run(path, warnings)
             t1 = time.perf_counter()
             if not saving:  # the file is opened once a bag has been read: a bad first bag writes nothing
                 rrd.parent.mkdir(parents=True, exist_ok=True)
                 rec.save(str(rrd))
                 saving = True
-            known = send.facts(topics)
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
             # the Overview's series first: the viewer, reading the file from its start, draws them
@@ -132,7 +163,10 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
         rec.send_blueprint(bp, make_active=True, make_default=True)
         rec.flush()
     except BaseException:
-        rec.disconnect()
+        if first is not None:
+            first.cancel()
+        if rec is not None:
+            rec.disconnect()
         if saving:  # a later bag failed: no half-written recording is left behind
             rrd.unlink(missing_ok=True)
         raise

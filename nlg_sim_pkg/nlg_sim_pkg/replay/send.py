@@ -26,6 +26,7 @@ import rerun as rr
 
 from . import plots, spatial
 from .columns import TopicColumns
+from .facts import derived_values, facts
 from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
 
 APPLICATION_ID = "nlg_sim"
@@ -126,54 +127,6 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
     return n
 
 
-def _values(topics: dict[str, TopicColumns], d: plots.Derived) -> tuple[np.ndarray, np.ndarray] | None:
-    topic = topics.get(d.topic)
-    if topic is None or d.field not in topic.fields:
-        return None
-    return topic.fields[d.field]
-
-
-def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
-    """What the derived views and the blueprint need to know, small enough to keep once the
-    columns are gone: which views have data and their ranges, ω and extent of the phase plane,
-    the peak-vs-speed envelope of a ramp, the raw fields of each topic."""
-    ends = [int(t.sim_time_ns.max()) for t in topics.values() if t.count]
-    out: dict[str, object] = {"derived": [], "ranges": {}, "end_s": max(ends) * 1e-9 if ends else 0.0}
-    for d in plots.DERIVED:
-        found = _values(topics, d)
-        if found is not None:
-            out["derived"].append(d.entity)  # type: ignore[union-attr]
-            out["ranges"][d.entity] = plots.axis_range(found[1] * d.scale)  # type: ignore[index]
-    gear = topics.get(plots.GEAR)
-    have = set(gear.fields) if gear is not None else set()
-    theta_rows, theta = gear.fields["yaw_angle"] if "yaw_angle" in have else (None, None)  # type: ignore[union-attr]
-    if theta is not None and "yaw_rate" in have:
-        theta_dot = gear.fields["yaw_rate"][1]  # type: ignore[union-attr]
-        omega = plots.rms_angular_frequency(theta, theta_dot)
-        out["omega"] = omega
-        t = gear.sim_time_ns[theta_rows] * 1e-9  # type: ignore[union-attr]
-        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-        out["trail_s"] = max(plots.PHASE_TRAIL_CYCLES * 2 * np.pi / omega, plots.PHASE_TRAIL_MIN_SAMPLES * dt)
-        out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
-                                     float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
-        del theta_dot
-    if theta is not None and {"speed", "lateral_acceleration"} <= have:
-        speed_rows, speed = gear.fields["speed"]  # type: ignore[union-attr]
-        kmh = speed * 3.6
-        if kmh.size and float(np.ptp(kmh)) >= plots.PEAK_MIN_SPAN_KMH and np.array_equal(speed_rows, theta_rows):
-            out["peaks"] = {
-                "speed_range": (float(kmh.min()), float(kmh.max())),
-                "theta": plots.peak_envelope(kmh, theta * plots.DEG),
-                "lateral_acceleration": plots.peak_envelope(kmh, gear.fields["lateral_acceleration"][1]),  # type: ignore[union-attr]
-            }
-    exc = topics.get(plots.EXCITATION)
-    if exc is not None and {"distance", "left_elevation", "right_elevation"} <= set(exc.fields):
-        out["profile"] = True
-    # the raw tabs: per topic its table's fields (in table order) and its other fields
-    out["raw"] = [(t.topic, t.type_name, list(t.names), sorted(t.sparse)) for t in topics.values() if len(t.fields)]
-    return out
-
-
 def series_style(d: plots.Derived, run_color: tuple[int, int, int] | None, run_label: str) -> rr.SeriesLines:
     """A derived series' line: its own colour for one run; with several runs, the run's colour
     (the hub line a lighter shade of it, wider, under the strut's) and the run in the name."""
@@ -192,7 +145,7 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
     topics present, under ``prefix``."""
     epoch = log_is_epoch(topics)
     for d in plots.DERIVED:
-        found = _values(topics, d)
+        found = derived_values(topics, d)
         if found is None:
             continue
         rows, values = found

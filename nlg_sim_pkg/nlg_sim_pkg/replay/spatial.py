@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from . import plots
@@ -43,6 +44,15 @@ def send_axes(rec: rr.RecordingStream, entity: str, *, x_extent: float, y_extent
 TRAIL_SEND_SEGMENTS = 16384  # trail segments a send_columns call
 
 
+def segment_strips(segments: np.ndarray) -> pa.Array:
+    """(n, 2 points, xy) float32 -> the Arrow array of n two-point ``LineStrip2D``s at once (the
+    SDK's own conversion loops over the strips in Python: ~0.1 s for a 5-minute trail)."""
+    strip = rr.components.LineStrip2DBatch._ARROW_DATATYPE
+    xy = pa.array(np.ascontiguousarray(segments, dtype=np.float32).reshape(-1))
+    points = pa.FixedSizeListArray.from_arrays(xy, type=strip.value_type)
+    return pa.ListArray.from_arrays(pa.array(np.arange(0, 2 * len(segments) + 1, 2, dtype=np.int32)), points, type=strip)
+
+
 def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, epoch: bool, omega: float,
                      trail_s: float, color: tuple[int, int, int], end_ns: int) -> None:
     """θ [deg] against θ̇/ω [deg] (equal scales make a harmonic orbit round) as a line: at each
@@ -66,7 +76,7 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
     for a in range(0, len(segments), TRAIL_SEND_SEGMENTS):  # in parts: the SDK's copies stay small
         part = segments[a:a + TRAIL_SEND_SEGMENTS]
         rr.send_columns(entity, indexes=time_columns(gear, at[a:a + TRAIL_SEND_SEGMENTS], epoch, log=False),
-                        columns=rr.LineStrips2D.columns(strips=part).partition(np.ones(len(part), dtype=np.int32)),
+                        columns=rr.LineStrips2D.columns(strips=segment_strips(part)).partition(np.ones(len(part), dtype=np.int32)),
                         recording=rec)
         rec.flush()
     last_ns = int(gear.sim_time_ns[rows[-1]])
@@ -74,7 +84,7 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
         tail = segments[t[keep[1:]] >= t[-1] - trail_s]
         at = np.array([end_ns], dtype=np.int64)
         rr.send_columns(entity, indexes=[rr.TimeColumn(SIM_TIME, duration=at.astype("timedelta64[ns]"))],
-                        columns=rr.LineStrips2D.columns(strips=list(tail)).partition([len(tail)]), recording=rec)
+                        columns=rr.LineStrips2D.columns(strips=segment_strips(tail)).partition([len(tail)]), recording=rec)
 
 
 def send_phase_axes(rec: rr.RecordingStream, limit_deg: float) -> None:
