@@ -121,6 +121,17 @@ def test_phase_plane_and_profile_are_sent(converted, series):
     assert '/plots/runway_profile/tracks' in {c.entity_path for c in chunks}
 
 
+def test_the_command_ends_with_everything_written(converted, tmp_path):
+    # nlg-replay ends without the interpreter's teardown (tools.replay.run): the recording must be
+    # closed by then (its footer, written when it is disconnected, at the end of the file), the
+    # .rbl written, stdout flushed; an error is still its line and exit status 2
+    tmp, stdout, _ = converted
+    assert (tmp / 'run.rrd').read_bytes()[-12:-4] == b'RRF2FOOT'
+    assert stdout.startswith('nlg-replay: ') and '  time: ' in stdout
+    proc = replay(tmp_path / 'missing', '--save', tmp_path / 'x.rrd', check=False)
+    assert proc.returncode == 2 and proc.stderr.startswith('nlg-replay: error: ') and proc.stderr.count('\n') == 1
+
+
 def test_wall_clock_log_time_and_wall_stamped_diagnostics_map_onto_sim_time(tmp_path, series):
     """A bare .mcap whose log times are wall-clock dates, the simulation stamping from 0 and the
     diagnostics stamped with the wall clock: sim_time still starts at 0 for every topic, and

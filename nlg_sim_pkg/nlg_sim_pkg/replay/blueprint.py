@@ -18,10 +18,11 @@ The time panel opens on ``sim_time``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import rerun as rr
 import rerun.blueprint as rrb
+import rerun_bindings
+from rerun.blueprint.api import create_in_memory_blueprint
 
 from . import plots, spatial
 from .send import APPLICATION_ID, SIM_TIME, field_entity, topic_entity
@@ -161,5 +162,12 @@ def build(runs: list[Run]) -> rrb.Blueprint:
     )
 
 
-def save(bp: rrb.Blueprint, path: Path) -> None:
-    bp.save(APPLICATION_ID, str(path))
+def send(rec: rr.RecordingStream, bp: rrb.Blueprint) -> bytes:
+    """Send ``bp`` into the recording (active and default) and return it encoded as a ``.rbl``
+    file holds it: the blueprint logged once (``rec.send_blueprint`` and ``bp.save`` each log it
+    anew, ~0.05 s of CPU each on a replay's many raw panels), the way ``rec.send_blueprint`` does
+    it (the SDK's in-memory blueprint stream), its bytes also the file's."""
+    storage = create_in_memory_blueprint(application_id=APPLICATION_ID, blueprint=bp).storage
+    encoded = storage.concat_as_bytes()
+    rerun_bindings.send_blueprint(storage, True, True, recording=rec.to_native())
+    return encoded

@@ -159,8 +159,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
                 + f" (from {found.source}, dual wheels)")
         send.send_shared(rec, [(r.label, RUN_COLORS[i % len(RUN_COLORS)] if several else None, r.facts)
                                for i, r in enumerate(runs)], marks, marks_source)
-        bp = blueprint.build(runs)
-        rec.send_blueprint(bp, make_active=True, make_default=True)
+        encoded = blueprint.send(rec, blueprint.build(runs))
         rec.flush()
     except BaseException:
         if first is not None:
@@ -171,7 +170,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             rrd.unlink(missing_ok=True)
         raise
     rec.disconnect()
-    blueprint.save(bp, rbl)
+    rbl.write_bytes(encoded)
     report.seconds = {"read+decode": t_read, "send+write": t_send + time.perf_counter() - t2}
     report.duration_s = max(spans)
     for line in warnings if warn is not None else ():

@@ -8,8 +8,9 @@
 - the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent first, so the
   viewer, which reads the file from its start, has the Overview's data before the raw tables).
 
-Rows go in slices of ``SEND_ROWS``, the SDK flushed after each (``_Pace``), so what it holds
-unwritten stays small (a few slices, not a topic, not the bag).
+Rows go in slices (``SEND_ROWS`` of a table, ``DERIVED_ROWS`` of a derived series), the SDK
+flushed after each (``_Pace``), so what it holds unwritten stays small (a few slices, not a topic,
+not the bag).
 
 Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
 own prefix (``/<run>/gear/state``, ``/<run>/plots/...``); one run alone keeps the plain paths.
@@ -37,7 +38,10 @@ HUB = "/plots/lateral_acceleration/wheel_hub"
 # washed a 2-minute run's 4-deg peaks of θ out to a flat line. Min and max keep the envelope:
 # the amplitude is what a shimmy engineer reads.
 AGGREGATION = "MinMax"
-SEND_ROWS = 8192  # rows a send_columns call (then a flush): bounded SDK memory, few calls
+SEND_ROWS = 8192  # rows of a topic's table a send_columns call (then a flush): bounded SDK memory, few calls
+# a derived series' rows a call: one value a row (0.5 MiB with its times), so fewer, larger calls
+# cost no memory; 8192 made 370 calls of a 5-minute 1 kHz bag (the SDK's per-call cost)
+DERIVED_ROWS = 65536
 
 
 def field_entity(topic: str, path: str, prefix: str = "") -> str:
@@ -82,8 +86,8 @@ def topic_entity(topic: str, prefix: str = "") -> str:
     return field_entity(topic, "", prefix)
 
 
-def _slices(n: int) -> list[slice]:
-    return [slice(a, min(a + SEND_ROWS, n)) for a in range(0, n, SEND_ROWS)]
+def _slices(n: int, rows: int) -> list[slice]:
+    return [slice(a, min(a + rows, n)) for a in range(0, n, rows)]
 
 
 def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
@@ -151,7 +155,7 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         rows, values = found
         entity = prefix + d.entity
         rr.log(entity, series_style(d, run_color, run_label), static=True, recording=rec)
-        for part in _slices(rows.size):
+        for part in _slices(rows.size, DERIVED_ROWS):
             rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows[part], epoch, log=False),
                             columns=rr.Scalars.columns(scalars=values[part] * d.scale), recording=rec)
             pace(rec)

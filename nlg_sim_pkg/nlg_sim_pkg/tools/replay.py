@@ -19,11 +19,13 @@ Any error exits with status 2 and one line on stderr.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from mcap.exceptions import McapError
 
@@ -126,5 +128,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def run() -> NoReturn:
+    """The ``nlg-replay`` command: ``main``, then the process ends without the interpreter's
+    teardown (freeing every module and array, Rerun's exit handlers: ~0.08 s, a tenth of a
+    5-minute bag's replay), once stdout and stderr are flushed: by then the recording and its
+    blueprint are written and closed (``convert`` disconnects the recording, which writes the
+    .rrd's footer).  An exception leaves the normal way (its traceback)."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
