@@ -8,9 +8,8 @@
 - the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent first, so the
   viewer, which reads the file from its start, has the Overview's data before the raw tables).
 
-Rows go in slices (``SEND_ROWS`` of a table, ``DERIVED_ROWS`` of a derived series), the SDK
-flushed after each (``_Pace``), so what it holds unwritten stays small (a few slices, not a topic,
-not the bag).
+Rows go in slices (``SEND_ROWS`` of a table, ``DERIVED_ROWS`` of a derived series), handed to
+the SDK at the pace of ``pacing`` (what it holds unwritten stays a few MB, not a topic, not the bag).
 
 Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
 own prefix (``/<run>/gear/state``, ``/<run>/plots/...``); one run alone keeps the plain paths.
@@ -28,6 +27,7 @@ import rerun as rr
 from . import plots, spatial
 from .columns import TopicColumns
 from .facts import derived_values, facts
+from .pacing import pace
 from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
 
 APPLICATION_ID = "nlg_sim"
@@ -61,24 +61,6 @@ def new_recording() -> rr.RecordingStream:
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
     return rec
-
-
-class _Pace:
-    """A flush after each slice: waiting for the SDK's encoder every ``DEPTH`` slices only (it
-    encodes and writes the last ones while the next are prepared), so what it holds unwritten
-    stays a few slices."""
-
-    DEPTH = 4
-
-    def __init__(self) -> None:
-        self.sent = 0
-
-    def __call__(self, rec: rr.RecordingStream) -> None:
-        self.sent += 1
-        rec.flush(timeout_sec=1e38 if self.sent % self.DEPTH == 0 else 0.0)
-
-
-pace = _Pace()
 
 
 def topic_entity(topic: str, prefix: str = "") -> str:
@@ -120,14 +102,14 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
             for rows, table in _table_slices(topic):
                 rr.send_columns(entity, indexes=time_columns(topic, rows, epoch),
                                 columns=rr.Scalars.columns(scalars=table), recording=rec)
-                pace(rec)
+                pace(rec, table.nbytes + 16 * table.shape[0])
             n += len(names)
         topic.release()
         for path, (rows, values) in topic.sparse.items():
             rr.send_columns(field_entity(topic.topic, path, prefix), indexes=time_columns(topic, rows, epoch),
                             columns=rr.Scalars.columns(scalars=values), recording=rec)
+            pace(rec, 32 * values.size)
             n += 1
-        rec.flush()
     return n
 
 
@@ -158,13 +140,12 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         for part in _slices(rows.size, DERIVED_ROWS):
             rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows[part], epoch, log=False),
                             columns=rr.Scalars.columns(scalars=values[part] * d.scale), recording=rec)
-            pace(rec)
+            pace(rec, 16 * (part.stop - part.start))
     if "omega" in known:
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
         spatial.send_phase_trail(rec, prefix + plots.PHASE + "/trail", topics[plots.GEAR], epoch,
                                  float(known["omega"]), float(known["trail_s"]), color, end_ns)
-        rec.flush()
     if profile and "profile" in known:
         spatial.send_profile(rec, prefix + plots.PROFILE, topics[plots.EXCITATION], epoch)
 

@@ -14,6 +14,7 @@ import rerun as rr
 
 from . import plots
 from .columns import TopicColumns
+from .pacing import pace
 from .timelines import SIM_TIME, time_columns
 
 INK, AXIS_GREY = (40, 40, 40), (150, 150, 150)
@@ -44,13 +45,14 @@ def send_axes(rec: rr.RecordingStream, entity: str, *, x_extent: float, y_extent
 TRAIL_SEND_SEGMENTS = 16384  # trail segments a send_columns call
 
 
-def segment_strips(segments: np.ndarray) -> pa.Array:
-    """(n, 2 points, xy) float32 -> the Arrow array of n two-point ``LineStrip2D``s at once (the
-    SDK's own conversion loops over the strips in Python: ~0.1 s for a 5-minute trail)."""
+def strip_array(points: np.ndarray) -> pa.Array:
+    """(n strips, m points, xy) -> the Arrow array of n ``LineStrip2D``s of m points at once (the
+    SDK's own conversion loops over the strips in Python: ~0.1 s for a 5-minute phase trail)."""
+    n, m = points.shape[:2]
     strip = rr.components.LineStrip2DBatch._ARROW_DATATYPE
-    xy = pa.array(np.ascontiguousarray(segments, dtype=np.float32).reshape(-1))
-    points = pa.FixedSizeListArray.from_arrays(xy, type=strip.value_type)
-    return pa.ListArray.from_arrays(pa.array(np.arange(0, 2 * len(segments) + 1, 2, dtype=np.int32)), points, type=strip)
+    xy = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1))
+    at = pa.FixedSizeListArray.from_arrays(xy, type=strip.value_type)
+    return pa.ListArray.from_arrays(pa.array(np.arange(0, n * m + 1, m, dtype=np.int32)), at, type=strip)
 
 
 def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, epoch: bool, omega: float,
@@ -76,15 +78,15 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
     for a in range(0, len(segments), TRAIL_SEND_SEGMENTS):  # in parts: the SDK's copies stay small
         part = segments[a:a + TRAIL_SEND_SEGMENTS]
         rr.send_columns(entity, indexes=time_columns(gear, at[a:a + TRAIL_SEND_SEGMENTS], epoch, log=False),
-                        columns=rr.LineStrips2D.columns(strips=segment_strips(part)).partition(np.ones(len(part), dtype=np.int32)),
+                        columns=rr.LineStrips2D.columns(strips=strip_array(part)).partition(np.ones(len(part), dtype=np.int32)),
                         recording=rec)
-        rec.flush()
+        pace(rec, part.nbytes + 28 * len(part))
     last_ns = int(gear.sim_time_ns[rows[-1]])
     if end_ns > last_ns:
         tail = segments[t[keep[1:]] >= t[-1] - trail_s]
         at = np.array([end_ns], dtype=np.int64)
         rr.send_columns(entity, indexes=[rr.TimeColumn(SIM_TIME, duration=at.astype("timedelta64[ns]"))],
-                        columns=rr.LineStrips2D.columns(strips=segment_strips(tail)).partition([len(tail)]), recording=rec)
+                        columns=rr.LineStrips2D.columns(strips=strip_array(tail)).partition([len(tail)]), recording=rec)
 
 
 def send_phase_axes(rec: rr.RecordingStream, limit_deg: float) -> None:
@@ -178,14 +180,14 @@ def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch:
         at = upd[part:part + PROFILE_SEND_UPDATES]
         # the windows of these positions at once: beyond the recorded distance the points stop at its end
         grid = np.clip(xs[at, None] + offsets[None, :], xs[0], xs[-1])
-        strips = np.empty((at.size, 2, offsets.size, 2), dtype=np.float32)  # (left, right) a position
-        strips[..., 0] = (grid - xs[at, None])[:, None, :]
+        windows = np.empty((at.size, 2, offsets.size, 2), dtype=np.float32)  # (left, right) a position
+        windows[..., 0] = (grid - xs[at, None])[:, None, :]
         for k, z in enumerate(tracks_m):
-            strips[:, k, :, 1] = np.interp(grid, xs, z) * (-1e3 * k_mm)
+            windows[:, k, :, 1] = np.interp(grid, xs, z) * (-1e3 * k_mm)
         rr.send_columns(tracks, indexes=time_columns(exc, rows[at], epoch, log=False),
-                        columns=rr.LineStrips2D.columns(strips=strips.reshape(-1, offsets.size, 2))
+                        columns=rr.LineStrips2D.columns(strips=strip_array(windows.reshape(-1, offsets.size, 2)))
                         .partition([2] * at.size), recording=rec)
-        rec.flush()
+        pace(rec, windows.nbytes + 28 * at.size)
     del tracks_m, xs
     h = 0.5 * w
     rr.log(entity + "/wheels", rr.LineStrips2D([[[0.0, -h], [0.0, h]]], colors=[plots.WHEEL_COLOR],

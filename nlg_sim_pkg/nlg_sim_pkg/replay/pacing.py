@@ -1,0 +1,34 @@
+"""How the replay hands data to the Rerun SDK: a flush without waiting after each send, and a wait
+for the SDK's encoder and file writer (``rec.flush()``) only once what it was given since the last
+wait passes ``BUDGET_BYTES``.
+
+The SDK encodes, compresses (LZ4) and writes in its own threads, ~0.5 s of CPU for a 5-minute
+1 kHz bag, while the replay prepares the next columns: a wait after every few slices or after
+each topic (as before) left one side idle while the other worked, one after the other; with no
+wait at all what it holds unwritten could grow to the whole bag.  The budget bounds that to a few
+MB (measured: the same peak memory as waiting every four slices) and keeps both sides busy.
+"""
+
+from __future__ import annotations
+
+import rerun as rr
+
+BUDGET_BYTES = 8 << 20
+
+
+class Pace:
+    def __init__(self, budget_bytes: int = BUDGET_BYTES) -> None:
+        self.budget = budget_bytes
+        self.given = 0  # bytes sent since the last wait
+
+    def __call__(self, rec: rr.RecordingStream, nbytes: int) -> None:
+        """``nbytes`` more handed to ``rec`` (its arrays' size): flush, waiting when over budget."""
+        self.given += nbytes
+        if self.given >= self.budget:
+            rec.flush()
+            self.given = 0
+        else:
+            rec.flush(timeout_sec=0.0)
+
+
+pace = Pace()
