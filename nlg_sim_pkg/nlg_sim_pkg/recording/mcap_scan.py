@@ -212,32 +212,45 @@ class Scan:
             yield b"".join(run)
 
 
-def _gather(buf: np.ndarray, at: np.ndarray, dtype: str) -> np.ndarray:
-    width = np.dtype(dtype).itemsize  # a row copy a record (no n x width index array)
-    return np.lib.stride_tricks.sliding_window_view(buf, width)[at].view(dtype).reshape(-1)
+# a message record's opcode, length and fixed fields (``_RECORD`` + ``_MESSAGE``), unaligned
+_HEADER = np.dtype({"names": ["op", "length", "channel_id", "sequence", "log_time", "publish_time"],
+                    "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"], "offsets": [0, 1, 9, 11, 15, 23],
+                    "itemsize": 9 + _MESSAGE.size})
 
 
-def _indexed(buffer: bytes, offsets: np.ndarray) -> Batch:
-    buf = np.frombuffer(buffer, dtype=np.uint8)
-    lengths = _gather(buf, offsets + 1, "<u8").astype(np.int64)
-    return Batch(buffer, _gather(buf, offsets + 9, "<u2"), _gather(buf, offsets + 15, "<u8").astype(np.int64),
-                 _gather(buf, offsets + 23, "<u8").astype(np.int64), _gather(buf, offsets + 11, "<u4"),
-                 offsets + 9 + _MESSAGE.size, lengths - _MESSAGE.size, offsets)
+def _headers(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The message record headers at ``at`` (each at most ``len(buf) - 31``), gathered at once: a
+    row copy a record (no n x 31 index array), then one structured view (was a gather a field)."""
+    return np.lib.stride_tricks.sliding_window_view(buf, _HEADER.itemsize)[at].view(_HEADER).reshape(-1)
+
+
+def _indexed(buffer: bytes, offsets: np.ndarray, heads: np.ndarray | None = None) -> Batch:
+    if heads is None:
+        heads = _headers(np.frombuffer(buffer, dtype=np.uint8), offsets)
+    return Batch(buffer, heads["channel_id"].copy(), heads["log_time"].astype(np.int64),
+                 heads["publish_time"].astype(np.int64), heads["sequence"].copy(),
+                 offsets + _HEADER.itemsize, heads["length"].astype(np.int64) - _MESSAGE.size, offsets)
+
+
+def _message_headers(buffer: bytes, offsets: np.ndarray) -> np.ndarray | None:
+    """The headers of ``offsets`` (sorted) when they are message records that tile ``buffer``
+    exactly, else None."""
+    size = len(buffer)
+    if offsets.size == 0 or offsets[0] != 0 or int(offsets[-1]) + _HEADER.itemsize > size:
+        return None  # (a message record is at least 31 bytes)
+    heads = _headers(np.frombuffer(buffer, dtype=np.uint8), offsets)
+    if not np.all(heads["op"] == Opcode.MESSAGE):
+        return None
+    lengths = heads["length"]
+    if np.any(lengths < _MESSAGE.size) or np.any(lengths > size):
+        return None
+    ends = offsets + 9 + lengths.astype(np.int64)
+    return heads if np.array_equal(ends[:-1], offsets[1:]) and ends[-1] == size else None
 
 
 def only_messages(buffer: bytes, offsets: np.ndarray) -> bool:
     """True when ``offsets`` (sorted) are message records that tile ``buffer`` exactly."""
-    size = len(buffer)
-    if offsets.size == 0 or offsets[0] != 0 or int(offsets[-1]) + 9 > size:
-        return False
-    buf = np.frombuffer(buffer, dtype=np.uint8)
-    if not np.all(buf[offsets] == Opcode.MESSAGE):
-        return False
-    lengths = _gather(buf, offsets + 1, "<u8")
-    if np.any(lengths < _MESSAGE.size) or np.any(lengths > size):
-        return False
-    ends = offsets + 9 + lengths.astype(np.int64)
-    return bool(np.array_equal(ends[:-1], offsets[1:]) and ends[-1] == size)
+    return _message_headers(buffer, offsets) is not None
 
 
 def messages_of(buffer: bytes, offsets: np.ndarray | None = None) -> Batch:
@@ -353,13 +366,14 @@ def scan(path: str | os.PathLike[str], on_chunk: Callable[[Scan, Batch], None] |
         if pending is not None:
             ref, records = pending
             offsets = np.sort(np.concatenate(indexed)) if indexed else np.zeros(0, dtype=np.int64)
-            if only_messages(records, offsets):
+            heads = _message_headers(records, offsets)
+            if heads is not None:
                 ref.message_offsets = offsets
             else:
                 _inner_records(result, records)
             pending = None
             if on_chunk is not None:  # what it raises ends the scan (the map goes with the Scan object)
-                on_chunk(result, messages_of(records, ref.message_offsets))
+                on_chunk(result, _indexed(records, offsets, heads) if heads is not None else messages_of(records))
         indexed.clear()
 
     while True:
