@@ -249,3 +249,15 @@ def test_a_bad_second_bag_is_one_line_and_leaves_no_recording(tmp_path):
     assert 'no such bag' in proc.stderr and not (tmp_path / 'both.rrd').exists()
     proc = replay(tmp_path / 'missing', '--save', tmp_path / 'one.rrd', check=False)
     assert proc.returncode == 2 and not (tmp_path / 'one.rrd').exists()
+
+
+def test_a_failed_replay_keeps_an_earlier_recording_and_leaves_no_part(tmp_path):
+    # the recording is written beside (OUT.rrd.part) and renamed once complete: a replay that fails
+    # (here its second bag) leaves the OUT.rrd of an earlier replay as it was
+    synthetic.write_bag(tmp_path / 'good', synthetic.analytic_series(duration=0.2, rate=100.0))
+    replay(tmp_path / 'good', '--save', tmp_path / 'out.rrd')
+    before = (tmp_path / 'out.rrd').read_bytes()
+    proc = replay(tmp_path / 'good', tmp_path / 'missing', '--save', tmp_path / 'out.rrd', check=False)
+    assert proc.returncode == 2
+    assert (tmp_path / 'out.rrd').read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['good', 'out.rbl', 'out.rrd']

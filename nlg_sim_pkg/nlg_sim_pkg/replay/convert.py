@@ -105,6 +105,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
     warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
     several = len(bags) > 1
     labels = run_labels(bags) if several else [""]
+    writing = rrd.with_name(rrd.name + ".part")  # renamed to ``rrd`` once complete
     t0 = time.perf_counter()
     first = reader.Pending(read_run, bags[0]) if _may_fork() else None  # read while Rerun loads
     rec = None
@@ -116,6 +117,12 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
         from . import blueprint, send  # Rerun (~0.45 s of imports): beside the child's reading
 
         rec = send.new_recording()
+        if first is not None and rrd.parent.is_dir():
+            # opened while the child reads (opening the SDK's file sink can take 0.1 s of waiting);
+            # written to a file beside, renamed once complete: a bad bag leaves no file, and an
+            # existing rrd is kept until the new one is whole
+            rec.save(str(writing))
+            saving = True
         for i, (path, label) in enumerate(zip(bags, labels)):
             if i == 0 and first is not None:
                 (topics, known), said = first.result()
@@ -125,9 +132,9 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
                 t0 = time.perf_counter()
                 topics, known = read_run(path, warnings)
             t1 = time.perf_counter()
-            if not saving:  # the file is opened once a bag has been read: a bad first bag writes nothing
+            if not saving:  # else the file is opened once a bag has been read: a bad first bag writes nothing
                 rrd.parent.mkdir(parents=True, exist_ok=True)
-                rec.save(str(rrd))
+                rec.save(str(writing))
                 saving = True
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
@@ -166,10 +173,11 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             first.cancel()
         if rec is not None:
             rec.disconnect()
-        if saving:  # a later bag failed: no half-written recording is left behind
-            rrd.unlink(missing_ok=True)
+        if saving:  # no half-written recording is left behind
+            writing.unlink(missing_ok=True)
         raise
     rec.disconnect()
+    writing.replace(rrd)
     rbl.write_bytes(encoded)
     report.seconds = {"read+decode": t_read, "send+write": t_send + time.perf_counter() - t2}
     report.duration_s = max(spans)
