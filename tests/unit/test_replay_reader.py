@@ -80,14 +80,24 @@ def test_a_child_that_dies_is_one_line_and_a_hung_one_is_ended(tmp_path):
         os.kill(pid, 0)
 
 
-def test_the_cli_forks_and_a_process_with_rerun_loaded_does_not(cut_bag, tmp_path):
+def test_the_cli_forks_and_a_process_with_rerun_loaded_does_not(cut_bag, tmp_path, monkeypatch):
     # nlg-replay's own process (nothing loaded yet) forks; this one (pytest, Rerun imported) reads itself
     program = ('import sys; from nlg_sim_pkg.replay import convert; '
                'r = convert.convert(sys.argv[1], sys.argv[2]); print(r.read_in_child > 0, "rerun" in sys.modules)')
-    out = subprocess.run([sys.executable, '-c', program, str(cut_bag), str(tmp_path / 'a.rrd')], capture_output=True,
-                         text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ['True', 'True']
+    for wanted, forked in (('1', 'True'), ('0', 'False')):  # (unset: when a core is free, see core_free)
+        out = subprocess.run([sys.executable, '-c', program, str(cut_bag), str(tmp_path / 'a.rrd')], capture_output=True,
+                             text=True, timeout=120, env={**os.environ, convert.CHILD_ENV: wanted})
+        assert out.returncode == 0, out.stderr
+        assert out.stdout.split() == [forked, 'True']
     import rerun  # noqa: F401  (as the demo has, having run its nodes)
 
+    monkeypatch.setenv(convert.CHILD_ENV, '1')
     assert convert.convert(cut_bag, tmp_path / 'b.rrd').read_in_child == 0.0
+
+
+def test_a_child_only_when_a_core_is_free(tmp_path):
+    # Linux's CPU pressure of the last 10 s: a child beside a contended CPU only adds its hand-over
+    psi = tmp_path / 'cpu'
+    for avg10, free in (('3.10', True), ('39.99', True), ('40.00', False), ('83.85', False)):
+        psi.write_text(f'some avg10={avg10} avg60=80.00 avg300=80.00 total=1\nfull avg10=0.00 avg60=0.00 avg300=0.00 total=0\n')
+        assert reader.core_free(str(psi)) is free

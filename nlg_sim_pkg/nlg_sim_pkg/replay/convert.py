@@ -84,13 +84,20 @@ def read_run(bag_path: Path, warnings: list[str]) -> tuple[dict[str, columns.Top
     return topics, facts(topics)
 
 
+CHILD_ENV = "NLG_REPLAY_CHILD"  # "1": read the first bag in a child, "0": never, unset: when a core is free
+
+
 def _may_fork() -> bool:
-    """Fork the first bag's reading only before Rerun (or rclpy) is loaded and while no other
-    Python thread runs: a child forked beside threads that hold locks (Rerun's, DDS's) could hang
-    on them (numpy's OpenBLAS pool is fork-safe: it has its own fork handlers); a caller that has
-    loaded Rerun already gains nothing from it."""
-    return hasattr(os, "fork") and threading.active_count() == 1 and not any(
-        name in sys.modules for name in ("rerun", "rclpy"))
+    """Read the first bag in a child (``reader``) when a core is free for it (``reader.core_free``;
+    ``NLG_REPLAY_CHILD`` decides instead when set), and only before Rerun (or rclpy) is loaded and
+    while no other Python thread runs: a child forked beside threads that hold locks (Rerun's,
+    DDS's) could hang on them (numpy's OpenBLAS pool is fork-safe: it has its own fork handlers);
+    a caller that has loaded Rerun already gains nothing from it."""
+    wanted = os.environ.get(CHILD_ENV, "")
+    if wanted == "0" or not hasattr(os, "fork") or threading.active_count() > 1 or any(
+            name in sys.modules for name in ("rerun", "rclpy")):
+        return False
+    return wanted == "1" or reader.core_free()
 
 
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,

@@ -16,6 +16,8 @@ the same one line.  Without ``os.fork`` (not POSIX) the bag is read in the proce
 
 from __future__ import annotations
 
+import fcntl
+import gc
 import os
 import pickle
 import signal
@@ -45,7 +47,10 @@ class Pending:
             self._done = (work(self.path, warnings), warnings)
             return
         read_end, write_end = os.pipe()
+        _widen(write_end)
+        gc.freeze()  # the child's collections leave the parent's objects alone: fewer copied pages
         self.pid = os.fork()
+        gc.unfreeze()
         if self.pid == 0:  # the child: never returns
             os.close(read_end)
             _child(work, self.path, write_end)
@@ -89,6 +94,43 @@ class Pending:
         return status
 
 
+PRESSURE_LIMIT = 40.0  # % of the last 10 s some task waited for a CPU (Linux PSI): above it, no child
+
+
+def core_free(pressure: str = "/proc/pressure/cpu") -> bool:
+    """Whether a second process would get a core of its own now: the CPU pressure of the last
+    10 s (``/proc/pressure/cpu``, "some": the share of time a runnable task waited) under
+    ``PRESSURE_LIMIT``, else (no PSI) a 1-minute load average under the number of cores.  On a
+    contended machine the child only adds its hand-over (~0.25 s of CPU of a 5-minute bag:
+    the columns copied through the pipe into the parent) to a share of the CPU that is no
+    larger for two processes than for one (Linux shares the CPU between sessions, autogroups,
+    not processes): measured at load 8-10, 3.5-4.4 s with the child, 2.6-3.2 s without."""
+    try:
+        with open(pressure) as f:
+            some = f.readline().split()
+        return float(dict(kv.split("=") for kv in some[1:])["avg10"]) < PRESSURE_LIMIT
+    except (OSError, ValueError, KeyError, IndexError):
+        try:
+            return os.getloadavg()[0] < (os.cpu_count() or 1)
+        except OSError:
+            return False
+
+
+def _widen(fd: int) -> None:
+    """The pipe's buffer as large as the system allows (Linux: 1 MiB, not 64 KiB): 90 hand-overs
+    of a 5-minute bag's 91 MB between the two processes, not 1400 (each a wake-up of the other
+    side, which on a busy machine waits for its turn)."""
+    setpipe = getattr(fcntl, "F_SETPIPE_SZ", None)
+    if setpipe is None:
+        return
+    try:
+        with open("/proc/sys/fs/pipe-max-size") as f:
+            most = int(f.read())
+        fcntl.fcntl(fd, setpipe, most)
+    except (OSError, ValueError):
+        pass  # the default buffer: slower, the same bytes
+
+
 def _how(status: int) -> str:
     if os.WIFSIGNALED(status):
         return f"killed by signal {os.WTERMSIG(status)}"
@@ -99,6 +141,7 @@ def _child(work: Callable[[Path, list[str]], Any], path: Path, fd: int) -> None:
     code = 1
     try:
         signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C: the parent says it, the child just ends
+        gc.disable()  # a short-lived reader of arrays: no cycles worth the pages a collection touches
         warnings: list[str] = []
         try:
             payload: tuple[str, Any, list[str]] = ("ok", work(path, warnings), warnings)
