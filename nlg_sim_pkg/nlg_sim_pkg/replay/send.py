@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from . import plots, spatial
+from . import arrow_columns, plots, spatial
 from .columns import TopicColumns
 from .facts import derived_values, facts
 from .pacing import pace
-from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
+from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_arrays
 
 APPLICATION_ID = "nlg_sim"
 __all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
@@ -100,14 +100,13 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
             entity = topic_entity(topic.topic, prefix)
             rr.log(entity, rr.SeriesLines(names=topic.names), static=True, recording=rec)
             for rows, table in _table_slices(topic):
-                rr.send_columns(entity, indexes=time_columns(topic, rows, epoch),
-                                columns=rr.Scalars.columns(scalars=table), recording=rec)
+                arrow_columns.send_scalars(rec, entity, time_arrays(topic, rows, epoch), table)
                 pace(rec, table.nbytes + 16 * table.shape[0])
             n += len(names)
         topic.release()
         for path, (rows, values) in topic.sparse.items():
-            rr.send_columns(field_entity(topic.topic, path, prefix), indexes=time_columns(topic, rows, epoch),
-                            columns=rr.Scalars.columns(scalars=values), recording=rec)
+            arrow_columns.send_scalars(rec, field_entity(topic.topic, path, prefix), time_arrays(topic, rows, epoch),
+                                       values)
             pace(rec, 32 * values.size)
             n += 1
     return n
@@ -135,12 +134,14 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         if found is None:
             continue
         rows, values = found
+        topic = topics[d.topic]
         entity = prefix + d.entity
         rr.log(entity, series_style(d, run_color, run_label), static=True, recording=rec)
         for part in _slices(rows.size, DERIVED_ROWS):
-            rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows[part], epoch, log=False),
-                            columns=rr.Scalars.columns(scalars=values[part] * d.scale), recording=rec)
-            pace(rec, 16 * (part.stop - part.start))
+            at = part if rows.size == topic.count else rows[part]  # a table's field: every row, in order
+            scaled = values[part] * d.scale if d.scale != 1.0 else values[part]
+            arrow_columns.send_scalars(rec, entity, time_arrays(topic, at, epoch, log=False), scaled)
+            pace(rec, 16 * scaled.size)
     if "omega" in known:
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)

@@ -7,8 +7,10 @@ would cost as much as the values)."""
 from __future__ import annotations
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
+from . import arrow_columns
 from .columns import TopicColumns
 
 SIM_TIME, LOG_TIME = "sim_time", "log_time"
@@ -25,6 +27,17 @@ def time_columns(topic: TopicColumns, rows: np.ndarray | slice | None, log_is_ep
         cols.append(rr.TimeColumn(LOG_TIME, timestamp=at.astype("datetime64[ns]")) if log_is_epoch
                     else rr.TimeColumn(LOG_TIME, duration=at.astype("timedelta64[ns]")))
     return cols
+
+
+def time_arrays(topic: TopicColumns, rows: np.ndarray | slice, log_is_epoch: bool,
+                log: bool = True) -> dict[str, pa.Array]:
+    """What ``time_columns`` gives, as the Arrow arrays ``arrow_columns.send_scalars`` takes
+    (a slice of ``rows``: over the topic's own arrays, no copy)."""
+    out = {SIM_TIME: arrow_columns.durations(topic.sim_time_ns[rows])}
+    if log:
+        at = topic.log_time_ns[rows]
+        out[LOG_TIME] = arrow_columns.timestamps(at) if log_is_epoch else arrow_columns.durations(at)
+    return out
 
 
 def log_is_epoch(topics: dict[str, TopicColumns]) -> bool:
