@@ -5,15 +5,17 @@ wait passes ``BUDGET_BYTES``.
 The SDK encodes, compresses (LZ4) and writes in its own threads, ~0.5 s of CPU for a 5-minute
 1 kHz bag, while the replay prepares the next columns: a wait after every few slices or after
 each topic (as before) left one side idle while the other worked, one after the other; with no
-wait at all what it holds unwritten could grow to the whole bag.  The budget bounds that to a few
-MB (measured: the same peak memory as waiting every four slices) and keeps both sides busy.
+wait at all what it holds unwritten could grow to the whole bag.  The budget bounds that (with
+the SDK's own copies, its encoded and compressed buffers, ~3x the budget) and keeps both sides
+busy.  Measured on the 5-minute bag, read in-process: peak RSS 258-260 MB at 2 MB, 268 at 4 MB,
+276-279 at 8 MB; the wall and CPU times the same within their noise.
 """
 
 from __future__ import annotations
 
 import rerun as rr
 
-BUDGET_BYTES = 8 << 20
+BUDGET_BYTES = 2 << 20
 
 
 class Pace:

@@ -141,7 +141,6 @@ def _child(work: Callable[[Path, list[str]], Any], path: Path, fd: int) -> None:
     code = 1
     try:
         signal.signal(signal.SIGINT, signal.SIG_DFL)  # Ctrl-C: the parent says it, the child just ends
-        gc.disable()  # a short-lived reader of arrays: no cycles worth the pages a collection touches
         warnings: list[str] = []
         try:
             payload: tuple[str, Any, list[str]] = ("ok", work(path, warnings), warnings)
