@@ -145,7 +145,12 @@ def main():
             base_cmd = [BASELINE, str(bag), "--save", str(tmp / "baseline.rrd")]
         split = []
         print(f"load before: {load()}")
+        outputs = [tmp / "ours.rrd", tmp / "rerun.rrd", tmp / "baseline.rrd"]
         for _ in range(ROUNDS):  # alternating, so that a burst of other load hits both
+            # each converter writes a new file, as a first conversion does: replacing the last
+            # round's 70-150 MB file costs the kernel up to 0.3 s of freeing its pages
+            for path in outputs:
+                path.unlink(missing_ok=True)
             wall, cpu, rss, out = timed(ours_cmd)
             runs["nlg-replay"].append((wall, cpu, rss))
             split = [line.strip() for line in out.splitlines() if line.strip().startswith("time:")]

@@ -72,6 +72,16 @@ def _slices(n: int, rows: int) -> list[slice]:
     return [slice(a, min(a + rows, n)) for a in range(0, n, rows)]
 
 
+def _row_major(group: list[np.ndarray], rows: int) -> np.ndarray:
+    """Blocks (fields, messages) side by side as one (messages, fields) array: one copy."""
+    out = np.empty((rows, group[0].shape[0]), dtype=np.float64)
+    at = 0
+    for block in group:
+        out[at:at + block.shape[1]] = block.T
+        at += block.shape[1]
+    return out
+
+
 def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
     """The topic's table in consecutive slices of about ``SEND_ROWS`` messages (its blocks
     joined), each (messages, fields) in row order, as ``Scalars`` wants a batch a row."""
@@ -81,10 +91,10 @@ def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
         group.append(block)
         rows += block.shape[1]
         if rows >= SEND_ROWS:
-            yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
+            yield slice(start, start + rows), _row_major(group, rows)
             start, rows, group = start + rows, 0, []
     if group:
-        yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
+        yield slice(start, start + rows), _row_major(group, rows)
 
 
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
