@@ -8,6 +8,10 @@
 - ``send``: turn the tables into Rerun entities with ``rr.send_columns`` (a topic one entity, a
   series a field, in slices), plus the derived views (engineering units, phase plane, runway
   profile).
+- ``reader``: the first bag read and decoded in a forked child while Rerun loads (a free core).
+- ``facts``: what the views and the blueprint need to know of a run (Rerun-free, the child's).
+- ``pacing``, ``arrow_columns``: how the columns reach the SDK (a byte budget between waits;
+  Arrow arrays over the replay's own arrays).
 - ``readback``: the series of a written ``.rrd`` back, one per field.
 - ``heap``: freed buffers given back to the system (the CLI's peak memory).
 - ``blueprint``: the saved layout (``.rbl``) a landing-gear engineer reads at a glance.
