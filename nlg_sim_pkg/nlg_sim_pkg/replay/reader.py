@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..recording.errors import BagError
+from .idle import idle_cores
 
 _HEAD = struct.Struct("<QQ")  # pickle length, number of out-of-band buffers
 Result = tuple[Any, list[str]]  # (what ``work`` returned, the warnings it gave)
@@ -95,16 +96,26 @@ class Pending:
 
 
 PRESSURE_LIMIT = 40.0  # % of the last 10 s some task waited for a CPU (Linux PSI): above it, no child
+IDLE_CORES = 0.5  # idle cores on average since nlg-replay started: a child only with at least this
 
 
-def core_free(pressure: str = "/proc/pressure/cpu") -> bool:
-    """Whether a second process would get a core of its own now: the CPU pressure of the last
-    10 s (``/proc/pressure/cpu``, "some": the share of time a runnable task waited) under
-    ``PRESSURE_LIMIT``, else (no PSI) a 1-minute load average under the number of cores.  On a
-    contended machine the child only adds its hand-over (~0.25 s of CPU of a 5-minute bag:
-    the columns copied through the pipe into the parent) to a share of the CPU that is no
-    larger for two processes than for one (Linux shares the CPU between sessions, autogroups,
-    not processes): measured at load 8-10, 3.5-4.4 s with the child, 2.6-3.2 s without."""
+def core_free(pressure: str = "/proc/pressure/cpu", idle: float | None = None) -> bool:
+    """Whether a second process would get a core of its own now: at least ``IDLE_CORES`` idle on
+    average since ``nlg-replay`` started (``idle.idle_cores``, its own start-up keeping one
+    busy), else, when that window is unknown, the CPU pressure of the last 10 s
+    (``/proc/pressure/cpu``, "some": the share of time a runnable task waited) under
+    ``PRESSURE_LIMIT``, else a 1-minute load average under the number of cores.  Without a free
+    core the child only adds its hand-over (~0.2 s of CPU of a 5-minute bag: the columns copied
+    through the pipe into the parent) to a share of the CPU that is no larger for two processes
+    than for one (Linux shares the CPU between sessions, autogroups, not processes): measured at
+    load 8-10, 3.5-4.4 s with the child, 2.6-3.2 s without; beside one other busy process (1.2
+    cores, little pressure), 2.0-2.15 s with it, 1.85-1.87 s without."""
+    idle = idle_cores() if idle is None else idle
+    return idle >= IDLE_CORES if idle is not None else pressure_low(pressure)
+
+
+def pressure_low(pressure: str = "/proc/pressure/cpu") -> bool:
+    """``core_free``'s rule when the idle cores since the start are unknown."""
     try:
         with open(pressure) as f:
             some = f.readline().split()
