@@ -9,8 +9,8 @@ send_columns, blueprint) and the pinned viewer binary's `rerun mcap convert BAG.
 only a few standard types; no per-field time series, no blueprint).  Prints, side by side, wall
 time, peak resident size of each child, output size, the time ratio (goal: nlg-replay within 2x
 of rerun mcap convert) and nlg-replay's peak memory against its own .rrd's size (goal: under
-2x; nlg-replay reads the first bag in a child process, so also the peak of both processes' RSS
-summed, sampled in a run of its own), and the load the machine ran under (load average, the
+2x; with NLG_REPLAY_CHILD=1 it reads the first bag in a child process, so also the peak of its
+processes' RSS summed, sampled in a run of its own), and the load the machine ran under (load average, the
 busiest other processes).  The two
 converters run alternately ROUNDS times (NLG_BENCH_REPLAY_ROUNDS, 3) so that a burst of other
 load hits both; the ratio is taken of the medians.  Budget: under 3 minutes.
@@ -66,10 +66,10 @@ def timed(cmd):
     return wall, cpu, rss_kb / 1024.0, out
 
 
-# Where nlg-replay's CPU time goes, in a fresh interpreter, one process (the CLI reads the first
-# bag in a child while it imports Rerun: here one after the other): the CLI's imports (what it
-# loads before that fork), Rerun's, core.stability's (the critical speeds), then each phase of
-# convert() (process CPU time: all threads, the SDK's encoder and writer among them).
+# Where nlg-replay's CPU time goes, in a fresh interpreter: the CLI's imports (what it loads
+# before it would fork a reading child, NLG_REPLAY_CHILD=1), Rerun's, core.stability's (the
+# critical speeds), then each phase of convert() (process CPU time: all threads, the SDK's
+# encoder and writer among them).
 SPLIT = """
 import importlib, sys, time
 c0 = time.process_time()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from nlg_sim_pkg.recording.errors import BagError
-from nlg_sim_pkg.replay import convert, idle, reader, synthetic
+from nlg_sim_pkg.replay import convert, reader, synthetic
 
 pytestmark = pytest.mark.skipif(not hasattr(os, 'fork'), reason='os.fork')
 
@@ -84,7 +84,7 @@ def test_the_cli_forks_and_a_process_with_rerun_loaded_does_not(cut_bag, tmp_pat
     # nlg-replay's own process (nothing loaded yet) forks; this one (pytest, Rerun imported) reads itself
     program = ('import sys; from nlg_sim_pkg.replay import convert; '
                'r = convert.convert(sys.argv[1], sys.argv[2]); print(r.read_in_child > 0, "rerun" in sys.modules)')
-    for wanted, forked in (('1', 'True'), ('0', 'False')):  # (unset: when a core is free, see core_free)
+    for wanted, forked in (('1', 'True'), ('', 'False')):  # unset: in the process itself
         out = subprocess.run([sys.executable, '-c', program, str(cut_bag), str(tmp_path / 'a.rrd')], capture_output=True,
                              text=True, timeout=120, env={**os.environ, convert.CHILD_ENV: wanted})
         assert out.returncode == 0, out.stderr
@@ -93,22 +93,3 @@ def test_the_cli_forks_and_a_process_with_rerun_loaded_does_not(cut_bag, tmp_pat
 
     monkeypatch.setenv(convert.CHILD_ENV, '1')
     assert convert.convert(cut_bag, tmp_path / 'b.rrd').read_in_child == 0.0
-
-
-def test_a_child_only_when_a_core_is_free(tmp_path):
-    # a child beside a busy CPU only adds its hand-over: the idle cores since nlg-replay started
-    # decide (0.15 measured beside one other busy process, where the child was slower), else the
-    # CPU pressure of the last 10 s
-    assert reader.core_free(idle=0.9) and reader.core_free(idle=0.5) and not reader.core_free(idle=0.15)
-    stat = tmp_path / 'stat'
-    stat.write_text('cpu  100 0 50 1000 20 0 5 0 0 0\ncpu0 50 0 25 500 10 0 2 0 0 0\n')
-    before = idle.counters(str(stat))
-    assert before == (1020, 1175)
-    stat.write_text('cpu  300 0 100 1150 20 0 5 0 0 0\n')  # 400 ticks: 150 idle
-    cpus = os.cpu_count() or 1
-    assert idle.idle_cores(before, idle.counters(str(stat))) == pytest.approx(150 / 400 * cpus)
-    assert idle.idle_cores(before, before) is None and idle.idle_cores(None, before) is None  # no window
-    psi = tmp_path / 'cpu'
-    for avg10, free in (('3.10', True), ('39.99', True), ('40.00', False), ('83.85', False)):
-        psi.write_text(f'some avg10={avg10} avg60=80.00 avg300=80.00 total=1\nfull avg10=0.00 avg60=0.00 avg300=0.00 total=0\n')
-        assert reader.pressure_low(str(psi)) is free

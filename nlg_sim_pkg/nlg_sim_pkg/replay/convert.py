@@ -84,20 +84,21 @@ def read_run(bag_path: Path, warnings: list[str]) -> tuple[dict[str, columns.Top
     return topics, facts(topics)
 
 
-CHILD_ENV = "NLG_REPLAY_CHILD"  # "1": read the first bag in a child, "0": never, unset: when a core is free
+CHILD_ENV = "NLG_REPLAY_CHILD"  # "1": read the first bag in a child process (``reader``); else in this one
 
 
 def _may_fork() -> bool:
-    """Read the first bag in a child (``reader``) when a core is free for it (``reader.core_free``;
-    ``NLG_REPLAY_CHILD`` decides instead when set), and only before Rerun (or rclpy) is loaded and
-    while no other Python thread runs: a child forked beside threads that hold locks (Rerun's,
-    DDS's) could hang on them (numpy's OpenBLAS pool is fork-safe: it has its own fork handlers);
-    a caller that has loaded Rerun already gains nothing from it."""
-    wanted = os.environ.get(CHILD_ENV, "")
-    if wanted == "0" or not hasattr(os, "fork") or threading.active_count() > 1 or any(
-            name in sys.modules for name in ("rerun", "rclpy")):
-        return False
-    return wanted == "1" or reader.core_free()
+    """Read the first bag in a child (``reader``) when ``NLG_REPLAY_CHILD=1``, and only before
+    Rerun (or rclpy) is loaded and while no other Python thread runs: a child forked beside
+    threads that hold locks (Rerun's, DDS's) could hang on them (numpy's OpenBLAS pool is
+    fork-safe: it has its own fork handlers).  Not by default: on the bench's machine (2 cores
+    shared with other sessions) it was slower in every side-by-side run, 1.96-2.07 s against
+    1.85-1.88 s with no other process busy (two CPU-bound processes there each ran at half
+    speed), 3.5-4.4 s against 2.6-3.2 s at load 8-10: the overlap of the child's reading with
+    Rerun's import did not pay for the hand-over (~0.2 s of CPU: the columns copied through a
+    pipe).  Where two cores are free, it overlaps them (~0.45 s of CPU each)."""
+    return os.environ.get(CHILD_ENV, "") == "1" and hasattr(os, "fork") and threading.active_count() == 1 \
+        and not any(name in sys.modules for name in ("rerun", "rclpy"))
 
 
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,

@@ -1,10 +1,11 @@
-"""A bag read in a forked child process while the replay loads Rerun.
+"""A bag read in a forked child process while the replay loads Rerun (``NLG_REPLAY_CHILD=1``;
+see ``convert._may_fork`` for why not by default).
 
 ``import rerun`` costs ~0.45 s of CPU (its archetypes and blueprint classes, pyarrow), as much as
 reading and decoding a 5-minute 1 kHz bag; in one process they add up, and threads do not help
-(both hold the GIL nearly all the time).  So the replay forks before importing Rerun: the child
-reads the first bag (the record scan, the decoding, ``facts``) while the parent imports Rerun and
-opens the recording, on the second core; then the child hands over its columns and ends.
+(both hold the GIL nearly all the time).  So the replay can fork before importing Rerun: the
+child reads the first bag (the record scan, the decoding, ``facts``) while the parent imports
+Rerun and opens the recording, on a second core; then the child hands over its columns and ends.
 
 The hand-over is pickle protocol 5 with the arrays out of band, through a pipe: each buffer is
 written as it is and let go in the child once written (it is mmapped: see ``heap``), received
@@ -29,7 +30,6 @@ from typing import Any
 import numpy as np
 
 from ..recording.errors import BagError
-from .idle import idle_cores
 
 _HEAD = struct.Struct("<QQ")  # pickle length, number of out-of-band buffers
 Result = tuple[Any, list[str]]  # (what ``work`` returned, the warnings it gave)
@@ -93,38 +93,6 @@ class Pending:
         self.cpu_s = usage.ru_utime + usage.ru_stime
         self.pid = 0
         return status
-
-
-PRESSURE_LIMIT = 40.0  # % of the last 10 s some task waited for a CPU (Linux PSI): above it, no child
-IDLE_CORES = 0.5  # idle cores on average since nlg-replay started: a child only with at least this
-
-
-def core_free(pressure: str = "/proc/pressure/cpu", idle: float | None = None) -> bool:
-    """Whether a second process would get a core of its own now: at least ``IDLE_CORES`` idle on
-    average since ``nlg-replay`` started (``idle.idle_cores``, its own start-up keeping one
-    busy), else, when that window is unknown, the CPU pressure of the last 10 s
-    (``/proc/pressure/cpu``, "some": the share of time a runnable task waited) under
-    ``PRESSURE_LIMIT``, else a 1-minute load average under the number of cores.  Without a free
-    core the child only adds its hand-over (~0.2 s of CPU of a 5-minute bag: the columns copied
-    through the pipe into the parent) to a share of the CPU that is no larger for two processes
-    than for one (Linux shares the CPU between sessions, autogroups, not processes): measured at
-    load 8-10, 3.5-4.4 s with the child, 2.6-3.2 s without; beside one other busy process (1.2
-    cores, little pressure), 2.0-2.15 s with it, 1.85-1.87 s without."""
-    idle = idle_cores() if idle is None else idle
-    return idle >= IDLE_CORES if idle is not None else pressure_low(pressure)
-
-
-def pressure_low(pressure: str = "/proc/pressure/cpu") -> bool:
-    """``core_free``'s rule when the idle cores since the start are unknown."""
-    try:
-        with open(pressure) as f:
-            some = f.readline().split()
-        return float(dict(kv.split("=") for kv in some[1:])["avg10"]) < PRESSURE_LIMIT
-    except (OSError, ValueError, KeyError, IndexError):
-        try:
-            return os.getloadavg()[0] < (os.cpu_count() or 1)
-        except OSError:
-            return False
 
 
 def _widen(fd: int) -> None:

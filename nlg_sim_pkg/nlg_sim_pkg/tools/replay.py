@@ -30,7 +30,7 @@ from typing import NoReturn
 from mcap.exceptions import McapError
 
 from ..recording.errors import BagError
-from ..replay import heap, idle, screenshot  # noqa: F401  (idle before convert: its window spans the imports)
+from ..replay import heap, screenshot
 from ..replay.convert import convert
 
 LOCALHOST = "127.0.0.1"
