@@ -7,7 +7,7 @@ the blueprint, which is built and sent last, when every run's ranges are known.
 
 from __future__ import annotations
 
-import importlib
+import os
 import re
 import sys
 import threading
@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..recording.errors import BagError
-from . import bag, blueprint, columns, send
+from . import bag, columns, reader
+from .facts import facts
 
 # One colour a run when runs are overlaid (blue, red, green, purple; the hub line a lighter shade).
 RUN_COLORS = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189))
@@ -33,6 +34,7 @@ class Report:
     seconds: dict[str, float] = field(default_factory=dict)  # phase -> wall time
     duration_s: float = 0.0  # sim time span
     critical: str = ""  # the critical speeds marked, and from which file
+    read_in_child: float = 0.0  # CPU seconds of the child that read the first bag (0: read here)
 
     def lines(self) -> list[str]:
         out = [f"nlg-replay: {sum(self.topics.values())} messages on {len(self.topics)} topics, "
@@ -44,7 +46,9 @@ class Report:
                                                          if skipped else ""))
         if self.critical:
             out.append(f"  {self.critical}")
-        out.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items()))
+        out.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items())
+                   + (f" (the first bag read by a child process, {self.read_in_child:.2f} s of CPU, while "
+                      f"Rerun loaded)" if self.read_in_child else ""))
         return out
 
 
@@ -74,15 +78,27 @@ def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns
     return topics
 
 
-def critical_loaded() -> bool:
-    return f"{__package__}.critical" in sys.modules
+def read_run(bag_path: Path, warnings: list[str]) -> tuple[dict[str, columns.TopicColumns], dict[str, object]]:
+    """A bag's columns and their ``facts`` (what the child of ``reader`` does)."""
+    topics = _read(bag_path, warnings)
+    return topics, facts(topics)
 
 
-def _load_critical() -> None:
-    try:
-        importlib.import_module(f"{__package__}.critical")
-    except Exception:  # the main thread's own import, later, says what failed (one line)
-        pass
+CHILD_ENV = "NLG_REPLAY_CHILD"  # "1": read the first bag in a child process (``reader``); else in this one
+
+
+def _may_fork() -> bool:
+    """Read the first bag in a child (``reader``) when ``NLG_REPLAY_CHILD=1``, and only before
+    Rerun (or rclpy) is loaded and while no other Python thread runs: a child forked beside
+    threads that hold locks (Rerun's, DDS's) could hang on them (numpy's OpenBLAS pool is
+    fork-safe: it has its own fork handlers).  Not by default: on the bench's machine (2 cores
+    shared with other sessions) it was slower in every side-by-side run, 1.96-2.07 s against
+    1.85-1.88 s with no other process busy (two CPU-bound processes there each ran at half
+    speed), 3.5-4.4 s against 2.6-3.2 s at load 8-10: the overlap of the child's reading with
+    Rerun's import did not pay for the hand-over (~0.2 s of CPU: the columns copied through a
+    pipe).  Where two cores are free, it overlaps them (~0.45 s of CPU each)."""
+    return os.environ.get(CHILD_ENV, "") == "1" and hasattr(os, "fork") and threading.active_count() == 1 \
+        and not any(name in sys.modules for name in ("rerun", "rclpy"))
 
 
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
@@ -97,32 +113,43 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
     warnings: list[str] = []  # said once the replay succeeds; a failure is one line only
     several = len(bags) > 1
     labels = run_labels(bags) if several else [""]
-    rec = send.new_recording()
+    writing = rrd.with_name(rrd.name + ".part")  # renamed to ``rrd`` once complete
+    t0 = time.perf_counter()
+    first = reader.Pending(read_run, bags[0]) if _may_fork() else None  # read while Rerun loads
+    rec = None
     runs: list[blueprint.Run] = []
     spans: list[float] = []
     t_read = t_send = 0.0
     saving = False
-    preload = threading.Thread(target=_load_critical, daemon=True)
     try:
+        from . import blueprint, send  # Rerun (~0.45 s of imports): beside the child's reading
+
+        rec = send.new_recording()
+        if first is not None and rrd.parent.is_dir():
+            # opened while the child reads (opening the SDK's file sink can take 0.1 s of waiting);
+            # written to a file beside, renamed once complete: a bad bag leaves no file, and an
+            # existing rrd is kept until the new one is whole
+            rec.save(str(writing))
+            saving = True
         for i, (path, label) in enumerate(zip(bags, labels)):
-            t0 = time.perf_counter()
-            topics = _read(path, warnings)
+            if i == 0 and first is not None:
+                (topics, known), said = first.result()
+                warnings.extend(said)
+                report.read_in_child = first.cpu_s
+            else:
+                t0 = time.perf_counter()
+                topics, known = read_run(path, warnings)
             t1 = time.perf_counter()
-            if not saving:  # the file is opened once a bag has been read: a bad first bag writes nothing
+            if not saving:  # else the file is opened once a bag has been read: a bad first bag writes nothing
                 rrd.parent.mkdir(parents=True, exist_ok=True)
-                rec.save(str(rrd))
+                rec.save(str(writing))
                 saving = True
-            known = send.facts(topics)
             prefix = "/" + label if several else ""
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
             # the Overview's series first: the viewer, reading the file from its start, draws them
             # first (a headless shot of a 2-minute bag was taken before the raw tables had loaded)
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
             report.entities += send.send_fields(rec, topics, prefix)  # lets each table go once sent
-            if "peaks" in known and not preload.is_alive() and not critical_loaded():
-                # core.stability + scipy (~0.4 s of CPU) load while the last slices are written (or the
-                # next bag read); not earlier: beside the tables its ~25 MB raised the peak memory
-                preload.start()
             runs.append(blueprint.Run(label, prefix, known))
             for t in topics.values():
                 name = f"{label}: {t.topic}" if several else t.topic
@@ -138,7 +165,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
         marks, marks_source = None, ""
         peak_top = [r.facts["peaks"]["speed_range"][1] for r in runs if "peaks" in r.facts]  # type: ignore[index]
         if peak_top:
-            from . import critical  # core.stability and scipy: loaded only when a ramp is drawn (~0.4 s)
+            from . import critical  # the parameter file and core.stability: only when a ramp is drawn
 
             found = critical.marks(config, max(peak_top) * 1.25)
             marks, marks_source = {"linear": found.linear_kmh, "in gap": found.in_gap_kmh}, found.source
@@ -147,16 +174,19 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
                 + f" (from {found.source}, dual wheels)")
         send.send_shared(rec, [(r.label, RUN_COLORS[i % len(RUN_COLORS)] if several else None, r.facts)
                                for i, r in enumerate(runs)], marks, marks_source)
-        bp = blueprint.build(runs)
-        rec.send_blueprint(bp, make_active=True, make_default=True)
+        encoded = blueprint.send(rec, blueprint.build(runs))
         rec.flush()
     except BaseException:
-        rec.disconnect()
-        if saving:  # a later bag failed: no half-written recording is left behind
-            rrd.unlink(missing_ok=True)
+        if first is not None:
+            first.cancel()
+        if rec is not None:
+            rec.disconnect()
+        if saving:  # no half-written recording is left behind
+            writing.unlink(missing_ok=True)
         raise
     rec.disconnect()
-    blueprint.save(bp, rbl)
+    writing.replace(rrd)
+    rbl.write_bytes(encoded)
     report.seconds = {"read+decode": t_read, "send+write": t_send + time.perf_counter() - t2}
     report.duration_s = max(spans)
     for line in warnings if warn is not None else ():

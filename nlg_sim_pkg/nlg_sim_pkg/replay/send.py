@@ -8,8 +8,8 @@
 - the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent first, so the
   viewer, which reads the file from its start, has the Overview's data before the raw tables).
 
-Rows go in slices of ``SEND_ROWS``, the SDK flushed after each (``_Pace``), so what it holds
-unwritten stays small (a few slices, not a topic, not the bag).
+Rows go in slices (``SEND_ROWS`` of a table, ``DERIVED_ROWS`` of a derived series), handed to
+the SDK at the pace of ``pacing`` (what it holds unwritten stays a few MB, not a topic, not the bag).
 
 Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
 own prefix (``/<run>/gear/state``, ``/<run>/plots/...``); one run alone keeps the plain paths.
@@ -24,9 +24,11 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from . import plots, spatial
+from . import arrow_columns, plots, spatial
 from .columns import TopicColumns
-from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_columns
+from .facts import derived_values, facts
+from .pacing import pace
+from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_arrays
 
 APPLICATION_ID = "nlg_sim"
 __all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
@@ -36,7 +38,10 @@ HUB = "/plots/lateral_acceleration/wheel_hub"
 # washed a 2-minute run's 4-deg peaks of θ out to a flat line. Min and max keep the envelope:
 # the amplitude is what a shimmy engineer reads.
 AGGREGATION = "MinMax"
-SEND_ROWS = 8192  # rows a send_columns call (then a flush): bounded SDK memory, few calls
+SEND_ROWS = 8192  # rows of a topic's table a send_columns call (then a flush): bounded SDK memory, few calls
+# a derived series' rows a call: one value a row (0.5 MiB with its times), so fewer, larger calls
+# cost no memory; 8192 made 370 calls of a 5-minute 1 kHz bag (the SDK's per-call cost)
+DERIVED_ROWS = 65536
 
 
 def field_entity(topic: str, path: str, prefix: str = "") -> str:
@@ -58,31 +63,23 @@ def new_recording() -> rr.RecordingStream:
     return rec
 
 
-class _Pace:
-    """A flush after each slice: waiting for the SDK's encoder every ``DEPTH`` slices only (it
-    encodes and writes the last ones while the next are prepared), so what it holds unwritten
-    stays a few slices."""
-
-    DEPTH = 4
-
-    def __init__(self) -> None:
-        self.sent = 0
-
-    def __call__(self, rec: rr.RecordingStream) -> None:
-        self.sent += 1
-        rec.flush(timeout_sec=1e38 if self.sent % self.DEPTH == 0 else 0.0)
-
-
-pace = _Pace()
-
-
 def topic_entity(topic: str, prefix: str = "") -> str:
     """The entity of a topic's table: ``/gear/state`` (under ``prefix``)."""
     return field_entity(topic, "", prefix)
 
 
-def _slices(n: int) -> list[slice]:
-    return [slice(a, min(a + SEND_ROWS, n)) for a in range(0, n, SEND_ROWS)]
+def _slices(n: int, rows: int) -> list[slice]:
+    return [slice(a, min(a + rows, n)) for a in range(0, n, rows)]
+
+
+def _row_major(group: list[np.ndarray], rows: int) -> np.ndarray:
+    """Blocks (fields, messages) side by side as one (messages, fields) array: one copy."""
+    out = np.empty((rows, group[0].shape[0]), dtype=np.float64)
+    at = 0
+    for block in group:
+        out[at:at + block.shape[1]] = block.T
+        at += block.shape[1]
+    return out
 
 
 def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
@@ -94,10 +91,10 @@ def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
         group.append(block)
         rows += block.shape[1]
         if rows >= SEND_ROWS:
-            yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
+            yield slice(start, start + rows), _row_major(group, rows)
             start, rows, group = start + rows, 0, []
     if group:
-        yield slice(start, start + rows), np.concatenate(group, axis=1).T.copy()
+        yield slice(start, start + rows), _row_major(group, rows)
 
 
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
@@ -113,65 +110,16 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
             entity = topic_entity(topic.topic, prefix)
             rr.log(entity, rr.SeriesLines(names=topic.names), static=True, recording=rec)
             for rows, table in _table_slices(topic):
-                rr.send_columns(entity, indexes=time_columns(topic, rows, epoch),
-                                columns=rr.Scalars.columns(scalars=table), recording=rec)
-                pace(rec)
+                arrow_columns.send_scalars(rec, entity, time_arrays(topic, rows, epoch), table)
+                pace(rec, table.nbytes + 16 * table.shape[0])
             n += len(names)
         topic.release()
         for path, (rows, values) in topic.sparse.items():
-            rr.send_columns(field_entity(topic.topic, path, prefix), indexes=time_columns(topic, rows, epoch),
-                            columns=rr.Scalars.columns(scalars=values), recording=rec)
+            arrow_columns.send_scalars(rec, field_entity(topic.topic, path, prefix), time_arrays(topic, rows, epoch),
+                                       values)
+            pace(rec, 32 * values.size)
             n += 1
-        rec.flush()
     return n
-
-
-def _values(topics: dict[str, TopicColumns], d: plots.Derived) -> tuple[np.ndarray, np.ndarray] | None:
-    topic = topics.get(d.topic)
-    if topic is None or d.field not in topic.fields:
-        return None
-    return topic.fields[d.field]
-
-
-def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
-    """What the derived views and the blueprint need to know, small enough to keep once the
-    columns are gone: which views have data and their ranges, ω and extent of the phase plane,
-    the peak-vs-speed envelope of a ramp, the raw fields of each topic."""
-    ends = [int(t.sim_time_ns.max()) for t in topics.values() if t.count]
-    out: dict[str, object] = {"derived": [], "ranges": {}, "end_s": max(ends) * 1e-9 if ends else 0.0}
-    for d in plots.DERIVED:
-        found = _values(topics, d)
-        if found is not None:
-            out["derived"].append(d.entity)  # type: ignore[union-attr]
-            out["ranges"][d.entity] = plots.axis_range(found[1] * d.scale)  # type: ignore[index]
-    gear = topics.get(plots.GEAR)
-    have = set(gear.fields) if gear is not None else set()
-    theta_rows, theta = gear.fields["yaw_angle"] if "yaw_angle" in have else (None, None)  # type: ignore[union-attr]
-    if theta is not None and "yaw_rate" in have:
-        theta_dot = gear.fields["yaw_rate"][1]  # type: ignore[union-attr]
-        omega = plots.rms_angular_frequency(theta, theta_dot)
-        out["omega"] = omega
-        t = gear.sim_time_ns[theta_rows] * 1e-9  # type: ignore[union-attr]
-        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-        out["trail_s"] = max(plots.PHASE_TRAIL_CYCLES * 2 * np.pi / omega, plots.PHASE_TRAIL_MIN_SAMPLES * dt)
-        out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
-                                     float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
-        del theta_dot
-    if theta is not None and {"speed", "lateral_acceleration"} <= have:
-        speed_rows, speed = gear.fields["speed"]  # type: ignore[union-attr]
-        kmh = speed * 3.6
-        if kmh.size and float(np.ptp(kmh)) >= plots.PEAK_MIN_SPAN_KMH and np.array_equal(speed_rows, theta_rows):
-            out["peaks"] = {
-                "speed_range": (float(kmh.min()), float(kmh.max())),
-                "theta": plots.peak_envelope(kmh, theta * plots.DEG),
-                "lateral_acceleration": plots.peak_envelope(kmh, gear.fields["lateral_acceleration"][1]),  # type: ignore[union-attr]
-            }
-    exc = topics.get(plots.EXCITATION)
-    if exc is not None and {"distance", "left_elevation", "right_elevation"} <= set(exc.fields):
-        out["profile"] = True
-    # the raw tabs: per topic its table's fields (in table order) and its other fields
-    out["raw"] = [(t.topic, t.type_name, list(t.names), sorted(t.sparse)) for t in topics.values() if len(t.fields)]
-    return out
 
 
 def series_style(d: plots.Derived, run_color: tuple[int, int, int] | None, run_label: str) -> rr.SeriesLines:
@@ -192,22 +140,23 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
     topics present, under ``prefix``."""
     epoch = log_is_epoch(topics)
     for d in plots.DERIVED:
-        found = _values(topics, d)
+        found = derived_values(topics, d)
         if found is None:
             continue
         rows, values = found
+        topic = topics[d.topic]
         entity = prefix + d.entity
         rr.log(entity, series_style(d, run_color, run_label), static=True, recording=rec)
-        for part in _slices(rows.size):
-            rr.send_columns(entity, indexes=time_columns(topics[d.topic], rows[part], epoch, log=False),
-                            columns=rr.Scalars.columns(scalars=values[part] * d.scale), recording=rec)
-            pace(rec)
+        for part in _slices(rows.size, DERIVED_ROWS):
+            at = part if rows.size == topic.count else rows[part]  # a table's field: every row, in order
+            scaled = values[part] * d.scale if d.scale != 1.0 else values[part]
+            arrow_columns.send_scalars(rec, entity, time_arrays(topic, at, epoch, log=False), scaled)
+            pace(rec, 16 * scaled.size)
     if "omega" in known:
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
         spatial.send_phase_trail(rec, prefix + plots.PHASE + "/trail", topics[plots.GEAR], epoch,
                                  float(known["omega"]), float(known["trail_s"]), color, end_ns)
-        rec.flush()
     if profile and "profile" in known:
         spatial.send_profile(rec, prefix + plots.PROFILE, topics[plots.EXCITATION], epoch)
 

@@ -9,10 +9,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from . import plots
 from .columns import TopicColumns
+from .pacing import pace
 from .timelines import SIM_TIME, time_columns
 
 INK, AXIS_GREY = (40, 40, 40), (150, 150, 150)
@@ -43,6 +45,16 @@ def send_axes(rec: rr.RecordingStream, entity: str, *, x_extent: float, y_extent
 TRAIL_SEND_SEGMENTS = 16384  # trail segments a send_columns call
 
 
+def strip_array(points: np.ndarray) -> pa.Array:
+    """(n strips, m points, xy) -> the Arrow array of n ``LineStrip2D``s of m points at once (the
+    SDK's own conversion loops over the strips in Python: ~0.1 s for a 5-minute phase trail)."""
+    n, m = points.shape[:2]
+    strip = rr.components.LineStrip2DBatch._ARROW_DATATYPE
+    xy = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1))
+    at = pa.FixedSizeListArray.from_arrays(xy, type=strip.value_type)
+    return pa.ListArray.from_arrays(pa.array(np.arange(0, n * m + 1, m, dtype=np.int32)), at, type=strip)
+
+
 def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, epoch: bool, omega: float,
                      trail_s: float, color: tuple[int, int, int], end_ns: int) -> None:
     """θ [deg] against θ̇/ω [deg] (equal scales make a harmonic orbit round) as a line: at each
@@ -66,15 +78,15 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
     for a in range(0, len(segments), TRAIL_SEND_SEGMENTS):  # in parts: the SDK's copies stay small
         part = segments[a:a + TRAIL_SEND_SEGMENTS]
         rr.send_columns(entity, indexes=time_columns(gear, at[a:a + TRAIL_SEND_SEGMENTS], epoch, log=False),
-                        columns=rr.LineStrips2D.columns(strips=part).partition(np.ones(len(part), dtype=np.int32)),
+                        columns=rr.LineStrips2D.columns(strips=strip_array(part)).partition(np.ones(len(part), dtype=np.int32)),
                         recording=rec)
-        rec.flush()
+        pace(rec, part.nbytes + 28 * len(part))
     last_ns = int(gear.sim_time_ns[rows[-1]])
     if end_ns > last_ns:
         tail = segments[t[keep[1:]] >= t[-1] - trail_s]
         at = np.array([end_ns], dtype=np.int64)
         rr.send_columns(entity, indexes=[rr.TimeColumn(SIM_TIME, duration=at.astype("timedelta64[ns]"))],
-                        columns=rr.LineStrips2D.columns(strips=list(tail)).partition([len(tail)]), recording=rec)
+                        columns=rr.LineStrips2D.columns(strips=strip_array(tail)).partition([len(tail)]), recording=rec)
 
 
 def send_phase_axes(rec: rr.RecordingStream, limit_deg: float) -> None:
@@ -168,14 +180,14 @@ def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch:
         at = upd[part:part + PROFILE_SEND_UPDATES]
         # the windows of these positions at once: beyond the recorded distance the points stop at its end
         grid = np.clip(xs[at, None] + offsets[None, :], xs[0], xs[-1])
-        strips = np.empty((at.size, 2, offsets.size, 2), dtype=np.float32)  # (left, right) a position
-        strips[..., 0] = (grid - xs[at, None])[:, None, :]
+        windows = np.empty((at.size, 2, offsets.size, 2), dtype=np.float32)  # (left, right) a position
+        windows[..., 0] = (grid - xs[at, None])[:, None, :]
         for k, z in enumerate(tracks_m):
-            strips[:, k, :, 1] = np.interp(grid, xs, z) * (-1e3 * k_mm)
+            windows[:, k, :, 1] = np.interp(grid, xs, z) * (-1e3 * k_mm)
         rr.send_columns(tracks, indexes=time_columns(exc, rows[at], epoch, log=False),
-                        columns=rr.LineStrips2D.columns(strips=strips.reshape(-1, offsets.size, 2))
+                        columns=rr.LineStrips2D.columns(strips=strip_array(windows.reshape(-1, offsets.size, 2)))
                         .partition([2] * at.size), recording=rec)
-        rec.flush()
+        pace(rec, windows.nbytes + 28 * at.size)
     del tracks_m, xs
     h = 0.5 * w
     rr.log(entity + "/wheels", rr.LineStrips2D([[[0.0, -h], [0.0, h]]], colors=[plots.WHEEL_COLOR],
