@@ -49,12 +49,14 @@ DATA_FILES = [(dest, files) for dest, files in DATA_FILES if files]  # no launch
 # Built by pip (make setup) and by colcon alike; -O3 but no -march=native, so a wheel is portable.
 # optional: without a compiler the package installs and runs the numpy reference.
 # The same for the matrix exponential of the live node's exact stepper (core/matrix_exponential.py).
+# sweep_pass.h: the code both compiled sweeps share (the roll input's read-back, the refined peak).
+SWEEP_PASS = [PACKAGE + '/core/sweep_pass.h']
 EXTENSIONS = [Extension(PACKAGE + '.core._free_play_kernel', sources=[PACKAGE + '/core/free_play_kernel.c'],
-                        extra_compile_args=['-O3'], optional=True),
+                        depends=SWEEP_PASS, extra_compile_args=['-O3'], optional=True),
               Extension(PACKAGE + '.core._matrix_exponential', sources=[PACKAGE + '/core/matrix_exponential.c'],
                         extra_compile_args=['-O3'], optional=True),
               Extension(PACKAGE + '.core._linear_kernel', sources=[PACKAGE + '/core/linear_kernel.c'],
-                        extra_compile_args=['-O3'], optional=True)]
+                        depends=SWEEP_PASS, extra_compile_args=['-O3'], optional=True)]
 
 
 setup(

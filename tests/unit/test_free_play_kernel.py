@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from nlg_sim_pkg.core import free_play_kernel
-from nlg_sim_pkg.core.gear_model import THETA, GearModel, Torsion
+from nlg_sim_pkg.core.gear_model import THETA, Equations, GearModel, Torsion
 from nlg_sim_pkg.core.lti import hermite_coefficients
 from nlg_sim_pkg.core.parameters import GearParameters
 from nlg_sim_pkg.core.piecewise import FreePlayStepper
 from nlg_sim_pkg.core.roll_moment_grid import RollMomentGrid
 from nlg_sim_pkg.core.runway import RunwayRealisation, psd_for_class
-from nlg_sim_pkg.core.sweeps import free_play_peak_sweep
+from nlg_sim_pkg.core.sweeps import SettledStart, free_play_peak_sweep
 
 SPEEDS = np.linspace(20.0, 290.0, 6) / 3.6
 STEP = 5e-4
@@ -47,6 +47,45 @@ def test_compiled_and_numpy_sweeps_agree(gear: GearParameters, runways: dict, mo
                                              chunk_steps=200).peak_lateral_acceleration
     assert np.all(np.isfinite(peaks["numpy"]))
     np.testing.assert_allclose(peaks["compiled"], peaks["numpy"], rtol=1e-10)
+
+
+def _both_kernels(monkeypatch: pytest.MonkeyPatch, *args: object, **kwargs: object) -> dict:
+    sweeps = {}
+    for kernel in free_play_kernel.KERNELS:
+        monkeypatch.setenv(free_play_kernel.ENVIRONMENT, kernel)
+        sweeps[kernel] = free_play_peak_sweep(*args, **kwargs)
+    return sweeps
+
+
+def test_the_one_pass_run_agrees_with_the_numpy_sweep_from_a_settled_start(
+        gear: GearParameters, runways: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    # free_play_run (one C pass a run: inputs, events, sample peaks, crest refinement, escape checks) against
+    # the numpy sweep: a faded-in runway counted from 0.12 s, chunks (of the reference) that split the fade,
+    # the settling window and the run, and free vibration beside it; at h = 1 ms the in-step maxima of
+    # region-changing steps set some peaks (by 7e-4 here), so not counting them would fail
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY)
+    sweeps = _both_kernels(monkeypatch, model, SPEEDS, runways, 0.3, step=2 * STEP, chunk_steps=70,
+                           settling=SettledStart(ramp_in=0.05, settle=0.12), initial_yaw=1.5 * gear.theta_fp)
+    numpy, compiled = sweeps["numpy"].peak_lateral_acceleration, sweeps["compiled"].peak_lateral_acceleration
+    assert np.all(np.isfinite(numpy)) and not sweeps["numpy"].diverged.any()
+    np.testing.assert_allclose(compiled, numpy, rtol=1e-10)
+    np.testing.assert_array_equal(sweeps["compiled"].diverged, sweeps["numpy"].diverged)
+    # the settled peak is not the whole-run peak: the settling window is honoured by both
+    whole = free_play_peak_sweep(model, SPEEDS, runways, 0.3, step=2 * STEP, chunk_steps=70,
+                                 settling=SettledStart(ramp_in=0.05, settle=0.0), initial_yaw=1.5 * gear.theta_fp)
+    assert np.any(whole.peak_lateral_acceleration > compiled * (1 + 1e-6))
+
+
+def test_the_one_pass_run_flags_the_same_diverged_runs(gear: GearParameters, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the printed Eq. 25 grows without bound at 250 km/h (test_sweeps), from a yaw of 0.05 rad within 0.5 s;
+    # with settle_fraction the last half counts
+    model = GearModel(gear, torsion=Torsion.FREE_PLAY, equations=Equations.PRINTED_EQ25)
+    sweeps = _both_kernels(monkeypatch, model, np.array([100.0, 250.0]) / 3.6, {"none": None}, 0.5, initial_yaw=0.05,
+                           chunk_steps=150, settle_fraction=0.5)
+    for sweep in sweeps.values():
+        assert sweep.diverged.tolist() == [[False, True]]
+    np.testing.assert_allclose(sweeps["compiled"].peak_lateral_acceleration, sweeps["numpy"].peak_lateral_acceleration,
+                               rtol=1e-10)  # nan where diverged, in both
 
 
 def test_compiled_and_numpy_advance_agree_over_many_region_changes(gear: GearParameters, runways: dict) -> None:

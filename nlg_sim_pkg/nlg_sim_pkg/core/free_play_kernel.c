@@ -14,7 +14,10 @@
 #include <complex.h>
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
+
+#include "sweep_pass.h"
 
 #define GAP 0
 #define PLUS 1
@@ -80,21 +83,21 @@ static void states(const Tables *t, int64_t sk, int64_t offset, const cplx *eta,
   }
 }
 
-/* Row q (0: theta, 1: y'') of the projected values at the sub-points 0..count-1 of a segment
- * (piecewise.py projected), one vectorised pass per table row. */
-static void scan(const Tables *t, int64_t sk, int q, int64_t count, const cplx *eta, const double *a, double torque,
-                 double *out) {
+/* Row q (0: theta, 1: y'') of the projected values at the sub-points from..to-1 of a segment
+ * (piecewise.py projected), out[from..to-1], one vectorised pass per table row. */
+static void scan(const Tables *t, int64_t sk, int q, int64_t from, int64_t to, const cplx *eta, const double *a,
+                 double torque, double *out) {
   const int64_t W = t->width, points = t->substeps + 1;
   const double *decay = t->scan_decay + (sk * 2 + q) * 2 * W * points;
   const double *input = t->scan_input + (sk * 2 + q) * 4 * points, *force = t->scan_force + (sk * 2 + q) * points;
-  for (int64_t i = 0; i < count; ++i) out[i] = 0.0;
+  for (int64_t i = from; i < to; ++i) out[i] = 0.0;
   for (int64_t m = 0; m < W; ++m) {
     const double re = creal(eta[m]), im = cimag(eta[m]), *row_re = decay + 2 * m * points, *row_im = row_re + points;
-    for (int64_t i = 0; i < count; ++i) out[i] += row_re[i] * re + row_im[i] * im;
+    for (int64_t i = from; i < to; ++i) out[i] += row_re[i] * re + row_im[i] * im;
   }
   for (int j = 0; j < 4; ++j)
-    for (int64_t i = 0; i < count; ++i) out[i] += input[j * points + i] * a[j];
-  for (int64_t i = 0; i < count; ++i) out[i] += force[i] * torque;
+    for (int64_t i = from; i < to; ++i) out[i] += input[j * points + i] * a[j];
+  for (int64_t i = from; i < to; ++i) out[i] += force[i] * torque;
 }
 
 static void shift_coefficients(double *a, double start) {
@@ -135,10 +138,14 @@ static int may_leave_row(const Tables *t, int region, double p0, double d0, doub
   return 0;
 }
 
+#define BLOCK 16 /* theta is evaluated on the sub-grid in blocks, up to the block of the first exit */
+
 /* piecewise.py resolve for one row: exact end state, region and max |y''| of a step that may
- * change region. Returns 0, or -1 after MAX_CROSSINGS crossings within the step. */
+ * change region. plain_end: the state at the step end if it stays in `region` (the full step of its
+ * tables), or NULL. The max |y''| (peak_out) only if `counted`.
+ * Returns 0, or -1 after MAX_CROSSINGS crossings within the step. */
 static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_start, const double *coefficients,
-                       cplx *eta_end, int *region_end, double *peak_out) {
+                       const cplx *plain_end, int counted, cplx *eta_end, int *region_end, double *peak_out) {
   const int64_t W = t->width, count = t->substeps;
   const double delta = 1.0 / (double)count, span = t->step * delta;
   cplx eta[MAX_WIDTH], ends[2][MAX_WIDTH], slopes[2][MAX_WIDTH], at_edge[MAX_WIDTH];
@@ -152,15 +159,24 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     const double torque = torque_of(region, t->moment);
     double theta_before = 0.0, theta_after = 0.0, thetas[MAX_POINTS], ys[MAX_POINTS];
     int64_t exit = -1;
-    scan(t, sk, 0, last + 1, eta, shifted, torque, thetas);
-    for (int64_t k = 1; k <= last && exit < 0; ++k)
-      if (region_of(thetas[k], t->gap) != region) exit = k;
+    for (int64_t from = 0; from <= last && exit < 0; from += BLOCK) {
+      const int64_t to = from + BLOCK < last + 1 ? from + BLOCK : last + 1;
+      scan(t, sk, 0, from, to, eta, shifted, torque, thetas);
+      for (int64_t k = from > 1 ? from : 1; k < to; ++k)
+        if (region_of(thetas[k], t->gap) != region) {
+          exit = k;
+          break;
+        }
+    }
     const int64_t inside = exit < 0 ? last + 1 : exit; /* the sub-points before the exit */
-    scan(t, sk, 1, inside, eta, shifted, torque, ys); /* y'' only where it counts */
-    for (int64_t k = 0; k < inside; ++k) peak = np_max(peak, fabs(ys[k]));
+    if (counted) {
+      scan(t, sk, 1, 0, inside, eta, shifted, torque, ys); /* y'' only where it counts */
+      for (int64_t k = 0; k < inside; ++k) peak = np_max(peak, fabs(ys[k]));
+    }
     if (exit > 0) theta_before = thetas[exit - 1], theta_after = thetas[exit];
     if (exit < 0) { /* no crossing left: the state at the step end */
-      states(t, sk, last, eta, shifted, torque, eta_end);
+      if (start == 0 && plain_end != NULL) memcpy(eta_end, plain_end, W * sizeof(cplx));
+      else states(t, sk, last, eta, shifted, torque, eta_end);
       *region_end = region;
       *peak_out = peak;
       return 0;
@@ -185,12 +201,14 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     for (int64_t m = 0; m < W; ++m)
       at_edge[m] = h00 * ends[0][m] + h10 * slopes[0][m] + h01 * ends[1][m] + h11 * slopes[1][m];
     double local = (double)(exit - 1) + frac; /* the crossing, in sub-intervals from the segment start */
-    double u_edge = polynomial(shifted, local * delta);
-    const cplx *weights = t->acceleration_weights + sk * W;
-    double y_edge = 0.0;
-    for (int64_t m = 0; m < W; ++m) y_edge += real_of_product(at_edge[m], weights[m]);
-    y_edge += t->input_row[s] * u_edge + t->force_row[s] * torque;
-    peak = np_max(peak, fabs(y_edge)); /* y'' is continuous across the edge */
+    if (counted) {
+      double u_edge = polynomial(shifted, local * delta);
+      const cplx *weights = t->acceleration_weights + sk * W;
+      double y_edge = 0.0;
+      for (int64_t m = 0; m < W; ++m) y_edge += real_of_product(at_edge[m], weights[m]);
+      y_edge += t->input_row[s] * u_edge + t->force_row[s] * torque;
+      peak = np_max(peak, fabs(y_edge)); /* y'' is continuous across the edge */
+    }
     double z[8];
     for (int j = 0; j < 8; ++j) {
       const cplx *row = t->to_state + (sk * 8 + j) * W;
@@ -241,7 +259,9 @@ int64_t free_play_resolve(const Tables *t, int64_t n, const int64_t *speed, int6
   cplx out[MAX_WIDTH];
   for (int64_t i = 0; i < n; ++i) {
     int end_region;
-    if (resolve_row(t, speed[i], (int)region[i], eta + i * W, a + 4 * i, out, &end_region, peak + i)) return 1 + i;
+    if (resolve_row(t, speed[i], (int)region[i], eta + i * W, a + 4 * i, NULL, 1, out, &end_region,
+                    peak + i))
+      return 1 + i;
     memcpy(eta + i * W, out, W * sizeof(cplx));
     region[i] = end_region;
   }
@@ -286,7 +306,7 @@ int64_t free_play_advance(const Tables *t, int64_t n, int64_t steps, const int64
         if (may_leave_row(t, reg, theta, rate, new_theta, new_rate)) {
           double inside;
           int end_region;
-          if (resolve_row(t, s, reg, state, a, next, &end_region, &inside)) return 1 + i;
+          if (resolve_row(t, s, reg, state, a, NULL, 1, next, &end_region, &inside)) return 1 + i;
           reg = end_region;
           const int64_t nk = table(s, reg != GAP);
           theta_row = t->to_state + (nk * 8 + t->theta) * W;
@@ -320,6 +340,202 @@ int64_t free_play_advance(const Tables *t, int64_t n, int64_t steps, const int64
     peak[i] = top;
   }
   return 0;
+}
+
+/* ---- one run of a sweep in one pass (sweeps.free_play_peak_sweep) ----------------------------- */
+
+#define STEP_WIDTH 6 /* W <= STEP_WIDTH is stepped at this fixed width (zero-padded), which gcc vectorises */
+
+typedef struct { /* the full-step tables of one speed and kind, split into real and imaginary parts */
+  double pole_re[MAX_WIDTH], pole_im[MAX_WIDTH], gain_re[4][MAX_WIDTH], gain_im[4][MAX_WIDTH];
+  double force_re[MAX_WIDTH], force_im[MAX_WIDTH], theta_re[MAX_WIDTH], theta_im[MAX_WIDTH];
+  double rate_re[MAX_WIDTH], rate_im[MAX_WIDTH], weight_re[MAX_WIDTH], weight_im[MAX_WIDTH];
+} step_table;
+
+typedef struct {
+  int64_t steps, chunk, counted_from; /* steps of the run; the reference's chunk (its escape checks and crest
+                                         windows); the first counted sample (and step) */
+  double threshold;                   /* refined: steps beside sampled crests above threshold x the peak */
+  int64_t bounded[5];                 /* the run escapes when a state z[bounded[i]] leaves [-bounds[i], bounds[i]] */
+  double bounds[5];                   /* or any state is not finite (simulation.STATE_BOUNDS) */
+} run_settings;
+
+typedef struct { /* a step to refine (sweeps._refine_free_play): its start state, region and input, the crest's |y''| */
+  cplx eta[MAX_WIDTH];
+  double a[4], magnitude;
+  int region;
+} interval;
+
+static void split(const cplx *z, int64_t W, double *re, double *im) {
+  for (int64_t m = 0; m < W; ++m) re[m] = creal(z[m]), im[m] = cimag(z[m]);
+}
+
+static void fill_step_table(const Tables *t, int64_t sk, step_table *out) {
+  const int64_t W = t->width, last = t->substeps, row = sk * (last + 1) + last;
+  memset(out, 0, sizeof *out);
+  split(t->decay + row * W, W, out->pole_re, out->pole_im);
+  split(t->force_response + row * W, W, out->force_re, out->force_im);
+  for (int64_t m = 0; m < W; ++m)
+    for (int j = 0; j < 4; ++j) {
+      cplx g = t->input_response[(row * W + m) * 4 + j];
+      out->gain_re[j][m] = creal(g), out->gain_im[j][m] = cimag(g);
+    }
+  split(t->to_state + (sk * 8 + t->theta) * W, W, out->theta_re, out->theta_im);
+  split(t->to_state + (sk * 8 + t->theta_dot) * W, W, out->rate_re, out->rate_im);
+  split(t->acceleration_weights + sk * W, W, out->weight_re, out->weight_im);
+}
+
+/* the plain step of modes 0..width-1: next = pole state + gains . a + force torque (as free_play_advance),
+ * and theta, theta' at its end */
+static inline void plain_step(int64_t width, const step_table *k, const double *a, double torque, const double *sr,
+                              const double *si, double *nr, double *ni, double *theta, double *rate) {
+  double th = 0.0, ra = 0.0;
+  for (int64_t m = 0; m < width; ++m) {
+    double fr = k->gain_re[0][m] * a[0] + k->gain_re[1][m] * a[1] + k->gain_re[2][m] * a[2] + k->gain_re[3][m] * a[3];
+    double fi = k->gain_im[0][m] * a[0] + k->gain_im[1][m] * a[1] + k->gain_im[2][m] * a[2] + k->gain_im[3][m] * a[3];
+    nr[m] = (k->pole_re[m] * sr[m] - k->pole_im[m] * si[m]) + fr + k->force_re[m] * torque;
+    ni[m] = (k->pole_re[m] * si[m] + k->pole_im[m] * sr[m]) + fi + k->force_im[m] * torque;
+  }
+  for (int64_t m = 0; m < width; ++m) {
+    th += k->theta_re[m] * nr[m] - k->theta_im[m] * ni[m];
+    ra += k->rate_re[m] * nr[m] - k->rate_im[m] * ni[m];
+  }
+  *theta = th, *rate = ra;
+}
+
+static double projection(const double *row_re, const double *row_im, const double *re, const double *im, int64_t W) {
+  double sum = 0.0;
+  for (int64_t m = 0; m < W; ++m) sum += row_re[m] * re[m] - row_im[m] * im[m];
+  return sum;
+}
+
+/* 1 if the state (re, im) in kind sk has left the model's domain */
+static int escaped(const Tables *t, const run_settings *c, int64_t sk, const double *re, const double *im) {
+  const int64_t W = t->width;
+  double z[8];
+  for (int j = 0; j < 8; ++j) {
+    const cplx *row = t->to_state + (sk * 8 + j) * W;
+    z[j] = 0.0;
+    for (int64_t m = 0; m < W; ++m) z[j] += creal(row[m]) * re[m] - cimag(row[m]) * im[m];
+    if (!isfinite(z[j])) return 1;
+  }
+  for (int i = 0; i < 5; ++i)
+    if (fabs(z[c->bounded[i]]) > c->bounds[i]) return 1;
+  return 0;
+}
+
+static void keep_interval(interval *list, int64_t *n, const double *re, const double *im, int64_t W, int region,
+                          const double *a, double magnitude) {
+  interval *v = &list[(*n)++];
+  for (int64_t m = 0; m < W; ++m) v->eta[m] = CMPLX(re[m], im[m]);
+  memcpy(v->a, a, sizeof v->a);
+  v->region = region;
+  v->magnitude = magnitude;
+}
+
+/* One run (speed index s, roll input g) of sweeps.free_play_peak_sweep from modal state eta in `region` with
+ * (theta, theta') previous: its peak |y''| (peak) or that it left the model's domain (diverged); the same steps,
+ * events, sample maxima, crest refinements and escape checks, chunk by chunk, as the numpy sweep, nothing held per
+ * sample. Returns 0, 1 after more than MAX_CROSSINGS crossings in a step, -1 without memory. */
+int64_t free_play_run(const Tables *t, const run_settings *c, const roll_grid *g, int64_t s, const cplx *eta,
+                      int64_t region, const double *previous, double *peak_out, uint8_t *diverged) {
+  const int64_t W = t->width, width = W <= STEP_WIDTH ? STEP_WIDTH : W, P = t->substeps + 1;
+  step_table tables[2];
+  fill_step_table(t, table(s, 0), &tables[0]);
+  fill_step_table(t, table(s, 1), &tables[1]);
+  interval *kept = malloc(sizeof(interval) * (size_t)(2 * c->chunk + 2));
+  double *U = malloc(sizeof(double) * (size_t)(2 * c->chunk + 2)), *DU = U + c->chunk + 1;
+  if (kept == NULL || U == NULL) { free(kept); free(U); return -1; }
+  /* the samples k-2, k-1, k of the chunk: states, regions, |y''|; the steps k-2, k-1 (into k-1, k): input, event */
+  double re[3][MAX_WIDTH] = {{0}}, im[3][MAX_WIDTH] = {{0}}, mag[3] = {0, 0, 0}, a[3][4] = {{0}};
+  int reg[3] = {0, 0, (int)region}, event[3] = {0, 0, 0};
+  split(eta, W, re[2], im[2]);
+  double theta = previous[0], rate = previous[1], top = 0.0;
+  int64_t status = 0;
+  *diverged = 0;
+  for (int64_t start = 0; start < c->steps; start += c->chunk) {
+    const int64_t stop = start + c->chunk < c->steps ? start + c->chunk : c->steps, span = stop - start;
+    const int64_t first = c->counted_from - start > 0 ? c->counted_from - start : 0; /* chunk-local */
+    for (int64_t k = 0; k <= span; ++k) roll_input_at(g, start + k, &U[k], &DU[k]);
+    double chunk_top = top; /* the running peak: previous chunks, this chunk's counted events and samples so far */
+    int64_t n = 0;
+    for (int64_t k = 0; k <= span; ++k) {
+      if (k > 0) { /* the step k-1 -> k */
+        for (int i = 0; i < 2; ++i) {  /* shift the window */
+          memcpy(re[i], re[i + 1], sizeof re[i]), memcpy(im[i], im[i + 1], sizeof im[i]);
+          mag[i] = mag[i + 1], reg[i] = reg[i + 1], event[i] = event[i + 1];
+          memcpy(a[i], a[i + 1], sizeof a[i]);
+        }
+        double *step_a = a[1];
+        hermite_step(U[k - 1], U[k], DU[k - 1], DU[k], t->step, step_a);
+        const int from = reg[1];
+        const step_table *kind = &tables[from != GAP];
+        double new_theta, new_rate;
+        if (width == STEP_WIDTH)
+          plain_step(STEP_WIDTH, kind, step_a, torque_of(from, t->moment), re[1], im[1], re[2], im[2], &new_theta,
+                     &new_rate);
+        else
+          plain_step(W, kind, step_a, torque_of(from, t->moment), re[1], im[1], re[2], im[2], &new_theta, &new_rate);
+        reg[2] = from;
+        event[1] = may_leave_row(t, from, theta, rate, new_theta, new_rate);
+        if (event[1]) {
+          cplx start_state[MAX_WIDTH], plain[MAX_WIDTH], end[MAX_WIDTH];
+          for (int64_t m = 0; m < W; ++m) start_state[m] = CMPLX(re[1][m], im[1][m]), plain[m] = CMPLX(re[2][m], im[2][m]);
+          const int counted = start + k - 1 >= c->counted_from;
+          double inside = 0.0;
+          int end_region;
+          if (resolve_row(t, s, from, start_state, step_a, plain, counted, end, &end_region, &inside)) {
+            status = 1;
+            break;
+          }
+          split(end, W, re[2], im[2]);
+          reg[2] = end_region;
+          const step_table *now = &tables[end_region != GAP];
+          new_theta = projection(now->theta_re, now->theta_im, re[2], im[2], W);
+          new_rate = projection(now->rate_re, now->rate_im, re[2], im[2], W);
+          if (counted) chunk_top = np_max(chunk_top, inside);
+        }
+        theta = new_theta, rate = new_rate;
+      }
+      const step_table *now = &tables[reg[2] != GAP];
+      double y = projection(now->weight_re, now->weight_im, re[2], im[2], W);
+      mag[2] = fabs(y + t->input_row[s] * U[k] + t->force_row[s] * torque_of(reg[2], t->moment));
+      if (k >= first) chunk_top = np_max(chunk_top, mag[2]);
+      /* sample k-1 a crest (a local maximum, or the first counted one) above threshold of the running peak (a
+       * superset of those above threshold of the chunk's peak): keep its steps that changed no region */
+      if (k >= 1 && k - 1 >= first && (k - 1 == first || (mag[1] >= mag[0] && mag[1] >= mag[2]))
+          && mag[1] >= c->threshold * chunk_top) {
+        if (k - 1 > first && !event[0]) keep_interval(kept, &n, re[0], im[0], W, reg[0], a[0], mag[1]);
+        if (!event[1]) keep_interval(kept, &n, re[1], im[1], W, reg[1], a[1], mag[1]);
+      }
+    }
+    if (status) break;
+    if (first <= span) { /* the chunk's last sample is a crest too */
+      if (span > first && !event[1] && mag[2] >= c->threshold * chunk_top)
+        keep_interval(kept, &n, re[1], im[1], W, reg[1], a[1], mag[2]);
+      const double bar = c->threshold * chunk_top;
+      double ys[MAX_POINTS], refined = chunk_top;
+      for (int64_t i = 0; i < n; ++i) {
+        if (!(kept[i].magnitude >= bar)) continue;
+        const int kind = kept[i].region != GAP;
+        scan(t, table(s, kind), 1, 0, P, kept[i].eta, kept[i].a, torque_of(kept[i].region, t->moment), ys);
+        for (int64_t p = 0; p < P; ++p) ys[p] = fabs(ys[p]);
+        refined = np_max(refined, refined_top(ys, P));
+      }
+      top = refined;
+    } else {
+      top = chunk_top;
+    }
+    if (escaped(t, c, table(s, reg[2] != GAP), re[2], im[2])) {
+      *diverged = 1;
+      break;
+    }
+    /* the chunk's last sample is the next chunk's first: its state stays at window index 2 */
+  }
+  *peak_out = top;
+  free(kept);
+  free(U);
+  return status;
 }
 
 /* A real (empty) extension module, so the import system finds the library wherever the package is

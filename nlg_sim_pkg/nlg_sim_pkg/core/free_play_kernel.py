@@ -2,7 +2,11 @@
 
 piecewise.FreePlayStepper keeps its numpy methods as the reference; with the kernel built, its
 may_leave, resolve and advance run these C loops instead (one row at a time, the same formulas;
-sums in another order: results agree to rounding, tests/unit/test_free_play_kernel.py).
+sums in another order: results agree to rounding, tests/unit/test_free_play_kernel.py). A sweep
+(sweeps.free_play_peak_sweep) runs each (runway, speed) in one C pass (CompiledKernel.run,
+free_play_run): the roll input's read-back and fade (sweep_pass.h, shared with the linear kernel),
+the steps with their region changes, the sample peaks, the refinement of the steps beside candidate
+crests and the escape checks, chunk by chunk as the numpy sweep, with nothing held per sample.
 NLG_FREE_PLAY_KERNEL selects: "numpy" the reference, "compiled" the kernel (an error if it is not
 built), unset: the kernel if built, else numpy.
 
@@ -29,12 +33,14 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
 
 from . import compiled_library
 from .gear_model import THETA, THETA_DOT
+from .roll_moment_grid import RollMomentGrid
 
 ENVIRONMENT = "NLG_FREE_PLAY_KERNEL"
 KERNELS = compiled_library.KERNELS
@@ -43,6 +49,16 @@ TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "
           "projected_force")
 _REAL = ("input_row", "force_row", "projected_input", "projected_force")
 SCAN_TABLES = ("scan_decay", "scan_input", "scan_force")
+
+
+class _RunSettings(ctypes.Structure):
+    _fields_ = [("steps", ctypes.c_int64), ("chunk", ctypes.c_int64), ("counted_from", ctypes.c_int64),
+                ("threshold", ctypes.c_double), ("bounded", ctypes.c_int64 * 5), ("bounds", ctypes.c_double * 5)]
+
+
+class _RollGrid(ctypes.Structure):
+    _fields_ = ([("count", ctypes.c_int64)] + [(name, ctypes.c_double) for name in ("spacing", "speed", "step", "ramp_in")]
+                + [(name, ctypes.c_void_p) for name in ("moment", "slope", "curvature")])
 
 
 class _Tables(ctypes.Structure):
@@ -65,6 +81,8 @@ def library() -> ctypes.CDLL | None:
     lib.free_play_advance.argtypes = ([pointer, ctypes.c_int64, ctypes.c_int64] + [pointer] * 6 + [ctypes.c_int64]
                                       + [pointer] * 5)
     lib.free_play_advance.restype = ctypes.c_int64
+    lib.free_play_run.argtypes = [pointer, pointer, pointer, ctypes.c_int64, pointer, ctypes.c_int64] + [pointer] * 3
+    lib.free_play_run.restype = ctypes.c_int64
     return lib
 
 
@@ -131,6 +149,48 @@ class CompiledKernel:
         _check(failed)
         return (eta, region_out.astype(np.asarray(region).dtype, copy=False), previous, peaks, history, regions, event,
                 acceleration)
+
+
+    def run(self, row: int, eta: np.ndarray, region: int, previous: np.ndarray, grid: RollMomentGrid | None,
+            speed: float, ramp_in: float, settings: RunSettings) -> tuple[float, bool]:
+        """(peak |y''| [m/s^2], diverged) of batch row `row` run from modal state eta (W,) in `region` with
+        (theta, theta') previous, driven by `grid` at `speed` [m/s] faded in over ramp_in [s] (None: no
+        runway): sweeps.free_play_peak_sweep's loop for one row in one C pass (free_play_kernel.c free_play_run)."""
+        eta = np.ascontiguousarray(eta, dtype=complex)
+        previous = np.ascontiguousarray(previous, dtype=float)
+        if grid is None:
+            roll = _RollGrid(0, 1.0, speed, self.tables.step, ramp_in, None, None, None)
+        else:
+            arrays = tuple(np.ascontiguousarray(getattr(grid, name), dtype=float)
+                           for name in ("moment", "moment_slope", "moment_curvature"))
+            roll = _RollGrid(arrays[0].size, grid.spacing, speed, self.tables.step, ramp_in, *map(_address, arrays))
+        peak, diverged = ctypes.c_double(), ctypes.c_uint8()
+        failed = self.lib.free_play_run(self.handle, ctypes.byref(settings.struct), ctypes.byref(roll),
+                                        int(self.speed_index[row]), _address(eta), int(region), _address(previous),
+                                        ctypes.byref(peak), ctypes.byref(diverged))
+        if failed < 0:
+            raise MemoryError("free-play kernel: no memory for a run's crest intervals")
+        _check(failed)
+        return peak.value, bool(diverged.value)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How every run of a sweep goes (free_play_kernel.c run_settings): `steps` steps, the reference's
+    chunks of `chunk` steps (its escape checks and crest windows), peaks from sample counted_from on,
+    crests refined above `threshold` of the peak, escape when |z[i]| > bound for (i, bound) in `bounds`."""
+
+    steps: int
+    chunk: int
+    counted_from: int
+    threshold: float
+    bounds: tuple[tuple[int, float], ...]
+
+    @property
+    def struct(self) -> _RunSettings:
+        indices, limits = zip(*self.bounds)
+        return _RunSettings(self.steps, self.chunk, self.counted_from, self.threshold, (ctypes.c_int64 * 5)(*indices),
+                            (ctypes.c_double * 5)(*limits))
 
 
 def per_sample_outputs(count: int, width: int, steps: int, out: tuple[np.ndarray, ...] | None = None

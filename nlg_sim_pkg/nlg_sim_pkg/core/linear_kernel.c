@@ -3,8 +3,8 @@
  *
  * For each run (one runway's roll moment grid, all runs on one grid): the input u = M(V t_k) and
  * u' = V M'(V t_k) by cubic Hermite read-back of the grid (track_grid.hermite_basis/hermite_read),
- * faded in by the quintic smoothstep of sweeps.SettledStart.fade; the exact modal recursion
- * eta_{k+1} = p eta_k + G . (u_k, u_{k+1}, h u'_k, h u'_{k+1}) of lti.ModalStepper (complex modes,
+ * faded in by the quintic smoothstep of sweeps.SettledStart.fade (sweep_pass.h, shared with free play);
+ * the exact modal recursion eta_{k+1} = p eta_k + G . (u_k, u_{k+1}, h u'_k, h u'_{k+1}) of lti.ModalStepper (complex modes,
  * conjugate pairs carried once, y'' = Re(w . eta) + d u); the peak of |y''| from sample `first` on,
  * raised to the exact maximum on DENSE sub-points of the steps beside every sampled local maximum above
  * `threshold` of the run's sampled maximum (sweeps._exact_peaks); and the count of samples whose grid
@@ -20,6 +20,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sweep_pass.h"
+
 #define MAX_MODES 16
 #define WIDTH 6  /* M == WIDTH (linear_kernel.py pads fewer modes with zero tables) is stepped at this fixed width,
                    which the compiler vectorises and unrolls */
@@ -34,52 +36,21 @@ typedef struct {
   const double *dense_input;            /* (P, 4) on the Hermite coefficients (a0..a3) */
 } linear_system;
 
-/* u, u' at sample k of one run (grid f, f', f''; fade); returns the grid index below x (for the Eq. 4 count) */
-static int64_t input_at(const linear_system *s, const double *f, const double *df, const double *d2f, int64_t k,
-                        double *u, double *du) {
-  double t = (double)k * s->step, x = s->speed * t, position = x / s->spacing;
-  int64_t below = (int64_t)position, i = below;
-  if (i > s->count - 2) i = s->count - 2;
-  double a = position - (double)i, a2 = a * a, a3 = a2 * a, h = s->spacing;
-  double h00 = 2 * a3 - 3 * a2 + 1, h10 = a3 - 2 * a2 + a, h01 = -2 * a3 + 3 * a2, h11 = a3 - a2;
-  double value = h00 * f[i] + h10 * h * df[i] + h01 * f[i + 1] + h11 * h * df[i + 1];
-  double rate = s->speed * (h00 * df[i] + h10 * h * d2f[i] + h01 * df[i + 1] + h11 * h * d2f[i + 1]);
-  if (s->ramp_in > 0 && t < s->ramp_in) {  /* past the fade-in w = 1, w' = 0: the values themselves */
-    double r = t / s->ramp_in;
-    r = r < 0 ? 0 : (r > 1 ? 1 : r);
-    double w = pow(r, 3.0) * (10 - 15 * r + 6 * r * r), dw = 30 * r * r * ((1 - r) * (1 - r)) / s->ramp_in;
-    *u = w * value;
-    *du = dw * value + w * rate;
-  } else {
-    *u = value;
-    *du = rate;
-  }
-  return below;
-}
-
 /* sweeps.refined_peak of the exact y'' on the P sub-points of a step from modal state (re, im) */
 static double step_peak(const linear_system *s, const double *re, const double *im, double u0, double u1,
                         double du0, double du1) {
-  double h = s->step, d0 = du0 * h, d1 = du1 * h;
-  double a[4] = {u0, d0, 3 * (u1 - u0) - 2 * d0 - d1, 2 * (u0 - u1) + d0 + d1};
+  double a[4];
+  hermite_step(u0, u1, du0, du1, s->step, a);
   double magnitude[64] = {0};
-  int64_t P = s->points, M = s->modes, top = 0;
+  int64_t P = s->points, M = s->modes;
   for (int64_t p = 0; p < P; ++p) {
     double y = 0.0;
     for (int64_t m = 0; m < M; ++m) y += re[m] * s->decay_re[p * M + m] - im[m] * s->decay_im[p * M + m];
     double forced = 0.0;
     for (int j = 0; j < 4; ++j) forced += a[j] * s->dense_input[p * 4 + j];
     magnitude[p] = fabs(y + forced);
-    if (magnitude[p] > magnitude[top]) top = p;
   }
-  int64_t inner = top < 1 ? 1 : (top > P - 2 ? P - 2 : top);
-  double left = magnitude[inner - 1], mid = magnitude[inner], right = magnitude[inner + 1];
-  double curvature = left - 2 * mid + right;
-  if (top == inner && curvature < 0) {
-    double refined = mid - (right - left) * (right - left) / (8 * curvature);
-    return refined > mid ? refined : mid;
-  }
-  return magnitude[top];
+  return refined_top(magnitude, P);
 }
 
 /* the modal states c = p b + G . e of modes 0..width-1 (width == M) */
@@ -114,11 +85,12 @@ int64_t linear_sweep_speed(const linear_system *s, int64_t runs, int64_t steps, 
   for (int64_t r = 0; r < runs; ++r) {
     const double *f = moment + r * s->count, *df = slope + r * s->count, *d2f = curvature + r * s->count;
     const double *mean = mean_curvature + r * s->count;
+    const roll_grid grid = {s->count, s->spacing, s->speed, s->step, s->ramp_in, f, df, d2f};
     int64_t n = 0, wet = 0;
     /* the inputs first, in a loop of their own: their latency (a division, two conversions, the reads) then
        overlaps across samples instead of stalling the recursion */
     for (int64_t k = 0; k <= steps; ++k) {
-      int64_t below = input_at(s, f, df, d2f, k, &U[k], &DU[k]);
+      int64_t below = roll_input_at(&grid, k, &U[k], &DU[k]);
       wet += mean[below < s->count - 1 ? below : s->count - 1] >= s->unloaded;
     }
     U[steps + 1] = DU[steps + 1] = 0.0;

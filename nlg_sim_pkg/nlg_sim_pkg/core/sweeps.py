@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from . import linear_kernel
+from . import free_play_kernel, linear_kernel
 from .free_play_regions import GAP
 from .gear_model import THETA, GearModel, Torsion
 from .lti import ModalStepper, Response, hermite_coefficients
@@ -44,6 +44,7 @@ from .runway import RunwayProfile
 from .simulation import STATE_BOUNDS
 
 Progress = Callable[[float], None]
+_BOUNDED = [0, 1, 2, 6, 7]  # the states y, theta, alpha, Delta, psi whose STATE_BOUNDS end a free-play run
 G_STANDARD = 9.80665
 
 #: Default settling window [s] of the front ends: peaks count from t = 1 s on. The lightest-damped
@@ -274,28 +275,67 @@ def free_play_peak_sweep(
     eta = stepper.modal(z, rows, region)
     previous = stepper.angles(eta, rows, region)  # theta, theta' at the step start
     first_counted = max(int(round(settle_fraction * steps)), settling.first_counted(step))
-    diverged = np.zeros(count, dtype=bool)
-    peaks = np.zeros(count)
-    bounds = np.array([STATE_BOUNDS[k] for k in ("y", "theta", "alpha", "Delta", "psi")])
+    bounds = tuple((i, STATE_BOUNDS[k]) for i, k in zip(_BOUNDED, ("y", "theta", "alpha", "Delta", "psi")))
+    settings = free_play_kernel.RunSettings(steps, chunk_steps, first_counted, threshold, bounds)
+    runs = _compiled_free_play_runs if stepper.compiled is not None else _reference_free_play_runs
+    peaks, diverged = runs(stepper, settings, tables, names, speeds, (eta, region, previous), settling, progress)
+    shape = (len(names), speeds.size)
+    peaks[diverged] = np.nan
+    return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
+                     unloaded_fraction=np.full(shape, np.nan), duration=steps * step, step=step,
+                     diverged=diverged.reshape(shape), settling=settling)
+
+
+def _compiled_free_play_runs(stepper: FreePlayStepper, settings: free_play_kernel.RunSettings,
+                             tables: Mapping[str, RollMomentGrid], names: tuple[str, ...], speeds: np.ndarray,
+                             start: tuple[np.ndarray, np.ndarray, np.ndarray], settling: SettledStart,
+                             progress: Progress | None) -> tuple[np.ndarray, np.ndarray]:
+    """(peaks, diverged) of every row, each run in one C pass (free_play_kernel.c free_play_run): the steps,
+    events, peaks, refinements and escape checks of _reference_free_play_runs, nothing held per sample."""
+    eta, region, previous = start
+    assert stepper.compiled is not None
+    peaks, diverged = np.zeros(eta.shape[0]), np.zeros(eta.shape[0], dtype=bool)
+    for s, speed in enumerate(speeds):
+        for r, name in enumerate(names):
+            row = r * speeds.size + s
+            peaks[row], diverged[row] = stepper.compiled.run(row, eta[row], int(region[row]), previous[row],
+                                                             tables.get(name), float(speed), settling.ramp_in, settings)
+        if progress is not None:
+            progress((s + 1) / speeds.size)
+    return peaks, diverged
+
+
+def _reference_free_play_runs(stepper: FreePlayStepper, settings: free_play_kernel.RunSettings,
+                              tables: Mapping[str, RollMomentGrid], names: tuple[str, ...], speeds: np.ndarray,
+                              start: tuple[np.ndarray, np.ndarray, np.ndarray], settling: SettledStart,
+                              progress: Progress | None) -> tuple[np.ndarray, np.ndarray]:
+    """(peaks, diverged) of every row: all rows stepped together, chunk by chunk, by FreePlayStepper.advance,
+    with the inputs, sample peaks and refinements in numpy (the reference, NLG_FREE_PLAY_KERNEL=numpy)."""
+    eta, region, previous = start
+    steps, chunk_steps, first_counted, step = settings.steps, settings.chunk, settings.counted_from, stepper.step
+    rows = np.arange(eta.shape[0])
+    diverged = np.zeros(rows.size, dtype=bool)
+    peaks = np.zeros(rows.size)
+    bounded, bounds = (list(x) for x in zip(*settings.bounds))
     out = None  # the previous chunk's advance: its per-sample arrays are reused
-    for start in range(0, steps, chunk_steps):
-        stop = min(start + chunk_steps, steps)
-        t = np.arange(start, stop + 1) * step
+    for start_step in range(0, steps, chunk_steps):
+        stop = min(start_step + chunk_steps, steps)
+        t = np.arange(start_step, stop + 1) * step
         u, du = settling.fade(t, *_roll_inputs(tables, names, speeds, t))
         coefficients = hermite_coefficients(u, du, step)  # (B, 4, K)
-        span = stop - start
+        span = stop - start_step
         # every step of the chunk in one call (the compiled kernel, or its numpy reference): exact in
         # each region, the region changes located inside the step, event peaks after first_counted
-        out = stepper.advance(eta, region, previous, coefficients, u, first_counted - start, peaks, out)
+        out = stepper.advance(eta, region, previous, coefficients, u, first_counted - start_step, peaks, out)
         eta, region, previous, peaks, history, regions, event, acceleration = out
-        first = max(first_counted - start, 0)
+        first = max(first_counted - start_step, 0)
         if first <= span:
             magnitude = np.abs(acceleration[:, first:])
             peaks = np.maximum(peaks, magnitude.max(axis=1))
             peaks = _refine_free_play(stepper, peaks, magnitude, first, history, regions, event, coefficients,
-                                      threshold)
+                                      settings.threshold)
         state = stepper.state(eta, rows, region)
-        escaped = ~np.all(np.isfinite(state), axis=1) | np.any(np.abs(state[:, [0, 1, 2, 6, 7]]) > bounds, axis=1)
+        escaped = ~np.all(np.isfinite(state), axis=1) | np.any(np.abs(state[:, bounded]) > bounds, axis=1)
         if escaped.any():  # frozen at rest; the row is reported as diverged
             diverged |= escaped
             bad = np.flatnonzero(escaped)
@@ -303,11 +343,7 @@ def free_play_peak_sweep(
             previous[bad] = 0.0
         if progress is not None:
             progress(stop / steps)
-    shape = (len(names), speeds.size)
-    peaks[diverged] = np.nan
-    return PeakSweep(speeds=speeds, runways=names, peak_lateral_acceleration=peaks.reshape(shape),
-                     unloaded_fraction=np.full(shape, np.nan), duration=steps * step, step=step,
-                     diverged=diverged.reshape(shape), settling=settling)
+    return peaks, diverged
 
 
 def _refine_free_play(stepper: FreePlayStepper, peaks: np.ndarray, magnitude: np.ndarray, first: int,
