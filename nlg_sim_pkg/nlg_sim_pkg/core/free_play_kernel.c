@@ -100,6 +100,26 @@ static void scan(const Tables *t, int64_t sk, int q, int64_t from, int64_t to, c
   for (int64_t i = from; i < to; ++i) out[i] += force[i] * torque;
 }
 
+/* e^{+x} and e^{-x} = e^{+-a} (cos b +- i sin b) for x = a + ib with |a|, |b| <= 1/64 (lambda times a part of a
+ * sub-step: |lambda| h / 64 is 0.011 at most for the gear at h = 0.5 ms) by the Taylor series of e^{+-a}, cos b and
+ * sin b to degree 8 (truncation below 1e-21: within rounding) instead of two cexp; else by cexp */
+static inline void exp_pair(cplx x, cplx *plus, cplx *minus) {
+  const double a = creal(x), b = cimag(x);
+  if (!(fabs(a) <= 1.0 / 64 && fabs(b) <= 1.0 / 64)) {
+    *plus = cexp(x);
+    *minus = cexp(-x);
+    return;
+  }
+  const double a2 = a * a, b2 = b * b;
+  const double even = 1 + a2 * (1.0 / 2 + a2 * (1.0 / 24 + a2 * (1.0 / 720 + a2 * (1.0 / 40320))));
+  const double odd = a * (1 + a2 * (1.0 / 6 + a2 * (1.0 / 120 + a2 * (1.0 / 5040))));
+  const double cosine = 1 - b2 * (1.0 / 2 - b2 * (1.0 / 24 - b2 * (1.0 / 720 - b2 * (1.0 / 40320))));
+  const double sine = b * (1 - b2 * (1.0 / 6 - b2 * (1.0 / 120 - b2 * (1.0 / 5040))));
+  const double up = even + odd, down = even - odd;
+  *plus = CMPLX(up * cosine, up * sine);
+  *minus = CMPLX(down * cosine, -down * sine);
+}
+
 static void shift_coefficients(double *a, double start) {
   static const double choose[4][4] = {{1, 0, 0, 0}, {1, 1, 0, 0}, {1, 2, 1, 0}, {1, 3, 3, 1}};
   const double power[4] = {1.0, start, start * start, start * start * start};
@@ -127,6 +147,11 @@ static int may_leave_row(const Tables *t, int region, double p0, double d0, doub
   double m0 = d0 * t->step, m1 = d1 * t->step;
   double c1 = m0, c2 = 3 * (p1 - p0) - 2 * m0 - m1, c3 = 2 * (p0 - p1) + m0 + m1;
   if (region_of(p1, t->gap) != region) return 1;
+  /* the cubic lies in the hull of its Bernstein control points p0, p0 + m0/3, p1 - m1/3, p1, and a region is an
+   * interval: all four inside, so is every extremum (the test below then says 0 too, but costs a square root) */
+  if (region_of(p0, t->gap) == region && region_of(p0 + m0 / 3, t->gap) == region
+      && region_of(p1 - m1 / 3, t->gap) == region)
+    return 0;
   double discriminant = c2 * c2 - 3 * c1 * c3;
   double root = sqrt(discriminant > 0.0 ? discriminant : 0.0);
   for (int i = 0; i < 2; ++i) {
@@ -136,6 +161,34 @@ static int may_leave_row(const Tables *t, int region, double p0, double d0, doub
     if (region_of(p0 + s * (c1 + s * (c2 + s * c3)), t->gap) != region) return 1;
   }
   return 0;
+}
+
+/* the first k in from..to-1 with theta[k] outside `region`, or -1: the test of every point first (a loop
+ * gcc vectorises), the search only in a block that leaves */
+static int64_t first_outside(const double *theta, int64_t from, int64_t to, int region, double gap) {
+  int any = 0;
+  if (region == GAP)
+    for (int64_t k = from; k < to; ++k) any |= fabs(theta[k]) >= gap;
+  else if (region == PLUS)
+    for (int64_t k = from; k < to; ++k) any |= theta[k] < gap || isnan(theta[k]);
+  else
+    for (int64_t k = from; k < to; ++k) any |= theta[k] > -gap || isnan(theta[k]);
+  if (!any) return -1;
+  for (int64_t k = from; k < to; ++k)
+    if (region_of(theta[k], gap) != region) return k;
+  return -1;
+}
+
+/* max |v[k]|, k < n, NaN if any is (np.max) */
+static double largest_magnitude(const double *v, int64_t n) {
+  double top = 0.0;
+  int nan = 0;
+  for (int64_t k = 0; k < n; ++k) {
+    double x = fabs(v[k]);
+    top = x > top ? x : top;
+    nan |= x != x;
+  }
+  return nan ? NAN : top;
 }
 
 #define BLOCK 16 /* theta is evaluated on the sub-grid in blocks, up to the block of the first exit */
@@ -162,16 +215,12 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     for (int64_t from = 0; from <= last && exit < 0; from += BLOCK) {
       const int64_t to = from + BLOCK < last + 1 ? from + BLOCK : last + 1;
       scan(t, sk, 0, from, to, eta, shifted, torque, thetas);
-      for (int64_t k = from > 1 ? from : 1; k < to; ++k)
-        if (region_of(thetas[k], t->gap) != region) {
-          exit = k;
-          break;
-        }
+      exit = first_outside(thetas, from > 1 ? from : 1, to, region, t->gap);
     }
     const int64_t inside = exit < 0 ? last + 1 : exit; /* the sub-points before the exit */
     if (counted) {
       scan(t, sk, 1, 0, inside, eta, shifted, torque, ys); /* y'' only where it counts */
-      for (int64_t k = 0; k < inside; ++k) peak = np_max(peak, fabs(ys[k]));
+      peak = np_max(peak, largest_magnitude(ys, inside));
     }
     if (exit > 0) theta_before = thetas[exit - 1], theta_after = thetas[exit];
     if (exit < 0) { /* no crossing left: the state at the step end */
@@ -226,10 +275,12 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     for (int64_t m = 0; m < W; ++m) {
       const cplx *row = t->to_modal + (nk * W + m) * 8;
       cplx carried = 0.0, integral = 0.0;
-      /* the lags are length (1 - g_q) / 2: e^{lam lag} from e^{lam length / 2} and e^{lam length sqrt(0.6) / 2}
-       * (two exponentials, not four; equal to rounding) */
-      const cplx half = cexp(lam_new[m] * (0.5 * length)), spread = cexp(lam_new[m] * (0.5 * length * GAUSS_NODES[2]));
-      const cplx decays[3] = {cmul(half, spread), half, half / spread};
+      /* the lags are length (1 - g_q) / 2: e^{lam lag} from e^{lam length / 2} and e^{+-lam length sqrt(0.6) / 2}
+       * (equal to rounding) */
+      cplx half, unused, spread, narrow;
+      exp_pair(lam_new[m] * (0.5 * length), &half, &unused);
+      exp_pair(lam_new[m] * (0.5 * length * GAUSS_NODES[2]), &spread, &narrow);
+      const cplx decays[3] = {cmul(half, spread), half, cmul(half, narrow)};
       for (int j = 0; j < 8; ++j) carried += row[j] * z[j];
       for (int q = 0; q < 3; ++q)
         integral += GAUSS_WEIGHTS[q] * cmul(decays[q], b_new[m] * u_nodes[q] + f_new[m] * new_torque);
@@ -447,7 +498,9 @@ int64_t free_play_run(const Tables *t, const run_settings *c, const roll_grid *g
   double *U = malloc(sizeof(double) * (size_t)(2 * c->chunk + 2)), *DU = U + c->chunk + 1;
   if (kept == NULL || U == NULL) { free(kept); free(U); return -1; }
   /* the samples k-2, k-1, k of the chunk: states, regions, |y''|; the steps k-2, k-1 (into k-1, k): input, event */
-  double re[3][MAX_WIDTH] = {{0}}, im[3][MAX_WIDTH] = {{0}}, mag[3] = {0, 0, 0}, a[3][4] = {{0}};
+  double re_store[3][MAX_WIDTH] = {{0}}, im_store[3][MAX_WIDTH] = {{0}}, a_store[3][4] = {{0}}, mag[3] = {0, 0, 0};
+  double *re[3] = {re_store[0], re_store[1], re_store[2]}, *im[3] = {im_store[0], im_store[1], im_store[2]};
+  double *a[3] = {a_store[0], a_store[1], a_store[2]}; /* rotated, never copied */
   int reg[3] = {0, 0, (int)region}, event[3] = {0, 0, 0};
   split(eta, W, re[2], im[2]);
   double theta = previous[0], rate = previous[1], top = 0.0;
@@ -461,11 +514,11 @@ int64_t free_play_run(const Tables *t, const run_settings *c, const roll_grid *g
     int64_t n = 0;
     for (int64_t k = 0; k <= span; ++k) {
       if (k > 0) { /* the step k-1 -> k */
-        for (int i = 0; i < 2; ++i) {  /* shift the window */
-          memcpy(re[i], re[i + 1], sizeof re[i]), memcpy(im[i], im[i + 1], sizeof im[i]);
-          mag[i] = mag[i + 1], reg[i] = reg[i + 1], event[i] = event[i + 1];
-          memcpy(a[i], a[i + 1], sizeof a[i]);
-        }
+        double *oldest_re = re[0], *oldest_im = im[0], *oldest_a = a[0]; /* shift the window */
+        for (int i = 0; i < 2; ++i)
+          re[i] = re[i + 1], im[i] = im[i + 1], a[i] = a[i + 1], mag[i] = mag[i + 1], reg[i] = reg[i + 1],
+          event[i] = event[i + 1];
+        re[2] = oldest_re, im[2] = oldest_im, a[2] = oldest_a;
         double *step_a = a[1];
         hermite_step(U[k - 1], U[k], DU[k - 1], DU[k], t->step, step_a);
         const int from = reg[1];
