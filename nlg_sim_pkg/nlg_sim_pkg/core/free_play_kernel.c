@@ -51,6 +51,7 @@ typedef struct {
   const double *scan_decay;        /* (S, 2, 2, 2W, I+1): rows Re(d_m), -Im(d_m) of projected_decay */
   const double *scan_input;        /* (S, 2, 2, 4, I+1) */
   const double *scan_force;        /* (S, 2, 2, I+1) */
+  const double *y_terms;           /* (S, 2, W, 5): |w|, |lambda|, |b|, |f|, max(1, e^{Re lambda h}) of each mode */
 } Tables;
 
 static const double GAUSS_NODES[3] = {-0.7745966692414834, 0.0, 0.7745966692414834};
@@ -191,14 +192,56 @@ static double largest_magnitude(const double *v, int64_t n) {
   return nan ? NAN : top;
 }
 
+/* An upper bound of |y''| on a segment of L [s] in kind sk (speed s) from modal state eta0 to eta1 (its own
+ * trajectory's state at its end), input u = sum_j a_j (sigma / h)^j from the segment start, strut torque.
+ * y'' there is within L^4/384 max|y''''''| of the Hermite cubic through y'', y''' at both ends (the cubic's
+ * error), and that cubic lies within the hull of its Bernstein control points. With eta' = lambda eta + g,
+ * g = b u + f torque: (y'')'''' = Re sum_m w_m (lambda^4 eta + lambda^3 g + lambda^2 g' + lambda g'' + g''')
+ * (u'''' = 0), bounded with |eta(sigma)| <= max(1, e^{Re lambda h}) (|eta0| + L max|g|) and the bounds of u and
+ * its derivatives from |a_j|. Raised by a margin far above the rounding of the sums it bounds. */
+static double segment_y_bound(const Tables *t, int64_t s, int64_t sk, const cplx *eta0, const cplx *eta1,
+                              const double *a, double torque, double L) {
+  const int64_t W = t->width;
+  const double h = t->step, r = L / h, d = t->input_row[s], e = t->force_row[s];
+  const cplx *lam = t->eigenvalues + sk * W, *b = t->input_modal + sk * W, *f = t->force_modal + sk * W;
+  const cplx *w = t->acceleration_weights + sk * W;
+  const double u0 = a[0], u1 = polynomial(a, r), du0 = a[1] / h, du1 = (a[1] + r * (2 * a[2] + 3 * a[3] * r)) / h;
+  double y0 = d * u0 + e * torque, y1 = d * u1 + e * torque, dy0 = d * du0, dy1 = d * du1;
+  for (int64_t m = 0; m < W; ++m) {
+    y0 += real_of_product(w[m], eta0[m]);
+    y1 += real_of_product(w[m], eta1[m]);
+    dy0 += real_of_product(w[m], cmul(lam[m], eta0[m]) + b[m] * u0 + f[m] * torque);
+    dy1 += real_of_product(w[m], cmul(lam[m], eta1[m]) + b[m] * u1 + f[m] * torque);
+  }
+  const double m0 = dy0 * L / 3, m1 = dy1 * L / 3;
+  double hull = fabs(y0);
+  hull = fmax(hull, fabs(y0 + m0));
+  hull = fmax(hull, fabs(y1 - m1));
+  hull = fmax(hull, fabs(y1));
+  const double a1 = fabs(a[1]), a2 = fabs(a[2]), a3 = fabs(a[3]);
+  const double U0 = fabs(a[0]) + a1 + a2 + a3, U1 = (a1 + 2 * a2 + 3 * a3) / h, U2 = (2 * a2 + 6 * a3) / (h * h);
+  const double U3 = 6 * a3 / (h * h * h);
+  const double *terms = t->y_terms + sk * W * 5;
+  double fourth = 0.0;
+  for (int64_t m = 0; m < W; ++m) {
+    const double *q = terms + 5 * m, l = q[1], l2 = l * l, forcing = q[2] * U0 + q[3] * fabs(torque);
+    const double state = q[4] * (fabs(creal(eta0[m])) + fabs(cimag(eta0[m])) + L * forcing);
+    fourth += q[0] * (l2 * l2 * state + l2 * l * forcing + l2 * q[2] * U1 + l * q[2] * U2 + q[2] * U3);
+  }
+  const double L2 = L * L;
+  return (hull + L2 * L2 / 384 * fourth) * (1 + 1e-9);
+}
+
 #define BLOCK 16 /* theta is evaluated on the sub-grid in blocks, up to the block of the first exit */
 
 /* piecewise.py resolve for one row: exact end state, region and max |y''| of a step that may
  * change region. plain_end: the state at the step end if it stays in `region` (the full step of its
- * tables), or NULL. The max |y''| (peak_out) only if `counted`.
+ * tables), or NULL. The max |y''| (peak_out) only if `counted`; on the sub-points of a segment only if its
+ * bound (segment_y_bound) reaches `bar` (-INFINITY: always): below bar they cannot raise a peak >= bar.
  * Returns 0, or -1 after MAX_CROSSINGS crossings within the step. */
 static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_start, const double *coefficients,
-                       const cplx *plain_end, int counted, cplx *eta_end, int *region_end, double *peak_out) {
+                       const cplx *plain_end, int counted, double bar, cplx *eta_end, int *region_end,
+                       double *peak_out) {
   const int64_t W = t->width, count = t->substeps;
   const double delta = 1.0 / (double)count, span = t->step * delta;
   cplx eta[MAX_WIDTH], ends[2][MAX_WIDTH], slopes[2][MAX_WIDTH], at_edge[MAX_WIDTH];
@@ -218,14 +261,23 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
       exit = first_outside(thetas, from > 1 ? from : 1, to, region, t->gap);
     }
     const int64_t inside = exit < 0 ? last + 1 : exit; /* the sub-points before the exit */
+    const cplx *segment_end = NULL; /* the state at the step end in this region, once known */
+    if (start == 0 && plain_end != NULL) segment_end = plain_end;
     if (counted) {
-      scan(t, sk, 1, 0, inside, eta, shifted, torque, ys); /* y'' only where it counts */
-      peak = np_max(peak, largest_magnitude(ys, inside));
+      int below = 0;
+      if (bar > 0 && isfinite(bar)) {
+        if (segment_end == NULL) states(t, sk, last, eta, shifted, torque, eta_end), segment_end = eta_end;
+        below = segment_y_bound(t, s, sk, eta, segment_end, shifted, torque, last * span) < bar;
+      }
+      if (!below) {
+        scan(t, sk, 1, 0, inside, eta, shifted, torque, ys); /* y'' only where it counts */
+        peak = np_max(peak, largest_magnitude(ys, inside));
+      }
     }
     if (exit > 0) theta_before = thetas[exit - 1], theta_after = thetas[exit];
     if (exit < 0) { /* no crossing left: the state at the step end */
-      if (start == 0 && plain_end != NULL) memcpy(eta_end, plain_end, W * sizeof(cplx));
-      else states(t, sk, last, eta, shifted, torque, eta_end);
+      if (segment_end == NULL) states(t, sk, last, eta, shifted, torque, eta_end);
+      else if (segment_end != eta_end) memcpy(eta_end, segment_end, W * sizeof(cplx));
       *region_end = region;
       *peak_out = peak;
       return 0;
@@ -310,7 +362,7 @@ int64_t free_play_resolve(const Tables *t, int64_t n, const int64_t *speed, int6
   cplx out[MAX_WIDTH];
   for (int64_t i = 0; i < n; ++i) {
     int end_region;
-    if (resolve_row(t, speed[i], (int)region[i], eta + i * W, a + 4 * i, NULL, 1, out, &end_region,
+    if (resolve_row(t, speed[i], (int)region[i], eta + i * W, a + 4 * i, NULL, 1, -INFINITY, out, &end_region,
                     peak + i))
       return 1 + i;
     memcpy(eta + i * W, out, W * sizeof(cplx));
@@ -357,7 +409,7 @@ int64_t free_play_advance(const Tables *t, int64_t n, int64_t steps, const int64
         if (may_leave_row(t, reg, theta, rate, new_theta, new_rate)) {
           double inside;
           int end_region;
-          if (resolve_row(t, s, reg, state, a, NULL, 1, next, &end_region, &inside)) return 1 + i;
+          if (resolve_row(t, s, reg, state, a, NULL, 1, -INFINITY, next, &end_region, &inside)) return 1 + i;
           reg = end_region;
           const int64_t nk = table(s, reg != GAP);
           theta_row = t->to_state + (nk * 8 + t->theta) * W;
@@ -537,7 +589,7 @@ int64_t free_play_run(const Tables *t, const run_settings *c, const roll_grid *g
           const int counted = start + k - 1 >= c->counted_from;
           double inside = 0.0;
           int end_region;
-          if (resolve_row(t, s, from, start_state, step_a, plain, counted, end, &end_region, &inside)) {
+          if (resolve_row(t, s, from, start_state, step_a, plain, counted, chunk_top, end, &end_region, &inside)) {
             status = 1;
             break;
           }

@@ -48,7 +48,7 @@ TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "
           "force_row", "decay", "input_response", "force_response", "projected_decay", "projected_input",
           "projected_force")
 _REAL = ("input_row", "force_row", "projected_input", "projected_force")
-SCAN_TABLES = ("scan_decay", "scan_input", "scan_force")
+DERIVED_TABLES = ("scan_decay", "scan_input", "scan_force", "y_terms")  # built here from TABLES
 
 
 class _RunSettings(ctypes.Structure):
@@ -64,7 +64,7 @@ class _RollGrid(ctypes.Structure):
 class _Tables(ctypes.Structure):
     _fields_ = ([(name, ctypes.c_int64) for name in ("speeds", "width", "substeps", "theta", "theta_dot")]
                 + [(name, ctypes.c_double) for name in ("step", "gap", "moment")]
-                + [(name, ctypes.c_void_p) for name in TABLES + SCAN_TABLES])
+                + [(name, ctypes.c_void_p) for name in TABLES + DERIVED_TABLES])
 
 
 @cache
@@ -109,9 +109,9 @@ class CompiledKernel:
         if self.width > 16 or points > 1025:
             raise ValueError(f"free-play kernel: {self.width} modes per region (at most 16), {points - 1} "
                              "sub-steps (at most 1024)")
-        self.arrays.update(_scan_tables(self.arrays))
+        self.arrays.update(_derived_tables(self.arrays, step))
         self.tables = _Tables(speeds, self.width, points - 1, THETA, THETA_DOT, step, gap, moment,
-                              *(_address(self.arrays[name]) for name in TABLES + SCAN_TABLES))
+                              *(_address(self.arrays[name]) for name in TABLES + DERIVED_TABLES))
         self.handle = ctypes.addressof(self.tables)
 
     def may_leave(self, region: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -206,14 +206,20 @@ def per_sample_outputs(count: int, width: int, steps: int, out: tuple[np.ndarray
     return tuple(np.empty(s, dtype=t) for s, t in zip(shapes, types))
 
 
-def _scan_tables(tables: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*)."""
+def _derived_tables(tables: Mapping[str, np.ndarray], step: float) -> dict[str, np.ndarray]:
+    """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*), and per mode the
+    magnitudes the bound of |y''| on a segment uses (Tables.y_terms, segment_y_bound): |w|, |lambda|, |b|, |f|
+    and max(1, e^{Re lambda h})."""
+    lam = tables["eigenvalues"]
+    y_terms = np.stack([np.abs(tables["acceleration_weights"]), np.abs(lam), np.abs(tables["input_modal"]),
+                        np.abs(tables["force_modal"]), np.maximum(1.0, np.exp(lam.real * step))], axis=-1)
     decay = np.moveaxis(tables["projected_decay"], 2, -1)  # (S, 2, 2, W, I+1)
     parts = np.stack([decay.real, -decay.imag], axis=4)  # Re(d eta) = Re d Re eta - Im d Im eta
     shape = decay.shape[:3] + (2 * decay.shape[3], decay.shape[4])
     return {"scan_decay": np.ascontiguousarray(parts.reshape(shape)),
             "scan_input": np.ascontiguousarray(np.moveaxis(tables["projected_input"], 2, -1)),
-            "scan_force": np.ascontiguousarray(np.moveaxis(tables["projected_force"], 2, -1))}
+            "scan_force": np.ascontiguousarray(np.moveaxis(tables["projected_force"], 2, -1)),
+            "y_terms": np.ascontiguousarray(y_terms)}
 
 
 def _check(failed: int) -> None:
