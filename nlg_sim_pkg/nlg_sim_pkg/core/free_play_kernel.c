@@ -51,7 +51,7 @@ typedef struct {
   const double *scan_decay;        /* (S, 2, 2, 2W, I+1): rows Re(d_m), -Im(d_m) of projected_decay */
   const double *scan_input;        /* (S, 2, 2, 4, I+1) */
   const double *scan_force;        /* (S, 2, 2, I+1) */
-  const double *y_terms;           /* (S, 2, W, 5): |w|, |lambda|, |b|, |f|, max(1, e^{Re lambda h}) of each mode */
+  const double *segment_terms;     /* (S, 2, W, 6): |w|, |to_state theta|, |lambda|, |b|, |f|, max(1, e^{Re lambda h}) */
 } Tables;
 
 static const double GAUSS_NODES[3] = {-0.7745966692414834, 0.0, 0.7745966692414834};
@@ -192,56 +192,135 @@ static double largest_magnitude(const double *v, int64_t n) {
   return nan ? NAN : top;
 }
 
-/* An upper bound of |y''| on a segment of L [s] in kind sk (speed s) from modal state eta0 to eta1 (its own
- * trajectory's state at its end), input u = sum_j a_j (sigma / h)^j from the segment start, strut torque.
- * y'' there is within L^4/384 max|y''''''| of the Hermite cubic through y'', y''' at both ends (the cubic's
- * error), and that cubic lies within the hull of its Bernstein control points. With eta' = lambda eta + g,
- * g = b u + f torque: (y'')'''' = Re sum_m w_m (lambda^4 eta + lambda^3 g + lambda^2 g' + lambda g'' + g''')
- * (u'''' = 0), bounded with |eta(sigma)| <= max(1, e^{Re lambda h}) (|eta0| + L max|g|) and the bounds of u and
- * its derivatives from |a_j|. Raised by a margin far above the rounding of the sums it bounds. */
-static double segment_y_bound(const Tables *t, int64_t s, int64_t sk, const cplx *eta0, const cplx *eta1,
-                              const double *a, double torque, double L) {
+#define BLOCK 16 /* sub-points are tested in blocks (vectorised), theta evaluated from the first that may leave */
+
+/* A quantity v = Re sum_m row_m eta_m + direct_u u + direct_torque torque (theta, y'') on a segment of L [s] in
+ * kind sk from modal state eta0 to eta1 (its own trajectory's state at the segment's end), input
+ * u = sum_j a_j (sigma / h)^j from the segment start: the Hermite cubic through v and its rate at both ends
+ * (p0, p1; m0, m1 the rates times L) and a bound `error` of |v - cubic| on the segment: the cubic's error
+ * L^4/384 max|v''''|, where with eta' = lambda eta + g, g = b u + f torque (u'''' = 0),
+ * v'''' = Re sum_m row_m (lambda^4 eta + lambda^3 g + lambda^2 g' + lambda g'' + g'''), bounded with
+ * |eta(sigma)| <= max(1, e^{Re lambda h}) (|eta0| + L max|g|) and the bounds of u and its derivatives from |a_j|
+ * (Tables.segment_terms, its column `magnitude`: |row_m|), plus far more than the rounding of the sums. */
+typedef struct {
+  double p0, m0, p1, m1, error;
+} segment_cubic;
+
+/* The bound `error` of a segment_cubic whose ends (p0, m0, p1, m1) are set (see above) */
+static void bound_error(const Tables *t, int64_t sk, int magnitude, double direct_u, double direct_torque,
+                        const cplx *eta0, const double *a, double torque, double L, segment_cubic *c) {
+  const int64_t W = t->width;
+  const double h = t->step, a1 = fabs(a[1]), a2 = fabs(a[2]), a3 = fabs(a[3]);
+  const double U0 = fabs(a[0]) + a1 + a2 + a3, U1 = (a1 + 2 * a2 + 3 * a3) / h, U2 = (2 * a2 + 6 * a3) / (h * h);
+  const double U3 = 6 * a3 / (h * h * h);
+  const double *terms = t->segment_terms + sk * W * 6;
+  double fourth = 0.0, size = fabs(direct_u) * U0 + fabs(direct_torque * torque);
+  for (int64_t m = 0; m < W; ++m) { /* columns: |w|, |theta row|, |lambda|, |b|, |f|, max(1, e^{Re lambda h}) */
+    const double *q = terms + 6 * m, l = q[2], l2 = l * l, forcing = q[3] * U0 + q[4] * fabs(torque);
+    const double state = q[5] * (fabs(creal(eta0[m])) + fabs(cimag(eta0[m])) + L * forcing);
+    fourth += q[magnitude] * (l2 * l2 * state + l2 * l * forcing + l2 * q[3] * U1 + l * q[3] * U2 + q[3] * U3);
+    size += q[magnitude] * state;
+  }
+  const double L2 = L * L;
+  c->error = L2 * L2 / 384 * fourth * (1 + 1e-9)
+             + 1e-12 * (size + fabs(c->p0) + fabs(c->p1) + fabs(c->m0) + fabs(c->m1));
+}
+
+/* The cubic of y'' on a segment: its rate y''' = Re sum_m w_m (lambda eta + b u + f torque) + d u' */
+static segment_cubic y_cubic(const Tables *t, int64_t s, int64_t sk, const cplx *eta0, const cplx *eta1,
+                             const double *a, double torque, double L) {
   const int64_t W = t->width;
   const double h = t->step, r = L / h, d = t->input_row[s], e = t->force_row[s];
   const cplx *lam = t->eigenvalues + sk * W, *b = t->input_modal + sk * W, *f = t->force_modal + sk * W;
   const cplx *w = t->acceleration_weights + sk * W;
   const double u0 = a[0], u1 = polynomial(a, r), du0 = a[1] / h, du1 = (a[1] + r * (2 * a[2] + 3 * a[3] * r)) / h;
-  double y0 = d * u0 + e * torque, y1 = d * u1 + e * torque, dy0 = d * du0, dy1 = d * du1;
+  double v0 = d * u0 + e * torque, v1 = d * u1 + e * torque, dv0 = d * du0, dv1 = d * du1;
   for (int64_t m = 0; m < W; ++m) {
-    y0 += real_of_product(w[m], eta0[m]);
-    y1 += real_of_product(w[m], eta1[m]);
-    dy0 += real_of_product(w[m], cmul(lam[m], eta0[m]) + b[m] * u0 + f[m] * torque);
-    dy1 += real_of_product(w[m], cmul(lam[m], eta1[m]) + b[m] * u1 + f[m] * torque);
+    v0 += real_of_product(w[m], eta0[m]);
+    v1 += real_of_product(w[m], eta1[m]);
+    dv0 += real_of_product(w[m], cmul(lam[m], eta0[m]) + b[m] * u0 + f[m] * torque);
+    dv1 += real_of_product(w[m], cmul(lam[m], eta1[m]) + b[m] * u1 + f[m] * torque);
   }
-  const double m0 = dy0 * L / 3, m1 = dy1 * L / 3;
-  double hull = fabs(y0);
-  hull = fmax(hull, fabs(y0 + m0));
-  hull = fmax(hull, fabs(y1 - m1));
-  hull = fmax(hull, fabs(y1));
-  const double a1 = fabs(a[1]), a2 = fabs(a[2]), a3 = fabs(a[3]);
-  const double U0 = fabs(a[0]) + a1 + a2 + a3, U1 = (a1 + 2 * a2 + 3 * a3) / h, U2 = (2 * a2 + 6 * a3) / (h * h);
-  const double U3 = 6 * a3 / (h * h * h);
-  const double *terms = t->y_terms + sk * W * 5;
-  double fourth = 0.0;
-  for (int64_t m = 0; m < W; ++m) {
-    const double *q = terms + 5 * m, l = q[1], l2 = l * l, forcing = q[2] * U0 + q[3] * fabs(torque);
-    const double state = q[4] * (fabs(creal(eta0[m])) + fabs(cimag(eta0[m])) + L * forcing);
-    fourth += q[0] * (l2 * l2 * state + l2 * l * forcing + l2 * q[2] * U1 + l * q[2] * U2 + q[2] * U3);
-  }
-  const double L2 = L * L;
-  return (hull + L2 * L2 / 384 * fourth) * (1 + 1e-9);
+  segment_cubic c = {v0, dv0 * L, v1, dv1 * L, 0.0};
+  bound_error(t, sk, 0, d, e, eta0, a, torque, L, &c);
+  return c;
 }
 
-#define BLOCK 16 /* theta is evaluated on the sub-grid in blocks, up to the block of the first exit */
+/* The cubic of theta on a segment: its rate is theta' (the state, to_state's theta' row); angles: (theta,
+ * theta') at both ends if known (the full step's), else NULL */
+static segment_cubic theta_cubic(const Tables *t, int64_t sk, const double *angles, const cplx *eta0,
+                                 const cplx *eta1, const double *a, double torque, double L) {
+  const int64_t W = t->width;
+  segment_cubic c;
+  if (angles != NULL) {
+    c.p0 = angles[0], c.m0 = angles[1] * L, c.p1 = angles[2], c.m1 = angles[3] * L;
+  } else {
+    const cplx *row = t->to_state + (sk * 8 + t->theta) * W, *rate = t->to_state + (sk * 8 + t->theta_dot) * W;
+    double v0 = 0.0, v1 = 0.0, dv0 = 0.0, dv1 = 0.0;
+    for (int64_t m = 0; m < W; ++m) {
+      v0 += real_of_product(row[m], eta0[m]);
+      v1 += real_of_product(row[m], eta1[m]);
+      dv0 += real_of_product(rate[m], eta0[m]);
+      dv1 += real_of_product(rate[m], eta1[m]);
+    }
+    c.p0 = v0, c.m0 = dv0 * L, c.p1 = v1, c.m1 = dv1 * L;
+  }
+  bound_error(t, sk, 1, 0.0, 0.0, eta0, a, torque, L, &c);
+  return c;
+}
+
+/* An upper bound of |y''| on a segment (y_cubic): the cubic lies within the hull of its Bernstein control points */
+static double segment_y_bound(const Tables *t, int64_t s, int64_t sk, const cplx *eta0, const cplx *eta1,
+                              const double *a, double torque, double L) {
+  const segment_cubic c = y_cubic(t, s, sk, eta0, eta1, a, torque, L);
+  double hull = fmax(fmax(fabs(c.p0), fabs(c.p0 + c.m0 / 3)), fmax(fabs(c.p1 - c.m1 / 3), fabs(c.p1)));
+  return (hull + c.error) * (1 + 1e-9);
+}
+
+/* 1 if v is inside `region` by more than margin (so the exact value the cubic stands for is inside) */
+static inline int surely_inside(double v, int region, double gap, double margin) {
+  return region == GAP ? (v < gap - margin && v > -gap + margin)
+                       : (region == PLUS ? v >= gap + margin : v <= -gap - margin);
+}
+
+/* The first sub-point k in from..last (of `last` sub-intervals on the segment) where theta may be outside
+ * `region`: where its cubic c is not surely inside (by c.error); last + 1 if none. First the hull of the cubic
+ * on [from/last, 1] (its Bernstein control points, O(1)), then the sub-points in blocks (loops gcc vectorises). */
+static int64_t first_possible_exit(const segment_cubic *c, int64_t from, int64_t last, int region, double gap) {
+  const double p0 = c->p0, c1 = c->m0, c2 = 3 * (c->p1 - c->p0) - 2 * c->m0 - c->m1;
+  const double c3 = 2 * (c->p0 - c->p1) + c->m0 + c->m1, margin = c->error, inverse = 1.0 / (double)last;
+  const double s = from * inverse, w = 1.0 - s; /* the cubic on [s, 1] in t = (s' - s) / w */
+  const double d0 = p0 + s * (c1 + s * (c2 + s * c3)), d1 = w * (c1 + s * (2 * c2 + 3 * c3 * s));
+  const double d2 = w * w * (c2 + 3 * c3 * s), d3 = w * w * w * c3;
+  if (surely_inside(d0, region, gap, margin) && surely_inside(d0 + d1 / 3, region, gap, margin)
+      && surely_inside(d0 + (2 * d1 + d2) / 3, region, gap, margin)
+      && surely_inside(d0 + d1 + d2 + d3, region, gap, margin))
+    return last + 1;
+  for (int64_t begin = from; begin <= last; begin += BLOCK) {
+    const int64_t end = begin + BLOCK <= last + 1 ? begin + BLOCK : last + 1;
+    int any = 0;
+    for (int64_t k = begin; k < end; ++k) {
+      const double x = k * inverse, v = p0 + x * (c1 + x * (c2 + x * c3));
+      any |= !surely_inside(v, region, gap, margin);
+    }
+    if (!any) continue;
+    for (int64_t k = begin; k < end; ++k) {
+      const double x = k * inverse, v = p0 + x * (c1 + x * (c2 + x * c3));
+      if (!surely_inside(v, region, gap, margin)) return k;
+    }
+  }
+  return last + 1;
+}
+
 
 /* piecewise.py resolve for one row: exact end state, region and max |y''| of a step that may
  * change region. plain_end: the state at the step end if it stays in `region` (the full step of its
- * tables), or NULL. The max |y''| (peak_out) only if `counted`; on the sub-points of a segment only if its
+ * tables), plain_angles: (theta, theta') at the step's start and plain end, or NULL (then computed). The max |y''| (peak_out) only if `counted`; on the sub-points of a segment only if its
  * bound (segment_y_bound) reaches `bar` (-INFINITY: always): below bar they cannot raise a peak >= bar.
  * Returns 0, or -1 after MAX_CROSSINGS crossings within the step. */
 static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_start, const double *coefficients,
-                       const cplx *plain_end, int counted, double bar, cplx *eta_end, int *region_end,
-                       double *peak_out) {
+                       const cplx *plain_end, const double *plain_angles, int counted, double bar, cplx *eta_end,
+                       int *region_end, double *peak_out) {
   const int64_t W = t->width, count = t->substeps;
   const double delta = 1.0 / (double)count, span = t->step * delta;
   cplx eta[MAX_WIDTH], ends[2][MAX_WIDTH], slopes[2][MAX_WIDTH], at_edge[MAX_WIDTH];
@@ -254,21 +333,28 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     const int64_t sk = table(s, kind), last = count - start;
     const double torque = torque_of(region, t->moment);
     double theta_before = 0.0, theta_after = 0.0, thetas[MAX_POINTS], ys[MAX_POINTS];
+    /* the state at the step end in this region (the segment's own trajectory) */
+    const cplx *segment_end = start == 0 && plain_end != NULL ? plain_end : eta_end;
+    if (segment_end == eta_end) states(t, sk, last, eta, shifted, torque, eta_end);
+    /* theta on the sub-points 1..last: exactly only from the first where its cubic may leave the region, in
+     * blocks, on to the first exit (the others are inside: first_possible_exit) */
+    const segment_cubic theta = theta_cubic(t, sk, start == 0 ? plain_angles : NULL, eta, segment_end, shifted,
+                                            torque, last * span);
     int64_t exit = -1;
-    for (int64_t from = 0; from <= last && exit < 0; from += BLOCK) {
+    for (int64_t from = 1; from <= last && exit < 0;) {
+      from = first_possible_exit(&theta, from, last, region, t->gap);
+      if (from > last) break;
       const int64_t to = from + BLOCK < last + 1 ? from + BLOCK : last + 1;
       scan(t, sk, 0, from, to, eta, shifted, torque, thetas);
-      exit = first_outside(thetas, from > 1 ? from : 1, to, region, t->gap);
+      exit = first_outside(thetas, from, to, region, t->gap);
+      if (exit == from) scan(t, sk, 0, from - 1, from, eta, shifted, torque, thetas); /* theta before the exit */
+      from = to;
     }
     const int64_t inside = exit < 0 ? last + 1 : exit; /* the sub-points before the exit */
-    const cplx *segment_end = NULL; /* the state at the step end in this region, once known */
-    if (start == 0 && plain_end != NULL) segment_end = plain_end;
     if (counted) {
       int below = 0;
-      if (bar > 0 && isfinite(bar)) {
-        if (segment_end == NULL) states(t, sk, last, eta, shifted, torque, eta_end), segment_end = eta_end;
+      if (bar > 0 && isfinite(bar))
         below = segment_y_bound(t, s, sk, eta, segment_end, shifted, torque, last * span) < bar;
-      }
       if (!below) {
         scan(t, sk, 1, 0, inside, eta, shifted, torque, ys); /* y'' only where it counts */
         peak = np_max(peak, largest_magnitude(ys, inside));
@@ -276,8 +362,7 @@ static int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_s
     }
     if (exit > 0) theta_before = thetas[exit - 1], theta_after = thetas[exit];
     if (exit < 0) { /* no crossing left: the state at the step end */
-      if (segment_end == NULL) states(t, sk, last, eta, shifted, torque, eta_end);
-      else if (segment_end != eta_end) memcpy(eta_end, segment_end, W * sizeof(cplx));
+      if (segment_end != eta_end) memcpy(eta_end, segment_end, W * sizeof(cplx));
       *region_end = region;
       *peak_out = peak;
       return 0;
@@ -362,7 +447,7 @@ int64_t free_play_resolve(const Tables *t, int64_t n, const int64_t *speed, int6
   cplx out[MAX_WIDTH];
   for (int64_t i = 0; i < n; ++i) {
     int end_region;
-    if (resolve_row(t, speed[i], (int)region[i], eta + i * W, a + 4 * i, NULL, 1, -INFINITY, out, &end_region,
+    if (resolve_row(t, speed[i], (int)region[i], eta + i * W, a + 4 * i, NULL, NULL, 1, -INFINITY, out, &end_region,
                     peak + i))
       return 1 + i;
     memcpy(eta + i * W, out, W * sizeof(cplx));
@@ -409,7 +494,7 @@ int64_t free_play_advance(const Tables *t, int64_t n, int64_t steps, const int64
         if (may_leave_row(t, reg, theta, rate, new_theta, new_rate)) {
           double inside;
           int end_region;
-          if (resolve_row(t, s, reg, state, a, NULL, 1, -INFINITY, next, &end_region, &inside)) return 1 + i;
+          if (resolve_row(t, s, reg, state, a, NULL, NULL, 1, -INFINITY, next, &end_region, &inside)) return 1 + i;
           reg = end_region;
           const int64_t nk = table(s, reg != GAP);
           theta_row = t->to_state + (nk * 8 + t->theta) * W;
@@ -489,10 +574,10 @@ static void fill_step_table(const Tables *t, int64_t sk, step_table *out) {
 }
 
 /* the plain step of modes 0..width-1: next = pole state + gains . a + force torque (as free_play_advance),
- * and theta, theta' at its end */
+ * and theta, theta' and Re(w . next) (y'' without its direct terms) at its end */
 static inline void plain_step(int64_t width, const step_table *k, const double *a, double torque, const double *sr,
-                              const double *si, double *nr, double *ni, double *theta, double *rate) {
-  double th = 0.0, ra = 0.0;
+                              const double *si, double *nr, double *ni, double *out) {
+  double th = 0.0, ra = 0.0, y = 0.0;
   for (int64_t m = 0; m < width; ++m) {
     double fr = k->gain_re[0][m] * a[0] + k->gain_re[1][m] * a[1] + k->gain_re[2][m] * a[2] + k->gain_re[3][m] * a[3];
     double fi = k->gain_im[0][m] * a[0] + k->gain_im[1][m] * a[1] + k->gain_im[2][m] * a[2] + k->gain_im[3][m] * a[3];
@@ -502,8 +587,9 @@ static inline void plain_step(int64_t width, const step_table *k, const double *
   for (int64_t m = 0; m < width; ++m) {
     th += k->theta_re[m] * nr[m] - k->theta_im[m] * ni[m];
     ra += k->rate_re[m] * nr[m] - k->rate_im[m] * ni[m];
+    y += k->weight_re[m] * nr[m] - k->weight_im[m] * ni[m];
   }
-  *theta = th, *rate = ra;
+  out[0] = th, out[1] = ra, out[2] = y;
 }
 
 static double projection(const double *row_re, const double *row_im, const double *re, const double *im, int64_t W) {
@@ -565,6 +651,7 @@ int64_t free_play_run(const Tables *t, const run_settings *c, const roll_grid *g
     double chunk_top = top; /* the running peak: previous chunks, this chunk's counted events and samples so far */
     int64_t n = 0;
     for (int64_t k = 0; k <= span; ++k) {
+      double y; /* Re(w . eta) at sample k */
       if (k > 0) { /* the step k-1 -> k */
         double *oldest_re = re[0], *oldest_im = im[0], *oldest_a = a[0]; /* shift the window */
         for (int i = 0; i < 2; ++i)
@@ -575,35 +662,38 @@ int64_t free_play_run(const Tables *t, const run_settings *c, const roll_grid *g
         hermite_step(U[k - 1], U[k], DU[k - 1], DU[k], t->step, step_a);
         const int from = reg[1];
         const step_table *kind = &tables[from != GAP];
-        double new_theta, new_rate;
+        double ends[3]; /* theta, theta', Re(w . eta) at sample k */
         if (width == STEP_WIDTH)
-          plain_step(STEP_WIDTH, kind, step_a, torque_of(from, t->moment), re[1], im[1], re[2], im[2], &new_theta,
-                     &new_rate);
+          plain_step(STEP_WIDTH, kind, step_a, torque_of(from, t->moment), re[1], im[1], re[2], im[2], ends);
         else
-          plain_step(W, kind, step_a, torque_of(from, t->moment), re[1], im[1], re[2], im[2], &new_theta, &new_rate);
+          plain_step(W, kind, step_a, torque_of(from, t->moment), re[1], im[1], re[2], im[2], ends);
         reg[2] = from;
-        event[1] = may_leave_row(t, from, theta, rate, new_theta, new_rate);
+        event[1] = may_leave_row(t, from, theta, rate, ends[0], ends[1]);
         if (event[1]) {
           cplx start_state[MAX_WIDTH], plain[MAX_WIDTH], end[MAX_WIDTH];
           for (int64_t m = 0; m < W; ++m) start_state[m] = CMPLX(re[1][m], im[1][m]), plain[m] = CMPLX(re[2][m], im[2][m]);
           const int counted = start + k - 1 >= c->counted_from;
           double inside = 0.0;
           int end_region;
-          if (resolve_row(t, s, from, start_state, step_a, plain, counted, chunk_top, end, &end_region, &inside)) {
+          const double angles[4] = {theta, rate, ends[0], ends[1]};
+          if (resolve_row(t, s, from, start_state, step_a, plain, angles, counted, chunk_top, end, &end_region,
+                          &inside)) {
             status = 1;
             break;
           }
           split(end, W, re[2], im[2]);
           reg[2] = end_region;
           const step_table *now = &tables[end_region != GAP];
-          new_theta = projection(now->theta_re, now->theta_im, re[2], im[2], W);
-          new_rate = projection(now->rate_re, now->rate_im, re[2], im[2], W);
+          ends[0] = projection(now->theta_re, now->theta_im, re[2], im[2], W);
+          ends[1] = projection(now->rate_re, now->rate_im, re[2], im[2], W);
+          ends[2] = projection(now->weight_re, now->weight_im, re[2], im[2], W);
           if (counted) chunk_top = np_max(chunk_top, inside);
         }
-        theta = new_theta, rate = new_rate;
+        theta = ends[0], rate = ends[1], y = ends[2];
+      } else {
+        const step_table *now = &tables[reg[2] != GAP];
+        y = projection(now->weight_re, now->weight_im, re[2], im[2], W);
       }
-      const step_table *now = &tables[reg[2] != GAP];
-      double y = projection(now->weight_re, now->weight_im, re[2], im[2], W);
       mag[2] = fabs(y + t->input_row[s] * U[k] + t->force_row[s] * torque_of(reg[2], t->moment));
       if (k >= first) chunk_top = np_max(chunk_top, mag[2]);
       /* sample k-1 a crest (a local maximum, or the first counted one) above threshold of the running peak (a

@@ -48,7 +48,7 @@ TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "
           "force_row", "decay", "input_response", "force_response", "projected_decay", "projected_input",
           "projected_force")
 _REAL = ("input_row", "force_row", "projected_input", "projected_force")
-DERIVED_TABLES = ("scan_decay", "scan_input", "scan_force", "y_terms")  # built here from TABLES
+DERIVED_TABLES = ("scan_decay", "scan_input", "scan_force", "segment_terms")  # built here from TABLES
 
 
 class _RunSettings(ctypes.Structure):
@@ -208,18 +208,19 @@ def per_sample_outputs(count: int, width: int, steps: int, out: tuple[np.ndarray
 
 def _derived_tables(tables: Mapping[str, np.ndarray], step: float) -> dict[str, np.ndarray]:
     """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*), and per mode the
-    magnitudes the bound of |y''| on a segment uses (Tables.y_terms, segment_y_bound): |w|, |lambda|, |b|, |f|
-    and max(1, e^{Re lambda h})."""
+    magnitudes the bounds of y'' and theta on a segment use (Tables.segment_terms, cubic_of): |w|, |theta row of
+    to_state|, |lambda|, |b|, |f| and max(1, e^{Re lambda h})."""
     lam = tables["eigenvalues"]
-    y_terms = np.stack([np.abs(tables["acceleration_weights"]), np.abs(lam), np.abs(tables["input_modal"]),
-                        np.abs(tables["force_modal"]), np.maximum(1.0, np.exp(lam.real * step))], axis=-1)
+    segment_terms = np.stack([np.abs(tables["acceleration_weights"]), np.abs(tables["to_state"][:, :, THETA]),
+                              np.abs(lam), np.abs(tables["input_modal"]), np.abs(tables["force_modal"]),
+                              np.maximum(1.0, np.exp(lam.real * step))], axis=-1)
     decay = np.moveaxis(tables["projected_decay"], 2, -1)  # (S, 2, 2, W, I+1)
     parts = np.stack([decay.real, -decay.imag], axis=4)  # Re(d eta) = Re d Re eta - Im d Im eta
     shape = decay.shape[:3] + (2 * decay.shape[3], decay.shape[4])
     return {"scan_decay": np.ascontiguousarray(parts.reshape(shape)),
             "scan_input": np.ascontiguousarray(np.moveaxis(tables["projected_input"], 2, -1)),
             "scan_force": np.ascontiguousarray(np.moveaxis(tables["projected_force"], 2, -1)),
-            "y_terms": np.ascontiguousarray(y_terms)}
+            "segment_terms": np.ascontiguousarray(segment_terms)}
 
 
 def _check(failed: int) -> None:
