@@ -51,8 +51,10 @@ DATA_FILES = [(dest, files) for dest, files in DATA_FILES if files]  # no launch
 # The same for the matrix exponential of the live node's exact stepper (core/matrix_exponential.py).
 # sweep_pass.h: the code both compiled sweeps share (the roll input's read-back, the refined peak).
 SWEEP_PASS = [PACKAGE + '/core/sweep_pass.h']
+# -ffp-contract=off: no fused multiply-adds, so that its AVX2 clone (free_play_kernel.c) and any platform compute
+# the same numbers as the baseline x86-64 build.
 EXTENSIONS = [Extension(PACKAGE + '.core._free_play_kernel', sources=[PACKAGE + '/core/free_play_kernel.c'],
-                        depends=SWEEP_PASS, extra_compile_args=['-O3'], optional=True),
+                        depends=SWEEP_PASS, extra_compile_args=['-O3', '-ffp-contract=off'], optional=True),
               Extension(PACKAGE + '.core._matrix_exponential', sources=[PACKAGE + '/core/matrix_exponential.c'],
                         extra_compile_args=['-O3'], optional=True),
               Extension(PACKAGE + '.core._linear_kernel', sources=[PACKAGE + '/core/linear_kernel.c'],
