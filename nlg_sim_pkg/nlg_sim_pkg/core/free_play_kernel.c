@@ -2,9 +2,17 @@
  * FreePlayStepper (may_leave, resolve, advance) one row at a time, on the stepper's tables.
  *
  * The numpy methods of piecewise.py are the reference; this file evaluates the same formulas per
- * row, with sums in another order and the Gauss-Legendre exponentials as products of two (the
+ * row, with sums in another order and the Gauss-Legendre exponentials by short series (the
  * differences are rounding, tests/unit/test_free_play_kernel.py); see free_play_kernel.py for why
  * it is C and how it is built and loaded.
+ *
+ * free_play_run: one run of sweeps.free_play_peak_sweep in one pass (the roll input read back and faded
+ * in here, sweep_pass.h; the steps; the events; the sample peaks; the refinement of the steps beside the
+ * candidate crests; the escape checks, chunk by chunk as the numpy sweep), nothing held per sample.
+ * It skips work whose result cannot change the answer, never approximates it: on a region-changing step
+ * theta is evaluated exactly only from the first sub-point where its Hermite cubic may leave the region
+ * by more than the cubic's error bound, and the y'' sub-grid of a counted segment only where a bound of
+ * |y''| on it reaches the running peak (segment_cubic's comment gives the bounds).
  *
  * Layout: every table is C-contiguous as FreePlayStepper holds it; complex tables are
  * double complex (numpy complex128). S speeds, 2 kinds (0 gap, 1 contact), I + 1 sub-points,
@@ -208,14 +216,15 @@ HOT double largest_magnitude(const double *v, int64_t n) {
 
 #define BLOCK 16 /* sub-points are tested in blocks (vectorised), theta evaluated from the first that may leave */
 
-/* A quantity v = Re sum_m row_m eta_m + direct_u u + direct_torque torque (theta, y'') on a segment of L [s] in
- * kind sk from modal state eta0 to eta1 (its own trajectory's state at the segment's end), input
+/* segment_cubic: a quantity v = Re sum_m row_m eta_m + direct_u u + direct_torque torque (theta, y'') on a
+ * segment of L [s] in kind sk from modal state eta0 to eta1 (its own trajectory's state at the segment's end), input
  * u = sum_j a_j (sigma / h)^j from the segment start: the Hermite cubic through v and its rate at both ends
  * (p0, p1; m0, m1 the rates times L) and a bound `error` of |v - cubic| on the segment: the cubic's error
  * L^4/384 max|v''''|, where with eta' = lambda eta + g, g = b u + f torque (u'''' = 0),
  * v'''' = Re sum_m row_m (lambda^4 eta + lambda^3 g + lambda^2 g' + lambda g'' + g'''), bounded with
  * |eta(sigma)| <= max(1, e^{Re lambda h}) (|eta0| + L max|g|) and the bounds of u and its derivatives from |a_j|
- * (Tables.segment_terms, its column `magnitude`: |row_m|), plus far more than the rounding of the sums. */
+ * (Tables.segment_terms, its column `magnitude`: |row_m|), plus far more than the rounding of the sums.
+ * A rigorous bound, not an estimate: a sub-point is skipped only if its exact value cannot decide. */
 typedef struct {
   double p0, m0, p1, m1, error;
 } segment_cubic;

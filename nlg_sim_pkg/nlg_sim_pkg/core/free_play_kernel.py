@@ -208,8 +208,8 @@ def per_sample_outputs(count: int, width: int, steps: int, out: tuple[np.ndarray
 
 def _derived_tables(tables: Mapping[str, np.ndarray], step: float) -> dict[str, np.ndarray]:
     """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*), and per mode the
-    magnitudes the bounds of y'' and theta on a segment use (Tables.segment_terms, cubic_of): |w|, |theta row of
-    to_state|, |lambda|, |b|, |f| and max(1, e^{Re lambda h})."""
+    magnitudes the bounds of y'' and theta on a segment use (Tables.segment_terms, free_play_kernel.c
+    segment_cubic): |w|, |theta row of to_state|, |lambda|, |b|, |f| and max(1, e^{Re lambda h})."""
     lam = tables["eigenvalues"]
     segment_terms = np.stack([np.abs(tables["acceleration_weights"]), np.abs(tables["to_state"][:, :, THETA]),
                               np.abs(lam), np.abs(tables["input_modal"]), np.abs(tables["force_modal"]),

@@ -7,8 +7,9 @@ time-varying); the linear path still evaluates F_zex of Eq. 4 and reports the fr
 it unloads the wheel (N' <= 0) beside every peak.
 
 * linear: every pair is an LTI system; lti.ModalStepper runs it as compiled IIR filters.
-* free play: all pairs advance together through piecewise.FreePlayStepper, exact in each region,
-  with the region changes located inside the step.
+* free play: every pair through piecewise.FreePlayStepper, exact in each region, with the region
+  changes located inside the step; with the C kernel built each pair is one C pass (free_play_kernel.c
+  free_play_run), else all pairs advance together in numpy (the reference).
 
 Start-up (issue 14): a run that starts at rest with the runway's roll moment switched on at
 t = 0 receives a step in M_alpha_ex, and that jolt, not the runway, sets the whole-run peak at
