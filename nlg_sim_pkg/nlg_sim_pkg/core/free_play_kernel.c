@@ -214,7 +214,8 @@ HOT double largest_magnitude(const double *v, int64_t n) {
   return nan ? NAN : top;
 }
 
-#define BLOCK 16 /* sub-points are tested in blocks (vectorised), theta evaluated from the first that may leave */
+#define BLOCK 16 /* sub-points are tested against theta's cubic in blocks (vectorised) */
+#define EXACT_BLOCK 4 /* theta evaluated exactly in blocks from the first sub-point that may leave */
 
 /* segment_cubic: a quantity v = Re sum_m row_m eta_m + direct_u u + direct_torque torque (theta, y'') on a
  * segment of L [s] in kind sk from modal state eta0 to eta1 (its own trajectory's state at the segment's end), input
@@ -367,7 +368,7 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
     for (int64_t from = 1; from <= last && exit < 0;) {
       from = first_possible_exit(&theta, from, last, region, t->gap);
       if (from > last) break;
-      const int64_t to = from + BLOCK < last + 1 ? from + BLOCK : last + 1;
+      const int64_t to = from + EXACT_BLOCK < last + 1 ? from + EXACT_BLOCK : last + 1;
       scan(t, sk, 0, from, to, eta, shifted, torque, thetas);
       exit = first_outside(thetas, from, to, region, t->gap);
       if (exit == from) scan(t, sk, 0, from - 1, from, eta, shifted, torque, thetas); /* theta before the exit */
