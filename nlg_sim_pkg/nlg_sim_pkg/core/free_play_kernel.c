@@ -230,31 +230,43 @@ typedef struct {
   double p0, m0, p1, m1, error;
 } segment_cubic;
 
-/* The bound `error` of a segment_cubic whose ends (p0, m0, p1, m1) are set (see above) */
-HOT void bound_error(const Tables *t, int64_t sk, int magnitude, double direct_u, double direct_torque,
-                        const cplx *eta0, const double *a, double torque, double L, segment_cubic *c) {
+/* The sums of a segment's error bounds (see above) for y'' (index 0, row w) and theta (1, its to_state row), in
+ * one pass over the modes: the bound of the fourth derivative and the size of the terms (for the rounding) */
+typedef struct {
+  double fourth[2], size[2], U0, L;
+} segment_bounds;
+
+HOT void segment_bounds_of(const Tables *t, int64_t sk, const cplx *eta0, const double *a, double torque, double L,
+                           segment_bounds *out) {
   const int64_t W = t->width;
   const double h = t->step, a1 = fabs(a[1]), a2 = fabs(a[2]), a3 = fabs(a[3]);
   const double U0 = fabs(a[0]) + a1 + a2 + a3, U1 = (a1 + 2 * a2 + 3 * a3) / h, U2 = (2 * a2 + 6 * a3) / (h * h);
   const double U3 = 6 * a3 / (h * h * h);
   const double *terms = t->segment_terms + sk * W * 6;
-  double fourth = 0.0, size = fabs(direct_u) * U0 + fabs(direct_torque * torque);
+  double fourth[2] = {0.0, 0.0}, size[2] = {0.0, 0.0};
   for (int64_t m = 0; m < W; ++m) { /* columns: |w|, |theta row|, |lambda|, |b|, |f|, max(1, e^{Re lambda h}) */
     const double *q = terms + 6 * m, l = q[2], l2 = l * l, forcing = q[3] * U0 + q[4] * fabs(torque);
     const double state = q[5] * (fabs(creal(eta0[m])) + fabs(cimag(eta0[m])) + L * forcing);
-    fourth += q[magnitude] * (l2 * l2 * state + l2 * l * forcing + l2 * q[3] * U1 + l * q[3] * U2 + q[3] * U3);
-    size += q[magnitude] * state;
+    const double derivative = l2 * l2 * state + l2 * l * forcing + l2 * q[3] * U1 + l * q[3] * U2 + q[3] * U3;
+    for (int k = 0; k < 2; ++k) fourth[k] += q[k] * derivative, size[k] += q[k] * state;
   }
-  const double L2 = L * L;
-  c->error = L2 * L2 / 384 * fourth * (1 + 1e-9)
+  for (int k = 0; k < 2; ++k) out->fourth[k] = fourth[k], out->size[k] = size[k];
+  out->U0 = U0, out->L = L;
+}
+
+/* The bound `error` of a segment_cubic whose ends (p0, m0, p1, m1) are set, of quantity `index` of b */
+HOT void bound_error(const segment_bounds *b, int index, double direct_u, double direct_torque, double torque,
+                     segment_cubic *c) {
+  const double L2 = b->L * b->L, size = b->size[index] + fabs(direct_u) * b->U0 + fabs(direct_torque * torque);
+  c->error = L2 * L2 / 384 * b->fourth[index] * (1 + 1e-9)
              + 1e-12 * (size + fabs(c->p0) + fabs(c->p1) + fabs(c->m0) + fabs(c->m1));
 }
 
 /* The cubic of y'' on a segment: its rate y''' = Re sum_m w_m (lambda eta + b u + f torque) + d u' */
 HOT segment_cubic y_cubic(const Tables *t, int64_t s, int64_t sk, const cplx *eta0, const cplx *eta1,
-                             const double *a, double torque, double L) {
+                          const double *a, double torque, const segment_bounds *bounds) {
   const int64_t W = t->width;
-  const double h = t->step, r = L / h, d = t->input_row[s], e = t->force_row[s];
+  const double L = bounds->L, h = t->step, r = L / h, d = t->input_row[s], e = t->force_row[s];
   const cplx *lam = t->eigenvalues + sk * W, *b = t->input_modal + sk * W, *f = t->force_modal + sk * W;
   const cplx *w = t->acceleration_weights + sk * W;
   const double u0 = a[0], u1 = polynomial(a, r), du0 = a[1] / h, du1 = (a[1] + r * (2 * a[2] + 3 * a[3] * r)) / h;
@@ -266,15 +278,16 @@ HOT segment_cubic y_cubic(const Tables *t, int64_t s, int64_t sk, const cplx *et
     dv1 += real_of_product(w[m], cmul(lam[m], eta1[m]) + b[m] * u1 + f[m] * torque);
   }
   segment_cubic c = {v0, dv0 * L, v1, dv1 * L, 0.0};
-  bound_error(t, sk, 0, d, e, eta0, a, torque, L, &c);
+  bound_error(bounds, 0, d, e, torque, &c);
   return c;
 }
 
 /* The cubic of theta on a segment: its rate is theta' (the state, to_state's theta' row); angles: (theta,
  * theta') at both ends if known (the full step's), else NULL */
 HOT segment_cubic theta_cubic(const Tables *t, int64_t sk, const double *angles, const cplx *eta0,
-                                 const cplx *eta1, const double *a, double torque, double L) {
+                              const cplx *eta1, double torque, const segment_bounds *bounds) {
   const int64_t W = t->width;
+  const double L = bounds->L;
   segment_cubic c;
   if (angles != NULL) {
     c.p0 = angles[0], c.m0 = angles[1] * L, c.p1 = angles[2], c.m1 = angles[3] * L;
@@ -289,14 +302,14 @@ HOT segment_cubic theta_cubic(const Tables *t, int64_t sk, const double *angles,
     }
     c.p0 = v0, c.m0 = dv0 * L, c.p1 = v1, c.m1 = dv1 * L;
   }
-  bound_error(t, sk, 1, 0.0, 0.0, eta0, a, torque, L, &c);
+  bound_error(bounds, 1, 0.0, 0.0, torque, &c);
   return c;
 }
 
 /* An upper bound of |y''| on a segment (y_cubic): the cubic lies within the hull of its Bernstein control points */
 HOT double segment_y_bound(const Tables *t, int64_t s, int64_t sk, const cplx *eta0, const cplx *eta1,
-                              const double *a, double torque, double L) {
-  const segment_cubic c = y_cubic(t, s, sk, eta0, eta1, a, torque, L);
+                           const double *a, double torque, const segment_bounds *bounds) {
+  const segment_cubic c = y_cubic(t, s, sk, eta0, eta1, a, torque, bounds);
   double hull = fmax(fmax(fabs(c.p0), fabs(c.p0 + c.m0 / 3)), fmax(fabs(c.p1 - c.m1 / 3), fabs(c.p1)));
   return (hull + c.error) * (1 + 1e-9);
 }
@@ -362,8 +375,10 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
     if (segment_end == eta_end) states(t, sk, last, eta, shifted, torque, eta_end);
     /* theta on the sub-points 1..last: exactly only from the first where its cubic may leave the region, in
      * blocks, on to the first exit (the others are inside: first_possible_exit) */
-    const segment_cubic theta = theta_cubic(t, sk, start == 0 ? plain_angles : NULL, eta, segment_end, shifted,
-                                            torque, last * span);
+    segment_bounds bounds;
+    segment_bounds_of(t, sk, eta, shifted, torque, last * span, &bounds);
+    const segment_cubic theta = theta_cubic(t, sk, start == 0 ? plain_angles : NULL, eta, segment_end, torque,
+                                            &bounds);
     int64_t exit = -1;
     for (int64_t from = 1; from <= last && exit < 0;) {
       from = first_possible_exit(&theta, from, last, region, t->gap);
@@ -378,7 +393,7 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
     if (counted) {
       int below = 0;
       if (bar > 0 && isfinite(bar))
-        below = segment_y_bound(t, s, sk, eta, segment_end, shifted, torque, last * span) < bar;
+        below = segment_y_bound(t, s, sk, eta, segment_end, shifted, torque, &bounds) < bar;
       if (!below) {
         scan(t, sk, 1, 0, inside, eta, shifted, torque, ys); /* y'' only where it counts */
         peak = np_max(peak, largest_magnitude(ys, inside));
