@@ -143,12 +143,11 @@ HOT void exp_pair(cplx x, cplx *plus, cplx *minus) {
   *minus = CMPLX(down * cosine, -down * sine);
 }
 
+/* piecewise.shifted_coefficients: a'_k = sum_j a_j C(j, k) start^(j - k), summed in its order */
 HOT void shift_coefficients(double *a, double start) {
-  static const double choose[4][4] = {{1, 0, 0, 0}, {1, 1, 0, 0}, {1, 2, 1, 0}, {1, 3, 3, 1}};
-  const double power[4] = {1.0, start, start * start, start * start * start};
-  double out[4] = {0.0, 0.0, 0.0, 0.0};
-  for (int j = 0; j < 4; ++j)
-    for (int k = 0; k <= j; ++k) out[k] += a[j] * choose[j][k] * power[j - k];
+  const double p1 = start, p2 = start * start, p3 = start * start * start;
+  const double out[4] = {a[0] + a[1] * p1 + a[2] * p2 + a[3] * p3, a[1] + a[2] * 2 * p1 + a[3] * 3 * p2,
+                         a[2] + a[3] * 3 * p1, a[3]};
   memcpy(a, out, sizeof out);
 }
 
@@ -214,7 +213,6 @@ HOT double largest_magnitude(const double *v, int64_t n) {
   return nan ? NAN : top;
 }
 
-#define BLOCK 16 /* sub-points are tested against theta's cubic in blocks (vectorised) */
 #define EXACT_BLOCK 4 /* theta evaluated exactly in blocks from the first sub-point that may leave */
 
 /* segment_cubic: a quantity v = Re sum_m row_m eta_m + direct_u u + direct_torque torque (theta, y'') on a
@@ -320,9 +318,18 @@ HOT int surely_inside(double v, int region, double gap, double margin) {
                        : (region == PLUS ? v >= gap + margin : v <= -gap - margin);
 }
 
+/* 1 if the cubic p0 + x (c1 + x (c2 + x c3)) is surely inside `region` at sub-point k (x = k inverse) */
+HOT int inside_at(int64_t k, double inverse, double p0, double c1, double c2, double c3, int region, double gap,
+                  double margin) {
+  const double x = k * inverse;
+  return surely_inside(p0 + x * (c1 + x * (c2 + x * c3)), region, gap, margin);
+}
+
 /* The first sub-point k in from..last (of `last` sub-intervals on the segment) where theta may be outside
  * `region`: where its cubic c is not surely inside (by c.error); last + 1 if none. First the hull of the cubic
- * on [from/last, 1] (its Bernstein control points, O(1)), then the sub-points in blocks (loops gcc vectorises). */
+ * on [from/last, 1] (its Bernstein control points, O(1)); else, on each piece where the cubic is monotone
+ * (split at the roots of its derivative), the sub-points surely inside form one run from the piece's start
+ * (the inside of a region is an interval), so its first one outside is found by bisection. */
 HOT int64_t first_possible_exit(const segment_cubic *c, int64_t from, int64_t last, int region, double gap) {
   const double p0 = c->p0, c1 = c->m0, c2 = 3 * (c->p1 - c->p0) - 2 * c->m0 - c->m1;
   const double c3 = 2 * (c->p0 - c->p1) + c->m0 + c->m1, margin = c->error, inverse = 1.0 / (double)last;
@@ -333,18 +340,37 @@ HOT int64_t first_possible_exit(const segment_cubic *c, int64_t from, int64_t la
       && surely_inside(d0 + (2 * d1 + d2) / 3, region, gap, margin)
       && surely_inside(d0 + d1 + d2 + d3, region, gap, margin))
     return last + 1;
-  for (int64_t begin = from; begin <= last; begin += BLOCK) {
-    const int64_t end = begin + BLOCK <= last + 1 ? begin + BLOCK : last + 1;
-    int any = 0;
-    for (int64_t k = begin; k < end; ++k) {
-      const double x = k * inverse, v = p0 + x * (c1 + x * (c2 + x * c3));
-      any |= !surely_inside(v, region, gap, margin);
+  /* the last sub-point of each monotone piece: the sub-points up to each root of 3 c3 x^2 + 2 c2 x + c1 */
+  int64_t ends[3], pieces = 0;
+  double roots[2];
+  int count = 0;
+  if (c3 != 0) {
+    const double discriminant = c2 * c2 - 3 * c3 * c1;
+    if (discriminant > 0) {
+      const double root = sqrt(discriminant), x0 = (-c2 - root) / (3 * c3), x1 = (-c2 + root) / (3 * c3);
+      roots[0] = x0 < x1 ? x0 : x1, roots[1] = x0 < x1 ? x1 : x0, count = 2;
     }
-    if (!any) continue;
-    for (int64_t k = begin; k < end; ++k) {
-      const double x = k * inverse, v = p0 + x * (c1 + x * (c2 + x * c3));
-      if (!surely_inside(v, region, gap, margin)) return k;
+  } else if (c2 != 0) {
+    roots[0] = -c1 / (2 * c2), count = 1;
+  }
+  for (int i = 0; i < count; ++i)
+    if (roots[i] > s && roots[i] < 1) ends[pieces++] = (int64_t)(roots[i] * last);
+  ends[pieces++] = last;
+  int64_t begin = from;
+  for (int i = 0; i < pieces; ++i) {
+    int64_t end = ends[i] < last ? ends[i] : last;
+    if (end < begin) continue;
+    if (!inside_at(begin, inverse, p0, c1, c2, c3, region, gap, margin)) return begin;
+    if (!inside_at(end, inverse, p0, c1, c2, c3, region, gap, margin)) {
+      int64_t inside = begin, outside = end; /* bisection: inside at `inside`, outside at `outside` */
+      while (outside - inside > 1) {
+        const int64_t middle = inside + (outside - inside) / 2;
+        if (inside_at(middle, inverse, p0, c1, c2, c3, region, gap, margin)) inside = middle;
+        else outside = middle;
+      }
+      return outside;
     }
+    begin = end + 1;
   }
   return last + 1;
 }
