@@ -168,12 +168,15 @@ HOT double cubic_root(double p0, double m0, double p1, double m1, double edge) {
 HOT int may_leave_row(const Tables *t, int region, double p0, double d0, double p1, double d1) {
   double m0 = d0 * t->step, m1 = d1 * t->step;
   double c1 = m0, c2 = 3 * (p1 - p0) - 2 * m0 - m1, c3 = 2 * (p0 - p1) + m0 + m1;
-  if (region_of(p1, t->gap) != region) return 1;
   /* the cubic lies in the hull of its Bernstein control points p0, p0 + m0/3, p1 - m1/3, p1, and a region is an
-   * interval: all four inside, so is every extremum (the test below then says 0 too, but costs a square root) */
-  if (region_of(p0, t->gap) == region && region_of(p0 + m0 / 3, t->gap) == region
-      && region_of(p1 - m1 / 3, t->gap) == region)
-    return 0;
+   * interval: all four inside, so is every extremum (the test below then says 0 too, but costs a square root);
+   * tested without branches (a NaN is inside no region: the test below then decides) */
+  const double q0 = p0, q1 = p0 + m0 / 3, q2 = p1 - m1 / 3, q3 = p1, g = t->gap;
+  const int hull_inside = region == GAP ? (fabs(q0) < g) & (fabs(q1) < g) & (fabs(q2) < g) & (fabs(q3) < g)
+                          : region == PLUS ? (q0 >= g) & (q1 >= g) & (q2 >= g) & (q3 >= g)
+                                           : (q0 <= -g) & (q1 <= -g) & (q2 <= -g) & (q3 <= -g);
+  if (hull_inside) return 0;
+  if (region_of(p1, t->gap) != region) return 1;
   double discriminant = c2 * c2 - 3 * c1 * c3;
   double root = sqrt(discriminant > 0.0 ? discriminant : 0.0);
   for (int i = 0; i < 2; ++i) {
