@@ -2,7 +2,11 @@
 
 piecewise.FreePlayStepper keeps its numpy methods as the reference; with the kernel built, its
 may_leave, resolve and advance run these C loops instead (one row at a time, the same formulas;
-sums in another order: results agree to rounding, tests/unit/test_free_play_kernel.py).
+sums in another order: results agree to rounding, tests/unit/test_free_play_kernel.py). A sweep
+(sweeps.free_play_peak_sweep) runs each (runway, speed) in one C pass (CompiledKernel.run,
+free_play_run): the roll input's read-back and fade (sweep_pass.h, shared with the linear kernel),
+the steps with their region changes, the sample peaks, the refinement of the steps beside candidate
+crests and the escape checks, chunk by chunk as the numpy sweep, with nothing held per sample.
 NLG_FREE_PLAY_KERNEL selects: "numpy" the reference, "compiled" the kernel (an error if it is not
 built), unset: the kernel if built, else numpy.
 
@@ -29,12 +33,14 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
 
 from . import compiled_library
 from .gear_model import THETA, THETA_DOT
+from .roll_moment_grid import RollMomentGrid
 
 ENVIRONMENT = "NLG_FREE_PLAY_KERNEL"
 KERNELS = compiled_library.KERNELS
@@ -42,13 +48,23 @@ TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "
           "force_row", "decay", "input_response", "force_response", "projected_decay", "projected_input",
           "projected_force")
 _REAL = ("input_row", "force_row", "projected_input", "projected_force")
-SCAN_TABLES = ("scan_decay", "scan_input", "scan_force")
+DERIVED_TABLES = ("scan_decay", "scan_input", "scan_force", "segment_terms")  # built here from TABLES
+
+
+class _RunSettings(ctypes.Structure):
+    _fields_ = [("steps", ctypes.c_int64), ("chunk", ctypes.c_int64), ("counted_from", ctypes.c_int64),
+                ("threshold", ctypes.c_double), ("bounded", ctypes.c_int64 * 5), ("bounds", ctypes.c_double * 5)]
+
+
+class _RollGrid(ctypes.Structure):
+    _fields_ = ([("count", ctypes.c_int64)] + [(name, ctypes.c_double) for name in ("spacing", "speed", "step", "ramp_in")]
+                + [(name, ctypes.c_void_p) for name in ("moment", "slope", "curvature")])
 
 
 class _Tables(ctypes.Structure):
     _fields_ = ([(name, ctypes.c_int64) for name in ("speeds", "width", "substeps", "theta", "theta_dot")]
                 + [(name, ctypes.c_double) for name in ("step", "gap", "moment")]
-                + [(name, ctypes.c_void_p) for name in TABLES + SCAN_TABLES])
+                + [(name, ctypes.c_void_p) for name in TABLES + DERIVED_TABLES])
 
 
 @cache
@@ -65,6 +81,8 @@ def library() -> ctypes.CDLL | None:
     lib.free_play_advance.argtypes = ([pointer, ctypes.c_int64, ctypes.c_int64] + [pointer] * 6 + [ctypes.c_int64]
                                       + [pointer] * 5)
     lib.free_play_advance.restype = ctypes.c_int64
+    lib.free_play_run.argtypes = [pointer, pointer, pointer, ctypes.c_int64, pointer, ctypes.c_int64] + [pointer] * 3
+    lib.free_play_run.restype = ctypes.c_int64
     return lib
 
 
@@ -91,9 +109,9 @@ class CompiledKernel:
         if self.width > 16 or points > 1025:
             raise ValueError(f"free-play kernel: {self.width} modes per region (at most 16), {points - 1} "
                              "sub-steps (at most 1024)")
-        self.arrays.update(_scan_tables(self.arrays))
+        self.arrays.update(_derived_tables(self.arrays, step))
         self.tables = _Tables(speeds, self.width, points - 1, THETA, THETA_DOT, step, gap, moment,
-                              *(_address(self.arrays[name]) for name in TABLES + SCAN_TABLES))
+                              *(_address(self.arrays[name]) for name in TABLES + DERIVED_TABLES))
         self.handle = ctypes.addressof(self.tables)
 
     def may_leave(self, region: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -133,6 +151,48 @@ class CompiledKernel:
                 acceleration)
 
 
+    def run(self, row: int, eta: np.ndarray, region: int, previous: np.ndarray, grid: RollMomentGrid | None,
+            speed: float, ramp_in: float, settings: RunSettings) -> tuple[float, bool]:
+        """(peak |y''| [m/s^2], diverged) of batch row `row` run from modal state eta (W,) in `region` with
+        (theta, theta') previous, driven by `grid` at `speed` [m/s] faded in over ramp_in [s] (None: no
+        runway): sweeps.free_play_peak_sweep's loop for one row in one C pass (free_play_kernel.c free_play_run)."""
+        eta = np.ascontiguousarray(eta, dtype=complex)
+        previous = np.ascontiguousarray(previous, dtype=float)
+        if grid is None:
+            roll = _RollGrid(0, 1.0, speed, self.tables.step, ramp_in, None, None, None)
+        else:
+            arrays = tuple(np.ascontiguousarray(getattr(grid, name), dtype=float)
+                           for name in ("moment", "moment_slope", "moment_curvature"))
+            roll = _RollGrid(arrays[0].size, grid.spacing, speed, self.tables.step, ramp_in, *map(_address, arrays))
+        peak, diverged = ctypes.c_double(), ctypes.c_uint8()
+        failed = self.lib.free_play_run(self.handle, ctypes.byref(settings.struct), ctypes.byref(roll),
+                                        int(self.speed_index[row]), _address(eta), int(region), _address(previous),
+                                        ctypes.byref(peak), ctypes.byref(diverged))
+        if failed < 0:
+            raise MemoryError("free-play kernel: no memory for a run's crest intervals")
+        _check(failed)
+        return peak.value, bool(diverged.value)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How every run of a sweep goes (free_play_kernel.c run_settings): `steps` steps, the reference's
+    chunks of `chunk` steps (its escape checks and crest windows), peaks from sample counted_from on,
+    crests refined above `threshold` of the peak, escape when |z[i]| > bound for (i, bound) in `bounds`."""
+
+    steps: int
+    chunk: int
+    counted_from: int
+    threshold: float
+    bounds: tuple[tuple[int, float], ...]
+
+    @property
+    def struct(self) -> _RunSettings:
+        indices, limits = zip(*self.bounds)
+        return _RunSettings(self.steps, self.chunk, self.counted_from, self.threshold, (ctypes.c_int64 * 5)(*indices),
+                            (ctypes.c_double * 5)(*limits))
+
+
 def per_sample_outputs(count: int, width: int, steps: int, out: tuple[np.ndarray, ...] | None = None
                        ) -> tuple[np.ndarray, ...]:
     """history (B, W, K+1) complex, regions (B, K+1) int8, event (B, K) bool, acceleration (B, K+1)
@@ -146,14 +206,21 @@ def per_sample_outputs(count: int, width: int, steps: int, out: tuple[np.ndarray
     return tuple(np.empty(s, dtype=t) for s, t in zip(shapes, types))
 
 
-def _scan_tables(tables: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*)."""
+def _derived_tables(tables: Mapping[str, np.ndarray], step: float) -> dict[str, np.ndarray]:
+    """The projected tables with the sub-point axis last (free_play_kernel.c, Tables.scan_*), and per mode the
+    magnitudes the bounds of y'' and theta on a segment use (Tables.segment_terms, free_play_kernel.c
+    segment_cubic): |w|, |theta row of to_state|, |lambda|, |b|, |f| and max(1, e^{Re lambda h})."""
+    lam = tables["eigenvalues"]
+    segment_terms = np.stack([np.abs(tables["acceleration_weights"]), np.abs(tables["to_state"][:, :, THETA]),
+                              np.abs(lam), np.abs(tables["input_modal"]), np.abs(tables["force_modal"]),
+                              np.maximum(1.0, np.exp(lam.real * step))], axis=-1)
     decay = np.moveaxis(tables["projected_decay"], 2, -1)  # (S, 2, 2, W, I+1)
     parts = np.stack([decay.real, -decay.imag], axis=4)  # Re(d eta) = Re d Re eta - Im d Im eta
     shape = decay.shape[:3] + (2 * decay.shape[3], decay.shape[4])
     return {"scan_decay": np.ascontiguousarray(parts.reshape(shape)),
             "scan_input": np.ascontiguousarray(np.moveaxis(tables["projected_input"], 2, -1)),
-            "scan_force": np.ascontiguousarray(np.moveaxis(tables["projected_force"], 2, -1))}
+            "scan_force": np.ascontiguousarray(np.moveaxis(tables["projected_force"], 2, -1)),
+            "segment_terms": np.ascontiguousarray(segment_terms)}
 
 
 def _check(failed: int) -> None:
