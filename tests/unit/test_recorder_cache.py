@@ -92,9 +92,35 @@ def test_a_publisher_matched_mid_run_or_restarted_opens_a_stream_not_a_gap():
         streams.add(s)
     streams.prune(2)  # a second publisher appears, first seen at its 150th message
     assert [streams.add(s) for s in (150, 101, 151, 102)] == [0, 0, 0, 0]
-    streams.prune(1)  # one of them left; a restarted one numbers from 1 again
+    streams.prune(1, departed=True)  # one of them left; a restarted one numbers from 1 again
     assert streams.add(1) == 0 and streams.gaps == 0
     assert len(streams.streams) <= 2
+
+
+def test_the_stream_of_a_publisher_that_left_goes_not_the_live_one_that_sent_just_before_it():
+    # a stress run: /diagnostics of the recorder (R) and the gear (G) at 1 Hz; G sent its last report just
+    # after R's, then left; the graph's count fell to 1; R's next number was counted as a gap of G's stream
+    streams = PublisherStreams()
+    streams.prune(1)
+    for s in (1, 2, 3, 4, 5):
+        streams.add(s)  # R alone
+    streams.prune(2)
+    for s in (1, 6, 2, 7, 3):
+        streams.add(s)  # G's 1, 2, 3 between R's 6, 7
+    streams.prune(1, departed=True)  # G left
+    assert [streams.add(s) for s in (8, 9, 10)] == [0, 0, 0]
+    assert streams.gaps == 0 and len(streams.streams) == 1 and streams.streams[0].last == 10
+    # and a real loss of R's after that is counted
+    assert streams.add(13) == 2 and streams.gaps == 2
+
+
+def test_a_second_publisher_seen_in_the_data_before_the_graph_forgets_no_stream_and_its_losses_count():
+    # the graph's count lags: two publishers interleave 1, 1, 2, 2, ... while the count still says 1
+    streams = PublisherStreams()
+    streams.prune(1)
+    for s in interleave([range(1, 301), [*range(1, 101), *range(151, 301)]], random.Random(4)):
+        streams.add(s)
+    assert len(streams.streams) == 2 and streams.gaps == 50
 
 
 def test_the_writer_thread_writes_every_pushed_message_in_order(tmp_path):
@@ -152,7 +178,6 @@ def test_a_burst_lost_while_a_second_publisher_of_the_topic_is_silent_is_counted
     assert streams.gaps == 100
 
 
-@pytest.mark.xfail(strict=True, reason='review s7 defect 8 (open): a restarted publisher loss across its old numbers is half counted')
 def test_a_restarted_publisher_loss_across_its_old_numbers_is_counted_whole():
     # review s7 defect "restart undercount": a publisher restarted (numbers from 1 again) whose loss
     # spans the last number of its previous life: the gap is split between the two streams
@@ -160,7 +185,7 @@ def test_a_restarted_publisher_loss_across_its_old_numbers_is_counted_whole():
     streams.prune(1)
     for s in range(1, 501):
         streams.add(s)
-    streams.prune(1)  # the graph: a new gid, still one publisher (its first message not in yet)
+    streams.prune(1, departed=True)  # the graph: a new gid, still one publisher (its first message not in yet)
     for s in [*range(1, 491), *range(511, 600)]:
         streams.add(s)
     assert streams.gaps == 20

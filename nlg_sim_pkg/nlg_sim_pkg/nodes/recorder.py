@@ -252,8 +252,9 @@ class RecorderNode(Node):
         """Follow a subscribed topic's publishers: their gids (the sequence streams), their types."""
         gids = [gid_text(p) for p in publishers if p.topic_type == state.type_name]
         if gids != state.publishers:
+            departed = any(g not in gids for g in state.publishers)
             state.publishers = gids
-            state.streams.prune(len(gids))
+            state.streams.prune(len(gids), departed=departed)
         others = sorted({p.topic_type for p in publishers if p.topic_type != state.type_name})
         mismatch = ", ".join(others)
         if mismatch != state.mismatch:

@@ -19,8 +19,15 @@ are told apart here by their numbers, and the graph says how many publishers the
   (last + 1) joins a stream, anything else opens a new stream (a publisher seen for the first
   time, matched mid-run) instead of counting a gap across two publishers;
 * a number no stream is below opens a new stream (a new or restarted publisher);
-* :meth:`PublisherStreams.prune` forgets the streams beyond the graph's publisher count, least
-  recently continued first (a publisher that left), keeping their counts in the totals.
+* a publisher gone from the graph (its gid left: it ended, or restarted under a new gid numbering
+  from 1; :meth:`PublisherStreams.prune` with ``departed``): the streams without a message since
+  are forgotten (their counts kept in the totals) once as many others have shown they are alive
+  as the graph has publishers (a restarted publisher's new stream is one of them). Not at once,
+  least recently continued first (as before
+  2026-12-18): two 1-Hz publishers of /diagnostics, the one that stays having sent its last
+  message just before the one that left, lost the live stream, and its next number was counted
+  as a gap of the dead one (4 false losses in a stress run); and a restarted publisher's loss
+  across the last number of its previous life went half to that old stream.
 
 With one publisher this is exact. With several, a stream is an inferred publisher: the total is
 exact as long as each loss is shorter than the distance between the publishers' numbers; the
@@ -51,6 +58,7 @@ class PublisherStreams:
         self.publishers = 0  # from the graph
         self.gaps = 0  # total, pruned streams included
         self._count = 0
+        self._departure_at: int | None = None  # the message count when the graph last lost a publisher
 
     def add(self, sequence: int) -> int:
         """Account one message's sequence number (0: none given); the messages it shows lost."""
@@ -65,21 +73,36 @@ class PublisherStreams:
             best = None  # a publisher not seen yet, rather than a gap across two of them
         if best is None:
             self.streams.append(Stream(first=sequence, last=sequence, used=self._count))
-            return 0
-        skipped = sequence - best.last - 1
-        best.last, best.used = sequence, self._count
-        best.received += 1
-        best.gaps += skipped
-        self.gaps += skipped
+            skipped = 0
+        else:
+            skipped = sequence - best.last - 1
+            best.last, best.used = sequence, self._count
+            best.received += 1
+            best.gaps += skipped
+            self.gaps += skipped
+        self._forget_departed()
         return skipped
 
-    def prune(self, publishers: int) -> None:
-        """The graph has ``publishers`` publishers of the topic now: keep that many streams."""
+    def prune(self, publishers: int, departed: bool = False) -> None:
+        """The graph has ``publishers`` publishers of the topic now; ``departed``: one of those it had
+        before is gone (a gid left: a publisher ended, or restarted under a new gid). Then the streams
+        without a message since are forgotten once as many others have shown they are alive as there
+        are publishers (module docstring); without a departure nothing is forgotten (a count that
+        lags the data, e.g. a second publisher seen in the messages before in the graph, opens streams)."""
         self.publishers = max(0, int(publishers))
-        keep = max(1, self.publishers)
-        if len(self.streams) > keep:
-            self.streams = sorted(self.streams, key=lambda s: s.used)[-keep:]
-            self.streams.sort(key=lambda s: s.first)
+        if departed:
+            self._departure_at = self._count
+        self._forget_departed()
+
+    def _forget_departed(self) -> None:
+        """After a departure: keep only the streams with a message since, once they are as many as the
+        publishers (at least one)."""
+        if self._departure_at is None:
+            return
+        alive = [s for s in self.streams if s.used > self._departure_at]
+        if len(alive) >= max(1, self.publishers):
+            self.streams = alive
+            self._departure_at = None
 
     def describe(self) -> str:
         """Per stream: 'seq FIRST..LAST: N received, M lost'."""
