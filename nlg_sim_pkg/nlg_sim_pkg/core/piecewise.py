@@ -96,41 +96,41 @@ class FreePlayStepper:
             raise ValueError("FreePlayStepper needs the free-play torsion model")
         p = model.params
         kinds = kinds_of(model)
-        rows = []
-        for speed in speeds:
-            for kind in kinds:
-                system = kind.first_order(float(speed))
-                a, e = system.state_matrix, system.force_matrix
-                b, f = -e[:, 2], e[:, 1]
-                values, vectors = np.linalg.eig(a)
-                inverse = np.linalg.inv(vectors)
-                scale = 1e-9 * np.maximum(1.0, np.abs(values))
-                keep = values.imag >= -scale
-                weight = np.where(np.abs(values.imag) > scale, 2.0, 1.0)[keep]
-                rows.append((values[keep], vectors[:, keep] * weight, inverse[keep], inverse[keep] @ b,
-                             inverse[keep] @ f, a[Y_DOT] @ (vectors[:, keep] * weight), b[Y_DOT], f[Y_DOT]))
-        width = max(r[0].size for r in rows)
         count = len(speeds)
-
-        def table(i: int, shape: tuple[int, ...]) -> np.ndarray:
-            out = np.zeros((count * 2,) + shape, complex)
-            for n, r in enumerate(rows):
-                out[n][(..., slice(0, r[i].shape[-1]))] = r[i]
-            return out.reshape((count, 2) + shape)
-
-        eigenvalues = table(0, (width,))
-        to_state, input_modal, force_modal = table(1, (8, width)), table(3, (width,)), table(4, (width,))
-        to_modal = np.zeros((count * 2, width, 8), complex)
-        for n, r in enumerate(rows):
-            to_modal[n, : r[2].shape[0]] = r[2]
+        # every speed's and kind's matrices at once, (S, 2, 8, 8) flattened to (2 S, 8, 8) in the order
+        # speed, kind (LAPACK's eig and inverse run per matrix: the same numbers as one call per matrix)
+        systems = [kind.first_order(np.asarray(speeds, dtype=float)) for kind in kinds]
+        a = np.stack([x.state_matrix for x in systems], axis=1).reshape(count * 2, 8, 8)
+        e = np.stack([x.force_matrix for x in systems], axis=1).reshape(count * 2, 8, -1)
+        b, f = -e[:, :, 2], e[:, :, 1]
+        values, vectors = np.linalg.eig(a)
+        inverse = np.linalg.inv(vectors)
+        scale = 1e-9 * np.maximum(1.0, np.abs(values))
+        keep = values.imag >= -scale  # (2 S, 8): one mode per conjugate pair
+        weights = np.where(np.abs(values.imag) > scale, 2.0, 1.0)
+        width = int(keep.sum(axis=1).max())
+        # the kept modes of each matrix first, in eig's order (stable sort), padded modes zero
+        order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
+        kept = np.take_along_axis(keep, order, axis=1)
+        n = np.arange(count * 2)[:, None]
+        lam = np.where(kept, values[n, order], 0.0)
+        to_state = np.where(kept[:, None, :], vectors[n[:, :, None], np.arange(8)[None, :, None], order[:, None, :]]
+                            * weights[n, order][:, None, :], 0.0)  # (2 S, 8, W)
+        to_modal = np.where(kept[:, :, None], inverse[n, order], 0.0)  # (2 S, W, 8)
+        input_modal = np.einsum("nmj,nj->nm", to_modal, b)
+        force_modal = np.einsum("nmj,nj->nm", to_modal, f)
+        accel = np.einsum("nj,njm->nm", a[:, Y_DOT], to_state)  # the one table not bitwise as per matrix: to rounding
+        eigenvalues = lam.reshape(count, 2, width)
+        to_state = to_state.reshape(count, 2, 8, width)
+        input_modal, force_modal = input_modal.reshape(count, 2, width), force_modal.reshape(count, 2, width)
         sigma = np.arange(substeps + 1) * (step / substeps)  # (I+1,)
         x = eigenvalues[:, :, None, :] * sigma[None, None, :, None]  # (S, 2, I+1, W)
         integrals = input_integrals(x, sigma[None, None, :, None], step)
         decay = np.exp(x)
         input_response = input_modal[:, :, None, :, None] * integrals
         force_response = force_modal[:, :, None, :] * integrals[..., 0]
-        acceleration_weights = table(5, (width,))
-        input_row, force_row = np.array([r[6] for r in rows[::2]]), np.array([r[7] for r in rows[::2]])
+        acceleration_weights = accel.reshape(count, 2, width)
+        input_row, force_row = b[::2, Y_DOT], f[::2, Y_DOT]
         rows_tq = np.stack([to_state[:, :, THETA], acceleration_weights], axis=2)  # (S, 2, 2, W)
         projected_input = np.einsum("skimj,skqm->skiqj", input_response, rows_tq).real
         projected_input[:, :, :, 1, :] += input_row[:, None, None, None] * (sigma / step)[None, None, :, None] ** np.arange(4)
