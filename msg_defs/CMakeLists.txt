@@ -13,6 +13,7 @@ set(NLG_MSG_FILES
   "msg/RunwayExcitation.msg"
   "msg/SteeringTorque.msg"
   "msg/SpeedCommand.msg"
+  "msg/RunStart.msg"
 )
 set(NLG_SRV_FILES
   "srv/ResetTo.srv"

@@ -114,8 +114,8 @@ def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp
                            runway=dict(runway='smooth-correlated', seed=7, vertical_model=vertical))
     states = deep_probe.states
     try:
-        # past step 600 before the reset to step 500 (back in time): the runway sees /clock go back (a reset
-        # ahead of the run, within the runway's look-ahead, goes unseen by it: defect (b) again)
+        # past step 600 before the reset to step 500 (back in time: the runway sees /clock go back; a reset
+        # forward within its look-ahead: the next test)
         assert deep_probe.spin_until(lambda: states and states[-1][1].step >= 600, 60, procs), tails(procs)
         refusals = {'yaw_angle': reset_to_request(np.r_[0.0, 0.9, np.zeros(6)]),
                     'tire_twist': reset_to_request(np.r_[np.zeros(7), np.nan]),
@@ -138,19 +138,86 @@ def test_reset_to_a_state_restarts_the_run_there_and_equals_the_offline_core(tmp
     assert sorted(run1) == list(range(k0, k0 + steps + 1, every)), 'run 1: every state from step 500, once'
     assert all(s.run_id in (0, 1) for _, s in states)
 
+    offline = offline_from(repo_root, ramp, z0, k0, steps, vertical, torsion='free-play')
+    assert run1[k0].yaw_angle == z0[1] and run1[k0].yaw_rate == z0[4] and run1[k0].tire_twist == z0[7]
+    worst = worst_relative_difference(run1, offline, k0, steps, every)
+    assert max(worst.values()) < 1e-9, worst
+
+
+def offline_from(repo_root, ramp, z0, k0, steps, vertical, torsion='linear'):
+    """core.scenario's series of the run from z0 at step k0 (dt 1 ms) on the seed-7 smooth runway."""
     pset = parameters.load(repo_root / 'config' / 'baseline.yaml')
     runway = RunwayRealisation.from_seed(psd_for_class('smooth-correlated', pset.runway.omega_o), pset.runway.S_y, 7)
-    offline = run(Scenario(model=GearModel(pset.gear, torsion='free-play'), ramp=SpeedRamp(**ramp),
-                           duration=steps * 0.001, dt=0.001, runway=runway, nose_load=pset.runway.N_ng,
-                           initial_state=z0, start_time=k0 * 0.001,
-                           vertical=replace(pset.vertical, vertical_model=vertical))).series
-    assert run1[k0].yaw_angle == z0[1] and run1[k0].yaw_rate == z0[4] and run1[k0].tire_twist == z0[7]
+    return run(Scenario(model=GearModel(pset.gear, torsion=torsion), ramp=SpeedRamp(**ramp),
+                        duration=steps * 0.001, dt=0.001, runway=runway, nose_load=pset.runway.N_ng,
+                        initial_state=z0, start_time=k0 * 0.001,
+                        vertical=replace(pset.vertical, vertical_model=vertical))).series
+
+
+def worst_relative_difference(live_by_step, offline, k0, steps, every):
     index = np.arange(0, steps + 1, every)
     worst = {}
     for field, series in FIELDS.items():
-        live = np.array([getattr(run1[k0 + i], field) for i in index])
+        live = np.array([getattr(live_by_step[k0 + i], field) for i in index])
         ref = offline[series][index]
         worst[field] = float(np.max(np.abs(live - ref)) / np.max(np.abs(ref)))
+    return worst
+
+
+@pytest.mark.timeout(90)
+def test_reset_to_forward_within_the_runways_look_ahead_starts_the_run_and_its_tyre_path_there(tmp_path, deep_probe,
+                                                                                               repo_root):
+    # run 0 is held at step 300 (the probe is the controller in the loop and stops answering there) once the
+    # runway has published the samples past step 360; ~/reset_to t0 = 0.35 s is then forward in time and
+    # inside what the runway published. /clock alone made that the run going on: nothing was published
+    # again, and after the gear's re-offer the samples from 350 went out of the old run's cached tyre path
+    # (a path with memory) instead of one started at rest on step 350 as offline. /gear/run_start tells
+    # the runway (nodes/runway_lookahead.py): run 1 equals the offline run from z0 at t0, F_zex included
+    from nlg_msgs.msg import GearState, RunwayExcitation, SteeringTorque
+    from nlg_msgs.srv import ResetTo
+
+    from nlg_sim_pkg.nodes.interfaces import EXCITATION_TOPIC, STATE_TOPIC, TORQUE_TOPIC, lockstep_qos
+    from nlg_sim_pkg.stamps import stamp_ns
+    ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.1)
+    every, hold, k0, steps = 5, 300, 350, 500
+    z0 = np.array([1e-3, 0.02, -4e-3, 0.01, -0.3, 0.05, 2e-3, -1e-3])
+    procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every, controller_in_loop='true'),
+                           runway=dict(runway='smooth-correlated', seed=7, vertical_model='tyre-spring',
+                                       lookahead=200))
+    node = deep_probe.node
+    torque_pub = node.create_publisher(SteeringTorque, TORQUE_TOPIC, lockstep_qos())
+    answered, newest_sample = set(), [-1]
+
+    def answer(state):  # a torque of 0 to each state, but none to run 0's from step `hold` on
+        key = (state.run_id, state.step)
+        if key in answered or (state.run_id == 0 and state.step >= hold):
+            return
+        answered.add(key)
+        torque = SteeringTorque(torque=0.0)
+        torque.header.stamp = state.header.stamp
+        torque_pub.publish(torque)
+
+    node.create_subscription(GearState, STATE_TOPIC, answer, PROBE_DEPTH)
+    node.create_subscription(RunwayExcitation, EXCITATION_TOPIC,
+                             lambda e: newest_sample.__setitem__(0, max(newest_sample[0], stamp_ns(e.header.stamp))),
+                             lockstep_qos())
+    states = deep_probe.states
+    try:
+        held = lambda: (states and states[-1][1].step == hold  # noqa: E731
+                        and newest_sample[0] >= (k0 + 10) * 1_000_000)
+        assert deep_probe.spin_until(held, 60, procs), (newest_sample, states[-1][1].step if states else None)
+        answer_ = call_service(deep_probe, ResetTo, '/gear_dynamics/reset_to', reset_to_request(z0, k0 * 0.001), procs)
+        assert answer_.success and (answer_.run_id, answer_.step) == (1, k0), answer_
+        done = lambda: states[-1][1].run_id == 1 and states[-1][1].step >= k0 + steps  # noqa: E731
+        assert deep_probe.spin_until(done, 60, procs), (states[-1][1].run_id, states[-1][1].step, tails(procs))
+    finally:
+        codes = stop(procs)
+    assert codes == [0, 0, 0], tails(procs)
+    assert max(s.step for _, s in states if s.run_id == 0) == hold
+    run1 = {s.step: s for _, s in states if s.run_id == 1 and s.step <= k0 + steps}
+    assert sorted(run1) == list(range(k0, k0 + steps + 1, every)), 'run 1: every state from step 350, once'
+    offline = offline_from(repo_root, ramp, z0, k0, steps, 'tyre-spring')
+    worst = worst_relative_difference(run1, offline, k0, steps, every)
     assert max(worst.values()) < 1e-9, worst
 
 

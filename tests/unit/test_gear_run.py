@@ -27,6 +27,7 @@ class FakeNode:
         self.reliable_subscribers, self.matched_torques, self.torque_publishers = 1, 1, 1
         self.queued_excitations, self.queued_torques = [], []
         self.queued_stamped, self.polls = [], []  # lockstep: the intake's (stamp, excitation); poll on/off
+        self.run_starts = []  # (run_id, start step, stamp ns, how many /clock had gone out before it)
 
     def io(self):
         def publish_state(s, ns, distance, hub, run_id, commanded):
@@ -49,7 +50,8 @@ class FakeNode:
                      executor_waits=lambda: False, stopping=lambda: False,
                      warn=self.warnings.append,
                      info=lambda message: None, error=lambda message: None,
-                     take_lockstep_excitations=lambda: take(self.queued_stamped), poll_excitations=self.polls.append)
+                     take_lockstep_excitations=lambda: take(self.queued_stamped), poll_excitations=self.polls.append,
+                     publish_run_start=lambda *start: self.run_starts.append((*start, len(self.clocks))))
 
     def _reoffer(self):
         self.reoffers += 1
@@ -223,8 +225,11 @@ def test_a_reset_restarts_from_the_given_state_with_a_new_run_id(baseline):
     assert node.states[-1].step == 3 and node.states[-1].run_id == 0
     z0 = np.zeros(N_STATES)
     z0[1] = -0.02
+    clocks_before = len(node.clocks)
     message = run.restart(z0, 500, None)
     assert 'run 1' in message and node.clocks[-1] == 500 * DT_NS, 'the runway starts over at t = 0.5 s'
+    # the run start goes out before that /clock (the runway reads it as a new run at its /clock)
+    assert node.run_starts == [(0, 0, 0, 0), (1, 500, 500 * DT_NS, clocks_before)]
     run.offer_excitation(500 * DT_NS, excitation())
     assert (node.states[-1].step, node.states[-1].run_id, node.states[-1].yaw) == (500, 1, -0.02)
 

@@ -126,7 +126,7 @@ class GearDynamicsNode(Node):
                    ros_now_ns=lambda: self.get_clock().now().nanoseconds, executor_lock=self.pacing.executor_lock,
                    executor_waits=self.pacing.executor_waits, stopping=self.pacing.stopping, warn=log.warning,
                    info=log.info, error=log.error, take_lockstep_excitations=self._take_stamped_excitations,
-                   poll_excitations=self._poll_excitations)
+                   poll_excitations=self._poll_excitations, publish_run_start=self.out.run_start)
         actuator = ActuatorSpec(delay=p["actuator_delay"], bandwidth=p["actuator_bandwidth"],
                                 rate_limit=p["torque_rate_limit"])
         self.run = GearRun(self.model, dt, publish_every, mode, bool(p["controller_in_loop"]),

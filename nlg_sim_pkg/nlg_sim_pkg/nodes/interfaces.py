@@ -34,6 +34,7 @@ TRUE_STATE_TOPIC = "/gear/state_true"  # nlg_msgs/GearState: the true state, whe
 TORQUE_TOPIC = "/gear/steering_torque"  # nlg_msgs/SteeringTorque, controller -> gear_dynamics
 DIAGNOSTICS_TOPIC = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, every node, about 1 Hz
 CLOCK_TOPIC = "/clock"  # rosgraph_msgs/Clock, gear_dynamics in fast and lockstep modes
+RUN_START_TOPIC = "/gear/run_start"  # nlg_msgs/RunStart, gear_dynamics at its start and every reset
 TOPICS = (SPEED_COMMAND_TOPIC, EXCITATION_TOPIC, STATE_TOPIC, TRUE_STATE_TOPIC, TORQUE_TOPIC, DIAGNOSTICS_TOPIC,
           CLOCK_TOPIC)
 
@@ -100,6 +101,15 @@ def lockstep_qos(lifespan: float | None = None) -> QoSProfile:
     if lifespan is not None:
         qos.lifespan = Duration(seconds=lifespan)
     return qos
+
+
+def run_start_qos() -> QoSProfile:
+    """/gear/run_start: reliable, transient-local, depth 1: the current run's start is handed to a node
+    that (re)starts later, and no older one (the runway reads it in lockstep: nodes/runway_lookahead.py)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 # --- /diagnostics ---------------------------------------------------------------------------

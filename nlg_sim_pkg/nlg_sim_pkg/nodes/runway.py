@@ -16,7 +16,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
-from nlg_msgs.msg import GearState, RunwayExcitation, SpeedCommand
+from nlg_msgs.msg import GearState, RunStart, RunwayExcitation, SpeedCommand
 from rcl_interfaces.srv import GetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -47,6 +47,7 @@ from .interfaces import (
     GEAR_DT_PARAMETER,
     GEAR_NODE,
     RAMP_PARAMETERS,
+    RUN_START_TOPIC,
     RUNWAY_NODE,
     SEGMENTS_PARAMETER,
     SPEED_COMMAND_TOPIC,
@@ -56,6 +57,7 @@ from .interfaces import (
     STREAM_DEPTH,
     describe_schedule,
     lockstep_qos,
+    run_start_qos,
     speed_schedule_from_parameters,
 )
 from .ros_params import StartupError, declare, help_text, load_parameter_set
@@ -144,6 +146,10 @@ class RunwayNode(Node):
                 "dt": self.create_client(GetParameters, f"/{self.params['gear_node'].lstrip('/')}/get_parameters"),
             }
             self.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock, DEPTH)
+            # the gear's run starts (runway_lookahead.py: what /clock alone cannot tell); created after the
+            # /clock subscription, so that of the two ready at once /clock is taken first (it was sent first)
+            self._run_start: tuple[int, int] | None = None  # (run_id, start ns) read before the set-up
+            self.create_subscription(RunStart, RUN_START_TOPIC, self._on_run_start, run_start_qos())
             self._setup_timer = self.create_timer(0.05, self._setup, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(
                 f"runway {self.describe()}, lockstep: reading the ramp "
@@ -303,6 +309,8 @@ class RunwayNode(Node):
         self.dt_ns = to_ns(self.dt)
         self._plan = Lookahead(self.dt_ns, int(self.params["lookahead"]))
         self._plan.clock_ns = self._clock_ns
+        if self._run_start is not None:
+            self._plan.on_run_start(*self._run_start)  # nothing published yet: nothing to forget
         self.get_logger().info(
             f"lockstep: {describe_schedule(self.ramp)}, samples every dt = {self.dt:g} s, {self.params['lookahead']} ahead")
         self._publish_ahead()
@@ -311,9 +319,20 @@ class RunwayNode(Node):
         """/clock read by runway_lookahead's rules: a new run of the gear evaluates its samples again (the
         tyre path started over at rest on its start step, _tyre_samples), a re-offer publishes them again."""
         self._clock_ns = ns = stamp_ns(msg.clock)
-        if self._plan is None:  # not set up yet: nothing published
+        if self._plan is not None:  # else not set up yet: nothing published
+            self._follow(*self._plan.on_clock(ns))
+
+    def _on_run_start(self, msg: RunStart) -> None:
+        """A run of the gear starts (runway_lookahead.py: applied at its /clock, or at once if that came first)."""
+        run_id, start_ns = int(msg.run_id), stamp_ns(msg.header.stamp)
+        if self._plan is None:
+            self._run_start = (run_id, start_ns)
             return
-        new_run, forgotten = self._plan.on_clock(ns)
+        self.get_logger().info(f"the gear's run {run_id} starts at t = {to_seconds(start_ns):g} s")
+        self._follow(*self._plan.on_run_start(run_id, start_ns))
+
+    def _follow(self, new_run: bool, forgotten: list[int]) -> None:
+        """What the plan read: a new run evaluates every sample again, a tyre path included; then the chunks due."""
         if new_run:
             self._chunks.clear()
             self._tyres = None

@@ -6,16 +6,25 @@ index: vectorised evaluation may round a value differently with its place in the
 sample is always computed in the same chunk, whatever the timing of /clock, and a runway restarted
 mid-run publishes the same bits. The rules a /clock value is read by:
 
+* a run start (``/gear/run_start``, RunStart: transient-local, sent by the gear before the /clock
+  of a new run's first step) says that the next /clock at its start time is a new run, whatever the
+  rules below would make of it: a ~/reset_to forward in time within the look-ahead looks like the run
+  going on, and one to the very time the gear is at like a re-offer, yet the tyre path must start
+  over on that step as core.scenario does at start_time. It is applied at that /clock, not when it
+  arrives: /clock and the run start come from two writers, so a /clock of the old run may still be
+  on its way after the run start, while every /clock before the new run's first came from the old
+  run (one writer, in order). Applied at once if the last /clock seen is already the run's start
+  (it came first). A run start never matched by a /clock is harmless: only a new run of the gear
+  publishes a /clock at a time it has passed;
 * back in time, or forward past every sample published (the gear waits for each sample, so only a
-  new run gets there): a new run of the gear (~/reset: at 0, ~/reset_to: at its start_time). The
-  samples from there are evaluated again, and a tyre path starts over at rest on that step;
-* the same value again: the gear re-offers it (a reset to the time it was at, e.g. t = 0 right after
-  the first /clock = 0, or a wait for an excitation): the samples from there go out again, the same
-  values from the chunks already evaluated (a re-offer does not start a tyre path over);
+  new run, or a runway that started after the gear, gets there): a new run of the gear (~/reset at 0,
+  ~/reset_to at its start time). The samples from there are evaluated again, and a tyre path starts
+  over at rest on that step;
+* the same value again: the gear re-offers it (a wait for an excitation, or t = 0 before the run
+  starts): the samples from there go out again, the same values from the chunks already evaluated
+  (a re-offer does not start a tyre path over);
 * otherwise the run goes on: the samples are topped up to `lookahead` ahead of /clock once half of
   it is used, and the chunks behind /clock are forgotten.
-A reset forward in time within the look-ahead is not told apart from the run going on (a known
-limitation: nodes/gear/lockstep_gate.py, LockstepGate.reset, says what the gear's run does then).
 """
 
 from __future__ import annotations
@@ -41,22 +50,43 @@ class Lookahead:
         self.next = 0  # the next sample index to publish
         self.clock_ns = 0  # the last /clock seen
         self.chunks: set[int] = set()  # first indices of the chunks evaluated and still ahead of /clock
+        self.run_id: int | None = None  # of the last run start read
+        self.pending_start_ns: int | None = None  # a run start read, waiting for its /clock
+
+    def on_run_start(self, run_id: int, start_ns: int) -> tuple[bool, list[int]]:
+        """Read one run start (run_id, the stamp of its first step): as on_clock, (a new run starts, the
+        chunks forgotten). Read twice (DDS delivers a transient-local sample again to a re-matched
+        reader), a run start counts once."""
+        if run_id == self.run_id:
+            return False, []
+        self.run_id = run_id
+        if start_ns == self.clock_ns:  # its /clock came first
+            return True, self._start_over(start_ns)
+        self.pending_start_ns = start_ns
+        return False, []
 
     def on_clock(self, ns: int) -> tuple[bool, list[int]]:
         """Read one /clock value: (a new run starts, the chunks forgotten: their cached values go)."""
         step = ns // self.dt_ns
-        new_run = ns < self.clock_ns or step > self.next
-        if new_run:
-            forgotten = sorted(self.chunks)
-            self.chunks.clear()
+        if ns == self.pending_start_ns or ns < self.clock_ns or step > self.next:
+            forgotten = self._start_over(ns)
+            self.clock_ns = ns
+            return True, forgotten
+        if ns == self.clock_ns:  # a re-offer: from there again
             self.next = step
-        else:
-            if ns == self.clock_ns:  # a re-offer: from there again
-                self.next = step
-            forgotten = sorted(k for k in self.chunks if k + CHUNK <= step)  # behind /clock: no longer an input
-            self.chunks.difference_update(forgotten)
+        forgotten = sorted(k for k in self.chunks if k + CHUNK <= step)  # behind /clock: no longer an input
+        self.chunks.difference_update(forgotten)
         self.clock_ns = ns
-        return new_run, forgotten
+        return False, forgotten
+
+    def _start_over(self, ns: int) -> list[int]:
+        """A new run from the sample stamped ns: every chunk evaluated goes (returned)."""
+        forgotten = sorted(self.chunks)
+        self.chunks.clear()
+        self.next = ns // self.dt_ns
+        self.clock_ns = ns
+        self.pending_start_ns = None
+        return forgotten
 
     def due(self) -> list[Publish]:
         """The chunks to publish now: up to `lookahead` ahead of /clock once half of it is used (none before)."""

@@ -81,6 +81,9 @@ class RunIO:
     # on while the run waits for an excitation (nothing else wakes the run when one arrives)
     take_lockstep_excitations: Callable[[], Iterable[tuple[int, ExcitationFields]]] = tuple
     poll_excitations: Callable[[bool], None] = lambda on: None
+    # /gear/run_start (nlg_msgs/RunStart): (run_id, start step, its stamp ns), at the start and every reset,
+    # before that run's first /clock (the lockstep runway reads the two together: nodes/runway_lookahead.py)
+    publish_run_start: Callable[[int, int, int], None] = lambda run_id, start_step, ns: None
 
 
 class GearRun:
@@ -120,6 +123,7 @@ class GearRun:
         self._inputs_key: tuple[object, float, bool] | None = None
         self._inputs_cached: StepInputs | None = None
         self._polling = False  # lockstep: the intake is polled (the run waits for an excitation)
+        io.publish_run_start(self.run_id, self.start_step, self.start_step * self.dt_ns)
 
     @property
     def excitation(self) -> ExcitationFields | None:
@@ -506,6 +510,7 @@ class GearRun:
         self.run_id += 1
         self.z0, self.start_step = z0, start_step
         self.excitation_in.reset_distance = None if self.lockstep else distance
+        self.io.publish_run_start(self.run_id, start_step, start_step * self.dt_ns)  # before its /clock
         where = f"t = {start_step * self.dt:g} s (step {start_step}), run {self.run_id}"
         suffix = f" (was diverged: {was})" if was else ""
         if self.lockstep:

@@ -69,9 +69,12 @@ class LockstepGate(Generic[E]):
         one stamped start_ns on. The runway published ahead for the old run, and what of that was still
         in flight at the reset arrives after it with stamps the new run will reach (a tyre-spring path has
         memory: those values are not the new run's). The runway starts over with the sample stamped
-        start_ns (it sees /clock go back, or repeat), and one writer's samples arrive in order, so
-        everything before that one is the old run's. (A reset forward in time within the runway's
-        look-ahead is not seen by the runway at all: that run waits for start_ns, a stall said as such.)"""
+        start_ns (told by /gear/run_start, which the gear sends before the new run's /clock: a reset
+        forward in time within its look-ahead, or to the time the gear is at, would look to it like the
+        run going on: nodes/runway_lookahead.py), and one writer's samples arrive in order, so
+        everything before that one is the old run's. (Left: an old sample stamped start_ns itself still
+        on its way at a forward reset would be taken as the first; its values differ only with the tyre
+        path, and only if that sample was published within the transport's delay before the reset.)"""
         self.start_ns = start_ns
         self._awaiting_start = new_run
         self._excitations: dict[int, E] = {}

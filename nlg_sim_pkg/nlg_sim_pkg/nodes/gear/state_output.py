@@ -1,4 +1,5 @@
-"""What gear_dynamics publishes per step: ``/gear/state`` (GearState) and, in fast and lockstep, ``/clock``.
+"""What gear_dynamics publishes per step: ``/gear/state`` (GearState) and, in fast and lockstep, ``/clock``;
+and per run ``/gear/run_start`` (RunStart: reliable, transient-local, depth 1).
 
 GearState goes out as CDR bytes packed here (nodes/wire.py, checked against rclpy's serialisation
 at start; on a mismatch one preallocated message is refilled instead, and the node says so). The
@@ -15,13 +16,21 @@ from __future__ import annotations
 import math
 from itertools import chain
 
-from nlg_msgs.msg import GearState
+from nlg_msgs.msg import GearState, RunStart
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ...core.simulation import GearSample
 from ...stamps import set_stamp
-from ..interfaces import CLOCK_TOPIC, DEPTH, STATE_FRAME_ID, STATE_TOPIC, TRUE_STATE_TOPIC
+from ..interfaces import (
+    CLOCK_TOPIC,
+    DEPTH,
+    RUN_START_TOPIC,
+    STATE_FRAME_ID,
+    STATE_TOPIC,
+    TRUE_STATE_TOPIC,
+    run_start_qos,
+)
 from ..wire import STATE_DOUBLES, StateWire
 from .sensor_model import SensorModel
 
@@ -35,6 +44,7 @@ class StateOutput:
         self._sensor = sensor if sensor is not None and sensor.active else None
         self._true_pub = node.create_publisher(GearState, TRUE_STATE_TOPIC, depth) if self._sensor else None
         self._clock_pub = node.create_publisher(ClockMsg, CLOCK_TOPIC, DEPTH) if owns_clock else None
+        self._run_start_pub = node.create_publisher(RunStart, RUN_START_TOPIC, run_start_qos())
         self._clock_period_ns = clock_period_ns
         self._clock_msg = ClockMsg()
         self.clock_ns = -1  # last /clock published
@@ -90,6 +100,13 @@ class StateOutput:
             return False
         self._pub.publish(self.last)
         return True
+
+    def run_start(self, run_id: int, start_step: int, ns: int) -> None:
+        """/gear/run_start: the run run_id starts with step start_step, stamped ns."""
+        msg = RunStart(run_id=run_id, start_step=start_step)
+        set_stamp(msg.header.stamp, ns)
+        msg.header.frame_id = STATE_FRAME_ID
+        self._run_start_pub.publish(msg)
 
     def clock(self, ns: int, again: bool = False) -> None:
         """/clock = ns (not twice the same, unless again)."""
