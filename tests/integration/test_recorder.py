@@ -573,10 +573,12 @@ def test_two_publishers_on_one_topic_are_counted_apart_without_false_gaps(tmp_pa
     recorder = start('recorder', tmp_path, *params(output_dir='bags/two', topics=['/gear/state'],
                                                    topic_types=['/gear/state=nlg_msgs/msg/GearState']))
     with Probe(topics=()) as probe:
-        pubs = [probe.node.create_publisher(GearState, '/gear/state', 1000) for _ in range(2)]
+        # each writer keeps all it sends (depth n): a recorder starved of CPU for seconds (a busy CI
+        # machine) then loses nothing for real, and any gap counted would be a false one
+        n = 6000
+        pubs = [probe.node.create_publisher(GearState, '/gear/state', n) for _ in range(2)]
         try:
             assert probe.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs), 30, [recorder])
-            n = 6000
             for k in range(n):  # their sequence numbers interleave: 1, 1, 2, 2, ...
                 pubs[k % 2].publish(gear_state(k))
                 if k % 200 == 199:
