@@ -221,6 +221,41 @@ def test_reset_to_forward_within_the_runways_look_ahead_starts_the_run_and_its_t
     assert max(worst.values()) < 1e-9, worst
 
 
+@pytest.mark.timeout(90)
+def test_a_runway_started_after_a_reset_publishes_the_new_runs_samples_from_its_start(tmp_path, deep_probe,
+                                                                                     repo_root):
+    # the runway dies, the gear is reset to t0 = 2 s (far past anything published) and a new runway
+    # comes: it reads the run start (transient-local) and waits for the /clock at t0, which the gear,
+    # waiting for its first excitation, re-offers (REOFFER_PERIOD). Before, a run not started re-offered
+    # nothing and the new runway published from t = 0: the run waited for good. Run 1 equals the
+    # offline run from z0 at t0, its tyre path started at rest there
+    from nlg_msgs.srv import ResetTo
+    ramp = dict(start_speed=5.0, end_speed=15.0, rate=10.0, hold_before=0.1)
+    every, k0, steps = 5, 2000, 500
+    z0 = np.array([-2e-3, -0.01, 3e-3, 0.0, 0.2, -0.02, -1e-3, 1e-3])
+    runway = dict(clock_mode='lockstep', use_sim_time='true', runway='smooth-correlated', seed=7,
+                  vertical_model='tyre-spring')
+    procs = lockstep_nodes(tmp_path, ramp, gear=dict(publish_every=every), runway=runway)
+    states = deep_probe.states
+    try:
+        assert deep_probe.spin_until(lambda: states and states[-1][1].step >= 200, 60, procs), tails(procs)
+        assert stop([procs[1]]) == [0], tails(procs)
+        answer = call_service(deep_probe, ResetTo, '/gear_dynamics/reset_to', reset_to_request(z0, k0 * 0.001),
+                              [procs[0], procs[2]])
+        assert answer.success and (answer.run_id, answer.step) == (1, k0), answer
+        procs[1] = start_node('runway', tmp_path, **runway)
+        done = lambda: states[-1][1].run_id == 1 and states[-1][1].step >= k0 + steps  # noqa: E731
+        assert deep_probe.spin_until(done, 60, procs), (states[-1][1].run_id, states[-1][1].step, tails(procs))
+    finally:
+        codes = stop(procs)
+    assert codes == [0, 0, 0], tails(procs)
+    run1 = {s.step: s for _, s in states if s.run_id == 1 and s.step <= k0 + steps}
+    assert sorted(run1) == list(range(k0, k0 + steps + 1, every))
+    worst = worst_relative_difference(run1, offline_from(repo_root, ramp, z0, k0, steps, 'tyre-spring'), k0, steps,
+                                      every)
+    assert max(worst.values()) < 1e-9, worst
+
+
 def damper_case(repo_root, tmp_path):
     """Omega = 0.5 (linear model unstable above 7.85 km/h): at 10 m/s the worst mode grows
     without a damper and a rate damper of 50 N m s/rad (C_Sh in the model) makes it decay."""

@@ -157,6 +157,23 @@ def test_a_lockstep_wait_re_offers_the_state_then_the_clock_once_a_period(baseli
 
 
 
+def test_a_run_waiting_for_its_first_excitation_re_offers_its_start_clock_and_nothing_else(baseline):
+    # a reset to step 500 with no runway to publish its sample: a runway started later reads the run
+    # start and waits for the /clock at it (nodes/runway_lookahead.py): /clock = 0.5 s again once a period
+    run, node, clock = make_run(baseline, 'lockstep', controller=True)
+    run.offer_excitation(0, excitation())
+    run.restart(run.initial_state, 500, None)
+    before, states = len(node.clocks), len(node.states)
+    run.lockstep_watch()
+    assert node.clocks[before:] == [], 'not before REOFFER_PERIOD'
+    clock.advance(REOFFER_PERIOD + 0.01)
+    run.lockstep_watch()
+    assert node.clocks[before:] == [500 * DT_NS] and run.counts['reoffered_clocks'] == 1
+    assert node.reoffers == 0 and len(node.states) == states, 'no state of the old run offered to the new one'
+    run.offer_excitation(500 * DT_NS, excitation())
+    assert node.states[-1].step == 500 and node.states[-1].run_id == 1
+
+
 def test_an_armed_realtime_run_holds_at_step_0_until_the_first_torque(baseline):
     run, node, clock = make_run(baseline, 'realtime', armed=True)
     node.torque_publishers = 0

@@ -405,10 +405,14 @@ class GearRun:
         """Lockstep, every 50 ms: start (and restart after ~/reset) does not wait for a message that
         may never come; and a wait that has lasted REOFFER_PERIOD re-offers what a peer that was
         restarted meanwhile has missed, both being volatile: the pending state to a new controller
-        (whose answer it waits for), /clock to a new runway (which publishes ahead of it)."""
+        (whose answer it waits for), /clock to a new runway (which publishes ahead of it). A run not
+        started re-offers only /clock, at its start, while it waits for its first excitation: a runway
+        (re)started after a reset, whose run start (/gear/run_start) waits for that /clock
+        (runway_lookahead.py), would otherwise never publish it; no state of this run is out yet."""
         if not self.started:
             self.advance()
-            return
+            if self.started or self.gate.stall.wait is None or self.gate.stall.wait.topic != EXCITATION_TOPIC:
+                return
         wait = self.gate.stall.wait  # the same object while the same wait lasts
         if wait is not self._reoffered_wait:
             self._reoffered_wait, self._reoffers_of_this_wait = wait, 0
