@@ -216,7 +216,10 @@ HOT double largest_magnitude(const double *v, int64_t n) {
   return nan ? NAN : top;
 }
 
-#define EXACT_BLOCK 4 /* theta evaluated exactly in blocks from the first sub-point that may leave */
+/* theta evaluated exactly in blocks from the first sub-point that may leave, with the sub-point before it (the root's
+ * other end when the exit is the block's first: 86 % of the Fig. 16 sweep's crossings, the next 13 %): 4 points, one
+ * pass (one AVX2 vector) */
+#define EXACT_BLOCK 4
 
 /* segment_cubic: a quantity v = Re sum_m row_m eta_m + direct_u u + direct_torque torque (theta, y'') on a
  * segment of L [s] in kind sk from modal state eta0 to eta1 (its own trajectory's state at the segment's end), input
@@ -315,17 +318,28 @@ HOT double segment_y_bound(const Tables *t, int64_t s, int64_t sk, const cplx *e
   return (hull + c.error) * (1 + 1e-9);
 }
 
+/* A cruder upper bound of |y''| on a segment, from the magnitudes alone (segment_cubic's comment):
+ * |y''| <= sum_m |w_m| max|eta_m| + |d| max|u| + |e torque| (bounds->size[0]: the modal sum) */
+HOT double segment_y_magnitude_bound(const Tables *t, int64_t s, double torque, const segment_bounds *bounds) {
+  return (bounds->size[0] + fabs(t->input_row[s]) * bounds->U0 + fabs(t->force_row[s] * torque)) * (1 + 1e-9);
+}
+
 /* 1 if v is inside `region` by more than margin (so the exact value the cubic stands for is inside) */
 HOT int surely_inside(double v, int region, double gap, double margin) {
   return region == GAP ? (v < gap - margin && v > -gap + margin)
                        : (region == PLUS ? v >= gap + margin : v <= -gap - margin);
 }
 
-/* 1 if the cubic p0 + x (c1 + x (c2 + x c3)) is surely inside `region` at sub-point k (x = k inverse) */
+/* the cubic p0 + x (c1 + x (c2 + x c3)) at sub-point k (x = k inverse) */
+HOT double cubic_at(int64_t k, double inverse, double p0, double c1, double c2, double c3) {
+  const double x = k * inverse;
+  return p0 + x * (c1 + x * (c2 + x * c3));
+}
+
+/* 1 if the cubic is surely inside `region` at sub-point k */
 HOT int inside_at(int64_t k, double inverse, double p0, double c1, double c2, double c3, int region, double gap,
                   double margin) {
-  const double x = k * inverse;
-  return surely_inside(p0 + x * (c1 + x * (c2 + x * c3)), region, gap, margin);
+  return surely_inside(cubic_at(k, inverse, p0, c1, c2, c3), region, gap, margin);
 }
 
 /* The first sub-point k in from..last (of `last` sub-intervals on the segment) where theta may be outside
@@ -363,9 +377,24 @@ HOT int64_t first_possible_exit(const segment_cubic *c, int64_t from, int64_t la
   for (int i = 0; i < pieces; ++i) {
     int64_t end = ends[i] < last ? ends[i] : last;
     if (end < begin) continue;
-    if (!inside_at(begin, inverse, p0, c1, c2, c3, region, gap, margin)) return begin;
-    if (!inside_at(end, inverse, p0, c1, c2, c3, region, gap, margin)) {
+    const double first = cubic_at(begin, inverse, p0, c1, c2, c3), final = cubic_at(end, inverse, p0, c1, c2, c3);
+    if (!surely_inside(first, region, gap, margin)) return begin;
+    if (!surely_inside(final, region, gap, margin)) {
       int64_t inside = begin, outside = end; /* bisection: inside at `inside`, outside at `outside` */
+      /* first the two sub-points around where the chord from `first` to `final` meets the margin's edge: on a
+       * sub-grid the cubic is close to its chord, so these two are mostly the answer (a bisection's coin tosses
+       * cost more than the work); any probe keeps the bracket, so the bisection ends at the same sub-point */
+      const double edge = region == GAP ? (final > 0 ? gap - margin : margin - gap)
+                          : (region == PLUS ? gap + margin : -gap - margin);
+      const double guess = begin + (edge - first) / (final - first) * (double)(end - begin);
+      if (guess > begin && guess < end) { /* not NaN */
+        const int64_t k = (int64_t)ceil(guess);
+        for (int64_t probe = k - 1; probe <= k; ++probe)
+          if (probe > inside && probe < outside) {
+            if (inside_at(probe, inverse, p0, c1, c2, c3, region, gap, margin)) inside = probe;
+            else outside = probe;
+          }
+      }
       while (outside - inside > 1) {
         const int64_t middle = inside + (outside - inside) / 2;
         if (inside_at(middle, inverse, p0, c1, c2, c3, region, gap, margin)) inside = middle;
@@ -419,10 +448,11 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
       from = to;
     }
     const int64_t inside = exit < 0 ? last + 1 : exit; /* the sub-points before the exit */
+    int below = 0; /* |y''| on the segment surely below bar (then also at its crossing) */
     if (counted) {
-      int below = 0;
-      if (bar > 0 && isfinite(bar))
-        below = segment_y_bound(t, s, sk, eta, segment_end, shifted, torque, &bounds) < bar;
+      if (bar > 0 && isfinite(bar)) /* the bound by magnitudes first (no cubic: half the sweep's segments), then the cubic's */
+        below = segment_y_magnitude_bound(t, s, torque, &bounds) < bar
+                || segment_y_bound(t, s, sk, eta, segment_end, shifted, torque, &bounds) < bar;
       if (!below) {
         scan(t, sk, 1, 0, inside, eta, shifted, torque, ys); /* y'' only where it counts */
         peak = np_max(peak, largest_magnitude(ys, inside));
@@ -455,7 +485,7 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
     for (int64_t m = 0; m < W; ++m)
       at_edge[m] = h00 * ends[0][m] + h10 * slopes[0][m] + h01 * ends[1][m] + h11 * slopes[1][m];
     double local = (double)(exit - 1) + frac; /* the crossing, in sub-intervals from the segment start */
-    if (counted) {
+    if (counted && !below) { /* below bar: the crossing lies on the segment's trajectory, within its bound */
       double u_edge = polynomial(shifted, local * delta);
       const cplx *weights = t->acceleration_weights + sk * W;
       double y_edge = 0.0;
