@@ -29,7 +29,9 @@ issue's 0.1 %. The ratio at the C loop's coarsest step, whatever its accuracy, i
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
+import io
 import json
 import os
 import resource
@@ -46,7 +48,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from nlg_sim_pkg.config_files import config_file
-from nlg_sim_pkg.core import parameters
+from nlg_sim_pkg.core import free_play_kernel, linear_kernel, parameters
 from nlg_sim_pkg.core.gear_model import Y_DOT, GearModel, Torsion
 from nlg_sim_pkg.core.roll_moment_grid import RollMomentGrid
 from nlg_sim_pkg.core.runway import RunwayRealisation, psd_for_class
@@ -271,15 +273,58 @@ def children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def cli_arguments(model: str) -> list[str]:
+    """`nlg-analyze sweep` on the bench's scenario (after the program name)."""
+    return ["sweep", "--runways", ",".join(RUNWAYS), "--seed", "1", "--speeds-kmh-range",
+            f"{SPEEDS_KMH[0]:g},{SPEEDS_KMH[-1]:g},{SPEEDS_KMH.size}", "--duration", f"{DURATION:g}", "--model", model,
+            "--json"]
+
+
 def cli_sweep(model: str) -> tuple[float, float, np.ndarray]:
     """Wall time, CPU time and peaks (R, S) of `nlg-analyze sweep` on the bench's scenario, a fresh process."""
-    command = [str(Path(sys.executable).with_name("nlg-analyze")), "sweep", "--runways", ",".join(RUNWAYS),
-               "--seed", "1", "--speeds-kmh-range", f"{SPEEDS_KMH[0]:g},{SPEEDS_KMH[-1]:g},{SPEEDS_KMH.size}",
-               "--duration", f"{DURATION:g}", "--model", model, "--json"]
+    command = [str(Path(sys.executable).with_name("nlg-analyze")), *cli_arguments(model)]
     begin, cpu = time.perf_counter(), children_cpu()
     result = subprocess.run(command, capture_output=True, text=True, check=True)
     elapsed, cpu = time.perf_counter() - begin, children_cpu() - cpu
     return elapsed, cpu, np.array(json.loads(result.stdout)["peak_lateral_acceleration_mps2"], dtype=float)
+
+
+#: the method that runs a model's C pass (one call per speed, linear; per run, free play)
+C_PASS = {"linear": (linear_kernel.SpeedKernel, "run"), "free-play": (free_play_kernel.CompiledKernel, "run")}
+
+
+@contextlib.contextmanager
+def timed_method(owner: type, name: str, spent: list[float]):
+    """Adds the process CPU time of every call of owner.name to spent[0] while inside; the method restored after."""
+    method = getattr(owner, name)
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        begin = time.process_time()
+        try:
+            return method(*args, **kwargs)
+        finally:
+            spent[0] += time.process_time() - begin
+
+    setattr(owner, name, timed)
+    try:
+        yield
+    finally:
+        setattr(owner, name, method)
+
+
+def in_process_split(model: str) -> tuple[float, float]:
+    """(C pass, whole command) process CPU seconds of the CLI sweep of `model` run in this process (the modules
+    already imported: start-up apart): where the time of the goal's sweeps goes beside the start-up."""
+    from nlg_sim_pkg.core import coupled_sweep  # noqa: F401  (the command's lazy imports: start-up, not the sweep's)
+    from nlg_sim_pkg.tools import analyze
+
+    spent = [0.0]
+    with timed_method(*C_PASS[model], spent), contextlib.redirect_stdout(io.StringIO()):
+        begin = time.process_time()
+        if analyze.main(cli_arguments(model)) != 0:
+            raise RuntimeError(f"nlg-analyze {' '.join(cli_arguments(model))} failed")
+        whole = time.process_time() - begin
+    return spent[0], whole
 
 
 def goals(ps: parameters.ParameterSet, runways: dict[str, RunwayRealisation], tables: dict[str, RollMomentGrid],
@@ -334,6 +379,12 @@ def goals(ps: parameters.ParameterSet, runways: dict[str, RunwayRealisation], ta
     subprocess.run([str(Path(sys.executable).with_name("nlg-analyze")), "--help"], capture_output=True, check=True)
     print(f"  CLI start-up (nlg-analyze --help): {time.perf_counter() - start:.2f} s wall, {children_cpu() - cpu:.2f} s "
           f"CPU; {load()} after")
+    # the split of each sweep (one run each, in this process): its C pass, the rest of the command (tables, the
+    # steppers' build, Python), beside the start-up above; the goal's figures are the fresh processes' above
+    for name in C_PASS:
+        c_pass, whole = in_process_split(name)
+        print(f"  split, {name} sweep in process: C pass {c_pass:.2f} s CPU, the rest {whole - c_pass:.2f} s CPU "
+              "(tables, stepper build, Python; start-up apart)")
 
 
 def main() -> None:
