@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from nlg_sim_pkg.core.ensemble import realisation_seed, statistics
+from nlg_sim_pkg.ensemble_run import schedulers
 
 SMALL = ("ensemble", "--runways", "smooth-correlated,rough-correlated", "--speeds-kmh", "60:240:3", "--seeds", "4",
          "--seeds-per-shard", "2", "--duration", "0.3", "--json")
@@ -165,12 +166,18 @@ def test_bad_input_is_one_line_with_exit_2(analyze, args: list[str], fragment: s
     assert result.out == ""
 
 
-def test_an_unreachable_scheduler_is_one_line_within_ten_seconds(analyze) -> None:
-    started = time.monotonic()
+def test_an_unreachable_scheduler_is_one_line_after_the_connect_timeout_of_at_most_ten_seconds(analyze) -> None:
+    # the bound (one line within 10 s, not a hang) is the connect timeout's: 5 s by default, at
+    # most 10 s by --connect-timeout. Not timed here: a busy CI machine spends seconds importing Dask
+    # (13 s in all once at load 19); a hang fails by the test's own timeout
     result = analyze("ensemble", "--speeds-kmh", "50", "--seeds", "1", "--duration", "0.2", "--scheduler",
                      f"tcp://127.0.0.1:{_free_port()}", "--connect-timeout", "1")
-    assert result.code == 2 and result.err.count("\n") == 1 and "no Dask scheduler answered" in result.err, result.err
-    assert time.monotonic() - started < 10.0  # the bound: not a hang
+    assert result.code == 2 and result.err.count("\n") == 1, result.err
+    assert "no Dask scheduler answered within 1 s" in result.err, result.err
+    too_long = analyze("ensemble", "--speeds-kmh", "50", "--seeds", "1", "--scheduler", "tcp://127.0.0.1:1",
+                       "--connect-timeout", "11")
+    assert too_long.code == 2 and "(0, 10]" in too_long.err and too_long.err.count("\n") == 1, too_long.err
+    assert schedulers.CONNECT_TIMEOUT <= 10.0
 
 
 def test_summary_png_overlays_linear_and_free_play(analyze, tmp_path: Path) -> None:
