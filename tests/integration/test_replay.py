@@ -234,4 +234,4 @@ def test_a_topic_is_one_entity_and_the_views_have_one_timeline(converted):
     assert timelines[gear] == {'sim_time', 'log_time'}
     assert field_entity(synthetic.GEAR_TOPIC, 'yaw_angle') not in timelines
     assert not any(e.startswith(gear + '/') for e in timelines)
-    assert timelines['/plots/dof/theta'] == {'sim_time'}
+    assert timelines['/plots/gear'] == {'sim_time'}  # the scaled views of /gear/state, one entity

@@ -99,8 +99,11 @@ def test_every_time_series_panel_holds_its_data_with_a_margin(ramp_run):
             continue
         lo, hi = view.properties['ScalarAxis'].range.as_arrow_array().to_pylist()[0]
         values = []
-        for entity in view.contents:
-            d = next(d for d in plots.DERIVED if d.entity == entity)
+        for d in plots.DERIVED:  # the panel's series (views.contents: the entities that hold them)
+            if str(view.name) != (d.label if d.entity.startswith('/plots/dof/') else d.panel):
+                continue
+            where, _, _, raw = known['series'][d.entity]
+            assert (send.topic_entity(where) if raw else where) in view.contents, (d.entity, view.contents)
             values.append(topics[d.topic].fields[d.field][1] * d.scale)
             checked += 1
         values = np.concatenate(values)
@@ -112,7 +115,7 @@ def test_every_time_series_panel_holds_its_data_with_a_margin(ramp_run):
             assert lo < values.min() <= values.max() < hi, (view.contents, lo, hi)
     assert checked == len(plots.DERIVED)
     # drawn with min/max aggregation: the envelope survives more points than pixels (5 = MinMax)
-    assert static_values(tmp / 'ramp.rrd', '/plots/dof/theta', 'SeriesLines:aggregation_policy') == [5]
+    assert static_values(tmp / 'ramp.rrd', '/plots/gear', 'SeriesLines:aggregation_policy') == [5]
     assert plots.axis_range(np.full(10, 0.0)) == (-1.0, 1.0)
     assert plots.axis_range(np.full(10, 300.0)) == (285.0, 315.0)
 
@@ -210,8 +213,8 @@ def test_two_runs_are_overlaid_one_panel_per_quantity(tmp_path):
     runs = [blueprint.Run(r, '/' + r, read_facts(tmp_path / r)[1]) for r in ('damper_on', 'damper_off')]
     bp = blueprint.build(runs)
     (theta,) = [v for v in views(bp.root_container) if isinstance(v, rrb.TimeSeriesView)
-                and '/damper_on/plots/dof/theta' in v.contents]
-    assert theta.contents == ['/damper_on/plots/dof/theta', '/damper_off/plots/dof/theta']
+                and str(v.name) == plots.DERIVED[1].label]
+    assert theta.contents == ['/damper_on/plots/gear', '/damper_off/plots/gear']  # θ: a series of each
     lo, hi = theta.properties['ScalarAxis'].range.as_arrow_array().to_pylist()[0]
     assert hi > np.degrees(expected['theta']).max() * 2.5
     (phase,) = [v for v in views(bp.root_container) if isinstance(v, rrb.Spatial2DView) and 'phase' in str(v.name)]

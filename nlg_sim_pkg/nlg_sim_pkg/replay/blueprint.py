@@ -25,7 +25,7 @@ import rerun_bindings
 from rerun.blueprint.api import create_in_memory_blueprint
 
 from . import plots, spatial
-from .send import APPLICATION_ID, SIM_TIME, field_entity, topic_entity
+from .send import AGGREGATION, APPLICATION_ID, SIM_TIME, field_entity, topic_entity
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class Run:
     label: str  # "" for a single run
     prefix: str  # entity prefix, "" for a single run
     facts: dict[str, object]
+    color: tuple[int, int, int] | None = None  # the run's colour when runs are overlaid
 
 
 def _union(ranges: list[tuple[float, float]]) -> tuple[float, float]:
@@ -49,26 +50,60 @@ def _time_axis(runs: list[Run]) -> rrb.TimeAxis | None:
                                                  end=rrb.TimeRangeBoundary.absolute(seconds=max(ends))))
 
 
+def _place(run: Run, d: plots.Derived) -> tuple[str, int | None, int, bool]:
+    """(entity, series index or None, series of the entity, a raw table?) of ``d`` in ``run``."""
+    where, index, width, raw = run.facts["series"][d.entity]  # type: ignore[index]
+    return (topic_entity(where, run.prefix) if raw else run.prefix + where), index, width, raw
+
+
 def _series_panels(runs: list[Run]) -> tuple[list[rrb.View], list[rrb.View]]:
+    """A panel a quantity (``Derived.panel``), every run's series of it.  A series of a table
+    entity is shown with ``visible_series`` (the panel's series of that entity only); a raw
+    table's series is also given its derived style (colour, width, name, min/max aggregation),
+    in this panel only."""
     dofs: list[rrb.View] = []
     axis_x = _time_axis(runs)
-    panels: dict[str, list[tuple[str, tuple[float, float]]]] = {}
+    panels: dict[str, list[tuple[Run, plots.Derived]]] = {}
     for d in plots.DERIVED:
         for run in runs:
             if d.entity in run.facts["derived"]:  # type: ignore[operator]
-                panels.setdefault(d.panel, []).append((run.prefix + d.entity, run.facts["ranges"][d.entity]))  # type: ignore[index]
+                panels.setdefault(d.panel, []).append((run, d))
     labels = {d.panel: d.label for d in plots.DERIVED}
     dof_panels = {d.panel for d in plots.DERIVED if d.entity.startswith("/plots/dof/")}
     others: list[rrb.View] = []
+    several = len(runs) > 1
     for panel, members in panels.items():
-        entities = [e for e, _ in members]
-        lo, hi = _union([r for _, r in members])
+        entities: list[str] = []
+        shown: dict[str, tuple[int, bool, list[tuple[int, plots.Derived, Run]]]] = {}
+        for run, d in members:
+            entity, index, width, raw = _place(run, d)
+            if entity not in entities:
+                entities.append(entity)
+            if index is not None:
+                shown.setdefault(entity, (width, raw, []))[2].append((index, d, run))
+        overrides = {entity: _visible(width, raw, series, several) for entity, (width, raw, series) in shown.items()}
+        lo, hi = _union([run.facts["ranges"][d.entity] for run, d in members])  # type: ignore[index]
         dof = panel in dof_panels
         view = rrb.TimeSeriesView(name=labels[panel] if dof else panel, origin="/", contents=entities,
-                                  axis_x=axis_x, axis_y=rrb.ScalarAxis(range=(lo, hi)),
-                                  plot_legend=rrb.PlotLegend(visible=len(entities) > 1, corner="LeftTop"))
+                                  axis_x=axis_x, axis_y=rrb.ScalarAxis(range=(lo, hi)), overrides=overrides,
+                                  plot_legend=rrb.PlotLegend(visible=len(members) > 1, corner="LeftTop"))
         (dofs if dof else others).append(view)
     return dofs, others
+
+
+def _visible(width: int, raw: bool, series: list[tuple[int, plots.Derived, Run]], several: bool) -> rr.SeriesLines:
+    """The override of one entity in one panel: only ``series`` visible, the others nameless (the
+    legend lists an entity's hidden series too: so they are one blank entry, not the entity's
+    other quantities); a raw table's series also styled as derived ones (``plots.line_style``)."""
+    mask, names = [False] * width, [""] * width
+    colors, widths = [(128, 128, 128)] * width, [1.0] * width
+    for index, d, run in series:
+        mask[index] = True
+        names[index], colors[index], widths[index] = plots.line_style(d, run.color if several else None, run.label)
+    if not raw:
+        return rr.SeriesLines.from_fields(visible_series=mask, names=names)
+    return rr.SeriesLines.from_fields(visible_series=mask, names=names, colors=colors, widths=widths,
+                                      aggregation_policy=AGGREGATION)
 
 
 def _phase_view(runs: list[Run]) -> rrb.View | None:

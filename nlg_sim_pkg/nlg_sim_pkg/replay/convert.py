@@ -150,7 +150,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             # first (a headless shot of a 2-minute bag was taken before the raw tables had loaded)
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
             report.entities += send.send_fields(rec, topics, prefix)  # lets each table go once sent
-            runs.append(blueprint.Run(label, prefix, known))
+            runs.append(blueprint.Run(label, prefix, known, color))
             for t in topics.values():
                 name = f"{label}: {t.topic}" if several else t.topic
                 report.topics[name] = t.count

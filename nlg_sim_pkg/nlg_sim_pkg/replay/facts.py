@@ -19,12 +19,32 @@ def derived_values(topics: dict[str, TopicColumns], d: plots.Derived) -> tuple[n
     return topic.fields[d.field]
 
 
+def series_places(topics: dict[str, TopicColumns]) -> dict[str, tuple[str, int | None, int, bool]]:
+    """Where each derived series present is sent (see ``plots.TABLE_ENTITY``): ``d.entity`` ->
+    (the entity under the run's prefix, or the topic whose raw table holds it; the series' index
+    in that entity, None for a one-series entity; how many series the entity has; whether it is
+    the raw table)."""
+    out: dict[str, tuple[str, int | None, int, bool]] = {}
+    for name, group in plots.TABLE_ENTITY.items():
+        topic = topics.get(name)
+        if topic is None or not topic.count:
+            continue
+        scaled, same = plots.table_views(name, topic.names)
+        out.update((d.entity, (group, j, len(scaled), False)) for j, d in enumerate(scaled))
+        out.update((d.entity, (name, topic.names.index(d.field), len(topic.names), True)) for d in same)
+    for d in plots.DERIVED:
+        if d.entity not in out and derived_values(topics, d) is not None:
+            out[d.entity] = (d.entity, None, 1, False)
+    return out
+
+
 def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
     """What the derived views and the blueprint need to know, small enough to keep once the
     columns are gone: which views have data and their ranges, ω and extent of the phase plane,
     the peak-vs-speed envelope of a ramp, the raw fields of each topic."""
     ends = [int(t.sim_time_ns.max()) for t in topics.values() if t.count]
-    out: dict[str, object] = {"derived": [], "ranges": {}, "end_s": max(ends) * 1e-9 if ends else 0.0}
+    out: dict[str, object] = {"derived": [], "ranges": {}, "series": series_places(topics),
+                              "end_s": max(ends) * 1e-9 if ends else 0.0}
     for d in plots.DERIVED:
         found = derived_values(topics, d)
         if found is not None:

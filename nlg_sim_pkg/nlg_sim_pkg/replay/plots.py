@@ -46,6 +46,38 @@ DERIVED = (
     Derived("/plots/excitation/vertical_force", EXCITATION, "vertical_force", 1e-3, "F_zex vertical force [kN]", (227, 119, 194), "vertical excitation F_zex [kN]"),
 )
 
+# The derived series of a topic's table are sent as one entity, a series each (as the raw table
+# is: Rerun stores a row id and the time per row and entity, so ten one-series entities cost
+# three times one entity of ten), under ``TABLE_ENTITY[topic]``; each Overview panel shows its
+# own series of it (``visible_series``).  A series of scale 1 (ÿ of the strut and of the hub, in
+# m/s² as recorded) is the raw field itself: it is not sent again, its panel shows the raw
+# table's series, styled as a derived one.  A derived field that is not in its topic's table
+# (a field that comes and goes) stays an entity of its own, ``Derived.entity``.
+TABLE_ENTITY = {GEAR: "/plots/gear", EXCITATION: "/plots/excitation"}
+
+
+def table_views(topic: str, names: list[str]) -> tuple[list[Derived], list[Derived]]:
+    """The derived series of ``topic`` whose fields are in its table (``names``): (the scaled
+    ones, sent as the series of ``TABLE_ENTITY[topic]`` in this order; the unscaled ones, shown
+    from the raw table)."""
+    have = set(names)
+    mine = [d for d in DERIVED if d.topic == topic and d.field in have]
+    return [d for d in mine if d.scale != 1.0], [d for d in mine if d.scale == 1.0]
+
+
+def line_style(d: Derived, run_color: tuple[int, int, int] | None, run_label: str) -> tuple[str, tuple[int, int, int], float]:
+    """(legend name, colour, width) of a derived series: its own for one run; with several runs
+    the run's colour (the hub line a lighter shade of it) and the run named."""
+    if run_color is None:
+        return d.label, d.color, d.width
+    color = tuple(int(c + 0.55 * (255 - c)) for c in run_color) if d.field == "hub_lateral_acceleration" else run_color
+    # a panel of one quantity names it in its title: its symbol will do ("θ · damper_on"); each
+    # series of an entity needs a name of its own (the viewer shows one line of equal names)
+    shared = sum(e.panel == d.panel for e in DERIVED) > 1
+    quantity = d.label.split(" [")[0] if shared else d.label.split(" ")[0]
+    return f"{quantity} · {run_label}", color, d.width  # type: ignore[return-value]
+
+
 PHASE = "/plots/phase_plane"
 PHASE_TRAIL_CYCLES = 4.0  # the phase plane shows the last 4 periods of the dominant mode before the time cursor
 PHASE_TRAIL_MIN_SAMPLES = 50  # ... and at least 50 state samples (a sparse recording, e.g. 76 Hz states of a faster θ)

@@ -1,8 +1,9 @@
 """Read the numeric series of an ``.rrd`` that ``nlg-replay`` wrote back, one per field, whatever
 entity holds it: a topic's table (one entity, one series a field, named by the static
 ``SeriesLines`` names) is split into its fields, named as :func:`.send.field_entity` names them
-(``/gear/state/yaw_angle``); any other ``Scalars`` entity (a derived view under ``/plots``, a
-diagnostics key) is one series.  For checking a replay (the tests) and for scripts that want the values back.
+(``/gear/state/yaw_angle``); a derived table (``/plots/gear``) into its views, named as their
+own entities would be (``/plots/dof/y``); any other ``Scalars`` entity (a derived view under
+``/plots``, a diagnostics key) is one series.  For checking a replay (the tests) and for scripts that want the values back.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import pyarrow as pa
 import pyarrow.compute
 from rerun.chunk import RrdReader
 
-from .send import field_entity
+from . import plots
+from .send import field_entity, topic_entity
 
 
 @dataclass
@@ -54,9 +56,10 @@ def read(rrd: Path) -> dict[str, Series]:
         table = np.concatenate([g[2] if g[2].shape[1] == width else np.full((g[2].shape[0], width), np.nan)
                                 for g in got])
         order = np.argsort(sim, kind="stable")
+        derived = _derived_table(entity, names)
         field_names = None if is_derived(entity) else names.get(entity)
         for j, name in enumerate(field_names if field_names and len(field_names) == width else [None] * width):
-            key = entity if name is None else field_entity(entity, name)
+            key = derived[j] if derived and len(derived) == width else entity if name is None else field_entity(entity, name)
             out[key] = Series(sim[order], log[order] if log is not None else None, table[order, j], got[0][3], got[0][4])
     return out
 
@@ -71,6 +74,18 @@ def _rows(column: pa.Array) -> np.ndarray:
         return lists.flatten().to_numpy(zero_copy_only=False).astype(np.float64).reshape(-1, width)
     return np.array([r if len(r or ()) == width else [np.nan] * width for r in lists.to_pylist()],
                     dtype=np.float64).reshape(-1, width)
+
+
+def _derived_table(entity: str, names: dict[str, list[str]]) -> list[str] | None:
+    """The series of a derived table entity (``/plots/gear``, ``/<run>/plots/gear``) named as a
+    one-series derived view would be (``/plots/dof/y``, ...): which they are follows from the raw
+    table's fields (``plots.table_views``)."""
+    for topic, group in plots.TABLE_ENTITY.items():
+        if entity.endswith(group):
+            prefix = entity[: -len(group)]
+            raw = names.get(topic_entity(topic, prefix))
+            return [prefix + d.entity for d in plots.table_views(topic, raw)[0]] if raw else None
+    return None
 
 
 def is_derived(entity: str) -> bool:

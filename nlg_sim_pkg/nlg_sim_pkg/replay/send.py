@@ -5,10 +5,12 @@
   Rerun stores a row id and a time per row and entity, so one entity for 22 fields costs a
   tenth of 22 entities.  The fields that come and go (a diagnostics key) are one entity each,
   under the topic (``/diagnostics/<status>/<key>``);
-- the derived views of ``plots``, one entity a series, on ``sim_time`` only (sent first, so the
-  viewer, which reads the file from its start, has the Overview's data before the raw tables).
+- the derived views of ``plots`` on ``sim_time`` only (sent first, so the viewer, which reads
+  the file from its start, has the Overview's data before the raw tables): a topic's scaled
+  series (mm, deg, km/h, kN) as one entity, ``plots.TABLE_ENTITY``, the unscaled ones (ÿ) not
+  sent again (the Overview shows the raw table's series).
 
-Rows go in slices (``SEND_ROWS`` of a table, ``DERIVED_ROWS`` of a derived series), handed to
+Rows go in slices (``SEND_ROWS`` of a table, ``DERIVED_ROWS`` of a one-series entity), handed to
 the SDK at the pace of ``pacing`` (what it holds unwritten stays a few MB, not a topic, not the bag).
 
 Several runs in one recording (``nlg-replay BAG_A BAG_B``): each run's entities live under its
@@ -33,7 +35,6 @@ from .timelines import LOG_TIME, SIM_TIME, log_is_epoch, time_arrays
 APPLICATION_ID = "nlg_sim"
 __all__ = ["APPLICATION_ID", "LOG_TIME", "SIM_TIME", "field_entity", "facts", "new_recording",
            "send_derived", "send_fields", "topic_entity"]
-HUB = "/plots/lateral_acceleration/wheel_hub"
 # Where a panel has more points than pixels the viewer aggregates them; its default, the average,
 # washed a 2-minute run's 4-deg peaks of θ out to a flat line. Min and max keep the envelope:
 # the amplitude is what a shimmy engineer reads.
@@ -72,29 +73,38 @@ def _slices(n: int, rows: int) -> list[slice]:
     return [slice(a, min(a + rows, n)) for a in range(0, n, rows)]
 
 
-def _row_major(group: list[np.ndarray], rows: int) -> np.ndarray:
-    """Blocks (fields, messages) side by side as one (messages, fields) array: one copy."""
-    out = np.empty((rows, group[0].shape[0]), dtype=np.float64)
+def _row_major(group: list[np.ndarray], rows: int, fields: list[int] | None = None,
+               scales: np.ndarray | None = None) -> np.ndarray:
+    """Blocks (fields, messages) side by side as one (messages, fields) array: one copy (of the
+    rows ``fields`` only, each times its scale, when given)."""
+    width = group[0].shape[0] if fields is None else len(fields)
+    out = np.empty((rows, width), dtype=np.float64)
     at = 0
     for block in group:
-        out[at:at + block.shape[1]] = block.T
-        at += block.shape[1]
+        n = block.shape[1]
+        if fields is None:
+            out[at:at + n] = block.T
+        else:
+            np.multiply(block[fields].T, scales, out=out[at:at + n])
+        at += n
     return out
 
 
-def _table_slices(topic: TopicColumns) -> Iterator[tuple[slice, np.ndarray]]:
-    """The topic's table in consecutive slices of about ``SEND_ROWS`` messages (its blocks
-    joined), each (messages, fields) in row order, as ``Scalars`` wants a batch a row."""
+def _table_slices(topic: TopicColumns, fields: list[int] | None = None,
+                  scales: np.ndarray | None = None) -> Iterator[tuple[slice, np.ndarray]]:
+    """The topic's table (or its rows ``fields``, scaled by ``scales``) in consecutive slices of
+    about ``SEND_ROWS`` messages (its blocks joined), each (messages, fields) in row order, as
+    ``Scalars`` wants a batch a row."""
     group: list[np.ndarray] = []
     start = rows = 0
     for block in topic.blocks:
         group.append(block)
         rows += block.shape[1]
         if rows >= SEND_ROWS:
-            yield slice(start, start + rows), _row_major(group, rows)
+            yield slice(start, start + rows), _row_major(group, rows, fields, scales)
             start, rows, group = start + rows, 0, []
     if group:
-        yield slice(start, start + rows), _row_major(group, rows)
+        yield slice(start, start + rows), _row_major(group, rows, fields, scales)
 
 
 def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix: str = "") -> int:
@@ -122,36 +132,49 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
     return n
 
 
-def series_style(d: plots.Derived, run_color: tuple[int, int, int] | None, run_label: str) -> rr.SeriesLines:
-    """A derived series' line: its own colour for one run; with several runs, the run's colour
-    (the hub line a lighter shade of it, wider, under the strut's) and the run in the name."""
-    if run_color is None:
-        return rr.SeriesLines(names=d.label, colors=d.color, widths=d.width, aggregation_policy=AGGREGATION)
-    color = tuple(int(c + 0.55 * (255 - c)) for c in run_color) if d.entity == HUB else run_color
-    shared = sum(e.panel == d.panel for e in plots.DERIVED) > 1  # the panel's title names a lone quantity
-    name = f"{d.label.split(' [')[0]} · {run_label}" if shared else run_label
-    return rr.SeriesLines(names=name, colors=color, widths=d.width, aggregation_policy=AGGREGATION)
+def series_style(ds: list[plots.Derived], run_color: tuple[int, int, int] | None, run_label: str) -> rr.SeriesLines:
+    """The lines of derived series ``ds`` (one entity's): their own colours for one run; with
+    several runs the run's colour and the run in the names (``plots.line_style``)."""
+    names, colors, widths = zip(*(plots.line_style(d, run_color, run_label) for d in ds))
+    return rr.SeriesLines(names=list(names), colors=list(colors), widths=list(widths), aggregation_policy=AGGREGATION)
 
 
 def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known: dict[str, object],
                  prefix: str = "", run_color: tuple[int, int, int] | None = None, run_label: str = "",
                  profile: bool = True) -> None:
     """The /plots views (engineering units, the phase-plane trail, the runway profile) for the
-    topics present, under ``prefix``."""
+    topics present, under ``prefix``: a topic's scaled series as one entity, each slice scaled
+    from the table's blocks (no column joined); the unscaled ones are the raw table's (not sent
+    twice); a derived field outside its topic's table as its own entity (``plots.TABLE_ENTITY``)."""
     epoch = log_is_epoch(topics)
+    places: dict[str, tuple[str, int | None, int, bool]] = known["series"]  # type: ignore[assignment]
+    for name, group in plots.TABLE_ENTITY.items():
+        topic = topics.get(name)
+        scaled = plots.table_views(name, topic.names)[0] if topic is not None and topic.count else []
+        if not scaled:
+            continue
+        entity = prefix + group
+        rr.log(entity, series_style(scaled, run_color, run_label), static=True, recording=rec)
+        fields = [topic.names.index(d.field) for d in scaled]
+        scales = np.array([d.scale for d in scaled])
+        for rows, table in _table_slices(topic, fields, scales):
+            arrow_columns.send_scalars(rec, entity, time_arrays(topic, rows, epoch, log=False), table)
+            pace(rec, table.nbytes + 16 * table.shape[0])
     for d in plots.DERIVED:
+        if places.get(d.entity, ("", 0))[1] is not None:  # absent, or a series of a table entity
+            continue
         found = derived_values(topics, d)
         if found is None:
             continue
         rows, values = found
         topic = topics[d.topic]
         entity = prefix + d.entity
-        rr.log(entity, series_style(d, run_color, run_label), static=True, recording=rec)
+        rr.log(entity, series_style([d], run_color, run_label), static=True, recording=rec)
         for part in _slices(rows.size, DERIVED_ROWS):
-            at = part if rows.size == topic.count else rows[part]  # a table's field: every row, in order
-            scaled = values[part] * d.scale if d.scale != 1.0 else values[part]
-            arrow_columns.send_scalars(rec, entity, time_arrays(topic, at, epoch, log=False), scaled)
-            pace(rec, 16 * scaled.size)
+            at = part if rows.size == topic.count else rows[part]  # a field in every row: in order
+            scaled_part = values[part] * d.scale if d.scale != 1.0 else values[part]
+            arrow_columns.send_scalars(rec, entity, time_arrays(topic, at, epoch, log=False), scaled_part)
+            pace(rec, 16 * scaled_part.size)
     if "omega" in known:
         color = run_color if run_color is not None else plots.DERIVED[1].color
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
