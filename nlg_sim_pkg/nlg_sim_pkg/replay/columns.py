@@ -271,15 +271,16 @@ class _TopicBuilder:
         stamps = np.concatenate(self.stamps) if self.stamps else np.zeros(0, dtype=np.int64)
         n = log.size
         in_order = bool(np.all(log[1:] >= log[:-1]))
+        if in_order and not self.parts and self.tables and self._tables_in_order(in_order, n):
+            blocks = [t for _, t in self.tables]  # the usual case: no order, no rank (2 x 8 bytes a message)
+            self.tables = []
+            return TopicColumns(self.topic, self.type_name, log, stamps if self.has_stamp else None, self.names,
+                                blocks, {}, self.skipped)
         order = np.arange(n) if in_order else np.argsort(log, kind="stable")  # log-time order, as a seeking reader gives it
         rank = np.empty_like(order)
         rank[order] = np.arange(n)
         stamp_out = (stamps if in_order else stamps[order]) if self.has_stamp else None
         log_out = log if in_order else log[order]
-        if not self.parts and self.tables and self._tables_in_order(in_order, n):
-            blocks = [t for _, t in self.tables]
-            self.tables = []
-            return TopicColumns(self.topic, self.type_name, log_out, stamp_out, self.names, blocks, {}, self.skipped)
         fields = self._fields(rank)
         every = np.arange(n, dtype=np.int64)
         dense = [p for p, (r, _) in fields.items() if r.size == n and np.array_equal(r, every)]
@@ -421,9 +422,11 @@ def assign_sim_time(topics: dict[str, TopicColumns]) -> None:
             t.sim_time_ns = t.log_time_ns - origin
         return
     ref = max(stamped, key=lambda t: t.count)
-    order = np.argsort(ref.log_time_ns, kind="stable")
-    ref_log, ref_stamp = ref.log_time_ns[order], ref.stamp_ns[order]
-    ref_offset = float(np.median(ref_log - ref_stamp))
+    ref_log, ref_stamp = ref.log_time_ns, ref.stamp_ns  # in log-time order (``_TopicBuilder.build``)
+    if not np.all(ref_log[1:] >= ref_log[:-1]):
+        order = np.argsort(ref_log, kind="stable")
+        ref_log, ref_stamp = ref_log[order], ref_stamp[order]
+    ref_offset = float(np.median(ref_log - ref_stamp, overwrite_input=True))  # no second copy of the bag's times
     origin = int(ref.stamp_ns.min())
 
     def from_log(log_ns: np.ndarray) -> np.ndarray:
@@ -439,7 +442,7 @@ def assign_sim_time(topics: dict[str, TopicColumns]) -> None:
     for name, t in topics.items():
         if t is ref:
             absolute[name] = t.stamp_ns
-        elif t.stamp_ns is not None and t.count and abs(float(np.median(t.log_time_ns - t.stamp_ns)) - ref_offset) < OTHER_CLOCK_S * 1e9:
+        elif t.stamp_ns is not None and t.count and abs(float(np.median(t.log_time_ns - t.stamp_ns, overwrite_input=True)) - ref_offset) < OTHER_CLOCK_S * 1e9:
             absolute[name] = t.stamp_ns
         else:
             absolute[name] = from_log(t.log_time_ns)

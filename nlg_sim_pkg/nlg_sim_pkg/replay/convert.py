@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..recording.errors import BagError
-from . import bag, columns, reader
+from . import bag, columns, heap, reader
 from .facts import facts
 
 # One colour a run when runs are overlaid (blue, red, green, purple; the hub line a lighter shade).
@@ -81,7 +81,9 @@ def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns
 def read_run(bag_path: Path, warnings: list[str]) -> tuple[dict[str, columns.TopicColumns], dict[str, object]]:
     """A bag's columns and their ``facts`` (what the child of ``reader`` does)."""
     topics = _read(bag_path, warnings)
-    return topics, facts(topics)
+    known = facts(topics)
+    heap.trim()  # the chunks' decompressed records and decoding's small blocks: ~16 MB of a 5-minute bag
+    return topics, known
 
 
 CHILD_ENV = "NLG_REPLAY_CHILD"  # "1": read the first bag in a child process (``reader``); else in this one

@@ -15,7 +15,7 @@ from __future__ import annotations
 import ctypes
 
 M_MMAP_THRESHOLD = -3  # glibc's malloc.h
-THRESHOLD_BYTES = 256 << 10  # above this a block is mmapped (glibc's default starts at 128 KiB, then grows)
+THRESHOLD_BYTES = 64 << 10  # XXX
 
 
 def return_freed_buffers() -> bool:
@@ -26,3 +26,20 @@ def return_freed_buffers() -> bool:
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     return bool(mallopt(M_MMAP_THRESHOLD, THRESHOLD_BYTES))
+
+
+_malloc_trim = None
+
+
+def trim() -> None:
+    """Hand the free pages inside the heaps back (``malloc_trim(0)``, every thread's arena): the
+    SDK's threads encode and compress in many blocks below the threshold, freed in an order that
+    leaves them between live ones.  ~0.2 ms a call; ``pacing`` calls it after each wait for the SDK."""
+    global _malloc_trim
+    if _malloc_trim is None:
+        try:
+            _malloc_trim = ctypes.CDLL(None).malloc_trim
+        except (OSError, AttributeError):
+            _malloc_trim = False
+    if _malloc_trim:
+        _malloc_trim(0)

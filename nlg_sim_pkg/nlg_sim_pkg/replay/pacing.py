@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import rerun as rr
 
+from . import heap
+
 BUDGET_BYTES = 2 << 20
 
 
@@ -29,6 +31,7 @@ class Pace:
         if self.given >= self.budget:
             rec.flush()
             self.given = 0
+            heap.trim()
         else:
             rec.flush(timeout_sec=0.0)
 

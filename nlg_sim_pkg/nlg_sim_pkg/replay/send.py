@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from . import arrow_columns, plots, spatial
+from . import arrow_columns, heap, plots, spatial
 from .columns import TopicColumns
 from .facts import derived_values, facts
 from .pacing import pace
@@ -90,14 +90,25 @@ def _row_major(group: list[np.ndarray], rows: int, fields: list[int] | None = No
     return out
 
 
+def _blocks(topic: TopicColumns, consume: bool) -> Iterator[np.ndarray]:
+    """The table's blocks in order; ``consume``: each taken out of the topic as it is given (the
+    table shrinks as it is sent: its memory goes back block by block, not once it is all sent)."""
+    if not consume:
+        yield from topic.blocks
+        return
+    topic.blocks.reverse()
+    while topic.blocks:
+        yield topic.blocks.pop()
+
+
 def _table_slices(topic: TopicColumns, fields: list[int] | None = None,
-                  scales: np.ndarray | None = None) -> Iterator[tuple[slice, np.ndarray]]:
+                  scales: np.ndarray | None = None, consume: bool = False) -> Iterator[tuple[slice, np.ndarray]]:
     """The topic's table (or its rows ``fields``, scaled by ``scales``) in consecutive slices of
     about ``SEND_ROWS`` messages (its blocks joined), each (messages, fields) in row order, as
-    ``Scalars`` wants a batch a row."""
+    ``Scalars`` wants a batch a row (``consume``: see ``_blocks``)."""
     group: list[np.ndarray] = []
     start = rows = 0
-    for block in topic.blocks:
+    for block in _blocks(topic, consume):
         group.append(block)
         rows += block.shape[1]
         if rows >= SEND_ROWS:
@@ -119,7 +130,7 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
         if topic.names and topic.count:
             entity = topic_entity(topic.topic, prefix)
             rr.log(entity, rr.SeriesLines(names=topic.names), static=True, recording=rec)
-            for rows, table in _table_slices(topic):
+            for rows, table in _table_slices(topic, consume=True):
                 arrow_columns.send_scalars(rec, entity, time_arrays(topic, rows, epoch), table)
                 pace(rec, table.nbytes + 16 * table.shape[0])
             n += len(names)
@@ -160,6 +171,7 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         for rows, table in _table_slices(topic, fields, scales):
             arrow_columns.send_scalars(rec, entity, time_arrays(topic, rows, epoch, log=False), table)
             pace(rec, table.nbytes + 16 * table.shape[0])
+        heap.trim()
     for d in plots.DERIVED:
         if places.get(d.entity, ("", 0))[1] is not None:  # absent, or a series of a table entity
             continue
@@ -180,6 +192,7 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
         end_ns = max(int(t.sim_time_ns.max()) for t in topics.values() if t.count)
         spatial.send_phase_trail(rec, prefix + plots.PHASE + "/trail", topics[plots.GEAR], epoch,
                                  float(known["omega"]), float(known["trail_s"]), color, end_ns)
+        heap.trim()
     if profile and "profile" in known:
         spatial.send_profile(rec, prefix + plots.PROFILE, topics[plots.EXCITATION], epoch)
 
