@@ -60,6 +60,46 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
             self._every = np.arange(t.count, dtype=np.int64)  # the rows of every table column: one array
         return self._every, np.concatenate([b[j] for b in t.blocks]) if t.blocks else np.zeros(0)
 
+    def rows(self, path: str) -> np.ndarray:
+        """The rows of ``path`` (what ``self[path][0]`` is), without joining its values."""
+        t = self._topic
+        if path in t.sparse:
+            return t.sparse[path][0]
+        if path not in t.names:
+            raise KeyError(path)
+        if self._every is None or self._every.size != t.count:
+            self._every = np.arange(t.count, dtype=np.int64)
+        return self._every
+
+    def at(self, path: str, index: np.ndarray) -> np.ndarray:
+        """``self[path][1][index]`` for increasing ``index``, gathered block by block (no column
+        joined: a few values of a long table cost a few values)."""
+        t = self._topic
+        if path in t.sparse or path not in t.names:
+            return self[path][1][index]
+        j = t.names.index(path)
+        out = np.empty(index.size, dtype=np.float64)
+        start = 0
+        for block in t.blocks:
+            lo, hi = np.searchsorted(index, [start, start + block.shape[1]])
+            out[lo:hi] = block[j, index[lo:hi] - start]
+            start += block.shape[1]
+        return out
+
+    def between(self, path: str, start: int, stop: int) -> np.ndarray:
+        """``self[path][1][start:stop]``, joined from the blocks that hold those rows only."""
+        t = self._topic
+        if path in t.sparse or path not in t.names:
+            return self[path][1][start:stop]
+        j = t.names.index(path)
+        parts, at = [], 0
+        for block in t.blocks:
+            n = block.shape[1]
+            if at + n > start and at < stop:
+                parts.append(block[j, max(start - at, 0):min(stop - at, n)])
+            at += n
+        return np.concatenate(parts) if parts else np.zeros(0)
+
     def __contains__(self, path: object) -> bool:
         t = self._topic
         return path in t.sparse or path in t.names
@@ -78,7 +118,8 @@ class TopicColumns:
     topic: str
     type_name: str
     log_time_ns: np.ndarray  # int64, one per message
-    stamp_ns: np.ndarray | None  # int64 header.stamp, when the type has a top-level header
+    stamp_ns: np.ndarray | None  # int64 header.stamp, when the type has a top-level header (None once
+    # ``assign_sim_time`` has turned them into ``sim_time_ns``, in place: the bag's times are not held twice)
     names: list[str]  # the fields in every message: the columns of each block
     blocks: list[np.ndarray]  # float64 (len(names), messages) each; side by side, the messages in log-time order
     sparse: dict[str, tuple[np.ndarray, np.ndarray]]  # the other fields: path -> (rows int64, values float64)
@@ -449,5 +490,7 @@ def assign_sim_time(topics: dict[str, TopicColumns]) -> None:
     # relative to the first message of any topic (a runway sample stamped just before the first
     # state must not land at a negative time)
     origin = min([origin] + [int(a.min()) for a in absolute.values() if a.size])
-    for name, t in topics.items():
-        t.sim_time_ns = absolute[name] - origin
+    for name, t in topics.items():  # in place: a stamped topic's stamps become its sim times
+        t.sim_time_ns = absolute[name]
+        t.sim_time_ns -= origin
+        t.stamp_ns = None  # they were the stamps: the header.stamp field keeps them

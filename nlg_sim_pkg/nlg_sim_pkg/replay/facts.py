@@ -19,6 +19,11 @@ def derived_values(topics: dict[str, TopicColumns], d: plots.Derived) -> tuple[n
     return topic.fields[d.field]
 
 
+def _abs_max(x: np.ndarray) -> float:
+    """max |x| (0 when empty) without an array of |x|: the same number."""
+    return max(float(x.max()), -float(x.min())) if x.size else 0.0
+
+
 def series_places(topics: dict[str, TopicColumns]) -> dict[str, tuple[str, int | None, int, bool]]:
     """Where each derived series present is sent (see ``plots.TABLE_ENTITY``): ``d.entity`` ->
     (the entity under the run's prefix, or the topic whose raw table holds it; the series' index
@@ -57,11 +62,10 @@ def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
         theta_dot = gear.fields["yaw_rate"][1]  # type: ignore[union-attr]
         omega = plots.rms_angular_frequency(theta, theta_dot)
         out["omega"] = omega
-        t = gear.sim_time_ns[theta_rows] * 1e-9  # type: ignore[union-attr]
-        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        sim = gear.sim_time_ns if theta_rows.size == gear.count else gear.sim_time_ns[theta_rows]  # type: ignore[union-attr]
+        dt = plots.median_step_s(sim)
         out["trail_s"] = max(plots.PHASE_TRAIL_CYCLES * 2 * np.pi / omega, plots.PHASE_TRAIL_MIN_SAMPLES * dt)
-        out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
-                                     float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
+        out["phase_limit_deg"] = max(_abs_max(theta), _abs_max(theta_dot) / omega if theta.size else 0.0, 1e-9) * plots.DEG
         del theta_dot
     if theta is not None and {"speed", "lateral_acceleration"} <= have:
         speed_rows, speed = gear.fields["speed"]  # type: ignore[union-attr]

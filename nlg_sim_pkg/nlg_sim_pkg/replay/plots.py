@@ -99,9 +99,21 @@ def rms_angular_frequency(x: np.ndarray, x_dot: np.ndarray) -> float:
     frequency.  Chosen over the strongest spectral line because it needs no sampling above
     Nyquist (a 76-Hz recording of a faster θ aliases the spectrum, not ẋ, which the gear node
     computes) and stays right for a mix of frequencies."""
-    dx, dv = x - x.mean() if x.size else x, x_dot - x_dot.mean() if x_dot.size else x_dot
-    rx, rv = float(np.sqrt(np.mean(dx * dx))) if dx.size else 0.0, float(np.sqrt(np.mean(dv * dv))) if dv.size else 0.0
+    rx, rv = _rms_about_mean(x), _rms_about_mean(x_dot)
     return rv / rx if rx > 0 and rv > 0 and np.isfinite(rv / rx) else 1.0
+
+
+def _rms_about_mean(x: np.ndarray) -> float:
+    """sqrt(mean((x - mean(x))²)) with one temporary array (squared in place)."""
+    if x.size == 0:
+        return 0.0
+    d = x - x.mean()
+    return float(np.sqrt(np.mean(np.multiply(d, d, out=d))))
+
+
+def median_step_s(sim_ns: np.ndarray) -> float:
+    """The median interval of increasing times [ns], in s (0 for fewer than two)."""
+    return float(np.median(np.diff(sim_ns), overwrite_input=True)) * 1e-9 if sim_ns.size > 1 else 0.0
 
 
 def decimate(n: int, target: int) -> np.ndarray:
@@ -147,10 +159,12 @@ def peak_envelope(speed_kmh: np.ndarray, values: np.ndarray, bin_kmh: float = PE
     ok = np.isfinite(speed_kmh) & np.isfinite(values)
     if not ok.any():
         return np.zeros(0), np.zeros(0)
-    index = np.floor(speed_kmh[ok] / bin_kmh).astype(np.int64)
+    every = bool(ok.all())  # the usual case: no copies of the finite rows
+    index = np.floor(speed_kmh / bin_kmh if every else speed_kmh[ok] / bin_kmh).astype(np.int64)
     first = int(index.min())
     peaks = np.full(int(index.max()) - first + 1, -np.inf)
-    np.maximum.at(peaks, index - first, np.abs(values[ok]))
+    index -= first
+    np.maximum.at(peaks, index, np.abs(values if every else values[ok]))
     keep = np.isfinite(peaks)
     centres = (np.arange(peaks.size) + first + 0.5) * bin_kmh
     return centres[keep], peaks[keep]

@@ -62,15 +62,15 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
     ``plots.PHASE_TRAIL_CYCLES`` periods, ``trail_s``, before the cursor) shows the last cycles.
     When the recording goes on after the last state (``end_ns``, other topics), the last trail
     is sent once more at that time, so the view opened at the end (following) still shows it."""
-    rows, theta = gear.fields["yaw_angle"]
-    _, theta_dot = gear.fields["yaw_rate"]
-    if theta.size < 2:
+    rows = gear.fields.rows("yaw_angle")
+    if rows.size < 2:
         return
-    t = gear.sim_time_ns[rows] * 1e-9
-    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    sim = gear.sim_time_ns if rows.size == gear.count else gear.sim_time_ns[rows]
     period = 2 * np.pi / omega
-    keep = plots.decimate(theta.size, int(np.ceil(theta.size * dt / period * plots.PHASE_POINTS_PER_CYCLE)))
-    p = np.column_stack([theta[keep] * plots.DEG, -theta_dot[keep] / omega * plots.DEG]).astype(np.float32)
+    keep = plots.decimate(rows.size, int(np.ceil(rows.size * plots.median_step_s(sim) / period * plots.PHASE_POINTS_PER_CYCLE)))
+    # the kept samples only, gathered from the table's blocks (no whole column beside the bag)
+    p = np.column_stack([gear.fields.at("yaw_angle", keep) * plots.DEG,
+                         -gear.fields.at("yaw_rate", keep) / omega * plots.DEG]).astype(np.float32)
     segments = np.stack([p[:-1], p[1:]], axis=1)  # (n-1, 2 points, xy)
     rr.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=rr.Radius.ui_points(1.2), draw_order=30.0),
            static=True, recording=rec)
@@ -81,9 +81,9 @@ def send_phase_trail(rec: rr.RecordingStream, entity: str, gear: TopicColumns, e
                         columns=rr.LineStrips2D.columns(strips=strip_array(part)).partition(np.ones(len(part), dtype=np.int32)),
                         recording=rec)
         pace(rec, part.nbytes + 28 * len(part))
-    last_ns = int(gear.sim_time_ns[rows[-1]])
+    last_ns = int(sim[-1])
     if end_ns > last_ns:
-        tail = segments[t[keep[1:]] >= t[-1] - trail_s]
+        tail = segments[sim[keep[1:]] * 1e-9 >= sim[-1] * 1e-9 - trail_s]
         at = np.array([end_ns], dtype=np.int64)
         rr.send_columns(entity, indexes=[rr.TimeColumn(SIM_TIME, duration=at.astype("timedelta64[ns]"))],
                         columns=rr.LineStrips2D.columns(strips=strip_array(tail)).partition([len(tail)]), recording=rec)
@@ -154,41 +154,46 @@ def send_peaks(rec: rr.RecordingStream, entity: str, curves: Sequence[tuple[str,
               x_label_at=(0.75 * PEAK_HALF_WIDTH, 0.2 * PEAK_HEIGHT), y_from=0.0)
 
 
-PROFILE_SEND_UPDATES = 250  # window positions a send_columns call
+PROFILE_SEND_UPDATES = 100  # window positions a send_columns call (~2.5 MB of temporaries beside the bag)
 
 
 def send_profile(rec: rr.RecordingStream, entity: str, exc: TopicColumns, epoch: bool) -> None:
     """The profile of both tracks within ±W of the wheels, following them: at each of
     ``plots.MARKER_UPDATES`` times a pair of line strips (x: distance from the wheels [m], y:
     elevation, scaled so the profile fills the panel, ticks in mm); the wheels are the red line at 0."""
-    rows, x = exc.fields["distance"]
-    if x.size == 0:
+    rows, xs = exc.fields["distance"]
+    if xs.size == 0:
         return
-    xs = np.maximum.accumulate(x)  # distance never decreases; guard np.interp against noise
-    del x
+    np.maximum.accumulate(xs, out=xs)  # distance never decreases; guard np.interp against noise
     w = plots.PROFILE_HALF_WINDOW
-    tracks_m = [exc.fields["left_elevation"][1], exc.fields["right_elevation"][1]]  # [m]; few temporaries beside the tables
-    zmax = max(max(float(np.max(np.abs(z))) for z in tracks_m) * 1e3, 1e-6)
+    tracks = ("left_elevation", "right_elevation")  # [m], read from the table's blocks a window's rows at a time
+    zmax = max(max(float(np.max(np.abs(exc.fields.between(z, a, a + 65536)))) for a in range(0, xs.size, 65536))
+               for z in tracks) * 1e3
+    zmax = max(zmax, 1e-6)
     k_mm = 0.42 * w / zmax  # view units per mm
     offsets = np.linspace(-w, w, plots.PROFILE_WINDOW_POINTS)
     upd = plots.decimate(xs.size, plots.MARKER_UPDATES)
-    tracks = entity + "/tracks"
-    rr.log(tracks, rr.LineStrips2D.from_fields(colors=[plots.LEFT_COLOR, plots.RIGHT_COLOR],
+    strips = entity + "/tracks"
+    rr.log(strips, rr.LineStrips2D.from_fields(colors=[plots.LEFT_COLOR, plots.RIGHT_COLOR],
                                                radii=rr.Radius.ui_points(1.5), draw_order=40.0),
            static=True, recording=rec)
     for part in range(0, upd.size, PROFILE_SEND_UPDATES):  # a few parts: small temporaries beside the tables
         at = upd[part:part + PROFILE_SEND_UPDATES]
         # the windows of these positions at once: beyond the recorded distance the points stop at its end
         grid = np.clip(xs[at, None] + offsets[None, :], xs[0], xs[-1])
+        # the rows the windows reach, and one beyond each end: np.interp brackets each point by
+        # the same two samples as over the whole run
+        lo = max(int(np.searchsorted(xs, grid.min(), "left")) - 1, 0)
+        hi = min(int(np.searchsorted(xs, grid.max(), "right")) + 1, xs.size)
         windows = np.empty((at.size, 2, offsets.size, 2), dtype=np.float32)  # (left, right) a position
         windows[..., 0] = (grid - xs[at, None])[:, None, :]
-        for k, z in enumerate(tracks_m):
-            windows[:, k, :, 1] = np.interp(grid, xs, z) * (-1e3 * k_mm)
-        rr.send_columns(tracks, indexes=time_columns(exc, rows[at], epoch, log=False),
+        for k, z in enumerate(tracks):
+            windows[:, k, :, 1] = np.interp(grid, xs[lo:hi], exc.fields.between(z, lo, hi)) * (-1e3 * k_mm)
+        rr.send_columns(strips, indexes=time_columns(exc, rows[at], epoch, log=False),
                         columns=rr.LineStrips2D.columns(strips=strip_array(windows.reshape(-1, offsets.size, 2)))
                         .partition([2] * at.size), recording=rec)
         pace(rec, windows.nbytes + 28 * at.size)
-    del tracks_m, xs
+    del xs
     h = 0.5 * w
     rr.log(entity + "/wheels", rr.LineStrips2D([[[0.0, -h], [0.0, h]]], colors=[plots.WHEEL_COLOR],
                                                radii=rr.Radius.ui_points(1.5), labels=["wheels"],
