@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import rerun as rr
 
-from . import heap
-
 BUDGET_BYTES = 2 << 20
 
 
@@ -31,7 +29,6 @@ class Pace:
         if self.given >= self.budget:
             rec.flush()
             self.given = 0
-            heap.trim()
         else:
             rec.flush(timeout_sec=0.0)
 
