@@ -9,9 +9,7 @@ send_columns, blueprint) and the pinned viewer binary's `rerun mcap convert BAG.
 only a few standard types; no per-field time series, no blueprint).  Prints, side by side, wall
 time, peak resident size of each child, output size, the time ratio (goal: nlg-replay within 2x
 of rerun mcap convert) and nlg-replay's peak memory against its own .rrd's size (goal: under
-2x; with NLG_REPLAY_CHILD=1 it reads the first bag in a child process, so also the peak of its
-processes' RSS summed, sampled in a run of its own), and the load the machine ran under (load average, the
-busiest other processes).  The two
+2x), and the load the machine ran under (load average, the busiest other processes).  The two
 converters run alternately ROUNDS times (NLG_BENCH_REPLAY_ROUNDS, 3) so that a burst of other
 load hits both; the ratio is taken of the medians.  Budget: under 3 minutes.
 `--split`: then where nlg-replay's CPU time goes (imports, phases), in a fresh interpreter.
@@ -66,8 +64,8 @@ def timed(cmd):
     return wall, cpu, rss_kb / 1024.0, out
 
 
-# Where nlg-replay's CPU time goes, in a fresh interpreter: the CLI's imports (what it loads
-# before it would fork a reading child, NLG_REPLAY_CHILD=1), Rerun's, core.stability's (the
+# Where nlg-replay's CPU time goes, in a fresh interpreter: the CLI's imports (before Rerun's),
+# Rerun's, core.stability's (the
 # critical speeds), then each phase of convert() (process CPU time: all threads, the SDK's
 # encoder and writer among them).
 SPLIT = """
@@ -96,32 +94,13 @@ heap.return_freed_buffers()
 c4 = time.process_time()
 convert.convert(sys.argv[1], sys.argv[2])
 c5 = time.process_time()
-parts = {"imports before the fork (Python, numpy, mcap, nlg)": c1 - c0, "import rerun": c2 - c1,
+parts = {"imports (Python, numpy, mcap, nlg)": c1 - c0, "import rerun": c2 - c1,
          "core.stability import": c3 - c2, "read + decode": spent["_read"], "facts (ranges, omega, peaks)": spent["facts"],
          "derived views sent": spent["send_derived"], "raw tables sent": spent["send_fields"],
          "critical speeds computed": spent["marks"]}
 parts["the rest (blueprint, flush, close)"] = c5 - c4 - sum(spent.values())
 print("CPU split of nlg-replay [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()) + f"; total {c5 - c0:.2f}")
 """
-
-
-def tree_rss_peak(cmd):
-    """The peak of the summed RSS of ``cmd`` and its children (the replay's reading child), sampled
-    every 2 ms in a run of its own (not timed: the sampling takes CPU): ru_maxrss is the largest
-    single process's."""
-    import psutil
-
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    root, peak = psutil.Process(proc.pid), 0
-    while proc.poll() is None:
-        try:
-            peak = max(peak, root.memory_info().rss + sum(c.memory_info().rss for c in root.children(recursive=True)))
-        except psutil.Error:
-            pass
-        time.sleep(0.002)
-    if proc.returncode != 0:
-        raise SystemExit(f"{cmd[0]} failed ({proc.returncode})")
-    return peak / 2**20
 
 
 def main():
@@ -188,9 +167,6 @@ def main():
               f"nlg-replay peak RSS / its .rrd: {memory:.2f}x (goal < 2)")
         if split:
             print(f"nlg-replay's own split (last round): {split[0]}")
-        tree = tree_rss_peak(ours_cmd)
-        print(f"nlg-replay peak RSS of its processes together (sampled, a run of its own): {tree:.0f} MB = "
-              f"{tree / sizes['nlg-replay']:.2f}x its .rrd (goal < 2)")
         print(f"load after: {load()}")
         if "--split" in sys.argv:
             print(f"load: {load()}")

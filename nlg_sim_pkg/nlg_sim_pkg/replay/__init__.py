@@ -6,10 +6,9 @@
   fixed-layout types vectorised, others with ``mcap_ros2``), chunk by chunk as the scan reads
   them, and put them on the sim-time and log-time timelines.
 - ``send``: turn the tables into Rerun entities with ``rr.send_columns`` (a topic one entity, a
-  series a field, in slices), plus the derived views (engineering units, phase plane, runway
-  profile).
-- ``reader``: the first bag read and decoded in a forked child while Rerun loads (a free core).
-- ``facts``: what the views and the blueprint need to know of a run (Rerun-free, the child's).
+  series a field, in slices), plus the derived views (engineering units: a topic's scaled
+  series one entity; phase plane, runway profile).
+- ``facts``: what the views and the blueprint need to know of a run (Rerun-free).
 - ``pacing``, ``arrow_columns``: how the columns reach the SDK (a byte budget between waits;
   Arrow arrays over the replay's own arrays).
 - ``readback``: the series of a written ``.rrd`` back, one per field.

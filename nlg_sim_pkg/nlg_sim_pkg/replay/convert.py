@@ -7,17 +7,14 @@ the blueprint, which is built and sent last, when every run's ranges are known.
 
 from __future__ import annotations
 
-import os
 import re
-import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..recording.errors import BagError
-from . import bag, columns, heap, reader
+from . import bag, columns, heap
 from .facts import facts
 
 # One colour a run when runs are overlaid (blue, red, green, purple; the hub line a lighter shade).
@@ -34,7 +31,6 @@ class Report:
     seconds: dict[str, float] = field(default_factory=dict)  # phase -> wall time
     duration_s: float = 0.0  # sim time span
     critical: str = ""  # the critical speeds marked, and from which file
-    read_in_child: float = 0.0  # CPU seconds of the child that read the first bag (0: read here)
 
     def lines(self) -> list[str]:
         out = [f"nlg-replay: {sum(self.topics.values())} messages on {len(self.topics)} topics, "
@@ -46,9 +42,7 @@ class Report:
                                                          if skipped else ""))
         if self.critical:
             out.append(f"  {self.critical}")
-        out.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items())
-                   + (f" (the first bag read by a child process, {self.read_in_child:.2f} s of CPU, while "
-                      f"Rerun loaded)" if self.read_in_child else ""))
+        out.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items()))
         return out
 
 
@@ -79,28 +73,11 @@ def _read(bag_path: Path, warnings: list[str]) -> dict[str, columns.TopicColumns
 
 
 def read_run(bag_path: Path, warnings: list[str]) -> tuple[dict[str, columns.TopicColumns], dict[str, object]]:
-    """A bag's columns and their ``facts`` (what the child of ``reader`` does)."""
+    """A bag's columns and their ``facts``."""
     topics = _read(bag_path, warnings)
     known = facts(topics)
     heap.trim()  # the chunks' decompressed records and decoding's small blocks: ~16 MB of a 5-minute bag
     return topics, known
-
-
-CHILD_ENV = "NLG_REPLAY_CHILD"  # "1": read the first bag in a child process (``reader``); else in this one
-
-
-def _may_fork() -> bool:
-    """Read the first bag in a child (``reader``) when ``NLG_REPLAY_CHILD=1``, and only before
-    Rerun (or rclpy) is loaded and while no other Python thread runs: a child forked beside
-    threads that hold locks (Rerun's, DDS's) could hang on them (numpy's OpenBLAS pool is
-    fork-safe: it has its own fork handlers).  Not by default: on the bench's machine (2 cores
-    shared with other sessions) it was slower in every side-by-side run, 1.96-2.07 s against
-    1.85-1.88 s with no other process busy (two CPU-bound processes there each ran at half
-    speed), 3.5-4.4 s against 2.6-3.2 s at load 8-10: the overlap of the child's reading with
-    Rerun's import did not pay for the hand-over (~0.2 s of CPU: the columns copied through a
-    pipe).  Where two cores are free, it overlaps them (~0.45 s of CPU each)."""
-    return os.environ.get(CHILD_ENV, "") == "1" and hasattr(os, "fork") and threading.active_count() == 1 \
-        and not any(name in sys.modules for name in ("rerun", "rclpy"))
 
 
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
@@ -116,34 +93,23 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
     several = len(bags) > 1
     labels = run_labels(bags) if several else [""]
     writing = rrd.with_name(rrd.name + ".part")  # renamed to ``rrd`` once complete
-    t0 = time.perf_counter()
-    first = reader.Pending(read_run, bags[0]) if _may_fork() else None  # read while Rerun loads
     rec = None
     runs: list[blueprint.Run] = []
     spans: list[float] = []
     t_read = t_send = 0.0
     saving = False
     try:
-        from . import blueprint, send  # Rerun (~0.45 s of imports): beside the child's reading
+        from . import blueprint, send  # Rerun (~0.35 s of imports)
 
         rec = send.new_recording()
-        if first is not None and rrd.parent.is_dir():
-            # opened while the child reads (opening the SDK's file sink can take 0.1 s of waiting);
-            # written to a file beside, renamed once complete: a bad bag leaves no file, and an
-            # existing rrd is kept until the new one is whole
-            rec.save(str(writing))
-            saving = True
         for i, (path, label) in enumerate(zip(bags, labels)):
-            if i == 0 and first is not None:
-                (topics, known), said = first.result()
-                warnings.extend(said)
-                report.read_in_child = first.cpu_s
-            else:
-                t0 = time.perf_counter()
-                topics, known = read_run(path, warnings)
+            t0 = time.perf_counter()
+            topics, known = read_run(path, warnings)
             t1 = time.perf_counter()
-            if not saving:  # else the file is opened once a bag has been read: a bad first bag writes nothing
+            if not saving:  # opened once a bag has been read: a bad first bag writes nothing
                 rrd.parent.mkdir(parents=True, exist_ok=True)
+                # written to a file beside, renamed once complete: a bad bag leaves no file, and an
+                # existing rrd is kept until the new one is whole
                 rec.save(str(writing))
                 saving = True
             prefix = "/" + label if several else ""
@@ -174,13 +140,10 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             report.critical = ("critical speeds marked [km/h]: " + "; ".join(
                 f"{k} {', '.join(f'{v:.1f}' for v in vs) or 'none'}" for k, vs in marks.items())
                 + f" (from {found.source}, dual wheels)")
-        send.send_shared(rec, [(r.label, RUN_COLORS[i % len(RUN_COLORS)] if several else None, r.facts)
-                               for i, r in enumerate(runs)], marks, marks_source)
+        send.send_shared(rec, [(r.label, r.color, r.facts) for r in runs], marks, marks_source)
         encoded = blueprint.send(rec, blueprint.build(runs))
         rec.flush()
     except BaseException:
-        if first is not None:
-            first.cancel()
         if rec is not None:
             rec.disconnect()
         if saving:  # no half-written recording is left behind

@@ -1,5 +1,5 @@
-"""What the views of a run need to know, computed from its columns without Rerun (so that the
-process that reads a bag computes it, see ``reader``): which derived views have data and their
+"""What the views of a run need to know, computed from its columns without Rerun: which derived
+views have data, where each is sent (``series_places``) and their
 vertical ranges, ω and the extent of the phase plane, the peak-vs-speed envelope of a ramp, each
 topic's raw fields.  Small enough to keep once the columns are gone (the blueprint is built
 from it when every run is sent)."""
