@@ -47,7 +47,6 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
 
     def __init__(self, topic: TopicColumns) -> None:
         self._topic = topic
-        self._every: np.ndarray | None = None
 
     def __getitem__(self, path: str) -> tuple[np.ndarray, np.ndarray]:
         t = self._topic
@@ -56,9 +55,7 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
         if path not in t.names:
             raise KeyError(path)
         j = t.names.index(path)
-        if self._every is None or self._every.size != t.count:
-            self._every = np.arange(t.count, dtype=np.int64)  # the rows of every table column: one array
-        return self._every, np.concatenate([b[j] for b in t.blocks]) if t.blocks else np.zeros(0)
+        return self._every(), np.concatenate([b[j] for b in t.blocks]) if t.blocks else np.zeros(0)
 
     def rows(self, path: str) -> np.ndarray:
         """The rows of ``path`` (what ``self[path][0]`` is), without joining its values."""
@@ -67,9 +64,12 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
             return t.sparse[path][0]
         if path not in t.names:
             raise KeyError(path)
-        if self._every is None or self._every.size != t.count:
-            self._every = np.arange(t.count, dtype=np.int64)
-        return self._every
+        return self._every()
+
+    def _every(self) -> np.ndarray:
+        """The rows of a table column: every row (made when asked, not kept: 8 bytes a message
+        the held bag would otherwise carry until it is sent)."""
+        return np.arange(self._topic.count, dtype=np.int64)
 
     def at(self, path: str, index: np.ndarray) -> np.ndarray:
         """``self[path][1][index]`` for increasing ``index``, gathered block by block (no column
