@@ -132,6 +132,7 @@ def send_fields(rec: rr.RecordingStream, topics: dict[str, TopicColumns], prefix
             rr.log(entity, rr.SeriesLines(names=topic.names), static=True, recording=rec)
             for rows, table in _table_slices(topic, consume=True):
                 arrow_columns.send_scalars(rec, entity, time_arrays(topic, rows, epoch), table)
+                pace.slack += table.nbytes // 3  # these blocks are let go: the SDK may fall behind by as much
                 pace(rec, table.nbytes + 16 * table.shape[0])
             n += len(names)
         topic.release()
@@ -158,6 +159,7 @@ def send_derived(rec: rr.RecordingStream, topics: dict[str, TopicColumns], known
     from the table's blocks (no column joined); the unscaled ones are the raw table's (not sent
     twice); a derived field outside its topic's table as its own entity (``plots.TABLE_ENTITY``)."""
     epoch = log_is_epoch(topics)
+    pace.slack = 0  # a run's bag is held again: the SDK is kept close (see ``pacing``)
     places: dict[str, tuple[str, int | None, int, bool]] = known["series"]  # type: ignore[assignment]
     for name, group in plots.TABLE_ENTITY.items():
         topic = topics.get(name)
