@@ -47,7 +47,6 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
 
     def __init__(self, topic: TopicColumns) -> None:
         self._topic = topic
-        self._every: np.ndarray | None = None
 
     def __getitem__(self, path: str) -> tuple[np.ndarray, np.ndarray]:
         t = self._topic
@@ -56,9 +55,50 @@ class _Fields(Mapping[str, tuple[np.ndarray, np.ndarray]]):
         if path not in t.names:
             raise KeyError(path)
         j = t.names.index(path)
-        if self._every is None or self._every.size != t.count:
-            self._every = np.arange(t.count, dtype=np.int64)  # the rows of every table column: one array
-        return self._every, np.concatenate([b[j] for b in t.blocks]) if t.blocks else np.zeros(0)
+        return self._every(), np.concatenate([b[j] for b in t.blocks]) if t.blocks else np.zeros(0)
+
+    def rows(self, path: str) -> np.ndarray:
+        """The rows of ``path`` (what ``self[path][0]`` is), without joining its values."""
+        t = self._topic
+        if path in t.sparse:
+            return t.sparse[path][0]
+        if path not in t.names:
+            raise KeyError(path)
+        return self._every()
+
+    def _every(self) -> np.ndarray:
+        """The rows of a table column: every row (made when asked, not kept: 8 bytes a message
+        the held bag would otherwise carry until it is sent)."""
+        return np.arange(self._topic.count, dtype=np.int64)
+
+    def at(self, path: str, index: np.ndarray) -> np.ndarray:
+        """``self[path][1][index]`` for increasing ``index``, gathered block by block (no column
+        joined: a few values of a long table cost a few values)."""
+        t = self._topic
+        if path in t.sparse or path not in t.names:
+            return self[path][1][index]
+        j = t.names.index(path)
+        out = np.empty(index.size, dtype=np.float64)
+        start = 0
+        for block in t.blocks:
+            lo, hi = np.searchsorted(index, [start, start + block.shape[1]])
+            out[lo:hi] = block[j, index[lo:hi] - start]
+            start += block.shape[1]
+        return out
+
+    def between(self, path: str, start: int, stop: int) -> np.ndarray:
+        """``self[path][1][start:stop]``, joined from the blocks that hold those rows only."""
+        t = self._topic
+        if path in t.sparse or path not in t.names:
+            return self[path][1][start:stop]
+        j = t.names.index(path)
+        parts, at = [], 0
+        for block in t.blocks:
+            n = block.shape[1]
+            if at + n > start and at < stop:
+                parts.append(block[j, max(start - at, 0):min(stop - at, n)])
+            at += n
+        return np.concatenate(parts) if parts else np.zeros(0)
 
     def __contains__(self, path: object) -> bool:
         t = self._topic
@@ -78,7 +118,8 @@ class TopicColumns:
     topic: str
     type_name: str
     log_time_ns: np.ndarray  # int64, one per message
-    stamp_ns: np.ndarray | None  # int64 header.stamp, when the type has a top-level header
+    stamp_ns: np.ndarray | None  # int64 header.stamp, when the type has a top-level header (None once
+    # ``assign_sim_time`` has turned them into ``sim_time_ns``, in place: the bag's times are not held twice)
     names: list[str]  # the fields in every message: the columns of each block
     blocks: list[np.ndarray]  # float64 (len(names), messages) each; side by side, the messages in log-time order
     sparse: dict[str, tuple[np.ndarray, np.ndarray]]  # the other fields: path -> (rows int64, values float64)
@@ -271,15 +312,16 @@ class _TopicBuilder:
         stamps = np.concatenate(self.stamps) if self.stamps else np.zeros(0, dtype=np.int64)
         n = log.size
         in_order = bool(np.all(log[1:] >= log[:-1]))
+        if in_order and not self.parts and self.tables and self._tables_in_order(in_order, n):
+            blocks = [t for _, t in self.tables]  # the usual case: no order, no rank (2 x 8 bytes a message)
+            self.tables = []
+            return TopicColumns(self.topic, self.type_name, log, stamps if self.has_stamp else None, self.names,
+                                blocks, {}, self.skipped)
         order = np.arange(n) if in_order else np.argsort(log, kind="stable")  # log-time order, as a seeking reader gives it
         rank = np.empty_like(order)
         rank[order] = np.arange(n)
         stamp_out = (stamps if in_order else stamps[order]) if self.has_stamp else None
         log_out = log if in_order else log[order]
-        if not self.parts and self.tables and self._tables_in_order(in_order, n):
-            blocks = [t for _, t in self.tables]
-            self.tables = []
-            return TopicColumns(self.topic, self.type_name, log_out, stamp_out, self.names, blocks, {}, self.skipped)
         fields = self._fields(rank)
         every = np.arange(n, dtype=np.int64)
         dense = [p for p, (r, _) in fields.items() if r.size == n and np.array_equal(r, every)]
@@ -421,9 +463,11 @@ def assign_sim_time(topics: dict[str, TopicColumns]) -> None:
             t.sim_time_ns = t.log_time_ns - origin
         return
     ref = max(stamped, key=lambda t: t.count)
-    order = np.argsort(ref.log_time_ns, kind="stable")
-    ref_log, ref_stamp = ref.log_time_ns[order], ref.stamp_ns[order]
-    ref_offset = float(np.median(ref_log - ref_stamp))
+    ref_log, ref_stamp = ref.log_time_ns, ref.stamp_ns  # in log-time order (``_TopicBuilder.build``)
+    if not np.all(ref_log[1:] >= ref_log[:-1]):
+        order = np.argsort(ref_log, kind="stable")
+        ref_log, ref_stamp = ref_log[order], ref_stamp[order]
+    ref_offset = float(np.median(ref_log - ref_stamp, overwrite_input=True))  # no second copy of the bag's times
     origin = int(ref.stamp_ns.min())
 
     def from_log(log_ns: np.ndarray) -> np.ndarray:
@@ -439,12 +483,14 @@ def assign_sim_time(topics: dict[str, TopicColumns]) -> None:
     for name, t in topics.items():
         if t is ref:
             absolute[name] = t.stamp_ns
-        elif t.stamp_ns is not None and t.count and abs(float(np.median(t.log_time_ns - t.stamp_ns)) - ref_offset) < OTHER_CLOCK_S * 1e9:
+        elif t.stamp_ns is not None and t.count and abs(float(np.median(t.log_time_ns - t.stamp_ns, overwrite_input=True)) - ref_offset) < OTHER_CLOCK_S * 1e9:
             absolute[name] = t.stamp_ns
         else:
             absolute[name] = from_log(t.log_time_ns)
     # relative to the first message of any topic (a runway sample stamped just before the first
     # state must not land at a negative time)
     origin = min([origin] + [int(a.min()) for a in absolute.values() if a.size])
-    for name, t in topics.items():
-        t.sim_time_ns = absolute[name] - origin
+    for name, t in topics.items():  # in place: a stamped topic's stamps become its sim times
+        t.sim_time_ns = absolute[name]
+        t.sim_time_ns -= origin
+        t.stamp_ns = None  # they were the stamps: the header.stamp field keeps them

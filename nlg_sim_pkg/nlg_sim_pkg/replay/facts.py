@@ -1,5 +1,5 @@
-"""What the views of a run need to know, computed from its columns without Rerun (so that the
-process that reads a bag computes it, see ``reader``): which derived views have data and their
+"""What the views of a run need to know, computed from its columns without Rerun: which derived
+views have data, where each is sent (``series_places``) and their
 vertical ranges, ω and the extent of the phase plane, the peak-vs-speed envelope of a ramp, each
 topic's raw fields.  Small enough to keep once the columns are gone (the blueprint is built
 from it when every run is sent)."""
@@ -19,12 +19,37 @@ def derived_values(topics: dict[str, TopicColumns], d: plots.Derived) -> tuple[n
     return topic.fields[d.field]
 
 
+def _abs_max(x: np.ndarray) -> float:
+    """max |x| (0 when empty) without an array of |x|: the same number."""
+    return max(float(x.max()), -float(x.min())) if x.size else 0.0
+
+
+def series_places(topics: dict[str, TopicColumns]) -> dict[str, tuple[str, int | None, int, bool]]:
+    """Where each derived series present is sent (see ``plots.TABLE_ENTITY``): ``d.entity`` ->
+    (the entity under the run's prefix, or the topic whose raw table holds it; the series' index
+    in that entity, None for a one-series entity; how many series the entity has; whether it is
+    the raw table)."""
+    out: dict[str, tuple[str, int | None, int, bool]] = {}
+    for name, group in plots.TABLE_ENTITY.items():
+        topic = topics.get(name)
+        if topic is None or not topic.count:
+            continue
+        scaled, same = plots.table_views(name, topic.names)
+        out.update((d.entity, (group, j, len(scaled), False)) for j, d in enumerate(scaled))
+        out.update((d.entity, (name, topic.names.index(d.field), len(topic.names), True)) for d in same)
+    for d in plots.DERIVED:
+        if d.entity not in out and derived_values(topics, d) is not None:
+            out[d.entity] = (d.entity, None, 1, False)
+    return out
+
+
 def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
     """What the derived views and the blueprint need to know, small enough to keep once the
     columns are gone: which views have data and their ranges, ω and extent of the phase plane,
     the peak-vs-speed envelope of a ramp, the raw fields of each topic."""
     ends = [int(t.sim_time_ns.max()) for t in topics.values() if t.count]
-    out: dict[str, object] = {"derived": [], "ranges": {}, "end_s": max(ends) * 1e-9 if ends else 0.0}
+    out: dict[str, object] = {"derived": [], "ranges": {}, "series": series_places(topics),
+                              "end_s": max(ends) * 1e-9 if ends else 0.0}
     for d in plots.DERIVED:
         found = derived_values(topics, d)
         if found is not None:
@@ -37,11 +62,10 @@ def facts(topics: dict[str, TopicColumns]) -> dict[str, object]:
         theta_dot = gear.fields["yaw_rate"][1]  # type: ignore[union-attr]
         omega = plots.rms_angular_frequency(theta, theta_dot)
         out["omega"] = omega
-        t = gear.sim_time_ns[theta_rows] * 1e-9  # type: ignore[union-attr]
-        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        sim = gear.sim_time_ns if theta_rows.size == gear.count else gear.sim_time_ns[theta_rows]  # type: ignore[union-attr]
+        dt = plots.median_step_s(sim)
         out["trail_s"] = max(plots.PHASE_TRAIL_CYCLES * 2 * np.pi / omega, plots.PHASE_TRAIL_MIN_SAMPLES * dt)
-        out["phase_limit_deg"] = max(float(np.max(np.abs(theta))) if theta.size else 0.0,
-                                     float(np.max(np.abs(theta_dot))) / omega if theta.size else 0.0, 1e-9) * plots.DEG
+        out["phase_limit_deg"] = max(_abs_max(theta), _abs_max(theta_dot) / omega if theta.size else 0.0, 1e-9) * plots.DEG
         del theta_dot
     if theta is not None and {"speed", "lateral_acceleration"} <= have:
         speed_rows, speed = gear.fields["speed"]  # type: ignore[union-attr]
