@@ -74,6 +74,8 @@ typedef struct {
   const double *scan_input;        /* (S, 2, 2, 4, I+1) */
   const double *scan_force;        /* (S, 2, 2, I+1) */
   const double *segment_terms;     /* (S, 2, W, 6): |w|, |to_state theta|, |lambda|, |b|, |f|, max(1, e^{Re lambda h}) */
+  const cplx *edge_carry;          /* (S, 2, W, 2W): from kind k, sum_{j != theta} to_modal[1 - k][m][j] times
+                                      Re to_state[k][j][n] (column n) and -Im to_state[k][j][n] (column W + n) */
 } Tables;
 
 static const double GAUSS_NODES[3] = {-0.7745966692414834, 0.0, 0.7745966692414834};
@@ -493,13 +495,8 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
       y_edge += t->input_row[s] * u_edge + t->force_row[s] * torque;
       peak = np_max(peak, fabs(y_edge)); /* y'' is continuous across the edge */
     }
-    double z[8];
-    for (int j = 0; j < 8; ++j) {
-      const cplx *row = t->to_state + (sk * 8 + j) * W;
-      z[j] = 0.0;
-      for (int64_t m = 0; m < W; ++m) z[j] += real_of_product(row[m], at_edge[m]);
-    }
-    z[t->theta] = edge;
+    double edge_re[MAX_WIDTH], edge_im[MAX_WIDTH];
+    for (int64_t m = 0; m < W; ++m) edge_re[m] = creal(at_edge[m]), edge_im[m] = cimag(at_edge[m]);
     const int new_region = region == GAP ? (edge > 0 ? PLUS : MINUS) : GAP;
     const int64_t nk = table(s, new_region != GAP);
     const double new_torque = torque_of(new_region, t->moment);
@@ -508,7 +505,9 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
     double length = (1.0 - frac) * span, u_nodes[3];
     for (int q = 0; q < 3; ++q) u_nodes[q] = polynomial(shifted, (local + (1.0 - frac) * (1.0 + GAUSS_NODES[q]) / 2.0) * delta);
     for (int64_t m = 0; m < W; ++m) {
-      const cplx *row = t->to_modal + (nk * W + m) * 8;
+      /* the new region's modal state of the state at the edge with theta set to the edge: to_modal (new) times
+       * to_state (old) with theta's column and row apart, one product (Tables.edge_carry) */
+      const cplx *carry = t->edge_carry + (sk * W + m) * 2 * W;
       cplx carried = 0.0, integral = 0.0;
       /* the lags are length (1 - g_q) / 2: e^{lam lag} from e^{lam length / 2} and e^{+-lam length sqrt(0.6) / 2}
        * (equal to rounding) */
@@ -516,7 +515,8 @@ HOT int resolve_row(const Tables *t, int64_t s, int region, const cplx *eta_star
       exp_pair(lam_new[m] * (0.5 * length), &half, &unused);
       exp_pair(lam_new[m] * (0.5 * length * GAUSS_NODES[2]), &spread, &narrow);
       const cplx decays[3] = {cmul(half, spread), half, cmul(half, narrow)};
-      for (int j = 0; j < 8; ++j) carried += row[j] * z[j];
+      for (int64_t n = 0; n < W; ++n) carried += carry[n] * edge_re[n] + carry[W + n] * edge_im[n];
+      carried += t->to_modal[(nk * W + m) * 8 + t->theta] * edge;
       for (int q = 0; q < 3; ++q)
         integral += GAUSS_WEIGHTS[q] * cmul(decays[q], b_new[m] * u_nodes[q] + f_new[m] * new_torque);
       eta[m] = cmul(cmul(half, half), carried) + 0.5 * length * integral;

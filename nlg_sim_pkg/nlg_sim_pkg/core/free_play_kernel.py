@@ -48,7 +48,7 @@ TABLES = ("eigenvalues", "to_state", "to_modal", "input_modal", "force_modal", "
           "force_row", "decay", "input_response", "force_response", "projected_decay", "projected_input",
           "projected_force")
 _REAL = ("input_row", "force_row", "projected_input", "projected_force")
-DERIVED_TABLES = ("scan_decay", "scan_input", "scan_force", "segment_terms")  # built here from TABLES
+DERIVED_TABLES = ("scan_decay", "scan_input", "scan_force", "segment_terms", "edge_carry")  # built here from TABLES
 
 
 class _RunSettings(ctypes.Structure):
@@ -214,13 +214,19 @@ def _derived_tables(tables: Mapping[str, np.ndarray], step: float) -> dict[str, 
     segment_terms = np.stack([np.abs(tables["acceleration_weights"]), np.abs(tables["to_state"][:, :, THETA]),
                               np.abs(lam), np.abs(tables["input_modal"]), np.abs(tables["force_modal"]),
                               np.maximum(1.0, np.exp(lam.real * step))], axis=-1)
+    # the carry across an edge from kind k (free_play_kernel.c Tables.edge_carry): the new kind's to_modal without
+    # theta's column times the old kind's to_state without theta's row (theta is set to the edge apart)
+    to_modal = tables["to_modal"][:, ::-1].copy()  # (S, 2, W, 8): the new kind's, indexed by the old kind
+    to_modal[..., THETA] = 0.0
+    to_state = tables["to_state"]
+    edge_carry = np.concatenate([to_modal @ to_state.real, -(to_modal @ to_state.imag)], axis=-1)
     decay = np.moveaxis(tables["projected_decay"], 2, -1)  # (S, 2, 2, W, I+1)
     parts = np.stack([decay.real, -decay.imag], axis=4)  # Re(d eta) = Re d Re eta - Im d Im eta
     shape = decay.shape[:3] + (2 * decay.shape[3], decay.shape[4])
     return {"scan_decay": np.ascontiguousarray(parts.reshape(shape)),
             "scan_input": np.ascontiguousarray(np.moveaxis(tables["projected_input"], 2, -1)),
             "scan_force": np.ascontiguousarray(np.moveaxis(tables["projected_force"], 2, -1)),
-            "segment_terms": np.ascontiguousarray(segment_terms)}
+            "segment_terms": np.ascontiguousarray(segment_terms), "edge_carry": np.ascontiguousarray(edge_carry)}
 
 
 def _check(failed: int) -> None:
