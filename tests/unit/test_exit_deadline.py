@@ -2,6 +2,7 @@
 in C while it holds the GIL, which no Python thread can end, is ended with the exit code it was
 armed with, after one line that says so and every thread's stack; a teardown that is slow but
 works (uses CPU) is let finish, up to the limit."""
+import os
 import subprocess
 import sys
 
@@ -47,3 +48,28 @@ while True:
     pass
 ''')
     assert proc.returncode == 0 and 'did not end within 1 s' in proc.stderr, (proc.returncode, proc.stderr)
+
+
+def test_a_teardown_cut_short_removes_its_own_dds_segment_and_only_that():
+    # a participant's segment and the lock file it holds open are removed, as Fast DDS's destructor
+    # would have (a clean-clone CI run: a node blocked in destroy_node left them in /dev/shm); another
+    # participant's (not held by this process) and the shared port segments stay
+    own, other = (f'/dev/shm/fastrtps_{os.getpid():08x}{tag}' for tag in ('aaaaaaaa', 'bbbbbbbb'))
+    port = f'/dev/shm/fastrtps_port{os.getpid()}'
+    paths = [own, own + '_el', other, other + '_el', port]
+    for path in paths:
+        open(path, 'w').close()
+    try:
+        proc = _run(f'''
+held = open("{own}_el"), open("{port}")  # held open, as the participant holds its lock file
+exit_deadline.arm("probe", 0, grace=0.3, limit=30.0)
+libc, mutex = ctypes.PyDLL(None), ctypes.create_string_buffer(64)
+libc.pthread_mutex_lock(mutex)
+libc.pthread_mutex_lock(mutex)
+''')
+        assert proc.returncode == 0 and 'made no progress' in proc.stderr, (proc.returncode, proc.stderr)
+        assert [os.path.exists(p) for p in paths] == [False, False, True, True, True]
+    finally:
+        for path in paths:
+            if os.path.exists(path):
+                os.unlink(path)

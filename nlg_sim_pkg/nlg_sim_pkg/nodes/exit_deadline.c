@@ -9,12 +9,21 @@
  * progress: after `grace` seconds the process is ended once it used less than IDLE_CPU seconds of
  * CPU over the last WINDOW seconds (a teardown that is only slow, on a loaded machine, still gets
  * CPU and is let finish), and after `limit` seconds in any case.
+ *
+ * Before the end it removes the process's own Fast DDS shared-memory segment (/dev/shm/fastrtps_<16
+ * hex digits>, the one whose lock file "_el" it holds open), as the participant's destructor would
+ * have: a teardown cut short left it behind (a lifecycle test of a clean-clone CI run: one of eleven
+ * nodes blocked in destroy_node on a quiet machine). Peers that mapped it keep their mapping; the
+ * port segments (fastrtps_portNNNN) are shared by the domain and stay. Plain system calls only
+ * (getdents64, readlink, unlink): the blocked main thread may hold any lock, malloc's included.
  */
 #include <Python.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <signal.h>
 #include <string.h>
+#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -42,6 +51,53 @@ static void pause_for(double seconds) {
   struct timespec left = {(time_t)seconds, (long)((seconds - (double)(time_t)seconds) * 1e9)};
   while (nanosleep(&left, &left) != 0 && errno == EINTR) {
   }
+}
+
+/* "/dev/shm/fastrtps_" followed by 16 hex digits and "_el": a participant's lock file */
+static int is_own_lock(const char *target, size_t length) {
+  static const char prefix[] = "/dev/shm/fastrtps_";
+  const size_t n = sizeof prefix - 1;
+  if (length != n + 16 + 3 || strncmp(target, prefix, n) != 0 || strcmp(target + n + 16, "_el") != 0) return 0;
+  for (size_t i = n; i < n + 16; ++i) {
+    const char c = target[i];
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return 0;
+  }
+  return 1;
+}
+
+struct linux_dirent64 {
+  unsigned long long d_ino;
+  long long d_off;
+  unsigned short d_reclen;
+  unsigned char d_type;
+  char d_name[];
+};
+
+static void remove_own_segments(void) {
+  const int dir = open("/proc/self/fd", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir < 0) return;
+  char entries[4096], link[64], target[256];
+  for (;;) {
+    const long got = syscall(SYS_getdents64, dir, entries, sizeof entries);
+    if (got <= 0) break;
+    for (long at = 0; at < got;) {
+      const struct linux_dirent64 *entry = (const struct linux_dirent64 *)(entries + at);
+      at += entry->d_reclen;
+      if (entry->d_name[0] < '0' || entry->d_name[0] > '9') continue;
+      const size_t name_length = strlen(entry->d_name);
+      if (name_length > sizeof link - sizeof "/proc/self/fd/") continue;
+      memcpy(link, "/proc/self/fd/", sizeof "/proc/self/fd/" - 1);
+      memcpy(link + sizeof "/proc/self/fd/" - 1, entry->d_name, name_length + 1);
+      const ssize_t length = readlink(link, target, sizeof target - 1);
+      if (length <= 0) continue;
+      target[length] = '\0';
+      if (!is_own_lock(target, (size_t)length)) continue;
+      unlink(target);
+      target[length - 3] = '\0'; /* the segment itself */
+      unlink(target);
+    }
+  }
+  close(dir);
 }
 
 static void *watch(void *unused) {
@@ -75,6 +131,7 @@ static void *watch(void *unused) {
     kill(getpid(), SIGUSR1); /* faulthandler's handler writes every thread's stack, without the GIL */
     pause_for(STACKS_WAIT);
   }
+  remove_own_segments();
   _exit(deadline.code);
   return NULL;
 }

@@ -15,8 +15,10 @@ Progress, not a fixed time, decides, because on a loaded machine eleven nodes te
 once can take seconds each and must still free their DDS resources (the lifecycle test checks
 their shared-memory segments in /dev/shm are gone). Nothing of the node's own is lost when the
 deadline ends it: its messages were published and its files closed before it is armed; what is
-skipped is the freeing of DDS resources, which the OS reclaims, but for Fast DDS's segments in
-/dev/shm (left behind only by such a hang).
+skipped is the freeing of DDS resources, which the OS reclaims, but for Fast DDS's segment in
+/dev/shm: the C thread removes the process's own participant segment and its lock file before the
+end, as the participant's destructor would have (a clean-clone CI run: one of the lifecycle test's
+eleven nodes blocked in destroy_node on a quiet machine and left them).
 
 Without the library built (no compiler at install), faulthandler's own deadline ends the process
 after LIMIT seconds, with exit code 1 (it takes no other).
