@@ -69,6 +69,7 @@ def _start_xvfb() -> tuple[subprocess.Popen, str]:
 
 #: a shot that shows data has coloured pixels (the traces; Rerun's own UI is grey but for a few icons)
 COLOURED_CHROMA = 60  # max - min of a pixel's RGB above which it is coloured
+RETRY_MARGIN = 1.2  # a shot without data is taken again if the time left is this many times the last shot's
 DATA_FRACTION = 0.005  # of a shot's pixels coloured: data is drawn (a good shot of a replay: 4 %)
 
 
@@ -81,20 +82,23 @@ def shows_data(png: Path) -> bool:
     return float(np.mean(rgb.max(axis=-1) - rgb.min(axis=-1) > COLOURED_CHROMA)) > DATA_FRACTION
 
 
-def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x900", timeout: float = 85.0) -> float:
+def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x900", timeout: float = 130.0) -> float:
     """Run ``viewer --screenshot-to png rrd rbl`` under a private Xvfb; returns the seconds taken.
 
     Rerun's screenshotter shoots ten frames after start-up, whatever the viewer has loaded by then;
     on a loaded machine that was once before the recordings were in (the panels empty). A shot that
-    shows no data (shows_data) is taken again while the timeout leaves time for it."""
+    shows no data (shows_data) is taken again while the timeout leaves time for one more as long as
+    the last (RETRY_MARGIN times): beside two CPU burners a shot took about 50 s, and an empty first
+    shot was once kept because it had used more than half of the former 85-s timeout."""
     import time
 
     start = time.perf_counter()
     while True:
-        _shoot(viewer, rrd, rbl, png, window, timeout - (time.perf_counter() - start))
-        taken = time.perf_counter() - start
-        if shows_data(png) or taken > timeout / 2:
-            return taken
+        shot_start = time.perf_counter()
+        _shoot(viewer, rrd, rbl, png, window, timeout - (shot_start - start))
+        now = time.perf_counter()
+        if shows_data(png) or timeout - (now - start) < RETRY_MARGIN * (now - shot_start):
+            return now - start
 
 
 def _shoot(viewer: Path, rrd: Path, rbl: Path, png: Path, window: str, timeout: float) -> None:
