@@ -17,6 +17,8 @@ import rclpy
 from msg_samples import as_dict, fill
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from nlg_sim_pkg.nodes.shm_ports import hold_crashed_ports
+
 QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, depth=1)
 
 
@@ -55,6 +57,7 @@ def main(argv):
         return 2
     role, topic, count, timeout = argv[1], argv[2], int(argv[3]), float(argv[4])
     deadline = time.monotonic() + timeout
+    hold_crashed_ports()  # as every node does (nlg_sim_pkg/nodes/shm_ports.py)
     rclpy.init()  # Jazzy's rclpy.init() returns None: no `with rclpy.init():` here
     try:
         node = rclpy.create_node(f'nlg_test_{role}_{os.getpid()}')

@@ -4,11 +4,14 @@ import time
 
 import rclpy
 
+from nlg_sim_pkg.nodes.shm_ports import hold_crashed_ports
+
 
 class GraphProbe:
     """A node in a private context; subclasses add their subscriptions and publishers."""
 
     def __init__(self, name):
+        hold_crashed_ports()  # as every node does: a crashed node's shared-memory ports are not taken over
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(f'{name}_{os.getpid()}', context=self.context)

@@ -474,21 +474,24 @@ def resumable_run(tmp_path, interrupted, steps=RESUME_STEPS, kill_damper=1000, k
     with Probe(depth=PROBE_DEPTH) as probe:
         reached = lambda k: probe.states and probe.states[-1][1].step >= k  # noqa: E731
         waits_for = lambda what: probe.diagnostics and probe.diagnostics[-1][2]['waiting_for'].startswith(what)  # noqa: E731
+        stuck = lambda: (f'last state: step {probe.states[-1][1].step if probe.states else None}; '  # noqa: E731
+                         f'the gear said: {probe.diagnostics[-1][1].message if probe.diagnostics else None} '
+                         f'{probe.diagnostics[-1][2] if probe.diagnostics else {}}\n{tails(procs)}')
         procs = lockstep_nodes(tmp_path, ramp, gear=gear, runway=runway)
         procs.append(start_node('shimmy_damper', tmp_path, gain=50.0))
         try:
             if interrupted:
-                assert probe.spin_until(lambda: reached(kill_damper), 60, procs), tails(procs)
+                assert probe.spin_until(lambda: reached(kill_damper), 60, procs), stuck()
                 procs[3].kill()
                 procs[3].wait()
-                assert probe.spin_until(lambda: waits_for('steering torque stamped'), 30, procs[:3])
+                assert probe.spin_until(lambda: waits_for('steering torque stamped'), 30, procs[:3]), stuck()
                 procs[3] = start_node('shimmy_damper', tmp_path, gain=50.0)
-                assert probe.spin_until(lambda: reached(kill_runway), 60, procs), tails(procs)
+                assert probe.spin_until(lambda: reached(kill_runway), 60, procs), stuck()
                 procs[1].kill()
                 procs[1].wait()
-                assert probe.spin_until(lambda: waits_for('excitation stamped'), 30, [procs[0], *procs[2:]])
+                assert probe.spin_until(lambda: waits_for('excitation stamped'), 30, [procs[0], *procs[2:]]), stuck()
                 procs[1] = start_node('runway', tmp_path, clock_mode='lockstep', use_sim_time='true', **runway)
-            assert probe.spin_until(lambda: reached(steps), 90, procs), tails(procs)
+            assert probe.spin_until(lambda: reached(steps), 90, procs), stuck()
             if interrupted:  # the gear says it re-offered both (its counters on /diagnostics)
                 reoffered = lambda: any(int(d[2]['reoffered_states']) >= 1  # noqa: E731
                                         and int(d[2]['reoffered_clocks']) >= 1 for d in probe.diagnostics)

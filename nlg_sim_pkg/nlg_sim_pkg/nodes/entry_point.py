@@ -31,6 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 from . import exit_deadline
 from .interfaces import PARENT_PID_ENV
 from .ros_params import StartupError
+from .shm_ports import hold_crashed_ports, say_held
 from .writer_profile import use_writer_profile
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -92,6 +93,7 @@ def run(name: str, factory: Callable[[], Node], help_text: str, args: Sequence[s
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     die_with_parent()
     use_writer_profile()  # Fast DDS read it when rclpy.init makes the participant (writer_profile.py says why)
+    say_held(hold_crashed_ports())  # a crashed node's shared-memory ports are not taken over (shm_ports.py says why)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
     executor: object = None

@@ -42,6 +42,7 @@ from ..nodes.interfaces import (
     status_values,
     statuses_of,
 )
+from ..nodes.shm_ports import hold_crashed_ports, say_held
 from . import deferred_interrupt
 
 STOP_WAIT = 5.0  # s after SIGINT before a node is killed
@@ -188,6 +189,7 @@ class Watcher:
         from nlg_msgs.msg import GearState, RunwayExcitation
 
         self.rclpy, self.dt, self.error_level = rclpy, dt, DiagnosticStatus.ERROR
+        say_held(hold_crashed_ports())  # a crashed node's shared-memory ports are not taken over (nodes/shm_ports.py)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node(f"nlg_demo_{os.getpid()}", context=self.context)

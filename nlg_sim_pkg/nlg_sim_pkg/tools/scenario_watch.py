@@ -25,6 +25,7 @@ from ..nodes.interfaces import (
     status_values,
     statuses_of,
 )
+from ..nodes.shm_ports import hold_crashed_ports, say_held
 from ..nodes.wire import StateProgress, parse_state_progress, state_progress_parser_agrees_with_rclpy
 from . import deferred_interrupt
 
@@ -41,6 +42,7 @@ class RunWatcher:
         from ..nodes.gear.polled_intake import PolledSubscription
 
         self.rclpy, self.error_level, self._state_type = rclpy, DiagnosticStatus.ERROR, GearState
+        say_held(hold_crashed_ports())  # a crashed node's shared-memory ports are not taken over (nodes/shm_ports.py)
         self.context = rclpy.Context()
         # the run's domain (runs side by side are in one process); discovery: the process's
         # ROS_AUTOMATIC_DISCOVERY_RANGE, LOCALHOST (nlg-scenario sets it)
