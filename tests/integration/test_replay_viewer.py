@@ -33,13 +33,13 @@ def colour_pixels(rgb: np.ndarray, colour, tol=12) -> int:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(250)
 @pytest.mark.xdist_group('viewer')  # one shot at a time: each uses both cores (llvmpipe)
 def test_screenshot_of_the_replay_is_produced_and_not_blank(headless_viewer, tmp_path):
     synthetic.write_bag(tmp_path / 'run', synthetic.analytic_series(duration=2.0, rate=1000.0))
     png = tmp_path / 'replay.png'
     proc = subprocess.run([str(NLG_REPLAY), str(tmp_path / 'run'), '--save', str(tmp_path / 'run.rrd'),
-                           '--screenshot', str(png)], capture_output=True, text=True, timeout=140)
+                           '--screenshot', str(png)], capture_output=True, text=True, timeout=230)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert png.is_file()
     rgb = np.asarray(Image.open(png).convert('RGB'))
@@ -67,7 +67,7 @@ def test_screenshot_of_the_replay_is_produced_and_not_blank(headless_viewer, tmp
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(250)
 @pytest.mark.xdist_group('viewer')  # one shot at a time: each uses both cores (llvmpipe)
 def test_two_runs_are_overlaid_in_the_viewer(headless_viewer, tmp_path):
     series = synthetic.analytic_series(duration=2.0, rate=500.0)
@@ -76,7 +76,7 @@ def test_two_runs_are_overlaid_in_the_viewer(headless_viewer, tmp_path):
     png = tmp_path / 'two.png'
     proc = subprocess.run([str(NLG_REPLAY), str(tmp_path / 'a'), str(tmp_path / 'b'), '--save',
                            str(tmp_path / 'two.rrd'), '--screenshot', str(png)], capture_output=True, text=True,
-                          timeout=140)
+                          timeout=230)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rgb = np.asarray(Image.open(png).convert('RGB'))
     h, w, _ = rgb.shape

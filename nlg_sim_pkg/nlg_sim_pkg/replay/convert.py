@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..recording.errors import BagError
-from . import bag, columns, heap
+from . import bag, columns, heap, plots
 from .facts import facts
 
 # One colour a run when runs are overlaid (blue, red, green, purple; the hub line a lighter shade).
@@ -31,6 +31,7 @@ class Report:
     seconds: dict[str, float] = field(default_factory=dict)  # phase -> wall time
     duration_s: float = 0.0  # sim time span
     critical: str = ""  # the critical speeds marked, and from which file
+    trace_colours: list[tuple[int, int, int]] = field(default_factory=list)  # of the DOF series drawn (screenshot)
 
     def lines(self) -> list[str]:
         out = [f"nlg-replay: {sum(self.topics.values())} messages on {len(self.topics)} topics, "
@@ -80,6 +81,16 @@ def read_run(bag_path: Path, warnings: list[str]) -> tuple[dict[str, columns.Top
     return topics, known
 
 
+def dof_trace_colours(topics: dict[str, columns.TopicColumns], run_color: tuple[int, int, int] | None,
+                      known: Sequence[tuple[int, int, int]] = ()) -> list[tuple[int, int, int]]:
+    """The colours of a run's DOF series (plots.DERIVED[:5], the five DOF panels) that its bag has,
+    not already in known: each series' own colour, or the run's colour when runs are overlaid."""
+    drawn = [d for d in plots.DERIVED[:5]
+             if d.topic in topics and topics[d.topic].count and d.field in topics[d.topic].names]
+    colours = ([run_color] if drawn else []) if run_color is not None else [d.color for d in drawn]
+    return [c for c in dict.fromkeys(colours) if c not in known]
+
+
 def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             warn: Callable[[str], None] | None = None, config: Path | None = None) -> Report:
     """Read the bag(s), write ``rrd`` (recording + blueprint) and ``rbl`` (the blueprint alone).
@@ -119,6 +130,7 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
             report.entities += send.send_fields(rec, topics, prefix)  # lets each table go once sent
             runs.append(blueprint.Run(label, prefix, known, color))
+            report.trace_colours += dof_trace_colours(topics, color, report.trace_colours)
             for t in topics.values():
                 name = f"{label}: {t.topic}" if several else t.topic
                 report.topics[name] = t.count

@@ -13,6 +13,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 PACKAGES = ("xvfb", "mesa-vulkan-drivers", "libgl1-mesa-dri", "xauth")
@@ -71,34 +72,52 @@ def _start_xvfb() -> tuple[subprocess.Popen, str]:
 COLOURED_CHROMA = 60  # max - min of a pixel's RGB above which it is coloured
 RETRY_MARGIN = 1.2  # a shot without data is taken again if the time left is this many times the last shot's
 DATA_FRACTION = 0.005  # of a shot's pixels coloured: data is drawn (a good shot of a replay: 4 %)
+#: of a shot's pixels in one trace colour (within TRACE_TOLERANCE per channel): that trace is drawn.
+#: A good shot of a replay has 0.2-0.8 % of each DOF series' colour; the viewer's dataset page
+#: (shown before it has switched to the recording) 0.6 % coloured pixels but none of those.
+TRACE_FRACTION = 1e-4
+TRACE_TOLERANCE = 12
 
 
-def shows_data(png: Path) -> bool:
-    """Whether the shot has the coloured pixels of drawn traces (not only the viewer's grey frame)."""
+def shows_data(png: Path, trace_colours: Sequence[tuple[int, int, int]] = ()) -> bool:
+    """Whether the shot shows the recording: each of trace_colours (the series the caller knows are
+    drawn) on TRACE_FRACTION of its pixels; without trace_colours, coloured pixels at all (not only
+    the viewer's grey frame)."""
     import numpy as np
     from PIL import Image
 
     rgb = np.asarray(Image.open(png).convert("RGB")).astype(np.int16)
+    if trace_colours:
+        return all(float(np.mean(np.all(np.abs(rgb - np.array(c)) <= TRACE_TOLERANCE, axis=-1))) >= TRACE_FRACTION
+                   for c in trace_colours)
     return float(np.mean(rgb.max(axis=-1) - rgb.min(axis=-1) > COLOURED_CHROMA)) > DATA_FRACTION
 
 
-def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x900", timeout: float = 130.0) -> float:
+def take(viewer: Path, rrd: Path, rbl: Path, png: Path, *, window: str = "1600x900", timeout: float = 200.0,
+         trace_colours: Sequence[tuple[int, int, int]] = ()) -> float:
     """Run ``viewer --screenshot-to png rrd rbl`` under a private Xvfb; returns the seconds taken.
 
     Rerun's screenshotter shoots ten frames after start-up, whatever the viewer has loaded by then;
-    on a loaded machine that was once before the recordings were in (the panels empty). A shot that
-    shows no data (shows_data) is taken again while the timeout leaves time for one more as long as
-    the last (RETRY_MARGIN times): beside two CPU burners a shot took about 50 s, and an empty first
-    shot was once kept because it had used more than half of the former 85-s timeout."""
+    on a loaded machine that was before the recordings were in (the panels empty), or before the
+    viewer had switched from its dataset page to the recording. A shot that does not show the
+    recording (shows_data with the caller's trace_colours) is taken again while the timeout leaves
+    time for one more as long as the last (RETRY_MARGIN times): beside two CPU burners a shot took
+    50-60 s; a first shot kept because the former 130-s timeout left too little was the dataset
+    page, which the former check (coloured pixels at all) passed."""
     import time
 
     start = time.perf_counter()
+    shots = 0
     while True:
         shot_start = time.perf_counter()
         _shoot(viewer, rrd, rbl, png, window, timeout - (shot_start - start))
+        shots += 1
         now = time.perf_counter()
-        if shows_data(png) or timeout - (now - start) < RETRY_MARGIN * (now - shot_start):
+        if shows_data(png, trace_colours):
             return now - start
+        if timeout - (now - start) < RETRY_MARGIN * (now - shot_start):
+            raise ScreenshotError(f"{png} does not show the recording: the viewer had not drawn it in {shots} "
+                                  f"shot(s) within {now - start:.0f} s (the last shot is left there)")
 
 
 def _shoot(viewer: Path, rrd: Path, rbl: Path, png: Path, window: str, timeout: float) -> None:

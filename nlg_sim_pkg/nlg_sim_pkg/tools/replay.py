@@ -104,7 +104,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not args.quiet:
             print("\n".join(report.lines()))
         if args.screenshot:
-            seconds = screenshot.take(viewer_binary(), report.rrd, report.rbl, args.screenshot, window=args.window_size)
+            seconds = screenshot.take(viewer_binary(), report.rrd, report.rbl, args.screenshot, window=args.window_size,
+                                      trace_colours=report.trace_colours)
             if not args.quiet:
                 print(f"nlg-replay: screenshot {args.screenshot} ({seconds:.1f} s)")
         if args.spawn:
