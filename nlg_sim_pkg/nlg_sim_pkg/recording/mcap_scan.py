@@ -26,6 +26,7 @@ schema and a channel registered while a chunk is open into that chunk.
 
 from __future__ import annotations
 
+import concurrent.futures
 import mmap
 import os
 import struct
@@ -337,6 +338,81 @@ def _check_chunk(view: memoryview) -> tuple[ChunkRef, bytes]:
     return ChunkRef(0, 0, start, end, compression, dlen, size), records
 
 
+def _check_chunk_detached(view: memoryview) -> tuple[ChunkRef, bytes] | BaseException:
+    """_check_chunk on the worker: what it raises is returned, without its traceback and chained
+    exceptions, whose frames hold views of the file's map (the map could not close while they live)."""
+    try:
+        return _check_chunk(view)
+    except BODY_ERRORS as exc:
+        exc.__traceback__ = exc.__context__ = exc.__cause__ = None
+        return exc
+    finally:
+        del view
+
+
+class ChunkAhead:
+    """The next chunk decompressed and checked on a worker thread while the caller decodes this one.
+
+    zstd (and zlib's CRC) let go of the GIL, so a chunk's decompression (about 30 % of a replay's
+    read) runs beside the Python that decodes the chunk before it. take(pos, body) returns the chunk
+    record at pos, from the worker if it was started there, else checked now; then it starts the
+    chunk that follows, found by walking the record headers past the message indexes (anything else
+    in between: nothing is started, the next one is checked in turn). What the worker raised is
+    raised by take, as _check_chunk would have. close() waits for the worker and lets go of its
+    view of the file (the map cannot close while a view of it is held)."""
+
+    def __init__(self, buf: mmap.mmap, size: int) -> None:
+        self._buf, self._size = buf, size
+        self._pool: concurrent.futures.ThreadPoolExecutor | None = None
+        self._at: int | None = None
+        self._future: concurrent.futures.Future[tuple[ChunkRef, bytes] | BaseException] | None = None
+
+    def take(self, pos: int, body: memoryview) -> tuple[ChunkRef, bytes]:
+        future, at = self._future, self._at
+        self._future = self._at = None
+        try:
+            if future is not None and at == pos:
+                done = future.result()
+                del future  # it holds done: no cycle through this frame when done is raised
+                if isinstance(done, BaseException):
+                    try:
+                        raise done
+                    finally:
+                        del done
+                return done
+            if future is not None:
+                future.cancel()
+                concurrent.futures.wait([future])
+            return _check_chunk(body)
+        finally:
+            self._start_after(pos + 9 + len(body))
+
+    def _start_after(self, pos: int) -> None:
+        buf, size = self._buf, self._size
+        while pos + 9 <= size:
+            op, length = _RECORD.unpack_from(buf, pos)
+            if pos + 9 + length > size:
+                return
+            if op == Opcode.MESSAGE_INDEX:
+                pos += 9 + length
+                continue
+            if op == Opcode.CHUNK:
+                if self._pool is None:
+                    self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap-chunk")
+                self._at = pos
+                self._future = self._pool.submit(_check_chunk_detached, memoryview(buf)[pos + 9:pos + 9 + length])
+            return
+
+    def close(self) -> None:
+        if self._future is not None:
+            self._future.cancel()
+            concurrent.futures.wait([self._future])
+        self._future = self._at = None
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+
 def scan(path: str | os.PathLike[str], on_chunk: Callable[[Scan, Batch], None] | None = None) -> Scan:
     """Read ``path`` record by record; BagError if it is not an MCAP file at all.  ``on_chunk``
     (the replay's) gets each complete chunk's messages as the scan reaches them, after the
@@ -376,73 +452,77 @@ def scan(path: str | os.PathLike[str], on_chunk: Callable[[Scan, Batch], None] |
                 on_chunk(result, _indexed(records, offsets, heads) if heads is not None else messages_of(records))
         indexed.clear()
 
-    while True:
-        if pos == size:
-            result.stop = f"the file ends after {pos} bytes with no DataEnd, summary or footer"
-            result.truncated = True
-            break
-        if pos + 9 > size:
-            result.stop = f"the file ends inside a record header at byte {pos}"
-            result.truncated = True
-            break
-        op, length = _RECORD.unpack_from(buf, pos)
-        if op == 0 and _zeros_to_end(buf, pos, size):
-            result.stop = f"zeros from byte {pos} to the end of the file (space allocated, never written)"
-            result.truncated = True
-            break
-        known = op in _OPCODES
-        if not known and op not in APPLICATION_OPCODES or (op == Opcode.HEADER) != (pos == len(MAGIC)):
-            result.stop = f"no valid record at byte {pos} (opcode 0x{op:02x})"
-            break
-        if pos + 9 + length > size:
-            name = Opcode(op).name.lower() if known else f"0x{op:02x}"
-            result.stop = f"the file ends inside a {name} record at byte {pos}"
-            result.truncated = True
-            break
-        body = memoryview(buf)[pos + 9:pos + 9 + length]
-        if op != Opcode.MESSAGE_INDEX:
-            settle()
-        try:
-            if not known:
-                result.skipped += 1
-            elif op == Opcode.MESSAGE_INDEX:
-                if pending is not None:
-                    indexed.append(_message_index(body))
-                    ref = pending[0]
-                    ref.index_offsets[int.from_bytes(body[0:2], "little")] = pos
-                    ref.index_length = pos + 9 + length - (ref.offset + ref.length)
-            elif op == Opcode.HEADER:
-                result.header = Header.read(ReadDataStream(_Bytes(body)))
-            elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
-                _definition(result, op, body)
-            elif op == Opcode.CHUNK:
-                ref, records = _check_chunk(body)
-                ref.offset, ref.length = pos, 9 + length
-                pending = (ref, records)
-                result.chunks.append(ref)
-            elif op == Opcode.MESSAGE:
-                if length < _MESSAGE.size:
-                    raise ValueError(f"a message record of {length} bytes")
-                result.loose_messages.append((pos, 9 + length))
-            elif op == Opcode.METADATA:
-                result.metadata.append(Metadata.read(ReadDataStream(_Bytes(body))))
-            elif op == Opcode.ATTACHMENT:
-                result.attachments.append((pos, 9 + length, Attachment.read(ReadDataStream(_Bytes(body)))))
-            elif op == Opcode.DATA_END:
-                result.data_end = pos
-                result.end = pos + 9 + length
+    ahead = ChunkAhead(buf, size)  # the next chunk decompressed while this one's messages are decoded
+    try:
+        while True:
+            if pos == size:
+                result.stop = f"the file ends after {pos} bytes with no DataEnd, summary or footer"
+                result.truncated = True
                 break
-            # summary records only come after DataEnd
-        except BODY_ERRORS as exc:  # the framing is intact: skip this record, keep the rest
-            result.damaged.append((pos, 9 + length, f"{Opcode(op).name.lower()} record: {str(exc) or type(exc).__name__}"))
-            if op == Opcode.MESSAGE_INDEX:
-                indexed.append(np.full(1, -1, dtype=np.int64))  # the chunk's walk must not trust its indexes
-            elif op == Opcode.HEADER:
-                result.header = None
-        pos += 9 + length
-        result.end = pos
-        if pos - released >= RELEASE_BYTES:
-            released = _release(buf, released, pos)
+            if pos + 9 > size:
+                result.stop = f"the file ends inside a record header at byte {pos}"
+                result.truncated = True
+                break
+            op, length = _RECORD.unpack_from(buf, pos)
+            if op == 0 and _zeros_to_end(buf, pos, size):
+                result.stop = f"zeros from byte {pos} to the end of the file (space allocated, never written)"
+                result.truncated = True
+                break
+            known = op in _OPCODES
+            if not known and op not in APPLICATION_OPCODES or (op == Opcode.HEADER) != (pos == len(MAGIC)):
+                result.stop = f"no valid record at byte {pos} (opcode 0x{op:02x})"
+                break
+            if pos + 9 + length > size:
+                name = Opcode(op).name.lower() if known else f"0x{op:02x}"
+                result.stop = f"the file ends inside a {name} record at byte {pos}"
+                result.truncated = True
+                break
+            body = memoryview(buf)[pos + 9:pos + 9 + length]
+            if op != Opcode.MESSAGE_INDEX:
+                settle()
+            try:
+                if not known:
+                    result.skipped += 1
+                elif op == Opcode.MESSAGE_INDEX:
+                    if pending is not None:
+                        indexed.append(_message_index(body))
+                        ref = pending[0]
+                        ref.index_offsets[int.from_bytes(body[0:2], "little")] = pos
+                        ref.index_length = pos + 9 + length - (ref.offset + ref.length)
+                elif op == Opcode.HEADER:
+                    result.header = Header.read(ReadDataStream(_Bytes(body)))
+                elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                    _definition(result, op, body)
+                elif op == Opcode.CHUNK:
+                    ref, records = ahead.take(pos, body)
+                    ref.offset, ref.length = pos, 9 + length
+                    pending = (ref, records)
+                    result.chunks.append(ref)
+                elif op == Opcode.MESSAGE:
+                    if length < _MESSAGE.size:
+                        raise ValueError(f"a message record of {length} bytes")
+                    result.loose_messages.append((pos, 9 + length))
+                elif op == Opcode.METADATA:
+                    result.metadata.append(Metadata.read(ReadDataStream(_Bytes(body))))
+                elif op == Opcode.ATTACHMENT:
+                    result.attachments.append((pos, 9 + length, Attachment.read(ReadDataStream(_Bytes(body)))))
+                elif op == Opcode.DATA_END:
+                    result.data_end = pos
+                    result.end = pos + 9 + length
+                    break
+                # summary records only come after DataEnd
+            except BODY_ERRORS as exc:  # the framing is intact: skip this record, keep the rest
+                result.damaged.append((pos, 9 + length, f"{Opcode(op).name.lower()} record: {str(exc) or type(exc).__name__}"))
+                if op == Opcode.MESSAGE_INDEX:
+                    indexed.append(np.full(1, -1, dtype=np.int64))  # the chunk's walk must not trust its indexes
+                elif op == Opcode.HEADER:
+                    result.header = None
+            pos += 9 + length
+            result.end = pos
+            if pos - released >= RELEASE_BYTES:
+                released = _release(buf, released, pos)
+    finally:
+        ahead.close()
     settle()
     if result.data_end is not None:
         _summary_definitions(result, buf, result.end, size)
