@@ -127,10 +127,10 @@ def convert(bag_path: Path | Sequence[Path], rrd: Path, rbl: Path | None = None,
             color = RUN_COLORS[i % len(RUN_COLORS)] if several else None
             # the Overview's series first: the viewer, reading the file from its start, draws them
             # first (a headless shot of a 2-minute bag was taken before the raw tables had loaded)
+            report.trace_colours += dof_trace_colours(topics, color, report.trace_colours)  # before send_fields
             send.send_derived(rec, topics, known, prefix, color, label, profile=i == 0)
             report.entities += send.send_fields(rec, topics, prefix)  # lets each table go once sent
             runs.append(blueprint.Run(label, prefix, known, color))
-            report.trace_colours += dof_trace_colours(topics, color, report.trace_colours)
             for t in topics.values():
                 name = f"{label}: {t.topic}" if several else t.topic
                 report.topics[name] = t.count

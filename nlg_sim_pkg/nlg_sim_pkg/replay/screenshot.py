@@ -74,8 +74,10 @@ RETRY_MARGIN = 1.2  # a shot without data is taken again if the time left is thi
 DATA_FRACTION = 0.005  # of a shot's pixels coloured: data is drawn (a good shot of a replay: 4 %)
 #: of a shot's pixels in one trace colour (within TRACE_TOLERANCE per channel): that trace is drawn.
 #: A good shot of a replay has 0.2-0.8 % of each DOF series' colour; the viewer's dataset page
-#: (shown before it has switched to the recording) 0.6 % coloured pixels but none of those.
-TRACE_FRACTION = 1e-4
+#: (shown before it has switched to the recording) 0.6 % coloured pixels but none of those, and a
+#: shot with the static views drawn but not yet the time series (the peak-vs-speed curves, in the
+#: runs' colours when runs are overlaid) 0.04-0.06 % of a run's colour.
+TRACE_FRACTION = 1e-3
 TRACE_TOLERANCE = 12
 
 

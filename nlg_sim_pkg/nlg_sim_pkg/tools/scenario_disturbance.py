@@ -32,6 +32,9 @@ from ..scenario.schema import Scenario
 RESET_SERVICE = "/gear_dynamics/reset_to"
 PLAIN_RESET_SERVICE = "/gear_dynamics/reset"
 SENSOR_PARAMETERS = ("sensor_noise", "sensor_quantisation", "sensor_delay")
+#: the states kept for the kick's until taken: a lockstep gear does not wait for this reader, and
+#: on a loaded machine the runner's loop can stall for seconds (a few kHz of ~200-byte states)
+STATES_DEPTH = 20000
 
 
 def needed(s: Scenario) -> bool:
@@ -57,13 +60,14 @@ class Disturbance:
         self._first = (node.create_client(Trigger, PLAIN_RESET_SERVICE), Trigger.Request()) if plain else None
         sensed = any(s.gear_parameters.get(k) for k in SENSOR_PARAMETERS)
         self._states = PolledSubscription(node, GearState, TRUE_STATE_TOPIC if sensed else STATE_TOPIC,
-                                          QoSProfile(depth=1000)) if self.at_step else None
+                                          QoSProfile(depth=STATES_DEPTH)) if self.at_step else None
         self.base = None if self.at_step else GearState()  # the state the disturbance is added to (rest at 0)
         self.future = None
         self.run_id: int | None = None  # the evaluated run's; -1: refused
         self.refused = ""
         self.run_before: int | None = None  # the run_id of the states when the request went out
         self.kicked_run: int | None = None  # a kick after t = 0: the run it was added to
+        self._passed = False  # a state of the kicked run after the kick's step has come on self._states
 
     def _capture(self, run_id: int) -> None:
         from rclpy.serialization import deserialize_message
@@ -78,6 +82,8 @@ class Disturbance:
             run, step = (progress.run_id, progress.step) if progress is not None else (msg.run_id, msg.step)
             if run == run_id and step == self.at_step:
                 self.base = msg or deserialize_message(bytes(data), self._state_type)
+            elif run == run_id and step > self.at_step:
+                self._passed = True  # one writer's states arrive in order: the kick's is lost if not in by now
 
     def advance(self, last, recorder_states: int) -> int:  # type: ignore[no-untyped-def]
         """Call once ready; the run id of the evaluated run once known (-1 before, and when refused).
@@ -92,8 +98,11 @@ class Disturbance:
             if self.at_step and self.kicked_run is not None:
                 self._capture(self.kicked_run)
             if ready and self.base is None:
-                self.refused = f"the state of step {self.at_step} (the kick's) was not received"
-                self.run_id = -1
+                # this subscription lags the one `last` comes from (two readers, each in its own
+                # time): the kick's state is lost only once this one has a later state of that run
+                if self._passed:
+                    self.refused = f"the state of step {self.at_step} (the kick's) was not received"
+                    self.run_id = -1
             elif ready and (recorder_states > 0 or self.at_step) and self.client.service_is_ready():
                 self.future = self.client.call_async(self._request())
                 self.run_before = int(last.run_id)
