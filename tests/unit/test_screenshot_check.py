@@ -84,3 +84,15 @@ def test_a_shot_that_never_shows_the_recording_is_an_error_that_says_so(tmp_path
         screenshot.take(Path('viewer'), Path('r.rrd'), Path('r.rbl'), tmp_path / 'shot.png', timeout=100.0,
                         trace_colours=TRACES)
     assert (tmp_path / 'shot.png').is_file()  # left there to look at
+
+
+def test_the_replay_names_the_colours_its_dof_panels_draw(tmp_path):
+    from nlg_sim_pkg.replay import convert, plots, synthetic
+
+    series = synthetic.analytic_series(duration=0.2, rate=500.0)
+    for name in ('a', 'b'):
+        synthetic.write_bag(tmp_path / name, series)
+    one = convert.convert(tmp_path / 'a', tmp_path / 'one.rrd')
+    assert one.trace_colours == [d.color for d in plots.DERIVED[:5]]
+    two = convert.convert([tmp_path / 'a', tmp_path / 'b'], tmp_path / 'two.rrd')
+    assert two.trace_colours == list(convert.RUN_COLORS[:2])
