@@ -31,10 +31,8 @@ def kick_at_step_100(repo_root, tmp_path):
     path.write_text(yaml.safe_dump(doc))
     s = load(path)
     kick = object.__new__(scenario_disturbance.Disturbance)  # the logic alone: no node, no client
-    kick.s, kick.at_step, kick.base, kick.future, kick.run_id, kick.refused = s, round(s.disturbance_at / s.dt), None, None, None, ''
-    kick.run_before, kick.kicked_run, kick._passed, kick._first = None, 1, False, None
-    kick._states, kick._state_type = Queue(), GearState
-    kick.fields = ('yaw_angle',)
+    kick._start(s, ('yaw_angle',), GearState)
+    kick.kicked_run, kick._first, kick._states = 1, None, Queue()  # the plain reset done: run 1 is kicked
     return kick
 
 

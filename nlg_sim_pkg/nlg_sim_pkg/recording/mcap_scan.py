@@ -346,8 +346,6 @@ def _check_chunk_detached(view: memoryview) -> tuple[ChunkRef, bytes] | BaseExce
     except BODY_ERRORS as exc:
         exc.__traceback__ = exc.__context__ = exc.__cause__ = None
         return exc
-    finally:
-        del view
 
 
 class ChunkAhead:

@@ -52,8 +52,8 @@ class Disturbance:
         from ..nodes.gear.polled_intake import PolledSubscription
         from ..nodes.gear.reset_request import RESET_TO_STATE
 
-        self.s, self.fields, self._request_type, self._state_type = s, RESET_TO_STATE, ResetTo.Request, GearState
-        self.at_step = round(s.disturbance_at / s.dt)
+        self._start(s, RESET_TO_STATE, GearState)
+        self._request_type = ResetTo.Request
         self.client = node.create_client(ResetTo, RESET_SERVICE)
         # the run before the evaluated one (or before the kick's): a plain ~/reset, the node's own start state
         plain = s.clock_mode == "lockstep" and (not s.disturbance or self.at_step > 0)
@@ -61,7 +61,12 @@ class Disturbance:
         sensed = any(s.gear_parameters.get(k) for k in SENSOR_PARAMETERS)
         self._states = PolledSubscription(node, GearState, TRUE_STATE_TOPIC if sensed else STATE_TOPIC,
                                           QoSProfile(depth=STATES_DEPTH)) if self.at_step else None
-        self.base = None if self.at_step else GearState()  # the state the disturbance is added to (rest at 0)
+
+    def _start(self, s: Scenario, fields: tuple[str, ...], state_type: type) -> None:
+        """The request's state before any state came (no ROS: the unit tests start here)."""
+        self.s, self.fields, self._state_type = s, fields, state_type
+        self.at_step = round(s.disturbance_at / s.dt)
+        self.base = None if self.at_step else state_type()  # the state the disturbance is added to (rest at 0)
         self.future = None
         self.run_id: int | None = None  # the evaluated run's; -1: refused
         self.refused = ""
